@@ -1,0 +1,37 @@
+"""graspless.stability: the quantitative stability measure z of Maeda & Arai for graspless manipulation.
+
+Usable on its own (no OMPL, no coal)::
+
+    import stability
+    problem = stability.load_problem("examples/paper/stationary.json")
+    result = stability.evaluate(problem)
+    result.z, result.feasible, result.limiting_disturbance
+"""
+
+from .contacts import ContactKind, ContactPoint, PointContact, Representation, SurfaceContact
+from .directions import disturbance_directions, paper76, sphere, unit_directions
+from .errors import GrasplessError
+from .measure import METHODS, evaluate
+from .problem import Problem, mass_matrix
+from .problem_file import load_problem, problem_from_dict
+from .result import Result
+
+__all__ = [
+    "METHODS",
+    "ContactKind",
+    "ContactPoint",
+    "GrasplessError",
+    "PointContact",
+    "Problem",
+    "Representation",
+    "Result",
+    "SurfaceContact",
+    "disturbance_directions",
+    "evaluate",
+    "load_problem",
+    "mass_matrix",
+    "paper76",
+    "problem_from_dict",
+    "sphere",
+    "unit_directions",
+]

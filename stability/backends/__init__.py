@@ -1,0 +1,1 @@
+"""LP backends of the stability measure, one file each."""

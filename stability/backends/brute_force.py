@@ -1,0 +1,86 @@
+"""The reference path, written plainly: one fresh HiGHS LP per direction per piece.
+
+Independent of the main path in what can go wrong there: the pieces come from testing every
+subset of C_env of the right size for independence (``itertools.combinations`` and
+``numpy.linalg.matrix_rank``), and every LP is a new model solved from scratch with presolve.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from .. import highs
+from ..directions import disturbance_directions
+from ..internal_force import any_internal_force
+from ..pieces import Piece, build_pieces, rank_tolerance, ray_lp
+from ..problem import Problem
+from ..result import Result, summarize
+
+
+def all_bases(normal_wrenches: np.ndarray) -> list[tuple[int, ...]]:
+    """Every subset of the rows of the rank's size that is linearly independent."""
+    if len(normal_wrenches) == 0:
+        return [()]
+    tol = rank_tolerance(normal_wrenches)
+    rank = int(np.linalg.matrix_rank(normal_wrenches, tol=tol))
+    return [
+        subset
+        for subset in itertools.combinations(range(len(normal_wrenches)), rank)
+        if np.linalg.matrix_rank(normal_wrenches[list(subset)], tol=tol) == rank
+    ]
+
+
+def _solve_fresh(cost, a, rhs, z_upper: float) -> tuple[highs.Status, float]:
+    n = a.shape[1]
+    for presolve in (True, False):
+        h = highs.new_solver(presolve=presolve)
+        upper = np.full(n, highs.INF)
+        upper[-1] = z_upper
+        highs.pass_lp(h, cost, a, rhs, rhs, np.zeros(n), upper, maximize=True)
+        status = highs.solve(h)
+        if status != highs.Status.kUnboundedOrInfeasible:
+            break  # presolve could not tell unbounded from infeasible: ask the simplex
+    return status, highs.objective(h)
+
+
+def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray) -> float:
+    """``z_ij`` from a fresh LP; inf when unbounded, nan when the piece misses the equilibrium."""
+    status, value = _solve_fresh(*ray_lp(piece, known_wrench, direction), z_upper=highs.INF)
+    if status == highs.Status.kOptimal:
+        return value
+    if status == highs.Status.kUnbounded:
+        return math.inf
+    if status == highs.Status.kInfeasible:
+        return math.nan
+    raise RuntimeError(f"HiGHS failed on a ray LP: {status}")
+
+
+def holds_equilibrium(piece: Piece, known_wrench: np.ndarray) -> bool:
+    status, _ = _solve_fresh(*ray_lp(piece, known_wrench, np.zeros(6)), z_upper=0.0)
+    if status not in (highs.Status.kOptimal, highs.Status.kInfeasible):
+        raise RuntimeError(f"HiGHS failed on the equilibrium LP: {status}")
+    return status == highs.Status.kOptimal
+
+
+def evaluate(problem: Problem) -> Result:
+    """Evaluate z by brute force: every direction against every admissible piece."""
+    points = problem.contact_points()
+    directions = disturbance_directions(problem.directions, problem.mass_matrix)
+    normals = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
+    candidates = build_pieces(points, all_bases(normals))
+    admissible = [p for p in candidates if holds_equilibrium(p, problem.known_wrench)]
+    table = np.array([[ray_value(p, problem.known_wrench, d) for p in admissible] for d in directions])
+    values = table.max(axis=1) if admissible else np.zeros(0)
+    return summarize(
+        values,
+        directions,
+        points,
+        [p.members for p in admissible],
+        len(candidates),
+        any_internal_force(admissible),
+        "brute_force",
+        len(candidates) + table.size,
+    )

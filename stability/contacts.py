@@ -1,0 +1,196 @@
+"""Contacts between the object and the environment or the robot fingers.
+
+All vectors are in the object frame, whose origin is the object's centre of mass.
+Normals point into the object (they are the direction of the push the object receives).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from .errors import GrasplessError
+from .validation import check_array, check_integer, check_number, check_unit_direction, check_vector
+
+
+class ContactKind(str, Enum):
+    """Who touches the object: the environment or a position-controlled finger (both in C_env),
+    or a force-controlled finger (C_rob, with constant joint torques)."""
+
+    ENVIRONMENT = "environment"
+    POSITION_FINGER = "position_finger"
+    FORCE_FINGER = "force_finger"
+
+    @classmethod
+    def parse(cls, value: object, field_name: str = "type") -> ContactKind:
+        try:
+            return cls(value)
+        except ValueError:
+            names = ", ".join(repr(k.value) for k in cls)
+            raise GrasplessError(f"Expected one of {names}, got {value!r}", field_name) from None
+
+
+class Representation(str, Enum):
+    """How a surface contact becomes representative points (Sections 4.1 and 4.2)."""
+
+    VERTICES = "vertices"
+    ROTATION = "rotation"
+
+    @classmethod
+    def parse(cls, value: object, field_name: str = "representation") -> Representation:
+        try:
+            return cls(value)
+        except ValueError:
+            names = ", ".join(repr(k.value) for k in cls)
+            raise GrasplessError(f"Expected one of {names}, got {value!r}", field_name) from None
+
+
+def _check_common(obj: PointContact | SurfaceContact) -> None:
+    object.__setattr__(obj, "kind", ContactKind.parse(obj.kind))
+    object.__setattr__(obj, "normal", check_unit_direction(obj.normal, "normal"))
+    object.__setattr__(obj, "friction", check_number(obj.friction, "friction", minimum=0.0))
+    object.__setattr__(obj, "edges", check_integer(obj.edges, "edges", minimum=3))
+
+
+@dataclass(frozen=True, eq=False)
+class PointContact:
+    """One contact point.
+
+    Attributes
+    ----------
+    kind:
+        ``environment``, ``position_finger`` or ``force_finger``.
+    p_in_object:
+        Contact position [m], object frame.
+    normal:
+        Unit normal into the object (normalized on construction).
+    friction:
+        Coulomb coefficient μ >= 0.
+    edges:
+        Number ``s`` of edges of the polyhedral friction cone (>= 3).
+    sliding_velocity:
+        Velocity [m/s] of the object's material point relative to the touching body. ``None``:
+        from the problem's twist for the environment, zero (sticking) for fingers.
+    jacobian:
+        Force fingers only: the 3 x n fingertip Jacobian expressed in the object frame.
+    torque:
+        Force fingers only: the constant joint torques τ [N·m] (n,), with τ = Jᵀ f.
+    """
+
+    kind: ContactKind
+    p_in_object: np.ndarray
+    normal: np.ndarray
+    friction: float
+    edges: int = 12
+    sliding_velocity: np.ndarray | None = None
+    jacobian: np.ndarray | None = None
+    torque: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        _check_common(self)
+        object.__setattr__(self, "p_in_object", check_vector(self.p_in_object, "position", 3))
+        if self.sliding_velocity is not None:
+            object.__setattr__(self, "sliding_velocity", check_vector(self.sliding_velocity, "sliding_velocity", 3))
+        if self.kind is ContactKind.FORCE_FINGER:
+            if self.jacobian is None:
+                raise GrasplessError("Expected a 3 x n Jacobian for a force_finger contact, got none", "jacobian")
+            if self.torque is None:
+                raise GrasplessError("Expected joint torques for a force_finger contact, got none", "torque")
+            jac = check_array(self.jacobian, "jacobian", (3, None), "a matrix")
+            if jac.shape[1] == 0:
+                raise GrasplessError("Expected a 3 x n Jacobian with n >= 1, got shape (3, 0)", "jacobian")
+            tau = check_vector(self.torque, "torque", jac.shape[1])
+            object.__setattr__(self, "jacobian", jac)
+            object.__setattr__(self, "torque", tau)
+        elif self.jacobian is not None or self.torque is not None:
+            name = "jacobian" if self.jacobian is not None else "torque"
+            raise GrasplessError(f"Expected no {name} on a {self.kind.value} contact (force_finger only)", name)
+
+
+@dataclass(frozen=True, eq=False)
+class SurfaceContact:
+    """A convex polygon (or a line segment) in contact with the environment or a position finger.
+
+    Attributes
+    ----------
+    kind:
+        ``environment`` or ``position_finger`` (force fingers touch at one point).
+    polygon:
+        Vertices [m] (m x 3, m >= 2) in the object frame, coplanar, in convex position, in order
+        around the boundary. Two vertices make a line contact.
+    normal:
+        Unit normal into the object, perpendicular to the polygon.
+    friction, edges:
+        As for :class:`PointContact`.
+    representation:
+        ``vertices`` (Section 4.1: the vertices as point contacts) or ``rotation`` (Section 4.2:
+        vertices, boundary points along half-lines from the centre of rotation, and the COR).
+    half_lines:
+        Number H of half-lines of the rotation representation (>= 0).
+    relative_twist:
+        Twist [v (m/s), ω (rad/s)] of the object relative to the touching body, in the object
+        frame at the COM. ``None``: the problem's twist for the environment, zero for a finger.
+    """
+
+    kind: ContactKind
+    polygon: np.ndarray
+    normal: np.ndarray
+    friction: float
+    edges: int = 12
+    representation: Representation = Representation.VERTICES
+    half_lines: int = 4
+    relative_twist: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        _check_common(self)
+        if self.kind is ContactKind.FORCE_FINGER:
+            raise GrasplessError(
+                "Expected 'environment' or 'position_finger' for a surface; a force finger touches at one point "
+                "(use a contact)",
+                "type",
+            )
+        object.__setattr__(self, "representation", Representation.parse(self.representation))
+        object.__setattr__(self, "half_lines", check_integer(self.half_lines, "half_lines", minimum=0))
+        poly = check_array(self.polygon, "polygon", (None, 3), "a list of 3D vertices")
+        if len(poly) < 2:
+            raise GrasplessError(f"Expected at least 2 vertices, got {len(poly)}", "polygon")
+        object.__setattr__(self, "polygon", poly)
+        if self.relative_twist is not None:
+            object.__setattr__(self, "relative_twist", check_vector(self.relative_twist, "relative_twist", 6))
+        # Geometry checks (coplanar, perpendicular to the normal, convex) live with the geometry.
+        from .surfaces import polygon_frame
+
+        polygon_frame(poly, self.normal)
+
+
+@dataclass(frozen=True, eq=False)
+class ContactPoint:
+    """A point contact resolved for the LP: its edges matrix C_j and, for force fingers, J and τ.
+
+    ``source`` says where it came from, e.g. ``"contacts[0]"`` or ``"surfaces[1] COR"``.
+    """
+
+    in_env: bool
+    p_in_object: np.ndarray
+    normal: np.ndarray
+    edges: np.ndarray  # (3, s_j): unit edges C_j
+    source: str
+    jacobian: np.ndarray | None = None
+    torque: np.ndarray | None = None
+
+    @property
+    def sliding(self) -> bool:
+        """True for a sliding contact: one edge opposing the motion instead of a full cone."""
+        return self.edges.shape[1] == 1
+
+    @property
+    def wrench_edges(self) -> np.ndarray:
+        """W_j C_j: the 6 x s_j wrenches [force; p × force] of the unit edges, about the COM."""
+        return np.vstack([self.edges, np.cross(self.p_in_object, self.edges.T).T])
+
+    @property
+    def normal_wrench(self) -> np.ndarray:
+        """(n, p × n): the wrench of the unit normal force, used to split C_env into pieces."""
+        return np.concatenate([self.normal, np.cross(self.p_in_object, self.normal)])

@@ -1,0 +1,98 @@
+"""Disturbance directions: vertices of a polytope circumscribing the unit sphere of R⁶ (Section 5.2).
+
+The measure's LPs shoot rays ``z l_i`` with ``l_i = M^½ u_i``, where ``u_i`` are the vertices of
+a polytope circumscribing the unit sphere, so that ``‖l_i‖_M = ‖u_i‖`` for the norm
+``‖Q‖_M = sqrt(Qᵀ M⁻¹ Q)`` of Eq. (8).
+"""
+
+from __future__ import annotations
+
+import itertools
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from scipy.spatial import ConvexHull
+from scipy.stats import norm, qmc
+
+from .errors import GrasplessError
+from .validation import check_array, check_integer
+
+#: Accepted forms of a direction specification.
+DirectionSpec = str | dict | np.ndarray
+
+
+def circumscribe(points: np.ndarray) -> np.ndarray:
+    """Scale ``points`` so that their convex hull circumscribes the unit sphere (inradius 1)."""
+    hull = ConvexHull(points)
+    inradius = float(np.min(-hull.equations[:, -1]))
+    if inradius <= 1e-9:
+        raise GrasplessError("Expected directions whose convex hull contains the origin in its interior", "directions")
+    return points / inradius
+
+
+@lru_cache(maxsize=None)
+def _paper76() -> np.ndarray:
+    cross = np.vstack([np.eye(6), -np.eye(6)])
+    cube = np.array(list(itertools.product((1.0, -1.0), repeat=6))) / np.sqrt(6.0)
+    return circumscribe(np.vstack([cross, cube]))
+
+
+def paper76() -> np.ndarray:
+    """The paper's 76 directions: the 12 cross-polytope and 64 hypercube vertices on one sphere,
+    scaled so that their hull circumscribes the unit sphere. Shape (76, 6)."""
+    return _paper76().copy()
+
+
+@lru_cache(maxsize=None)
+def _sphere(n: int) -> np.ndarray:
+    halton = qmc.Halton(d=6, scramble=False).random(n + 1)[1:]
+    x = norm.ppf(np.clip(halton, 1e-6, 1 - 1e-6))
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    # Steps of Riesz-energy repulsion make the quasi-random points quasi-uniform.
+    for _ in range(100):
+        diff = x[:, None, :] - x[None, :, :]
+        dist2 = np.einsum("ijk,ijk->ij", diff, diff) + np.eye(n)
+        force = np.einsum("ij,ijk->ik", dist2**-2.0, diff)
+        force -= np.einsum("ik,ik->i", force, x)[:, None] * x
+        nearest = float(np.sqrt(np.min(dist2 + 4.0 * np.eye(n))))
+        x = x + 0.2 * nearest * force / float(np.linalg.norm(force, axis=1).max())
+        x /= np.linalg.norm(x, axis=1, keepdims=True)
+    return circumscribe(x)
+
+
+def sphere(n: int) -> np.ndarray:
+    """``n`` deterministic quasi-uniform points of the unit sphere, scaled to circumscribe it. Shape (n, 6)."""
+    if n < 12:
+        raise GrasplessError(f"Expected at least 12 sphere directions to enclose the origin, got {n}", "directions")
+    return _sphere(n).copy()
+
+
+def unit_directions(spec: Any) -> np.ndarray:
+    """The vertices ``u_i`` (N, 6) for a specification.
+
+    ``"paper76"``; ``{"sphere": N}``; or an explicit (N, 6) list, used as given (your polytope).
+    """
+    if isinstance(spec, str):
+        if spec == "paper76":
+            return paper76()
+        raise GrasplessError(f"Expected 'paper76', {{'sphere': N}} or a list of 6-vectors, got {spec!r}", "directions")
+    if isinstance(spec, dict):
+        if set(spec) != {"sphere"}:
+            raise GrasplessError(f"Expected {{'sphere': N}}, got keys {sorted(spec)}", "directions")
+        return sphere(check_integer(spec["sphere"], "directions.sphere", minimum=1))
+    u = check_array(spec, "directions", (None, 6), "a list of 6-vectors")
+    if len(u) == 0 or np.any(np.linalg.norm(u, axis=1) < 1e-12):
+        raise GrasplessError("Expected at least one nonzero 6-vector", "directions")
+    return u
+
+
+def sqrt_psd(matrix: np.ndarray) -> np.ndarray:
+    """The symmetric square root ``M^½`` of a symmetric positive-definite matrix."""
+    w, v = np.linalg.eigh(matrix)
+    return (v * np.sqrt(w)) @ v.T
+
+
+def disturbance_directions(spec: Any, mass_matrix: np.ndarray) -> np.ndarray:
+    """The rays ``l_i = M^½ u_i`` as rows (N, 6), in physical units [N, N·m]."""
+    return unit_directions(spec) @ sqrt_psd(mass_matrix)

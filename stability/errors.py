@@ -1,0 +1,36 @@
+"""The one exception root of graspless."""
+
+from __future__ import annotations
+
+
+class GrasplessError(ValueError):
+    """Invalid input or an impossible request, with the field and file it concerns.
+
+    Parameters
+    ----------
+    message:
+        What is wrong and, where possible, what was expected and what was given.
+    field:
+        Dotted path of the offending field, e.g. ``"contacts[2].normal"``.
+    source:
+        The file (or other origin) the field was read from.
+    """
+
+    def __init__(self, message: str, field: str | None = None, source: str | None = None):
+        self.message = message
+        self.field = field
+        self.source = source
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        parts = [p for p in (self.source, self.field) if p]
+        return ": ".join([*parts, self.message])
+
+    def within(self, prefix: str | None = None, source: str | None = None) -> GrasplessError:
+        """Return a copy whose field is nested under ``prefix`` and whose source is set."""
+        if prefix and self.field:
+            sep = "" if self.field.startswith("[") else "."
+            field = f"{prefix}{sep}{self.field}"
+        else:
+            field = prefix or self.field
+        return type(self)(self.message, field=field, source=source or self.source)

@@ -1,0 +1,56 @@
+"""Polyhedral Coulomb friction cones (Section 3.2 of Maeda & Arai)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Tangential speed [m/s] below which a contact counts as sticking.
+STICKING_SPEED = 1e-9
+
+
+def tangent_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tangent directions ``(t1, t2)`` of a unit normal.
+
+    ``t1`` is the unit projection of x̂ on the tangent plane (ŷ instead when
+    ``|n·x̂| > 0.9``) and ``t2 = n × t1``, so ``(t1, t2, n)`` is right-handed.
+    """
+    axis = np.array([0.0, 1.0, 0.0]) if abs(normal[0]) > 0.9 else np.array([1.0, 0.0, 0.0])
+    t1 = axis - (axis @ normal) * normal
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(normal, t1)
+
+
+def cone_edges(normal: np.ndarray, friction: float, edges: int) -> np.ndarray:
+    """Unit edges of the polyhedral friction cone, as columns of a 3 x ``edges`` matrix.
+
+    ``c_k = normalize(n + μ (cos θ_k t1 + sin θ_k t2))`` with ``θ_k = 2πk/s``.
+    """
+    t1, t2 = tangent_basis(normal)
+    theta = 2.0 * np.pi * np.arange(edges) / edges
+    c = normal[:, None] + friction * (np.outer(t1, np.cos(theta)) + np.outer(t2, np.sin(theta)))
+    return c / np.linalg.norm(c, axis=0)
+
+
+def tangential(velocity: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """The part of ``velocity`` in the tangent plane of ``normal``."""
+    return velocity - (velocity @ normal) * normal
+
+
+def sliding_edge(normal: np.ndarray, friction: float, v_tangential: np.ndarray) -> np.ndarray:
+    """The single cone edge ``c' = normalize(n − μ v̂)`` opposing the sliding velocity, as a 3 x 1 matrix."""
+    v_hat = v_tangential / np.linalg.norm(v_tangential)
+    c = normal - friction * v_hat
+    return (c / np.linalg.norm(c))[:, None]
+
+
+def contact_edges(normal: np.ndarray, friction: float, edges: int, velocity: np.ndarray | None) -> np.ndarray:
+    """Cone edges of a contact whose object point moves with ``velocity`` relative to the touching body.
+
+    Sticking (no velocity, or tangential speed below :data:`STICKING_SPEED`) gives the full cone,
+    sliding gives the single edge opposing the motion.
+    """
+    if velocity is not None:
+        vt = tangential(velocity, normal)
+        if np.linalg.norm(vt) >= STICKING_SPEED:
+            return sliding_edge(normal, friction, vt)
+    return cone_edges(normal, friction, edges)

@@ -1,0 +1,79 @@
+"""Thin helpers around highspy (HiGHS), the exact LP solver of the measure."""
+
+from __future__ import annotations
+
+import os
+import sys
+from functools import lru_cache
+
+import highspy
+import numpy as np
+
+INF = highspy.kHighsInf
+Status = highspy.HighsModelStatus
+
+
+@lru_cache(maxsize=1)
+def _silence_banner() -> None:
+    """HiGHS prints its banner to the C-level stdout at the first ``Highs()`` of a process, whatever
+    ``output_flag`` says; construct that first one with stdout closed so JSON output stays clean."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def new_solver(presolve: bool = True) -> highspy.Highs:
+    """A silent HiGHS instance (``presolve=False`` keeps warm starts and reports unboundedness exactly)."""
+    _silence_banner()
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    if not presolve:
+        h.setOptionValue("presolve", "off")
+    return h
+
+
+def pass_lp(
+    h: highspy.Highs,
+    cost: np.ndarray,
+    a: np.ndarray,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    col_lower: np.ndarray,
+    col_upper: np.ndarray,
+    maximize: bool,
+) -> None:
+    """Load the LP ``opt costᵀx s.t. row_lower <= A x <= row_upper, col_lower <= x <= col_upper``
+    (``A`` dense, stored column-wise with its explicit zeros dropped)."""
+    lp = highspy.HighsLp()
+    lp.num_row_, lp.num_col_ = a.shape
+    lp.col_cost_ = np.asarray(cost, dtype=float)
+    lp.col_lower_ = np.asarray(col_lower, dtype=float)
+    lp.col_upper_ = np.asarray(col_upper, dtype=float)
+    lp.row_lower_ = np.asarray(row_lower, dtype=float)
+    lp.row_upper_ = np.asarray(row_upper, dtype=float)
+    lp.sense_ = highspy.ObjSense.kMaximize if maximize else highspy.ObjSense.kMinimize
+    nz = a.T != 0.0  # column-major walk
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = np.concatenate([[0], np.cumsum(nz.sum(axis=1))]).astype(np.int32)
+    lp.a_matrix_.index_ = np.nonzero(nz)[1].astype(np.int32)
+    lp.a_matrix_.value_ = a.T[nz]
+    status = h.passModel(lp)
+    if status == highspy.HighsStatus.kError:
+        raise RuntimeError("HiGHS refused the LP model")
+
+
+def solve(h: highspy.Highs) -> Status:
+    """Run HiGHS and return its model status."""
+    h.run()
+    return h.getModelStatus()
+
+
+def objective(h: highspy.Highs) -> float:
+    return float(h.getInfo().objective_function_value)

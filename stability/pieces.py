@@ -1,0 +1,117 @@
+"""The set A of applicable wrenches as a union of polyhedral cones (Eq. 6 and 7).
+
+Each piece ``i`` takes a maximal subset of C_env whose normal wrenches ``(n_j, p_j × n_j)`` are
+linearly independent, plus every force-controlled contact, and contributes::
+
+    Q = W_i C_i k,   τ_i = J_iᵀ C_i k,   k >= 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contacts import ContactPoint
+
+#: Relative tolerance for linear independence of normal wrenches.
+RANK_RTOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class Piece:
+    """One cone of A: ``members`` index the contact points; columns are their cone edges."""
+
+    members: tuple[int, ...]
+    wrenches: np.ndarray  # (6, n): W_i C_i, unit-edge wrenches [force; moment about the COM]
+    torque_map: np.ndarray  # (r, n): J_iᵀ C_i (zero columns for C_env members)
+    torque: np.ndarray  # (r,) [N·m]: τ_i
+
+    @property
+    def size(self) -> int:
+        return self.wrenches.shape[1]
+
+
+def rank_tolerance(vectors: np.ndarray) -> float:
+    """Absolute tolerance for ranks of the rows of ``vectors``."""
+    scale = float(np.max(np.linalg.norm(vectors, axis=1))) if len(vectors) else 1.0
+    return RANK_RTOL * max(1.0, scale)
+
+
+def independent_bases(vectors: np.ndarray) -> list[tuple[int, ...]]:
+    """All maximal linearly independent subsets of the rows of ``vectors`` (the bases of their
+    matroid), in lexicographic order, by depth-first search with Gram-Schmidt residuals.
+
+    A branch is cut when the rows still available cannot complete a basis.
+    """
+    m = len(vectors)
+    if m == 0:
+        return [()]
+    tol = rank_tolerance(vectors)
+    rank = int(np.linalg.matrix_rank(vectors, tol=tol))
+    bases: list[tuple[int, ...]] = []
+
+    def extend(chosen: list[int], q: np.ndarray, start: int) -> None:
+        if len(chosen) == rank:
+            bases.append(tuple(chosen))
+            return
+        need = rank - len(chosen)
+        rest = vectors[start:]
+        residual = rest - (rest @ q.T) @ q if len(q) else rest
+        if len(rest) < need or np.linalg.matrix_rank(residual, tol=tol) < need:
+            return
+        for offset in range(len(rest) - need + 1):
+            r = residual[offset]
+            norm = float(np.linalg.norm(r))
+            if norm > tol:
+                extend([*chosen, start + offset], np.vstack([q, r / norm]) if len(q) else (r / norm)[None], start + offset + 1)
+
+    extend([], np.zeros((0, vectors.shape[1])), 0)
+    return bases
+
+
+def build_pieces(points: list[ContactPoint], bases: list[tuple[int, ...]]) -> list[Piece]:
+    """Assemble W_i C_i and J_iᵀ C_i of each basis of C_env together with all of C_rob.
+
+    ``bases`` index the C_env points in the order they appear in ``points``.
+    """
+    env = [i for i, p in enumerate(points) if p.in_env]
+    rob = [i for i, p in enumerate(points) if not p.in_env]
+    rob_blocks = [points[i].jacobian.T @ points[i].edges for i in rob]
+    rows = sum(b.shape[0] for b in rob_blocks)
+    tau = np.concatenate([points[i].torque for i in rob]) if rob else np.zeros(0)
+    pieces = []
+    for basis in bases:
+        members = tuple(env[j] for j in basis) + tuple(rob)
+        wrenches = np.hstack([points[i].wrench_edges for i in members]) if members else np.zeros((6, 0))
+        n_env = sum(points[i].edges.shape[1] for i in members[: len(basis)])
+        torque_map = np.zeros((rows, wrenches.shape[1]))
+        r, c = 0, n_env
+        for block in rob_blocks:
+            torque_map[r : r + block.shape[0], c : c + block.shape[1]] = block
+            r, c = r + block.shape[0], c + block.shape[1]
+        pieces.append(Piece(members, wrenches, torque_map, tau))
+    return pieces
+
+
+def ray_lp(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The LP of Eq. (12) for one piece and one ray ``l_i``, over ``x = (k, z)``::
+
+        max z   s.t.   W C k − z l_i = −Q_known,   Jᵀ C k = τ,   k >= 0,  z >= 0.
+
+    Returns ``(cost, A, rhs)`` with equality rows ``A x = rhs``.
+    """
+    n = piece.size
+    a = np.zeros((6 + len(piece.torque), n + 1))
+    a[:6, :n] = piece.wrenches
+    a[:6, n] = -direction
+    a[6:, :n] = piece.torque_map
+    cost = np.zeros(n + 1)
+    cost[n] = 1.0
+    return cost, a, np.concatenate([-known_wrench, piece.torque])
+
+
+def enumerate_pieces(points: list[ContactPoint]) -> list[Piece]:
+    """All candidate pieces of A for the given contact points."""
+    normals = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
+    return build_pieces(points, independent_bases(normals))

@@ -1,0 +1,140 @@
+"""The stability problem: the object's inertia, the known wrench, its motion and its contacts."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .contacts import ContactKind, ContactPoint, PointContact, Representation, SurfaceContact
+from .directions import unit_directions
+from .errors import GrasplessError
+from .friction import contact_edges
+from .surfaces import polygon_frame, representative_points
+from .validation import check_number, check_positive_definite, check_vector
+
+#: Relative tolerance on the normal velocity of a maintained contact.
+NORMAL_SPEED_RTOL = 1e-6
+
+
+def mass_matrix(mass: float, inertia: Any) -> np.ndarray:
+    """The 6 x 6 generalized inertia ``M = diag(m I₃, I_com)`` for wrenches [force; moment about the COM].
+
+    ``mass`` [kg] > 0; ``inertia`` [kg·m²] the 3 x 3 positive-definite inertia about the COM.
+    """
+    m = check_number(mass, "mass", minimum=0.0, strict=True)
+    inertia = check_positive_definite(inertia, "inertia", 3)
+    out = np.zeros((6, 6))
+    out[:3, :3] = m * np.eye(3)
+    out[3:, 3:] = inertia
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A quasi-static stability problem (Eq. 9-12), everything in the object frame at the COM.
+
+    Attributes
+    ----------
+    mass_matrix:
+        M (6 x 6), symmetric positive definite; see :func:`mass_matrix`.
+    known_wrench:
+        Q_known [N, N·m] (6,), e.g. gravity ``(0, 0, -m g, 0, 0, 0)``.
+    contacts, surfaces:
+        Point and surface contacts.
+    twist:
+        Object velocity [v (m/s), ω (rad/s)] w.r.t. the fixed environment (6,).
+    directions:
+        ``"paper76"``, ``{"sphere": N}`` or an explicit (N, 6) list of ``u_i``.
+    """
+
+    mass_matrix: np.ndarray
+    known_wrench: np.ndarray
+    contacts: tuple[PointContact, ...] = ()
+    surfaces: tuple[SurfaceContact, ...] = ()
+    twist: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    directions: Any = "paper76"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mass_matrix", check_positive_definite(self.mass_matrix, "mass_matrix", 6))
+        object.__setattr__(self, "known_wrench", check_vector(self.known_wrench, "known_wrench", 6))
+        object.__setattr__(self, "twist", check_vector(self.twist, "twist", 6))
+        object.__setattr__(self, "contacts", tuple(self.contacts))
+        object.__setattr__(self, "surfaces", tuple(self.surfaces))
+        for name, items, cls in (("contacts", self.contacts, PointContact), ("surfaces", self.surfaces, SurfaceContact)):
+            for i, item in enumerate(items):
+                if not isinstance(item, cls):
+                    raise GrasplessError(f"Expected a {cls.__name__}, got {type(item).__name__}", f"{name}[{i}]")
+        if isinstance(self.directions, np.ndarray):
+            object.__setattr__(self, "directions", self.directions.copy())
+        unit_directions(self.directions)  # validate now, not at the first evaluation
+        object.__setattr__(self, "_points", tuple(self._resolve_points()))
+
+    @classmethod
+    def from_inertia(cls, mass: float, inertia: Any, known_wrench: Any, **kwargs: Any) -> Problem:
+        """Build a problem from the mass [kg] and the 3 x 3 inertia about the COM [kg·m²]."""
+        return cls(mass_matrix(mass, inertia), known_wrench, **kwargs)
+
+    def contact_points(self) -> list[ContactPoint]:
+        """All contacts resolved into point contacts with their cone edges (surfaces expanded)."""
+        return list(self._points)
+
+    def _resolve_points(self) -> list[ContactPoint]:
+        points: list[ContactPoint] = []
+        for i, c in enumerate(self.contacts):
+            source = f"contacts[{i}]"
+            if c.sliding_velocity is not None:
+                velocity = c.sliding_velocity
+            elif c.kind is ContactKind.ENVIRONMENT:
+                velocity = self._point_velocity(self.twist, c.p_in_object, c.normal, source)
+            else:
+                velocity = None
+            points.append(
+                ContactPoint(
+                    in_env=c.kind is not ContactKind.FORCE_FINGER,
+                    p_in_object=c.p_in_object,
+                    normal=c.normal,
+                    edges=contact_edges(c.normal, c.friction, c.edges, velocity),
+                    source=source,
+                    jacobian=c.jacobian,
+                    torque=c.torque,
+                )
+            )
+        for i, s in enumerate(self.surfaces):
+            source = f"surfaces[{i}]"
+            if s.relative_twist is not None:
+                twist = s.relative_twist
+            elif s.kind is ContactKind.ENVIRONMENT:
+                twist = self.twist
+            else:
+                twist = np.zeros(6)
+            frame = polygon_frame(s.polygon, s.normal)
+            for vertex in frame.vertices:
+                self._point_velocity(twist, vertex, s.normal, source)
+            rotation = s.representation is Representation.ROTATION
+            for r in representative_points(frame, twist, rotation, s.half_lines):
+                points.append(
+                    ContactPoint(
+                        in_env=True,
+                        p_in_object=r.p_in_object,
+                        normal=s.normal,
+                        edges=contact_edges(s.normal, s.friction, s.edges, r.velocity),
+                        source=f"{source} {r.label}",
+                    )
+                )
+        return points
+
+    @staticmethod
+    def _point_velocity(twist: np.ndarray, p: np.ndarray, normal: np.ndarray, source: str) -> np.ndarray:
+        """Velocity of the object point ``p`` under ``twist``; refuses a motion that breaks the contact."""
+        velocity = twist[:3] + np.cross(twist[3:], p)
+        normal_speed = float(velocity @ normal)
+        if abs(normal_speed) > NORMAL_SPEED_RTOL * float(np.linalg.norm(velocity)) + 1e-9:
+            what = "away from" if normal_speed > 0 else "into"
+            raise GrasplessError(
+                f"Expected a motion that keeps the contact at {np.round(p, 6).tolist()}, but the twist moves the "
+                f"object {what} the touching body at {abs(normal_speed):.3g} m/s along the normal",
+                source,
+            )
+        return velocity

@@ -1,0 +1,127 @@
+"""What an evaluation of the stability measure returns."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contacts import ContactPoint
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """The stability measure z of a problem and how it was reached.
+
+    Attributes
+    ----------
+    z:
+        ``min_i max_j z_ij`` (Eq. 11-12): the M⁻¹-weighted radius of the largest disturbance the
+        contacts resist without changing the motion. ``math.inf`` when every direction is
+        unbounded, ``nan`` when infeasible.
+    feasible:
+        False when no piece holds the undisturbed equilibrium: quasi-static manipulation is
+        impossible even with no disturbance.
+    direction_values:
+        ``z_i`` per disturbance direction (N,), ``inf`` where unbounded (``nan`` when infeasible).
+    directions:
+        The rays ``l_i = M^½ u_i`` (N, 6) [N, N·m].
+    limiting_direction:
+        Index ``i`` of the smallest ``z_i`` (None when infeasible or unbounded).
+    limiting_disturbance:
+        The disturbing wrench ``Q_dist = −z l_i`` [N, N·m] at the limit (Eq. 9), or None.
+    points:
+        The contact points the LPs use (surfaces expanded into representative points).
+    pieces:
+        The admissible pieces (those holding the equilibrium), as indices into ``points``.
+    candidate_pieces:
+        How many pieces the decomposition of C_env produced before the equilibrium test.
+    internal_force_unbounded:
+        True when some admissible piece has a nonzero ``k >= 0`` with ``W C k = 0`` and
+        ``Jᵀ C k = 0``: the contacts can squeeze the object with unbounded internal force.
+    method:
+        The backend that computed it (``"fast"`` or ``"brute_force"``).
+    lp_solves:
+        Number of LP solves.
+    """
+
+    z: float
+    feasible: bool
+    direction_values: np.ndarray
+    directions: np.ndarray
+    limiting_direction: int | None
+    limiting_disturbance: np.ndarray | None
+    points: tuple[ContactPoint, ...]
+    pieces: tuple[tuple[int, ...], ...]
+    candidate_pieces: int
+    internal_force_unbounded: bool
+    method: str
+    lp_solves: int
+
+    @property
+    def unbounded(self) -> bool:
+        """True when z = +inf (e.g. force closure)."""
+        return self.feasible and math.isinf(self.z)
+
+    def to_dict(self) -> dict:
+        """A JSON-ready summary (``z`` is a number, ``"inf"``, or None when infeasible)."""
+
+        def num(x: float) -> float | str | None:
+            if math.isnan(x):
+                return None
+            return "inf" if math.isinf(x) else float(x)
+
+        return {
+            "feasible": self.feasible,
+            "z": num(self.z),
+            "limiting_direction": self.limiting_direction,
+            "limiting_disturbance": None
+            if self.limiting_disturbance is None
+            else [float(x) for x in self.limiting_disturbance],
+            "direction_values": [num(float(x)) for x in self.direction_values],
+            "pieces": len(self.pieces),
+            "candidate_pieces": self.candidate_pieces,
+            "points": len(self.points),
+            "internal_force_unbounded": self.internal_force_unbounded,
+            "method": self.method,
+            "lp_solves": self.lp_solves,
+        }
+
+
+def summarize(
+    values: np.ndarray,
+    directions: np.ndarray,
+    points: list[ContactPoint],
+    pieces: list[tuple[int, ...]],
+    candidate_pieces: int,
+    internal_force_unbounded: bool,
+    method: str,
+    lp_solves: int,
+) -> Result:
+    """Build a :class:`Result` from the per-direction values ``z_i`` (empty ``pieces``: infeasible)."""
+    feasible = bool(pieces)
+    if not feasible:
+        values = np.full(len(directions), math.nan)
+        z, limit, disturbance = math.nan, None, None
+    else:
+        limit = int(np.argmin(values))
+        z = float(values[limit])
+        if math.isinf(z):
+            limit, disturbance = None, None
+        else:
+            disturbance = -z * directions[limit] + 0.0  # + 0.0: no negative zeros in reports
+    return Result(
+        z=z,
+        feasible=feasible,
+        direction_values=values,
+        directions=directions,
+        limiting_direction=limit,
+        limiting_disturbance=disturbance,
+        points=tuple(points),
+        pieces=tuple(pieces),
+        candidate_pieces=candidate_pieces,
+        internal_force_unbounded=internal_force_unbounded,
+        method=method,
+        lp_solves=lp_solves,
+    )

@@ -1,0 +1,91 @@
+"""``check_*`` validators used at the API boundary.
+
+Each returns a clean value (a float64 array, a float, an int) or raises
+:class:`GrasplessError` naming the field, with messages of the form
+"Expected X with shape (6,), got (5,)".
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .errors import GrasplessError
+
+
+def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str = "an array") -> np.ndarray:
+    """Convert ``value`` to a finite float64 array of the given shape (``None`` = any length)."""
+    if isinstance(value, (str, bytes, dict)) or value is None:
+        raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {type(value).__name__}", field)
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise GrasplessError(f"Expected {what} of numbers with shape {_shape_str(shape)}, got {value!r}", field) from None
+    if arr.ndim != len(shape) or any(want is not None and got != want for got, want in zip(arr.shape, shape)):
+        raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {arr.shape}", field)
+    if not np.all(np.isfinite(arr)):
+        raise GrasplessError(f"Expected finite numbers, got {value!r}", field)
+    return arr
+
+
+def check_vector(value: Any, field: str, size: int | None = None) -> np.ndarray:
+    """A finite vector of ``size`` numbers."""
+    return check_array(value, field, (size,), "a vector")
+
+
+def check_unit_direction(value: Any, field: str) -> np.ndarray:
+    """A nonzero 3-vector, returned normalized."""
+    v = check_vector(value, field, 3)
+    norm = float(np.linalg.norm(v))
+    if norm < 1e-12:
+        raise GrasplessError(f"Expected a nonzero direction, got {v.tolist()}", field)
+    return v / norm
+
+
+def check_number(value: Any, field: str, minimum: float | None = None, strict: bool = False) -> float:
+    """A finite real number, optionally bounded below (``strict``: ``> minimum``)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise GrasplessError(f"Expected a number, got {value!r}", field)
+    x = float(value)
+    if not math.isfinite(x):
+        raise GrasplessError(f"Expected a finite number, got {value!r}", field)
+    if minimum is not None and (x <= minimum if strict else x < minimum):
+        bound = ">" if strict else ">="
+        raise GrasplessError(f"Expected a number {bound} {minimum:g}, got {x:g}", field)
+    return x
+
+
+def check_integer(value: Any, field: str, minimum: int) -> int:
+    """An integer ``>= minimum``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) and not (
+        isinstance(value, float) and value.is_integer()
+    ):
+        raise GrasplessError(f"Expected an integer, got {value!r}", field)
+    n = int(value)
+    if n < minimum:
+        raise GrasplessError(f"Expected an integer >= {minimum}, got {n}", field)
+    return n
+
+
+def check_positive_definite(value: Any, field: str, size: int) -> np.ndarray:
+    """A symmetric positive-definite ``size`` x ``size`` matrix."""
+    m = check_array(value, field, (size, size), "a matrix")
+    scale = max(1.0, float(np.max(np.abs(m))))
+    if not np.allclose(m, m.T, rtol=0.0, atol=1e-9 * scale):
+        raise GrasplessError("Expected a symmetric matrix, got an asymmetric one", field)
+    m = 0.5 * (m + m.T)
+    try:
+        np.linalg.cholesky(m)
+    except np.linalg.LinAlgError:
+        eig = np.linalg.eigvalsh(m)
+        raise GrasplessError(
+            f"Expected a positive-definite matrix, got eigenvalues {np.array2string(eig, precision=4)}", field
+        ) from None
+    return m
+
+
+def _shape_str(shape: tuple[int | None, ...]) -> str:
+    inner = ", ".join("n" if s is None else str(s) for s in shape)
+    return f"({inner},)" if len(shape) == 1 else f"({inner})"

@@ -1,0 +1,64 @@
+"""The main path against the brute-force reference on seeded random problems."""
+
+import math
+
+import numpy as np
+import pytest
+
+import stability
+from stability.generators import random_problem
+
+SEEDS = range(30)
+
+
+def _assert_same(fast, ref):
+    assert fast.feasible == ref.feasible
+    if not fast.feasible:
+        return
+    assert fast.pieces == ref.pieces
+    finite = np.isfinite(ref.direction_values)
+    assert np.array_equal(finite, np.isfinite(fast.direction_values))
+    scale = np.maximum(1.0, np.abs(ref.direction_values[finite]))
+    assert np.all(np.abs(fast.direction_values[finite] - ref.direction_values[finite]) <= 1e-7 * scale)
+    if math.isinf(ref.z):
+        assert math.isinf(fast.z)
+    else:
+        assert abs(fast.z - ref.z) <= 1e-7 * max(1.0, ref.z)
+    assert fast.internal_force_unbounded == ref.internal_force_unbounded
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_random_problem_matches_brute_force(seed):
+    problem = random_problem(seed, directions={"sphere": 24})
+    _assert_same(stability.evaluate(problem), stability.evaluate(problem, method="brute_force"))
+
+
+def test_random_set_is_not_trivial():
+    """The seeded set mixes feasible and infeasible cases, sliding, surfaces and force fingers."""
+    problems = [random_problem(seed, directions={"sphere": 24}) for seed in SEEDS]
+    results = [stability.evaluate(p) for p in problems]
+    feasible = [r for r in results if r.feasible]
+    assert 8 <= len(feasible) < len(results)
+    assert any(r.z > 0.5 for r in feasible if math.isfinite(r.z))
+    assert any(any(pt.sliding for pt in r.points) for r in feasible)
+    assert any(p.surfaces for p in problems) and any(c.kind.value == "force_finger" for p in problems for c in p.contacts)
+
+
+def test_paper76_directions_on_random_problems():
+    for seed in (1, 3, 7):
+        problem = random_problem(seed)
+        _assert_same(stability.evaluate(problem), stability.evaluate(problem, method="brute_force"))
+
+
+def test_brute_force_pieces_match_the_depth_first_enumeration():
+    from stability.backends.brute_force import all_bases
+    from stability.pieces import independent_bases
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        m, r = int(rng.integers(1, 9)), int(rng.integers(1, 7))
+        vectors = rng.normal(size=(m, r)) @ rng.normal(size=(r, 6))
+        vectors[rng.random(m) < 0.2] *= 0.0  # zero rows are never in a basis
+        if rng.random() < 0.5 and m > 2:
+            vectors[1] = 2.0 * vectors[0]  # a parallel pair
+        assert independent_bases(vectors) == all_bases(vectors)
