@@ -6,7 +6,7 @@ Normals point into the object (they are the direction of the push the object rec
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 
 import numpy as np
@@ -185,12 +185,12 @@ class ContactPoint:
         """True for a sliding contact: one edge opposing the motion instead of a full cone."""
         return self.edges.shape[1] == 1
 
-    @property
-    def wrench_edges(self) -> np.ndarray:
-        """W_j C_j: the 6 x s_j wrenches [force; p × force] of the unit edges, about the COM."""
-        return np.vstack([self.edges, np.cross(self.p_in_object, self.edges.T).T])
+    def __post_init__(self) -> None:
+        # Computed once: the LP backends read them on every evaluation.
+        object.__setattr__(self, "wrench_edges", np.vstack([self.edges, np.cross(self.p_in_object, self.edges.T).T]))
+        object.__setattr__(self, "normal_wrench", np.concatenate([self.normal, np.cross(self.p_in_object, self.normal)]))
 
-    @property
-    def normal_wrench(self) -> np.ndarray:
-        """(n, p × n): the wrench of the unit normal force, used to split C_env into pieces."""
-        return np.concatenate([self.normal, np.cross(self.p_in_object, self.normal)])
+    #: W_j C_j: the 6 x s_j wrenches [force; p × force] of the unit edges, about the COM.
+    wrench_edges: np.ndarray = field(init=False, repr=False)
+    #: (n, p × n): the wrench of the unit normal force, used to split C_env into pieces.
+    normal_wrench: np.ndarray = field(init=False, repr=False)

@@ -11,6 +11,7 @@ import numpy as np
 
 INF = highspy.kHighsInf
 Status = highspy.HighsModelStatus
+BASIC = highspy.HighsBasisStatus.kBasic
 
 
 @lru_cache(maxsize=1)
@@ -34,6 +35,8 @@ def new_solver(presolve: bool = True) -> highspy.Highs:
     _silence_banner()
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
+    # One thread: the LPs are tiny, and HiGHS's thread pool costs ~200 us per run (measured).
+    h.setOptionValue("threads", 1)
     if not presolve:
         h.setOptionValue("presolve", "off")
     return h

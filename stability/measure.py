@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
-from .backends import brute_force, fast
+import dataclasses
+import math
+
+from .backends import brute_force, fast, warm
 from .errors import GrasplessError
 from .problem import Problem
 from .result import Result
+from .validation import check_number
 
-#: Backends by name: the main path and the plain reference it is checked against.
-METHODS = {"fast": fast.evaluate, "brute_force": brute_force.evaluate}
+#: Backends by name: the main path, the first warm-started path, and the plain reference.
+METHODS = {"fast": fast.evaluate, "warm": warm.evaluate, "brute_force": brute_force.evaluate}
 
 
-def evaluate(problem: Problem, *, method: str = "fast") -> Result:
+def evaluate(
+    problem: Problem, *, method: str = "fast", threshold: float | None = None, per_direction: bool = False
+) -> Result:
     """The stability measure z of Maeda & Arai (Eq. 10-12) for ``problem``.
 
     ``z = min_i max_j z_ij`` where ``z_ij`` is the largest ``z >= 0`` with
@@ -23,13 +29,28 @@ def evaluate(problem: Problem, *, method: str = "fast") -> Result:
     problem:
         The problem (see :func:`stability.load_problem` to read one from a file).
     method:
-        ``"fast"`` (warm-started HiGHS models, the default) or ``"brute_force"`` (one fresh LP per
-        direction per piece, the reference).
+        ``"fast"`` (the default: pruned search with basis certificates, caches per geometry),
+        ``"warm"`` (one warm-started HiGHS model per piece, every LP solved) or
+        ``"brute_force"`` (one fresh LP per direction per piece: the reference).
+    threshold:
+        Answer "z >= threshold?" (``Result.meets_threshold``), stopping as soon as that is known;
+        ``z`` is then a bound (see :class:`Result`).
+    per_direction:
+        Compute every ``z_i`` exactly (the fast path otherwise stops on a direction as soon as it
+        cannot be the minimum).
     """
     if not isinstance(problem, Problem):
         raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
+    if threshold is not None:
+        threshold = check_number(threshold, "threshold")
+    if method == "fast":
+        return fast.evaluate(problem, threshold=threshold, per_direction=per_direction)
     try:
         backend = METHODS[method]
     except KeyError:
         raise GrasplessError(f"Expected a method in {sorted(METHODS)}, got {method!r}", "method") from None
-    return backend(problem)
+    result = backend(problem)
+    if threshold is None:
+        return result
+    meets = result.feasible and (math.isinf(result.z) or result.z >= threshold)
+    return dataclasses.replace(result, threshold=threshold, meets_threshold=meets)

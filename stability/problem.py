@@ -70,6 +70,7 @@ class Problem:
             object.__setattr__(self, "directions", self.directions.copy())
         unit_directions(self.directions)  # validate now, not at the first evaluation
         object.__setattr__(self, "_points", tuple(self._resolve_points()))
+        object.__setattr__(self, "memo", {})  # derived data that backends compute once per problem
 
     @classmethod
     def from_inertia(cls, mass: float, inertia: Any, known_wrench: Any, **kwargs: Any) -> Problem:

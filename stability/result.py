@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -25,6 +27,10 @@ class Result:
         impossible even with no disturbance.
     direction_values:
         ``z_i`` per disturbance direction (N,), ``inf`` where unbounded (``nan`` when infeasible).
+        Exact where ``direction_exact`` is True; elsewhere a lower bound that the pruned search
+        proved to be at least z (ask ``evaluate(..., per_direction=True)`` for every value).
+    direction_exact:
+        (N,) bools: which ``direction_values`` are exact.
     directions:
         The rays ``l_i = M^½ u_i`` (N, 6) [N, N·m].
     limiting_direction:
@@ -37,13 +43,21 @@ class Result:
         The admissible pieces (those holding the equilibrium), as indices into ``points``.
     candidate_pieces:
         How many pieces the decomposition of C_env produced before the equilibrium test.
-    internal_force_unbounded:
-        True when some admissible piece has a nonzero ``k >= 0`` with ``W C k = 0`` and
-        ``Jᵀ C k = 0``: the contacts can squeeze the object with unbounded internal force.
     method:
         The backend that computed it (``"fast"`` or ``"brute_force"``).
     lp_solves:
         Number of LP solves.
+    threshold, meets_threshold:
+        For ``evaluate(problem, threshold=t)``: t, and whether z >= t. The search then stops as
+        soon as the answer is known, so ``z`` is exact only when ``z_exact`` says so: when the
+        answer is no, ``z`` is the value of a direction with z_i < t (an upper bound on z); when
+        yes, it is a proven lower bound >= t.
+    z_exact:
+        Whether ``z`` is the exact measure (always, without a threshold).
+
+    ``internal_force_unbounded`` (computed on first access) is True when some admissible piece
+    has a nonzero ``k >= 0`` with ``W C k = 0`` and ``Jᵀ C k = 0``: the contacts can squeeze the
+    object with an unbounded internal force.
     """
 
     z: float
@@ -55,9 +69,18 @@ class Result:
     points: tuple[ContactPoint, ...]
     pieces: tuple[tuple[int, ...], ...]
     candidate_pieces: int
-    internal_force_unbounded: bool
     method: str
     lp_solves: int
+    direction_exact: np.ndarray
+    threshold: float | None = None
+    meets_threshold: bool | None = None
+    z_exact: bool = True
+    internal_force_check: Callable[[], bool] = field(default=lambda: False, repr=False)
+
+    @cached_property
+    def internal_force_unbounded(self) -> bool:
+        """Whether some admissible piece admits an unbounded internal (squeezing) force."""
+        return bool(self.internal_force_check())
 
     @property
     def unbounded(self) -> bool:
@@ -80,12 +103,18 @@ class Result:
             if self.limiting_disturbance is None
             else [float(x) for x in self.limiting_disturbance],
             "direction_values": [num(float(x)) for x in self.direction_values],
+            "direction_exact": [bool(x) for x in self.direction_exact],
             "pieces": len(self.pieces),
             "candidate_pieces": self.candidate_pieces,
             "points": len(self.points),
             "internal_force_unbounded": self.internal_force_unbounded,
             "method": self.method,
             "lp_solves": self.lp_solves,
+            **(
+                {}
+                if self.threshold is None
+                else {"threshold": self.threshold, "meets_threshold": self.meets_threshold, "z_exact": self.z_exact}
+            ),
         }
 
 
@@ -95,17 +124,23 @@ def summarize(
     points: list[ContactPoint],
     pieces: list[tuple[int, ...]],
     candidate_pieces: int,
-    internal_force_unbounded: bool,
+    internal_force_check: Callable[[], bool],
     method: str,
     lp_solves: int,
+    exact: np.ndarray | None = None,
 ) -> Result:
-    """Build a :class:`Result` from the per-direction values ``z_i`` (empty ``pieces``: infeasible)."""
+    """Build a :class:`Result` from the per-direction values ``z_i`` (empty ``pieces``: infeasible).
+
+    ``exact`` flags the exact values (default: all); z is their minimum, which the caller
+    guarantees to be the minimum over all directions.
+    """
     feasible = bool(pieces)
+    exact = np.ones(len(directions), bool) if exact is None else exact
     if not feasible:
         values = np.full(len(directions), math.nan)
         z, limit, disturbance = math.nan, None, None
     else:
-        limit = int(np.argmin(values))
+        limit = int(np.argmin(np.where(exact, values, math.inf)))
         z = float(values[limit])
         if math.isinf(z):
             limit, disturbance = None, None
@@ -121,7 +156,8 @@ def summarize(
         points=tuple(points),
         pieces=tuple(pieces),
         candidate_pieces=candidate_pieces,
-        internal_force_unbounded=internal_force_unbounded,
         method=method,
         lp_solves=lp_solves,
+        direction_exact=exact,
+        internal_force_check=internal_force_check,
     )

@@ -84,7 +84,7 @@ def test_force_finger_with_invertible_jacobian_is_a_known_force():
     with_finger = Problem(np.eye(6), gravity, contacts=[pusher, finger], surfaces=[table])
     known = gravity + np.concatenate([f0, np.cross(p, f0)])
     without = Problem(np.eye(6), known, contacts=[pusher], surfaces=[table])
-    a, b = stability.evaluate(with_finger), stability.evaluate(without)
+    a, b = stability.evaluate(with_finger, per_direction=True), stability.evaluate(without, per_direction=True)
     assert a.feasible and a.z > 0.1
     assert a.z == pytest.approx(b.z, rel=1e-7)
     np.testing.assert_allclose(a.direction_values, b.direction_values, rtol=1e-7, atol=1e-9)

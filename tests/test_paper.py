@@ -26,14 +26,15 @@ def test_section_6_value(name, expected, paper):
     assert result.z == pytest.approx(expected, abs=1e-3)
     assert abs(result.z - paper) < 0.05  # the paper prints one or two digits
     assert not result.internal_force_unbounded
-    assert result.direction_values.shape == (76,)
-    assert result.z == pytest.approx(result.direction_values.min(), abs=0)
+    assert result.direction_values.shape == result.direction_exact.shape == (76,)
+    assert result.z == result.direction_values[result.direction_exact].min()
+    assert np.all(result.direction_values >= result.z)
 
 
 @pytest.mark.parametrize("name, expected, paper", SECTION_6)
 def test_section_6_brute_force_agrees(name, expected, paper):
     problem = stability.load_problem(PAPER / f"{name}.json")
-    fast = stability.evaluate(problem)
+    fast = stability.evaluate(problem, per_direction=True)
     ref = stability.evaluate(problem, method="brute_force")
     assert ref.z == pytest.approx(fast.z, rel=1e-7, abs=1e-7)
     np.testing.assert_allclose(ref.direction_values, fast.direction_values, rtol=1e-7, atol=1e-7)

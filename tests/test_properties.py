@@ -56,8 +56,8 @@ def test_z_is_invariant_under_a_90_degree_rotation(seed, axis):
     problem = random_problem(seed, edges=[4, 8, 12][seed % 3])
     if any(s.half_lines == 2 for s in problem.surfaces):
         problem = dataclasses.replace(problem, surfaces=[dataclasses.replace(s, half_lines=4) for s in problem.surfaces])
-    a = stability.evaluate(problem)
-    b = stability.evaluate(rotated(problem, _rotation(axis)))
+    a = stability.evaluate(problem, per_direction=True)
+    b = stability.evaluate(rotated(problem, _rotation(axis)), per_direction=True)
     assert a.feasible == b.feasible
     if a.feasible:
         assert b.z == pytest.approx(a.z, rel=1e-7, abs=1e-9) or (math.isinf(a.z) and math.isinf(b.z))

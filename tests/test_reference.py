@@ -1,5 +1,6 @@
 """The main path against the brute-force reference on seeded random problems."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,7 +12,18 @@ from stability.generators import random_problem
 SEEDS = range(30)
 
 
-def _assert_same(fast, ref):
+def _assert_same(problem, ref):
+    """The pruned main path gives ref's z; with per_direction=True every z_i too."""
+    pruned = stability.evaluate(problem)
+    assert pruned.feasible == ref.feasible
+    if ref.feasible:
+        assert pruned.z == ref.z or abs(pruned.z - ref.z) <= 1e-7 * max(1.0, ref.z)
+        exact = pruned.direction_exact
+        assert exact.any()
+        np.testing.assert_allclose(pruned.direction_values[exact], ref.direction_values[exact], rtol=1e-7, atol=1e-7)
+        assert np.all(pruned.direction_values[~exact] >= pruned.z)  # pruned: lower bounds at least z
+    fast = stability.evaluate(problem, per_direction=True)
+    assert fast.direction_exact.all()
     assert fast.feasible == ref.feasible
     if not fast.feasible:
         return
@@ -30,7 +42,7 @@ def _assert_same(fast, ref):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_random_problem_matches_brute_force(seed):
     problem = random_problem(seed, directions={"sphere": 24})
-    _assert_same(stability.evaluate(problem), stability.evaluate(problem, method="brute_force"))
+    _assert_same(problem, stability.evaluate(problem, method="brute_force"))
 
 
 def test_random_set_is_not_trivial():
@@ -47,7 +59,7 @@ def test_random_set_is_not_trivial():
 def test_paper76_directions_on_random_problems():
     for seed in (1, 3, 7):
         problem = random_problem(seed)
-        _assert_same(stability.evaluate(problem), stability.evaluate(problem, method="brute_force"))
+        _assert_same(problem, stability.evaluate(problem, method="brute_force"))
 
 
 def test_brute_force_pieces_match_the_depth_first_enumeration():
@@ -62,3 +74,30 @@ def test_brute_force_pieces_match_the_depth_first_enumeration():
         if rng.random() < 0.5 and m > 2:
             vectors[1] = 2.0 * vectors[0]  # a parallel pair
         assert independent_bases(vectors) == all_bases(vectors)
+
+
+def test_cached_geometry_under_new_gravity_twist_and_friction_stays_exact():
+    """The engine reuses bases across problems of one contact structure; the certificates must keep
+    every value equal to the reference when gravity, the twist's speed, friction or τ change."""
+    from stability.backends.fast import FastEngine
+
+    engine = FastEngine()
+    base = stability.load_problem("examples/paper/two_point_push.json")
+    rng = np.random.default_rng(5)
+    for step in range(8):
+        tilt = rng.normal(0.0, 0.15, 2)
+        gravity = 9.8 * np.array([tilt[0], tilt[1], -1.0]) / np.linalg.norm([tilt[0], tilt[1], -1.0])
+        mu = float(rng.uniform(0.1, 0.4))
+        problem = stability.Problem(
+            base.mass_matrix,
+            np.concatenate([gravity, np.zeros(3)]),
+            contacts=[dataclasses.replace(c, friction=mu) for c in base.contacts],
+            surfaces=[dataclasses.replace(s, friction=mu) for s in base.surfaces],
+            twist=[-float(rng.uniform(0.5, 2.0)), 0, 0, 0, 0, 0],
+        )
+        ref = stability.evaluate(problem, method="brute_force")
+        got = engine.evaluate(problem)
+        assert got.feasible == ref.feasible
+        if ref.feasible:
+            assert got.z == pytest.approx(ref.z, rel=1e-7, abs=1e-9), step
+            assert got.internal_force_unbounded == ref.internal_force_unbounded

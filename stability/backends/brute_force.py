@@ -80,7 +80,7 @@ def evaluate(problem: Problem) -> Result:
         points,
         [p.members for p in admissible],
         len(candidates),
-        any_internal_force(admissible),
+        lambda: any_internal_force(admissible),
         "brute_force",
         len(candidates) + table.size,
     )
