@@ -15,6 +15,11 @@ from .errors import GrasplessError
 from .validation import check_array, check_integer, check_number, check_unit_direction, check_vector
 
 
+#: Bounds that keep one problem within this machine's memory and time.
+MAX_EDGES = 256
+MAX_HALF_LINES = 256
+
+
 class ContactKind(str, Enum):
     """Who touches the object: the environment or a position-controlled finger (both in C_env),
     or a force-controlled finger (C_rob, with constant joint torques)."""
@@ -51,7 +56,7 @@ def _check_common(obj: PointContact | SurfaceContact) -> None:
     object.__setattr__(obj, "kind", ContactKind.parse(obj.kind))
     object.__setattr__(obj, "normal", check_unit_direction(obj.normal, "normal"))
     object.__setattr__(obj, "friction", check_number(obj.friction, "friction", minimum=0.0))
-    object.__setattr__(obj, "edges", check_integer(obj.edges, "edges", minimum=3))
+    object.__setattr__(obj, "edges", check_integer(obj.edges, "edges", minimum=3, maximum=MAX_EDGES))
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,7 +97,14 @@ class PointContact:
         _check_common(self)
         object.__setattr__(self, "p_in_object", check_vector(self.p_in_object, "position", 3))
         if self.sliding_velocity is not None:
-            object.__setattr__(self, "sliding_velocity", check_vector(self.sliding_velocity, "sliding_velocity", 3))
+            v = check_vector(self.sliding_velocity, "sliding_velocity", 3)
+            if abs(v @ self.normal) > 1e-6 * np.linalg.norm(v) + 1e-9:
+                raise GrasplessError(
+                    f"Expected a velocity in the contact's tangent plane, got {v.tolist()} with "
+                    f"{v @ self.normal:.3g} m/s along the normal (the contact would break)",
+                    "sliding_velocity",
+                )
+            object.__setattr__(self, "sliding_velocity", v)
         if self.kind is ContactKind.FORCE_FINGER:
             if self.jacobian is None:
                 raise GrasplessError("Expected a 3 x n Jacobian for a force_finger contact, got none", "jacobian")
@@ -152,7 +164,7 @@ class SurfaceContact:
                 "type",
             )
         object.__setattr__(self, "representation", Representation.parse(self.representation))
-        object.__setattr__(self, "half_lines", check_integer(self.half_lines, "half_lines", minimum=0))
+        object.__setattr__(self, "half_lines", check_integer(self.half_lines, "half_lines", minimum=0, maximum=MAX_HALF_LINES))
         poly = check_array(self.polygon, "polygon", (None, 3), "a list of 3D vertices")
         if len(poly) < 2:
             raise GrasplessError(f"Expected at least 2 vertices, got {len(poly)}", "polygon")

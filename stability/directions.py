@@ -18,6 +18,9 @@ from scipy.stats import norm, qmc
 from .errors import GrasplessError
 from .validation import check_array, check_integer
 
+#: Most quasi-uniform directions generated (the repulsion is O(N²) in memory).
+MAX_SPHERE = 2000
+
 #: Accepted forms of a direction specification.
 DirectionSpec = str | dict | np.ndarray
 
@@ -65,6 +68,8 @@ def sphere(n: int) -> np.ndarray:
     """``n`` deterministic quasi-uniform points of the unit sphere, scaled to circumscribe it. Shape (n, 6)."""
     if n < 12:
         raise GrasplessError(f"Expected at least 12 sphere directions to enclose the origin, got {n}", "directions")
+    if n > MAX_SPHERE:
+        raise GrasplessError(f"Expected at most {MAX_SPHERE} sphere directions, got {n}", "directions")
     return _sphere(n).copy()
 
 

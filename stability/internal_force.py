@@ -2,32 +2,47 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from . import highs
-from .pieces import Piece
+from .contacts import ContactPoint
+from .pieces import union_matrix
+from .scaling import normalize_columns
 
-#: Largest ``1ᵀk`` (with ``0 <= k <= 1``) still taken as no internal force.
+#: Largest ``1ᵀk`` (with ``0 <= k <= 1`` on unit columns) still taken as no internal force.
 INTERNAL_FORCE_TOL = 1e-6
 
 
-def admits_internal_force(piece: Piece) -> bool:
-    """Whether a nonzero ``k >= 0`` has ``W C k = 0`` and ``Jᵀ C k = 0``: the contacts of the piece
-    could then squeeze the object with an unbounded internal force.
+def admits_internal_force(points: list[ContactPoint]) -> bool:
+    """Whether the contacts together can squeeze the object without bound.
 
-    Solved as ``max 1ᵀk`` over ``0 <= k <= 1`` on that null space (the maximum is 0 otherwise).
+    True when a nonzero ``k >= 0`` has ``W C k = 0`` and ``Jᵀ C k = 0`` over all contact points,
+    solved as ``max 1ᵀk`` over ``0 <= k <= 1`` on that null space (0 when there is none). All the
+    points, not piece by piece: two exactly opposed contacts squeeze the object although Eq. (6)
+    never puts their dependent normals in one piece.
     """
-    if piece.size == 0:
+    a, _, _ = union_matrix(points)
+    n = a.shape[1]
+    if n == 0:
         return False
-    a = np.vstack([piece.wrenches, piece.torque_map])
+    a = normalize_columns(a)
+    a = a / np.maximum(np.abs(a).max(axis=1, keepdims=True), 1e-300)
     zeros = np.zeros(len(a))
     h = highs.new_solver()
-    highs.pass_lp(h, np.ones(piece.size), a, zeros, zeros, np.zeros(piece.size), np.ones(piece.size), maximize=True)
+    highs.pass_lp(h, np.ones(n), a, zeros, zeros, np.zeros(n), np.ones(n), maximize=True)
     status = highs.solve(h)
     if status != highs.Status.kOptimal:
         raise RuntimeError(f"HiGHS failed on the internal-force LP: {status}")
     return highs.objective(h) > INTERNAL_FORCE_TOL
 
 
-def any_internal_force(pieces: list[Piece]) -> bool:
-    return any(admits_internal_force(p) for p in pieces)
+@dataclass(frozen=True, eq=False)
+class InternalForceCheck:
+    """The check, deferred until a result is asked for it (picklable, for worker processes)."""
+
+    points: tuple[ContactPoint, ...]
+
+    def __call__(self) -> bool:
+        return bool(self.points) and admits_internal_force(list(self.points))

@@ -5,14 +5,14 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from .backends import brute_force, fast, warm
+from .backends import brute_force, fast
 from .errors import GrasplessError
 from .problem import Problem
 from .result import Result
 from .validation import check_number
 
-#: Backends by name: the main path, the first warm-started path, and the plain reference.
-METHODS = {"fast": fast.evaluate, "warm": warm.evaluate, "brute_force": brute_force.evaluate}
+#: Backends by name: the main path and the plain reference it is checked against.
+METHODS = {"fast": fast.evaluate, "brute_force": brute_force.evaluate}
 
 
 def evaluate(
@@ -29,8 +29,7 @@ def evaluate(
     problem:
         The problem (see :func:`stability.load_problem` to read one from a file).
     method:
-        ``"fast"`` (the default: pruned search with basis certificates, caches per geometry),
-        ``"warm"`` (one warm-started HiGHS model per piece, every LP solved) or
+        ``"fast"`` (the default: pruned search with basis certificates, caches per geometry) or
         ``"brute_force"`` (one fresh LP per direction per piece: the reference).
     threshold:
         Answer "z >= threshold?" (``Result.meets_threshold``), stopping as soon as that is known;

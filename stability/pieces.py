@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .contacts import ContactPoint
+from .scaling import LpScaling, normalize_columns
 
 #: Relative tolerance for linear independence of normal wrenches.
 RANK_RTOL = 1e-9
@@ -66,8 +67,12 @@ def independent_bases(vectors: np.ndarray) -> list[tuple[int, ...]]:
             if norm > tol:
                 extend([*chosen, start + offset], np.vstack([q, r / norm]) if len(q) else (r / norm)[None], start + offset + 1)
 
+    # Explore with a looser residual test, then keep exactly the sets that matrix_rank accepts
+    # (σ_min <= every Gram-Schmidt residual, so no such set is missed): the same criterion as
+    # the exhaustive reference, also at the tolerance's edge.
+    tol, strict = tol / 10.0, tol
     extend([], np.zeros((0, vectors.shape[1])), 0)
-    return bases
+    return [b for b in bases if np.linalg.matrix_rank(vectors[list(b)], tol=strict) == rank]
 
 
 def build_pieces(points: list[ContactPoint], bases: list[tuple[int, ...]]) -> list[Piece]:
@@ -94,24 +99,40 @@ def build_pieces(points: list[ContactPoint], bases: list[tuple[int, ...]]) -> li
     return pieces
 
 
-def ray_lp(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The LP of Eq. (12) for one piece and one ray ``l_i``, over ``x = (k, z)``::
+def ray_lp(
+    piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, scaling: LpScaling
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The LP of Eq. (12) for one piece and one ray ``l_i``, over ``x = (k, z')``::
 
-        max z   s.t.   W C k − z l_i = −Q_known,   Jᵀ C k = τ,   k >= 0,  z >= 0.
+        max z'   s.t.   R [W C; Jᵀ C] k − z' R [l_i; 0] = R [−Q_known; τ] / s,   k >= 0,  z' >= 0,
 
-    Returns ``(cost, A, rhs)`` with equality rows ``A x = rhs``.
+    scaled to be unit-free (:mod:`stability.scaling`): ``z_ij = s z'``. Returns ``(cost, A, rhs)``
+    with equality rows ``A x = rhs``.
     """
     n = piece.size
     a = np.zeros((6 + len(piece.torque), n + 1))
-    a[:6, :n] = piece.wrenches
-    a[:6, n] = -direction
-    a[6:, :n] = piece.torque_map
+    a[:, :n] = normalize_columns(scaling.rows(np.vstack([piece.wrenches, piece.torque_map])))
+    a[:6, n] = -scaling.direction(direction)
     cost = np.zeros(n + 1)
     cost[n] = 1.0
-    return cost, a, np.concatenate([-known_wrench, piece.torque])
+    return cost, a, scaling.rhs(np.concatenate([-known_wrench, piece.torque]))
 
 
-def enumerate_pieces(points: list[ContactPoint]) -> list[Piece]:
-    """All candidate pieces of A for the given contact points."""
-    normals = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
-    return build_pieces(points, independent_bases(normals))
+def union_matrix(points: list[ContactPoint]) -> tuple[np.ndarray, np.ndarray, list[slice]]:
+    """The edges of every contact point side by side: ``A = [W C; Jᵀ C]`` (6 + r, n), with the
+    torque rows of the force fingers, their torques τ (r,), and each point's column slice."""
+    rob = [p for p in points if not p.in_env]
+    rows = 6 + sum(p.jacobian.shape[1] for p in rob)
+    a = np.zeros((rows, sum(p.edges.shape[1] for p in points)))
+    slices, col, row = [], 0, 6
+    for p in points:
+        s = p.edges.shape[1]
+        a[:6, col : col + s] = p.wrench_edges
+        if not p.in_env:
+            r = p.jacobian.shape[1]
+            a[row : row + r, col : col + s] = p.jacobian.T @ p.edges
+            row += r
+        slices.append(slice(col, col + s))
+        col += s
+    tau = np.concatenate([p.torque for p in rob]) if rob else np.zeros(0)
+    return a, tau, slices

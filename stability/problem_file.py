@@ -51,6 +51,8 @@ def _parse(text: str, path: Path) -> dict:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise GrasplessError(f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}", source=str(path)) from None
+        except RecursionError:
+            raise GrasplessError("invalid JSON: nested too deeply", source=str(path)) from None
     if not isinstance(data, dict):
         raise GrasplessError(f"Expected an object at the top level, got {type(data).__name__}", source=str(path))
     return data
@@ -64,9 +66,10 @@ def problem_from_dict(data: dict) -> Problem:
             raise GrasplessError("Expected either 'mass_matrix' or 'mass' with 'inertia', got both", "mass_matrix")
         m = check_positive_definite(data["mass_matrix"], "mass_matrix", 6)
     else:
-        for key in ("mass", "inertia"):
-            if key not in data:
-                raise GrasplessError("Expected 'mass' and 'inertia' (or 'mass_matrix'), got neither", key)
+        missing = [key for key in ("mass", "inertia") if key not in data]
+        if missing:
+            got = "neither" if len(missing) == 2 else f"only '{'mass' if missing == ['inertia'] else 'inertia'}'"
+            raise GrasplessError(f"Expected 'mass' and 'inertia' (or 'mass_matrix'), got {got}", missing[0])
         m = mass_matrix(data["mass"], data["inertia"])
     if "known_wrench" not in data:
         raise GrasplessError("Expected the known wrench [fx, fy, fz, mx, my, mz] (e.g. gravity), got none", "known_wrench")

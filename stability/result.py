@@ -10,6 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from .contacts import ContactPoint
+from .internal_force import InternalForceCheck
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,9 +56,9 @@ class Result:
     z_exact:
         Whether ``z`` is the exact measure (always, without a threshold).
 
-    ``internal_force_unbounded`` (computed on first access) is True when some admissible piece
-    has a nonzero ``k >= 0`` with ``W C k = 0`` and ``Jᵀ C k = 0``: the contacts can squeeze the
-    object with an unbounded internal force.
+    ``internal_force_unbounded`` (computed on first access) is True when the contacts admit a
+    nonzero ``k >= 0`` with ``W C k = 0`` and ``Jᵀ C k = 0``: they can squeeze the object with
+    an unbounded internal force (the paper's "excessive internal force").
     """
 
     z: float
@@ -75,11 +76,11 @@ class Result:
     threshold: float | None = None
     meets_threshold: bool | None = None
     z_exact: bool = True
-    internal_force_check: Callable[[], bool] = field(default=lambda: False, repr=False)
+    internal_force_check: Callable[[], bool] = field(default=InternalForceCheck(()), repr=False)
 
     @cached_property
     def internal_force_unbounded(self) -> bool:
-        """Whether some admissible piece admits an unbounded internal (squeezing) force."""
+        """Whether the contacts admit an unbounded internal (squeezing) force."""
         return bool(self.internal_force_check())
 
     @property

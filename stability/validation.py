@@ -15,18 +15,44 @@ import numpy as np
 from .errors import GrasplessError
 
 
+#: Largest magnitude accepted for any input number: beyond it no physical unit system is meant,
+#: and products in the LPs would overflow.
+MAX_MAGNITUDE = 1e12
+
+
 def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str = "an array") -> np.ndarray:
-    """Convert ``value`` to a finite float64 array of the given shape (``None`` = any length)."""
+    """Convert ``value`` to a finite float64 array of the given shape (``None`` = any length).
+
+    Only numbers are accepted: strings and booleans are refused, not converted.
+    """
     if isinstance(value, (str, bytes, dict)) or value is None:
         raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {type(value).__name__}", field)
     try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+        arr = np.array(value)
+    except (TypeError, ValueError, OverflowError):
         raise GrasplessError(f"Expected {what} of numbers with shape {_shape_str(shape)}, got {value!r}", field) from None
+    if arr.dtype == object:  # ragged lists, or integers too large for int64
+        try:
+            arr = np.array(value, dtype=float)
+        except OverflowError:
+            raise GrasplessError(f"Expected numbers of magnitude at most {MAX_MAGNITUDE:g}, got a larger one", field) from None
+        except (TypeError, ValueError):
+            raise GrasplessError(
+                f"Expected {what} of numbers with shape {_shape_str(shape)}, got nested lists of unequal lengths", field
+            ) from None
+    if arr.dtype.kind not in "iuf" and arr.size:
+        kind = {"b": "booleans", "U": "strings", "S": "strings"}.get(arr.dtype.kind, f"{arr.dtype} values")
+        raise GrasplessError(f"Expected {what} of numbers with shape {_shape_str(shape)}, got {kind}", field)
+    try:
+        arr = arr.astype(float)
+    except OverflowError:
+        raise GrasplessError(f"Expected numbers of magnitude at most {MAX_MAGNITUDE:g}, got a larger one", field) from None
     if arr.ndim != len(shape) or any(want is not None and got != want for got, want in zip(arr.shape, shape)):
         raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {arr.shape}", field)
     if not np.all(np.isfinite(arr)):
-        raise GrasplessError(f"Expected finite numbers, got {value!r}", field)
+        raise GrasplessError(f"Expected finite numbers, got {np.array2string(arr, threshold=12)}", field)
+    if arr.size and np.abs(arr).max() > MAX_MAGNITUDE:
+        raise GrasplessError(f"Expected numbers of magnitude at most {MAX_MAGNITUDE:g}, got {np.abs(arr).max():g}", field)
     return arr
 
 
@@ -38,27 +64,32 @@ def check_vector(value: Any, field: str, size: int | None = None) -> np.ndarray:
 def check_unit_direction(value: Any, field: str) -> np.ndarray:
     """A nonzero 3-vector, returned normalized."""
     v = check_vector(value, field, 3)
-    norm = float(np.linalg.norm(v))
-    if norm < 1e-12:
+    if np.abs(v).max() < 1e-12:
         raise GrasplessError(f"Expected a nonzero direction, got {v.tolist()}", field)
-    return v / norm
+    v = v / np.abs(v).max()
+    return v / np.linalg.norm(v)
 
 
 def check_number(value: Any, field: str, minimum: float | None = None, strict: bool = False) -> float:
     """A finite real number, optionally bounded below (``strict``: ``> minimum``)."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise GrasplessError(f"Expected a number, got {value!r}", field)
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:
+        raise GrasplessError(f"Expected a number of magnitude at most {MAX_MAGNITUDE:g}, got a larger one", field) from None
     if not math.isfinite(x):
         raise GrasplessError(f"Expected a finite number, got {value!r}", field)
+    if abs(x) > MAX_MAGNITUDE:
+        raise GrasplessError(f"Expected a number of magnitude at most {MAX_MAGNITUDE:g}, got {x:g}", field)
     if minimum is not None and (x <= minimum if strict else x < minimum):
         bound = ">" if strict else ">="
         raise GrasplessError(f"Expected a number {bound} {minimum:g}, got {x:g}", field)
     return x
 
 
-def check_integer(value: Any, field: str, minimum: int) -> int:
-    """An integer ``>= minimum``."""
+def check_integer(value: Any, field: str, minimum: int, maximum: int | None = None) -> int:
+    """An integer in ``[minimum, maximum]``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) and not (
         isinstance(value, float) and value.is_integer()
     ):
@@ -66,6 +97,8 @@ def check_integer(value: Any, field: str, minimum: int) -> int:
     n = int(value)
     if n < minimum:
         raise GrasplessError(f"Expected an integer >= {minimum}, got {n}", field)
+    if maximum is not None and n > maximum:
+        raise GrasplessError(f"Expected an integer <= {maximum}, got {n}", field)
     return n
 
 

@@ -63,6 +63,17 @@ CASES = [
     (_set(["contacts", 0], {**FORCE_FINGER, "torque": [1, 2]}), "contacts[0].torque", "shape (3,), got (2,)"),
     (_set(["contacts", 0], {**FORCE_FINGER, "jacobian": [[1, 0], [0, 1]]}), "contacts[0].jacobian", "shape (3, n)"),
     (_set(["contacts", 0, "torque"], [1, 0, 0]), "contacts[0].torque", "force_finger only"),
+    (_set(["contacts", 0, "friction"], 10**400), "contacts[0].friction", "magnitude at most 1e+12"),
+    (_set(["known_wrench"], [0, 0, -(10**400), 0, 0, 0]), "known_wrench", "magnitude at most"),
+    (_set(["contacts", 0, "position"], [1e17, 0, 0]), "contacts[0].position", "magnitude at most 1e+12, got 1e+17"),
+    (_set(["contacts", 0, "position"], ["1", "0", "0"]), "contacts[0].position", "of numbers"),
+    (_set(["contacts", 0, "position"], [True, False, False]), "contacts[0].position", "of numbers"),
+    (_set(["contacts", 0, "position"], [[1, 2], [3]]), "contacts[0].position", "of numbers"),
+    (_set(["contacts", 0, "edges"], 10**12), "contacts[0].edges", "Expected an integer <= 256"),
+    (_set(["surfaces", 0, "half_lines"], 10**9), "surfaces[0].half_lines", "<= 256"),
+    (_set(["directions"], {"sphere": 10**6}), "directions", "at most 2000"),
+    (_set(["contacts", 0, "sliding_velocity"], [5, 0, 0]), "contacts[0].sliding_velocity", "tangent plane"),
+    (_set(["inertia"], KeyError), "inertia", "got only 'mass'"),
 ]
 
 
@@ -94,6 +105,7 @@ def test_bad_field(tmp_path, capsys, mutate, field, words):
         ("list.json", "[1, 2]", "Expected an object at the top level"),
         ("broken.toml", "mass = = 1", "invalid TOML"),
         ("binary.json", b"\xff\xfe\x00", "not UTF-8"),
+        ("deep.json", "[" * 100000 + "]" * 100000, "nested too deeply"),
     ],
 )
 def test_malformed_files(tmp_path, capsys, name, text, words):

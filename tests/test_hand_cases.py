@@ -128,3 +128,34 @@ def test_given_sliding_velocity_overrides_the_twist_and_fingers_stick_by_default
     points = Problem(np.eye(6), np.zeros(6), contacts=[finger, sliding], twist=[0, 1, 0, 0, 0, 0]).contact_points()
     assert points[0].edges.shape == (3, 12)
     np.testing.assert_allclose(points[1].edges[:, 0], np.array([-1, 0, -0.2]) / math.hypot(0.2, 1), atol=1e-12)
+
+
+def test_internal_force_of_a_clamp():
+    """Exactly opposed fingers (dependent normal wrenches, never in one piece) still squeeze."""
+    a = PointContact("position_finger", [1, 0, 0], [-1, 0, 0], 0.2, 12)
+    b = PointContact("position_finger", [-1, 0, 0], [1, 0, 0], 0.2, 12)
+    table = SurfaceContact("environment", BOTTOM, [0, 0, 1], 0.2, 12)
+    clamp = stability.evaluate(Problem(np.eye(6), [0, 0, -G, 0, 0, 0], contacts=[a, b], surfaces=[table]))
+    assert clamp.feasible and clamp.internal_force_unbounded
+    one_side = stability.evaluate(Problem(np.eye(6), [0, 0, -G, 0, 0, 0], contacts=[a], surfaces=[table]))
+    assert one_side.feasible and not one_side.internal_force_unbounded
+    # A box between floor and ceiling, both as vertex surfaces.
+    top = SurfaceContact("environment", [[x, y, 0.5] for x, y, _ in BOTTOM], [0, 0, -1], 0.2, 12)
+    pressed = stability.evaluate(Problem(np.eye(6), [0, 0, -G, 0, 0, 0], surfaces=[table, top]))
+    assert pressed.feasible and pressed.internal_force_unbounded
+
+
+@pytest.mark.parametrize("scale", [1e-9, 1e-4, 1e4, 1e9])
+@pytest.mark.parametrize("method", ["fast", "brute_force"])
+def test_values_do_not_depend_on_units(scale, method):
+    """The LPs are unit-free: z scales with the known wrench from 1e-9 to 1e9 (and with √m)."""
+    import dataclasses
+
+    from conftest import PAPER
+
+    for name, expected in [("two_point_push", 0.26416), ("rotation_vertices", 0.74717)]:
+        p = stability.load_problem(PAPER / f"{name}.json")
+        scaled = dataclasses.replace(p, known_wrench=scale * p.known_wrench)
+        assert stability.evaluate(scaled, method=method).z / scale == pytest.approx(expected, abs=1e-5)
+        tiny = dataclasses.replace(p, mass_matrix=scale * p.mass_matrix, known_wrench=scale * p.known_wrench)
+        assert stability.evaluate(tiny, method=method).z / math.sqrt(scale) == pytest.approx(expected, abs=1e-5)

@@ -14,9 +14,10 @@ import numpy as np
 
 from .. import highs
 from ..directions import disturbance_directions
-from ..internal_force import any_internal_force
+from ..internal_force import InternalForceCheck
 from ..pieces import Piece, build_pieces, rank_tolerance, ray_lp
 from ..problem import Problem
+from ..scaling import LpScaling
 from ..result import Result, summarize
 
 
@@ -46,20 +47,20 @@ def _solve_fresh(cost, a, rhs, z_upper: float) -> tuple[highs.Status, float]:
     return status, highs.objective(h)
 
 
-def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray) -> float:
-    """``z_ij`` from a fresh LP; inf when unbounded, nan when the piece misses the equilibrium."""
-    status, value = _solve_fresh(*ray_lp(piece, known_wrench, direction), z_upper=highs.INF)
+def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, scaling: LpScaling) -> float:
+    """``z_ij`` from a fresh LP of an admissible piece; inf when unbounded."""
+    status, value = _solve_fresh(*ray_lp(piece, known_wrench, direction, scaling), z_upper=highs.INF)
     if status == highs.Status.kOptimal:
-        return value
+        return max(0.0, value) * scaling.rhs_scale
     if status == highs.Status.kUnbounded:
         return math.inf
-    if status == highs.Status.kInfeasible:
-        return math.nan
+    if status == highs.Status.kInfeasible:  # z = 0 holds the equilibrium up to HiGHS's tolerance
+        return 0.0
     raise RuntimeError(f"HiGHS failed on a ray LP: {status}")
 
 
-def holds_equilibrium(piece: Piece, known_wrench: np.ndarray) -> bool:
-    status, _ = _solve_fresh(*ray_lp(piece, known_wrench, np.zeros(6)), z_upper=0.0)
+def holds_equilibrium(piece: Piece, known_wrench: np.ndarray, scaling: LpScaling) -> bool:
+    status, _ = _solve_fresh(*ray_lp(piece, known_wrench, np.zeros(6), scaling), z_upper=0.0)
     if status not in (highs.Status.kOptimal, highs.Status.kInfeasible):
         raise RuntimeError(f"HiGHS failed on the equilibrium LP: {status}")
     return status == highs.Status.kOptimal
@@ -71,8 +72,9 @@ def evaluate(problem: Problem) -> Result:
     directions = disturbance_directions(problem.directions, problem.mass_matrix)
     normals = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
     candidates = build_pieces(points, all_bases(normals))
-    admissible = [p for p in candidates if holds_equilibrium(p, problem.known_wrench)]
-    table = np.array([[ray_value(p, problem.known_wrench, d) for p in admissible] for d in directions])
+    scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
+    admissible = [p for p in candidates if holds_equilibrium(p, problem.known_wrench, scaling)]
+    table = np.array([[ray_value(p, problem.known_wrench, d, scaling) for p in admissible] for d in directions])
     values = table.max(axis=1) if admissible else np.zeros(0)
     return summarize(
         values,
@@ -80,7 +82,7 @@ def evaluate(problem: Problem) -> Result:
         points,
         [p.members for p in admissible],
         len(candidates),
-        lambda: any_internal_force(admissible),
+        InternalForceCheck(tuple(points) if admissible else ()),
         "brute_force",
         len(candidates) + table.size,
     )

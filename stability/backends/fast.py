@@ -30,9 +30,10 @@ import numpy as np
 from .. import highs
 from ..contacts import ContactPoint
 from ..directions import disturbance_directions
-from ..internal_force import any_internal_force
-from ..pieces import build_pieces, independent_bases
+from ..internal_force import InternalForceCheck
+from ..pieces import independent_bases, union_matrix
 from ..problem import Problem
+from ..scaling import LpScaling, normalize_columns
 from ..result import Result, summarize
 
 #: Relative tolerances of the certificates.
@@ -98,25 +99,6 @@ def _structure_key(points: list[ContactPoint], n_dir: int) -> bytes:
     return np.concatenate(parts).tobytes()
 
 
-def _union_matrix(points: list[ContactPoint]) -> tuple[np.ndarray, np.ndarray, list[slice]]:
-    """A (m, n): every point's edge wrenches (and Jᵀ C rows of force fingers) side by side; τ (r,)."""
-    rob = [p for p in points if not p.in_env]
-    rows = 6 + sum(p.jacobian.shape[1] for p in rob)
-    a = np.zeros((rows, sum(p.edges.shape[1] for p in points)))
-    slices, col, row = [], 0, 6
-    for p in points:
-        s = p.edges.shape[1]
-        a[:6, col : col + s] = p.wrench_edges
-        if not p.in_env:
-            r = p.jacobian.shape[1]
-            a[row : row + r, col : col + s] = p.jacobian.T @ p.edges
-            row += r
-        slices.append(slice(col, col + s))
-        col += s
-    tau = np.concatenate([p.torque for p in rob]) if rob else np.zeros(0)
-    return a, tau, slices
-
-
 class FastEngine:
     """The main evaluation path with its per-geometry caches (at most ``max_geometries``)."""
 
@@ -132,11 +114,17 @@ class FastEngine:
         memo = problem.memo
         if "fast" not in memo:
             points = problem.contact_points()
-            a, tau, slices = _union_matrix(points)
+            a, tau, slices = union_matrix(points)
             directions = disturbance_directions(problem.directions, problem.mass_matrix)
+            scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
+            scaled = (
+                normalize_columns(scaling.rows(a)),
+                scaling.rhs(np.concatenate([-problem.known_wrench, tau])),
+                scaling.direction(directions),
+            )
             key = _structure_key(points, len(directions))
-            memo["fast"] = (points, a, slices, np.concatenate([-problem.known_wrench, tau]), directions, key)
-        points, a, slices, rhs, directions, key = memo["fast"]
+            memo["fast"] = (points, scaled, slices, directions, scaling.rhs_scale, key)
+        points, (a, rhs, rays), slices, directions, s, key = memo["fast"]
         geo = self._cache.get(key)
         if geo is None:
             geo = self._cache[key] = _Geometry(points, a, slices, len(directions))
@@ -144,20 +132,20 @@ class FastEngine:
                 self._cache.popitem(last=False)
         else:
             self._cache.move_to_end(key)
-        run = _Run(geo, a, rhs, directions)
+        run = _Run(geo, a, rhs, rays)
         admissible = run.admissible_pieces()
         if admissible.size == 0:
-            result = summarize(np.zeros(0), directions, points, [], len(geo.members), lambda: False, "fast", run.solves)
+            result = summarize(np.zeros(0), directions, points, [], len(geo.members), InternalForceCheck(()), "fast", run.solves)
             return result if threshold is None else _thresholded(result, threshold, False, True, result.z)
-        values, exact, meets = run.search(admissible, threshold, per_direction)
-        bases = [geo.bases[j] for j in admissible]
+        values, exact, meets = run.search(admissible, None if threshold is None else threshold / s, per_direction)
+        values = values * s  # back from the unit-free LPs
         result = summarize(
             values,
             directions,
             points,
             [geo.members[j] for j in admissible],
             len(geo.members),
-            lambda: any_internal_force(build_pieces(points, bases)),
+            InternalForceCheck(tuple(points)),
             "fast",
             run.solves,
             exact=exact,
@@ -174,7 +162,7 @@ def _thresholded(result: Result, threshold: float, meets: bool, exact: bool, z: 
 
 
 class _Run:
-    """One evaluation: the current A, rhs and directions against a cached geometry."""
+    """One evaluation against a cached geometry: the current (unit-free) A, rhs and rays u_i."""
 
     def __init__(self, geo: _Geometry, a: np.ndarray, rhs: np.ndarray, directions: np.ndarray):
         self.geo, self.a, self.rhs, self.dirs = geo, a, rhs, directions
@@ -271,9 +259,39 @@ class _Run:
         if has.size:
             status[has[self._refutes(geo.farkas[has], has)]] = -1
         for j in np.flatnonzero(status == 0):
-            status[j] = 1 if self._lp_equilibrium(int(j)) else -1
+            if status[j] != 0:  # settled meanwhile by another piece's certificate
+                continue
+            if self._lp_equilibrium(int(j)):
+                status[j] = 1
+                self._share_equilibrium(int(j), status)
+            else:
+                status[j] = -1
+                self._share_farkas(int(j), status)
         geo.eq_key, geo.eq_admissible = key, np.flatnonzero(status == 1)
         return geo.eq_admissible
+
+    def _share_equilibrium(self, j: int, status: np.ndarray) -> None:
+        """The equilibrium basis of piece j holds in every open piece that has all its columns."""
+        geo = self.geo
+        basis = geo.eq_basis[j]
+        if basis[0] < 0:
+            return
+        others = np.flatnonzero((status == 0) & geo.columns[:, basis].all(axis=1))
+        if others.size:
+            geo.eq_basis[others], geo.eq_inv_ok[others] = basis, False
+            status[others[self._certify_feasible(others)]] = 1
+
+    def _share_farkas(self, j: int, status: np.ndarray) -> None:
+        """The Farkas ray of piece j refutes every open piece on whose columns it is valid."""
+        geo = self.geo
+        y = geo.farkas[j]
+        if np.isnan(y[0]):
+            return
+        others = np.flatnonzero(status == 0)
+        if others.size:
+            refuted = others[self._refutes(np.tile(y, (others.size, 1)), others)]
+            geo.farkas[refuted] = y
+            status[refuted] = -1
 
     def _certify_feasible(self, js: np.ndarray) -> np.ndarray:
         """Whether ``eq_basis[j]`` is primal feasible for the current rhs, for each j in js."""
@@ -376,19 +394,23 @@ class _Run:
         raise RuntimeError(f"HiGHS failed on a ray LP: {status}")
 
     def _add_facet(self, j: int, y: np.ndarray) -> None:
-        """Keep the LP dual y (either sign) of piece j if it is a valid inequality of the piece."""
+        """Keep the LP dual y of piece j (the sign that makes it valid there) as an inequality of
+        every piece on whose columns it is valid: pieces share most of their contacts."""
         geo = self.geo
-        g = y @ self.a[:, geo.columns[j]]
         size = float(np.abs(y).max(initial=0.0))
         if size == 0.0:
             return
-        tol = DUAL_TOL * size * self.a_scale
-        for cand, val in ((y, g), (-y, -g)):
-            if val.min(initial=0.0) >= -tol:
-                slot = geo.n_facets[j] % FACETS_PER_PIECE
-                geo.facets[j, slot] = cand / size
-                geo.n_facets[j] += 1
-                return
+        y = y / size
+        g = y @ self.a
+        tol = DUAL_TOL * self.a_scale
+        if np.where(geo.columns[j], g, 0.0).min() < -tol:
+            y, g = -y, -g
+        valid = np.where(geo.columns, g[None, :], 0.0).min(axis=1) >= -tol
+        if not valid[j]:
+            return
+        for k in np.flatnonzero(valid):
+            geo.facets[k, geo.n_facets[k] % FACETS_PER_PIECE] = y
+            geo.n_facets[k] += 1
 
     def _upper_bounds(self, i: int, js: np.ndarray) -> np.ndarray:
         """min over each piece's inequalities of rhsᵀy / (−l_iᵀ y): z_ij <= this (inf if none)."""
