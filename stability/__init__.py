@@ -8,9 +8,11 @@ Usable on its own (no OMPL, no coal)::
     result.z, result.feasible, result.limiting_disturbance
 """
 
+from .batch import evaluate_many
 from .contacts import ContactKind, ContactPoint, PointContact, Representation, SurfaceContact
 from .directions import disturbance_directions, paper76, sphere, unit_directions
 from .errors import GrasplessError
+from .backends.fast import FastEngine
 from .measure import METHODS, evaluate
 from .problem import Problem, mass_matrix
 from .problem_file import load_problem, problem_from_dict
@@ -20,6 +22,7 @@ __all__ = [
     "METHODS",
     "ContactKind",
     "ContactPoint",
+    "FastEngine",
     "GrasplessError",
     "PointContact",
     "Problem",
@@ -28,6 +31,7 @@ __all__ = [
     "SurfaceContact",
     "disturbance_directions",
     "evaluate",
+    "evaluate_many",
     "load_problem",
     "mass_matrix",
     "paper76",

@@ -1,0 +1,49 @@
+"""evaluate_many and the threshold query."""
+
+import math
+
+import numpy as np
+import pytest
+
+import stability
+from conftest import PAPER
+from stability.generators import random_problem
+
+
+def test_evaluate_many_in_processes_matches_one_by_one():
+    problems = [random_problem(seed, directions={"sphere": 16}) for seed in range(12)]
+    problems += [stability.load_problem(PAPER / "two_point_push.json")]
+    alone = [stability.evaluate(p) for p in problems]
+    batch = stability.evaluate_many(problems, workers=2, chunksize=3)
+    assert len(batch) == len(problems)
+    for a, b in zip(alone, batch):
+        assert a.feasible == b.feasible
+        assert (math.isnan(a.z) and math.isnan(b.z)) or a.z == pytest.approx(b.z, rel=1e-9)
+        if a.feasible:
+            assert a.internal_force_unbounded == b.internal_force_unbounded
+    assert stability.evaluate_many(problems[:3], workers=1, method="brute_force")[2].method == "brute_force"
+
+
+def test_evaluate_many_rejects_what_is_not_a_problem():
+    with pytest.raises(stability.GrasplessError, match=r"problems\[1\]"):
+        stability.evaluate_many([random_problem(0), "stationary.json"])
+
+
+@pytest.mark.parametrize("name", ["stationary", "two_point_push", "rotation_cor_vertices_boundary", "one_point_push"])
+def test_threshold_answers_like_the_full_value(name):
+    problem = stability.load_problem(PAPER / f"{name}.json")
+    z = stability.evaluate(problem, method="brute_force").z
+    for t in (0.0, 0.5 * z, z - 1e-6, z + 1e-6, 2 * z + 0.1):
+        r = stability.evaluate(problem, threshold=t)
+        assert r.meets_threshold == (z >= t), (t, z)
+        if r.meets_threshold:
+            assert r.z >= t - 1e-12 and r.z <= z + 1e-9  # a proven lower bound
+        else:
+            assert z - 1e-9 <= r.z < t  # the value of a direction below t: an upper bound on z
+        if r.z_exact:
+            assert r.z == pytest.approx(z, rel=1e-9, abs=1e-12)
+
+
+def test_threshold_on_an_infeasible_problem_is_no():
+    r = stability.evaluate(stability.Problem(np.eye(6), [0, 0, -9.8, 0, 0, 0]), threshold=0.0)
+    assert r.meets_threshold is False and not r.feasible
