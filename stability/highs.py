@@ -12,6 +12,7 @@ import numpy as np
 INF = highspy.kHighsInf
 Status = highspy.HighsModelStatus
 BASIC = highspy.HighsBasisStatus.kBasic
+LOWER = highspy.HighsBasisStatus.kLower
 
 
 @lru_cache(maxsize=1)
@@ -72,10 +73,33 @@ def pass_lp(
         raise RuntimeError("HiGHS refused the LP model")
 
 
+_FINAL = {Status.kOptimal, Status.kInfeasible, Status.kUnbounded, Status.kUnboundedOrInfeasible}
+
+
+#: Retries for a run that ends without a verdict: (option, value while retrying, value after).
+_RETRIES = (None, ("simplex_strategy", 4, 1), ("presolve", "on", "off"))
+
+
 def solve(h: highspy.Highs) -> Status:
-    """Run HiGHS and return its model status."""
+    """Run HiGHS and return its model status.
+
+    A warm-started dual simplex sometimes ends without a verdict (``kUnknown``, seen on random
+    problems with many fingers): it is retried from scratch, then with the primal simplex, then
+    with presolve, which has always settled it.
+    """
     h.run()
-    return h.getModelStatus()
+    status = h.getModelStatus()
+    for retry in _RETRIES:
+        if status in _FINAL:
+            break
+        if retry is not None:
+            h.setOptionValue(retry[0], retry[1])
+        h.clearSolver()
+        h.run()
+        status = h.getModelStatus()
+        if retry is not None:
+            h.setOptionValue(retry[0], retry[2])
+    return status
 
 
 def objective(h: highspy.Highs) -> float:

@@ -140,6 +140,8 @@ def summarize(
     if not feasible:
         values = np.full(len(directions), math.nan)
         z, limit, disturbance = math.nan, None, None
+    elif not exact.any():  # a threshold query answered by bounds alone
+        z, limit, disturbance = math.nan, None, None
     else:
         limit = int(np.argmin(np.where(exact, values, math.inf)))
         z = float(values[limit])

@@ -41,6 +41,8 @@ PRIMAL_TOL = 1e-9
 DUAL_TOL = 1e-9
 #: How many of a piece's known bases are tried on every open direction.
 RECENT_BASES = 8
+#: Directions (lowest last time) whose upper bounds a threshold query checks first.
+LIKELY_MINIMA = 4
 #: How many valid inequalities (LP duals) each piece keeps for upper bounds.
 FACETS_PER_PIECE = 48
 
@@ -153,8 +155,8 @@ class FastEngine:
         if threshold is None:
             return result
         if meets:
-            return _thresholded(result, threshold, True, bool(exact.all()), float(np.min(values)))
-        return _thresholded(result, threshold, False, False, result.z)
+            return _thresholded(result, threshold, True, bool(exact.all()), float(np.nanmin(values)))
+        return _thresholded(result, threshold, False, False, float(np.nanmin(values)))
 
 
 def _thresholded(result: Result, threshold: float, meets: bool, exact: bool, z: float) -> Result:
@@ -167,6 +169,7 @@ class _Run:
     def __init__(self, geo: _Geometry, a: np.ndarray, rhs: np.ndarray, directions: np.ndarray):
         self.geo, self.a, self.rhs, self.dirs = geo, a, rhs, directions
         self.solves = 0
+        self.fresh: list[int] = []  # pieces whose LP just gave a new basis
         self.scale = max(1.0, float(np.max(np.abs(rhs))))
         self.a_scale = max(1.0, float(np.abs(a).max(initial=0.0)))
         key = a.tobytes()
@@ -215,6 +218,16 @@ class _Run:
             for row in range(6):
                 h.changeCoeff(row, geo.n, -float(direction[row]))
             geo.model_direction = -direction
+
+    def _set_basis(self, h, basis: np.ndarray) -> None:
+        geo = self.geo
+        status = np.full(geo.n + 1, highs.LOWER, dtype=object)
+        status[basis] = highs.BASIC
+        hb = highs.highspy.HighsBasis()
+        hb.col_status = list(status)
+        hb.row_status = [highs.LOWER] * geo.m
+        hb.valid = True
+        h.setBasis(hb)
 
     def _basis(self, h, j: int, with_z: bool) -> np.ndarray | None:
         """The optimal basis as m columns of piece j (and z when ``with_z``), sorted.
@@ -377,6 +390,9 @@ class _Run:
         geo = self.geo
         h = self._model()
         self._select(h, j, False, self.dirs[i])
+        start = geo.ray_basis[i, j] if geo.ray_basis[i, j, 0] >= 0 else geo.piece_basis[j]
+        if start[0] >= 0:  # start from a basis known optimal for other data: a few pivots away
+            self._set_basis(h, start)
         self.solves += 1
         status = highs.solve(h)
         if status == highs.Status.kOptimal:
@@ -424,6 +440,19 @@ class _Run:
             bound = np.where(usable, reach / np.where(usable, rate, 1.0), math.inf)
         return np.maximum(bound.min(axis=1, initial=math.inf), 0.0)
 
+    def _upper_bounds_all_pieces(self, dirs: np.ndarray, admissible: np.ndarray) -> np.ndarray:
+        """max_j of each piece's inequality bound for the directions ``dirs``: z_i <= this."""
+        geo = self.geo
+        y = geo.facets[admissible]  # (P, F, m)
+        used = np.arange(FACETS_PER_PIECE)[None, :] < geo.n_facets[admissible][:, None]
+        if not used.any(axis=1).all():
+            return np.full(len(dirs), math.inf)  # a piece without inequalities bounds nothing
+        rate = -np.einsum("pfc,nc->pfn", y[..., :6], self.dirs[dirs])
+        usable = used[..., None] & (rate > 1e-12)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bound = np.where(usable, (y @ self.rhs)[..., None] / np.where(usable, rate, 1.0), math.inf)
+        return np.maximum(bound.min(axis=1), 0.0).max(axis=0)
+
     def _lower_bounds(self, dirs: np.ndarray, admissible: np.ndarray) -> np.ndarray:
         """Certified z_ij (lower bounds on z_i) for the directions ``dirs``: each direction's last
         winner with its own basis; where that fails, the latest winner with each of its recent
@@ -464,6 +493,18 @@ class _Run:
         lb[ii[order]] = z[order]
         self.geo.winner[ii[order]] = jj[order]
 
+    def _bulk_bounds(self, dirs: np.ndarray, admissible: np.ndarray) -> np.ndarray:
+        """Certified max_j z_ij over all pieces with a candidate basis, for each of ``dirs`` (0 if none)."""
+        geo = self.geo
+        ii = np.repeat(dirs, len(admissible))
+        jj = np.tile(admissible, len(dirs))
+        lb = np.zeros(len(self.dirs))
+        bases = geo.ray_basis[ii, jj]
+        missing = bases[:, 0] < 0
+        bases[missing] = geo.piece_basis[jj[missing]]
+        self._record(lb, ii, jj, bases)
+        return lb[dirs]
+
     def _direction_value(self, i: int, admissible: np.ndarray, bound: float) -> tuple[float, bool]:
         """max_j z_ij for direction i, or stop once it reaches ``bound``: (value, exact)."""
         geo = self.geo
@@ -495,6 +536,7 @@ class _Run:
             for t in todo:
                 values[t] = self._lp_ray(i, int(admissible[t]))
                 known[t] = True
+                self.fresh.append(int(admissible[t]))
                 if values[t] > best:
                     best = values[t]
                     if best >= bound:
@@ -514,8 +556,18 @@ class _Run:
         values = np.full(n_dir, math.nan)  # nan: not visited (the threshold was answered first)
         exact = np.zeros(n_dir, bool)
         upper = math.inf if threshold is None else float(threshold)
+        if threshold is not None and not per_direction:
+            # The pieces' inequalities bound z_i from above: for the directions that were lowest last
+            # time, one bound below t answers "no" at once.
+            likely = np.argsort(geo.rank)[:LIKELY_MINIMA]
+            ub = self._upper_bounds_all_pieces(likely, admissible)
+            k = int(np.argmin(ub))
+            if ub[k] < threshold:
+                values[likely[k]] = ub[k]
+                return values, exact, False
         open_dirs = np.arange(n_dir)
         lb = self._lower_bounds(open_dirs, admissible)
+        bulk_done = False
         while open_dirs.size:
             if not per_direction:
                 done = lb >= upper
@@ -523,10 +575,24 @@ class _Run:
                 open_dirs, lb = open_dirs[~done], lb[~done]
                 if not open_dirs.size:
                     break
-            pick = int(np.lexsort((geo.rank[open_dirs], lb))[0])
+            # The direction that was lowest last time is the likely minimum: solving it first sets U
+            # low early, so that the others close on their certified bounds.
+            pick = int(np.lexsort((lb, geo.rank[open_dirs]))[0])
             i = int(open_dirs[pick])
             open_dirs, lb = np.delete(open_dirs, pick), np.delete(lb, pick)
+            self.fresh = []
             values[i], exact[i] = self._direction_value(i, admissible, math.inf if per_direction else upper)
+            if self.fresh and open_dirs.size and not per_direction:
+                # Bases the LPs just found often hold for neighbouring directions too.
+                below = open_dirs[lb < max(upper, values[i]) if math.isfinite(upper) else np.ones(len(lb), bool)]
+                if below.size:
+                    full = np.full(len(self.dirs), -math.inf)
+                    full[open_dirs] = lb
+                    for j in self.fresh:
+                        basis = geo.ray_basis[i, j]
+                        if basis[0] >= 0:
+                            self._record(full, below, np.full(below.size, j), np.tile(basis, (below.size, 1)))
+                    lb = full[open_dirs]
             if geo.latest != geo.winner[i]:  # a new likely winner: retry the open directions with it
                 geo.latest = int(geo.winner[i])
                 lb = np.maximum(lb, self._lower_bounds(open_dirs, admissible))
@@ -534,6 +600,11 @@ class _Run:
                 upper = float(values[i])
                 if threshold is not None and upper < threshold:
                     return values, exact, False  # z <= z_i < threshold
+            if not per_direction and not bulk_done and math.isfinite(upper) and open_dirs.size:
+                # Once U is set, every open direction below it against every piece, in one batch.
+                below = lb < upper
+                lb[below] = np.maximum(lb[below], self._bulk_bounds(open_dirs[below], admissible))
+                bulk_done = True
         geo.rank = np.argsort(np.argsort(np.where(exact, values, math.inf), kind="stable"))
         return values, exact, True if threshold is not None else None
 
@@ -552,11 +623,15 @@ def _invert(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     k, m, _ = b.shape
     if k == 0:
         return np.zeros((0, m, m)), np.zeros(0, bool)
+    # Singular candidates are common (a basis borrowed from another direction): leave them out
+    # by their determinant, relative to the product of column norms, before inverting the batch.
+    det = np.abs(np.linalg.det(b))
+    regular = det > 1e-13 * np.prod(np.maximum(np.linalg.norm(b, axis=1), 1e-300), axis=1)
+    inv = np.zeros_like(b)
     try:
-        inv = np.linalg.inv(b)
-    except np.linalg.LinAlgError:  # an exactly singular one: invert one by one
-        inv = np.zeros_like(b)
-        for t in range(k):
+        inv[regular] = np.linalg.inv(b[regular])
+    except np.linalg.LinAlgError:  # one slipped through: invert one by one
+        for t in np.flatnonzero(regular):
             try:
                 inv[t] = np.linalg.inv(b[t])
             except np.linalg.LinAlgError:

@@ -1,0 +1,365 @@
+"""Speed and agreement of the fast stability engine against the brute-force reference.
+
+Run from the repo root::
+
+    .venv/bin/python benchmarks/bench_stability.py            # full run (about 10 minutes here)
+    .venv/bin/python benchmarks/bench_stability.py --quick    # smoke run (seconds)
+
+Prints tables and writes ``benchmarks/results/stability.json`` and ``stability_time_vs_size.png``.
+All times are measured in this process, brute force and fast path alike. "cold" is a first
+evaluation (fresh engine, fresh problem); "warm" evaluates the same contact geometry along a
+random walk of the gravity direction in 0.01 rad steps (what a plan's consecutive states look
+like): every step is a new problem whose values are recomputed and re-certified, never looked up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import dataclasses
+import io
+import json
+import math
+import platform
+import pstats
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import stability  # noqa: E402
+from stability.backends import brute_force  # noqa: E402
+from stability.backends.fast import FastEngine  # noqa: E402
+from stability.generators import random_problem  # noqa: E402
+
+PAPER = ROOT / "examples" / "paper"
+SECTION_6 = [
+    "stationary",
+    "one_point_push",
+    "two_point_push",
+    "rotation_cor_vertices_boundary",
+    "rotation_cor_vertices",
+    "rotation_vertices",
+]
+SIZES = [(2, 4), (4, 8), (8, 16), (12, 24), (16, 32)]  # (fingers, cone edges)
+BRUTE_FULL_LIMIT = 20000  # LPs; beyond this the brute-force time is extrapolated from a sample
+
+
+def tilted(problem: stability.Problem, rng: np.random.Generator, angle: float = 0.01) -> stability.Problem:
+    """The problem under gravity turned by ``angle`` [rad] about a random axis (same magnitude)."""
+    q = problem.known_wrench.copy()
+    axis = np.cross(q[:3], rng.normal(size=3))
+    axis /= np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    r = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+    q[:3] = r @ q[:3]
+    return dataclasses.replace(problem, known_wrench=q)
+
+
+def walk(problem: stability.Problem, rng: np.random.Generator, steps: int) -> list[stability.Problem]:
+    """``steps`` problems along a random walk of the gravity direction."""
+    out = []
+    for _ in range(steps):
+        problem = tilted(problem, rng)
+        out.append(problem)
+    return out
+
+
+def warm_times(engine: FastEngine, problems: list[stability.Problem], **options) -> tuple[float, list]:
+    """Median time [s] of evaluating each problem in turn on a warm engine, and the results."""
+    times, results = [], []
+    for p in problems:
+        start = time.perf_counter()
+        results.append(engine.evaluate(p, **options))
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), results
+
+
+def timed(fn, repeat: int) -> tuple[float, object]:
+    """Median wall time [s] over ``repeat`` calls, and the last result."""
+    times, out = [], None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), out
+
+
+def rel_diff(a: float, b: float) -> float:
+    if math.isinf(a) and math.isinf(b):
+        return 0.0
+    if math.isnan(a) and math.isnan(b):
+        return 0.0
+    return abs(a - b) / max(1.0, abs(b))
+
+
+def fresh(problem: stability.Problem) -> stability.Problem:
+    """An equal problem without the memo of derived data, as a user would build it anew."""
+    return dataclasses.replace(problem)
+
+
+def cold_eval(problem: stability.Problem) -> stability.Result:
+    return FastEngine().evaluate(fresh(problem))
+
+
+def brute_estimate(problem: stability.Problem, sample: int, rng: np.random.Generator) -> tuple[float, int]:
+    """Brute-force time extrapolated from ``sample`` random (direction, piece) LPs: (seconds, LPs)."""
+    from stability.backends.brute_force import all_bases, holds_equilibrium, ray_value
+    from stability.pieces import build_pieces
+    from stability.scaling import LpScaling
+
+    points = problem.contact_points()
+    dirs = stability.disturbance_directions(problem.directions, problem.mass_matrix)
+    start = time.perf_counter()
+    normals = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
+    pieces = build_pieces(points, all_bases(normals))
+    scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
+    setup = time.perf_counter() - start
+    picks = rng.integers(0, len(pieces), sample)
+    start = time.perf_counter()
+    adm = [holds_equilibrium(pieces[j], problem.known_wrench, scaling) for j in picks[: sample // 4]]
+    eq_time = (time.perf_counter() - start) / len(adm)
+    good = [pieces[j] for j, ok in zip(picks, adm * 4) if ok] or pieces[:1]
+    start = time.perf_counter()
+    for t in range(sample):
+        ray_value(good[t % len(good)], problem.known_wrench, dirs[t % len(dirs)], scaling)
+    ray_time = (time.perf_counter() - start) / sample
+    admissible_fraction = sum(adm) / len(adm)
+    lps = len(pieces) + int(admissible_fraction * len(pieces)) * len(dirs)
+    return setup + eq_time * len(pieces) + ray_time * admissible_fraction * len(pieces) * len(dirs), lps
+
+
+def section_6(quick: bool, rng: np.random.Generator) -> list[dict]:
+    rows = []
+    for name in SECTION_6:
+        problem = stability.load_problem(PAPER / f"{name}.json")
+        big = name == "rotation_cor_vertices_boundary"
+        t_brute, ref = timed(lambda: brute_force.evaluate(fresh(problem)), 1 if (big or quick) else 3)
+        t_cold, cold = timed(lambda: cold_eval(problem), 3 if quick else 7)
+        engine = FastEngine()
+        engine.evaluate(problem)
+        steps = walk(problem, rng, 5 if quick else 40)
+        t_warm, warm = warm_times(engine, steps)
+        checks = [0, len(steps) - 1] if quick or big else list(range(0, len(steps), 8))
+        warm_diff = max(rel_diff(warm[k].z, brute_force.evaluate(steps[k]).z) for k in checks)
+        rows.append(
+            {
+                "example": name,
+                "z": ref.z,
+                "pieces": f"{len(ref.pieces)}/{ref.candidate_pieces}",
+                "lp_pairs": ref.candidate_pieces * len(ref.directions),
+                "brute_s": t_brute,
+                "cold_s": t_cold,
+                "warm_s": t_warm,
+                "ratio_cold": t_brute / t_cold,
+                "ratio_warm": t_brute / t_warm,
+                "max_rel_dz": max(rel_diff(cold.z, ref.z), warm_diff),
+                "cold_lps": cold.lp_solves,
+            }
+        )
+        print(f"  {name:32s} z={ref.z:.4f}  brute {t_brute * 1e3:9.1f} ms  cold {t_cold * 1e3:7.2f} ms "
+              f"warm {t_warm * 1e3:6.3f} ms  x{t_brute / t_cold:7.0f} / x{t_brute / t_warm:7.0f}  "
+              f"|dz| {rows[-1]['max_rel_dz']:.1e}", flush=True)
+    return rows
+
+
+def threshold(quick: bool, rng: np.random.Generator) -> list[dict]:
+    rows = []
+    for name in ("rotation_cor_vertices_boundary", "stationary", "two_point_push"):
+        problem = stability.load_problem(PAPER / f"{name}.json")
+        for label, pick in (("no (t = 2z)", lambda z: 2.0 * z + 0.1), ("yes (t = z/2)", lambda z: 0.5 * z)):
+            engine = FastEngine()
+            engine.evaluate(problem)
+            steps = walk(problem, rng, 5 if quick else 30)
+            # Time both queries on the same states, each from the same warm start.
+            full, thr, answers = [], [], []
+            for p in steps:
+                z = engine.evaluate(dataclasses.replace(p)).z
+                for bucket, opts in ((full, {}), (thr, {"threshold": pick(z)})):
+                    start = time.perf_counter()
+                    r = engine.evaluate(dataclasses.replace(p), **opts)
+                    bucket.append(time.perf_counter() - start)
+                answers.append(r.meets_threshold == (z >= pick(z)))
+            z0 = stability.evaluate(problem).z
+            t_cold_full, _ = timed(lambda: cold_eval(problem), 3)
+            t_cold_thr, r0 = timed(lambda: FastEngine().evaluate(fresh(problem), threshold=pick(z0)), 3)
+            rows.append(
+                {
+                    "example": name,
+                    "query": label,
+                    "answers_correct": all(answers) and r0.meets_threshold == (z0 >= pick(z0)),
+                    "warm_full_s": statistics.median(full),
+                    "warm_threshold_s": statistics.median(thr),
+                    "cold_full_s": t_cold_full,
+                    "cold_threshold_s": t_cold_thr,
+                }
+            )
+            row = rows[-1]
+            print(f"  {name:32s} {label:14s} correct {row['answers_correct']!s:5}  warm {row['warm_full_s'] * 1e3:6.3f} -> "
+                  f"{row['warm_threshold_s'] * 1e3:6.3f} ms (x{row['warm_full_s'] / row['warm_threshold_s']:.1f})  cold "
+                  f"{t_cold_full * 1e3:6.1f} -> {t_cold_thr * 1e3:6.1f} ms (x{t_cold_full / t_cold_thr:.1f})", flush=True)
+    return rows
+
+
+def growth(quick: bool, rng: np.random.Generator) -> list[dict]:
+    rows = []
+    sizes = SIZES[:3] if quick else SIZES
+    for fingers, edges in sizes:
+        for seed in range(2 if quick else 3):
+            problem = random_problem(1000 + seed, fingers=fingers, edges=edges)
+            t_cold, cold = timed(lambda: cold_eval(problem), 1 if quick else 3)
+            pairs = cold.candidate_pieces * len(cold.directions)
+            if pairs <= BRUTE_FULL_LIMIT:
+                t_brute, ref = timed(lambda: brute_force.evaluate(fresh(problem)), 1)
+                dz, estimated = rel_diff(cold.z, ref.z), False
+            else:
+                t_brute, _ = brute_estimate(problem, 200 if quick else 1500, rng)
+                dz, estimated = None, True
+            engine = FastEngine()
+            engine.evaluate(problem)
+            t_warm, _ = warm_times(engine, walk(problem, rng, 3 if quick else 10))
+            rows.append(
+                {
+                    "fingers": fingers,
+                    "edges": edges,
+                    "seed": 1000 + seed,
+                    "points": len(cold.points),
+                    "pieces": cold.candidate_pieces,
+                    "lp_pairs": pairs,
+                    "z": cold.z,
+                    "brute_s": t_brute,
+                    "brute_estimated": estimated,
+                    "cold_s": t_cold,
+                    "warm_s": t_warm,
+                    "ratio_cold": t_brute / t_cold,
+                    "ratio_warm": t_brute / t_warm,
+                    "max_rel_dz": dz,
+                }
+            )
+            print(f"  fingers {fingers:2d} edges {edges:2d} seed {1000 + seed}: pieces {cold.candidate_pieces:5d} z={cold.z:8.4f} "
+                  f"brute {t_brute:8.2f} s{' (est.)' if estimated else '       '} cold {t_cold * 1e3:8.1f} ms "
+                  f"warm {t_warm * 1e3:7.2f} ms  x{t_brute / t_cold:6.0f} / x{t_brute / t_warm:7.0f}  "
+                  f"|dz| {'-' if dz is None else f'{dz:.1e}'}", flush=True)
+    return rows
+
+
+def agreement(n: int) -> dict:
+    problems = [random_problem(seed) for seed in range(n)]
+    start = time.perf_counter()
+    refs = stability.evaluate_many(problems, workers=2, method="brute_force", progress=True)
+    t_brute = time.perf_counter() - start
+    engine = FastEngine()
+    start = time.perf_counter()
+    fast = [engine.evaluate(p) for p in problems]
+    t_fast = time.perf_counter() - start
+    diffs = [rel_diff(a.z, b.z) for a, b in zip(fast, refs)]
+    mismatched_feasibility = sum(a.feasible != b.feasible for a, b in zip(fast, refs))
+    out = {
+        "problems": n,
+        "feasible": sum(r.feasible for r in refs),
+        "unbounded": sum(r.feasible and math.isinf(r.z) for r in refs),
+        "max_rel_dz": max(diffs),
+        "feasibility_mismatches": mismatched_feasibility,
+        "brute_s_2_workers": t_brute,
+        "fast_s_1_process": t_fast,
+    }
+    print(f"  {n} seeded problems: {out['feasible']} feasible ({out['unbounded']} unbounded), "
+          f"max |dz|/max(1,z) = {out['max_rel_dz']:.2e}, feasibility mismatches {mismatched_feasibility}; "
+          f"brute {t_brute:.1f} s on 2 processes, fast {t_fast:.2f} s on 1", flush=True)
+    return out
+
+
+def profile() -> dict:
+    problem = stability.load_problem(PAPER / "rotation_cor_vertices_boundary.json")
+    out = {}
+    for label, run in (("cold", lambda: cold_eval(problem)), ("warm", None)):
+        if run is None:
+            engine = FastEngine()
+            engine.evaluate(problem)
+            steps = walk(problem, np.random.default_rng(1), 50)
+            run = lambda: [engine.evaluate(p) for p in steps]  # noqa: E731
+        prof = cProfile.Profile()
+        prof.enable()
+        run()
+        prof.disable()
+        buf = io.StringIO()
+        pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(8)
+        lines = [ln for ln in buf.getvalue().splitlines() if ln.strip()]
+        start = next(i for i, ln in enumerate(lines) if ln.strip().startswith("ncalls"))
+        out[label] = lines[start : start + 9]
+    return out
+
+
+def plot(rows6: list[dict], rows_g: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    for rows, marker, label in ((rows6, "o", "Section 6"), (rows_g, "s", "random")):
+        x = [r["lp_pairs"] for r in rows]
+        ax.scatter(x, [r["brute_s"] for r in rows], marker=marker, color="tab:red", label=f"brute force ({label})")
+        ax.scatter(x, [r["cold_s"] for r in rows], marker=marker, color="tab:blue", label=f"fast, cold ({label})")
+        ax.scatter(x, [r["warm_s"] for r in rows], marker=marker, color="tab:green", label=f"fast, warm ({label})")
+    est = [r for r in rows_g if r["brute_estimated"]]
+    if est:
+        ax.scatter([r["lp_pairs"] for r in est], [r["brute_s"] for r in est], marker="s", facecolors="none",
+                   edgecolors="black", s=90, label="brute force extrapolated")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("problem size: candidate pieces × directions (LPs of the brute force)")
+    ax.set_ylabel("time per evaluation [s]")
+    ax.set_title(f"Stability measure z: fast engine vs brute force ({platform.processor() or platform.machine()})")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a few runs of each, for a smoke test")
+    parser.add_argument("--random", type=int, default=None, help="seeded problems for the agreement run (500)")
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    args = parser.parse_args()
+    rng = np.random.default_rng(2026)
+    n_random = args.random if args.random is not None else (20 if args.quick else 500)
+    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}")
+    print("Section 6 (brute force / fast, cold and warm):")
+    rows6 = section_6(args.quick, rng)
+    print("Threshold queries (full value -> threshold):")
+    rows_t = threshold(args.quick, rng)
+    print("Random problems of growing size:")
+    rows_g = growth(args.quick, rng)
+    print("Agreement with brute force:")
+    agree = agreement(n_random)
+    prof = {} if args.quick else profile()
+    for label, lines in prof.items():
+        print(f"Profile of the fast path, {label} (top functions by own time):")
+        print("\n".join("  " + ln for ln in lines))
+    args.out.mkdir(parents=True, exist_ok=True)
+    result = {
+        "machine": {"arch": platform.machine(), "cpu": platform.processor(), "python": platform.python_version(),
+                    "cores": __import__("os").cpu_count()},
+        "quick": args.quick,
+        "section_6": rows6,
+        "threshold": rows_t,
+        "growth": rows_g,
+        "agreement": agree,
+        "profile": prof,
+    }
+    (args.out / "stability.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
+    plot(rows6, rows_g, args.out / "stability_time_vs_size.png")
+    print(f"wrote {args.out / 'stability.json'} and {args.out / 'stability_time_vs_size.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
