@@ -47,7 +47,7 @@ SECTION_6 = [
     "rotation_vertices",
 ]
 SIZES = [(2, 4), (4, 8), (8, 16), (12, 24), (16, 32)]  # (fingers, cone edges)
-BRUTE_FULL_LIMIT = 20000  # LPs; beyond this the brute-force time is extrapolated from a sample
+BRUTE_FULL_LIMIT = 30000  # LPs; beyond this the brute-force time is extrapolated from a sample
 
 
 def tilted(problem: stability.Problem, rng: np.random.Generator, angle: float = 0.01) -> stability.Problem:
@@ -208,11 +208,13 @@ def threshold(quick: bool, rng: np.random.Generator) -> list[dict]:
 
 def growth(quick: bool, rng: np.random.Generator) -> list[dict]:
     rows = []
-    sizes = SIZES[:3] if quick else SIZES
+    sizes = SIZES[:2] if quick else SIZES
     for fingers, edges in sizes:
-        for seed in range(2 if quick else 3):
-            problem = random_problem(1000 + seed, fingers=fingers, edges=edges)
-            t_cold, cold = timed(lambda: cold_eval(problem), 1 if quick else 3)
+        for seed in range(2):
+            # Fingers pushing on one face of a box at rest on the table: z stays finite at every size.
+            problem = random_problem(1000 + seed, fingers=fingers, edges=edges, pusher_face=True, motion="rest",
+                                     force_fingers=False)
+            t_cold, cold = timed(lambda: cold_eval(problem), 1 if quick or fingers >= 8 else 3)
             pairs = cold.candidate_pieces * len(cold.directions)
             if pairs <= BRUTE_FULL_LIMIT:
                 t_brute, ref = timed(lambda: brute_force.evaluate(fresh(problem)), 1)
@@ -222,7 +224,7 @@ def growth(quick: bool, rng: np.random.Generator) -> list[dict]:
                 dz, estimated = None, True
             engine = FastEngine()
             engine.evaluate(problem)
-            t_warm, _ = warm_times(engine, walk(problem, rng, 3 if quick else 10))
+            t_warm, _ = warm_times(engine, walk(problem, rng, 3 if quick or fingers >= 12 else 10))
             rows.append(
                 {
                     "fingers": fingers,
@@ -330,7 +332,7 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = parser.parse_args()
     rng = np.random.default_rng(2026)
-    n_random = args.random if args.random is not None else (20 if args.quick else 500)
+    n_random = args.random if args.random is not None else (10 if args.quick else 500)
     print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}")
     print("Section 6 (brute force / fast, cold and warm):")
     rows6 = section_6(args.quick, rng)

@@ -32,6 +32,8 @@ def random_problem(
     directions: Any = "paper76",
     surface: bool | None = None,
     force_fingers: bool = True,
+    pusher_face: bool = False,
+    motion: str | None = None,
 ) -> Problem:
     """A random but physically plausible problem.
 
@@ -49,6 +51,11 @@ def random_problem(
         Bottom as a surface contact (True) or as 3-4 point contacts (False); default random.
     force_fingers:
         Whether some fingers may be force-controlled.
+    pusher_face:
+        Every finger on the −x face, pushing along +x: never a force closure (z stays finite),
+        and the pieces grow as 4 · C(fingers, 3) rather than combinatorially in all faces.
+    motion:
+        ``"rest"``, ``"translate"`` or ``"rotate"`` (default random).
     """
     rng = np.random.default_rng(seed)
     half = rng.uniform(0.5, 1.5, 3)
@@ -58,7 +65,7 @@ def random_problem(
     known = np.array([0.0, 0.0, -mass * GRAVITY, 0.0, 0.0, 0.0])
     known[:3] += rng.normal(0.0, 0.1 * mass * GRAVITY, 3) * np.array([1.0, 1.0, 0.2])
 
-    motion = rng.choice(["rest", "translate", "rotate"])
+    motion = rng.choice(["rest", "translate", "rotate"]) if motion is None else motion
     twist = np.zeros(6)
     if motion == "translate":
         twist[:2] = rng.normal(0.0, 1.0, 2)
@@ -92,9 +99,9 @@ def random_problem(
 
     n_fingers = int(fingers if fingers is not None else rng.integers(1, 4))
     for i in range(n_fingers):
-        axis = int(rng.integers(0, 2))
-        sign = float(rng.choice([-1.0, 1.0]))
-        if i == 0 and motion == "translate":  # the first finger pushes from behind the motion
+        axis = 0 if pusher_face else int(rng.integers(0, 2))
+        sign = -1.0 if pusher_face else float(rng.choice([-1.0, 1.0]))
+        if i == 0 and motion == "translate" and not pusher_face:  # the first finger pushes from behind the motion
             axis = int(np.argmax(np.abs(twist[:2])))
             sign = -float(np.sign(twist[axis]))
         p = rng.uniform(-0.9, 0.9, 3) * half

@@ -62,6 +62,13 @@ class _Geometry:
         for j, members in enumerate(self.members):
             for i in members:
                 self.columns[j, slices[i]] = True
+        # Members as point indices padded with a dummy point (len(points)), and each point's first
+        # column: per-point reductions then per-piece gathers are cheap when pieces are many.
+        width = max((len(mem) for mem in self.members), default=0)
+        self.member_points = np.full((n_pieces, max(width, 1)), len(points), dtype=np.intp)
+        for j, members in enumerate(self.members):
+            self.member_points[j, : len(members)] = members
+        self.point_starts = np.array([sl.start for sl in slices], dtype=np.intp)
         none = -np.ones(self.m, dtype=np.intp)
         self.eq_basis = np.tile(none, (n_pieces, 1))  # a basis of the z = 0 LP, -1: none
         self.farkas = np.full((n_pieces, self.m), np.nan)  # a ray refuting the equilibrium
@@ -421,12 +428,16 @@ class _Run:
         tol = DUAL_TOL * self.a_scale
         if np.where(geo.columns[j], g, 0.0).min() < -tol:
             y, g = -y, -g
-        valid = np.where(geo.columns, g[None, :], 0.0).min(axis=1) >= -tol
+        if geo.point_starts.size:  # the smallest yᵀ a_k of each point, then of each piece
+            per_point = np.append(np.minimum.reduceat(g, geo.point_starts), np.inf)
+            valid = per_point[geo.member_points].min(axis=1) >= -tol
+        else:
+            valid = np.ones(len(geo.members), bool)
         if not valid[j]:
             return
-        for k in np.flatnonzero(valid):
-            geo.facets[k, geo.n_facets[k] % FACETS_PER_PIECE] = y
-            geo.n_facets[k] += 1
+        ks = np.flatnonzero(valid)
+        geo.facets[ks, geo.n_facets[ks] % FACETS_PER_PIECE] = y
+        geo.n_facets[ks] += 1
 
     def _upper_bounds(self, i: int, js: np.ndarray) -> np.ndarray:
         """min over each piece's inequalities of rhsᵀy / (−l_iᵀ y): z_ij <= this (inf if none)."""
