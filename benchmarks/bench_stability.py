@@ -15,6 +15,7 @@ like): every step is a new problem whose values are recomputed and re-certified,
 from __future__ import annotations
 
 import argparse
+import os
 import cProfile
 import dataclasses
 import io
@@ -48,6 +49,17 @@ SECTION_6 = [
 ]
 SIZES = [(2, 4), (4, 8), (8, 16), (12, 24), (16, 32)]  # (fingers, cone edges)
 BRUTE_FULL_LIMIT = 30000  # LPs; beyond this the brute-force time is extrapolated from a sample
+
+
+def cpu_name() -> str:
+    """The CPU model from /proc/cpuinfo (Linux), else what platform knows."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def tilted(problem: stability.Problem, rng: np.random.Generator, angle: float = 0.01) -> stability.Problem:
@@ -317,7 +329,8 @@ def plot(rows6: list[dict], rows_g: list[dict], path: Path) -> None:
     ax.set_yscale("log")
     ax.set_xlabel("problem size: candidate pieces × directions (LPs of the brute force)")
     ax.set_ylabel("time per evaluation [s]")
-    ax.set_title(f"Stability measure z: fast engine vs brute force ({platform.processor() or platform.machine()})")
+    ax.set_title(f"Stability measure z: fast engine vs brute force\n{cpu_name()}, {os.cpu_count()} cores",
+                 fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
@@ -333,7 +346,8 @@ def main() -> int:
     args = parser.parse_args()
     rng = np.random.default_rng(2026)
     n_random = args.random if args.random is not None else (10 if args.quick else 500)
-    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}")
+    print(f"machine: {cpu_name()} ({platform.machine()}, {os.cpu_count()} cores), "
+          f"python {platform.python_version()}")
     print("Section 6 (brute force / fast, cold and warm):")
     rows6 = section_6(args.quick, rng)
     print("Threshold queries (full value -> threshold):")
@@ -348,8 +362,8 @@ def main() -> int:
         print("\n".join("  " + ln for ln in lines))
     args.out.mkdir(parents=True, exist_ok=True)
     result = {
-        "machine": {"arch": platform.machine(), "cpu": platform.processor(), "python": platform.python_version(),
-                    "cores": __import__("os").cpu_count()},
+        "machine": {"arch": platform.machine(), "cpu": cpu_name(), "python": platform.python_version(),
+                    "cores": os.cpu_count()},
         "quick": args.quick,
         "section_6": rows6,
         "threshold": rows_t,

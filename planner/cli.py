@@ -52,7 +52,8 @@ def command_z(args: argparse.Namespace) -> int:
         list(zip(args.files, problems)), desc="z", unit="file", disable=None if len(problems) > 1 else True, leave=False
     ):
         start = time.perf_counter()
-        result = stability.evaluate(problem, method=args.method)
+        # JSON lists every z_i, so compute them all exactly; the table needs only z.
+        result = stability.evaluate(problem, method=args.method, per_direction=args.json)
         rows.append((path, result, time.perf_counter() - start))
     if args.json:
         for path, result, seconds in rows:

@@ -30,11 +30,7 @@ class ContactKind(str, Enum):
 
     @classmethod
     def parse(cls, value: object, field_name: str = "type") -> ContactKind:
-        try:
-            return cls(value)
-        except ValueError:
-            names = ", ".join(repr(k.value) for k in cls)
-            raise GrasplessError(f"Expected one of {names}, got {value!r}", field_name) from None
+        return _parse_enum(cls, value, field_name)
 
 
 class Representation(str, Enum):
@@ -45,11 +41,15 @@ class Representation(str, Enum):
 
     @classmethod
     def parse(cls, value: object, field_name: str = "representation") -> Representation:
-        try:
-            return cls(value)
-        except ValueError:
-            names = ", ".join(repr(k.value) for k in cls)
-            raise GrasplessError(f"Expected one of {names}, got {value!r}", field_name) from None
+        return _parse_enum(cls, value, field_name)
+
+
+def _parse_enum(cls: type[Enum], value: object, field_name: str):
+    try:
+        return cls(value)
+    except ValueError:
+        names = ", ".join(repr(k.value) for k in cls)
+        raise GrasplessError(f"Expected one of {names}, got {value!r}", field_name) from None
 
 
 def _check_common(obj: PointContact | SurfaceContact) -> None:

@@ -14,8 +14,12 @@ from .problem import Problem, mass_matrix
 from .validation import check_positive_definite
 
 TOP_KEYS = {"description", "mass", "inertia", "mass_matrix", "known_wrench", "twist", "directions", "contacts", "surfaces"}
-CONTACT_KEYS = {"type", "position", "normal", "friction", "edges", "sliding_velocity", "jacobian", "torque"}
-SURFACE_KEYS = {"type", "polygon", "normal", "friction", "edges", "representation", "half_lines", "relative_twist"}
+_COMMON = {"type": "kind", "normal": "normal", "friction": "friction", "edges": "edges"}
+#: File keys of a contact and of a surface, and the dataclass fields they fill.
+CONTACT_NAMES = {**_COMMON, "position": "p_in_object", "sliding_velocity": "sliding_velocity",
+                 "jacobian": "jacobian", "torque": "torque"}
+SURFACE_NAMES = {**_COMMON, "polygon": "polygon", "representation": "representation", "half_lines": "half_lines",
+                 "relative_twist": "relative_twist"}
 
 
 def load_problem(source: str | PathLike | dict) -> Problem:
@@ -73,8 +77,8 @@ def problem_from_dict(data: dict) -> Problem:
         m = mass_matrix(data["mass"], data["inertia"])
     if "known_wrench" not in data:
         raise GrasplessError("Expected the known wrench [fx, fy, fz, mx, my, mz] (e.g. gravity), got none", "known_wrench")
-    contacts = [_item(c, i, "contacts", CONTACT_KEYS, PointContact, _contact_args) for i, c in enumerate(_list(data, "contacts"))]
-    surfaces = [_item(s, i, "surfaces", SURFACE_KEYS, SurfaceContact, _surface_args) for i, s in enumerate(_list(data, "surfaces"))]
+    contacts = [_item(c, i, "contacts", CONTACT_NAMES, PointContact) for i, c in enumerate(_list(data, "contacts"))]
+    surfaces = [_item(s, i, "surfaces", SURFACE_NAMES, SurfaceContact) for i, s in enumerate(_list(data, "surfaces"))]
     kwargs: dict[str, Any] = {"contacts": contacts, "surfaces": surfaces}
     for key in ("twist", "directions"):
         if key in data:
@@ -89,34 +93,23 @@ def _list(data: dict, key: str) -> list:
     return value
 
 
-def _item(item: Any, index: int, key: str, allowed: set[str], cls: type, args) -> Any:
+def _item(item: Any, index: int, key: str, names: dict[str, str], cls: type) -> Any:
     field = f"{key}[{index}]"
     if not isinstance(item, dict):
         raise GrasplessError(f"Expected an object, got {type(item).__name__}", field)
     try:
-        _check_keys(item, allowed)
+        _check_keys(item, set(names))
         for required in ("type", "normal", "friction", "position" if cls is PointContact else "polygon"):
             if required not in item:
                 raise GrasplessError("Missing required field", required)
-        return cls(**args(item))
+        return cls(**_args(item, names))
     except GrasplessError as exc:
         raise exc.within(field) from None
 
 
-def _contact_args(item: dict) -> dict:
-    args = {"kind": item["type"], "p_in_object": item["position"], "normal": item["normal"], "friction": item["friction"]}
-    for key in ("edges", "sliding_velocity", "jacobian", "torque"):
-        if key in item:
-            args[key] = item[key]
-    return args
-
-
-def _surface_args(item: dict) -> dict:
-    args = {"kind": item["type"], "polygon": item["polygon"], "normal": item["normal"], "friction": item["friction"]}
-    for key in ("edges", "representation", "half_lines", "relative_twist"):
-        if key in item:
-            args[key] = item[key]
-    return args
+def _args(item: dict, names: dict[str, str]) -> dict:
+    """The constructor arguments of a contact from its file keys (``names``: file key -> field)."""
+    return {field: item[key] for key, field in names.items() if key in item}
 
 
 def _check_keys(data: dict, allowed: set[str]) -> None:

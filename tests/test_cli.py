@@ -33,6 +33,7 @@ def test_json(capsys):
     assert by_name["rotation_cor_vertices_boundary"]["z"] == pytest.approx(1.2474, abs=1e-4)
     assert all(o["feasible"] is True for o in objects)
     assert len(by_name["stationary"]["direction_values"]) == 76
+    assert all(all(o["direction_exact"]) for o in objects)
 
 
 def test_json_inf_and_infeasible(tmp_path, capsys):

@@ -109,7 +109,10 @@ def _structure_key(points: list[ContactPoint], n_dir: int) -> bytes:
 
 
 class FastEngine:
-    """The main evaluation path with its per-geometry caches (at most ``max_geometries``)."""
+    """The main evaluation path with its per-geometry caches (at most ``max_geometries``).
+
+    Not thread-safe: use one engine per thread, or processes (``evaluate_many``) for parallelism.
+    """
 
     def __init__(self, max_geometries: int = 64):
         self.max_geometries = max_geometries
@@ -243,8 +246,9 @@ class _Run:
         so the solution is unchanged) that keep the basis nonsingular. None if that fails.
         """
         geo = self.geo
-        status = h.getBasis().col_status
-        basic = [c for c, s in enumerate(status) if s == highs.BASIC and (c < geo.n or with_z)]
+        _, variables = h.getBasicVariables()  # column indices; rows appear as -1 - row
+        variables = np.asarray(variables)
+        basic = sorted(int(c) for c in variables if c >= 0 and (c < geo.n or with_z))
         if len(basic) == geo.m:
             return np.array(basic, dtype=np.intp)
         full = np.hstack([self.a, np.zeros((geo.m, 1))])
@@ -278,6 +282,7 @@ class _Run:
         has = np.flatnonzero((status == 0) & ~np.isnan(geo.farkas[:, 0]))
         if has.size:
             status[has[self._refutes(geo.farkas[has], has)]] = -1
+        self._share_all(status)
         for j in np.flatnonzero(status == 0):
             if status[j] != 0:  # settled meanwhile by another piece's certificate
                 continue
@@ -289,6 +294,28 @@ class _Run:
                 self._share_farkas(int(j), status)
         geo.eq_key, geo.eq_admissible = key, np.flatnonzero(status == 1)
         return geo.eq_admissible
+
+    def _share_all(self, status: np.ndarray) -> None:
+        """Settle open pieces with the certificates of settled ones: a feasible equilibrium basis
+        whose columns an open piece has, or a Farkas ray valid on the open piece's columns."""
+        geo = self.geo
+        open_ = np.flatnonzero(status == 0)
+        good = np.flatnonzero((status == 1) & (geo.eq_basis[:, 0] >= 0))
+        if open_.size and good.size:
+            bases = geo.eq_basis[good]  # (B, m), each feasible for this rhs
+            inside = geo.columns[open_][:, bases].all(axis=2)  # (open, B)
+            hit = inside.any(axis=1)
+            for j, b in zip(open_[hit], np.argmax(inside[hit], axis=1)):
+                geo.eq_basis[j], geo.eq_inv[j], geo.eq_inv_ok[j] = bases[b], geo.eq_inv[good[b]], True
+            status[open_[hit]] = 1
+        open_ = np.flatnonzero(status == 0)
+        bad = np.flatnonzero((status == -1) & ~np.isnan(geo.farkas[:, 0]))
+        if open_.size and bad.size:
+            rays = np.unique(geo.farkas[bad], axis=0)
+            jj, rr = np.repeat(open_, len(rays)), np.tile(np.arange(len(rays)), open_.size)
+            refuted = self._refutes(rays[rr], jj).reshape(open_.size, len(rays))
+            for j, r in zip(open_[refuted.any(axis=1)], np.argmax(refuted[refuted.any(axis=1)], axis=1)):
+                geo.farkas[j], status[j] = rays[r], -1
 
     def _share_equilibrium(self, j: int, status: np.ndarray) -> None:
         """The equilibrium basis of piece j holds in every open piece that has all its columns."""
