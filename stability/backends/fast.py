@@ -41,6 +41,8 @@ PRIMAL_TOL = 1e-9
 DUAL_TOL = 1e-9
 #: How many of a piece's known bases are tried on every open direction.
 RECENT_BASES = 8
+#: New bases of a solved direction tried on the open ones: those of its best pieces.
+PROPAGATED = 4
 #: Directions (lowest last time) whose upper bounds a threshold query checks first.
 LIKELY_MINIMA = 4
 #: How many valid inequalities (LP duals) each piece keeps for upper bounds.
@@ -180,6 +182,7 @@ class _Run:
         self.geo, self.a, self.rhs, self.dirs = geo, a, rhs, directions
         self.solves = 0
         self.fresh: list[int] = []  # pieces whose LP just gave a new basis
+        self.last_values: dict[int, float] = {}  # their z_ij
         self.scale = max(1.0, float(np.max(np.abs(rhs))))
         self.a_scale = max(1.0, float(np.abs(a).max(initial=0.0)))
         key = a.tobytes()
@@ -575,6 +578,7 @@ class _Run:
                 values[t] = self._lp_ray(i, int(admissible[t]))
                 known[t] = True
                 self.fresh.append(int(admissible[t]))
+                self.last_values[int(admissible[t])] = values[t]
                 if values[t] > best:
                     best = values[t]
                     if best >= bound:
@@ -623,13 +627,14 @@ class _Run:
             if self.fresh and open_dirs.size and not per_direction:
                 # Bases the LPs just found often hold for neighbouring directions too.
                 below = open_dirs[lb < max(upper, values[i]) if math.isfinite(upper) else np.ones(len(lb), bool)]
-                if below.size:
+                # The new bases of the pieces that reached highest here (likely winners nearby).
+                fresh = sorted((j for j in self.fresh if geo.ray_basis[i, j, 0] >= 0), key=lambda j: -self.last_values[j])
+                fresh = np.array(fresh[:PROPAGATED], dtype=np.intp)
+                if below.size and fresh.size:
                     full = np.full(len(self.dirs), -math.inf)
                     full[open_dirs] = lb
-                    for j in self.fresh:
-                        basis = geo.ray_basis[i, j]
-                        if basis[0] >= 0:
-                            self._record(full, below, np.full(below.size, j), np.tile(basis, (below.size, 1)))
+                    jj = np.tile(fresh, below.size)
+                    self._record(full, np.repeat(below, fresh.size), jj, geo.ray_basis[i, jj])
                     lb = full[open_dirs]
             if geo.latest != geo.winner[i]:  # a new likely winner: retry the open directions with it
                 geo.latest = int(geo.winner[i])
