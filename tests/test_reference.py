@@ -84,7 +84,7 @@ def test_cached_geometry_under_new_gravity_twist_and_friction_stays_exact():
     engine = FastEngine()
     base = stability.load_problem("examples/paper/two_point_push.json")
     rng = np.random.default_rng(5)
-    for step in range(8):
+    for step in range(12):
         tilt = rng.normal(0.0, 0.15, 2)
         gravity = 9.8 * np.array([tilt[0], tilt[1], -1.0]) / np.linalg.norm([tilt[0], tilt[1], -1.0])
         mu = float(rng.uniform(0.1, 0.4))
@@ -93,7 +93,8 @@ def test_cached_geometry_under_new_gravity_twist_and_friction_stays_exact():
             np.concatenate([gravity, np.zeros(3)]),
             contacts=[dataclasses.replace(c, friction=mu) for c in base.contacts],
             surfaces=[dataclasses.replace(s, friction=mu) for s in base.surfaces],
-            twist=[-float(rng.uniform(0.5, 2.0)), 0, 0, 0, 0, 0],
+            # A new speed keeps the sliding directions; a sideways component turns them (new A).
+            twist=[-float(rng.uniform(0.5, 2.0)), float(rng.choice([0.0, rng.uniform(-0.2, 0.2)])), 0, 0, 0, 0],
         )
         ref = stability.evaluate(problem, method="brute_force")
         got = engine.evaluate(problem)
