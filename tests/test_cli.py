@@ -67,6 +67,11 @@ def test_toml_problem_equals_json(tmp_path):
     assert from_toml.z == from_json.z == pytest.approx(0.2642, abs=1e-4)
 
 
+def test_shipped_toml_example(capsys):
+    assert main(["z", "--json", str(ROOT / "examples" / "problems" / "two_point_push.toml")]) == 0
+    assert json.loads(capsys.readouterr()[0])["z"] == pytest.approx(0.26416, abs=1e-5)
+
+
 def test_usage_errors_are_one_line(capsys):
     assert main(["zz"]) == 2
     assert main(["z"]) == 2
