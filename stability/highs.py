@@ -12,6 +12,8 @@ import numpy as np
 INF = highspy.kHighsInf
 Status = highspy.HighsModelStatus
 BASIC = highspy.HighsBasisStatus.kBasic
+#: Primal and dual feasibility tolerance of every LP (HiGHS's default is 1e-7).
+FEASIBILITY_TOL = 1e-9
 LOWER = highspy.HighsBasisStatus.kLower
 
 
@@ -38,6 +40,10 @@ def new_solver(presolve: bool = True) -> highspy.Highs:
     h.setOptionValue("output_flag", False)
     # One thread: the LPs are tiny, and HiGHS's thread pool costs ~200 us per run (measured).
     h.setOptionValue("threads", 1)
+    # The LPs are unit-free (stability.scaling), so tight tolerances are meaningful; they keep
+    # admissibility decisions at a support's tipping point the same in every backend.
+    h.setOptionValue("primal_feasibility_tolerance", FEASIBILITY_TOL)
+    h.setOptionValue("dual_feasibility_tolerance", FEASIBILITY_TOL)
     if not presolve:
         h.setOptionValue("presolve", "off")
     return h

@@ -102,3 +102,21 @@ def test_cached_geometry_under_new_gravity_twist_and_friction_stays_exact():
         if ref.feasible:
             assert got.z == pytest.approx(ref.z, rel=1e-7, abs=1e-9), step
             assert got.internal_force_unbounded == ref.internal_force_unbounded
+
+
+@pytest.mark.parametrize("directions", [{"sphere": 16}, "paper76"])
+def test_tipping_point_decided_alike_by_warm_cold_and_reference(directions):
+    """At a tipping point (gravity tilted by ~1e-6 rad on the cuboid: the centre of pressure ~1e-7
+    from the vertex triangles' diagonal) which pieces hold the equilibrium is decided within LP
+    tolerances; warm and cold fast paths and the reference must decide alike (found by review)."""
+    base = dataclasses.replace(stability.load_problem("examples/paper/stationary.json"), directions=directions)
+    a = dataclasses.replace(base, known_wrench=[1.1902935567600211e-07, -5.38086572002988e-07, -9.799999999999985, 0, 0, 0])
+    b = dataclasses.replace(base, known_wrench=[1.741953800517073e-06, 5.1462818517889355e-08, -9.799999999999846, 0, 0, 0])
+    from stability.backends.fast import FastEngine
+
+    engine = FastEngine()
+    engine.evaluate(a)
+    warm, cold = engine.evaluate(b), FastEngine().evaluate(b)
+    ref = stability.evaluate(b, method="brute_force")
+    assert warm.pieces == cold.pieces == ref.pieces
+    assert warm.z == pytest.approx(ref.z, rel=1e-7, abs=1e-12) and cold.z == pytest.approx(ref.z, rel=1e-7, abs=1e-12)
