@@ -120,3 +120,25 @@ def test_tipping_point_decided_alike_by_warm_cold_and_reference(directions):
     ref = stability.evaluate(b, method="brute_force")
     assert warm.pieces == cold.pieces == ref.pieces
     assert warm.z == pytest.approx(ref.z, rel=1e-7, abs=1e-12) and cold.z == pytest.approx(ref.z, rel=1e-7, abs=1e-12)
+
+
+def test_certificates_use_only_the_pieces_own_columns():
+    """HiGHS may keep another piece's column (fixed at 0) in a degenerate optimal basis; reused
+    for new data it would certify with a contact the piece does not have (found by review, with
+    a duplicated foot). Warm must equal cold and the reference."""
+    from stability.backends.fast import FastEngine
+
+    m = np.diag([2.976481620811111] * 3 + [1.7465609693693087, 1.5115986351778152, 1.0390343589556175])
+    feet = [[0.5676578673442795, -0.6377042698868762], [-0.6365631631799742, 0.8012686982989127],
+            [-0.6365631631799742, -0.8012686982989127], [0.6365631631799742, 0.8012686982989127],
+            [0.5676578673442795, -0.6377042698868762]]  # the last one duplicates the first
+    contacts = [stability.PointContact("environment", [x, y, -1.0575110985841176], [0, 0, 1], 0.2575411552702012, 4)
+                for x, y in feet]
+    a = stability.Problem(m, [0, 0, -29.199284700157, 0, 0, 0], contacts=contacts, directions={"sphere": 16})
+    b = stability.Problem(m, [0.0040761310746472825, -0.14215617306417752, -29.19893837125655, 0, 0, 0],
+                          contacts=contacts, directions={"sphere": 16})
+    engine = FastEngine()
+    engine.evaluate(a)
+    warm, ref = engine.evaluate(b), stability.evaluate(b, method="brute_force")
+    assert warm.pieces == ref.pieces
+    assert warm.z == pytest.approx(ref.z, rel=1e-7)

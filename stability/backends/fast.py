@@ -251,7 +251,9 @@ class _Run:
         geo = self.geo
         _, variables = h.getBasicVariables()  # column indices; rows appear as -1 - row
         variables = np.asarray(variables)
-        basic = sorted(int(c) for c in variables if c >= 0 and (c < geo.n or with_z))
+        # Columns of other pieces sit at their bound 0 but may be basic (degenerate): they must
+        # not enter a certificate, which would then use contacts the piece does not have.
+        basic = sorted(int(c) for c in variables if 0 <= c < geo.n and geo.columns[j, c] or (c == geo.n and with_z))
         if len(basic) == geo.m:
             return np.array(basic, dtype=np.intp)
         full = np.hstack([self.a, np.zeros((geo.m, 1))])
@@ -305,7 +307,9 @@ class _Run:
         open_ = np.flatnonzero(status == 0)
         good = np.flatnonzero((status == 1) & (geo.eq_basis[:, 0] >= 0))
         if open_.size and good.size:
-            bases = geo.eq_basis[good]  # (B, m), each feasible for this rhs
+            good = good[self._certify_feasible(good)]  # only bases proven feasible for this rhs
+        if open_.size and good.size:
+            bases = geo.eq_basis[good]  # (B, m)
             inside = geo.columns[open_][:, bases].all(axis=2)  # (open, B)
             hit = inside.any(axis=1)
             for j, b in zip(open_[hit], np.argmax(inside[hit], axis=1)):
@@ -346,13 +350,18 @@ class _Run:
     def _certify_feasible(self, js: np.ndarray) -> np.ndarray:
         """Whether ``eq_basis[j]`` is primal feasible for the current rhs, for each j in js."""
         geo = self.geo
-        stale = js[~geo.eq_inv_ok[js]]
+        # A basis must use the piece's own columns (a shared or older one might not).
+        inside = np.take_along_axis(geo.columns[js], np.maximum(geo.eq_basis[js], 0), axis=1).all(axis=1)
+        inside &= geo.eq_basis[js, 0] >= 0
+        out = np.zeros(len(js), bool)
+        sub = js[inside]
+        stale = sub[~geo.eq_inv_ok[sub]]
         if stale.size:
             inv, ok = _invert(self.a[:, geo.eq_basis[stale]].transpose(1, 0, 2))
             geo.eq_inv[stale], geo.eq_inv_ok[stale] = inv, ok
-            geo.eq_basis[stale[~ok]] = -1
-        x = geo.eq_inv[js] @ self.rhs
-        return geo.eq_inv_ok[js] & np.all(x >= -PRIMAL_TOL * np.maximum(1.0, np.abs(x).max(axis=1, keepdims=True)), axis=1)
+        x = geo.eq_inv[sub] @ self.rhs
+        out[inside] = geo.eq_inv_ok[sub] & np.all(x >= -PRIMAL_TOL * np.maximum(1.0, np.abs(x).max(axis=1, keepdims=True)), axis=1)
+        return out
 
     def _refutes(self, ys: np.ndarray, js: np.ndarray) -> np.ndarray:
         """Whether each ray y proves its piece infeasible: yᵀ A_j >= 0 on the piece, yᵀ rhs < 0."""
@@ -368,8 +377,8 @@ class _Run:
         status = highs.solve(h)
         if status == highs.Status.kOptimal:
             basis = self._basis(h, j, with_z=False)
-            if basis is not None:
-                geo.eq_basis[j], geo.eq_inv_ok[j] = basis, False
+            geo.eq_basis[j] = -1 if basis is None else basis  # never keep a basis of older data
+            geo.eq_inv_ok[j] = False
             return True
         if status == highs.Status.kInfeasible:
             _, has_ray, ray = h.getDualRay()
@@ -413,6 +422,9 @@ class _Run:
             inv[stale], inv_ok[stale], dual[stale] = inv_s, ok_s, dual_s
         x = inv @ self.rhs  # (K, m)
         ok = inv_ok & dual & np.all(x >= -PRIMAL_TOL * np.maximum(1.0, np.abs(x).max(axis=1, keepdims=True)), axis=1)
+        # Only the piece's own columns (and z) may carry the certificate.
+        own = np.take_along_axis(geo.columns[js], np.minimum(bases, geo.n - 1), axis=1) | (bases == geo.n)
+        ok &= own.all(axis=1)
         z = np.maximum(np.sum(np.where(bases == geo.n, x, 0.0), axis=1), 0.0)
         keep = stale[ok[stale]]  # newly certified: remember the basis and its factorization
         geo.ray_basis[dirs[keep], js[keep]] = bases[keep]
