@@ -11,6 +11,9 @@ from .problem import Problem
 from .result import Result
 from .validation import check_number
 
+#: Relative tolerance of threshold queries: z >= t (1 - 1e-9) counts as z >= t.
+THRESHOLD_RTOL = 1e-9
+
 #: Backends by name: the main path and the plain reference it is checked against.
 METHODS = {"fast": fast.evaluate, "brute_force": brute_force.evaluate}
 
@@ -32,8 +35,9 @@ def evaluate(
         ``"fast"`` (the default: pruned search with basis certificates, caches per geometry) or
         ``"brute_force"`` (one fresh LP per direction per piece: the reference).
     threshold:
-        Answer "z >= threshold?" (``Result.meets_threshold``), stopping as soon as that is known;
-        ``z`` is then a bound (see :class:`Result`).
+        Answer "z >= threshold?" (``Result.meets_threshold``, up to a relative 1e-9), stopping as
+        soon as that is known; ``z`` is then a bound (see :class:`Result`), unless
+        ``per_direction`` asks for every value.
     per_direction:
         Compute every ``z_i`` exactly (the fast path otherwise stops on a direction as soon as it
         cannot be the minimum).
@@ -42,8 +46,13 @@ def evaluate(
         raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
     if threshold is not None:
         threshold = check_number(threshold, "threshold")
+        # "z >= t" up to a relative THRESHOLD_RTOL, so that t = z (from any path) answers yes.
+        query = threshold - THRESHOLD_RTOL * abs(threshold)
     if method == "fast":
-        return fast.evaluate(problem, threshold=threshold, per_direction=per_direction)
+        if threshold is None:
+            return fast.evaluate(problem, per_direction=per_direction)
+        result = fast.evaluate(problem, threshold=query, per_direction=per_direction)
+        return dataclasses.replace(result, threshold=threshold)
     try:
         backend = METHODS[method]
     except KeyError:
@@ -51,5 +60,5 @@ def evaluate(
     result = backend(problem)
     if threshold is None:
         return result
-    meets = result.feasible and (math.isinf(result.z) or result.z >= threshold)
+    meets = result.feasible and (math.isinf(result.z) or result.z >= query)
     return dataclasses.replace(result, threshold=threshold, meets_threshold=meets)

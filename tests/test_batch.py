@@ -47,3 +47,22 @@ def test_threshold_answers_like_the_full_value(name):
 def test_threshold_on_an_infeasible_problem_is_no():
     r = stability.evaluate(stability.Problem(np.eye(6), [0, 0, -9.8, 0, 0, 0]), threshold=0.0)
     assert r.meets_threshold is False and not r.feasible
+
+
+def test_threshold_at_the_value_itself_and_with_per_direction():
+    problem = stability.load_problem(PAPER / "two_point_push.json")
+    ref = stability.evaluate(problem, method="brute_force")
+    for t in (ref.z, stability.evaluate(problem).z):
+        assert stability.evaluate(problem, threshold=t).meets_threshold
+        assert stability.evaluate(problem, threshold=t, method="brute_force").meets_threshold
+    r = stability.evaluate(problem, threshold=2 * ref.z + 0.1, per_direction=True)
+    assert r.meets_threshold is False and r.z_exact and r.direction_exact.all()
+    assert r.z == pytest.approx(ref.z, rel=1e-9)
+    np.testing.assert_allclose(r.direction_values, ref.direction_values, rtol=1e-7, atol=1e-9)
+
+
+def test_no_contact_and_no_known_wrench_is_z_zero():
+    problem = stability.Problem(np.eye(6), np.zeros(6), directions={"sphere": 12})
+    for method in ("fast", "brute_force"):
+        r = stability.evaluate(problem, method=method)
+        assert r.feasible and r.z == 0.0

@@ -166,9 +166,9 @@ class FastEngine:
         )
         if threshold is None:
             return result
-        if meets:
-            return _thresholded(result, threshold, True, bool(exact.all()), float(np.nanmin(values)))
-        return _thresholded(result, threshold, False, False, float(np.nanmin(values)))
+        if exact.all():  # per_direction: the value itself answers
+            return _thresholded(result, threshold, meets, True, result.z)
+        return _thresholded(result, threshold, meets, False, float(np.nanmin(values)))
 
 
 def _thresholded(result: Result, threshold: float, meets: bool, exact: bool, z: float) -> Result:
@@ -468,7 +468,7 @@ class _Run:
         y = y / size
         g = y @ self.a
         tol = DUAL_TOL * self.a_scale
-        if np.where(geo.columns[j], g, 0.0).min() < -tol:
+        if np.where(geo.columns[j], g, 0.0).min(initial=0.0) < -tol:
             y, g = -y, -g
         if geo.point_starts.size:  # the smallest yᵀ a_k of each point, then of each piece
             per_point = np.append(np.minimum.reduceat(g, geo.point_starts), np.inf)
@@ -653,7 +653,7 @@ class _Run:
                 lb = np.maximum(lb, self._lower_bounds(open_dirs, admissible))
             if exact[i] and values[i] < upper:
                 upper = float(values[i])
-                if threshold is not None and upper < threshold:
+                if threshold is not None and upper < threshold and not per_direction:
                     return values, exact, False  # z <= z_i < threshold
             if not per_direction and not bulk_done and math.isfinite(upper) and open_dirs.size:
                 # Once U is set, every open direction below it against every piece, in one batch.
@@ -661,7 +661,9 @@ class _Run:
                 lb[below] = np.maximum(lb[below], self._bulk_bounds(open_dirs[below], admissible))
                 bulk_done = True
         geo.rank = np.argsort(np.argsort(np.where(exact, values, math.inf), kind="stable"))
-        return values, exact, True if threshold is not None else None
+        if threshold is None:
+            return values, exact, None
+        return values, exact, bool(np.nanmin(values) >= threshold)
 
 
 def _extend(q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
