@@ -40,7 +40,6 @@ def test_json_inf_and_infeasible(tmp_path, capsys):
     closure = {"mass_matrix": [[float(i == j) for j in range(6)] for i in range(6)], "known_wrench": [0, 0, -9.8, 0, 0, 0],
                "contacts": [{"type": "position_finger", "position": p, "normal": [-x for x in p], "friction": 0.5}
                             for p in ([0.577, 0.577, 0.577], [0.577, -0.577, -0.577], [-0.577, 0.577, -0.577])]}
-    alone = {"mass": 1, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "known_wrench": [0, 0, -9.8, 0, 0, 0]}
     (tmp_path / "closure.json").write_text(json.dumps(closure))
     (tmp_path / "alone.toml").write_text('mass = 1\ninertia = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\nknown_wrench = [0, 0, -9.8, 0, 0, 0]\n')
     assert main(["z", "--json", str(tmp_path / "closure.json"), str(tmp_path / "alone.toml")]) == 0

@@ -400,7 +400,6 @@ class _Run:
         certified basis is kept, so a new known wrench or τ costs a matrix-vector product.
         """
         geo = self.geo
-        k = len(js)
         same = geo.ray_inv_ok[dirs, js] & np.all(geo.ray_basis[dirs, js] == bases, axis=1)
         inv = geo.ray_inv[dirs, js]
         inv_ok = same.copy()
