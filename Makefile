@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/graspless z examples/paper/*.json
+	$(VENV)/bin/graspless z examples/paper/*.json examples/scenes/*.toml
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest

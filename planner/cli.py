@@ -1,6 +1,7 @@
 """The ``graspless`` command line.
 
-``graspless z FILE... [--json]`` evaluates the stability measure of problem files. Invalid input
+``graspless z FILE... [--json]`` evaluates the stability measure of problem files and of scene
+files (an ``[object]`` table: the problem is built through coal and Pinocchio). Invalid input
 exits with status 2 and one line on stderr naming the file and the field; nothing else is
 written, since every file is read and checked before any result is printed.
 """
@@ -16,8 +17,11 @@ from collections.abc import Sequence
 
 from tqdm import tqdm
 
+import robots
 import stability
+from robots.scene_file import is_scene
 from stability import GrasplessError
+from stability.problem_file import problem_from_dict, read_document
 
 
 class _Parser(argparse.ArgumentParser):
@@ -30,8 +34,8 @@ class _Parser(argparse.ArgumentParser):
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="graspless", description="Stability measure and planning for graspless manipulation.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    z = sub.add_parser("z", help="evaluate the stability measure z of problem files (JSON or TOML)")
-    z.add_argument("files", nargs="+", metavar="FILE", help="problem files (.json or .toml)")
+    z = sub.add_parser("z", help="evaluate the stability measure z of problem or scene files (JSON or TOML)")
+    z.add_argument("files", nargs="+", metavar="FILE", help="problem or scene files (.json or .toml)")
     z.add_argument("--json", action="store_true", help="print one JSON object per file instead of a table")
     z.add_argument(
         "--method", choices=sorted(stability.METHODS), default="fast", help="LP backend (default: fast)"
@@ -45,8 +49,19 @@ def _format_z(z: float) -> str:
     return "inf" if math.isinf(z) else f"{z:.4f}"
 
 
+def load(path: str) -> stability.Problem:
+    """The problem of a problem file, or of a scene file built through its geometry."""
+    data = read_document(path)
+    if is_scene(data):
+        return robots.load_scene(data, name=path).problem()
+    try:
+        return problem_from_dict(data)
+    except GrasplessError as exc:
+        raise exc.within(source=path) from None
+
+
 def command_z(args: argparse.Namespace) -> int:
-    problems = [stability.load_problem(path) for path in args.files]
+    problems = [load(path) for path in args.files]
     rows = []
     for path, problem in tqdm(
         list(zip(args.files, problems)), desc="z", unit="file", disable=None if len(problems) > 1 else True, leave=False

@@ -30,6 +30,15 @@ def load_problem(source: str | PathLike | dict) -> Problem:
     """
     if isinstance(source, dict):
         return problem_from_dict(source)
+    data = read_document(source)
+    try:
+        return problem_from_dict(data)
+    except GrasplessError as exc:
+        raise exc.within(source=str(source)) from None
+
+
+def read_document(source: str | PathLike) -> dict:
+    """The top-level mapping of a ``.toml`` file, or of a JSON file (any other suffix)."""
     path = Path(source)
     try:
         text = path.read_text(encoding="utf-8")
@@ -37,11 +46,7 @@ def load_problem(source: str | PathLike | dict) -> Problem:
         raise GrasplessError(f"cannot read the file: {exc.strerror or exc}", source=str(path)) from None
     except UnicodeDecodeError:
         raise GrasplessError("cannot read the file: it is not UTF-8 text", source=str(path)) from None
-    data = _parse(text, path)
-    try:
-        return problem_from_dict(data)
-    except GrasplessError as exc:
-        raise exc.within(source=str(path)) from None
+    return _parse(text, path)
 
 
 def _parse(text: str, path: Path) -> dict:
@@ -64,7 +69,7 @@ def _parse(text: str, path: Path) -> dict:
 
 def problem_from_dict(data: dict) -> Problem:
     """Build a :class:`Problem` from the keys of a problem file."""
-    _check_keys(data, TOP_KEYS)
+    check_keys(data, TOP_KEYS)
     if "mass_matrix" in data:
         if "mass" in data or "inertia" in data:
             raise GrasplessError("Expected either 'mass_matrix' or 'mass' with 'inertia', got both", "mass_matrix")
@@ -98,7 +103,7 @@ def _item(item: Any, index: int, key: str, names: dict[str, str], cls: type) -> 
     if not isinstance(item, dict):
         raise GrasplessError(f"Expected an object, got {type(item).__name__}", field)
     try:
-        _check_keys(item, set(names))
+        check_keys(item, set(names))
         for required in ("type", "normal", "friction", "position" if cls is PointContact else "polygon"):
             if required not in item:
                 raise GrasplessError("Missing required field", required)
@@ -112,7 +117,7 @@ def _args(item: dict, names: dict[str, str]) -> dict:
     return {field: item[key] for key, field in names.items() if key in item}
 
 
-def _check_keys(data: dict, allowed: set[str]) -> None:
+def check_keys(data: dict, allowed: set[str]) -> None:
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise GrasplessError(f"Unknown field; expected one of {', '.join(sorted(allowed))}", unknown[0])

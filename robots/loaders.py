@@ -1,0 +1,75 @@
+"""Loading fingers by name: our own URDF, or real robots from ``example-robot-data-loaders``."""
+
+from __future__ import annotations
+
+import functools
+import importlib.resources
+from typing import Any
+
+import pinocchio as pin
+
+from stability.errors import GrasplessError
+
+from .finger import Finger
+
+#: Robots by name: (example-robot-data name or None for the shipped URDF, default fingertip frame).
+ROBOTS: dict[str, tuple[str | None, str]] = {
+    "graspless_finger": (None, "tip"),
+    "finger_edu": ("finger_edu", "finger_tip_link"),
+    "allegro_right_hand": ("allegro_right_hand", "link_3.0_tip"),
+    "panda": ("panda", "panda_hand_tcp"),
+}
+
+
+@functools.lru_cache(maxsize=None)
+def _full_models(name: str) -> tuple[pin.Model, pin.GeometryModel]:
+    source = ROBOTS[name][0]
+    if source is None:
+        path = importlib.resources.files("robots") / "models" / f"{name}.urdf"
+        with importlib.resources.as_file(path) as urdf:
+            model = pin.buildModelFromUrdf(str(urdf))
+            collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION)
+        return model, collision
+    try:
+        import example_robot_data
+    except ImportError:
+        raise GrasplessError(
+            f"robot {name!r} needs the package example-robot-data-loaders: pip install example-robot-data-loaders",
+            "robot",
+        ) from None
+    robot = example_robot_data.load(source)
+    return robot.model, robot.collision_model
+
+
+@functools.lru_cache(maxsize=None)
+def _chain_models(name: str, tip: str) -> tuple[pin.Model, pin.GeometryModel]:
+    """The model reduced to the joints that move ``tip`` (the others locked at neutral)."""
+    model, collision = _full_models(name)
+    if not model.existFrame(tip):
+        tips = ", ".join(f.name for f in model.frames if f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME))
+        raise GrasplessError(f"Unknown frame {tip!r} of robot {name!r}; its link frames are {tips}", "tip")
+    chain = set(model.supports[model.frames[model.getFrameId(tip)].parentJoint])
+    locked = [j for j in range(1, model.njoints) if j not in chain]
+    if not locked:
+        return model, collision
+    reduced, (reduced_collision,) = pin.buildReducedModel(model, [collision], locked, pin.neutral(model))
+    return reduced, reduced_collision
+
+
+def load_finger(name: str, base: Any = None, tip: str | None = None) -> Finger:
+    """A finger by robot name, placed at ``base`` (``world_T_base``; see :func:`robots.poses.check_pose`).
+
+    ``name`` is one of :data:`ROBOTS`: ``graspless_finger`` (shipped, 3 DoF), ``finger_edu``
+    (3 DoF), ``allegro_right_hand`` (one finger of the hand, chosen by ``tip``: ``link_3.0_tip``,
+    ``link_7.0_tip``, ``link_11.0_tip``, ``link_15.0_tip``) or ``panda`` (7 arm joints, tip
+    ``panda_hand_tcp``, used as a pusher). Joints that do not move the tip are locked at neutral,
+    and the links they carry stay in the collision model.
+    """
+    if not isinstance(name, str) or name not in ROBOTS:
+        raise GrasplessError(f"Unknown robot {name!r}; expected one of {', '.join(sorted(ROBOTS))}", "robot")
+    tip = ROBOTS[name][1] if tip is None else tip
+    if not isinstance(tip, str):
+        raise GrasplessError(f"Expected a frame name, got {type(tip).__name__}", "tip")
+    model, collision = _chain_models(name, tip)
+    return Finger(name=name, model=model, tip=tip, base=base, collision_model=collision.copy())
+

@@ -1,0 +1,227 @@
+"""Scene files (TOML or JSON): the object, the environment, the object's pose and motion, the fingers.
+
+Example (``examples/scenes/paper_two_point_push.toml``)::
+
+    [object]
+    shape = "box"                # or "convex" with vertices = [[x, y, z], ...] (and optional faces)
+    size = [2, 2, 1]             # [m]
+    mass = 1.0                   # [kg], or density [kg/m^3]; inertia optional (else from the shape)
+    [pose]                       # world_T_object, the object frame at its COM
+    position = [0, 0, 0.5]
+    rpy = [0, 0, 0]              # or quaternion = [qx, qy, qz, qw]
+    [motion]
+    twist = [-1, 0, 0, 0, 0, 0]  # [m/s, rad/s], object frame at the COM
+    [environment]
+    gravity = [0, 0, -9.8]
+    table = { height = 0.0, friction = 0.2 }
+    [[fingers]]                  # no robot: an ideal pusher point (position-controlled)
+    contact = [1, 0.5, 0]        # [m], object frame
+    friction = 0.2
+
+Errors name the file and the field, e.g. ``scene.toml: fingers[0].robot: Unknown robot 'fingr'``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from os import PathLike
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from stability import Problem
+from stability.errors import GrasplessError
+from stability.problem_file import check_keys, read_document
+from stability.validation import check_vector
+
+from .loaders import load_finger
+from .poses import check_pose
+from .scene import Collision, Environment, FingerContact, Obstacle, Scene, Table
+from .shapes import RigidObject, Shape, box, convex
+
+TOP_KEYS = {"description", "object", "pose", "motion", "environment", "fingers", "measure"}
+OBJECT_KEYS = {"shape", "size", "vertices", "faces", "mass", "density", "inertia"}
+SHAPE_KEYS = {"shape", "size", "vertices", "faces"}
+OBSTACLE_KEYS = SHAPE_KEYS | {"name", "pose", "friction"}
+FINGER_KEYS = {"robot", "tip", "base", "contact", "control", "friction", "normal", "force", "torque", "q0", "edges"}
+MEASURE_KEYS = {"edges", "surface", "half_lines", "directions", "contact_tolerance", "patch_tolerance"}
+
+
+@dataclass(eq=False)
+class SceneSetup:
+    """A scene file read and checked: the scene, the object's pose and twist, the finger contacts."""
+
+    scene: Scene
+    pose: pin.SE3
+    twist: np.ndarray
+    fingers: tuple[FingerContact, ...]
+    description: str = ""
+    source: str | None = None
+
+    def problem(self) -> Problem:
+        """The stability problem of this set-up (coal supports, IK of every finger).
+
+        Raises when a finger link overlaps the object or the environment: z of a configuration
+        the robot cannot be in means nothing.
+        """
+        try:
+            problem = self.scene.contacts(self.pose, self.fingers, self.twist)
+            collisions = self.collisions()
+            if collisions:
+                c = collisions[0]
+                raise GrasplessError(
+                    f"Expected collision-free fingers, got {c.first} inside {c.second!r} by {c.depth:.3g} m", "fingers"
+                )
+        except GrasplessError as exc:
+            raise exc.within(source=self.source) from None
+        return problem
+
+    def configurations(self) -> list[np.ndarray | None]:
+        """Each finger's joint configuration (IK); ``None`` for pusher points."""
+        return [f.configuration(self.pose) for f in self.fingers]
+
+    def collisions(self) -> list[Collision]:
+        """Overlaps of the object with the environment and of finger links with anything."""
+        out = self.scene.object_collisions(self.pose)
+        for f, q in zip(self.fingers, self.configurations()):
+            if f.finger is not None:
+                out += self.scene.finger_collisions(self.pose, f.finger, q)
+        return out
+
+
+def load_scene(source: str | PathLike | dict, *, name: str | None = None) -> SceneSetup:
+    """Read a scene file (``.toml``, or JSON) or a dict with the same keys (``name``: its file, for errors)."""
+    name = name if isinstance(source, dict) else str(source)
+    data = source if isinstance(source, dict) else read_document(source)
+    try:
+        return _setup(data, name)
+    except GrasplessError as exc:
+        raise exc.within(source=name) from None
+
+
+def is_scene(data: dict) -> bool:
+    """True for a scene document (a key only scenes have, such as ``object``), False for a problem file."""
+    return bool(set(data) & (TOP_KEYS - {"description"}))
+
+
+def _setup(data: dict, source: str | None) -> SceneSetup:
+    check_keys(data, TOP_KEYS)
+    for key in ("object", "pose", "environment"):
+        if key not in data:
+            raise GrasplessError("Missing required table", key)
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise GrasplessError(f"Expected a string, got {type(description).__name__}", "description")
+    obj = _nested(_object, data["object"], "object")
+    environment = _nested(_environment, data["environment"], "environment")
+    measure = _nested(_measure, data.get("measure", {}), "measure")
+    scene = _nested(lambda _: Scene(obj, environment, **measure), {}, "measure")
+    pose = check_pose(_table(data["pose"], "pose"), "pose")
+    motion = _table(data.get("motion", {}), "motion")
+    _nested(lambda m: check_keys(m, {"twist"}), motion, "motion")
+    twist = check_vector(motion.get("twist", np.zeros(6)), "motion.twist", 6)
+    fingers = data.get("fingers", [])
+    if not isinstance(fingers, list):
+        raise GrasplessError(f"Expected a list of tables ([[fingers]]), got {type(fingers).__name__}", "fingers")
+    contacts = tuple(_nested(_finger, f, f"fingers[{i}]") for i, f in enumerate(fingers))
+    return SceneSetup(scene, pose, twist, contacts, description, source)
+
+
+def _nested(build, value: Any, prefix: str):
+    try:
+        return build(value)
+    except GrasplessError as exc:
+        raise exc.within(prefix) from None
+
+
+def _table(value: Any, field: str) -> dict:
+    if not isinstance(value, dict):
+        raise GrasplessError(f"Expected a table, got {type(value).__name__}", field)
+    return value
+
+
+def _shape(data: dict) -> Shape:
+    kind = data.get("shape")
+    if kind == "box":
+        if "size" not in data:
+            raise GrasplessError("Missing required field (edge lengths [m] of the box)", "size")
+        extra = sorted({"vertices", "faces"} & set(data))
+        if extra:
+            raise GrasplessError("Expected no vertices or faces for a box (use shape = \"convex\")", extra[0])
+        return box(data["size"])
+    if kind == "convex":
+        if "vertices" not in data:
+            raise GrasplessError("Missing required field (corner points [m])", "vertices")
+        if "size" in data:
+            raise GrasplessError("Expected no size for a convex shape (its vertices give it)", "size")
+        return convex(data["vertices"], data.get("faces"))
+    raise GrasplessError(f"Expected 'box' or 'convex', got {kind!r}", "shape")
+
+
+def _object(data: Any) -> RigidObject:
+    data = _table(data, "object")
+    check_keys(data, OBJECT_KEYS)
+    return RigidObject.from_shape(_shape(data), data.get("mass"), data.get("density"), data.get("inertia"))
+
+
+def _environment(data: Any) -> Environment:
+    data = _table(data, "environment")
+    check_keys(data, {"gravity", "table", "obstacles"})
+    table = None
+    if "table" in data:
+        t = _table(data["table"], "table")
+        _nested(lambda x: check_keys(x, {"height", "friction"}), t, "table")
+        if "friction" not in t:
+            raise GrasplessError("Missing required field", "table.friction")
+        table = _nested(lambda x: Table(x["friction"], x.get("height", 0.0)), t, "table")
+    obstacles = data.get("obstacles", [])
+    if not isinstance(obstacles, list):
+        raise GrasplessError(f"Expected a list of tables ([[environment.obstacles]]), got {type(obstacles).__name__}",
+                             "obstacles")
+    built = tuple(_nested(lambda o, i=i: _obstacle(o, i), o, f"obstacles[{i}]") for i, o in enumerate(obstacles))
+    return Environment(table, built, data.get("gravity", (0.0, 0.0, -9.81)))
+
+
+def _obstacle(data: Any, index: int) -> Obstacle:
+    data = _table(data, "obstacle")
+    check_keys(data, OBSTACLE_KEYS)
+    if "friction" not in data:
+        raise GrasplessError("Missing required field", "friction")
+    name = data.get("name", f"obstacle {index}")
+    if not isinstance(name, str) or not name:
+        raise GrasplessError(f"Expected a non-empty string, got {name!r}", "name")
+    return Obstacle(name, _shape(data), check_pose(data.get("pose"), "pose"), data["friction"])
+
+
+def _measure(data: Any) -> dict:
+    data = _table(data, "measure")
+    check_keys(data, MEASURE_KEYS)
+    return dict(data)
+
+
+def _finger(data: Any) -> FingerContact:
+    data = _table(data, "finger")
+    check_keys(data, FINGER_KEYS)
+    if "contact" not in data:
+        raise GrasplessError("Missing required field (the contact point [m] in the object frame)", "contact")
+    if "friction" not in data:
+        raise GrasplessError("Missing required field (the Coulomb coefficient at the fingertip)", "friction")
+    finger = None
+    if "robot" in data:
+        finger = load_finger(data["robot"], check_pose(data.get("base"), "base"), data.get("tip"))
+    else:
+        extra = sorted({"tip", "base", "q0"} & set(data))
+        if extra:
+            raise GrasplessError("Expected a robot for this field (without one the finger is a pusher point)", extra[0])
+    return FingerContact(
+        data["contact"],
+        finger,
+        data.get("control", "position"),
+        data["friction"],
+        data.get("edges"),
+        data.get("normal"),
+        data.get("force"),
+        data.get("torque"),
+        data.get("q0"),
+    )

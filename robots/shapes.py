@@ -1,0 +1,199 @@
+"""Convex shapes (coal geometry plus the facets we need for normals) and rigid objects with mass."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import coal
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from stability.errors import GrasplessError
+from stability.validation import check_array, check_number, check_positive_definite, check_vector
+
+#: Relative tolerance (of the shape's size) for convexity and "on the surface" tests.
+SHAPE_RTOL = 1e-7
+MAX_VERTICES = 10000
+
+
+@dataclass(frozen=True, eq=False)
+class Shape:
+    """A convex solid in its own frame.
+
+    Attributes
+    ----------
+    kind:
+        ``"box"`` or ``"convex"``.
+    geometry:
+        The coal collision shape.
+    vertices:
+        Corner points [m] (k x 3).
+    facet_normals, facet_offsets:
+        The solid is ``{x : facet_normals @ x + facet_offsets <= 0}``; normals are outward unit vectors.
+    """
+
+    kind: str
+    geometry: coal.ShapeBase
+    vertices: np.ndarray
+    facet_normals: np.ndarray
+    facet_offsets: np.ndarray
+
+    @property
+    def size(self) -> float:
+        """Diameter of the bounding box [m], the scale of the tolerances."""
+        return float(np.linalg.norm(self.vertices.max(axis=0) - self.vertices.min(axis=0)))
+
+    @property
+    def volume(self) -> float:
+        """[m³]"""
+        return float(self.geometry.computeVolume())
+
+    @property
+    def centroid(self) -> np.ndarray:
+        """Centre of mass of the uniform solid [m], shape frame."""
+        return np.asarray(self.geometry.computeCOM(), dtype=float).copy()
+
+    @property
+    def unit_inertia(self) -> np.ndarray:
+        """Inertia about the centroid of the solid of unit density [m⁵] (times density: kg·m²)."""
+        inertia = np.asarray(self.geometry.computeMomentofInertiaRelatedToCOM(), dtype=float)
+        return (inertia + inertia.T) / 2
+
+    def surface_normal(self, p: np.ndarray, field: str = "contact") -> np.ndarray:
+        """The unit normal into the solid at the surface point ``p`` (shape frame).
+
+        Raises when ``p`` is not on the surface, or on an edge or a vertex where the normal is
+        not defined (then give the normal explicitly).
+        """
+        tol = SHAPE_RTOL * self.size + 1e-12
+        signed = self.facet_normals @ p + self.facet_offsets
+        if signed.max() > 1e3 * tol or signed.max() < -1e3 * tol:
+            where = "outside" if signed.max() > 0 else "inside"
+            raise GrasplessError(
+                f"Expected a point on the object's surface, got {np.round(p, 6).tolist()}, {abs(signed.max()):.3g} m "
+                f"{where} it",
+                field,
+            )
+        touching = np.flatnonzero(signed >= signed.max() - 1e3 * tol)
+        normals = self.facet_normals[touching]
+        if np.abs(normals - normals[0]).max() > 1e-9:
+            raise GrasplessError(
+                f"Expected a point inside one face, got {np.round(p, 6).tolist()} on an edge or a vertex (the normal is "
+                f"not defined there: give 'normal')",
+                field,
+            )
+        return -normals[0]
+
+
+def box(size: Any, field: str = "size") -> Shape:
+    """A box of edge lengths ``size`` = (lx, ly, lz) [m], centred on its frame's origin."""
+    size = check_vector(size, field, 3)
+    if np.any(size <= 0):
+        raise GrasplessError(f"Expected positive edge lengths, got {size.tolist()}", field)
+    half = size / 2
+    vertices = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    normals = np.vstack([np.eye(3), -np.eye(3)])
+    offsets = -np.concatenate([half, half])
+    return Shape("box", coal.Box(*size), vertices, normals, offsets)
+
+
+def convex(vertices: Any, faces: Any = None, field: str = "vertices") -> Shape:
+    """The convex polyhedron with these corner points [m] (k x 3, shape frame).
+
+    Every vertex must be a corner of the convex hull: a point inside it, or a mesh (``faces``:
+    lists of vertex indices) with a vertex beyond one of its face planes, is not convex and is
+    refused rather than silently replaced by its hull.
+    """
+    v = check_array(vertices, field, (None, 3), "a list of 3D vertices")
+    if not 4 <= len(v) <= MAX_VERTICES:
+        raise GrasplessError(f"Expected 4 to {MAX_VERTICES} vertices, got {len(v)}", field)
+    try:
+        hull = ConvexHull(v)
+    except QhullError:
+        raise GrasplessError("Expected vertices spanning a volume, got vertices in one plane or line", field) from None
+    size = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    tol = SHAPE_RTOL * size
+    inside = sorted(set(range(len(v))) - set(hull.vertices.tolist()))
+    if inside:
+        raise GrasplessError(
+            f"Expected a convex polyhedron, got vertex {inside[0]} {np.round(v[inside[0]], 6).tolist()} inside the "
+            f"convex hull of the others (a non-convex shape, or an interior point)",
+            f"{field}[{inside[0]}]",
+        )
+    if faces is not None:
+        _check_convex_faces(v, faces, tol, field)
+    normals, offsets = _merged_facets(hull.equations, tol)
+    points = coal.StdVec_Vec3s()
+    for p in v:
+        points.append(p)
+    geometry = coal.Convex.convexHull(points, True, None)
+    return Shape("convex", geometry, v, normals, offsets)
+
+
+def _check_convex_faces(v: np.ndarray, faces: Any, tol: float, field: str) -> None:
+    """Refuse a mesh one of whose faces has vertices on both sides of its plane."""
+    if not isinstance(faces, (list, tuple)) or not faces:
+        raise GrasplessError("Expected a list of faces (lists of vertex indices)", "faces")
+    centre = v.mean(axis=0)
+    for i, face in enumerate(faces):
+        if not isinstance(face, (list, tuple)) or len(face) < 3 or not all(
+            isinstance(k, int) and not isinstance(k, bool) and 0 <= k < len(v) for k in face
+        ):
+            raise GrasplessError(f"Expected at least 3 vertex indices in 0..{len(v) - 1}, got {face!r}", f"faces[{i}]")
+        p = v[list(face)]
+        normal = np.cross(p[1] - p[0], p[2] - p[0])
+        if np.linalg.norm(normal) <= tol * tol:
+            raise GrasplessError("Expected a face with area, got collinear vertices", f"faces[{i}]")
+        normal /= np.linalg.norm(normal)
+        if normal @ (centre - p[0]) > 0:
+            normal = -normal
+        side = (v - p[0]) @ normal
+        if side.max() > tol or np.abs((p - p[0]) @ normal).max() > tol:
+            raise GrasplessError(
+                f"Expected a convex mesh, got face {i} with vertices beyond its plane ({side.max():.3g} m): the mesh "
+                f"is not convex",
+                f"faces[{i}]",
+            )
+
+
+def _merged_facets(equations: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Qhull's triangles merged into one plane per face (so a face's interior has one normal)."""
+    normals: list[np.ndarray] = []
+    offsets: list[float] = []
+    for n, d in zip(equations[:, :3], equations[:, 3]):
+        if not any(np.abs(n - m).max() < 1e-9 and abs(d - e) < tol for m, e in zip(normals, offsets)):
+            normals.append(n)
+            offsets.append(float(d))
+    return np.array(normals), np.array(offsets)
+
+
+@dataclass(frozen=True, eq=False)
+class RigidObject:
+    """The manipulated object: a convex shape in a frame at its centre of mass, its mass and inertia.
+
+    Build with :meth:`from_shape`, which moves the frame to the COM.
+    """
+
+    shape: Shape
+    mass: float  # [kg]
+    inertia: np.ndarray  # [kg·m²] 3 x 3 about the COM, object axes
+    com_offset: np.ndarray  # [m] COM in the coordinates the shape was given in
+
+    @classmethod
+    def from_shape(cls, shape: Shape, mass: Any = None, density: Any = None, inertia: Any = None) -> RigidObject:
+        """Mass from ``mass`` [kg] or ``density`` [kg/m³] (exactly one); inertia given or from the geometry."""
+        if (mass is None) == (density is None):
+            raise GrasplessError("Expected exactly one of 'mass' [kg] and 'density' [kg/m^3]", "mass")
+        if mass is not None:
+            mass = check_number(mass, "mass", minimum=0.0, strict=True)
+        else:
+            mass = check_number(density, "density", minimum=0.0, strict=True) * shape.volume
+        com = shape.centroid
+        if shape.kind == "convex" and np.linalg.norm(com) > SHAPE_RTOL * shape.size:
+            shape = convex(shape.vertices - com)
+        if inertia is None:
+            inertia = shape.unit_inertia * (mass / shape.volume)
+        else:
+            inertia = check_positive_definite(inertia, "inertia", 3)
+        return cls(shape, float(mass), np.asarray(inertia, dtype=float), com)
