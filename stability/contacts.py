@@ -13,6 +13,7 @@ import numpy as np
 
 from .errors import GrasplessError
 from .validation import check_array, check_integer, check_number, check_unit_direction, check_vector
+from .vec import cross
 
 
 #: Bounds that keep one problem within this machine's memory and time.
@@ -199,8 +200,8 @@ class ContactPoint:
 
     def __post_init__(self) -> None:
         # Computed once: the LP backends read them on every evaluation.
-        object.__setattr__(self, "wrench_edges", np.vstack([self.edges, np.cross(self.p_in_object, self.edges.T).T]))
-        object.__setattr__(self, "normal_wrench", np.concatenate([self.normal, np.cross(self.p_in_object, self.normal)]))
+        object.__setattr__(self, "wrench_edges", np.vstack([self.edges, cross(self.p_in_object, self.edges.T).T]))
+        object.__setattr__(self, "normal_wrench", np.concatenate([self.normal, cross(self.p_in_object, self.normal)]))
 
     #: W_j C_j: the 6 x s_j wrenches [force; p × force] of the unit edges, about the COM.
     wrench_edges: np.ndarray = field(init=False, repr=False)

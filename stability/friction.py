@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .vec import cross
+
 #: Tangential speed [m/s] below which a contact counts as sticking.
 STICKING_SPEED = 1e-9
 
@@ -17,7 +19,7 @@ def tangent_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     axis = np.array([0.0, 1.0, 0.0]) if abs(normal[0]) > 0.9 else np.array([1.0, 0.0, 0.0])
     t1 = axis - (axis @ normal) * normal
     t1 /= np.linalg.norm(t1)
-    return t1, np.cross(normal, t1)
+    return t1, cross(normal, t1)
 
 
 def cone_edges(normal: np.ndarray, friction: float, edges: int) -> np.ndarray:

@@ -13,6 +13,7 @@ from .errors import GrasplessError
 from .friction import contact_edges
 from .surfaces import polygon_frame, representative_points
 from .validation import check_number, check_positive_definite, check_vector
+from .vec import cross
 
 #: Relative tolerance on the normal velocity of a maintained contact.
 NORMAL_SPEED_RTOL = 1e-6
@@ -129,7 +130,7 @@ class Problem:
     @staticmethod
     def _point_velocity(twist: np.ndarray, p: np.ndarray, normal: np.ndarray, source: str) -> np.ndarray:
         """Velocity of the object point ``p`` under ``twist``; refuses a motion that breaks the contact."""
-        velocity = twist[:3] + np.cross(twist[3:], p)
+        velocity = twist[:3] + cross(twist[3:], p)
         normal_speed = float(velocity @ normal)
         if abs(normal_speed) > NORMAL_SPEED_RTOL * float(np.linalg.norm(velocity)) + 1e-9:
             what = "away from" if normal_speed > 0 else "into"

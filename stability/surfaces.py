@@ -18,6 +18,7 @@ from scipy.spatial import ConvexHull
 
 from .errors import GrasplessError
 from .friction import STICKING_SPEED, tangent_basis
+from .vec import cross
 
 #: Relative tolerance (of the polygon's diameter) for planarity, convexity and coincidence.
 GEOMETRY_TOL = 1e-7
@@ -110,9 +111,9 @@ def center_of_rotation(frame: PolygonFrame, twist: np.ndarray) -> np.ndarray | N
     omega_n = float(omega @ frame.normal)
     if abs(omega_n) * frame.diameter < STICKING_SPEED:
         return None
-    vel = v + np.cross(omega, frame.origin)
+    vel = v + cross(omega, frame.origin)
     w = vel - (vel @ frame.normal) * frame.normal
-    d = np.cross(frame.normal, w) / omega_n
+    d = cross(frame.normal, w) / omega_n
     return np.array([d @ frame.t1, d @ frame.t2])
 
 
@@ -141,7 +142,7 @@ def representative_points(
     for uv, label, sticking in points:
         p = frame.to_object(uv)
         if all(np.linalg.norm(p - r.p_in_object) > tol for r in out):
-            out.append(RepresentativePoint(p, None if sticking else v + np.cross(omega, p), label))
+            out.append(RepresentativePoint(p, None if sticking else v + cross(omega, p), label))
     return out
 
 
