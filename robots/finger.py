@@ -10,7 +10,7 @@ import pinocchio as pin
 from scipy.optimize import least_squares
 
 from stability.errors import GrasplessError
-from stability.validation import check_vector
+from stability.validation import check_number, check_vector
 
 from .poses import check_pose
 
@@ -31,11 +31,16 @@ class Finger:
     model:
         The Pinocchio model, expressed in the finger's base frame (every joint with nq = nv).
     tip:
-        Name of the fingertip frame in ``model``.
+        Name of the fingertip frame in ``model``: the centre of the tip sphere.
     base:
         Placement of the model's frame in the world, ``world_T_base``.
     collision_model:
         Pinocchio geometry model of the links (coal shapes), or ``None``.
+    tip_radius:
+        Radius [m] of the tip sphere: touching a surface puts the tip frame this far out along
+        the normal (0: the tip frame is the touching point).
+    tip_allowance:
+        Overlap [m] with the object allowed to the geometries of the tip's own link.
     """
 
     name: str
@@ -43,6 +48,8 @@ class Finger:
     tip: str
     base: pin.SE3 = field(default_factory=pin.SE3.Identity)
     collision_model: pin.GeometryModel | None = None
+    tip_radius: float = 0.0
+    tip_allowance: float = 0.0
 
     def __post_init__(self) -> None:
         self.base = check_pose(self.base, "base")
@@ -59,6 +66,12 @@ class Finger:
         self.data = self.model.createData()
         self.lower = np.asarray(self.model.lowerPositionLimit, dtype=float).copy()
         self.upper = np.asarray(self.model.upperPositionLimit, dtype=float).copy()
+        if np.isnan(self.lower).any() or np.isnan(self.upper).any() or np.any(self.lower > self.upper):
+            raise GrasplessError(
+                f"Expected joint limits lower <= upper, got {self.lower.tolist()} and {self.upper.tolist()}", "robot"
+            )
+        self.tip_radius = check_number(self.tip_radius, "tip_radius", minimum=0.0)
+        self.tip_allowance = check_number(self.tip_allowance, "tip_allowance", minimum=0.0)
         if self.collision_model is not None:
             self.collision_data = self.collision_model.createData()
 
@@ -81,26 +94,33 @@ class Finger:
         pin.framesForwardKinematics(self.model, self.data, q)
         return np.asarray(self.base.act(self.data.oMf[self.tip_id].translation)).copy()
 
-    def jacobian(self, q: Any, object_pose: Any = None) -> np.ndarray:
-        """The 3 x n fingertip point Jacobian: d p_tip / d q.
+    def jacobian(self, q: Any, object_pose: Any = None, offset: Any = None) -> np.ndarray:
+        """The 3 x n point Jacobian d p / d q of the tip frame's origin, or of the point of the tip's
+        link at ``offset`` [m] (world axes) from it (e.g. where the tip sphere touches).
 
-        ``LOCAL_WORLD_ALIGNED`` (the velocity of the tip point) in world axes, or in the axes of the
-        object frame when ``object_pose`` (``world_T_object``) is given: ``R_objectᵀ J``.
+        ``LOCAL_WORLD_ALIGNED`` (the velocity of the point) in world axes, or in the axes of the
+        object frame when ``object_pose`` (``world_T_object``) is given: ``R_objectᵀ J``. With an
+        offset r: J_p = J_v − [r]× J_ω.
         """
         q = self.check_configuration(q)
-        j = pin.computeFrameJacobian(self.model, self.data, q, self.tip_id, pin.LOCAL_WORLD_ALIGNED)[:3]
-        j = np.asarray(self.base.rotation) @ j
+        j6 = pin.computeFrameJacobian(self.model, self.data, q, self.tip_id, pin.LOCAL_WORLD_ALIGNED)
+        rotation = np.asarray(self.base.rotation)
+        j = rotation @ j6[:3]
+        if offset is not None:
+            r = check_vector(offset, "offset", 3)
+            j = j - np.cross(r, (rotation @ j6[3:]).T).T
         if object_pose is not None:
             j = np.asarray(check_pose(object_pose, "object_pose").rotation).T @ j
         return j
 
-    def torques(self, q: Any, force: Any, object_pose: Any = None) -> np.ndarray:
-        """Joint torques τ = Jᵀ f [N·m or N] that make the tip apply ``force`` [N] to the object.
+    def torques(self, q: Any, force: Any, object_pose: Any = None, offset: Any = None) -> np.ndarray:
+        """Joint torques τ = Jᵀ f [N·m or N] that make the tip apply ``force`` [N] to the object
+        (at ``offset`` from the tip frame, as in :meth:`jacobian`).
 
         ``force`` is in world axes, or in the object's axes when ``object_pose`` is given.
         """
         f = check_vector(force, "force", 3)
-        return self.jacobian(q, object_pose).T @ f
+        return self.jacobian(q, object_pose, offset).T @ f
 
     def ik(self, point: Any, q0: Any = None, *, seed: int = 0, tolerance: float = IK_TOLERANCE) -> np.ndarray:
         """A configuration within the joint limits that puts the fingertip at ``point`` (world) [m].
@@ -121,13 +141,15 @@ class Finger:
         starts = [self.check_configuration(q0, "q0") if q0 is not None else (lower + upper) / 2]
         starts += [rng.uniform(lower, upper) for _ in range(IK_STARTS - 1)]
         best_q, best_error = None, np.inf
+        # scipy wants lower < upper strictly: a joint locked by equal limits gets a sliver.
+        upper_bound = np.where(self.upper > self.lower, self.upper, self.lower + 1e-12)
         for start in starts:
             start = np.clip(start, self.lower, self.upper)
             fit = least_squares(
                 lambda q: self.forward(q) - target,
                 start,
                 jac=self.jacobian,
-                bounds=(self.lower, self.upper),
+                bounds=(self.lower, upper_bound),
                 xtol=1e-14,
                 ftol=1e-14,
                 gtol=1e-14,
@@ -155,6 +177,6 @@ class Finger:
             (g, self.base * self.collision_data.oMg[i]) for i, g in enumerate(self.collision_model.geometryObjects)
         ]
 
-    def touches_with(self, geometry: pin.GeometryObject) -> bool:
-        """True for the geometries of the fingertip's own link, which touch the object by design."""
+    def is_tip_geometry(self, geometry: pin.GeometryObject) -> bool:
+        """True for the geometries of the fingertip's own link (they touch the object by design)."""
         return geometry.parentJoint == self.model.frames[self.tip_id].parentJoint

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import importlib.resources
+from dataclasses import dataclass
 from typing import Any
 
 import pinocchio as pin
@@ -12,18 +13,29 @@ from stability.errors import GrasplessError
 
 from .finger import Finger
 
-#: Robots by name: (example-robot-data name or None for the shipped URDF, default fingertip frame).
-ROBOTS: dict[str, tuple[str | None, str]] = {
-    "graspless_finger": (None, "tip"),
-    "finger_edu": ("finger_edu", "finger_tip_link"),
-    "allegro_right_hand": ("allegro_right_hand", "link_3.0_tip"),
-    "panda": ("panda", "panda_hand_tcp"),
+@dataclass(frozen=True)
+class RobotInfo:
+    """Where a robot comes from and how its tip touches: the tip frame is the centre of a sphere
+    of ``tip_radius`` [m]; the tip's link may overlap the object by ``tip_allowance`` [m] (mesh
+    facets, or a gripper's pads around its TCP)."""
+
+    source: str | None  # example-robot-data name, or None for the shipped URDF
+    tip: str
+    tip_radius: float
+    tip_allowance: float
+
+
+ROBOTS: dict[str, RobotInfo] = {
+    "graspless_finger": RobotInfo(None, "tip", 0.010, 0.001),
+    "finger_edu": RobotInfo("finger_edu", "finger_tip_link", 0.0095, 0.001),  # measured on its mesh
+    "allegro_right_hand": RobotInfo("allegro_right_hand", "link_3.0_tip", 0.012, 0.001),  # its tip spheres
+    "panda": RobotInfo("panda", "panda_hand_tcp", 0.0, 0.01),  # pushes with the TCP between the pads
 }
 
 
 @functools.lru_cache(maxsize=None)
 def _full_models(name: str) -> tuple[pin.Model, pin.GeometryModel]:
-    source = ROBOTS[name][0]
+    source = ROBOTS[name].source
     if source is None:
         path = importlib.resources.files("robots") / "models" / f"{name}.urdf"
         with importlib.resources.as_file(path) as urdf:
@@ -49,6 +61,8 @@ def _chain_models(name: str, tip: str) -> tuple[pin.Model, pin.GeometryModel]:
         tips = ", ".join(f.name for f in model.frames if f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME))
         raise GrasplessError(f"Unknown frame {tip!r} of robot {name!r}; its link frames are {tips}", "tip")
     chain = set(model.supports[model.frames[model.getFrameId(tip)].parentJoint])
+    if chain <= {0}:
+        raise GrasplessError(f"Expected a frame that a joint of {name!r} moves, got {tip!r} (fixed to its base)", "tip")
     locked = [j for j in range(1, model.njoints) if j not in chain]
     if not locked:
         return model, collision
@@ -63,13 +77,15 @@ def load_finger(name: str, base: Any = None, tip: str | None = None) -> Finger:
     (3 DoF), ``allegro_right_hand`` (one finger of the hand, chosen by ``tip``: ``link_3.0_tip``,
     ``link_7.0_tip``, ``link_11.0_tip``, ``link_15.0_tip``) or ``panda`` (7 arm joints, tip
     ``panda_hand_tcp``, used as a pusher). Joints that do not move the tip are locked at neutral,
-    and the links they carry stay in the collision model.
+    and the links they carry stay in the collision model. Each finger gets its own model copy.
     """
     if not isinstance(name, str) or name not in ROBOTS:
         raise GrasplessError(f"Unknown robot {name!r}; expected one of {', '.join(sorted(ROBOTS))}", "robot")
-    tip = ROBOTS[name][1] if tip is None else tip
+    info = ROBOTS[name]
+    tip = info.tip if tip is None else tip
     if not isinstance(tip, str):
         raise GrasplessError(f"Expected a frame name, got {type(tip).__name__}", "tip")
     model, collision = _chain_models(name, tip)
-    return Finger(name=name, model=model, tip=tip, base=base, collision_model=collision.copy())
+    return Finger(name=name, model=pin.Model(model), tip=tip, base=base, collision_model=collision.copy(),
+                  tip_radius=info.tip_radius, tip_allowance=info.tip_allowance)
 

@@ -18,6 +18,7 @@ from scipy.spatial import ConvexHull
 
 from stability import ContactKind, PointContact, Problem, Representation, SurfaceContact, mass_matrix
 from stability.contacts import MAX_EDGES, MAX_HALF_LINES
+from stability.directions import unit_directions
 from stability.errors import GrasplessError
 from stability.friction import tangent_basis
 from stability.validation import check_integer, check_number, check_unit_direction, check_vector
@@ -28,10 +29,13 @@ from .shapes import RigidObject, Shape
 
 #: Default gap [m] up to which two bodies count as touching (and overlap beyond which is a collision).
 CONTACT_TOLERANCE = 1e-6
-#: Default coal ``patch_tolerance`` [m]: how far a slightly tilted face may lift and still count as a face.
-PATCH_TOLERANCE = 1e-3
+#: Default coal ``patch_tolerance``, times the object's size: how far a slightly tilted face may lift
+#: and still count as a face (about 1e-4 rad of tilt).
+PATCH_RTOL = 1e-4
 #: Angle [rad] within which a contact normal is taken to be the face normal of either body.
 NORMAL_SNAP = 1e-3
+#: Support-polygon corners nearer than this (times the object's size) to a straight boundary are dropped.
+POLYGON_RTOL = 1e-5
 
 
 @dataclass(frozen=True)
@@ -155,15 +159,27 @@ class FingerContact:
                 raise GrasplessError("Expected no q0 for a pusher point without a robot", "q0")
             object.__setattr__(self, "q0", self.finger.check_configuration(self.q0, "q0"))
 
-    def configuration(self, object_pose: Any) -> np.ndarray | None:
-        """The finger's joint configuration (IK) with its tip at the contact; ``None`` for a pusher point."""
+    def tip_centre(self, object_pose: Any, normal: np.ndarray) -> np.ndarray:
+        """Where the tip frame goes [m, world]: the tip sphere's centre, its radius out along the normal."""
+        pose = check_pose(object_pose, "object_pose")
+        radius = self.finger.tip_radius if self.finger is not None else 0.0
+        return np.asarray(pose.act(self.p_in_object - radius * normal))
+
+    def configuration(self, object_pose: Any, normal: np.ndarray) -> np.ndarray | None:
+        """The finger's joint configuration (IK) with its tip touching the contact point from outside
+        (``normal``: into the object, object frame); ``None`` for a pusher point."""
         if self.finger is None:
             return None
-        pose = check_pose(object_pose, "object_pose")
-        try:
-            return self.finger.ik(pose.act(self.p_in_object), self.q0)
-        except GrasplessError as exc:
-            raise exc.within("contact") from None
+        target = self.tip_centre(object_pose, normal)
+        key = target.tobytes()
+        memo = self.__dict__.setdefault("_ik", {})
+        if key not in memo:
+            try:
+                memo.clear()  # one pose at a time is what callers ask
+                memo[key] = self.finger.ik(target, self.q0)
+            except GrasplessError as exc:
+                raise GrasplessError(exc.message, "contact", exc.source) from None
+        return memo[key].copy()
 
 
 @dataclass(frozen=True, eq=False)
@@ -207,9 +223,11 @@ class Scene:
     directions:
         Disturbance directions: ``"paper76"``, ``{"sphere": N}`` or an explicit (N, 6) list.
     contact_tolerance:
-        Gap [m] still counted as touching; overlap beyond it is a collision.
+        Gap [m] still counted as touching; overlap beyond it is a collision (> 0, at most 1 % of
+        the object's size).
     patch_tolerance:
-        coal's patch tolerance [m]: a face lifted by less than this still counts as a face.
+        coal's patch tolerance [m]: a face lifted by less than this still counts as a face
+        (default: 1e-4 of the object's size).
     """
 
     object: RigidObject
@@ -219,15 +237,25 @@ class Scene:
     half_lines: int = 4
     directions: Any = "paper76"
     contact_tolerance: float = CONTACT_TOLERANCE
-    patch_tolerance: float = PATCH_TOLERANCE
+    patch_tolerance: float | None = None
     _mass_matrix: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.edges = check_integer(self.edges, "edges", minimum=3, maximum=MAX_EDGES)
         self.surface = Representation.parse(self.surface, "surface")
         self.half_lines = check_integer(self.half_lines, "half_lines", minimum=0, maximum=MAX_HALF_LINES)
-        self.contact_tolerance = check_number(self.contact_tolerance, "contact_tolerance", minimum=0.0)
+        size = self.object.shape.size
+        self.contact_tolerance = check_number(self.contact_tolerance, "contact_tolerance", minimum=0.0, strict=True)
+        if self.contact_tolerance > 0.01 * size:
+            raise GrasplessError(
+                f"Expected a contact tolerance of at most 1 % of the object's size ({0.01 * size:.3g} m), got "
+                f"{self.contact_tolerance:g}",
+                "contact_tolerance",
+            )
+        if self.patch_tolerance is None:
+            self.patch_tolerance = PATCH_RTOL * size
         self.patch_tolerance = check_number(self.patch_tolerance, "patch_tolerance", minimum=0.0)
+        unit_directions(self.directions)  # refuse bad directions here, not at the first problem
         self._mass_matrix = mass_matrix(self.object.mass, self.object.inertia)
 
     # --- geometry -------------------------------------------------------------------------------
@@ -258,40 +286,56 @@ class Scene:
                 raise GrasplessError(
                     f"Expected the object to touch {name!r}, not to overlap it: it is {depth:.3g} m inside", "pose"
                 )
-            request = coal.ContactPatchRequest()
-            request.patch_tolerance = self.patch_tolerance
-            patches = coal.ContactPatchResult(request)
-            coal.computeContactPatch(body, body_tf, shape, tf, result, request, patches)
             rotation = np.asarray(pose.rotation)
-            # coal's normal between two polytopes is GJK/EPA-accurate (~1e-5); a face normal is exact.
-            faces = np.vstack([-self.object.shape.facet_normals @ rotation.T, self.environment.face_normals(index)])
+            # coal's normal between two polytopes is GJK/EPA-accurate (~1e-5 rad), and the patch is cut
+            # along it: snap it to a face normal of either body first, then ask for the patch.
+            inward = -self.object.shape.facet_normals @ rotation.T
+            faces = np.vstack([inward, self.environment.face_normals(index)])
+            snapped = coal.CollisionResult()
+            facet = None
+            for k in range(result.numContacts()):
+                c = result.getContact(k)
+                normal = np.asarray(c.normal, dtype=float) / np.linalg.norm(c.normal)
+                best = int(np.argmax(faces @ normal))
+                if faces[best] @ normal > np.cos(NORMAL_SNAP):
+                    normal = faces[best]
+                    facet = best if best < len(inward) else None
+                snapped.addContact(coal.Contact(body, shape, c.b1, c.b2, c.pos, normal, c.penetration_depth))
+            # The tolerance must go through the constructor: setting the attribute has no effect.
+            request = coal.ContactPatchRequest(1, 6, self.patch_tolerance)
+            patches = coal.ContactPatchResult(request)
+            coal.computeContactPatch(body, body_tf, shape, tf, snapped, request, patches)
             for k in range(patches.numContactPatches()):
                 patch = patches.getContactPatch(k)
                 world = np.array([patch.getPoint(i) for i in range(patch.size())])
                 points = (world - np.asarray(pose.translation)) @ rotation
-                normal = np.asarray(patch.getNormal(), dtype=float)
+                normal = rotation.T @ np.asarray(patch.getNormal(), dtype=float)
                 normal /= np.linalg.norm(normal)
-                closest = faces[np.argmax(faces @ normal)]
-                if closest @ normal > np.cos(NORMAL_SNAP):
-                    normal = closest
-                normal = rotation.T @ normal
+                if facet is not None:  # the object's own face: put the points exactly on its plane
+                    f, d = self.object.shape.facet_normals[facet], self.object.shape.facet_offsets[facet]
+                    points = points - np.outer(points @ f + d, f)
                 out.append(Support(name, self._polygon(points, normal), normal, friction))
         return out
 
     def _polygon(self, points: np.ndarray, normal: np.ndarray) -> np.ndarray:
-        """Patch points as a vertex, a segment or a convex polygon in order, in the plane of the patch."""
-        tol = max(self.contact_tolerance, 1e-9 * self.object.shape.size)
+        """Patch points as a vertex, a segment or a convex polygon in order, in the plane of the patch.
+
+        Corners within ``POLYGON_RTOL`` of the object's size of their neighbours' chord are
+        dropped: coal cuts near-aligned faces into polygons with slivers that make the LPs
+        degenerate, and such a corner changes the support by less than that.
+        """
+        tol = max(self.contact_tolerance, POLYGON_RTOL * self.object.shape.size)
         centre = points.mean(axis=0)
         t1, t2 = tangent_basis(normal)
         uv = np.column_stack([(points - centre) @ t1, (points - centre) @ t2])
         if len(uv) == 1 or np.abs(uv).max() <= tol:
             return centre[None]
         _, s, vt = np.linalg.svd(uv - uv.mean(axis=0))
-        if len(uv) == 2 or s[1] <= tol * np.sqrt(len(uv)):
+        if len(uv) > 2 and s[1] > tol:
+            uv = _simplify(uv[ConvexHull(uv).vertices], tol)
+        if len(uv) == 2 or s[1] <= tol:
             along = uv @ vt[0]
             uv = uv[[np.argmin(along), np.argmax(along)]]
-        else:
-            uv = uv[ConvexHull(uv).vertices]
         return centre + uv[:, :1] * t1 + uv[:, 1:] * t2
 
     def object_collisions(self, object_pose: Any) -> list[Collision]:
@@ -305,16 +349,18 @@ class Scene:
         return out
 
     def finger_collisions(self, object_pose: Any, finger: Finger, q: Any) -> list[Collision]:
-        """Finger links overlapping the object (the tip's own link excepted) or the environment."""
+        """Finger links overlapping the object or the environment (the tip's own link may overlap the
+        object by the finger's ``tip_allowance``)."""
         tf = to_coal(check_pose(object_pose, "pose"))
         out = []
         for geometry, placement in finger.geometry_placements(q):
             link_tf = to_coal(placement)
-            others = [] if finger.touches_with(geometry) else [("object", self.object.shape.geometry, tf)]
-            others += [(name, body, body_tf) for name, body, body_tf, _ in self.environment.bodies()]
-            for name, body, body_tf in others:
+            allowance = finger.tip_allowance if finger.is_tip_geometry(geometry) else 0.0
+            others = [("object", self.object.shape.geometry, tf, allowance)]
+            others += [(name, body, body_tf, 0.0) for name, body, body_tf, _ in self.environment.bodies()]
+            for name, body, body_tf, allowed in others:
                 depth = self._overlap(geometry.geometry, link_tf, body, body_tf)
-                if depth > self.contact_tolerance:
+                if depth > self.contact_tolerance + allowed:
                     out.append(Collision(f"{finger.name}:{geometry.name}", name, depth))
         return out
 
@@ -386,18 +432,42 @@ class Scene:
         except GrasplessError as exc:
             raise _relabel(exc, {"contacts": labels_contacts, "surfaces": labels_surfaces}) from None
 
+    def finger_configuration(self, object_pose: Any, f: FingerContact) -> np.ndarray | None:
+        """The joint configuration of a finger contact at this object pose (``None``: a pusher point)."""
+        return f.configuration(object_pose, self.contact_normal(f))
+
+    def contact_normal(self, f: FingerContact) -> np.ndarray:
+        """The normal into the object at a finger's contact (checked against the object's faces)."""
+        return self.object.shape.surface_normal(f.p_in_object, f.normal, self.contact_tolerance, "contact")
+
     def _finger_contact(self, f: FingerContact, pose: pin.SE3) -> PointContact:
-        normal = f.normal if f.normal is not None else self.object.shape.surface_normal(f.p_in_object, "contact")
+        normal = self.contact_normal(f)
         edges = f.edges or self.edges
         if f.control == "position":
             if f.finger is not None:
-                f.configuration(pose)  # an unreachable contact is an error, not a silent pusher point
+                f.configuration(pose, normal)  # an unreachable contact is an error, not a silent pusher point
             return PointContact(ContactKind.POSITION_FINGER, f.p_in_object, normal, f.friction, edges)
-        q = f.configuration(pose)
-        jacobian = f.finger.jacobian(q, pose)
+        q = f.configuration(pose, normal)
+        offset = np.asarray(pose.rotation) @ (f.finger.tip_radius * normal)  # tip centre -> touching point
+        jacobian = f.finger.jacobian(q, pose, offset)
         torque = f.torque if f.torque is not None else jacobian.T @ f.force
         return PointContact(ContactKind.FORCE_FINGER, f.p_in_object, normal, f.friction, edges,
                             jacobian=jacobian, torque=torque)
+
+
+def _simplify(polygon: np.ndarray, tol: float) -> np.ndarray:
+    """Drop corners closer than ``tol`` to the chord of their neighbours (until none is), keeping 3."""
+    poly = polygon
+    while len(poly) > 3:
+        prev, nxt = np.roll(poly, 1, axis=0), np.roll(poly, -1, axis=0)
+        chord = nxt - prev
+        length = np.maximum(np.linalg.norm(chord, axis=1), 1e-300)
+        offset = np.abs(chord[:, 0] * (poly - prev)[:, 1] - chord[:, 1] * (poly - prev)[:, 0]) / length
+        k = int(np.argmin(offset))
+        if offset[k] > tol:
+            break
+        poly = np.delete(poly, k, axis=0)
+    return poly
 
 
 def _relabel(exc: GrasplessError, labels: dict[str, list[str]]) -> GrasplessError:

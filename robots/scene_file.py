@@ -79,7 +79,7 @@ class SceneSetup:
 
     def configurations(self) -> list[np.ndarray | None]:
         """Each finger's joint configuration (IK); ``None`` for pusher points."""
-        return [f.configuration(self.pose) for f in self.fingers]
+        return [self.scene.finger_configuration(self.pose, f) for f in self.fingers]
 
     def collisions(self) -> list[Collision]:
         """Overlaps of the object with the environment and of finger links with anything."""
@@ -113,18 +113,18 @@ def _setup(data: dict, source: str | None) -> SceneSetup:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise GrasplessError(f"Expected a string, got {type(description).__name__}", "description")
-    obj = _nested(_object, data["object"], "object")
-    environment = _nested(_environment, data["environment"], "environment")
-    measure = _nested(_measure, data.get("measure", {}), "measure")
-    scene = _nested(lambda _: Scene(obj, environment, **measure), {}, "measure")
-    pose = check_pose(_table(data["pose"], "pose"), "pose")
+    obj = _nested(_object, _table(data["object"], "object"), "object")
+    environment = _nested(_environment, _table(data["environment"], "environment"), "environment")
+    measure = _nested(_measure, _table(data.get("measure", {}), "measure"), "measure")
+    scene = _nested(lambda m: Scene(obj, environment, **m), measure, "measure")
+    pose = check_pose(data["pose"], "pose")
     motion = _table(data.get("motion", {}), "motion")
     _nested(lambda m: check_keys(m, {"twist"}), motion, "motion")
     twist = check_vector(motion.get("twist", np.zeros(6)), "motion.twist", 6)
     fingers = data.get("fingers", [])
     if not isinstance(fingers, list):
         raise GrasplessError(f"Expected a list of tables ([[fingers]]), got {type(fingers).__name__}", "fingers")
-    contacts = tuple(_nested(_finger, f, f"fingers[{i}]") for i, f in enumerate(fingers))
+    contacts = tuple(_nested(_finger, _table(f, f"fingers[{i}]"), f"fingers[{i}]") for i, f in enumerate(fingers))
     return SceneSetup(scene, pose, twist, contacts, description, source)
 
 
@@ -159,14 +159,12 @@ def _shape(data: dict) -> Shape:
     raise GrasplessError(f"Expected 'box' or 'convex', got {kind!r}", "shape")
 
 
-def _object(data: Any) -> RigidObject:
-    data = _table(data, "object")
+def _object(data: dict) -> RigidObject:
     check_keys(data, OBJECT_KEYS)
     return RigidObject.from_shape(_shape(data), data.get("mass"), data.get("density"), data.get("inertia"))
 
 
-def _environment(data: Any) -> Environment:
-    data = _table(data, "environment")
+def _environment(data: dict) -> Environment:
     check_keys(data, {"gravity", "table", "obstacles"})
     table = None
     if "table" in data:
@@ -179,12 +177,12 @@ def _environment(data: Any) -> Environment:
     if not isinstance(obstacles, list):
         raise GrasplessError(f"Expected a list of tables ([[environment.obstacles]]), got {type(obstacles).__name__}",
                              "obstacles")
-    built = tuple(_nested(lambda o, i=i: _obstacle(o, i), o, f"obstacles[{i}]") for i, o in enumerate(obstacles))
+    built = tuple(_nested(lambda o, i=i: _obstacle(o, i), _table(o, f"obstacles[{i}]"), f"obstacles[{i}]")
+                  for i, o in enumerate(obstacles))
     return Environment(table, built, data.get("gravity", (0.0, 0.0, -9.81)))
 
 
-def _obstacle(data: Any, index: int) -> Obstacle:
-    data = _table(data, "obstacle")
+def _obstacle(data: dict, index: int) -> Obstacle:
     check_keys(data, OBSTACLE_KEYS)
     if "friction" not in data:
         raise GrasplessError("Missing required field", "friction")
@@ -194,14 +192,12 @@ def _obstacle(data: Any, index: int) -> Obstacle:
     return Obstacle(name, _shape(data), check_pose(data.get("pose"), "pose"), data["friction"])
 
 
-def _measure(data: Any) -> dict:
-    data = _table(data, "measure")
+def _measure(data: dict) -> dict:
     check_keys(data, MEASURE_KEYS)
     return dict(data)
 
 
-def _finger(data: Any) -> FingerContact:
-    data = _table(data, "finger")
+def _finger(data: dict) -> FingerContact:
     check_keys(data, FINGER_KEYS)
     if "contact" not in data:
         raise GrasplessError("Missing required field (the contact point [m] in the object frame)", "contact")

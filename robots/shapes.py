@@ -7,6 +7,7 @@ from typing import Any
 
 import coal
 import numpy as np
+from scipy.optimize import nnls
 from scipy.spatial import ConvexHull, QhullError
 
 from stability.errors import GrasplessError
@@ -60,30 +61,41 @@ class Shape:
         inertia = np.asarray(self.geometry.computeMomentofInertiaRelatedToCOM(), dtype=float)
         return (inertia + inertia.T) / 2
 
-    def surface_normal(self, p: np.ndarray, field: str = "contact") -> np.ndarray:
+    def surface_normal(self, p: np.ndarray, normal: np.ndarray | None = None, tolerance: float = 0.0,
+                       field: str = "contact") -> np.ndarray:
         """The unit normal into the solid at the surface point ``p`` (shape frame).
 
-        Raises when ``p`` is not on the surface, or on an edge or a vertex where the normal is
-        not defined (then give the normal explicitly).
+        ``p`` must lie on the surface within ``tolerance`` [m] (plus a rounding margin). Inside a
+        face the normal is the face's; on an edge or a vertex it is not defined, so ``normal`` must
+        be given there, and it must lie in the cone of the inward normals of the faces that meet
+        at ``p`` (a given normal is checked the same way everywhere).
         """
-        tol = SHAPE_RTOL * self.size + 1e-12
+        tol = max(tolerance, SHAPE_RTOL * self.size)
         signed = self.facet_normals @ p + self.facet_offsets
-        if signed.max() > 1e3 * tol or signed.max() < -1e3 * tol:
+        if abs(signed.max()) > tol:
             where = "outside" if signed.max() > 0 else "inside"
             raise GrasplessError(
-                f"Expected a point on the object's surface, got {np.round(p, 6).tolist()}, {abs(signed.max()):.3g} m "
-                f"{where} it",
+                f"Expected a point on the object's surface, got {np.round(p, 6).tolist()}, at least "
+                f"{abs(signed.max()):.3g} m {where} it",
                 field,
             )
-        touching = np.flatnonzero(signed >= signed.max() - 1e3 * tol)
-        normals = self.facet_normals[touching]
-        if np.abs(normals - normals[0]).max() > 1e-9:
+        inward = -self.facet_normals[signed >= -tol]
+        if normal is None:
+            if np.abs(inward - inward[0]).max() > 1e-9:
+                raise GrasplessError(
+                    f"Expected a point inside one face, got {np.round(p, 6).tolist()} on an edge or a vertex (the "
+                    f"normal is not defined there: give 'normal')",
+                    field,
+                )
+            return inward[0]
+        _, residual = nnls(inward.T, normal)
+        if residual > 1e-6:
             raise GrasplessError(
-                f"Expected a point inside one face, got {np.round(p, 6).tolist()} on an edge or a vertex (the normal is "
-                f"not defined there: give 'normal')",
-                field,
+                f"Expected a normal pointing into the object at {np.round(p, 6).tolist()} (within the cone of the "
+                f"inward normals of its faces there), got {np.round(normal, 6).tolist()}",
+                "normal",
             )
-        return -normals[0]
+        return normal
 
 
 def box(size: Any, field: str = "size") -> Shape:
@@ -101,9 +113,10 @@ def box(size: Any, field: str = "size") -> Shape:
 def convex(vertices: Any, faces: Any = None, field: str = "vertices") -> Shape:
     """The convex polyhedron with these corner points [m] (k x 3, shape frame).
 
-    Every vertex must be a corner of the convex hull: a point inside it, or a mesh (``faces``:
-    lists of vertex indices) with a vertex beyond one of its face planes, is not convex and is
-    refused rather than silently replaced by its hull.
+    Without ``faces``, every vertex must be a corner of the convex hull (repeats allowed). With
+    ``faces`` (lists of vertex indices of a mesh), vertices on faces or edges are allowed too, and
+    the mesh must be convex: no vertex beyond a face plane. A non-convex shape is refused rather
+    than silently replaced by its hull.
     """
     v = check_array(vertices, field, (None, 3), "a list of 3D vertices")
     if not 4 <= len(v) <= MAX_VERTICES:
@@ -114,15 +127,24 @@ def convex(vertices: Any, faces: Any = None, field: str = "vertices") -> Shape:
         raise GrasplessError("Expected vertices spanning a volume, got vertices in one plane or line", field) from None
     size = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
     tol = SHAPE_RTOL * size
-    inside = sorted(set(range(len(v))) - set(hull.vertices.tolist()))
-    if inside:
+    corners = v[hull.vertices]
+    signed = (hull.equations[:, :3] @ v.T + hull.equations[:, 3:]).max(axis=0)
+    repeated = np.linalg.norm(v[:, None] - corners[None], axis=2).min(axis=1) <= tol
+    # A point strictly inside is never convex. A point on the hull's surface that is not a corner is
+    # a mesh's extra vertex when the faces say the mesh is convex; without faces it may be the
+    # inner corner of an L, so it is refused.
+    bad = np.flatnonzero((signed < -tol) | ((faces is None) & ~repeated))
+    if bad.size:
+        k = int(bad[0])
+        where = f"{-signed[k]:.3g} m inside" if signed[k] < -tol else "on the surface, not at a corner, of"
         raise GrasplessError(
-            f"Expected a convex polyhedron, got vertex {inside[0]} {np.round(v[inside[0]], 6).tolist()} inside the "
-            f"convex hull of the others (a non-convex shape, or an interior point)",
-            f"{field}[{inside[0]}]",
+            f"Expected a convex polyhedron, got vertex {k} {np.round(v[k], 6).tolist()} {where} the convex hull of "
+            f"the others (a non-convex shape, or a point that is not a corner: give 'faces' for a mesh)",
+            f"{field}[{k}]",
         )
     if faces is not None:
         _check_convex_faces(v, faces, tol, field)
+    v = v[np.sort(hull.vertices)]
     normals, offsets = _merged_facets(hull.equations, tol)
     points = coal.StdVec_Vec3s()
     for p in v:
@@ -196,4 +218,11 @@ class RigidObject:
             inertia = shape.unit_inertia * (mass / shape.volume)
         else:
             inertia = check_positive_definite(inertia, "inertia", 3)
+            moments = np.linalg.eigvalsh(inertia)
+            if moments[0] + moments[1] < moments[2] * (1 - 1e-9):
+                raise GrasplessError(
+                    f"Expected the inertia of a rigid body (principal moments with I1 + I2 >= I3), got moments "
+                    f"{np.round(moments, 9).tolist()}",
+                    "inertia",
+                )
         return cls(shape, float(mass), np.asarray(inertia, dtype=float), com)

@@ -11,7 +11,7 @@ Usable on its own (no OMPL, no coal)::
 from .batch import evaluate_many
 from .contacts import ContactKind, ContactPoint, PointContact, Representation, SurfaceContact
 from .directions import disturbance_directions, paper76, sphere, unit_directions
-from .errors import GrasplessError
+from .errors import GrasplessError, SolverError
 from .backends.fast import FastEngine
 from .measure import METHODS, evaluate
 from .problem import Problem, mass_matrix
@@ -28,6 +28,7 @@ __all__ = [
     "Problem",
     "Representation",
     "Result",
+    "SolverError",
     "SurfaceContact",
     "disturbance_directions",
     "evaluate",

@@ -34,3 +34,20 @@ class GrasplessError(ValueError):
         else:
             field = prefix or self.field
         return type(self)(self.message, field=field, source=source or self.source)
+
+
+class SolverError(GrasplessError):
+    """HiGHS could not settle an LP: the problem is numerically degenerate (e.g. contact points a
+    rounding error apart, or a support polygon with sliver corners)."""
+
+    def __init__(self, what: str, status: object, field: str | None = None, source: str | None = None):
+        self.what, self.status = what, status
+        message = what if status is None else (
+            f"the LP solver (HiGHS) failed on {what} with status {status}: the problem is numerically degenerate "
+            f"(nearly coincident contacts or sliver polygons?); merging near-duplicate contact points usually helps"
+        )
+        super().__init__(message, field, source)
+
+    def within(self, prefix: str | None = None, source: str | None = None) -> GrasplessError:
+        copy = super().within(prefix, source)
+        return SolverError(copy.message, None, copy.field, copy.source)

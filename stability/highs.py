@@ -9,6 +9,8 @@ from functools import lru_cache
 import highspy
 import numpy as np
 
+from .errors import SolverError
+
 INF = highspy.kHighsInf
 Status = highspy.HighsModelStatus
 BASIC = highspy.HighsBasisStatus.kBasic
@@ -76,14 +78,14 @@ def pass_lp(
     lp.a_matrix_.value_ = a.T[nz]
     status = h.passModel(lp)
     if status == highspy.HighsStatus.kError:
-        raise RuntimeError("HiGHS refused the LP model")
+        raise SolverError("HiGHS refused the LP model", None)
 
 
 _FINAL = {Status.kOptimal, Status.kInfeasible, Status.kUnbounded, Status.kUnboundedOrInfeasible}
 
 
 #: Retries for a run that ends without a verdict: (option, value while retrying, value after).
-_RETRIES = (None, ("simplex_strategy", 4, 1), ("presolve", "on", "off"))
+_RETRIES = (None, ("simplex_strategy", 4, 1), ("presolve", "on", "off"), ("solver", "ipm", "choose"))
 
 
 def solve(h: highspy.Highs) -> Status:
@@ -91,7 +93,8 @@ def solve(h: highspy.Highs) -> Status:
 
     A warm-started dual simplex sometimes ends without a verdict (``kUnknown``, seen on random
     problems with many fingers): it is retried from scratch, then with the primal simplex, then
-    with presolve, which has always settled it.
+    with presolve, then with the interior-point solver (which settles the barely infeasible
+    equilibrium LPs of a box tilted by ~1e-5 rad, where every simplex variant gave up).
     """
     h.run()
     status = h.getModelStatus()

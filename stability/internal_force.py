@@ -8,6 +8,7 @@ import numpy as np
 
 from . import highs
 from .contacts import ContactPoint
+from .errors import SolverError
 from .pieces import union_matrix
 from .scaling import normalize_columns
 
@@ -34,7 +35,7 @@ def admits_internal_force(points: list[ContactPoint]) -> bool:
     highs.pass_lp(h, np.ones(n), a, zeros, zeros, np.zeros(n), np.ones(n), maximize=True)
     status = highs.solve(h)
     if status != highs.Status.kOptimal:
-        raise RuntimeError(f"HiGHS failed on the internal-force LP: {status}")
+        raise SolverError("the internal-force LP", status)
     return highs.objective(h) > INTERNAL_FORCE_TOL
 
 

@@ -27,6 +27,8 @@ def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str
     """
     if isinstance(value, (str, bytes, dict)) or value is None:
         raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {type(value).__name__}", field)
+    if isinstance(value, (list, tuple)) and _has_bool(value):
+        raise GrasplessError(f"Expected {what} of numbers with shape {_shape_str(shape)}, got a boolean in it", field)
     try:
         arr = np.array(value)
     except (TypeError, ValueError, OverflowError):
@@ -50,10 +52,16 @@ def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str
     if arr.ndim != len(shape) or any(want is not None and got != want for got, want in zip(arr.shape, shape)):
         raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {arr.shape}", field)
     if not np.all(np.isfinite(arr)):
-        raise GrasplessError(f"Expected finite numbers, got {np.array2string(arr, threshold=12)}", field)
+        shown = np.array2string(arr, threshold=12, max_line_width=10**6).replace("\n", "")
+        raise GrasplessError(f"Expected finite numbers, got {shown}", field)
     if arr.size and np.abs(arr).max() > MAX_MAGNITUDE:
         raise GrasplessError(f"Expected numbers of magnitude at most {MAX_MAGNITUDE:g}, got {np.abs(arr).max():g}", field)
     return arr
+
+
+def _has_bool(value: list | tuple) -> bool:
+    """True if a (nested) list holds a boolean, which numpy would silently turn into 0 or 1."""
+    return any(isinstance(v, bool) or (isinstance(v, (list, tuple)) and _has_bool(v)) for v in value)
 
 
 def check_vector(value: Any, field: str, size: int | None = None) -> np.ndarray:

@@ -161,26 +161,39 @@ def test_force_controlled_finger_edu_rows_match_pinocchio():
     (finger_point,) = [p for p in problem.contact_points() if not p.in_env]
     contact = setup.fingers[0]
     finger = contact.finger
-    q = contact.configuration(setup.pose)
+    q = setup.scene.finger_configuration(setup.pose, contact)
     assert finger.within_limits(q)
-    np.testing.assert_allclose(finger.forward(q), setup.pose.act(contact.p_in_object), atol=1e-6)
-    # Pinocchio's J, computed here directly: world-aligned tip Jacobian of the model, base and object rotations.
+    np.testing.assert_allclose(finger_point.normal, [-1, 0, 0], atol=1e-12)
+    # The tip sphere (radius 9.5 mm) touches the +x face from outside: its centre is 9.5 mm out.
+    touching = setup.pose.act(contact.p_in_object)
+    np.testing.assert_allclose(finger.forward(q), touching + [finger.tip_radius, 0, 0], atol=1e-6)
+    # J of the touching point as a point of the tip link, by finite differences of Pinocchio's FK.
     model = finger.model
     data = model.createData()
-    j_model = pin.computeFrameJacobian(model, data, q, model.getFrameId("finger_tip_link"), pin.LOCAL_WORLD_ALIGNED)[:3]
-    j_object = setup.pose.rotation.T @ finger.base.rotation @ j_model
-    np.testing.assert_allclose(finger_point.jacobian, j_object, atol=1e-12)
-    # The LP's rows Jᵀ C k = τ: coefficients Jᵀ C_j and right-hand side τ = Jᵀ f.
-    np.testing.assert_allclose(finger_point.jacobian.T @ finger_point.edges, j_object.T @ finger_point.edges, atol=1e-12)
-    np.testing.assert_allclose(finger_point.torque, j_object.T @ np.array([-1.0, 0, 0]), atol=1e-12)
-    np.testing.assert_allclose(finger_point.normal, [-1, 0, 0], atol=1e-12)
+    tip = model.getFrameId("finger_tip_link")
+
+    def material_point(qq):
+        pin.framesForwardKinematics(model, data, qq)
+        return (finger.base * data.oMf[tip]).act(local)
+
+    pin.framesForwardKinematics(model, data, q)
+    local = (finger.base * data.oMf[tip]).actInv(touching)
+    eps = 1e-7
+    numeric = np.column_stack([(material_point(q + eps * e) - material_point(q - eps * e)) / (2 * eps)
+                               for e in np.eye(finger.dof)])
+    j_object = setup.pose.rotation.T @ numeric
+    np.testing.assert_allclose(finger_point.jacobian, j_object, atol=1e-7)
+    # The LP's rows Jᵀ C k = τ: coefficients Jᵀ C_j and right-hand side τ = Jᵀ f with f = (-1, 0, 0) N.
+    np.testing.assert_allclose(finger_point.jacobian.T @ finger_point.edges, j_object.T @ finger_point.edges, atol=1e-7)
+    np.testing.assert_allclose(finger_point.torque, j_object.T @ np.array([-1.0, 0, 0]), atol=1e-7)
 
 
 def test_force_finger_given_torques_equal_given_force():
     setup = robots.load_scene(SCENES / "finger_edu_force.toml")
     contact = setup.fingers[0]
-    q = contact.configuration(setup.pose)
-    tau = contact.finger.torques(q, [-1.0, 0, 0], setup.pose)
+    q = setup.scene.finger_configuration(setup.pose, contact)
+    offset = setup.pose.rotation @ (contact.finger.tip_radius * np.array([-1.0, 0, 0]))
+    tau = contact.finger.torques(q, [-1.0, 0, 0], setup.pose, offset)
     by_torque = robots.FingerContact(contact.p_in_object, contact.finger, "force", 0.5, torque=tau)
     z_force = stability.evaluate(setup.problem()).z
     z_torque = stability.evaluate(setup.scene.contacts(setup.pose, [by_torque])).z
@@ -210,7 +223,7 @@ def test_unreachable_finger_contact_is_an_error():
     finger = robots.load_finger("graspless_finger", base={"position": [5, 0, 0]})
     with pytest.raises(GrasplessError, match="can reach") as info:
         cuboid_scene().contacts(resting([0, 0, 0]), [robots.FingerContact([1, 0, 0], finger, friction=0.3)])
-    assert info.value.field == "fingers[0].contact.point"
+    assert info.value.field == "fingers[0].contact"
 
 
 # --- collisions ---------------------------------------------------------------------------------------
@@ -242,7 +255,7 @@ def test_object_against_a_wall_touches_both():
 def test_finger_links_collide_with_obstacles_but_the_tip_may_touch_the_object():
     setup = robots.load_scene(SCENES / "finger_edu_force.toml")
     contact = setup.fingers[0]
-    q = contact.configuration(setup.pose)
+    q = setup.scene.finger_configuration(setup.pose, contact)
     assert setup.scene.finger_collisions(setup.pose, contact.finger, q) == []
     # A block around the finger's middle link.
     placements = {g.name: p for g, p in contact.finger.geometry_placements(q)}
@@ -254,3 +267,81 @@ def test_finger_links_collide_with_obstacles_but_the_tip_may_touch_the_object():
     blocked = robots.SceneSetup(scene, setup.pose, setup.twist, setup.fingers, source="x.toml")
     with pytest.raises(GrasplessError, match="Expected collision-free fingers.*'block'"):
         blocked.problem()
+
+
+# --- regressions from review -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("scale", [1.0, 10.0, 50.0])
+def test_box_resting_exactly_on_a_block_at_any_scale(scale):
+    """coal's box-box normal is ~1e-5 rad off; the patch must be cut along the exact face normal."""
+    block = robots.Obstacle("block", robots.box([6 * scale, 6 * scale, scale]), {"position": [0, 0, -0.5 * scale]}, 0.2)
+    obj = robots.RigidObject.from_shape(robots.box([2 * scale, 2 * scale, scale]), mass=1.0)
+    scene = robots.Scene(obj, robots.Environment(None, (block,), (0, 0, -9.8)))
+    pose = {"position": [0.3 * scale, -0.2 * scale, 0.5 * scale]}
+    (support,) = scene.supports(pose)
+    assert len(support.points_in_object) == 4
+    np.testing.assert_allclose(support.points_in_object[:, 2], -0.5 * scale, atol=1e-12 * scale)
+    assert stability.evaluate(scene.contacts(pose)).z == pytest.approx(1.3208, abs=1e-3)
+
+
+@pytest.mark.parametrize("tilt", [1e-6, 1e-5, 1.7453292519943296e-05, 3e-5, 1e-4])
+def test_tiny_tilts_give_a_value_not_a_solver_failure(tilt):
+    """At 1e-5 rad every simplex variant gave up on a barely infeasible equilibrium LP."""
+    obj = robots.RigidObject.from_shape(robots.box([1, 1, 1]), mass=1.0)
+    scene = robots.Scene(obj, robots.Environment(robots.Table(0.5), gravity=(0, 0, -9.8)))
+    problem = scene.contacts({"position": [0, 0, 0.5 + 0.5 * np.sin(tilt)], "rpy": [0, tilt, 0]})
+    fast, brute = stability.evaluate(problem), stability.evaluate(problem, method="brute_force")
+    assert fast.z == pytest.approx(brute.z, rel=1e-7)
+    assert fast.z == pytest.approx(6.6 * tilt, rel=0.05)  # z collapses linearly with the tilt (see README)
+
+
+@pytest.mark.parametrize("size, degrees", [(0.002, 20), (0.01, 5), (1.0, 0.05)])
+def test_small_tilt_of_a_small_box_is_an_edge(size, degrees):
+    """The patch tolerance scales with the object: 1e-4 of its size."""
+    obj = robots.RigidObject.from_shape(robots.box([size] * 3), mass=0.01)
+    scene = robots.Scene(obj, robots.Environment(robots.Table(0.5)))
+    rotation = pin.rpy.rpyToMatrix(0, np.radians(degrees), 0)
+    lowest = (CORNERS / 2 * [1, 1, 2] * size @ rotation.T)[:, 2].min()
+    (support,) = scene.supports(pin.SE3(rotation, np.array([0, 0, -lowest])))
+    assert len(support.points_in_object) == 2
+
+
+def test_finger_reaching_through_the_object_is_a_collision():
+    finger = robots.load_finger("graspless_finger", base={"position": [0.12, 0, 0]})
+    obj = robots.RigidObject.from_shape(robots.box([0.1, 0.1, 0.06]), mass=0.3)
+    scene = robots.Scene(obj, robots.Environment(robots.Table(0.5)))
+    pose = {"position": [0, 0, 0.03]}
+    far = robots.FingerContact([-0.05, 0, 0], finger, "position", 0.5)  # the face away from the finger
+    collisions = scene.finger_collisions(pose, finger, scene.finger_configuration(pose, far))
+    assert any(c.second == "object" for c in collisions)
+    finger = robots.load_finger("graspless_finger", base={"position": [0.2, 0, 0]})
+    near = robots.FingerContact([0.05, 0, 0], finger, "position", 0.5)
+    assert scene.finger_collisions(pose, finger, scene.finger_configuration(pose, near)) == []
+
+
+@pytest.mark.parametrize(
+    "point, normal, words",
+    [([1.5, 0, 0], [-1, 0, 0], "on the object's surface"),
+     ([0, 0, 0], [-1, 0, 0], "on the object's surface"),
+     ([1, 0, 0], [1, 0, 0], "pointing into the object")],
+)
+def test_explicit_normals_are_checked(point, normal, words):
+    contact = robots.FingerContact(point, friction=0.2, normal=normal)
+    with pytest.raises(GrasplessError, match=words):
+        cuboid_scene().contacts(resting([0, 0, 0]), [contact])
+
+
+def test_explicit_normal_at_an_edge_within_the_cone():
+    contact = robots.FingerContact([1, 1, 0], friction=0.2, normal=[-1, -1, 0])
+    (point,) = cuboid_scene().contacts(resting([0, 0, 0]), [contact]).contacts
+    np.testing.assert_allclose(point.normal, np.array([-1, -1, 0]) / np.sqrt(2))
+
+
+def test_convex_mesh_with_extra_surface_vertices():
+    vertices = [*CORNERS.tolist(), [0, 0, 0.5], [1, 0, 0], [1, 0, 0]]  # face centre, edge... and a repeat
+    faces = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
+    shape = robots.convex(vertices, faces)
+    assert len(shape.vertices) == 8 and shape.volume == pytest.approx(4.0)
+    with pytest.raises(GrasplessError, match="not at a corner"):
+        robots.convex(vertices)  # without faces a non-corner point may be an L's inner corner

@@ -46,7 +46,7 @@ CASES = [
     (_set(PUSH, ["object", "mass"], -1.0), "object.mass", "Expected a number > 0"),
     (_set(PUSH, ["object", "inertia"], [[1, 0, 0], [0, -1, 0], [0, 0, 1]]), "object.inertia", "positive-definite"),
     (_set(PUSH, ["object"], {"shape": "convex", "vertices": L_SHAPE, "mass": 1.0}), "object.vertices[3]",
-     "inside the convex hull"),
+     "on the surface, not at a corner"),
     (_set(PUSH, ["object"], {"shape": "convex", "vertices": CUBE, "faces": [[0, 1, 7]], "mass": 1.0}),
      "object.faces[0]", "not convex"),
     (_set(PUSH, ["object"], {"shape": "convex", "vertices": CUBE[:4], "mass": 1.0}), "object.vertices",
@@ -72,10 +72,21 @@ CASES = [
     (_set(FORCE, ["fingers", 0, "tip"], "finger_tip"), "fingers[0].tip", "Unknown frame 'finger_tip'"),
     (_set(FORCE, ["fingers", 0, "force"], KeyError), "fingers[0].force", "exactly one of 'force'"),
     (_set(FORCE, ["fingers", 0, "torque"], [0.1, 0.2]), "fingers[0].force", "exactly one of 'force'"),
-    (_set(FORCE, ["fingers", 0, "base"], {"position": [2, 0, 0]}), "fingers[0].contact.point", "can reach"),
+    (_set(FORCE, ["fingers", 0, "base"], {"position": [2, 0, 0]}), "fingers[0].contact", "can reach"),
     (_set(FORCE, ["fingers", 0, "q0"], [0, 0]), "fingers[0].q0", "shape (3,)"),
     (_set(FORCE, ["measure", "surface"], "edges"), "measure.surface", "Expected one of"),
     (_set(FORCE, ["measure", "edges"], 2), "measure.edges", "Expected an integer >= 3"),
+    (_set(FORCE, ["measure", "contact_tolerance"], 0), "measure.contact_tolerance", "Expected a number > 0"),
+    (_set(FORCE, ["measure", "contact_tolerance"], 0.01), "measure.contact_tolerance", "at most 1 %"),
+    (_set(FORCE, ["measure", "directions"], [[1, 0, 0, 0, 0]]), "measure.directions", "shape"),
+    (_set(FORCE, ["fingers", 0, "tip"], "finger_base_link"), "fingers[0].tip", "that a joint of 'finger_edu' moves"),
+    (_set(PUSH, ["object", "size"], [True, 2, 1]), "object.size", "boolean"),
+    (_set(PUSH, ["object", "inertia"], [[1, 0, 0], [0, 1, 0], [0, 0, 3]]), "object.inertia", "I1 + I2 >= I3"),
+    (_set(PUSH, ["object"], {"shape": "convex", "vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, float("nan")]],
+                             "mass": 1.0}), "object.vertices", "finite"),
+    (_set(PUSH, ["object"], 3), "object", "Expected a table"),
+    (_set(PUSH, ["fingers", 0], 3), "fingers[0]", "Expected a table"),
+    (_set(PUSH, ["fingers", 0, "normal"], [1, 0, 0]), "fingers[0].normal", "pointing into the object"),
 ]
 
 
@@ -87,6 +98,23 @@ def test_bad_scene_names_file_and_field(tmp_path, mutate, field, words):
         robots.load_scene(path).problem()
     assert info.value.field == field
     assert info.value.source == str(path)
+
+
+def test_error_messages_are_one_line(tmp_path):
+    for mutate, _, _ in CASES:
+        path = tmp_path / "scene.json"
+        path.write_text(json.dumps(mutate()))
+        with pytest.raises(GrasplessError) as info:
+            robots.load_scene(path).problem()
+        assert "\n" not in str(info.value)
+
+
+def test_object_pose_as_a_matrix(tmp_path):
+    data = copy.deepcopy(PUSH)
+    data["pose"] = [[1, 0, 0, 3], [0, 1, 0, 1], [0, 0, 1, 0.5], [0, 0, 0, 1]]
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps(data))
+    assert robots.load_scene(path).pose.translation.tolist() == [3, 1, 0.5]
 
 
 def test_malformed_toml(tmp_path):

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- graspless_finger: a 3-DoF finger (yaw, then two pitch joints), 0.12 m links, a 10 mm tip.
-     The frame "tip" is the fingertip point, at the far end of the tip sphere.
+     The frame "tip" is the centre of the tip sphere (radius 10 mm).
      Primitive collision shapes only, so the package needs no meshes. Units: m, kg, rad. -->
 <robot name="graspless_finger">
   <link name="base_link">
@@ -36,7 +36,7 @@
   </link>
   <joint name="tip_joint" type="fixed">
     <parent link="lower_link"/><child link="tip"/>
-    <origin xyz="0 0 0.12"/>
+    <origin xyz="0 0 0.11"/>
   </joint>
   <link name="tip"/>
 </robot>

@@ -18,6 +18,7 @@ from ..internal_force import InternalForceCheck
 from ..pieces import Piece, build_pieces, rank_tolerance, ray_lp
 from ..problem import Problem
 from ..scaling import LpScaling
+from ..errors import SolverError
 from ..result import Result, summarize
 
 
@@ -56,13 +57,13 @@ def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, sca
         return math.inf
     if status == highs.Status.kInfeasible:  # z = 0 holds the equilibrium up to HiGHS's tolerance
         return 0.0
-    raise RuntimeError(f"HiGHS failed on a ray LP: {status}")
+    raise SolverError("a ray LP", status)
 
 
 def holds_equilibrium(piece: Piece, known_wrench: np.ndarray, scaling: LpScaling) -> bool:
     status, _ = _solve_fresh(*ray_lp(piece, known_wrench, np.zeros(6), scaling), z_upper=0.0)
     if status not in (highs.Status.kOptimal, highs.Status.kInfeasible):
-        raise RuntimeError(f"HiGHS failed on the equilibrium LP: {status}")
+        raise SolverError("the equilibrium LP", status)
     return status == highs.Status.kOptimal
 
 

@@ -34,6 +34,7 @@ from ..internal_force import InternalForceCheck
 from ..pieces import independent_bases, union_matrix
 from ..problem import Problem
 from ..scaling import LpScaling, normalize_columns
+from ..errors import SolverError
 from ..result import Result, summarize
 
 #: Relative tolerances of the certificates.
@@ -389,7 +390,7 @@ class _Run:
                         geo.farkas[j] = cand
                         break
             return False
-        raise RuntimeError(f"HiGHS failed on the equilibrium LP: {status}")
+        raise SolverError("the equilibrium LP", status)
 
     # -- rays ------------------------------------------------------------------------------
 
@@ -455,7 +456,7 @@ class _Run:
             return math.inf
         if status == highs.Status.kInfeasible:  # admissible only within HiGHS's tolerance
             return 0.0
-        raise RuntimeError(f"HiGHS failed on a ray LP: {status}")
+        raise SolverError("a ray LP", status)
 
     def _add_facet(self, j: int, y: np.ndarray) -> None:
         """Keep the LP dual y of piece j (the sign that makes it valid there) as an inequality of
