@@ -11,9 +11,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 from tqdm import tqdm
 
@@ -40,6 +42,13 @@ def _parser() -> argparse.ArgumentParser:
     z.add_argument(
         "--method", choices=sorted(stability.METHODS), default="fast", help="LP backend (default: fast)"
     )
+    p = sub.add_parser("plan", help="plan a push that maximizes the minimum z (scenario file, TOML)")
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml or .json)")
+    p.add_argument("--planner", help="OMPL planner (default: the scenario's), e.g. RRTstar, BITstar, RRTConnect")
+    p.add_argument("--time", type=float, help="planning time [s] (default: the scenario's)")
+    p.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+    p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan as JSON")
+    p.add_argument("--plot", metavar="PLAN.png", help="write a picture of the plan")
     return parser
 
 
@@ -89,15 +98,71 @@ def command_z(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_atomically(path: str, write) -> None:
+    """``write(tmp)`` then rename onto ``path``: a failed run leaves no half file."""
+    target = Path(path)
+    tmp = target.with_name(f".{target.name}.tmp{os.getpid()}{target.suffix}")
+    try:
+        write(tmp)
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise GrasplessError(f"cannot write the file: {exc.strerror or exc}", source=path) from None
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def command_plan(args: argparse.Namespace) -> int:
+    from .planning import plan
+    from .plot import plot_plan
+    from .push import PushModel
+    from .scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.seed is not None and not 0 <= args.seed < 2**31:
+        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 1, got {args.seed}", "--seed")
+    for name in ("output", "plot"):
+        value = getattr(args, name)
+        if value is not None and not Path(value).parent.is_dir():
+            raise GrasplessError("cannot write there: the folder does not exist", source=value)
+    try:
+        print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
+        model = PushModel(scenario)
+        result = plan(scenario, planner=args.planner, time_limit=args.time, seed=args.seed, model=model,
+                      progress=True)
+    except GrasplessError as exc:
+        raise exc.within(source=args.scenario) from None
+    data = result.to_dict()
+    if args.output:
+        _write_atomically(args.output, lambda tmp: tmp.write_text(json.dumps(data, indent=1) + "\n"))
+    if args.plot:
+        _write_atomically(args.plot, lambda tmp: plot_plan(result, tmp))
+    status = "solved" if result.solved else "NOT solved"
+    print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
+          f"(first solution {data['first_solution_s'] if data['first_solution_s'] is not None else '-'} s), "
+          f"min z = {_format_z(result.min_z)}, {len(result.segments)} segments, "
+          f"{result.motion_checks} motion checks")
+    return 0 if result.solved else 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 success, 2 invalid input)."""
+    """Run the CLI; returns the exit status (0 success, 1 no plan found, 2 invalid input)."""
     try:
         args = _parser().parse_args(argv)
-        return {"z": command_z}[args.command](args)
+        return {"z": command_z, "plan": command_plan}[args.command](args)
     except GrasplessError as exc:
         print(f"graspless: error: {exc}", file=sys.stderr)
         return 2
 
 
+def entry() -> None:
+    """The console script: like :func:`main`, but ends the process without the interpreter's
+    teardown, where nanobind reports the OMPL objects that Python subclasses keep alive (harmless
+    noise on stderr after the one-line result)."""
+    status = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -17,7 +17,8 @@ import numpy as np
 TWO_PI = 2 * math.pi
 #: Curvature sign of each segment kind: left (counter-clockwise), straight, right.
 TURN = {"L": 1, "S": 0, "R": -1}
-WORDS = ("LSL", "LSR", "RSL", "RSR", "RLR", "LRL")
+#: Segments shorter than this [m] are dropped.
+MIN_LENGTH = 1e-12
 
 
 @dataclass(frozen=True)
@@ -28,72 +29,75 @@ class Segment:
     length: float
 
 
-def _mod(angle: float) -> float:
-    return angle - TWO_PI * math.floor(angle / TWO_PI)
+def _best_word(d: float, a: float, b: float) -> tuple[str, float, float, float]:
+    """The shortest Dubins word and its normalized lengths (t, p, q) for radius 1.
 
-
-def _word(word: str, d: float, a: float, b: float) -> tuple[float, float, float] | None:
-    """Normalized lengths (t, p, q) of ``word`` (radius 1), or None where it does not exist."""
-    sa, sb, ca, cb, cab = math.sin(a), math.sin(b), math.cos(a), math.cos(b), math.cos(a - b)
-    if word == "LSL":
-        p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
-        if p2 < 0:
-            return None
+    Written out (no helper calls, ``%`` for the angle wrap): the planner calls it for every
+    new motion cost, so its Python overhead is the planner's speed.
+    """
+    sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
+    cab = ca * cb + sa * sb  # cos(a - b)
+    best = ("", math.inf, 0.0, 0.0, 0.0)
+    p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
+    if p2 >= 0:
         tmp = math.atan2(cb - ca, d + sa - sb)
-        return _mod(-a + tmp), math.sqrt(p2), _mod(b - tmp)
-    if word == "RSR":
-        p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
-        if p2 < 0:
-            return None
+        t, p, q = (tmp - a) % TWO_PI, math.sqrt(p2), (b - tmp) % TWO_PI
+        if t + p + q < best[1]:
+            best = ("LSL", t + p + q, t, p, q)
+    p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
+    if p2 >= 0:
         tmp = math.atan2(ca - cb, d - sa + sb)
-        return _mod(a - tmp), math.sqrt(p2), _mod(-b + tmp)
-    if word == "LSR":
-        p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
-        if p2 < 0:
-            return None
+        t, p, q = (a - tmp) % TWO_PI, math.sqrt(p2), (tmp - b) % TWO_PI
+        if t + p + q < best[1]:
+            best = ("RSR", t + p + q, t, p, q)
+    p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
+    if p2 >= 0:
         p = math.sqrt(p2)
         tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
-        return _mod(-a + tmp), p, _mod(-_mod(b) + tmp)
-    if word == "RSL":
-        p2 = d * d - 2 + 2 * cab - 2 * d * (sa + sb)
-        if p2 < 0:
-            return None
+        t, q = (tmp - a) % TWO_PI, (tmp - b % TWO_PI) % TWO_PI
+        if t + p + q < best[1]:
+            best = ("LSR", t + p + q, t, p, q)
+    p2 = d * d - 2 + 2 * cab - 2 * d * (sa + sb)
+    if p2 >= 0:
         p = math.sqrt(p2)
         tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
-        return _mod(a - tmp), p, _mod(b - tmp)
-    if word == "RLR":
-        c = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
-        if abs(c) > 1:
-            return None
-        p = _mod(TWO_PI - math.acos(c))
-        t = _mod(a - math.atan2(ca - cb, d - sa + sb) + p / 2)
-        return t, p, _mod(a - b - t + p)
-    c = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8  # LRL
-    if abs(c) > 1:
-        return None
-    p = _mod(TWO_PI - math.acos(c))
-    t = _mod(-a + math.atan2(cb - ca, d + sa - sb) + p / 2)
-    return t, p, _mod(b - a - t + p)
+        t, q = (a - tmp) % TWO_PI, (b - tmp) % TWO_PI
+        if t + p + q < best[1]:
+            best = ("RSL", t + p + q, t, p, q)
+    c = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
+    if abs(c) <= 1:
+        p = (TWO_PI - math.acos(c)) % TWO_PI
+        t = (a - math.atan2(ca - cb, d - sa + sb) + p / 2) % TWO_PI
+        q = (a - b - t + p) % TWO_PI
+        if t + p + q < best[1]:
+            best = ("RLR", t + p + q, t, p, q)
+    c = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8
+    if abs(c) <= 1:
+        p = (TWO_PI - math.acos(c)) % TWO_PI
+        t = (-a + math.atan2(cb - ca, d + sa - sb) + p / 2) % TWO_PI
+        q = (b - a - t + p) % TWO_PI
+        if t + p + q < best[1]:
+            best = ("LRL", t + p + q, t, p, q)
+    return best[0], best[2], best[3], best[4]
 
 
-def shortest_path(start: np.ndarray, goal: np.ndarray, radius: float) -> list[Segment]:
+def shortest_word(start, goal, radius: float) -> tuple[str, float, float, float]:
+    """The shortest path's word (e.g. ``"LSR"``) and its three segment lengths [m] (some may be 0)."""
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    d = math.hypot(dx, dy) / radius
+    phi = math.atan2(dy, dx) if d > 0 else 0.0
+    word, t, p, q = _best_word(d, (start[2] - phi) % TWO_PI, (goal[2] - phi) % TWO_PI)  # LSL or RSR always exists
+    return word, radius * t, radius * p, radius * q
+
+
+def shortest_path(start, goal, radius: float) -> list[Segment]:
     """The shortest forward path of bounded curvature 1/``radius`` from ``start`` to ``goal``.
 
     Poses are ``(x, y, heading)`` [m, m, rad]. Segments of zero length are dropped; an
     identical start and goal give an empty list.
     """
-    dx, dy = goal[0] - start[0], goal[1] - start[1]
-    d = math.hypot(dx, dy) / radius
-    phi = math.atan2(dy, dx) if d > 0 else 0.0
-    a, b = _mod(start[2] - phi), _mod(goal[2] - phi)
-    best, best_len = None, math.inf
-    for word in WORDS:
-        lengths = _word(word, d, a, b)
-        if lengths is not None and sum(lengths) < best_len - 1e-12:
-            best, best_len = (word, lengths), sum(lengths)
-    assert best is not None  # LSL or RSR always exists
-    word, lengths = best
-    return [Segment(k, radius * t) for k, t in zip(word, lengths) if radius * t > 1e-12]
+    word, *lengths = shortest_word(start, goal, radius)
+    return [Segment(k, x) for k, x in zip(word, lengths) if x > MIN_LENGTH]
 
 
 def advance(pose: np.ndarray, kind: str, s: float | np.ndarray, radius: float) -> np.ndarray:

@@ -113,29 +113,31 @@ def _setup(data: dict, source: str | None) -> SceneSetup:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise GrasplessError(f"Expected a string, got {type(description).__name__}", "description")
-    obj = _nested(_object, _table(data["object"], "object"), "object")
-    environment = _nested(_environment, _table(data["environment"], "environment"), "environment")
-    measure = _nested(_measure, _table(data.get("measure", {}), "measure"), "measure")
-    scene = _nested(lambda m: Scene(obj, environment, **m), measure, "measure")
+    obj = nested(object_from_dict, expect_table(data["object"], "object"), "object")
+    environment = nested(environment_from_dict, expect_table(data["environment"], "environment"), "environment")
+    measure = nested(_measure, expect_table(data.get("measure", {}), "measure"), "measure")
+    scene = nested(lambda m: Scene(obj, environment, **m), measure, "measure")
     pose = check_pose(data["pose"], "pose")
-    motion = _table(data.get("motion", {}), "motion")
-    _nested(lambda m: check_keys(m, {"twist"}), motion, "motion")
+    motion = expect_table(data.get("motion", {}), "motion")
+    nested(lambda m: check_keys(m, {"twist"}), motion, "motion")
     twist = check_vector(motion.get("twist", np.zeros(6)), "motion.twist", 6)
     fingers = data.get("fingers", [])
     if not isinstance(fingers, list):
         raise GrasplessError(f"Expected a list of tables ([[fingers]]), got {type(fingers).__name__}", "fingers")
-    contacts = tuple(_nested(_finger, _table(f, f"fingers[{i}]"), f"fingers[{i}]") for i, f in enumerate(fingers))
+    contacts = tuple(nested(_finger, expect_table(f, f"fingers[{i}]"), f"fingers[{i}]") for i, f in enumerate(fingers))
     return SceneSetup(scene, pose, twist, contacts, description, source)
 
 
-def _nested(build, value: Any, prefix: str):
+def nested(build, value: Any, prefix: str):
+    """``build(value)``, with the field of any error nested under ``prefix``."""
     try:
         return build(value)
     except GrasplessError as exc:
         raise exc.within(prefix) from None
 
 
-def _table(value: Any, field: str) -> dict:
+def expect_table(value: Any, field: str) -> dict:
+    """``value`` if it is a table (a dict), else an error on ``field``."""
     if not isinstance(value, dict):
         raise GrasplessError(f"Expected a table, got {type(value).__name__}", field)
     return value
@@ -159,25 +161,27 @@ def _shape(data: dict) -> Shape:
     raise GrasplessError(f"Expected 'box' or 'convex', got {kind!r}", "shape")
 
 
-def _object(data: dict) -> RigidObject:
+def object_from_dict(data: dict) -> RigidObject:
+    """The ``[object]`` table of a scene (or scenario) file."""
     check_keys(data, OBJECT_KEYS)
     return RigidObject.from_shape(_shape(data), data.get("mass"), data.get("density"), data.get("inertia"))
 
 
-def _environment(data: dict) -> Environment:
+def environment_from_dict(data: dict) -> Environment:
+    """The ``[environment]`` table of a scene (or scenario) file."""
     check_keys(data, {"gravity", "table", "obstacles"})
     table = None
     if "table" in data:
-        t = _table(data["table"], "table")
-        _nested(lambda x: check_keys(x, {"height", "friction"}), t, "table")
+        t = expect_table(data["table"], "table")
+        nested(lambda x: check_keys(x, {"height", "friction"}), t, "table")
         if "friction" not in t:
             raise GrasplessError("Missing required field", "table.friction")
-        table = _nested(lambda x: Table(x["friction"], x.get("height", 0.0)), t, "table")
+        table = nested(lambda x: Table(x["friction"], x.get("height", 0.0)), t, "table")
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, list):
         raise GrasplessError(f"Expected a list of tables ([[environment.obstacles]]), got {type(obstacles).__name__}",
                              "obstacles")
-    built = tuple(_nested(lambda o, i=i: _obstacle(o, i), _table(o, f"obstacles[{i}]"), f"obstacles[{i}]")
+    built = tuple(nested(lambda o, i=i: _obstacle(o, i), expect_table(o, f"obstacles[{i}]"), f"obstacles[{i}]")
                   for i, o in enumerate(obstacles))
     return Environment(table, built, data.get("gravity", (0.0, 0.0, -9.81)))
 

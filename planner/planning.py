@@ -1,0 +1,251 @@
+"""Planning a push with OMPL: the space, the start and goal states, the planner run, the plan."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from ompl import base as ob
+from ompl import util as ou
+from tqdm import tqdm
+
+from robots.poses import pose_vector
+from stability.errors import GrasplessError
+
+from .objective import StabilityMotionValidator, StabilityObjective, StabilityValidityChecker, make_planner
+from .push import KINDS, PushModel
+from .scenario import Scenario
+
+#: Distance of one placement index in the planner's metric, times the object's size.
+PLACEMENT_WEIGHT = 10.0
+#: Pose samples per metre of the plan's segments, at least (dense enough to replay).
+POSES_PER_STEP = 2
+
+
+@dataclass
+class Segment:
+    """One constant-twist push of the plan."""
+
+    kind: str  # "S", "L" or "R"
+    placement: int
+    z: float
+    length: float  # [m]
+    twist: np.ndarray  # object frame at the COM, unit push speed
+    poses: np.ndarray  # (k, 3) x, y, yaw
+    replaced: bool  # the pusher was moved to this placement at rest first
+
+
+@dataclass
+class Plan:
+    """The result of :func:`plan`; :meth:`to_dict` is the plan file."""
+
+    scenario: Scenario
+    model: PushModel
+    solved: bool
+    exact: bool
+    planner: str
+    optimizing: bool
+    planning_time_s: float
+    seed: int
+    segments: list[Segment] = field(default_factory=list)
+    rests: list[tuple[np.ndarray, float]] = field(default_factory=list)  # (pose, z) where the pusher moved
+    first_solution_s: float = math.nan  # [s] when the first exact solution existed
+    motion_checks: int = 0
+    motion_evaluations: int = 0
+
+    @property
+    def min_z(self) -> float:
+        """The minimum z over every segment and every re-placement at rest (nan without a path)."""
+        values = [s.z for s in self.segments] + [z for _, z in self.rests]
+        return min(values) if values else math.nan
+
+    def final_pose(self) -> np.ndarray | None:
+        return self.segments[-1].poses[-1] if self.segments else None
+
+    def to_dict(self) -> dict[str, Any]:
+        sc = self.scenario
+        height = sc.rest_height
+
+        def pose7(p):
+            return [round(v, 9) for v in pose_vector(pin.SE3(pin.rpy.rpyToMatrix(0, 0, p[2]), np.array([p[0], p[1], height])))]
+
+        segments = []
+        for s in self.segments:
+            placement = sc.placements[s.placement]
+            segments.append({
+                "mode": "push",
+                "kind": {"S": "straight", "L": "left", "R": "right"}[s.kind],
+                "z": _number(s.z),
+                "length_m": round(s.length, 9),
+                "pusher": {"placement": placement.name, "type": placement.kind,
+                           "points_in_object": placement.points_in_object.round(9).tolist(),
+                           "normal_in_object": placement.normal_in_object.round(9).tolist(),
+                           "replaced_at_rest_before": s.replaced},
+                "twist_in_object": s.twist.round(12).tolist(),
+                "poses": [pose7(p) for p in s.poses],
+            })
+        final = self.final_pose()
+        return {
+            "scenario": sc.source,
+            "solved": self.solved,
+            "exact": self.exact,
+            "planner": self.planner,
+            "optimizing": self.optimizing,
+            "seed": self.seed,
+            "planning_time_s": round(self.planning_time_s, 6),
+            "first_solution_s": None if math.isnan(self.first_solution_s) else round(self.first_solution_s, 6),
+            "min_z": _number(self.min_z),
+            "min_margin": sc.min_margin,
+            "turning_radius_m": self.model.radius,
+            "rest_z": _number(self.model.z_rest),
+            "rests": [{"pose": pose7(p), "z": _number(z)} for p, z in self.rests],
+            "final_pose_error": None if final is None else {
+                "position_m": float(np.hypot(*(final[:2] - sc.goal[:2]))),
+                "yaw_rad": float(abs(_wrap(final[2] - sc.goal[2]))),
+            },
+            "motion_checks": self.motion_checks,
+            "motion_evaluations": self.motion_evaluations,
+            "segments": segments,
+        }
+
+
+def _number(z: float) -> float | str | None:
+    if math.isnan(z):
+        return None
+    return "inf" if math.isinf(z) and z > 0 else ("-inf" if math.isinf(z) else float(z))
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | None = None,
+         seed: int | None = None, model: PushModel | None = None, progress: bool = False) -> Plan:
+    """Plan the push of ``scenario``, maximizing the minimum z (optimizing planners).
+
+    ``planner``, ``time_limit`` [s] and ``seed`` override the scenario's. OMPL's random generator
+    is seeded before any planner exists. ``model`` reuses a :class:`PushModel` of the same
+    scenario (its z table takes seconds to build).
+    """
+    name = scenario.planner if planner is None else planner
+    limit = scenario.time if time_limit is None else float(time_limit)
+    seed = scenario.seed if seed is None else int(seed)
+    if not limit > 0:
+        raise GrasplessError(f"Expected a positive time limit [s], got {limit:g}", "time")
+    ou.setLogLevel(ou.LOG_WARN)
+    ou.RNG.setSeed(seed + 1)  # OMPL ignores seed 0
+    model = PushModel(scenario) if model is None else model
+    n_place = len(scenario.placements)
+
+    space = ob.CompoundStateSpace()
+    dubins_space = ob.DubinsStateSpace(model.radius)
+    bounds = ob.RealVectorBounds(2)
+    for axis in range(2):
+        bounds.setLow(axis, float(scenario.bounds[axis, 0]))
+        bounds.setHigh(axis, float(scenario.bounds[axis, 1]))
+    dubins_space.setBounds(bounds)
+    space.addSubspace(dubins_space, 1.0)
+    # A placement change weighs like a long push, so that trees grow from each start placement
+    # and re-place only where that pays (a robot re-places at rest, slowly). OMPL needs a
+    # discrete range of positive extent: with one placement, index 1 exists but is never valid.
+    space.addSubspace(ob.DiscreteStateSpace(0, max(n_place - 1, 1)), PLACEMENT_WEIGHT * scenario.object.shape.size)
+    si = ob.SpaceInformation(space)
+    checker = StabilityValidityChecker(si, model)
+    validator = StabilityMotionValidator(si, model)
+    si.setStateValidityChecker(checker)
+    si.setMotionValidator(validator)
+    si.setup()
+    pdef = ob.ProblemDefinition(si)
+    keep = []  # OMPL states must outlive the problem definition
+    starts = _add_states(space, scenario.start, model, keep, si)
+    if not starts:
+        raise GrasplessError("Expected a start pose where the object is collision-free and stable with some pusher "
+                             "placement, got none", "start")
+    for s in starts:
+        pdef.addStartState(s)
+    goal = ob.GoalStates(si)
+    goals = _add_states(space, scenario.goal, model, keep, si)
+    if not goals:
+        raise GrasplessError("Expected a goal pose where the object is collision-free with some pusher placement "
+                             "(is it inside an obstacle or out of the bounds?)", "goal")
+    for g in goals:
+        goal.addState(g)
+    goal.setThreshold(scenario.position_tolerance)
+    pdef.setGoal(goal)
+    objective = StabilityObjective(si, model)
+    pdef.setOptimizationObjective(objective)
+    ompl_planner, optimizing = make_planner(si, name)
+    if scenario.range is not None and hasattr(ompl_planner, "setRange"):
+        ompl_planner.setRange(scenario.range)
+    ompl_planner.setProblemDefinition(pdef)
+    ompl_planner.setup()
+
+    checks0, evals0 = model.checks, model.evaluations
+    started = time.perf_counter()
+    bar = tqdm(total=round(limit, 1), desc=f"plan {name}", unit="s", disable=None if progress else True, leave=False)
+    best_cost = getattr(ompl_planner, "bestCost", None)  # optimizing planners: -inf until a first path
+
+    shown = [-1]
+    first = [math.nan]
+
+    def done() -> bool:  # polled by the planner between iterations (main thread)
+        elapsed = time.perf_counter() - started
+        if math.isnan(first[0]) and best_cost is not None and best_cost().value() > -math.inf:
+            first[0] = elapsed
+        if progress and int(elapsed * 10) != shown[0]:
+            shown[0] = int(elapsed * 10)
+            bar.n = round(min(elapsed, limit), 1)
+            bar.refresh()
+        return elapsed >= limit
+
+    try:
+        status = ompl_planner.solve(ob.PlannerTerminationCondition(done))
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - started
+    status_name = str(status)
+    exact = "Exact" in status_name or pdef.hasExactSolution()
+    solved = exact
+    result = Plan(scenario, model, solved, exact, name, optimizing, elapsed, seed,
+                  first_solution_s=first[0] if best_cost is not None else (elapsed if exact else math.nan),
+                  motion_checks=model.checks - checks0, motion_evaluations=model.evaluations - evals0)
+    if solved:
+        path = pdef.getSolutionPath()
+        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
+        _fill_plan(result, model, states)
+    ompl_planner.clear()
+    return result
+
+
+def _add_states(space, pose: np.ndarray, model: PushModel, keep: list, si) -> list:
+    """One OMPL state per placement that is valid at this object pose."""
+    out = []
+    for p in range(len(model.scenario.placements)):
+        s = space.allocState()
+        s[0].setXY(float(pose[0]), float(pose[1]))
+        s[0].setYaw(float(model.heading(pose[2], p)))
+        s[1].value = p
+        keep.append(s)
+        if si.isValid(s):
+            out.append(s)
+    return out
+
+
+def _fill_plan(result: Plan, model: PushModel, states: list[tuple]) -> None:
+    step = model.scenario.collision_step / POSES_PER_STEP
+    for a, b in zip(states, states[1:]):
+        motion = model.motion(a, b)
+        placement = model.scenario.placements[motion.placement]
+        if motion.replaced:
+            x, y, h, p = a
+            result.rests.append((np.array([x, y, model.yaw(h, p)]), model.z_rest))
+        poses = model.poses(motion, step)
+        for k, (segment, samples) in enumerate(zip(motion.segments, poses)):
+            kind = KINDS.index(segment.kind)
+            result.segments.append(Segment(segment.kind, motion.placement, float(model.z_push[motion.placement, kind]),
+                                           segment.length, model.twist(placement, segment.kind), samples,
+                                           motion.replaced and k == 0))

@@ -1,0 +1,295 @@
+"""Push planning: the object slides on the table, pushed by a pusher that sticks to one side face.
+
+The motions are those of OMPL's Dubins state space over the push heading: straight pushes and
+arcs of the turning radius ρ, forward only (a pusher cannot pull). In the object frame each
+segment is a constant twist (the pusher's direction, and ω = 0 or ±1/ρ), so its sliding
+velocities and its centre of rotation are constant and one evaluation of z covers it: z is
+computed once per (pusher placement, segment kind) when the model is built, exactly, with the
+bottom face in rotation about the segment's COR (Section 4.2). A state is (x, y, heading) of
+the COM and the placement index; the object's yaw is the heading minus the placement's push
+direction. Changing the placement happens at rest, where the object alone must have z > 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+import stability
+from stability import ContactKind, PointContact, Problem, Representation, SurfaceContact
+from stability.errors import GrasplessError
+
+from . import dubins
+from .scenario import Placement, Scenario
+
+KINDS = ("S", "L", "R")
+#: Turning radii tried by the "auto" choice, times the object's size.
+AUTO_RADII = (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A motion between two planner states: an optional pusher re-placement at rest, then the
+    Dubins segments pushed with the second state's placement."""
+
+    start: np.ndarray  # (x, y, heading) [m, m, rad] the push starts from
+    placement: int
+    segments: tuple[dubins.Segment, ...]
+    replaced: bool  # the pusher moved to this placement at rest before pushing
+    margin: float  # min z along it (and at rest if replaced)
+
+
+@dataclass(eq=False)
+class PushModel:
+    """z of every push segment kind per placement, collision checks, and the motion semantics.
+
+    Implements the margin-model protocol of :mod:`planner.objective` for OMPL states of
+    ``compound(Dubins(ρ), Discrete(placements))``.
+    """
+
+    scenario: Scenario
+    radius: float = field(init=False)
+    z_rest: float = field(init=False)  # the object alone, at rest
+    z_hold: np.ndarray = field(init=False)  # (P,) at rest with the pusher in contact
+    z_push: np.ndarray = field(init=False)  # (P, 3) per placement and kind S, L, R
+    evaluations: int = 0  # Dubins solves for motions not seen before (cache misses)
+    checks: int = 0  # motion validity requests
+
+    def __post_init__(self) -> None:
+        sc = self.scenario
+        self._pose0 = pin.SE3(np.eye(3), np.array([0.0, 0.0, sc.rest_height]))
+        self._support = sc.scene.contacts(self._pose0)  # the bottom face: no pusher, at rest
+        self.z_rest = _z(stability.evaluate(self._support))
+        if not self.z_rest > 0:
+            raise GrasplessError(
+                f"Expected an object stable at rest on the table (z > 0), got z = {self.z_rest:.4g}: pushing it "
+                f"cannot start",
+                "start",
+            )
+        self.z_hold = np.array([_z(stability.evaluate(self.problem(p, np.zeros(6)))) for p in sc.placements])
+        self.z_push = np.full((len(sc.placements), 3), -math.inf)
+        for p, placement in enumerate(sc.placements):  # straight pushes do not depend on the radius
+            self.z_push[p, 0] = _z(stability.evaluate(self.problem(placement, self.twist(placement, "S", 1.0))))
+        if sc.turning_radius is not None:
+            self.radius = sc.turning_radius
+            self._fill_turns(self.radius, range(len(sc.placements)))
+        else:
+            self.radius = self._auto_radius()
+        #: Placements from which some push keeps z >= the margin; the others are never entered.
+        self.usable = self.z_push.max(axis=1) >= max(sc.min_margin, 1e-12)
+        self._offsets = [placement.heading_offset for placement in sc.placements]
+        self._z_by_kind = [dict(zip(KINDS, map(float, row))) for row in self.z_push]
+        self._margins: dict[tuple, float] = {}
+        self._collision = _CollisionChecker(sc)
+        self._cache: dict[tuple, Motion] = {}
+
+    # --- stability ----------------------------------------------------------------------------------
+
+    def twist(self, placement: Placement, kind: str, radius: float | None = None) -> np.ndarray:
+        """The object's twist [v (m/s), ω (rad/s)] at unit push speed, object frame at the COM."""
+        radius = self.radius if radius is None else radius
+        v = np.array([placement.normal_in_object[0], placement.normal_in_object[1], 0.0])
+        v /= np.linalg.norm(v)
+        return np.concatenate([v, [0.0, 0.0, dubins.TURN[kind] / radius]])
+
+    def problem(self, placement: Placement, twist: np.ndarray) -> Problem:
+        """The stability problem of pushing with ``placement`` at ``twist`` (pusher sticking)."""
+        sc = self.scenario
+        contacts: tuple = ()
+        surfaces: tuple = ()
+        if placement.kind == "line":
+            surfaces = (SurfaceContact(ContactKind.POSITION_FINGER, placement.points_in_object,
+                                       placement.normal_in_object, sc.pusher_friction, sc.pusher_edges,
+                                       Representation.VERTICES),)
+        else:
+            contacts = tuple(PointContact(ContactKind.POSITION_FINGER, p, placement.normal_in_object,
+                                          sc.pusher_friction, sc.pusher_edges) for p in placement.points_in_object)
+        table = sc.scene.contacts(self._pose0, twist=twist)
+        return dataclasses.replace(table, contacts=table.contacts + contacts, surfaces=table.surfaces + surfaces)
+
+    def _fill_turns(self, radius: float, placements) -> None:
+        sc = self.scenario
+        for p in placements:
+            for k, kind in ((1, "L"), (2, "R")):
+                twist = self.twist(sc.placements[p], kind, radius)
+                self.z_push[p, k] = _z(stability.evaluate(self.problem(sc.placements[p], twist)))
+
+    def _auto_radius(self) -> float:
+        """The smallest radius (of :data:`AUTO_RADII` times the size) at which some placement pushes
+        straight and turns both ways with z >= the margin. Placements whose straight push is below
+        the margin are never used, so their turns are not evaluated (z = -inf)."""
+        sc = self.scenario
+        margin = max(sc.min_margin, 1e-12)
+        straight = np.flatnonzero(self.z_push[:, 0] >= margin)
+        if not straight.size:
+            raise GrasplessError(
+                f"Expected a pusher placement whose straight push has z >= min_margin = {sc.min_margin:g}, got none "
+                f"(best z = {self.z_push[:, 0].max():.4g})",
+                "pusher.placements",
+            )
+        for factor in AUTO_RADII:
+            radius = factor * sc.object.shape.size
+            self._fill_turns(radius, straight)
+            if np.any(self.z_push[straight, 1:].min(axis=1) >= margin):
+                return radius
+        return radius  # even the largest radius turns no placement: only straight pushes are valid
+
+    # --- states and motions ---------------------------------------------------------------------------
+
+    def yaw(self, heading: float, placement: int) -> float:
+        """The object's yaw [rad] for a push heading with this placement."""
+        return heading - self.scenario.placements[placement].heading_offset
+
+    def heading(self, yaw: float, placement: int) -> float:
+        return yaw + self.scenario.placements[placement].heading_offset
+
+    def motion(self, a: tuple[float, float, float, int], b: tuple[float, float, float, int]) -> Motion:
+        """The motion from state ``a`` to state ``b`` ((x, y, heading, placement) each), cached."""
+        key = (*a, *b)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        self.evaluations += 1
+        x, y, h, p = a
+        q = b[3]
+        start = (x, y, h - self._offsets[p] + self._offsets[q])
+        segments = tuple(dubins.shortest_path(start, b, self.radius))
+        margin = min((self.z_push[q, KINDS.index(s.kind)] for s in segments), default=math.inf)
+        replaced = p != q
+        if replaced:
+            margin = min(margin, self.z_rest)
+        motion = Motion(np.array(start), q, segments, replaced, float(margin))
+        if len(self._cache) > 500_000:
+            self._cache.clear()
+        self._cache[key] = motion
+        return motion
+
+    def poses(self, motion: Motion, step: float | None = None) -> list[np.ndarray]:
+        """(x, y, yaw) of the object along each segment, at most ``step`` [m] apart."""
+        step = self.scenario.collision_step if step is None else step
+        offset = self.scenario.placements[motion.placement].heading_offset
+        return [poses - [0, 0, offset] for poses in dubins.sample(motion.start, list(motion.segments), self.radius, step)]
+
+    def motion_is_free(self, motion: Motion) -> bool:
+        """Collision-free (object and pusher vs obstacles) and inside the bounds, densely along it."""
+        placement = self.scenario.placements[motion.placement]
+        poses = self.poses(motion)
+        if not poses:
+            return True
+        return self._collision.free(np.vstack(poses), placement)
+
+    # --- the margin-model protocol (OMPL states) -------------------------------------------------------
+
+    @staticmethod
+    def values(state) -> tuple[float, float, float, int]:
+        """(x, y, heading, placement) copied out of an OMPL state (states are temporary views)."""
+        se2 = state[0]
+        return se2.getX(), se2.getY(), se2.getYaw(), int(state[1].value)
+
+    def state_valid(self, state) -> bool:
+        x, y, h, p = self.values(state)
+        if p >= len(self.scenario.placements):  # the padding index of a one-placement space
+            return False
+        pose = np.array([[x, y, self.yaw(h, p)]])
+        return bool(self.usable[p] and self.z_hold[p] > 0 and self._collision.free(pose, self.scenario.placements[p]))
+
+    def state_margin(self, state) -> float:
+        p = int(state[1].value)
+        return float(self.z_hold[p]) if p < len(self.z_hold) else -math.inf
+
+    def motion_margin(self, s1, s2) -> float:
+        """The motion's margin from its Dubins word alone (the planner asks this most often)."""
+        a, b = self.values(s1), self.values(s2)
+        x, y, h, p = a
+        q = b[3]
+        if max(p, q) >= len(self._offsets):
+            return -math.inf
+        key = (*a, *b)
+        hit = self._margins.get(key)
+        if hit is None:
+            self.evaluations += 1
+            word, *lengths = dubins.shortest_word((x, y, h - self._offsets[p] + self._offsets[q]), b, self.radius)
+            z = self._z_by_kind[q]
+            hit = min((z[k] for k, length in zip(word, lengths) if length > dubins.MIN_LENGTH), default=math.inf)
+            if p != q:
+                hit = min(hit, self.z_rest)
+            if len(self._margins) > 500_000:
+                self._margins.clear()
+            self._margins[key] = hit
+        return hit
+
+    def motion_valid(self, s1, s2) -> bool:
+        self.checks += 1
+        a, b = self.values(s1), self.values(s2)
+        if max(a[3], b[3]) >= len(self.scenario.placements):
+            return False
+        motion = self.motion(a, b)
+        if not motion.margin >= self.scenario.min_margin or not motion.margin > 0:
+            return False
+        return self.motion_is_free(motion)
+
+
+def _z(result: stability.Result) -> float:
+    """z as a number for comparisons: an infeasible motion is -inf (never chosen, never valid)."""
+    return result.z if result.feasible else -math.inf
+
+
+class _CollisionChecker:
+    """The object and the pusher's spheres against the obstacles, and the bounds of the COM.
+
+    A bounding sphere around the object and its pusher is tested against every obstacle's face
+    planes in numpy for all poses at once (a pose whose sphere is beyond one face plane cannot
+    touch that convex obstacle); coal is called only for the poses left.
+    """
+
+    def __init__(self, sc: Scenario):
+        self.sc = sc
+        self.height = sc.rest_height
+        self.shape = sc.object.shape.geometry
+        self.radius = float(np.linalg.norm(sc.object.shape.vertices, axis=1).max())
+        self.obstacles = []
+        for o in sc.environment.obstacles:
+            rotation = np.asarray(o.pose.rotation)
+            normals = o.shape.facet_normals @ rotation.T  # world
+            offsets = o.shape.facet_offsets - normals @ np.asarray(o.pose.translation)
+            self.obstacles.append((o.shape.geometry, coal.Transform3s(rotation, np.asarray(o.pose.translation)),
+                                   normals, offsets))
+        self.sphere = coal.Sphere(max(sc.pusher_radius, 1e-9))
+        self.tolerance = sc.scene.contact_tolerance
+        self.request = coal.CollisionRequest()
+
+    def free(self, poses: np.ndarray, placement: Placement) -> bool:
+        """True if no pose (k x 3: x, y, yaw) collides or leaves the bounds."""
+        b = self.sc.bounds
+        if np.any(poses[:, 0] < b[0, 0]) or np.any(poses[:, 0] > b[0, 1]) or np.any(poses[:, 1] < b[1, 0]) \
+                or np.any(poses[:, 1] > b[1, 1]):
+            return False
+        if not self.obstacles:
+            return True
+        pusher = placement.points_in_object - self.sc.pusher_radius * placement.normal_in_object
+        reach = max(self.radius, float(np.linalg.norm(pusher, axis=1).max()) + self.sc.pusher_radius)
+        centres = np.column_stack([poses[:, :2], np.full(len(poses), self.height)])
+        for geometry, tf, normals, offsets in self.obstacles:
+            near = np.flatnonzero((centres @ normals.T + offsets).max(axis=1) <= reach)
+            for k in near:
+                x, y, yaw = poses[k]
+                c, s = math.cos(yaw), math.sin(yaw)
+                rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+                if self._hits(self.shape, coal.Transform3s(rotation, centres[k]), geometry, tf):
+                    return False
+                for p in pusher:  # the sphere just outside the face, its centre a radius out
+                    if self._hits(self.sphere, coal.Transform3s(np.eye(3), rotation @ p + centres[k]), geometry, tf):
+                        return False
+        return True
+
+    def _hits(self, s1, t1, s2, t2) -> bool:
+        result = coal.CollisionResult()
+        coal.collide(s1, t1, s2, t2, self.request, result)
+        if not result.isCollision():
+            return False
+        return -min(result.getContact(k).penetration_depth for k in range(result.numContacts())) > self.tolerance

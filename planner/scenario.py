@@ -1,0 +1,319 @@
+"""Push-planning scenarios (TOML): the object, the table and obstacles, the pusher and its
+placements, start and goal poses on the table, the minimum margin and the planner settings.
+
+See ``examples/scenarios/paper_push.toml`` for every key with its unit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from os import PathLike
+from typing import Any
+
+import numpy as np
+
+from robots import Environment, RigidObject, Scene
+from robots.scene_file import environment_from_dict, expect_table, nested, object_from_dict
+from stability.contacts import MAX_EDGES, MAX_HALF_LINES
+from stability.errors import GrasplessError
+from stability.problem_file import check_keys, read_document
+from stability.validation import check_integer, check_number, check_vector
+
+TOP_KEYS = {"description", "planner", "time", "seed", "min_margin", "object", "environment", "pusher", "start",
+            "goal", "planning", "measure"}
+PUSHER_KEYS = {"type", "friction", "spacing", "height", "radius", "placements", "edges"}
+PUSHER_TYPES = ("one_point", "two_point", "line")
+POSE_KEYS = {"x", "y", "yaw"}
+GOAL_KEYS = POSE_KEYS | {"position_tolerance", "yaw_tolerance"}
+PLANNING_KEYS = {"bounds", "turning_radius", "collision_step", "range"}
+MEASURE_KEYS = {"half_lines", "edges", "directions"}
+#: Horizontal side faces: |n_z| below this.
+VERTICAL_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where the pusher touches the object: on one side face, in the object frame at the COM.
+
+    ``points_in_object`` [m] are the pusher points (one, two, or the two ends of a line contact);
+    ``normal_in_object`` is the face's inward normal, the direction the pusher pushes.
+    """
+
+    name: str
+    kind: str
+    points_in_object: np.ndarray
+    normal_in_object: np.ndarray
+
+    @property
+    def heading_offset(self) -> float:
+        """Angle [rad] of the push direction from the object's x axis."""
+        return math.atan2(self.normal_in_object[1], self.normal_in_object[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A push-planning problem, checked. Poses are ``(x, y, yaw)`` of the object's COM on the table."""
+
+    description: str
+    scene: Scene
+    pusher_kind: str
+    pusher_friction: float
+    pusher_radius: float  # [m] collision sphere of each pusher point
+    pusher_edges: int
+    placements: tuple[Placement, ...]
+    start: np.ndarray
+    goal: np.ndarray
+    position_tolerance: float  # [m]
+    yaw_tolerance: float  # [rad]
+    bounds: np.ndarray  # [[x_min, x_max], [y_min, y_max]] of the COM [m]
+    min_margin: float
+    planner: str
+    time: float  # [s]
+    seed: int
+    turning_radius: float | None  # [m]; None: chosen from the stability of the arcs
+    collision_step: float  # [m] along a motion between collision checks
+    range: float | None = None  # [m] longest motion a tree planner adds; None: OMPL's default
+    source: str | None = None
+
+    @property
+    def object(self) -> RigidObject:
+        return self.scene.object
+
+    @property
+    def environment(self) -> Environment:
+        return self.scene.environment
+
+    @property
+    def rest_height(self) -> float:
+        """z [m] of the COM when the object rests on its bottom face on the table."""
+        table = self.environment.table
+        return (table.height if table is not None else 0.0) - float(self.object.shape.vertices[:, 2].min())
+
+
+def load_scenario(source: str | PathLike | dict, *, name: str | None = None) -> Scenario:
+    """Read a scenario file (``.toml``, or JSON) or a dict with the same keys."""
+    name = name if isinstance(source, dict) else str(source)
+    data = source if isinstance(source, dict) else read_document(source)
+    try:
+        return _scenario(data, name)
+    except GrasplessError as exc:
+        raise exc.within(source=name) from None
+
+
+def _scenario(data: dict, source: str | None) -> Scenario:
+    check_keys(data, TOP_KEYS)
+    for key in ("object", "environment", "pusher", "start", "goal"):
+        if key not in data:
+            raise GrasplessError("Missing required table", key)
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise GrasplessError(f"Expected a string, got {type(description).__name__}", "description")
+    obj = nested(object_from_dict, expect_table(data["object"], "object"), "object")
+    _check_prism(obj)
+    environment = nested(environment_from_dict, expect_table(data["environment"], "environment"), "environment")
+    if environment.table is None:
+        raise GrasplessError("Expected a table to push on, got none", "environment.table")
+    measure = expect_table(data.get("measure", {}), "measure")
+    nested(lambda m: check_keys(m, MEASURE_KEYS), measure, "measure")
+    scene = nested(
+        lambda m: Scene(obj, environment, edges=m.get("edges", 12), surface="rotation",
+                        half_lines=m.get("half_lines", 4), directions=m.get("directions", "paper76")),
+        measure,
+        "measure",
+    )
+    pusher = expect_table(data["pusher"], "pusher")
+    kind, friction, radius, edges, placements = nested(lambda p: _pusher(p, obj), pusher, "pusher")
+    start = nested(lambda p: _pose(p, POSE_KEYS), expect_table(data["start"], "start"), "start")
+    goal_table = expect_table(data["goal"], "goal")
+    goal = nested(lambda p: _pose(p, GOAL_KEYS), goal_table, "goal")
+    size = obj.shape.size
+    position_tolerance = nested(
+        lambda g: check_number(g.get("position_tolerance", 0.01 * size), "position_tolerance", minimum=0.0, strict=True),
+        goal_table, "goal")
+    yaw_tolerance = nested(
+        lambda g: check_number(g.get("yaw_tolerance", 0.05), "yaw_tolerance", minimum=0.0, strict=True),
+        goal_table, "goal")
+    planning = expect_table(data.get("planning", {}), "planning")
+    nested(lambda p: check_keys(p, PLANNING_KEYS), planning, "planning")
+    bounds = nested(lambda p: _bounds(p.get("bounds"), start, goal, size), planning, "planning")
+    turning = planning.get("turning_radius", "auto")
+    if turning != "auto":
+        turning = check_number(turning, "planning.turning_radius", minimum=0.0, strict=True)
+    else:
+        turning = None
+    step = check_number(planning.get("collision_step", 0.05 * size), "planning.collision_step", minimum=0.0, strict=True)
+    reach = planning.get("range")
+    if reach is not None:
+        reach = check_number(reach, "planning.range", minimum=0.0, strict=True)
+    planner = data.get("planner", "RRTstar")
+    if not isinstance(planner, str):
+        raise GrasplessError(f"Expected a planner name, got {type(planner).__name__}", "planner")
+    return Scenario(
+        description=description,
+        scene=scene,
+        pusher_kind=kind,
+        pusher_friction=friction,
+        pusher_radius=radius,
+        pusher_edges=edges,
+        placements=placements,
+        start=start,
+        goal=goal,
+        position_tolerance=position_tolerance,
+        yaw_tolerance=yaw_tolerance,
+        bounds=bounds,
+        min_margin=check_number(data.get("min_margin", 0.0), "min_margin", minimum=0.0),
+        planner=planner,
+        time=check_number(data.get("time", 10.0), "time", minimum=0.0, strict=True),
+        seed=check_integer(data.get("seed", 0), "seed", minimum=0, maximum=2**31 - 1),
+        turning_radius=turning,
+        collision_step=step,
+        range=reach,
+        source=source,
+    )
+
+
+def _check_prism(obj: RigidObject) -> None:
+    """The object must slide on a flat bottom face and be pushed on vertical side faces."""
+    normals = obj.shape.facet_normals
+    vertical = np.abs(normals[:, 2]) < VERTICAL_TOL
+    flat = np.abs(np.abs(normals[:, 2]) - 1) < VERTICAL_TOL
+    if not np.all(vertical | flat) or not np.any(normals[:, 2] < -0.5):
+        raise GrasplessError(
+            "Expected a box or a convex prism standing on its base (faces horizontal or vertical in the object frame)",
+            "shape",
+        )
+
+
+def _pose(data: dict, keys: set[str]) -> np.ndarray:
+    check_keys(data, keys)
+    for key in ("x", "y"):
+        if key not in data:
+            raise GrasplessError("Missing required field [m]", key)
+    return np.array([check_number(data["x"], "x"), check_number(data["y"], "y"),
+                     check_number(data.get("yaw", 0.0), "yaw")])
+
+
+def _bounds(value: Any, start: np.ndarray, goal: np.ndarray, size: float) -> np.ndarray:
+    if value is None:  # the box around start and goal, with room to turn
+        low = np.minimum(start[:2], goal[:2]) - 3 * size
+        high = np.maximum(start[:2], goal[:2]) + 3 * size
+        return np.column_stack([low, high])
+    table = expect_table(value, "bounds")
+    check_keys(table, {"x", "y"})
+    out = []
+    for axis in ("x", "y"):
+        if axis not in table:
+            raise GrasplessError("Missing required field [min, max] [m]", f"bounds.{axis}")
+        lo, hi = check_vector(table[axis], f"bounds.{axis}", 2)
+        if not lo < hi:
+            raise GrasplessError(f"Expected min < max, got [{lo:g}, {hi:g}]", f"bounds.{axis}")
+        out.append([lo, hi])
+    return np.array(out)
+
+
+def _pusher(data: dict, obj: RigidObject) -> tuple[str, float, float, int, tuple[Placement, ...]]:
+    check_keys(data, PUSHER_KEYS)
+    kind = data.get("type", "two_point")
+    if kind not in PUSHER_TYPES:
+        raise GrasplessError(f"Expected one of {', '.join(map(repr, PUSHER_TYPES))}, got {kind!r}", "type")
+    if "friction" not in data:
+        raise GrasplessError("Missing required field (Coulomb coefficient between pusher and object)", "friction")
+    friction = check_number(data["friction"], "friction", minimum=0.0)
+    size = obj.shape.size
+    radius = check_number(data.get("radius", 0.01 * size), "radius", minimum=0.0)
+    edges = check_integer(data.get("edges", 12), "edges", minimum=3, maximum=MAX_EDGES)
+    zs = obj.shape.vertices[:, 2]
+    height = check_number(data.get("height", 0.0), "height")
+    if not zs.min() < height < zs.max():
+        raise GrasplessError(
+            f"Expected a height strictly between the object's bottom and top ({zs.min():g}, {zs.max():g}) [m] in the "
+            f"object frame, got {height:g}",
+            "height",
+        )
+    spacing = data.get("spacing", "auto")
+    if spacing != "auto":
+        spacing = check_number(spacing, "spacing", minimum=0.0, strict=True)
+    faces = _side_faces(obj, height)
+    wanted = data.get("placements", "auto")
+    if wanted == "auto":
+        # Centred on each side face (an off-centre pusher turns the object: z = 0 for a straight
+        # push), at two spacings for two points or a line: wider is usually more stable.
+        fractions = (None,) if kind == "one_point" else (0.5, 0.75)
+        if spacing != "auto":
+            fractions = (spacing,)
+        choices = [(label, 0.0, f if spacing != "auto" or f is None else f * width)
+                   for label, (_, _, _, width) in faces.items() for f in fractions]
+        auto = True
+    else:
+        if not isinstance(wanted, list) or not wanted:
+            raise GrasplessError('Expected "auto" or a list of {face = "+x", offset = 0.0, spacing = ...}', "placements")
+        choices = []
+        for i, item in enumerate(wanted):
+            item = expect_table(item, f"placements[{i}]")
+            nested(lambda t: check_keys(t, {"face", "offset", "spacing"}), item, f"placements[{i}]")
+            label = item.get("face")
+            if label not in faces:
+                raise GrasplessError(f"Unknown face {label!r}; the side faces are {', '.join(faces)}",
+                                     f"placements[{i}].face")
+            gap = item.get("spacing", spacing)
+            gap = 0.5 * faces[label][3] if gap == "auto" else check_number(gap, f"placements[{i}].spacing",
+                                                                             minimum=0.0, strict=True)
+            choices.append((label, check_number(item.get("offset", 0.0), f"placements[{i}].offset"),
+                            None if kind == "one_point" else gap))
+        auto = False
+    placements = []
+    for i, (label, offset, gap) in enumerate(choices):
+        field = "placements" if auto else f"placements[{i}]"
+        placement = _placement(kind, faces[label], label, offset, gap, field, auto)
+        if placement is not None:
+            placements.append(placement)
+    if not placements:
+        raise GrasplessError("Expected at least one placement where the pusher fits on a face", "placements")
+    return kind, friction, radius, edges, tuple(placements)
+
+
+def _side_faces(obj: RigidObject, height: float) -> dict[str, tuple[np.ndarray, np.ndarray, float, float]]:
+    """Vertical faces by label ("+x" ... for a box, "face k" otherwise): (inward normal, point on
+    the face at the pusher height, tangent, width [m])."""
+    shape = obj.shape
+    out = {}
+    for k, (n, d) in enumerate(zip(shape.facet_normals, shape.facet_offsets)):
+        if abs(n[2]) >= VERTICAL_TOL:
+            continue
+        on_face = shape.vertices[np.abs(shape.vertices @ n + d) <= 1e-9 * shape.size + 1e-12]
+        tangent = np.array([-n[1], n[0], 0.0])
+        along = on_face @ tangent
+        middle = (along.min() + along.max()) / 2
+        point = on_face.mean(axis=0)
+        point = point + (middle - point @ tangent) * tangent
+        point[2] = height
+        label = _face_label(n) if shape.kind == "box" else f"face {k}"
+        out[label] = (-n, point, tangent, float(along.max() - along.min()))
+    return out
+
+
+def _face_label(n: np.ndarray) -> str:
+    axis = int(np.argmax(np.abs(n)))
+    return ("+" if n[axis] > 0 else "-") + "xyz"[axis]
+
+
+def _placement(kind: str, face: tuple, label: str, offset: float, gap: float | None, field: str,
+               auto: bool) -> Placement | None:
+    inward, centre, tangent, width = face
+    if gap is None:  # one point
+        points = [centre + offset * tangent]
+        extent = 0.0
+        name = f"{label}{offset:+.3f}"
+    else:
+        points = [centre + (offset - gap / 2) * tangent, centre + (offset + gap / 2) * tangent]
+        extent = gap
+        name = f"{label}{offset:+.3f}/{gap:.3f}"
+    if abs(offset) + extent / 2 > width / 2 * (1 + 1e-9):
+        if auto:
+            return None  # this automatic candidate does not fit
+        raise GrasplessError(
+            f"Expected the pusher within face {label!r} (width {width:g} m), got offset {offset:g} with extent {extent:g}",
+            field,
+        )
+    return Placement(name, kind, np.array(points), inward)
