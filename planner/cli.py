@@ -125,7 +125,8 @@ def command_plan(args: argparse.Namespace) -> int:
         if value is not None and not Path(value).parent.is_dir():
             raise GrasplessError("cannot write there: the folder does not exist", source=value)
     try:
-        print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
+        if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
+            print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
         model = PushModel(scenario)
         result = plan(scenario, planner=args.planner, time_limit=args.time, seed=args.seed, model=model,
                       progress=True)

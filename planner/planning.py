@@ -136,8 +136,12 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     seed = scenario.seed if seed is None else int(seed)
     if not limit > 0:
         raise GrasplessError(f"Expected a positive time limit [s], got {limit:g}", "time")
+    # OMPL warns that re-seeding after the first planner "will not lead to deterministic
+    # sampling", but the same seed replays the same RRTConnect path in one process (measured):
+    # the warning is silenced, not the seed. OMPL ignores seed 0, hence + 1.
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(seed + 1)
     ou.setLogLevel(ou.LOG_WARN)
-    ou.RNG.setSeed(seed + 1)  # OMPL ignores seed 0
     model = PushModel(scenario) if model is None else model
     n_place = len(scenario.placements)
 

@@ -110,7 +110,7 @@ def _scenario(data: dict, source: str | None) -> Scenario:
     if not isinstance(description, str):
         raise GrasplessError(f"Expected a string, got {type(description).__name__}", "description")
     obj = nested(object_from_dict, expect_table(data["object"], "object"), "object")
-    _check_prism(obj)
+    nested(_check_prism, obj, "object")
     environment = nested(environment_from_dict, expect_table(data["environment"], "environment"), "environment")
     if environment.table is None:
         raise GrasplessError("Expected a table to push on, got none", "environment.table")
