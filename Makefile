@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(VENV)/bin/graspless z examples/paper/*.json examples/scenes/*.toml
+	$(VENV)/bin/graspless plan examples/scenarios/push_around_wall.toml --time 3
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest
