@@ -98,17 +98,27 @@ def command_z(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_atomically(path: str, write) -> None:
-    """``write(tmp)`` then rename onto ``path``: a failed run leaves no half file."""
-    target = Path(path)
-    tmp = target.with_name(f".{target.name}.tmp{os.getpid()}{target.suffix}")
-    try:
-        write(tmp)
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise GrasplessError(f"cannot write the file: {exc.strerror or exc}", source=path) from None
-    finally:
-        tmp.unlink(missing_ok=True)
+#: Picture formats ``--plot`` writes (by the file's suffix).
+PLOT_FORMATS = (".png", ".pdf", ".svg")
+
+
+def _temporary(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def _check_output(value: str | None, suffixes: tuple[str, ...] | None = None) -> Path | None:
+    """Refuse an output path before planning, not after: missing folder, a folder, a bad suffix."""
+    if value is None:
+        return None
+    path = Path(value)
+    if path.is_dir():
+        raise GrasplessError("cannot write there: it is a folder", source=value)
+    if not path.parent.is_dir():
+        raise GrasplessError("cannot write there: the folder does not exist", source=value)
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        raise GrasplessError(f"Expected a picture file ending in {', '.join(suffixes)}, got {path.name!r}",
+                             source=value)
+    return path
 
 
 def command_plan(args: argparse.Namespace) -> int:
@@ -118,12 +128,12 @@ def command_plan(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    if args.seed is not None and not 0 <= args.seed < 2**31:
-        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 1, got {args.seed}", "--seed")
-    for name in ("output", "plot"):
-        value = getattr(args, name)
-        if value is not None and not Path(value).parent.is_dir():
-            raise GrasplessError("cannot write there: the folder does not exist", source=value)
+    if args.seed is not None and not 0 <= args.seed < 2**31 - 1:
+        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {args.seed}", "--seed")
+    if args.time is not None and not (args.time > 0 and math.isfinite(args.time)):
+        raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
+    output = _check_output(args.output)
+    picture = _check_output(args.plot, PLOT_FORMATS)
     try:
         if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
             print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
@@ -133,13 +143,27 @@ def command_plan(args: argparse.Namespace) -> int:
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()
-    if args.output:
-        _write_atomically(args.output, lambda tmp: tmp.write_text(json.dumps(data, indent=1) + "\n"))
-    if args.plot:
-        _write_atomically(args.plot, lambda tmp: plot_plan(result, tmp))
+    # Both files are written to temporaries first and renamed only when both exist.
+    written = []
+    try:
+        if output is not None:
+            _temporary(output).write_text(json.dumps(data, indent=1) + "\n")
+            written.append(output)
+        if picture is not None:
+            plot_plan(result, _temporary(picture), picture.suffix.lower()[1:])
+            written.append(picture)
+        for path in written:
+            os.replace(_temporary(path), path)
+    except OSError as exc:
+        raise GrasplessError(f"cannot write the file: {exc.strerror or exc}", source=str(exc.filename)) from None
+    finally:
+        for path in (output, picture):
+            if path is not None:
+                _temporary(path).unlink(missing_ok=True)
     status = "solved" if result.solved else "NOT solved"
+    first = data["first_solution_s"]
     print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
-          f"(first solution {data['first_solution_s'] if data['first_solution_s'] is not None else '-'} s), "
+          f"(first solution {'-' if first is None else f'{first:.3f}'} s), "
           f"min z = {_format_z(result.min_z)}, {len(result.segments)} segments, "
           f"{result.motion_checks} motion checks")
     return 0 if result.solved else 1

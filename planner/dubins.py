@@ -17,8 +17,11 @@ import numpy as np
 TWO_PI = 2 * math.pi
 #: Curvature sign of each segment kind: left (counter-clockwise), straight, right.
 TURN = {"L": 1, "S": 0, "R": -1}
-#: Segments shorter than this [m] are dropped.
-MIN_LENGTH = 1e-12
+#: Segments shorter than this, times the radius, are dropped (OMPL's DUBINS_EPS is 1e-6).
+MIN_LENGTH = 1e-9
+#: Normalized angles within this of 2π (or of 0 from below) are 0: a target exactly on one arc
+#: otherwise gains a full circle from rounding (OMPL snaps the same way).
+SNAP = 5e-7
 
 
 @dataclass(frozen=True)
@@ -29,53 +32,67 @@ class Segment:
     length: float
 
 
+def _wrap(angle: float) -> float:
+    """``angle`` in [0, 2π), with values a rounding error below 0 or 2π set to 0."""
+    r = angle % TWO_PI
+    return 0.0 if r > TWO_PI - SNAP else r
+
+
 def _best_word(d: float, a: float, b: float) -> tuple[str, float, float, float]:
     """The shortest Dubins word and its normalized lengths (t, p, q) for radius 1.
 
-    Written out (no helper calls, ``%`` for the angle wrap): the planner calls it for every
-    new motion cost, so its Python overhead is the planner's speed.
+    Written out word by word: the planner calls it for every new motion cost, so its Python
+    overhead is the planner's speed.
     """
     sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
     cab = ca * cb + sa * sb  # cos(a - b)
     best = ("", math.inf, 0.0, 0.0, 0.0)
+    # LSL and RSR: when both arcs lie on one circle (p = 0) the tangent direction is undefined
+    # and splitting the turn between t and q could add a full circle: turn it all in t.
     p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
-    if p2 >= 0:
-        tmp = math.atan2(cb - ca, d + sa - sb)
-        t, p, q = (tmp - a) % TWO_PI, math.sqrt(p2), (b - tmp) % TWO_PI
+    if p2 >= -SNAP:
+        if p2 <= SNAP * SNAP:
+            t, p, q = _wrap(b - a), 0.0, 0.0
+        else:
+            tmp = math.atan2(cb - ca, d + sa - sb)
+            t, p, q = _wrap(tmp - a), math.sqrt(p2), _wrap(b - tmp)
         if t + p + q < best[1]:
             best = ("LSL", t + p + q, t, p, q)
     p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
-    if p2 >= 0:
-        tmp = math.atan2(ca - cb, d - sa + sb)
-        t, p, q = (a - tmp) % TWO_PI, math.sqrt(p2), (tmp - b) % TWO_PI
+    if p2 >= -SNAP:
+        if p2 <= SNAP * SNAP:
+            t, p, q = _wrap(a - b), 0.0, 0.0
+        else:
+            tmp = math.atan2(ca - cb, d - sa + sb)
+            t, p, q = _wrap(a - tmp), math.sqrt(p2), _wrap(tmp - b)
         if t + p + q < best[1]:
             best = ("RSR", t + p + q, t, p, q)
     p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
     if p2 >= 0:
         p = math.sqrt(p2)
         tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
-        t, q = (tmp - a) % TWO_PI, (tmp - b % TWO_PI) % TWO_PI
+        t, q = _wrap(tmp - a), _wrap(tmp - b % TWO_PI)
         if t + p + q < best[1]:
             best = ("LSR", t + p + q, t, p, q)
     p2 = d * d - 2 + 2 * cab - 2 * d * (sa + sb)
     if p2 >= 0:
         p = math.sqrt(p2)
         tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
-        t, q = (a - tmp) % TWO_PI, (b - tmp) % TWO_PI
+        t, q = _wrap(a - tmp), _wrap(b - tmp)
         if t + p + q < best[1]:
             best = ("RSL", t + p + q, t, p, q)
     c = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
     if abs(c) <= 1:
-        p = (TWO_PI - math.acos(c)) % TWO_PI
-        t = (a - math.atan2(ca - cb, d - sa + sb) + p / 2) % TWO_PI
-        q = (a - b - t + p) % TWO_PI
+        p = _wrap(TWO_PI - math.acos(c))
+        t = _wrap(a - math.atan2(ca - cb, d - sa + sb) + p / 2)
+        q = _wrap(a - b - t + p)
         if t + p + q < best[1]:
             best = ("RLR", t + p + q, t, p, q)
     c = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8
     if abs(c) <= 1:
-        p = (TWO_PI - math.acos(c)) % TWO_PI
-        t = (-a + math.atan2(cb - ca, d + sa - sb) + p / 2) % TWO_PI
-        q = (b - a - t + p) % TWO_PI
+        p = _wrap(TWO_PI - math.acos(c))
+        t = _wrap(-a + math.atan2(cb - ca, d + sa - sb) + p / 2)
+        q = _wrap(b - a - t + p)
         if t + p + q < best[1]:
             best = ("LRL", t + p + q, t, p, q)
     return best[0], best[2], best[3], best[4]
@@ -86,7 +103,7 @@ def shortest_word(start, goal, radius: float) -> tuple[str, float, float, float]
     dx, dy = goal[0] - start[0], goal[1] - start[1]
     d = math.hypot(dx, dy) / radius
     phi = math.atan2(dy, dx) if d > 0 else 0.0
-    word, t, p, q = _best_word(d, (start[2] - phi) % TWO_PI, (goal[2] - phi) % TWO_PI)  # LSL or RSR always exists
+    word, t, p, q = _best_word(d, _wrap(start[2] - phi), _wrap(goal[2] - phi))  # LSL or RSR always exists
     return word, radius * t, radius * p, radius * q
 
 
@@ -97,7 +114,7 @@ def shortest_path(start, goal, radius: float) -> list[Segment]:
     identical start and goal give an empty list.
     """
     word, *lengths = shortest_word(start, goal, radius)
-    return [Segment(k, x) for k, x in zip(word, lengths) if x > MIN_LENGTH]
+    return [Segment(k, x) for k, x in zip(word, lengths) if x > MIN_LENGTH * radius]
 
 
 def advance(pose: np.ndarray, kind: str, s: float | np.ndarray, radius: float) -> np.ndarray:
@@ -114,13 +131,16 @@ def advance(pose: np.ndarray, kind: str, s: float | np.ndarray, radius: float) -
     )
 
 
-def sample(start: np.ndarray, segments: list[Segment], radius: float, step: float) -> list[np.ndarray]:
-    """Poses along each segment, at most ``step`` [m] apart, both ends included: one (k, 3) array
-    per segment, each starting where the previous one ended."""
+def sample(start: np.ndarray, segments: list[Segment], radius: float, step: float,
+           arc_step: float | None = None) -> list[np.ndarray]:
+    """Poses along each segment, at most ``step`` [m] apart on lines and ``arc_step`` on arcs
+    (default ``step``), both ends included: one (k, 3) array per segment, each starting where
+    the previous one ended."""
     out = []
     pose = np.asarray(start, dtype=float)
     for seg in segments:
-        n = max(1, math.ceil(seg.length / step))
+        h = step if seg.kind == "S" or arc_step is None else arc_step
+        n = max(1, math.ceil(seg.length / h))
         poses = advance(pose, seg.kind, np.linspace(0.0, seg.length, n + 1), radius)
         out.append(poses)
         pose = poses[-1]

@@ -134,8 +134,10 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     name = scenario.planner if planner is None else planner
     limit = scenario.time if time_limit is None else float(time_limit)
     seed = scenario.seed if seed is None else int(seed)
-    if not limit > 0:
-        raise GrasplessError(f"Expected a positive time limit [s], got {limit:g}", "time")
+    if not (limit > 0 and math.isfinite(limit)):
+        raise GrasplessError(f"Expected a positive, finite time limit [s], got {limit:g}", "time")
+    if not 0 <= seed < 2**31 - 1:
+        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {seed}", "seed")
     # OMPL warns that re-seeding after the first planner "will not lead to deterministic
     # sampling", but the same seed replays the same RRTConnect path in one process (measured):
     # the warning is silenced, not the seed. OMPL ignores seed 0, hence + 1.
@@ -178,7 +180,9 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
                              "(is it inside an obstacle or out of the bounds?)", "goal")
     for g in goals:
         goal.addState(g)
-    goal.setThreshold(scenario.position_tolerance)
+    # A Dubins distance d from a state to a goal state bounds the position error by d and the
+    # heading error by d / ρ, so this threshold enforces both tolerances.
+    goal.setThreshold(min(scenario.position_tolerance, model.radius * scenario.yaw_tolerance))
     pdef.setGoal(goal)
     objective = StabilityObjective(si, model)
     pdef.setOptimizationObjective(objective)
@@ -231,7 +235,7 @@ def _add_states(space, pose: np.ndarray, model: PushModel, keep: list, si) -> li
     for p in range(len(model.scenario.placements)):
         s = space.allocState()
         s[0].setXY(float(pose[0]), float(pose[1]))
-        s[0].setYaw(float(model.heading(pose[2], p)))
+        s[0].setYaw(math.remainder(model.heading(pose[2], p), 2 * math.pi))  # OMPL refuses headings beyond ±π
         s[1].value = p
         keep.append(s)
         if si.isValid(s):

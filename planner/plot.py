@@ -25,8 +25,8 @@ def _footprint(vertices: np.ndarray) -> np.ndarray:
     return xy[ConvexHull(xy).vertices]
 
 
-def plot_plan(plan: Plan, path: str | Path) -> None:
-    """Write the plan as a PNG: top view (left) and z along the path (right)."""
+def plot_plan(plan: Plan, path: str | Path, format: str = "png") -> None:
+    """Write the plan as a picture (``format``: png, pdf, svg): top view and z along the path."""
     sc = plan.scenario
     fig, (top, curve) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [1.25, 1]})
     z_values = [s.z for s in plan.segments if math.isfinite(s.z)]
@@ -86,5 +86,5 @@ def plot_plan(plan: Plan, path: str | Path) -> None:
     curve.set_title("stability along the plan")
     curve.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, format=format)
     plt.close(fig)

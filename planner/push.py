@@ -20,6 +20,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+import robots
 import stability
 from stability import ContactKind, PointContact, Problem, Representation, SurfaceContact
 from stability.errors import GrasplessError
@@ -28,6 +29,8 @@ from . import dubins
 from .scenario import Placement, Scenario
 
 KINDS = ("S", "L", "R")
+#: Collision checks one motion may need at most (longer motions are refused, not sampled).
+MAX_SAMPLES = 100_000
 #: Turning radii tried by the "auto" choice, times the object's size.
 AUTO_RADII = (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
 
@@ -63,7 +66,10 @@ class PushModel:
     def __post_init__(self) -> None:
         sc = self.scenario
         self._pose0 = pin.SE3(np.eye(3), np.array([0.0, 0.0, sc.rest_height]))
-        self._support = sc.scene.contacts(self._pose0)  # the bottom face: no pusher, at rest
+        # z is evaluated on the table alone: obstacles are for collisions, wherever they stand.
+        table_only = robots.Environment(sc.environment.table, (), sc.environment.gravity)
+        self._table_scene = dataclasses.replace(sc.scene, environment=table_only)
+        self._support = self._table_scene.contacts(self._pose0)  # the bottom face: no pusher, at rest
         self.z_rest = _z(stability.evaluate(self._support))
         if not self.z_rest > 0:
             raise GrasplessError(
@@ -83,6 +89,10 @@ class PushModel:
         #: Placements from which some push keeps z >= the margin; the others are never entered.
         self.usable = self.z_push.max(axis=1) >= max(sc.min_margin, 1e-12)
         self._offsets = [placement.heading_offset for placement in sc.placements]
+        # Farthest point of the object or the pusher from the COM [m].
+        pusher = np.vstack([p.points_in_object for p in sc.placements])
+        self._reach = float(max(np.linalg.norm(sc.object.shape.vertices[:, :2], axis=1).max(),
+                                np.linalg.norm(pusher[:, :2], axis=1).max() + 2 * sc.pusher_radius))
         self._z_by_kind = [dict(zip(KINDS, map(float, row))) for row in self.z_push]
         self._margins: dict[tuple, float] = {}
         self._collision = _CollisionChecker(sc)
@@ -109,7 +119,7 @@ class PushModel:
         else:
             contacts = tuple(PointContact(ContactKind.POSITION_FINGER, p, placement.normal_in_object,
                                           sc.pusher_friction, sc.pusher_edges) for p in placement.points_in_object)
-        table = sc.scene.contacts(self._pose0, twist=twist)
+        table = self._table_scene.contacts(self._pose0, twist=twist)
         return dataclasses.replace(table, contacts=table.contacts + contacts, surfaces=table.surfaces + surfaces)
 
     def _fill_turns(self, radius: float, placements) -> None:
@@ -170,14 +180,24 @@ class PushModel:
         return motion
 
     def poses(self, motion: Motion, step: float | None = None) -> list[np.ndarray]:
-        """(x, y, yaw) of the object along each segment, at most ``step`` [m] apart."""
+        """(x, y, yaw) of the object along each segment, no point of the object or the pusher
+        moving more than ``step`` [m] between two (on an arc a point at distance r from the COM
+        moves (1 + r/ρ) times as far as the COM)."""
         step = self.scenario.collision_step if step is None else step
         offset = self.scenario.placements[motion.placement].heading_offset
-        return [poses - [0, 0, offset] for poses in dubins.sample(motion.start, list(motion.segments), self.radius, step)]
+        arc_step = step / (1.0 + self._reach / self.radius)
+        samples = dubins.sample(motion.start, list(motion.segments), self.radius, step, arc_step)
+        return [poses - [0, 0, offset] for poses in samples]
 
     def motion_is_free(self, motion: Motion) -> bool:
-        """Collision-free (object and pusher vs obstacles) and inside the bounds, densely along it."""
+        """Collision-free (object and pusher vs obstacles) and inside the bounds, densely along it.
+
+        A motion that would need more than :data:`MAX_SAMPLES` collision checks is refused.
+        """
         placement = self.scenario.placements[motion.placement]
+        length = sum(s.length for s in motion.segments)
+        if length / (self.scenario.collision_step / (1.0 + self._reach / self.radius)) > MAX_SAMPLES:
+            return False
         poses = self.poses(motion)
         if not poses:
             return True

@@ -137,12 +137,25 @@ def _scenario(data: dict, source: str | None) -> Scenario:
     planning = expect_table(data.get("planning", {}), "planning")
     nested(lambda p: check_keys(p, PLANNING_KEYS), planning, "planning")
     bounds = nested(lambda p: _bounds(p.get("bounds"), start, goal, size), planning, "planning")
+    diagonal = float(np.linalg.norm(bounds[:, 1] - bounds[:, 0]))
     turning = planning.get("turning_radius", "auto")
     if turning != "auto":
         turning = check_number(turning, "planning.turning_radius", minimum=0.0, strict=True)
+        if not 1e-3 * size <= turning <= 10 * diagonal:
+            raise GrasplessError(
+                f"Expected a turning radius between 1e-3 x the object's size and 10 x the bounds' diagonal "
+                f"({1e-3 * size:.3g} .. {10 * diagonal:.3g} m), got {turning:g}",
+                "planning.turning_radius",
+            )
     else:
         turning = None
     step = check_number(planning.get("collision_step", 0.05 * size), "planning.collision_step", minimum=0.0, strict=True)
+    if not 1e-3 * size <= step <= size:
+        raise GrasplessError(
+            f"Expected a collision step between 1e-3 and 1 x the object's size ({1e-3 * size:.3g} .. {size:.3g} m), "
+            f"got {step:g}",
+            "planning.collision_step",
+        )
     reach = planning.get("range")
     if reach is not None:
         reach = check_number(reach, "planning.range", minimum=0.0, strict=True)

@@ -65,6 +65,31 @@ def test_dubins_segments_match_ompl(radius):
         np.testing.assert_allclose(pose[:2], [mid.getX(), mid.getY()], atol=1e-9)
 
 
+@pytest.mark.parametrize("kind", ["L", "R", "S"])
+def test_dubins_target_on_one_segment_has_no_extra_loop(kind):
+    """A target exactly one arc (or line) away: rounding must not add a full circle (it did for
+    ~40 % of such targets, and a 0.2 m arc was evaluated as R + S + a 2πρ loop)."""
+    radius = 0.15
+    space = ob.DubinsStateSpace(radius)
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(-100)
+    bounds.setHigh(100)
+    space.setBounds(bounds)
+    a, b = space.allocState(), space.allocState()
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        s0 = rng.uniform([-2, -2, -3], [2, 2, 3])
+        length = rng.uniform(0.01, 0.25) * (2 * math.pi * radius if kind != "S" else 4.0)  # arcs up to 90°
+        s1 = dubins.advance(s0, kind, length, radius)
+        s1[2] = math.remainder(s1[2], 2 * math.pi)
+        segments = dubins.shortest_path(s0, s1, radius)
+        assert {seg.kind for seg in segments} == {kind}  # an arc may come split in two, never looped
+        total = sum(seg.length for seg in segments)
+        assert total == pytest.approx(length, abs=1e-6)
+        a.setXY(*s0[:2]), a.setYaw(s0[2]), b.setXY(*s1[:2]), b.setYaw(s1[2])
+        assert total == pytest.approx(space.distance(a, b), abs=1e-6)
+
+
 # --- the plugin ---------------------------------------------------------------------------------------
 
 
@@ -247,9 +272,21 @@ def test_bad_scenarios_exit_2_with_one_line(tmp_path, capsys, edit, field, words
     assert "Traceback" not in stderr
 
 
-def test_plan_output_folder_must_exist(tmp_path, capsys):
-    assert main(["plan", str(SCENARIOS / "paper_push.toml"), "-o", str(tmp_path / "no" / "plan.json")]) == 2
-    assert "folder does not exist" in capsys.readouterr().err
+@pytest.mark.parametrize("args, words", [
+    (["-o", "{tmp}/no/plan.json"], "folder does not exist"),
+    (["-o", "{tmp}"], "it is a folder"),
+    (["-o", "{tmp}/plan.json", "--plot", "{tmp}/plan.xyz"], "ending in .png"),
+    (["--plot", "{tmp}/plan"], "ending in .png"),
+    (["--time", "inf"], "finite time"),
+    (["--time", "0"], "positive, finite time"),
+    (["--seed", "-1"], "Expected a seed"),
+])
+def test_plan_arguments_are_checked_before_planning(tmp_path, capsys, args, words):
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    assert main(["plan", str(SCENARIOS / "paper_push.toml"), *args]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and words in err and err.count("\n") == 1
+    assert not (tmp_path / "plan.json").exists()
 
 
 def test_same_seed_same_plan(wall):
@@ -289,3 +326,61 @@ def test_tipping_box_is_refused():
     with pytest.raises(GrasplessError, match="convex prism") as info:
         load_scenario(data, name="tetra")
     assert info.value.field == "object.shape"
+
+
+# --- regressions from review ----------------------------------------------------------------------------
+
+
+def _paper(**edits):
+    data = tomllib.loads((SCENARIOS / "paper_push.toml").read_text())
+    for path, value in edits.items():
+        table, key = path.split(".")
+        data[table][key] = value
+    return data
+
+
+def test_start_headings_are_wrapped():
+    """yaw -0.1 with the +x pusher gave a heading below -π: OMPL dropped the only start state."""
+    scenario = load_scenario(_paper(**{"start.yaw": -0.1, "goal.yaw": -0.1}), name="yaw")
+    result = plan(scenario, time_limit=1.0)
+    assert result.solved and _recheck(scenario, result) == pytest.approx(result.min_z, rel=1e-9)
+
+
+def test_yaw_tolerance_is_enforced():
+    scenario = load_scenario(_paper(**{"goal.position_tolerance": 0.5, "goal.yaw_tolerance": 0.01,
+                                       "planning.range": 1.0}), name="yaw-tolerance")
+    for planner in ("RRT", "RRTConnect"):
+        result = plan(scenario, planner=planner, time_limit=2.0)
+        assert result.solved
+        assert abs(math.remainder(result.final_pose()[2] - scenario.goal[2], 2 * math.pi)) <= 0.01
+
+
+def test_obstacles_do_not_change_the_z_table():
+    """The table was evaluated with the object at the world origin, obstacles included."""
+    plain = PushModel(load_scenario(SCENARIOS / "paper_push.toml"))
+    data = _paper(**{"start.x": 3.0, "goal.x": -3.0})
+    data["environment"]["obstacles"] = [{"name": "lid", "shape": "box", "size": [1, 1, 1], "friction": 0.5,
+                                         "pose": {"position": [0, 0, 1.5]}}]  # resting on the object at the origin
+    data["planning"]["bounds"] = {"x": [-6, 6], "y": [-6, 6]}
+    model = PushModel(load_scenario(data, name="lid"))
+    assert model.z_rest == pytest.approx(plain.z_rest, rel=1e-12)
+    np.testing.assert_allclose(model.z_push, plain.z_push, rtol=1e-12)
+
+
+def test_no_point_moves_more_than_a_step_between_poses(wall):
+    scenario, model = wall
+    corners = scenario.object.shape.vertices[:, :2]
+    a, b = (0.0, 0.0, 0.0, 1), (0.1, 0.3, 2.5, 1)  # a sharp turn
+    motion = model.motion(a, b)
+    for poses in model.poses(motion):
+        for p0, p1 in zip(poses, poses[1:]):
+            r0, r1 = (np.array([[math.cos(p[2]), -math.sin(p[2])], [math.sin(p[2]), math.cos(p[2])]]) for p in (p0, p1))
+            moved = np.linalg.norm((corners @ r1.T + p1[:2]) - (corners @ r0.T + p0[:2]), axis=1).max()
+            assert moved <= scenario.collision_step * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("key, value, words", [("planning.turning_radius", 1e9, "turning radius between"),
+                                               ("planning.collision_step", 1e-9, "collision step between")])
+def test_sampling_sizes_are_bounded(key, value, words):
+    with pytest.raises(GrasplessError, match=words):
+        load_scenario(_paper(**{key: value}), name="big")
