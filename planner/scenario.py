@@ -15,7 +15,7 @@ import numpy as np
 
 from robots import Environment, RigidObject, Scene
 from robots.scene_file import environment_from_dict, expect_table, nested, object_from_dict
-from stability.contacts import MAX_EDGES, MAX_HALF_LINES
+from stability.contacts import MAX_EDGES
 from stability.errors import GrasplessError
 from stability.problem_file import check_keys, read_document
 from stability.validation import check_integer, check_number, check_vector
