@@ -14,10 +14,10 @@ from typing import Any
 import numpy as np
 
 from robots import Environment, RigidObject, Scene
-from robots.scene_file import environment_from_dict, expect_table, nested, object_from_dict
+from robots.scene_file import environment_from_dict, expect_table, load_document, nested, object_from_dict
 from stability.contacts import MAX_EDGES
 from stability.errors import GrasplessError
-from stability.problem_file import check_keys, read_document
+from stability.problem_file import check_keys
 from stability.validation import check_integer, check_number, check_vector
 
 TOP_KEYS = {"description", "planner", "time", "seed", "min_margin", "object", "environment", "pusher", "start",
@@ -93,12 +93,7 @@ class Scenario:
 
 def load_scenario(source: str | PathLike | dict, *, name: str | None = None) -> Scenario:
     """Read a scenario file (``.toml``, or JSON) or a dict with the same keys."""
-    name = name if isinstance(source, dict) else str(source)
-    data = source if isinstance(source, dict) else read_document(source)
-    try:
-        return _scenario(data, name)
-    except GrasplessError as exc:
-        raise exc.within(source=name) from None
+    return load_document(source, _scenario, name)
 
 
 def _scenario(data: dict, source: str | None) -> Scenario:

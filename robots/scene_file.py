@@ -92,10 +92,15 @@ class SceneSetup:
 
 def load_scene(source: str | PathLike | dict, *, name: str | None = None) -> SceneSetup:
     """Read a scene file (``.toml``, or JSON) or a dict with the same keys (``name``: its file, for errors)."""
+    return load_document(source, _setup, name)
+
+
+def load_document(source: str | PathLike | dict, build, name: str | None = None):
+    """``build(data, name)`` on a file's top-level mapping (or on a dict), every error naming the file."""
     name = name if isinstance(source, dict) else str(source)
     data = source if isinstance(source, dict) else read_document(source)
     try:
-        return _setup(data, name)
+        return build(data, name)
     except GrasplessError as exc:
         raise exc.within(source=name) from None
 
