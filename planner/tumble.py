@@ -99,7 +99,8 @@ class TumbleProfile:
 
     @property
     def feasible(self) -> bool:
-        return bool(np.all(np.isfinite(self.z)) and np.all(self.z > 0))
+        """z > 0 at every sampled angle (inf counts: the fingers resist every disturbance)."""
+        return bool(not np.isnan(self.z).any() and np.all(self.z > 0))
 
     @property
     def min_z(self) -> float:
@@ -118,3 +119,65 @@ def tumble_profile(scene: Scene, rest_pose, edge: TumbleEdge, fingers: list[Fing
         result = stability.evaluate(scene.contacts(tumble_pose(rest_pose, edge, angle), fingers, twist))
         z[i] = result.z if result.feasible else math.nan
     return TumbleProfile(edge, angles, z)
+
+
+def candidate_fingers(scene: Scene, edge: TumbleEdge, friction: float, offsets: tuple[float, ...] = (-0.25, 0.0, 0.25)
+                      ) -> list[FingerContact]:
+    """Pusher points that can drive the tilt: on every face but the bottom, the landing face and the
+    faces the axis crosses, at the face's centre and at ``offsets`` (times the face's extent) from it
+    across the axis."""
+    shape = scene.object.shape
+    tol = 1e-9 * shape.size + 1e-12
+    out = []
+    for n, d in zip(shape.facet_normals, shape.facet_offsets):
+        if abs(n @ edge.axis_in_object) > 1 - 1e-9 or n @ edge.bottom_normal_in_object > 1 - 1e-9 \
+                or n @ edge.side_normal_in_object > 1 - 1e-9:
+            continue
+        face = shape.vertices[np.abs(shape.vertices @ n + d) <= tol]
+        centre = face.mean(axis=0)
+        across = np.cross(n, edge.axis_in_object)
+        across /= np.linalg.norm(across)
+        extent = float(np.ptp(face @ across))
+        for k in offsets:
+            out.append(FingerContact(centre + k * extent * across, friction=friction))
+    return out
+
+
+@dataclass(frozen=True)
+class TumbleChoice:
+    """The best finger placement found for a tumble and its profile (``feasible`` False: none holds)."""
+
+    fingers: tuple[FingerContact, ...]
+    profile: TumbleProfile
+    tried: int
+
+    @property
+    def feasible(self) -> bool:
+        return self.profile.feasible
+
+
+def choose_fingers(scene: Scene, rest_pose, edge: TumbleEdge, candidates: list[FingerContact], samples: int = 31,
+                   pairs_of: int = 4) -> TumbleChoice:
+    """The one or two candidates that keep the largest minimum z over the whole tilt.
+
+    Every single candidate is evaluated, then every pair of the ``pairs_of`` best singles (by
+    their minimum z, then by how many angles they hold). Infeasible (``feasible`` False, the best
+    attempt returned) when no placement keeps z > 0 at every sampled angle: never faked.
+    """
+    if not candidates:
+        raise GrasplessError("Expected at least one candidate finger", "candidates")
+
+    def score(profile: TumbleProfile) -> tuple[float, int]:
+        held = int(np.sum(~np.isnan(profile.z) & (profile.z > 0)))
+        return (profile.min_z if profile.feasible else -math.inf, held)
+
+    singles = [((c,), tumble_profile(scene, rest_pose, edge, [c], samples)) for c in candidates]
+    ranked = sorted(singles, key=lambda fp: score(fp[1]), reverse=True)
+    best = ranked[:pairs_of]
+    tried = list(singles)
+    for i in range(len(best)):
+        for j in range(i + 1, len(best)):
+            fingers = best[i][0] + best[j][0]
+            tried.append((fingers, tumble_profile(scene, rest_pose, edge, list(fingers), samples)))
+    fingers, profile = max(tried, key=lambda fp: score(fp[1]))
+    return TumbleChoice(fingers, profile, len(tried))

@@ -7,7 +7,8 @@ import pytest
 
 import robots
 import stability
-from planner.tumble import bottom_edges, tipping_angle, tumble_pose, tumble_profile, tumble_twist
+from planner.tumble import (bottom_edges, candidate_fingers, choose_fingers, tipping_angle, tumble_pose, tumble_profile,
+                            tumble_twist)
 
 REST = {"position": [0.3, -0.2, 0.5], "rpy": [0, 0, 0.4]}
 
@@ -71,3 +72,25 @@ def test_profile_matches_the_brute_force_at_every_angle():
         result = stability.evaluate(scene.contacts(tumble_pose(REST, edge, angle), [back], tumble_twist(edge)),
                                     method="brute_force")
         assert (result.z if result.feasible else math.nan) == pytest.approx(z, rel=1e-7, nan_ok=True)
+
+
+def test_finger_choice_reports_infeasible_rather_than_faking():
+    """With table friction 0.5 no pusher point lifts the cuboid off its face (see above)."""
+    scene = cuboid(0.5)
+    edge = plus_x_edge(scene)
+    choice = choose_fingers(scene, REST, edge, candidate_fingers(scene, edge, 0.5), samples=5, pairs_of=2)
+    assert not choice.feasible and np.isnan(choice.profile.z[0])
+    assert choice.tried == 6 + 1  # every single candidate, then the pair of the two best
+
+
+def test_finger_choice_holds_the_whole_tumble_with_grip():
+    scene = cuboid(2.0)
+    edge = plus_x_edge(scene)
+    candidates = candidate_fingers(scene, edge, 0.5)
+    assert len(candidates) == 6  # top face and back face, three points each
+    choice = choose_fingers(scene, REST, edge, candidates, samples=5, pairs_of=2)
+    assert choice.feasible and choice.profile.min_z > 0
+    again = tumble_profile(scene, REST, edge, list(choice.fingers), samples=5)
+    np.testing.assert_allclose(again.z, choice.profile.z, rtol=1e-12)
+    for f in choice.fingers:  # the back face drives the tilt from rest: the top face cannot lift it
+        assert f.p_in_object[0] == pytest.approx(-1.0)
