@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from robots import Environment, RigidObject, Scene
-from robots.scene_file import environment_from_dict, expect_table, load_document, nested, object_from_dict
+from robots.scene_file import (document_header, environment_from_dict, expect_table, load_document, nested,
+                               object_from_dict)
 from stability.contacts import MAX_EDGES
 from stability.errors import GrasplessError
 from stability.problem_file import check_keys
@@ -97,13 +98,7 @@ def load_scenario(source: str | PathLike | dict, *, name: str | None = None) -> 
 
 
 def _scenario(data: dict, source: str | None) -> Scenario:
-    check_keys(data, TOP_KEYS)
-    for key in ("object", "environment", "pusher", "start", "goal"):
-        if key not in data:
-            raise GrasplessError("Missing required table", key)
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise GrasplessError(f"Expected a string, got {type(description).__name__}", "description")
+    description = document_header(data, TOP_KEYS, ("object", "environment", "pusher", "start", "goal"))
     obj = nested(object_from_dict, expect_table(data["object"], "object"), "object")
     nested(_check_prism, obj, "object")
     environment = nested(environment_from_dict, expect_table(data["environment"], "environment"), "environment")

@@ -110,14 +110,20 @@ def is_scene(data: dict) -> bool:
     return bool(set(data) & (TOP_KEYS - {"description"}))
 
 
-def _setup(data: dict, source: str | None) -> SceneSetup:
-    check_keys(data, TOP_KEYS)
-    for key in ("object", "pose", "environment"):
+def document_header(data: dict, keys: set[str], required: tuple[str, ...]) -> str:
+    """Check a document's top-level keys and required tables; return its description."""
+    check_keys(data, keys)
+    for key in required:
         if key not in data:
             raise GrasplessError("Missing required table", key)
     description = data.get("description", "")
     if not isinstance(description, str):
         raise GrasplessError(f"Expected a string, got {type(description).__name__}", "description")
+    return description
+
+
+def _setup(data: dict, source: str | None) -> SceneSetup:
+    description = document_header(data, TOP_KEYS, ("object", "pose", "environment"))
     obj = nested(object_from_dict, expect_table(data["object"], "object"), "object")
     environment = nested(environment_from_dict, expect_table(data["environment"], "environment"), "environment")
     measure = nested(_measure, expect_table(data.get("measure", {}), "measure"), "measure")

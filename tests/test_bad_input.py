@@ -7,7 +7,7 @@ import math
 import pytest
 
 import stability
-from conftest import PAPER
+from conftest import PAPER, set_field
 from planner.cli import main
 
 BASE = json.loads((PAPER / "two_point_push.json").read_text())
@@ -16,15 +16,7 @@ FORCE_FINGER = {"type": "force_finger", "position": [1, 0, 0], "normal": [-1, 0,
 
 
 def _set(path, value):
-    def mutate(d):
-        *keys, last = path
-        for k in keys:
-            d = d[k]
-        if value is KeyError:
-            del d[last]
-        else:
-            d[last] = value
-    return mutate
+    return lambda d: set_field(d, path, value)
 
 
 CASES = [

@@ -8,7 +8,7 @@ import tomllib
 import pytest
 
 import robots
-from conftest import ROOT
+from conftest import ROOT, set_field
 from planner.cli import main
 from stability import GrasplessError
 
@@ -23,14 +23,7 @@ CUBE = [[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)]
 def _set(base, path, value):
     def mutate():
         data = copy.deepcopy(base)
-        d = data
-        *keys, last = path
-        for k in keys:
-            d = d[k]
-        if value is KeyError:
-            del d[last]
-        else:
-            d[last] = value
+        set_field(data, path, value)
         return data
     return mutate
 
