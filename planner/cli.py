@@ -19,6 +19,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+import numpy as np
+
 import robots
 import stability
 from robots.scene_file import is_scene
@@ -127,11 +129,12 @@ def command_plan(args: argparse.Namespace) -> int:
     from .push import PushModel
     from .scenario import load_scenario
 
+    from .modes import is_mode_scenario
+
+    if is_mode_scenario(read_document(args.scenario)):
+        return _plan_modes(args)
     scenario = load_scenario(args.scenario)
-    if args.seed is not None and not 0 <= args.seed < 2**31 - 1:
-        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {args.seed}", "--seed")
-    if args.time is not None and not (args.time > 0 and math.isfinite(args.time)):
-        raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
+    _check_run(args)
     output = _check_output(args.output)
     picture = _check_output(args.plot, PLOT_FORMATS)
     try:
@@ -143,14 +146,60 @@ def command_plan(args: argparse.Namespace) -> int:
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()
-    # Both files are written to temporaries first and renamed only when both exist.
+    _write(data, output, picture, lambda tmp, fmt: plot_plan(result, tmp, fmt))
+    status = "solved" if result.solved else "NOT solved"
+    first = data["first_solution_s"]
+    print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
+          f"(first solution {'-' if first is None else f'{first:.3f}'} s), "
+          f"min z = {_format_z(result.min_z)}, {len(result.segments)} segments, "
+          f"{result.motion_checks} motion checks")
+    return 0 if result.solved else 1
+
+
+def _check_run(args: argparse.Namespace) -> None:
+    if args.seed is not None and not 0 <= args.seed < 2**31 - 1:
+        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {args.seed}", "--seed")
+    if args.time is not None and not (args.time > 0 and math.isfinite(args.time)):
+        raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
+
+
+def _plan_modes(args: argparse.Namespace) -> int:
+    from .mode_plan import plan_modes
+    from .modes import ModeModel, load_mode_scenario
+    from .plot import plot_mode_plan
+
+    ms = load_mode_scenario(args.scenario)
+    _check_run(args)
+    output = _check_output(args.output)
+    picture = _check_output(args.plot, PLOT_FORMATS)
+    try:
+        if sys.stderr.isatty():
+            print(f"building the z tables of modes {', '.join(ms.modes)} on every face ...", file=sys.stderr)
+        model = ModeModel(ms, progress=True)
+        result = plan_modes(ms, planner=args.planner, time_limit=args.time, seed=args.seed, model=model, progress=True)
+    except GrasplessError as exc:
+        raise exc.within(source=args.scenario) from None
+    data = result.to_dict()
+    obstacles = [o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
+                 for o in ms.base.environment.obstacles]
+    _write(data, output, picture,
+           lambda tmp, fmt: plot_mode_plan(data, ms.base.object.shape.vertices, tmp, fmt, obstacles))
+    status = "solved" if result.solved else "NOT solved"
+    counts = {m: result.modes().count(m) for m in ("push", "tumble", "pivot")}
+    print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s, "
+          f"min z = {_format_z(result.min_z)}, modes " + ", ".join(f"{m} x{n}" for m, n in counts.items()))
+    return 0 if result.solved else 1
+
+
+def _write(data: dict, output: Path | None, picture: Path | None, draw) -> None:
+    """Both files are written to temporaries first and renamed only when both exist."""
     written = []
     try:
         if output is not None:
             _temporary(output).write_text(json.dumps(data, indent=1) + "\n")
             written.append(output)
         if picture is not None:
-            plot_plan(result, _temporary(picture), picture.suffix.lower()[1:])
+            draw(_temporary(picture), picture.suffix.lower()[1:])
             written.append(picture)
         for path in written:
             os.replace(_temporary(path), path)
@@ -160,13 +209,6 @@ def command_plan(args: argparse.Namespace) -> int:
         for path in (output, picture):
             if path is not None:
                 _temporary(path).unlink(missing_ok=True)
-    status = "solved" if result.solved else "NOT solved"
-    first = data["first_solution_s"]
-    print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
-          f"(first solution {'-' if first is None else f'{first:.3f}'} s), "
-          f"min z = {_format_z(result.min_z)}, {len(result.segments)} segments, "
-          f"{result.motion_checks} motion checks")
-    return 0 if result.solved else 1
 
 
 def main(argv: Sequence[str] | None = None) -> int:

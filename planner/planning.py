@@ -134,16 +134,7 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     name = scenario.planner if planner is None else planner
     limit = scenario.time if time_limit is None else float(time_limit)
     seed = scenario.seed if seed is None else int(seed)
-    if not (limit > 0 and math.isfinite(limit)):
-        raise GrasplessError(f"Expected a positive, finite time limit [s], got {limit:g}", "time")
-    if not 0 <= seed < 2**31 - 1:
-        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {seed}", "seed")
-    # OMPL warns that re-seeding after the first planner "will not lead to deterministic
-    # sampling", but the same seed replays the same RRTConnect path in one process (measured):
-    # the warning is silenced, not the seed. OMPL ignores seed 0, hence + 1.
-    ou.setLogLevel(ou.LOG_NONE)
-    ou.RNG.setSeed(seed + 1)
-    ou.setLogLevel(ou.LOG_WARN)
+    start_run(limit, seed)
     model = PushModel(scenario) if model is None else model
     n_place = len(scenario.placements)
 
@@ -186,17 +177,51 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     pdef.setGoal(goal)
     objective = StabilityObjective(si, model)
     pdef.setOptimizationObjective(objective)
+    checks0, evals0 = model.checks, model.evaluations
+    ompl_planner, optimizing, exact, elapsed, first = solve(si, pdef, name, limit, scenario.range, progress)
+    solved = exact
+    result = Plan(scenario, model, solved, exact, name, optimizing, elapsed, seed,
+                  first_solution_s=first,
+                  motion_checks=model.checks - checks0, motion_evaluations=model.evaluations - evals0)
+    if solved:
+        path = pdef.getSolutionPath()
+        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
+        _fill_plan(result, model, states)
+    ompl_planner.clear()
+    return result
+
+
+def start_run(limit: float, seed: int) -> None:
+    """Check the time limit [s] and seed OMPL's generator before any planner exists (OMPL
+    ignores seed 0, hence + 1).
+
+    OMPL warns that re-seeding after the first planner "will not lead to deterministic
+    sampling", but the same seed replays the same RRTConnect path in one process (measured):
+    the warning is silenced, not the seed.
+    """
+    if not (limit > 0 and math.isfinite(limit)):
+        raise GrasplessError(f"Expected a positive, finite time limit [s], got {limit:g}", "time")
+    if not 0 <= seed < 2**31 - 1:
+        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {seed}", "seed")
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(seed + 1)
+    ou.setLogLevel(ou.LOG_WARN)
+
+
+def solve(si, pdef, name: str, limit: float, reach: float | None, progress: bool):
+    """Run planner ``name`` for ``limit`` [s] with a progress bar.
+
+    Returns (planner, optimizing, exact, elapsed [s], time to the first solution [s] or nan).
+    The caller reads the path from ``pdef`` and then calls ``planner.clear()``.
+    """
     ompl_planner, optimizing = make_planner(si, name)
-    if scenario.range is not None and hasattr(ompl_planner, "setRange"):
-        ompl_planner.setRange(scenario.range)
+    if reach is not None and hasattr(ompl_planner, "setRange"):
+        ompl_planner.setRange(reach)
     ompl_planner.setProblemDefinition(pdef)
     ompl_planner.setup()
-
-    checks0, evals0 = model.checks, model.evaluations
     started = time.perf_counter()
     bar = tqdm(total=round(limit, 1), desc=f"plan {name}", unit="s", disable=None if progress else True, leave=False)
     best_cost = getattr(ompl_planner, "bestCost", None)  # optimizing planners: -inf until a first path
-
     shown = [-1]
     first = [math.nan]
 
@@ -215,18 +240,9 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     finally:
         bar.close()
     elapsed = time.perf_counter() - started
-    status_name = str(status)
-    exact = "Exact" in status_name or pdef.hasExactSolution()
-    solved = exact
-    result = Plan(scenario, model, solved, exact, name, optimizing, elapsed, seed,
-                  first_solution_s=first[0] if best_cost is not None else (elapsed if exact else math.nan),
-                  motion_checks=model.checks - checks0, motion_evaluations=model.evaluations - evals0)
-    if solved:
-        path = pdef.getSolutionPath()
-        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
-        _fill_plan(result, model, states)
-    ompl_planner.clear()
-    return result
+    exact = "Exact" in str(status) or pdef.hasExactSolution()
+    first_s = first[0] if best_cost is not None else (elapsed if exact else math.nan)
+    return ompl_planner, optimizing, exact, elapsed, first_s
 
 
 def _add_states(space, pose: np.ndarray, model: PushModel, keep: list, si) -> list:

@@ -88,3 +88,64 @@ def plot_plan(plan: Plan, path: str | Path, format: str = "png") -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110, format=format)
     plt.close(fig)
+
+
+def plot_mode_plan(data: dict, vertices: np.ndarray, path: str | Path, format: str = "png",
+                   obstacles: list[np.ndarray] = ()) -> None:
+    """Write a multi-mode plan (its plan-file dict) as a top view and a side view (x-z) of the
+    object's poses coloured by the z of their segment, and z per segment.
+
+    ``vertices``: the object's corners [m], object frame; ``obstacles``: their corners, world.
+    """
+    import pinocchio as pin
+
+    fig, (top, side, curve) = plt.subplots(1, 3, figsize=(17, 5.2), gridspec_kw={"width_ratios": [1.2, 1.2, 1]})
+    segs = data["segments"]
+    finite = [float(s["z"]) for s in segs if isinstance(s["z"], (int, float))]
+    norm = matplotlib.colors.Normalize(vmin=0.0, vmax=max(finite, default=1.0))
+    cmap = plt.get_cmap("viridis")
+    colours = {"push": "tab:blue", "tumble": "tab:red", "pivot": "tab:green"}
+    for world in obstacles:
+        top.add_patch(plt.Polygon(_footprint(world), color="0.35", alpha=0.8))
+        side.add_patch(plt.Polygon(world[ConvexHull(world[:, [0, 2]]).vertices][:, [0, 2]], color="0.35", alpha=0.8))
+    for seg in segs:
+        z = float(seg["z"]) if isinstance(seg["z"], (int, float)) else (math.inf if seg["z"] == "inf" else 0.0)
+        colour = cmap(norm(min(z, norm.vmax)))
+        poses = seg["poses"]
+        picks = np.unique(np.linspace(0, len(poses) - 1, min(3 * FOOTPRINTS_PER_SEGMENT, len(poses))).astype(int))
+        centres = np.array([p[:3] for p in poses])
+        for k in picks:
+            x, y, zc, qx, qy, qz, qw = poses[k]
+            world = vertices @ pin.Quaternion(qw, qx, qy, qz).toRotationMatrix().T + np.array([x, y, zc])
+            top.add_patch(plt.Polygon(_footprint(world), facecolor=colour, edgecolor="k", lw=0.3, alpha=0.35))
+            hull = world[:, [0, 2]]
+            side.add_patch(plt.Polygon(hull[ConvexHull(hull).vertices], facecolor=colour, edgecolor="k", lw=0.3,
+                                       alpha=0.35))
+        top.plot(centres[:, 0], centres[:, 1], color=colours[seg["mode"]], lw=1.2)
+        side.plot(centres[:, 0], centres[:, 2], color=colours[seg["mode"]], lw=1.2)
+    for name, colour in colours.items():
+        top.plot([], [], color=colour, label=f"COM path, {name}")
+    for ax, ylabel in ((top, "y [m]"), (side, "z [m]")):
+        ax.autoscale_view()
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel(ylabel)
+    side.axhline(0.0, color="0.3", lw=1)
+    top.legend(loc="best", fontsize=7)
+    status = "solved" if data["solved"] else "NOT solved"
+    top.set_title(f"{Path(data['scenario'] or 'scenario').stem}: {data['planner']}, {status}, min z = "
+                  f"{data['min_z'] if isinstance(data['min_z'], str) else round(data['min_z'] or 0, 3)}")
+    side.set_title(f"side view, face {data['start_face']} -> {data['goal_face']}")
+    fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=side, label="z of the segment")
+    labels = [f"{k}:{s['mode']}" for k, s in enumerate(segs)]
+    values = [min(float(s["z"]) if isinstance(s["z"], (int, float)) else (norm.vmax if s["z"] == "inf" else 0), norm.vmax)
+              for s in segs]
+    curve.bar(range(len(segs)), values, color=[colours[s["mode"]] for s in segs])
+    curve.set_xticks(range(len(segs)), labels, rotation=70, fontsize=7)
+    curve.axhline(data["min_margin"], color="tab:red", ls="--", label=f"min margin {data['min_margin']:g}")
+    curve.set_ylabel("z of the segment (inf drawn at the top)")
+    curve.set_title("stability per segment")
+    curve.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, format=format)
+    plt.close(fig)

@@ -97,8 +97,9 @@ def load_scenario(source: str | PathLike | dict, *, name: str | None = None) -> 
     return load_document(source, _scenario, name)
 
 
-def _scenario(data: dict, source: str | None) -> Scenario:
-    description = document_header(data, TOP_KEYS, ("object", "environment", "pusher", "start", "goal"))
+def _scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset()) -> Scenario:
+    """``extra``: further top-level keys a caller reads itself (the mode scenarios' tables)."""
+    description = document_header(data, TOP_KEYS | extra, ("object", "environment", "pusher", "start", "goal"))
     obj = nested(object_from_dict, expect_table(data["object"], "object"), "object")
     nested(_check_prism, obj, "object")
     environment = nested(environment_from_dict, expect_table(data["environment"], "environment"), "environment")
@@ -113,7 +114,7 @@ def _scenario(data: dict, source: str | None) -> Scenario:
         "measure",
     )
     pusher = expect_table(data["pusher"], "pusher")
-    kind, friction, radius, edges, placements = nested(lambda p: _pusher(p, obj), pusher, "pusher")
+    kind, friction, radius, edges, placements = nested(lambda p: pusher_placements(p, obj), pusher, "pusher")
     start = nested(lambda p: _pose(p, POSE_KEYS), expect_table(data["start"], "start"), "start")
     goal_table = expect_table(data["goal"], "goal")
     goal = nested(lambda p: _pose(p, GOAL_KEYS), goal_table, "goal")
@@ -215,7 +216,7 @@ def _bounds(value: Any, start: np.ndarray, goal: np.ndarray, size: float) -> np.
     return np.array(out)
 
 
-def _pusher(data: dict, obj: RigidObject) -> tuple[str, float, float, int, tuple[Placement, ...]]:
+def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, int, tuple[Placement, ...]]:
     check_keys(data, PUSHER_KEYS)
     kind = data.get("type", "two_point")
     if kind not in PUSHER_TYPES:

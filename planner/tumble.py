@@ -171,7 +171,11 @@ def choose_fingers(scene: Scene, rest_pose, edge: TumbleEdge, candidates: list[F
         held = int(np.sum(~np.isnan(profile.z) & (profile.z > 0)))
         return (profile.min_z if profile.feasible else -math.inf, held)
 
-    singles = [((c,), tumble_profile(scene, rest_pose, edge, [c], samples)) for c in candidates]
+    singles = []
+    for c in candidates:
+        singles.append(((c,), tumble_profile(scene, rest_pose, edge, [c], samples)))
+        if singles[-1][1].min_z == math.inf:  # resists every disturbance at every angle: nothing is better
+            return TumbleChoice((c,), singles[-1][1], len(singles))
     ranked = sorted(singles, key=lambda fp: score(fp[1]), reverse=True)
     best = ranked[:pairs_of]
     tried = list(singles)

@@ -1,0 +1,242 @@
+"""Planning with push, tumble and pivot: the OMPL set-up over (SE2, hold) and the plan file."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from ompl import base as ob
+
+from robots.poses import pose_vector
+from stability.errors import GrasplessError
+
+from .modes import ModeModel, ModeScenario, Part
+from .objective import StabilityMotionValidator, StabilityObjective, StabilityValidityChecker
+from .planning import PLACEMENT_WEIGHT, _number, _wrap, solve, start_run
+from .push import KINDS
+
+
+@dataclass
+class ModePlan:
+    """The result of :func:`plan_modes`; :meth:`to_dict` is the plan file."""
+
+    ms: ModeScenario
+    model: ModeModel
+    solved: bool
+    planner: str
+    optimizing: bool
+    planning_time_s: float
+    seed: int
+    first_solution_s: float = math.nan
+    parts: list[Part] = field(default_factory=list)
+
+    @property
+    def min_z(self) -> float:
+        return min((p.z for p in self.parts), default=math.nan)
+
+    def modes(self) -> list[str]:
+        return [p.kind for p in self.parts if p.kind != "rest"]
+
+    def to_dict(self) -> dict[str, Any]:
+        m = self.model
+        segments, rests = [], []
+        for part in self.parts:
+            face = m.faces[part.face].face
+            if part.kind == "rest":
+                rests.append({"face": face.label, "pose": _pose7(m.world_pose(part.face, part.start)),
+                              "z": _number(part.z)})
+            elif part.kind == "push":
+                segments += self._push(part)
+            elif part.kind == "tumble":
+                segments.append(self._tumble(part))
+            else:
+                segments.append(self._pivot(part))
+        end = self.parts[-1].end if self.parts else None
+        goal = self.ms.base.goal
+        return {
+            "scenario": self.ms.source,
+            "solved": self.solved,
+            "planner": self.planner,
+            "optimizing": self.optimizing,
+            "seed": self.seed,
+            "planning_time_s": round(self.planning_time_s, 6),
+            "first_solution_s": None if math.isnan(self.first_solution_s) else round(self.first_solution_s, 6),
+            "min_z": _number(self.min_z),
+            "min_margin": self.ms.base.min_margin,
+            "modes": list(self.ms.modes),
+            "start_face": self.ms.start_face.label,
+            "goal_face": self.ms.goal_face.label,
+            "final_pose_error": None if end is None else {
+                "position_m": float(np.hypot(*(end[:2] - goal[:2]))), "yaw_rad": float(abs(_wrap(end[2] - goal[2])))},
+            "faces": {fm.face.label: {"rest_z": _number(fm.z_rest), "notes": fm.notes} for fm in m.faces},
+            "rests": rests,
+            "segments": segments,
+        }
+
+    def _push(self, part: Part) -> list[dict]:
+        m = self.model
+        fm = m.faces[part.face]
+        pm = fm.push
+        placement = pm.scenario.placements[part.hold.index]
+        r = fm.face.rotation.T  # face frame -> object frame
+        out = []
+        for segment, poses in zip(part.push.segments, pm.poses(part.push, pm.scenario.collision_step / 2)):
+            kind = KINDS.index(segment.kind)
+            twist = pm.twist(placement, segment.kind)
+            out.append({
+                "mode": "push",
+                "support": {"face": fm.face.label},
+                "kind": {"S": "straight", "L": "left", "R": "right"}[segment.kind],
+                "z": _number(float(pm.z_push[part.hold.index, kind])),
+                "length_m": round(segment.length, 9),
+                "pusher": {"placement": placement.name, "type": placement.kind,
+                           "points_in_object": (placement.points_in_object @ r.T).round(9).tolist(),
+                           "normal_in_object": (r @ placement.normal_in_object).round(9).tolist()},
+                "twist_in_object": np.concatenate([r @ twist[:3], r @ twist[3:]]).round(12).tolist(),
+                "poses": [_pose7(m.world_pose(part.face, p)) for p in poses],
+            })
+        return out
+
+    def _tumble(self, part: Part) -> dict:
+        m = self.model
+        fm = m.faces[part.face]
+        t, choice = part.tumble
+        r = fm.face.rotation.T
+        poses, _ = m.part_poses(part)
+        target = m.faces[m.face_of[t.target]].face
+        from .pivot import _edge_ends
+
+        return {
+            "mode": "tumble",
+            "support": {"edge_in_object": (_edge_ends(fm.object.shape, t.edge) @ r.T).round(9).tolist(),
+                        "from_face": fm.face.label, "to_face": target.label},
+            "z": _number(part.z),
+            "fingers": [{"type": "point", "control": "position", "p_in_object": (r @ f.p_in_object).round(9).tolist(),
+                         "friction": f.friction} for f in choice.fingers],
+            "angles_rad": choice.profile.angles.round(9).tolist(),
+            "z_along": [_number(float(z)) for z in choice.profile.z],
+            "poses": [_pose7(p) for p in poses],
+        }
+
+    def _pivot(self, part: Part) -> dict:
+        m = self.model
+        fm = m.faces[part.face]
+        model = fm.pivots[part.hold.index]
+        r = fm.face.rotation.T
+        phases, poses = [], []
+        fingers = [{"robot": f.robot, "control": f.control, "face": f.face,
+                    "p_in_object": (r @ p).round(9).tolist(), "joint_names": list(mf.model.names[1:]),
+                    "q": [], "torque_per_phase": []}
+                   for f, (p, _), mf in zip(model.fingers, model.contacts, model.fingers_models)]
+        for phase in part.pivot.phases:
+            samples = model.phase_poses(phase, model.samples)
+            values = np.array([v for _, v in samples])
+            qs = model.phase_configurations(phase, values)
+            key = phase.kind if phase.kind.startswith("tilt") else phase.kind + ("+" if phase.angle >= 0 else "-")
+            start = pin.SE3(pin.rpy.rpyToMatrix(0, 0, phase.start[2]), np.array([*phase.start[:2], 0.0]))
+            phases.append({
+                "kind": phase.kind if phase.kind.startswith("tilt") else "turn",
+                "end": None if phase.kind.startswith("tilt") else phase.kind,
+                "end_in_object": None if phase.kind.startswith("tilt") else
+                (r @ model.ends_in_object[phase.kind]).round(9).tolist(),
+                "angle_rad": round(float(phase.angle), 9),
+                "z": _number(model.phase_margin(phase.kind, phase.angle)),
+                "first_pose": len(poses),
+                "finger_bases": [_pose7(start * mf.base) for mf in model.fingers_models],
+            })
+            poses += [_pose7(m.world_pose(part.face, None, pose)) for pose, _ in samples]
+            for i, f in enumerate(fingers):
+                f["q"] += [q.round(9).tolist() for q in qs[i]]
+                torque = model.torques[key][i]
+                f["torque_per_phase"].append(None if torque is None else np.asarray(torque).round(9).tolist())
+        return {
+            "mode": "pivot",
+            "support": {"face": fm.face.label,
+                        "edge_in_object": (np.array([model.ends_in_object["A"], model.ends_in_object["B"]]) @ r.T)
+                        .round(9).tolist()},
+            "z": _number(part.z),
+            "length_m": round(part.pivot.length, 9),
+            "tilt_rad": model.tilt,
+            "phases": phases,
+            "fingers": fingers,
+            "poses": poses,
+        }
+
+
+def _pose7(pose: pin.SE3) -> list[float]:
+    return [round(v, 9) for v in pose_vector(pose)]
+
+
+def plan_modes(ms: ModeScenario, *, planner: str | None = None, time_limit: float | None = None,
+               seed: int | None = None, model: ModeModel | None = None, progress: bool = False) -> ModePlan:
+    """Plan with every mode of ``ms``, maximizing the minimum z over the whole plan."""
+    sc = ms.base
+    name = sc.planner if planner is None else planner
+    limit = sc.time if time_limit is None else float(time_limit)
+    seed = sc.seed if seed is None else int(seed)
+    start_run(limit, seed)
+    model = ModeModel(ms, progress) if model is None else model
+    space = ob.CompoundStateSpace()
+    se2 = ob.SE2StateSpace()
+    bounds = ob.RealVectorBounds(2)
+    for axis in range(2):
+        bounds.setLow(axis, float(sc.bounds[axis, 0]))
+        bounds.setHigh(axis, float(sc.bounds[axis, 1]))
+    se2.setBounds(bounds)
+    space.addSubspace(se2, 1.0)
+    space.addSubspace(ob.DiscreteStateSpace(0, max(len(model.holds) - 1, 1)), PLACEMENT_WEIGHT * sc.object.shape.size)
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(StabilityValidityChecker(si, model))
+    si.setMotionValidator(StabilityMotionValidator(si, model))
+    si.setup()
+    pdef = ob.ProblemDefinition(si)
+    keep: list = []
+    starts = _states(space, si, model, sc.start, model.face_of[ms.start_face.index], keep)
+    if not starts:
+        raise GrasplessError(f"Expected a start pose on face {ms.start_face.label!r} where the object is free and "
+                             f"some hold is usable, got none ({_notes(model, ms.start_face.index)})", "start")
+    for s in starts:
+        pdef.addStartState(s)
+    goal = ob.GoalStates(si)
+    goals = _states(space, si, model, sc.goal, model.face_of[ms.goal_face.index], keep)
+    if not goals:
+        raise GrasplessError(f"Expected a goal pose on face {ms.goal_face.label!r} where the object is free and some "
+                             f"hold is usable, got none ({_notes(model, ms.goal_face.index)})", "goal")
+    for g in goals:
+        goal.addState(g)
+    # OMPL's SE2 distance is |dxy| + 0.5 |dyaw|: this threshold bounds both tolerances.
+    goal.setThreshold(min(sc.position_tolerance, 0.5 * sc.yaw_tolerance))
+    pdef.setGoal(goal)
+    pdef.setOptimizationObjective(StabilityObjective(si, model))
+    ompl_planner, optimizing, exact, elapsed, first = solve(si, pdef, name, limit, sc.range, progress)
+    result = ModePlan(ms, model, exact, name, optimizing, elapsed, seed, first)
+    if exact:
+        path = pdef.getSolutionPath()
+        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
+        for a, b in zip(states, states[1:]):
+            result.parts += list(model.motion(a, b).parts)
+    ompl_planner.clear()
+    return result
+
+
+def _notes(model: ModeModel, face_index: int) -> str:
+    fm = model.faces[model.face_of[face_index]]
+    return "; ".join(fm.notes) or "no hold is collision-free there"
+
+
+def _states(space, si, model: ModeModel, pose: np.ndarray, face: int, keep: list) -> list:
+    out = []
+    for h, hold in enumerate(model.holds):
+        if hold.face != face:
+            continue
+        s = space.allocState()
+        s[0].setXY(float(pose[0]), float(pose[1]))
+        s[0].setYaw(math.remainder(float(pose[2]), 2 * math.pi))
+        s[1].value = h
+        keep.append(s)
+        if si.isValid(s):
+            out.append(s)
+    return out

@@ -1,0 +1,417 @@
+"""Multi-mode planning: push, tumble and pivot, with the mode sequence searched by OMPL.
+
+A state is a planar pose ``(x, y, yaw)`` of a face frame (see :mod:`planner.faces`) and a *hold*:
+a (face, push placement) or a (face, pivot edge). OMPL plans over
+``compound(SE2, Discrete(holds))``; the motion between two states is
+
+- the same face: a re-placement at rest if the hold changes, then a push (Dubins, as in
+  :mod:`planner.push`) or a pivot motion (turn, walk, turn, as in :mod:`planner.pivot`);
+- adjacent faces: a tumble about the shared edge, either at the first state and then the
+  continuous motion on the new face, or the continuous motion on the old face to the pose that
+  tumbles onto the second state (whichever keeps the larger minimum z);
+
+with a rest (the object alone, z > 0) before and after every tumble and at every change of
+hold. The sequence of modes is whatever the tree finds; nothing is fixed per scenario.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from os import PathLike
+from typing import Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+import robots
+import stability
+from robots.scene_file import expect_table, load_document, nested
+from stability.errors import GrasplessError
+from stability.validation import check_integer, check_number
+
+from . import faces as fc
+from .pivot import PivotFinger, PivotModel, PivotMotion, _signature, check_pivot_finger, pivot_models
+from .push import Motion, PushModel
+from .scenario import Scenario, _check_prism, _scenario, pusher_placements
+from .tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
+
+MODES = ("push", "tumble", "pivot")
+MODE_KEYS = frozenset({"modes", "tumble", "pivot"})
+
+
+@dataclass(frozen=True, eq=False)
+class ModeScenario:
+    """A multi-mode scenario: the push scenario of the start face plus the faces and the modes."""
+
+    base: Scenario
+    pusher: dict  # the [pusher] table, to place pushers on every face
+    modes: tuple[str, ...]
+    start_face: fc.Face
+    goal_face: fc.Face
+    tumble_friction: float
+    tumble_samples: int
+    pivot_fingers: tuple[PivotFinger, ...]
+    pivot_tilt: float  # [rad]
+    pivot_max_turn: float  # [rad]
+    pivot_samples: int
+
+    @property
+    def source(self) -> str | None:
+        return self.base.source
+
+
+def is_mode_scenario(data: dict) -> bool:
+    return isinstance(data, dict) and "modes" in data
+
+
+def load_mode_scenario(source: str | PathLike | dict, *, name: str | None = None) -> ModeScenario:
+    """Read a multi-mode scenario (a push scenario with ``modes``, optional ``[tumble]`` and
+    ``[pivot]`` tables, and ``face`` in ``[start]`` and ``[goal]``)."""
+    return load_document(source, _mode_scenario, name)
+
+
+def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
+    data = copy.deepcopy(data)
+    faces_wanted = {}
+    for key in ("start", "goal"):
+        table = expect_table(data.get(key, {}), key)
+        faces_wanted[key] = table.pop("face", "-z")
+    base = _scenario(data, source, MODE_KEYS)
+    shape = base.object.shape
+    start_face = fc.find_face(shape, faces_wanted["start"], "start.face")
+    goal_face = fc.find_face(shape, faces_wanted["goal"], "goal.face")
+    modes = data["modes"]
+    if not isinstance(modes, list) or not modes or any(m not in MODES for m in modes) or len(set(modes)) != len(modes):
+        raise GrasplessError(f"Expected a list of distinct modes out of {', '.join(map(repr, MODES))}, got {modes!r}",
+                             "modes")
+    tumble = expect_table(data.get("tumble", {}), "tumble")
+    nested(lambda t: _keys(t, {"friction", "samples"}), tumble, "tumble")
+    pivot = expect_table(data.get("pivot", {}), "pivot")
+    nested(lambda t: _keys(t, {"tilt", "max_turn", "samples", "fingers"}), pivot, "pivot")
+    fingers: tuple[PivotFinger, ...] = ()
+    if "pivot" in modes:
+        items = pivot.get("fingers")
+        if not isinstance(items, list) or len(items) != 2:
+            raise GrasplessError("Expected two [[pivot.fingers]] tables (the fingers that hold a pivot)",
+                                 "pivot.fingers")
+        fingers = tuple(check_pivot_finger(expect_table(f, f"pivot.fingers[{i}]"), f"pivot.fingers[{i}]")
+                        for i, f in enumerate(items))
+    tilt = check_number(pivot.get("tilt", 0.15), "pivot.tilt", minimum=0.0, strict=True)
+    if not tilt < math.pi / 2:
+        raise GrasplessError(f"Expected a tilt below pi/2 rad, got {tilt:g}", "pivot.tilt")
+    max_turn = check_number(pivot.get("max_turn", 0.4), "pivot.max_turn", minimum=0.0, strict=True)
+    if not max_turn <= math.pi / 2:
+        raise GrasplessError(f"Expected a largest turn of at most pi/2 rad, got {max_turn:g}", "pivot.max_turn")
+    return ModeScenario(
+        base=dataclasses.replace(base, source=source),
+        pusher=dict(data["pusher"]),
+        modes=tuple(modes),
+        start_face=start_face,
+        goal_face=goal_face,
+        tumble_friction=check_number(tumble.get("friction", data["pusher"].get("friction", 0.5)), "tumble.friction",
+                                     minimum=0.0),
+        tumble_samples=check_integer(tumble.get("samples", 13), "tumble.samples", minimum=3, maximum=1000),
+        pivot_fingers=fingers,
+        pivot_tilt=tilt,
+        pivot_max_turn=max_turn,
+        pivot_samples=check_integer(pivot.get("samples", 9), "pivot.samples", minimum=2, maximum=1000),
+    )
+
+
+def _keys(table: dict, keys: set[str]) -> None:
+    from stability.problem_file import check_keys
+
+    check_keys(table, keys)
+
+
+@dataclass(frozen=True)
+class Hold:
+    """What holds the object on a face between rests: a push placement or a pivot edge."""
+
+    face: int  # index into ModeModel.faces
+    mode: str  # "push" or "pivot"
+    index: int  # placement index (push) or edge index (pivot)
+
+
+@dataclass
+class FaceModes:
+    """Everything the planner needs on one face."""
+
+    face: fc.Face
+    object: robots.RigidObject  # in the face frame
+    scene: robots.Scene  # the face frame on the table alone
+    z_rest: float
+    push: PushModel | None = None
+    pivots: list[PivotModel] = field(default_factory=list)
+    tumbles: list[tuple[fc.Tumble, TumbleChoice]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # why a mode is not available here
+
+
+@dataclass(frozen=True)
+class Part:
+    """One piece of a motion: ``kind`` "rest", "push", "pivot" or "tumble" on ``face``."""
+
+    kind: str
+    face: int
+    z: float
+    start: np.ndarray  # planar pose where it starts
+    end: np.ndarray
+    hold: Hold | None = None
+    push: Motion | None = None
+    pivot: PivotMotion | None = None
+    tumble: tuple[fc.Tumble, TumbleChoice] | None = None
+
+
+@dataclass(frozen=True)
+class ModeMotion:
+    parts: tuple[Part, ...]
+    margin: float
+
+
+class ModeModel:
+    """z of every mode on every face, collision checks, and the motion semantics (margin model)."""
+
+    def __init__(self, ms: ModeScenario, progress: bool = False):
+        from tqdm import tqdm
+
+        self.ms = ms
+        sc = ms.base
+        self.table_height = sc.environment.table.height
+        self.all_faces = fc.faces(sc.object.shape)
+        table_only = robots.Environment(sc.environment.table, (), sc.environment.gravity)
+        self.faces: list[FaceModes] = []
+        tumble_cache: dict[tuple, TumbleChoice] = {}
+        bar = tqdm(self.all_faces, desc="z tables", unit="face", disable=None if progress else True, leave=False)
+        for face in bar:
+            fobj = fc.face_object(sc.object, face)
+            scene = dataclasses.replace(sc.scene, object=fobj, environment=table_only)
+            rest = fc.pose3(fobj, (0, 0, 0), self.table_height)
+            result = stability.evaluate(scene.contacts(rest))
+            fm = FaceModes(face, fobj, scene, result.z if result.feasible else -math.inf)
+            self.faces.append(fm)
+            if not fm.z_rest > 0:
+                fm.notes.append(f"the object alone is not stable at rest on it (z = {fm.z_rest:.4g})")
+                continue
+            if "push" in ms.modes:
+                try:
+                    fm.push = self._push_model(fobj)
+                except GrasplessError as exc:
+                    fm.notes.append(f"push: {exc.message}")
+            if "pivot" in ms.modes:
+                models = pivot_models(scene, self.table_height, ms.pivot_fingers, ms.pivot_tilt, ms.pivot_max_turn,
+                                      ms.pivot_samples)
+                fm.pivots = [m for m in models if m.usable]
+                if not fm.pivots:
+                    why = "; ".join(sorted({r.split(";")[0][:90] for m in models for r in m.reasons.values() if r}))
+                    fm.notes.append(f"pivot: no edge the fingers can pivot about ({why})")
+            if "tumble" in ms.modes:
+                for t in fc.tumbles(sc.object, self.all_faces, face, self.table_height):
+                    key = _signature(scene, t.edge)
+                    if key not in tumble_cache:
+                        candidates = candidate_fingers(scene, t.edge, ms.tumble_friction, (0.0,))
+                        tumble_cache[key] = choose_fingers(scene, rest, t.edge, candidates, ms.tumble_samples,
+                                                           pairs_of=3)
+                        if not tumble_cache[key].feasible:
+                            fm.notes.append(f"tumble about {t.edge.name}: no finger placement keeps z > 0")
+                    # the cached choice has this edge's fingers only if the edges are the same one
+                    choice = tumble_cache[key]
+                    if choice.feasible:
+                        if choice.profile.edge is not t.edge:
+                            choice = self._moved_choice(scene, rest, t, choice)
+                        fm.tumbles.append((t, choice))
+        self.holds: list[Hold] = []
+        for k, fm in enumerate(self.faces):
+            if fm.push is not None:
+                self.holds += [Hold(k, "push", p) for p in range(len(fm.push.scenario.placements))
+                               if fm.push.usable[p] and fm.push.z_hold[p] > 0]
+            self.holds += [Hold(k, "pivot", j) for j in range(len(fm.pivots))]
+        if not self.holds:
+            notes = "; ".join(f"{fm.face.label}: {', '.join(fm.notes)}" for fm in self.faces if fm.notes)
+            raise GrasplessError(f"Expected some way to move the object, got none ({notes})", "modes")
+        self.face_of = {f.index: k for k, f in enumerate(self.all_faces)}
+        self._checker = _ObjectChecker(sc)
+        self._cache: dict[tuple, ModeMotion] = {}
+        self.checks = 0
+        self.evaluations = 0
+
+    def _push_model(self, fobj: robots.RigidObject) -> PushModel:
+        sc = self.ms.base
+        nested(_check_prism, fobj, "object")
+        _, _, _, _, placements = nested(lambda p: pusher_placements(p, fobj), self.ms.pusher, "pusher")
+        scene = dataclasses.replace(sc.scene, object=fobj)
+        return PushModel(dataclasses.replace(sc, scene=scene, placements=placements))
+
+    def _moved_choice(self, scene, rest, t: fc.Tumble, choice: TumbleChoice) -> TumbleChoice:
+        """The cached tumble's fingers moved onto this edge (same problem up to a rigid motion)."""
+        src = choice.profile.edge
+        r = _hold_rotation(t.edge) @ _hold_rotation(src).T
+        from .pivot import _edge_ends
+
+        shift_src = _edge_ends(scene.object.shape, src).mean(axis=0)
+        shift = _edge_ends(scene.object.shape, t.edge).mean(axis=0)
+        fingers = tuple(dataclasses.replace(f, p_in_object=shift + r @ (f.p_in_object - shift_src)) for f in choice.fingers)
+        profile = dataclasses.replace(choice.profile, edge=t.edge)
+        return TumbleChoice(fingers, profile, choice.tried)
+
+    # --- states ---------------------------------------------------------------------------------
+
+    def values(self, state) -> tuple[float, float, float, int]:
+        se2 = state[0]
+        return se2.getX(), se2.getY(), se2.getYaw(), int(state[1].value)
+
+    def hold(self, index: int) -> Hold | None:
+        return self.holds[index] if 0 <= index < len(self.holds) else None
+
+    def state_valid(self, state) -> bool:
+        x, y, yaw, h = self.values(state)
+        hold = self.hold(h)
+        if hold is None:
+            return False
+        fm = self.faces[hold.face]
+        s = np.array([x, y, yaw])
+        if hold.mode == "push":
+            pm = fm.push
+            placement = pm.scenario.placements[hold.index]
+            heading_pose = np.array([[x, y, yaw]])
+            return bool(pm._collision.free(heading_pose, placement))
+        return self._checker.free([self.world_pose(hold.face, s)], np.array([[x, y]]))
+
+    def state_margin(self, state) -> float:
+        hold = self.hold(int(state[1].value))
+        return self.faces[hold.face].z_rest if hold is not None else -math.inf
+
+    def world_pose(self, face: int, s, tilted: pin.SE3 | None = None) -> pin.SE3:
+        """``world_T_object`` (the object's own frame) for a planar pose of a face frame."""
+        fm = self.faces[face]
+        frame = fc.pose3(fm.object, s, self.table_height) if tilted is None else tilted
+        return frame * pin.SE3(fm.face.rotation, np.zeros(3))
+
+    # --- motions --------------------------------------------------------------------------------
+
+    def continuous(self, hold: Hold, s1: np.ndarray, s2: np.ndarray) -> Part:
+        fm = self.faces[hold.face]
+        if hold.mode == "push":
+            pm = fm.push
+            off = pm.scenario.placements[hold.index].heading_offset
+            m = pm.motion((s1[0], s1[1], s1[2] + off, hold.index), (s2[0], s2[1], s2[2] + off, hold.index))
+            return Part("push", hold.face, m.margin, s1, s2, hold, push=m)
+        m = fm.pivots[hold.index].steer(s1, s2)
+        return Part("pivot", hold.face, m.margin, s1, s2, hold, pivot=m)
+
+    def motion(self, a: tuple, b: tuple) -> ModeMotion:
+        key = (*a, *b)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        self.evaluations += 1
+        h1, h2 = self.hold(a[3]), self.hold(b[3])
+        s1, s2 = np.array(a[:3]), np.array(b[:3])
+        options: list[list[Part]] = []
+        if h1.face == h2.face:
+            parts = [] if h1 == h2 else [Part("rest", h1.face, self.faces[h1.face].z_rest, s1, s1)]
+            options.append(parts + [self.continuous(h2, s1, s2)])
+        else:
+            f, g = self.faces[h1.face], self.faces[h2.face]
+            for t, choice in f.tumbles:
+                if self.face_of[t.target] != h2.face:
+                    continue
+                tumble = (t, choice)
+
+                def rests_and_tumble(at: np.ndarray) -> list[Part]:
+                    land = fc.compose(at, t.transform)
+                    return [Part("rest", h1.face, f.z_rest, at, at),
+                            Part("tumble", h1.face, choice.profile.min_z, at, land, tumble=tumble),
+                            Part("rest", h2.face, g.z_rest, land, land)]
+
+                first = rests_and_tumble(s1)
+                options.append(first + [self.continuous(h2, first[-1].end, s2)])
+                pre = fc.compose(s2, fc.inverse(t.transform))
+                options.append([self.continuous(h1, s1, pre)] + rests_and_tumble(pre))
+        if not options:
+            motion = ModeMotion((), -math.inf)
+        else:
+            best = max(options, key=lambda parts: (min(p.z for p in parts), -len(parts)))
+            motion = ModeMotion(tuple(best), float(min(p.z for p in best)))
+        if len(self._cache) > 200_000:
+            self._cache.clear()
+        self._cache[key] = motion
+        return motion
+
+    def motion_margin(self, s1, s2) -> float:
+        a, b = self.values(s1), self.values(s2)
+        if self.hold(a[3]) is None or self.hold(b[3]) is None:
+            return -math.inf
+        return self.motion(a, b).margin
+
+    def motion_valid(self, s1, s2) -> bool:
+        self.checks += 1
+        a, b = self.values(s1), self.values(s2)
+        if self.hold(a[3]) is None or self.hold(b[3]) is None:
+            return False
+        motion = self.motion(a, b)
+        if not motion.margin >= self.ms.base.min_margin or not motion.margin > 0:
+            return False
+        return all(self.part_free(p) for p in motion.parts)
+
+    def part_free(self, part: Part) -> bool:
+        fm = self.faces[part.face]
+        if part.kind == "rest":
+            return True
+        if part.kind == "push":
+            return fm.push.motion_is_free(part.push)
+        poses, centres = self.part_poses(part)
+        return self._checker.free(poses, centres)
+
+    def part_poses(self, part: Part, per_phase: int | None = None) -> tuple[list[pin.SE3], np.ndarray]:
+        """``world_T_object`` along a tumble or a pivot motion, and the COM's (x, y)."""
+        fm = self.faces[part.face]
+        poses: list[pin.SE3] = []
+        if part.kind == "tumble":
+            t, choice = part.tumble
+            frame = fc.pose3(fm.object, part.start, self.table_height)
+            for angle in choice.profile.angles:
+                poses.append(self.world_pose(part.face, None, tumble_pose(frame, t.edge, float(angle))))
+        else:
+            model = fm.pivots[part.hold.index]
+            count = per_phase or model.samples
+            for phase in part.pivot.phases:
+                for pose, _ in model.phase_poses(phase, count):
+                    poses.append(self.world_pose(part.face, None, pose))
+        centres = np.array([np.asarray(p.translation)[:2] for p in poses]).reshape(-1, 2)
+        return poses, centres
+
+
+def _hold_rotation(edge) -> np.ndarray:
+    h = edge.side_normal_in_object[:2] / np.linalg.norm(edge.side_normal_in_object[:2])
+    return np.array([[h[0], -h[1], 0.0], [h[1], h[0], 0.0], [0.0, 0.0, 1.0]])  # hold axes -> face frame
+
+
+class _ObjectChecker:
+    """The object (any 3D pose) against the obstacles, and its COM inside the bounds."""
+
+    def __init__(self, sc: Scenario):
+        self.sc = sc
+        self.shape = sc.object.shape.geometry
+        self.obstacles = [(o.shape.geometry, coal.Transform3s(np.asarray(o.pose.rotation), np.asarray(o.pose.translation)))
+                          for o in sc.environment.obstacles]
+        self.tolerance = sc.scene.contact_tolerance
+        self.request = coal.CollisionRequest()
+
+    def free(self, poses: list[pin.SE3], centres: np.ndarray) -> bool:
+        b = self.sc.bounds
+        if len(centres) and (np.any(centres[:, 0] < b[0, 0]) or np.any(centres[:, 0] > b[0, 1])
+                             or np.any(centres[:, 1] < b[1, 0]) or np.any(centres[:, 1] > b[1, 1])):
+            return False
+        for pose in poses:
+            tf = coal.Transform3s(np.asarray(pose.rotation), np.asarray(pose.translation))
+            for geometry, otf in self.obstacles:
+                result = coal.CollisionResult()
+                coal.collide(self.shape, tf, geometry, otf, self.request, result)
+                if result.isCollision() and -min(result.getContact(k).penetration_depth
+                                                 for k in range(result.numContacts())) > self.tolerance:
+                    return False
+        return True

@@ -1,0 +1,448 @@
+"""Pivoting (Aiyama et al.): tilt the object onto a bottom edge, turn it about the vertical axis
+through one endpoint of that edge, alternate endpoints to walk it, set it down.
+
+While it turns about an endpoint the edge is a line contact in rotation whose COR is that
+endpoint (Section 4.2: the endpoint sticks, the other points slide on circles about it). Two
+Pinocchio fingers hold the tilted object: each is position-controlled (rigid, a C_env contact)
+or force-controlled (constant joint torques τ₀ = J(q₀)ᵀ f set at the start of the phase, then
+τ = Jᵀ C k with J at the IK configuration along the phase, so the applied force drifts as the
+finger's posture changes). The finger bases are placed in the *hold frame* at the start of each
+phase (origin at the edge's midpoint on the table, x the tilt direction, y along the edge, z up)
+and stay fixed in the world during it: every phase is then the same relative motion, so z along
+it is computed once per (edge, phase) when the model is built.
+
+Planar kinematics on the face frame: turning about a body point ``a`` by ψ maps the planar pose
+``s`` to ``s ∘ (a − R(ψ) a, ψ)``; a straight walk of length L (N alternating turns: −φ about
+one end, then ±2φ, ..., then −φ) translates it by L along the tilt direction with no net yaw.
+A motion between two planar poses is *turn about an end, walk, turn about an end*, solved in
+closed form (:func:`steer`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+import robots
+import stability
+from robots import FingerContact, Scene
+from stability.errors import GrasplessError
+
+from .faces import compose
+from .tumble import FACE_CLEARANCE, TumbleEdge, bottom_edges, tumble_twist
+
+PHASE_KINDS = ("tilt_up", "tilt_down", "A+", "A-", "B+", "B-")
+
+
+@dataclass(frozen=True)
+class PivotFinger:
+    """One holding finger, relative to the pivot edge.
+
+    ``face`` is ``"back"`` (the side face opposite the tilt: it stops the object falling back)
+    or ``"front"`` (the side face above the edge); ``height`` the contact's height as a fraction
+    of the object's height at rest (0 < h < 1), centred along the edge; ``base_in_hold`` [m] the
+    base position in the hold frame; ``force`` [N] the pressing force of a force-controlled
+    finger along the face's inward normal.
+    """
+
+    robot: str
+    face: str
+    height: float
+    base_in_hold: np.ndarray
+    control: str = "position"
+    force: float = 0.0
+    friction: float = 0.5
+    q0: np.ndarray | None = None  # IK start: picks the branch (e.g. the elbow away from the object)
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase of a pivot motion: a tilt (up or down) or a turn by ``angle`` [rad] about an end
+    (``"A"`` or ``"B"``), starting from the planar pose ``start`` (x, y, yaw) of the face frame."""
+
+    kind: str  # "tilt_up", "tilt_down", "A", "B"
+    angle: float
+    start: np.ndarray
+
+
+@dataclass(frozen=True)
+class PivotMotion:
+    phases: tuple[Phase, ...]
+    margin: float
+    length: float  # [m] walked, plus the turns' arcs at the edge's half-length
+
+
+@dataclass(eq=False)
+class PivotModel:
+    """z of every pivot phase about one bottom edge of the face frame, and the pivot steering.
+
+    ``scene``: the object in its face frame on the table alone; ``edge``: a bottom edge of the
+    rest pose at the origin; ``tilt`` [rad] the pivoting tilt; ``max_turn`` [rad] the largest turn
+    about an end in one phase; ``samples`` per phase.
+    """
+
+    scene: Scene
+    edge: TumbleEdge
+    fingers: tuple[PivotFinger, ...]
+    table_height: float
+    tilt: float
+    max_turn: float
+    samples: int = 9
+    profiles: dict[str, np.ndarray] = field(init=False)  # kind -> z at each sample (cumulative min)
+    configurations: dict[str, list[list[np.ndarray]]] = field(init=False)  # kind -> per finger, per sample
+    torques: dict[str, list[np.ndarray | None]] = field(init=False)  # kind -> τ₀ per finger (None: position)
+    _twin: PivotModel | None = field(default=None, repr=False)  # an edge with the same signature
+
+    def __post_init__(self) -> None:
+        shape = self.scene.object.shape
+        self.height = float(np.ptp(shape.vertices[:, 2]))
+        self.rest = pin.SE3(np.eye(3), np.array([0.0, 0.0, self.table_height - shape.vertices[:, 2].min()]))
+        e = self.edge
+        ends = _edge_ends(shape, e)
+        self.half_length = float(np.linalg.norm(ends[1] - ends[0]) / 2)
+        self.u = e.axis_in_object[:2] / np.linalg.norm(e.axis_in_object[:2])  # along the edge
+        self.h = e.side_normal_in_object[:2] / np.linalg.norm(e.side_normal_in_object[:2])  # tilt direction
+        mid = ends.mean(axis=0)
+        self.mid = mid[:2]
+        self.ends = {"A": self.mid - self.half_length * self.u, "B": self.mid + self.half_length * self.u}
+        self.ends_in_object = {"A": mid - self.half_length * e.axis_in_object, "B": mid + self.half_length * e.axis_in_object}
+        # hold frame in the face frame at the canonical rest pose
+        self.hold = pin.SE3(np.column_stack([np.r_[self.h, 0], np.r_[self.u, 0], [0, 0, 1]]),
+                            np.array([self.mid[0], self.mid[1], self.table_height]))
+        self.contacts = [self._contact_point(f) for f in self.fingers]
+        self.fingers_models = [robots.load_finger(f.robot, base=self.hold * pin.SE3(np.eye(3), f.base_in_hold))
+                               for f in self.fingers]
+        if self._twin is not None:  # the same relative problem: z, configurations and torques are equal
+            t = self._twin
+            self.profiles, self.configurations, self.torques, self.reasons = t.profiles, t.configurations, t.torques, t.reasons
+            self._twin = None
+            return
+        self.profiles, self.configurations, self.torques, self.reasons = {}, {}, {}, {}
+        for kind in PHASE_KINDS:
+            self._profile(kind)
+
+    # --- geometry -----------------------------------------------------------------------------------
+
+    def _contact_point(self, f: PivotFinger) -> tuple[np.ndarray, np.ndarray]:
+        """(point, inward normal) of a finger's contact, face frame."""
+        shape = self.scene.object.shape
+        side = self.edge.side_normal_in_object
+        if f.face == "front":
+            k = int(np.argmax(shape.facet_normals @ side))
+        elif f.face == "back":
+            k = int(np.argmin(shape.facet_normals @ side))
+        else:
+            raise GrasplessError(f"Expected 'back' or 'front', got {f.face!r}", "face")
+        n, d = shape.facet_normals[k], shape.facet_offsets[k]
+        if abs(n[2]) > 1e-9:
+            raise GrasplessError(f"Expected a vertical {f.face} face to hold, got normal {n.round(6).tolist()}", "face")
+        z = shape.vertices[:, 2].min() + f.height * self.height
+        point = np.r_[self.mid, z]
+        point = point - (n @ point + d) * n  # onto the face, centred along the edge
+        return point, -n
+
+    def pose(self, kind: str, value: float) -> pin.SE3:
+        """``world_T_object`` (canonical start at the origin) at ``value`` (tilt angle or turn)."""
+        tilted = _tilt(self.rest, self.edge, self.tilt)
+        if kind in ("tilt_up", "tilt_down"):
+            return _tilt(self.rest, self.edge, value)
+        end = np.r_[self.ends[kind[0]], 0.0]
+        turn = pin.SE3(pin.rpy.rpyToMatrix(0, 0, value), end - pin.rpy.rpyToMatrix(0, 0, value) @ end)
+        return turn * tilted
+
+    def values(self, kind: str) -> np.ndarray:
+        """The sampled tilt angles (up: from the face; down: from the tilt) or turns."""
+        if kind == "tilt_up":
+            return np.linspace(FACE_CLEARANCE, self.tilt, self.samples)
+        if kind == "tilt_down":
+            return np.linspace(self.tilt, FACE_CLEARANCE, self.samples)
+        sign = 1.0 if kind[1] == "+" else -1.0
+        return sign * np.linspace(0.0, self.max_turn, self.samples)
+
+    def twist(self, kind: str, pose: pin.SE3) -> np.ndarray:
+        if kind in ("tilt_up", "tilt_down"):
+            return tumble_twist(self.edge) * (1.0 if kind == "tilt_up" else -1.0)
+        omega = np.asarray(pose.rotation).T @ np.array([0.0, 0.0, 1.0 if kind[1] == "+" else -1.0])
+        return np.concatenate([np.cross(omega, -self.ends_in_object[kind[0]]), omega])
+
+    def finger_contacts(self, pose: pin.SE3, torques: list[np.ndarray | None] | None) -> list[FingerContact]:
+        out = []
+        for i, (f, (p, n_in), finger) in enumerate(zip(self.fingers, self.contacts, self.fingers_models)):
+            if f.control == "position":
+                out.append(FingerContact(p, finger=finger, friction=f.friction, q0=f.q0))
+            elif torques is None:
+                out.append(FingerContact(p, finger=finger, control="force", force=f.force * n_in, friction=f.friction,
+                                         q0=f.q0))
+            else:
+                out.append(FingerContact(p, finger=finger, control="force", torque=torques[i], friction=f.friction,
+                                         q0=f.q0))
+        return out
+
+    def _profile(self, kind: str) -> None:
+        values = self.values(kind)
+        z = np.full(len(values), -math.inf)
+        configs: list[list[np.ndarray]] = [[] for _ in self.fingers]
+        torques: list[np.ndarray | None] = []
+        reason = ""
+        for k, value in enumerate(values):
+            pose = self.pose(kind, value)
+            try:
+                if k == 0:  # τ₀ = J(q₀)ᵀ f at the phase's start, then constant
+                    start = self.finger_contacts(pose, None)
+                    torques = [None if f.control == "position" else
+                               f.finger.torques(self.scene.finger_configuration(pose, f), f.force, pose,
+                                                np.asarray(pose.rotation) @ (f.finger.tip_radius * self.scene.contact_normal(f)))
+                               for f in start]
+                fingers = self.finger_contacts(pose, torques)
+                qs = [self.scene.finger_configuration(pose, f) for f in fingers]
+                hits = [c for f, q in zip(fingers, qs) for c in self.scene.finger_collisions(pose, f.finger, q)]
+                if hits:
+                    reason = f"{hits[0].first} hits {hits[0].second} by {hits[0].depth:.3g} m"
+                    break
+                result = stability.evaluate(self.scene.contacts(pose, fingers, self.twist(kind, pose)))
+            except GrasplessError as exc:  # unreachable contact (IK)
+                reason = exc.message
+                break
+            for i, q in enumerate(qs):
+                configs[i].append(q)
+            z[k] = result.z if result.feasible else -math.inf
+            if not result.feasible:
+                reason = f"the fingers cannot hold the object at {value:.3g} rad"
+                break
+        self.profiles[kind] = np.minimum.accumulate(z)
+        self.configurations[kind] = configs
+        self.torques[kind] = torques
+        self.reasons[kind] = reason
+
+    # --- margins ------------------------------------------------------------------------------------
+
+    def phase_margin(self, kind: str, angle: float = 0.0) -> float:
+        """min z over a tilt, or over a turn of ``angle`` [rad] (|angle| <= max_turn) about end A or B."""
+        if kind in ("tilt_up", "tilt_down"):
+            return float(self.profiles[kind][-1])
+        if angle == 0.0:
+            return math.inf
+        key = kind + ("+" if angle > 0 else "-")
+        k = min(int(math.ceil(abs(angle) / self.max_turn * (self.samples - 1) - 1e-9)), self.samples - 1)
+        return float(self.profiles[key][k])
+
+    @property
+    def usable(self) -> bool:
+        return self.phase_margin("tilt_up") > 0 and self.phase_margin("tilt_down") > 0 and any(
+            self.profiles[k][-1] > 0 for k in ("A+", "A-", "B+", "B-"))
+
+    # --- planar motions -----------------------------------------------------------------------------
+
+    def turn(self, s: np.ndarray, end: str, angle: float) -> np.ndarray:
+        """The planar pose after turning by ``angle`` about end ``"A"`` or ``"B"``."""
+        a = self.ends[end]
+        c, si = math.cos(angle), math.sin(angle)
+        return compose(s, (a[0] - (c * a[0] - si * a[1]), a[1] - (si * a[0] + c * a[1]), angle))
+
+    def _walk_turns(self, length: float) -> tuple[int, float]:
+        """(steps, rot) of a walk: turns rot about A, then steps - 1 turns of ∓2 rot about B and A
+        alternately, then rot about A.
+
+        Every turn but the two half ones moves the edge's midpoint 2w sin φ along h, those two
+        w sin φ each, so steps · 2w sin φ = |length|, with 2φ <= max_turn.
+        """
+        sign = 1.0 if length > 0 else -1.0
+        w = self.half_length
+        steps = max(2, 2 * math.ceil(abs(length) / (4 * w * math.sin(self.max_turn / 2))))
+        phi = math.asin(min(1.0, abs(length) / (2 * w * steps)))
+        # Turning about A (at -w u) by -φ moves B along +h when u x h < 0, else along -h.
+        return steps, -sign * phi * (1.0 if self.u[0] * self.h[1] - self.u[1] * self.h[0] < 0 else -1.0)
+
+    def walk_phases(self, s: np.ndarray, length: float) -> list[Phase]:
+        """Alternating turns that walk ``length`` [m] along the tilt direction (negative: back)."""
+        if abs(length) < 1e-12:
+            return []
+        steps, rot = self._walk_turns(length)
+        turns = [("A", rot)] + [("B", -2 * rot) if k % 2 == 0 else ("A", 2 * rot) for k in range(steps - 1)] \
+            + [("A", rot)]
+        phases = []
+        for end, angle in turns:
+            phases.append(Phase(end, angle, s))
+            s = self.turn(s, end, angle)
+        return phases
+
+    def steer(self, s1: np.ndarray, s2: np.ndarray) -> PivotMotion:
+        """The best *turn, walk, turn* motion from ``s1`` to ``s2`` (planar face-frame poses): the
+        largest margin, then the shortest; turns longer than ``max_turn`` are split."""
+        d = compose(_inverse(s1), s2)
+        delta = d[2]
+        best = None
+        for e1 in ("A", "B"):
+            for e2 in ("A", "B"):
+                a1, a2 = self.ends[e1], self.ends[e2]
+                c = d[:2] - a1 + _rot(delta) @ a2
+                gap = (a2 - a1) @ self.u  # a2 - a1 = gap * u
+                if c @ c < gap * gap:
+                    continue
+                for sign in (1.0, -1.0):
+                    length = sign * math.sqrt(max(c @ c - gap * gap, 0.0))
+                    v = length * self.h + gap * self.u
+                    base1 = _wrap(math.atan2(c[1], c[0]) - math.atan2(v[1], v[0])) if v @ v > 0 else 0.0
+                    # A finger pair may drive one sense of turn only: the long way round is an option.
+                    for psi1 in (base1, base1 - 2 * math.pi * math.copysign(1.0, base1)):
+                        base2 = _wrap(delta - psi1)
+                        for psi2 in (base2, base2 - 2 * math.pi * math.copysign(1.0, base2)):
+                            best = self._candidate(best, s1, e1, psi1, length, e2, psi2)
+        if best is None:  # cannot happen: e1 == e2 always has a solution
+            raise GrasplessError("No pivot motion between the two poses", "pivot")
+        return self._build(*best[1])
+
+    def _candidate(self, best, s1, e1: str, psi1: float, length: float, e2: str, psi2: float):
+        """Keep the better of ``best`` and *turn psi1 about e1, walk length, turn psi2 about e2*
+        (margins from the tables; the phases are built only for the winner)."""
+        margin = min(self.phase_margin("tilt_up"), self.phase_margin("tilt_down"), self._turn_margin(e1, psi1),
+                     self._walk_margin(length), self._turn_margin(e2, psi2))
+        cost = abs(length) + 2 * self.half_length * (abs(psi1) + abs(psi2))
+        key = (margin, -cost)
+        if best is None or key > best[0]:
+            return key, (s1, e1, psi1, length, e2, psi2, margin, cost)
+        return best
+
+    def _build(self, s1, e1: str, psi1: float, length: float, e2: str, psi2: float, margin: float,
+               cost: float) -> PivotMotion:
+        phases = [Phase("tilt_up", self.tilt, s1)] + self._turns(s1, e1, psi1)
+        s = self.turn(s1, e1, psi1)
+        phases += self.walk_phases(s, length)
+        s = compose(s, (length * self.h[0], length * self.h[1], 0.0))
+        phases += self._turns(s, e2, psi2)
+        phases.append(Phase("tilt_down", self.tilt, self.turn(s, e2, psi2)))
+        return PivotMotion(tuple(phases), margin, cost)
+
+    def _turn_margin(self, end: str, angle: float) -> float:
+        n = max(1, math.ceil(abs(angle) / self.max_turn - 1e-9))
+        return self.phase_margin(end, angle / n)
+
+    def _walk_margin(self, length: float) -> float:
+        if abs(length) < 1e-12:
+            return math.inf
+        steps, rot = self._walk_turns(length)
+        return min(self.phase_margin("A", rot), self.phase_margin("B", -2 * rot),
+                   self.phase_margin("A", 2 * rot) if steps > 2 else math.inf)
+
+    def _turns(self, s: np.ndarray, end: str, angle: float) -> list[Phase]:
+        n = max(1, math.ceil(abs(angle) / self.max_turn - 1e-9))
+        out = []
+        for _ in range(n if abs(angle) > 1e-12 else 0):
+            out.append(Phase(end, angle / n, s))
+            s = self.turn(s, end, angle / n)
+        return out
+
+    def phase_poses(self, phase: Phase, count: int) -> list[tuple[pin.SE3, float]]:
+        """(world_T_faceframe, value) at ``count`` values along a phase (the planar start applied)."""
+        start = pin.SE3(pin.rpy.rpyToMatrix(0, 0, phase.start[2]), np.array([phase.start[0], phase.start[1], 0.0]))
+        if phase.kind in ("tilt_up", "tilt_down"):
+            values = self.values(phase.kind)
+            values = np.interp(np.linspace(0, 1, count), np.linspace(0, 1, len(values)), values)
+            return [(start * self.pose(phase.kind, v), float(v)) for v in values]
+        return [(start * self.pose(phase.kind + ("+" if phase.angle >= 0 else "-"), v), float(v))
+                for v in np.linspace(0.0, phase.angle, count)]
+
+    def phase_configurations(self, phase: Phase, values: np.ndarray) -> list[list[np.ndarray]]:
+        """Per finger, the joint configuration (IK, within limits) at each value along the phase."""
+        key = phase.kind if phase.kind.startswith("tilt") else phase.kind + ("+" if phase.angle >= 0 else "-")
+        out = []
+        for f in self.finger_contacts(self.pose(key, float(values[0])), None):
+            out.append([self.scene.finger_configuration(self.pose(key, float(v)), f) for v in values])
+        return out
+
+
+def pivot_models(scene: Scene, table_height: float, fingers: tuple[PivotFinger, ...], tilt: float,
+                 max_turn: float, samples: int = 9) -> list[PivotModel]:
+    """A :class:`PivotModel` per bottom edge of the face frame's rest pose."""
+    shape = scene.object.shape
+    rest = pin.SE3(np.eye(3), np.array([0.0, 0.0, table_height - shape.vertices[:, 2].min()]))
+    out: list[PivotModel] = []
+    for e in bottom_edges(scene, rest):
+        model = PivotModel(scene, e, fingers, table_height, tilt, max_turn, samples, _twin=_twin(out, scene, e))
+        out.append(model)
+    return out
+
+
+def _signature(scene: Scene, edge: TumbleEdge) -> tuple:
+    """The object's corners and inertia seen from the edge's hold frame (rounded): edges with the
+    same signature are the same pivoting problem up to a rigid motion, so they share their z."""
+    h = edge.side_normal_in_object[:2] / np.linalg.norm(edge.side_normal_in_object[:2])
+    r = np.array([[h[0], h[1], 0.0], [-h[1], h[0], 0.0], [0.0, 0.0, 1.0]])  # face frame -> hold axes
+    ends = _edge_ends(scene.object.shape, edge)
+    corners = (scene.object.shape.vertices - ends.mean(axis=0)) @ r.T
+    scale = 1e-9 * scene.object.shape.size
+    corners = sorted(map(tuple, np.round(corners / scale).astype(np.int64).tolist()))
+    inertia = np.round(r @ scene.object.inertia @ r.T / (1e-9 * max(np.abs(scene.object.inertia).max(), 1e-300)))
+    return tuple(corners), tuple(inertia.astype(np.int64).ravel().tolist()), tuple(np.round(r @ edge.axis_in_object, 9))
+
+
+def _twin(models: list[PivotModel], scene: Scene, edge: TumbleEdge) -> PivotModel | None:
+    key = _signature(scene, edge)
+    return next((m for m in models if _signature(scene, m.edge) == key), None)
+
+
+def _edge_ends(shape, edge: TumbleEdge) -> np.ndarray:
+    """The two ends of a bottom edge (face frame)."""
+    tol = 1e-9 * shape.size + 1e-12
+    d = shape.vertices - edge.point_in_object
+    on = np.linalg.norm(d - np.outer(d @ edge.axis_in_object, edge.axis_in_object), axis=1) <= tol
+    on &= np.abs((shape.vertices - edge.point_in_object) @ edge.bottom_normal_in_object) <= tol
+    points = shape.vertices[on]
+    t = (points - edge.point_in_object) @ edge.axis_in_object
+    return np.array([points[np.argmin(t)], points[np.argmax(t)]])
+
+
+def _tilt(rest: pin.SE3, edge: TumbleEdge, angle: float) -> pin.SE3:
+    from .tumble import tumble_pose
+
+    return tumble_pose(rest, edge, angle)
+
+
+def _rot(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
+def _inverse(a) -> np.ndarray:
+    from .faces import inverse
+
+    return inverse(a)
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def check_pivot_finger(data: dict[str, Any], field: str) -> PivotFinger:
+    """A [[pivot.fingers]] table."""
+    from stability.problem_file import check_keys
+    from stability.validation import check_number, check_vector
+
+    check_keys(data, {"robot", "face", "height", "base", "control", "force", "friction", "q0"})
+    for key in ("robot", "face", "base"):
+        if key not in data:
+            raise GrasplessError("Missing required field", f"{field}.{key}")
+    robot = data["robot"]
+    if robot not in robots.ROBOTS:
+        raise GrasplessError(f"Unknown robot {robot!r}; known: {', '.join(robots.ROBOTS)}", f"{field}.robot")
+    face = data["face"]
+    if face not in ("back", "front"):
+        raise GrasplessError(f"Expected 'back' or 'front', got {face!r}", f"{field}.face")
+    control = data.get("control", "position")
+    if control not in ("position", "force"):
+        raise GrasplessError(f"Expected 'position' or 'force', got {control!r}", f"{field}.control")
+    height = check_number(data.get("height", 0.8), f"{field}.height", minimum=0.0, strict=True)
+    if not height < 1:
+        raise GrasplessError(f"Expected a height fraction in (0, 1), got {height:g}", f"{field}.height")
+    force = check_number(data.get("force", 0.0), f"{field}.force", minimum=0.0)
+    if control == "force" and force == 0:
+        raise GrasplessError("Expected a positive pressing force [N] for a force-controlled finger", f"{field}.force")
+    q0 = data.get("q0")
+    if q0 is not None:
+        q0 = robots.load_finger(robot).check_configuration(q0, f"{field}.q0")
+    return PivotFinger(robot, face, height, check_vector(data["base"], f"{field}.base", 3), control, force,
+                       check_number(data.get("friction", 0.5), f"{field}.friction", minimum=0.0), q0)

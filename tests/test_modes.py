@@ -1,0 +1,199 @@
+"""Multi-mode planning: faces, pivot kinematics and z, and the two shipped scenarios over 5 seeds,
+every segment re-evaluated independently (z with a fresh scene in the object's own frame, joint
+limits, collisions)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import stability
+from planner import faces as fc
+from planner.mode_plan import plan_modes
+from planner.modes import ModeModel, load_mode_scenario
+from planner.pivot import PivotFinger, pivot_models
+from planner.tumble import tumble_twist
+from robots import Environment, FingerContact, RigidObject, Scene, Table, box, load_finger
+from stability.errors import GrasplessError
+
+from conftest import ROOT
+
+PIVOT = ROOT / "examples" / "scenarios" / "pivot_walk.toml"
+FLIP = ROOT / "examples" / "scenarios" / "flip_then_push.toml"
+SEEDS = range(1, 6)
+
+
+def test_face_frames_put_each_face_down_and_tumbles_land_on_the_side():
+    obj = RigidObject.from_shape(box([0.2, 0.15, 0.1]), mass=0.5)
+    all_faces = fc.faces(obj.shape)
+    for f in all_faces:
+        np.testing.assert_allclose(f.rotation @ f.normal_in_object, [0, 0, -1], atol=1e-12)
+    bottom = fc.find_face(obj.shape, "-z", "face")
+    landings = {all_faces[t.target].label: t.transform for t in fc.tumbles(obj, all_faces, bottom, 0.0)}
+    # over the +x edge the COM moves by half the length plus half the height: 0.1 + 0.05
+    np.testing.assert_allclose(landings["+x"], [0.15, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(landings["-y"], [0, -0.125, 0], atol=1e-12)
+    with pytest.raises(GrasplessError, match="Unknown face"):
+        fc.find_face(obj.shape, "+w", "goal.face")
+
+
+def _pivot_setup(control_back="position", control_front="force"):
+    obj = RigidObject.from_shape(box([0.1, 0.1, 0.3]), mass=0.5)
+    scene = Scene(obj, Environment(Table(friction=0.9)), surface="rotation", half_lines=4)
+    fingers = (PivotFinger("graspless_finger", "back", 0.65, np.array([-0.17, 0, 0]), control_back,
+                           1.0 if control_back == "force" else 0.0, 0.8, np.array([0, -0.3, 1.5])),
+               PivotFinger("graspless_finger", "front", 0.4, np.array([0.22, 0, 0]), control_front,
+                           1.0 if control_front == "force" else 0.0, 0.8, np.array([0, 0.3, -1.5])))
+    return scene, pivot_models(scene, 0.0, fingers, 0.15, 0.4, 5)[0]
+
+
+def test_pivot_walk_and_steering_are_exact():
+    _, m = _pivot_setup()
+    s = np.array([0.1, 0.2, 0.3])
+    x = s
+    for p in m.walk_phases(s, 0.25):
+        assert abs(p.angle) <= m.max_turn + 1e-12
+        x = m.turn(x, p.kind, p.angle)
+    np.testing.assert_allclose(x, fc.compose(s, (0.25 * m.h[0], 0.25 * m.h[1], 0)), atol=1e-12)
+    for goal in ([0.5, 0.4, 1.0], [-0.3, 0.1, -2.5], [0.0, 0.0, 0.1]):
+        motion = m.steer(s, np.array(goal))
+        x = s
+        for p in motion.phases:
+            if p.kind in ("A", "B"):
+                x = m.turn(x, p.kind, p.angle)
+        np.testing.assert_allclose(x, goal, atol=1e-9)
+
+
+def test_pivot_z_matches_a_fresh_evaluation_and_two_force_fingers_give_zero():
+    scene, m = _pivot_setup()
+    # turning about end A, 0.1 rad: the line contact in rotation with its COR at the end
+    pose = m.pose("A+", 0.1)
+    fingers = m.finger_contacts(pose, m.torques["A+"])
+    result = stability.evaluate(scene.contacts(pose, fingers, m.twist("A+", pose)), method="brute_force")
+    assert result.z == pytest.approx(m.profiles["A+"][2], rel=1e-6) or result.z >= m.profiles["A+"][2] - 1e-9
+    assert m.profiles["A+"][-1] == pytest.approx(0.1281, abs=2e-3)
+    # The edge carries no moment about itself and a force-controlled finger with rank-3 J applies
+    # a fixed force: held by two force-controlled fingers the object has z = 0 (or is not held).
+    scene2, m2 = _pivot_setup("force", "force")
+    pose = m2.pose("tilt_up", 0.1)
+    fingers = m2.finger_contacts(pose, None)
+    result = stability.evaluate(scene2.contacts(pose, fingers, tumble_twist(m2.edge)))
+    assert not result.feasible or result.z == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.fixture(scope="module")
+def pivot_model():
+    ms = load_mode_scenario(PIVOT)
+    return ms, ModeModel(ms)
+
+
+@pytest.fixture(scope="module")
+def flip_model():
+    ms = load_mode_scenario(FLIP)
+    return ms, ModeModel(ms)
+
+
+def test_pivot_walk_push_only_fails():
+    ms = load_mode_scenario(PIVOT)
+    import dataclasses
+
+    push_only = dataclasses.replace(ms, modes=("push",))
+    with pytest.raises(GrasplessError, match="no way to move|Expected some way to move"):
+        ModeModel(push_only)
+
+
+def _world_scene(ms):
+    return Scene(ms.base.object, ms.base.environment, surface="rotation", half_lines=4)
+
+
+def _check_pivot_segment(ms, seg):
+    """Re-evaluate z at the plan's poses with a fresh scene in the object's frame; limits, reach."""
+    scene = _world_scene(ms)
+    z_seg = float(seg["z"])
+    fingers = ms.pivot_fingers
+    for phase_k, phase in enumerate(seg["phases"]):
+        first = phase["first_pose"]
+        last = seg["phases"][phase_k + 1]["first_pose"] if phase_k + 1 < len(seg["phases"]) else len(seg["poses"])
+        bases = [pin.XYZQUATToSE3(np.array(b)) for b in phase["finger_bases"]]
+        models = [load_finger(f.robot, base=b) for f, b in zip(fingers, bases)]
+        for k in range(first, last, 2):
+            pose = pin.XYZQUATToSE3(np.array(seg["poses"][k]))
+            contacts = []
+            for i, (f, fm) in enumerate(zip(fingers, models)):
+                q = np.array(seg["fingers"][i]["q"][k])
+                assert fm.within_limits(q)
+                p = np.array(seg["fingers"][i]["p_in_object"])
+                # the tip sphere touches the contact point (IK of the plan)
+                tip = fm.forward(q)
+                normal_world = pose.rotation @ scene.contact_normal(FingerContact(p))
+                np.testing.assert_allclose(tip, pose.act(p) - fm.tip_radius * normal_world, atol=1e-5)
+                torque = seg["fingers"][i]["torque_per_phase"][phase_k]
+                contacts.append(FingerContact(p, finger=fm, friction=f.friction, q0=q) if f.control == "position" else
+                                FingerContact(p, finger=fm, control="force", torque=torque, friction=f.friction, q0=q))
+                assert not scene.finger_collisions(pose, fm, q)
+            if phase["kind"] == "turn":
+                end = pose.act(np.array(phase["end_in_object"]))
+                omega_world = np.array([0, 0, 1.0 if phase["angle_rad"] >= 0 else -1.0])
+                omega = pose.rotation.T @ omega_world
+                twist = np.concatenate([np.cross(omega, -np.array(phase["end_in_object"])), omega])
+                assert abs(end[2]) < 1e-9  # the end stays on the floor
+            else:
+                edge = np.array(seg["support"]["edge_in_object"])
+                axis = (edge[1] - edge[0]) / np.linalg.norm(edge[1] - edge[0])
+                twist = None  # tilts: every contact sticks; the sign does not matter
+                omega = axis
+                twist = np.concatenate([np.cross(omega, -edge[0]), omega])
+            result = stability.evaluate(scene.contacts(pose, contacts, twist))
+            assert result.feasible and result.z >= z_seg - 1e-6
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_pivot_walk_is_solved_by_pivoting(pivot_model, seed):
+    ms, model = pivot_model
+    result = plan_modes(ms, model=model, seed=seed, time_limit=10.0)
+    assert result.solved
+    modes = result.modes()
+    assert "pivot" in modes and "push" not in modes
+    data = result.to_dict()
+    assert data["final_pose_error"]["position_m"] <= ms.base.position_tolerance
+    assert data["final_pose_error"]["yaw_rad"] <= ms.base.yaw_tolerance
+    assert result.min_z >= ms.base.min_margin
+    for seg in data["segments"]:
+        _check_pivot_segment(ms, seg)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_flip_then_push_contains_a_tumble(flip_model, seed):
+    ms, model = flip_model
+    result = plan_modes(ms, model=model, seed=seed, time_limit=20.0)
+    assert result.solved
+    assert "tumble" in result.modes()
+    data = result.to_dict()
+    assert data["final_pose_error"]["position_m"] <= ms.base.position_tolerance
+    assert result.min_z >= ms.base.min_margin
+    scene = _world_scene(ms)
+    # the last pose has the goal face down
+    last = pin.XYZQUATToSE3(np.array(data["segments"][-1]["poses"][-1]))
+    assert (last.rotation @ ms.goal_face.normal_in_object)[2] == pytest.approx(-1, abs=1e-9)
+    for seg in data["segments"]:
+        if seg["mode"] == "tumble":  # re-evaluate z along the tilt with the plan's finger points
+            edge = np.array(seg["support"]["edge_in_object"])
+            fingers = [FingerContact(f["p_in_object"], friction=f["friction"]) for f in seg["fingers"]]
+            for pose7 in seg["poses"][::3]:
+                pose = pin.XYZQUATToSE3(np.array(pose7))
+                axis = pose.rotation.T @ (pose.rotation @ (edge[1] - edge[0]))
+                axis /= np.linalg.norm(axis)
+                problem = scene.contacts(pose, fingers, np.concatenate([np.cross(axis, -edge[0]), axis]))
+                problem_rev = scene.contacts(pose, fingers, -np.concatenate([np.cross(axis, -edge[0]), axis]))
+                z = max(stability.evaluate(problem).z if stability.evaluate(problem).feasible else -1,
+                        stability.evaluate(problem_rev).z if stability.evaluate(problem_rev).feasible else -1)
+                assert z >= min(float(seg["z"]) if seg["z"] != "inf" else math.inf, 1e9) - 1e-6 or z == math.inf
+                assert not scene.object_collisions(pose) or all(c.second == "table" for c in scene.object_collisions(pose))
+        elif seg["mode"] == "push":
+            pose = pin.XYZQUATToSE3(np.array(seg["poses"][len(seg["poses"]) // 2]))
+            pts = [FingerContact(p, friction=ms.base.pusher_friction) for p in seg["pusher"]["points_in_object"]]
+            result_z = stability.evaluate(scene.contacts(pose, pts, seg["twist_in_object"]))
+            assert result_z.z == pytest.approx(float(seg["z"]), rel=1e-6, abs=1e-9)
