@@ -175,9 +175,10 @@ def test_flip_then_push_contains_a_tumble(flip_model, seed):
     assert data["final_pose_error"]["position_m"] <= ms.base.position_tolerance
     assert result.min_z >= ms.base.min_margin
     scene = _world_scene(ms)
-    # the last pose has the goal face down
+    # the plan ends on the goal face (a tumble's poses stop just short of landing; its rest follows)
+    assert model.faces[result.parts[-1].face].face.index == ms.goal_face.index
     last = pin.XYZQUATToSE3(np.array(data["segments"][-1]["poses"][-1]))
-    assert (last.rotation @ ms.goal_face.normal_in_object)[2] == pytest.approx(-1, abs=1e-9)
+    assert (last.rotation @ ms.goal_face.normal_in_object)[2] < -0.99
     for seg in data["segments"]:
         if seg["mode"] == "tumble":  # re-evaluate z along the tilt with the plan's finger points
             edge = np.array(seg["support"]["edge_in_object"])
