@@ -17,9 +17,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from tqdm import tqdm
-
 import numpy as np
+from tqdm import tqdm
 
 import robots
 import stability
@@ -124,16 +123,16 @@ def _check_output(value: str | None, suffixes: tuple[str, ...] | None = None) ->
 
 
 def command_plan(args: argparse.Namespace) -> int:
+    from .modes import is_mode_scenario
     from .planning import plan
     from .plot import plot_plan
     from .push import PushModel
     from .scenario import load_scenario
 
-    from .modes import is_mode_scenario
-
-    if is_mode_scenario(read_document(args.scenario)):
-        return _plan_modes(args)
-    scenario = load_scenario(args.scenario)
+    document = read_document(args.scenario)
+    if is_mode_scenario(document):
+        return _plan_modes(args, document)
+    scenario = load_scenario(document, name=args.scenario)
     _check_run(args)
     output = _check_output(args.output)
     picture = _check_output(args.plot, PLOT_FORMATS)
@@ -163,12 +162,12 @@ def _check_run(args: argparse.Namespace) -> None:
         raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
 
 
-def _plan_modes(args: argparse.Namespace) -> int:
+def _plan_modes(args: argparse.Namespace, document: dict) -> int:
     from .mode_plan import plan_modes
     from .modes import ModeModel, load_mode_scenario
     from .plot import plot_mode_plan
 
-    ms = load_mode_scenario(args.scenario)
+    ms = load_mode_scenario(document, name=args.scenario)
     _check_run(args)
     output = _check_output(args.output)
     picture = _check_output(args.plot, PLOT_FORMATS)

@@ -105,12 +105,12 @@ def pose3(face_obj: RigidObject, planar, table_height: float) -> pin.SE3:
 def compose(a, b) -> np.ndarray:
     """Planar composition ``a ∘ b`` of (x, y, yaw) poses."""
     c, s = math.cos(a[2]), math.sin(a[2])
-    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], _wrap(a[2] + b[2])])
+    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], wrap(a[2] + b[2])])
 
 
 def inverse(a) -> np.ndarray:
     c, s = math.cos(a[2]), math.sin(a[2])
-    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], _wrap(-a[2])])
+    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], wrap(-a[2])])
 
 
 @dataclass(frozen=True)
@@ -151,5 +151,6 @@ def _clean(r: np.ndarray) -> np.ndarray:
     return r
 
 
-def _wrap(angle: float) -> float:
+def wrap(angle: float) -> float:
+    """``angle`` [rad] in [-π, π)."""
     return (angle + math.pi) % (2 * math.pi) - math.pi

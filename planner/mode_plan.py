@@ -14,8 +14,9 @@ from robots.poses import pose_vector
 from stability.errors import GrasplessError
 
 from .modes import ModeModel, ModeScenario, Part
-from .objective import StabilityMotionValidator, StabilityObjective, StabilityValidityChecker
-from .planning import PLACEMENT_WEIGHT, _number, _wrap, solve, start_run
+from .objective import StabilityObjective
+from .pivot import edge_ends
+from .planning import POSES_PER_STEP, _number, planning_space, run_fields, solve, start_run, valid_states
 from .push import KINDS
 
 
@@ -54,23 +55,14 @@ class ModePlan:
                 segments.append(self._tumble(part))
             else:
                 segments.append(self._pivot(part))
-        end = self.parts[-1].end if self.parts else None
-        goal = self.ms.base.goal
+        sc = self.ms.base
         return {
-            "scenario": self.ms.source,
-            "solved": self.solved,
-            "planner": self.planner,
-            "optimizing": self.optimizing,
-            "seed": self.seed,
-            "planning_time_s": round(self.planning_time_s, 6),
-            "first_solution_s": None if math.isnan(self.first_solution_s) else round(self.first_solution_s, 6),
-            "min_z": _number(self.min_z),
-            "min_margin": self.ms.base.min_margin,
+            **run_fields(self.ms.source, self.solved, self.planner, self.optimizing, self.seed, self.planning_time_s,
+                         self.first_solution_s, self.min_z, sc.min_margin, self.parts[-1].end if self.parts else None,
+                         sc.goal),
             "modes": list(self.ms.modes),
             "start_face": self.ms.start_face.label,
             "goal_face": self.ms.goal_face.label,
-            "final_pose_error": None if end is None else {
-                "position_m": float(np.hypot(*(end[:2] - goal[:2]))), "yaw_rad": float(abs(_wrap(end[2] - goal[2])))},
             "faces": {fm.face.label: {"rest_z": _number(fm.z_rest), "notes": fm.notes} for fm in m.faces},
             "rests": rests,
             "segments": segments,
@@ -83,7 +75,7 @@ class ModePlan:
         placement = pm.scenario.placements[part.hold.index]
         r = fm.face.rotation.T  # face frame -> object frame
         out = []
-        for segment, poses in zip(part.push.segments, pm.poses(part.push, pm.scenario.collision_step / 2)):
+        for segment, poses in zip(part.push.segments, pm.poses(part.push, pm.scenario.collision_step / POSES_PER_STEP)):
             kind = KINDS.index(segment.kind)
             twist = pm.twist(placement, segment.kind)
             out.append({
@@ -105,13 +97,11 @@ class ModePlan:
         fm = m.faces[part.face]
         t, choice = part.tumble
         r = fm.face.rotation.T
-        poses, _ = m.part_poses(part)
+        poses = m.part_poses(part)
         target = m.faces[m.face_of[t.target]].face
-        from .pivot import _edge_ends
-
         return {
             "mode": "tumble",
-            "support": {"edge_in_object": (_edge_ends(fm.object.shape, t.edge) @ r.T).round(9).tolist(),
+            "support": {"edge_in_object": (edge_ends(fm.object.shape, t.edge) @ r.T).round(9).tolist(),
                         "from_face": fm.face.label, "to_face": target.label},
             "z": _number(part.z),
             "fingers": [{"type": "point", "control": "position", "p_in_object": (r @ f.p_in_object).round(9).tolist(),
@@ -135,7 +125,6 @@ class ModePlan:
             samples = model.phase_poses(phase, model.samples)
             values = np.array([v for _, v in samples])
             qs = model.phase_configurations(phase, values)
-            key = phase.kind if phase.kind.startswith("tilt") else phase.kind + ("+" if phase.angle >= 0 else "-")
             start = pin.SE3(pin.rpy.rpyToMatrix(0, 0, phase.start[2]), np.array([*phase.start[:2], 0.0]))
             phases.append({
                 "kind": phase.kind if phase.kind.startswith("tilt") else "turn",
@@ -150,7 +139,7 @@ class ModePlan:
             poses += [_pose7(m.world_pose(part.face, None, pose)) for pose, _ in samples]
             for i, f in enumerate(fingers):
                 f["q"] += [q.round(9).tolist() for q in qs[i]]
-                torque = model.torques[key][i]
+                torque = model.torques[phase.key][i]
                 f["torque_per_phase"].append(None if torque is None else np.asarray(torque).round(9).tolist())
         return {
             "mode": "pivot",
@@ -179,29 +168,17 @@ def plan_modes(ms: ModeScenario, *, planner: str | None = None, time_limit: floa
     seed = sc.seed if seed is None else int(seed)
     start_run(limit, seed)
     model = ModeModel(ms, progress) if model is None else model
-    space = ob.CompoundStateSpace()
-    se2 = ob.SE2StateSpace()
-    bounds = ob.RealVectorBounds(2)
-    for axis in range(2):
-        bounds.setLow(axis, float(sc.bounds[axis, 0]))
-        bounds.setHigh(axis, float(sc.bounds[axis, 1]))
-    se2.setBounds(bounds)
-    space.addSubspace(se2, 1.0)
-    space.addSubspace(ob.DiscreteStateSpace(0, max(len(model.holds) - 1, 1)), PLACEMENT_WEIGHT * sc.object.shape.size)
-    si = ob.SpaceInformation(space)
-    si.setStateValidityChecker(StabilityValidityChecker(si, model))
-    si.setMotionValidator(StabilityMotionValidator(si, model))
-    si.setup()
+    space, si = planning_space(ob.SE2StateSpace(), sc, len(model.holds), model)
     pdef = ob.ProblemDefinition(si)
     keep: list = []
-    starts = _states(space, si, model, sc.start, model.face_of[ms.start_face.index], keep)
+    starts = valid_states(space, si, sc.start, _entries(model, sc.start, ms.start_face), keep)
     if not starts:
         raise GrasplessError(f"Expected a start pose on face {ms.start_face.label!r} where the object is free and "
                              f"some hold is usable, got none ({_notes(model, ms.start_face.index)})", "start")
     for s in starts:
         pdef.addStartState(s)
     goal = ob.GoalStates(si)
-    goals = _states(space, si, model, sc.goal, model.face_of[ms.goal_face.index], keep)
+    goals = valid_states(space, si, sc.goal, _entries(model, sc.goal, ms.goal_face), keep)
     if not goals:
         raise GrasplessError(f"Expected a goal pose on face {ms.goal_face.label!r} where the object is free and some "
                              f"hold is usable, got none ({_notes(model, ms.goal_face.index)})", "goal")
@@ -227,16 +204,7 @@ def _notes(model: ModeModel, face_index: int) -> str:
     return "; ".join(fm.notes) or "no hold is collision-free there"
 
 
-def _states(space, si, model: ModeModel, pose: np.ndarray, face: int, keep: list) -> list:
-    out = []
-    for h, hold in enumerate(model.holds):
-        if hold.face != face:
-            continue
-        s = space.allocState()
-        s[0].setXY(float(pose[0]), float(pose[1]))
-        s[0].setYaw(math.remainder(float(pose[2]), 2 * math.pi))
-        s[1].value = h
-        keep.append(s)
-        if si.isValid(s):
-            out.append(s)
-    return out
+def _entries(model: ModeModel, pose: np.ndarray, face) -> list[tuple[int, float]]:
+    """(hold index, yaw) of every hold on ``face``."""
+    k = model.face_of[face.index]
+    return [(h, float(pose[2])) for h, hold in enumerate(model.holds) if hold.face == k]

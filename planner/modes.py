@@ -21,11 +21,10 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from os import PathLike
-from typing import Any
 
-import coal
 import numpy as np
 import pinocchio as pin
+from tqdm import tqdm
 
 import robots
 import stability
@@ -34,7 +33,7 @@ from stability.errors import GrasplessError
 from stability.validation import check_integer, check_number
 
 from . import faces as fc
-from .pivot import PivotFinger, PivotModel, PivotMotion, _signature, check_pivot_finger, pivot_models
+from .pivot import PivotFinger, PivotModel, PivotMotion, check_pivot_finger, edge_frame, pivot_models, signature
 from .push import Motion, PushModel
 from .scenario import Scenario, _check_prism, _scenario, pusher_placements
 from .tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
@@ -176,15 +175,14 @@ class ModeModel:
     """z of every mode on every face, collision checks, and the motion semantics (margin model)."""
 
     def __init__(self, ms: ModeScenario, progress: bool = False):
-        from tqdm import tqdm
-
         self.ms = ms
         sc = ms.base
         self.table_height = sc.environment.table.height
         self.all_faces = fc.faces(sc.object.shape)
         table_only = robots.Environment(sc.environment.table, (), sc.environment.gravity)
         self.faces: list[FaceModes] = []
-        tumble_cache: dict[tuple, TumbleChoice] = {}
+        # signature -> (choice, its finger points in the edge's frame): shared by congruent edges of any face
+        tumble_cache: dict[tuple, tuple[TumbleChoice, list[np.ndarray]]] = {}
         bar = tqdm(self.all_faces, desc="z tables", unit="face", disable=None if progress else True, leave=False)
         for face in bar:
             fobj = fc.face_object(sc.object, face)
@@ -210,19 +208,20 @@ class ModeModel:
                     fm.notes.append(f"pivot: no edge the fingers can pivot about ({why})")
             if "tumble" in ms.modes:
                 for t in fc.tumbles(sc.object, self.all_faces, face, self.table_height):
-                    key = _signature(scene, t.edge)
+                    key = signature(scene, t.edge)
+                    frame = edge_frame(fobj.shape, t.edge)
                     if key not in tumble_cache:
                         candidates = candidate_fingers(scene, t.edge, ms.tumble_friction, (0.0,))
-                        tumble_cache[key] = choose_fingers(scene, rest, t.edge, candidates, ms.tumble_samples,
-                                                           pairs_of=3)
-                        if not tumble_cache[key].feasible:
-                            fm.notes.append(f"tumble about {t.edge.name}: no finger placement keeps z > 0")
-                    # the cached choice has this edge's fingers only if the edges are the same one
-                    choice = tumble_cache[key]
-                    if choice.feasible:
-                        if choice.profile.edge is not t.edge:
-                            choice = self._moved_choice(scene, rest, t, choice)
-                        fm.tumbles.append((t, choice))
+                        choice = choose_fingers(scene, rest, t.edge, candidates, ms.tumble_samples, pairs_of=3)
+                        tumble_cache[key] = (choice, [frame.actInv(f.p_in_object) for f in choice.fingers])
+                    choice, points_in_edge = tumble_cache[key]
+                    if not choice.feasible:
+                        fm.notes.append(f"tumble about {t.edge.name}: no finger placement keeps z > 0")
+                        continue
+                    fingers = tuple(dataclasses.replace(f, p_in_object=frame.act(p))
+                                    for f, p in zip(choice.fingers, points_in_edge))
+                    fm.tumbles.append((t, TumbleChoice(fingers, dataclasses.replace(choice.profile, edge=t.edge),
+                                                       choice.tried)))
         self.holds: list[Hold] = []
         for k, fm in enumerate(self.faces):
             if fm.push is not None:
@@ -233,7 +232,6 @@ class ModeModel:
             notes = "; ".join(f"{fm.face.label}: {', '.join(fm.notes)}" for fm in self.faces if fm.notes)
             raise GrasplessError(f"Expected some way to move the object, got none ({notes})", "modes")
         self.face_of = {f.index: k for k, f in enumerate(self.all_faces)}
-        self._checker = _ObjectChecker(sc)
         self._cache: dict[tuple, ModeMotion] = {}
         self.checks = 0
         self.evaluations = 0
@@ -245,23 +243,9 @@ class ModeModel:
         scene = dataclasses.replace(sc.scene, object=fobj)
         return PushModel(dataclasses.replace(sc, scene=scene, placements=placements))
 
-    def _moved_choice(self, scene, rest, t: fc.Tumble, choice: TumbleChoice) -> TumbleChoice:
-        """The cached tumble's fingers moved onto this edge (same problem up to a rigid motion)."""
-        src = choice.profile.edge
-        r = _hold_rotation(t.edge) @ _hold_rotation(src).T
-        from .pivot import _edge_ends
-
-        shift_src = _edge_ends(scene.object.shape, src).mean(axis=0)
-        shift = _edge_ends(scene.object.shape, t.edge).mean(axis=0)
-        fingers = tuple(dataclasses.replace(f, p_in_object=shift + r @ (f.p_in_object - shift_src)) for f in choice.fingers)
-        profile = dataclasses.replace(choice.profile, edge=t.edge)
-        return TumbleChoice(fingers, profile, choice.tried)
-
     # --- states ---------------------------------------------------------------------------------
 
-    def values(self, state) -> tuple[float, float, float, int]:
-        se2 = state[0]
-        return se2.getX(), se2.getY(), se2.getYaw(), int(state[1].value)
+    values = staticmethod(PushModel.values)  # (x, y, yaw, hold index) of an OMPL state
 
     def hold(self, index: int) -> Hold | None:
         return self.holds[index] if 0 <= index < len(self.holds) else None
@@ -271,14 +255,10 @@ class ModeModel:
         hold = self.hold(h)
         if hold is None:
             return False
-        fm = self.faces[hold.face]
-        s = np.array([x, y, yaw])
-        if hold.mode == "push":
-            pm = fm.push
-            placement = pm.scenario.placements[hold.index]
-            heading_pose = np.array([[x, y, yaw]])
-            return bool(pm._collision.free(heading_pose, placement))
-        return self._checker.free([self.world_pose(hold.face, s)], np.array([[x, y]]))
+        pm = self.faces[hold.face].push
+        if hold.mode == "push":  # the object and the pusher's spheres
+            return bool(pm._collision.free(np.array([[x, y, yaw]]), pm.scenario.placements[hold.index]))
+        return self._free([self.world_pose(hold.face, (x, y, yaw))])
 
     def state_margin(self, state) -> float:
         hold = self.hold(int(state[1].value))
@@ -315,22 +295,14 @@ class ModeModel:
             parts = [] if h1 == h2 else [Part("rest", h1.face, self.faces[h1.face].z_rest, s1, s1)]
             options.append(parts + [self.continuous(h2, s1, s2)])
         else:
-            f, g = self.faces[h1.face], self.faces[h2.face]
+            f = self.faces[h1.face]
             for t, choice in f.tumbles:
                 if self.face_of[t.target] != h2.face:
                     continue
-                tumble = (t, choice)
-
-                def rests_and_tumble(at: np.ndarray) -> list[Part]:
-                    land = fc.compose(at, t.transform)
-                    return [Part("rest", h1.face, f.z_rest, at, at),
-                            Part("tumble", h1.face, choice.profile.min_z, at, land, tumble=tumble),
-                            Part("rest", h2.face, g.z_rest, land, land)]
-
-                first = rests_and_tumble(s1)
+                first = self._tumble_at(s1, h1.face, h2.face, t, choice)
                 options.append(first + [self.continuous(h2, first[-1].end, s2)])
                 pre = fc.compose(s2, fc.inverse(t.transform))
-                options.append([self.continuous(h1, s1, pre)] + rests_and_tumble(pre))
+                options.append([self.continuous(h1, s1, pre)] + self._tumble_at(pre, h1.face, h2.face, t, choice))
         if not options:
             motion = ModeMotion((), -math.inf)
         else:
@@ -340,6 +312,13 @@ class ModeModel:
             self._cache.clear()
         self._cache[key] = motion
         return motion
+
+    def _tumble_at(self, at: np.ndarray, face: int, target: int, t: fc.Tumble, choice: TumbleChoice) -> list[Part]:
+        """Rest, tumble from the planar pose ``at`` on ``face``, rest on ``target``."""
+        land = fc.compose(at, t.transform)
+        return [Part("rest", face, self.faces[face].z_rest, at, at),
+                Part("tumble", face, choice.profile.min_z, at, land, tumble=(t, choice)),
+                Part("rest", target, self.faces[target].z_rest, land, land)]
 
     def motion_margin(self, s1, s2) -> float:
         a, b = self.values(s1), self.values(s2)
@@ -363,11 +342,20 @@ class ModeModel:
             return True
         if part.kind == "push":
             return fm.push.motion_is_free(part.push)
-        poses, centres = self.part_poses(part)
-        return self._checker.free(poses, centres)
+        return self._free(self.part_poses(part))
 
-    def part_poses(self, part: Part, per_phase: int | None = None) -> tuple[list[pin.SE3], np.ndarray]:
-        """``world_T_object`` along a tumble or a pivot motion, and the COM's (x, y)."""
+    def _free(self, poses: list[pin.SE3]) -> bool:
+        """The COM inside the bounds and the object clear of the obstacles (touching the table) at
+        every pose."""
+        b = self.ms.base.bounds
+        xy = np.array([np.asarray(p.translation)[:2] for p in poses]).reshape(-1, 2)
+        if np.any(xy < b[:, 0]) or np.any(xy > b[:, 1]):
+            return False
+        scene = self.ms.base.scene
+        return not any(c.second != "table" for p in poses for c in scene.object_collisions(p))
+
+    def part_poses(self, part: Part) -> list[pin.SE3]:
+        """``world_T_object`` along a tumble or a pivot motion."""
         fm = self.faces[part.face]
         poses: list[pin.SE3] = []
         if part.kind == "tumble":
@@ -377,41 +365,7 @@ class ModeModel:
                 poses.append(self.world_pose(part.face, None, tumble_pose(frame, t.edge, float(angle))))
         else:
             model = fm.pivots[part.hold.index]
-            count = per_phase or model.samples
             for phase in part.pivot.phases:
-                for pose, _ in model.phase_poses(phase, count):
+                for pose, _ in model.phase_poses(phase, model.samples):
                     poses.append(self.world_pose(part.face, None, pose))
-        centres = np.array([np.asarray(p.translation)[:2] for p in poses]).reshape(-1, 2)
-        return poses, centres
-
-
-def _hold_rotation(edge) -> np.ndarray:
-    h = edge.side_normal_in_object[:2] / np.linalg.norm(edge.side_normal_in_object[:2])
-    return np.array([[h[0], -h[1], 0.0], [h[1], h[0], 0.0], [0.0, 0.0, 1.0]])  # hold axes -> face frame
-
-
-class _ObjectChecker:
-    """The object (any 3D pose) against the obstacles, and its COM inside the bounds."""
-
-    def __init__(self, sc: Scenario):
-        self.sc = sc
-        self.shape = sc.object.shape.geometry
-        self.obstacles = [(o.shape.geometry, coal.Transform3s(np.asarray(o.pose.rotation), np.asarray(o.pose.translation)))
-                          for o in sc.environment.obstacles]
-        self.tolerance = sc.scene.contact_tolerance
-        self.request = coal.CollisionRequest()
-
-    def free(self, poses: list[pin.SE3], centres: np.ndarray) -> bool:
-        b = self.sc.bounds
-        if len(centres) and (np.any(centres[:, 0] < b[0, 0]) or np.any(centres[:, 0] > b[0, 1])
-                             or np.any(centres[:, 1] < b[1, 0]) or np.any(centres[:, 1] > b[1, 1])):
-            return False
-        for pose in poses:
-            tf = coal.Transform3s(np.asarray(pose.rotation), np.asarray(pose.translation))
-            for geometry, otf in self.obstacles:
-                result = coal.CollisionResult()
-                coal.collide(self.shape, tf, geometry, otf, self.request, result)
-                if result.isCollision() and -min(result.getContact(k).penetration_depth
-                                                 for k in range(result.numContacts())) > self.tolerance:
-                    return False
-        return True
+        return poses

@@ -32,8 +32,8 @@ import stability
 from robots import FingerContact, Scene
 from stability.errors import GrasplessError
 
-from .faces import compose
-from .tumble import FACE_CLEARANCE, TumbleEdge, bottom_edges, tumble_twist
+from .faces import compose, inverse, wrap
+from .tumble import FACE_CLEARANCE, TumbleEdge, bottom_edges, tumble_pose, tumble_twist
 
 PHASE_KINDS = ("tilt_up", "tilt_down", "A+", "A-", "B+", "B-")
 
@@ -68,6 +68,11 @@ class Phase:
     angle: float
     start: np.ndarray
 
+    @property
+    def key(self) -> str:
+        """The table it reads: its kind, with the turn's sense ("A+", "B-", ...)."""
+        return self.kind if self.kind.startswith("tilt") else self.kind + ("+" if self.angle >= 0 else "-")
+
 
 @dataclass(frozen=True)
 class PivotMotion:
@@ -101,8 +106,9 @@ class PivotModel:
         shape = self.scene.object.shape
         self.height = float(np.ptp(shape.vertices[:, 2]))
         self.rest = pin.SE3(np.eye(3), np.array([0.0, 0.0, self.table_height - shape.vertices[:, 2].min()]))
+        self.tilted = tumble_pose(self.rest, self.edge, self.tilt)
         e = self.edge
-        ends = _edge_ends(shape, e)
+        ends = edge_ends(shape, e)
         self.half_length = float(np.linalg.norm(ends[1] - ends[0]) / 2)
         self.u = e.axis_in_object[:2] / np.linalg.norm(e.axis_in_object[:2])  # along the edge
         self.h = e.side_normal_in_object[:2] / np.linalg.norm(e.side_normal_in_object[:2])  # tilt direction
@@ -147,12 +153,11 @@ class PivotModel:
 
     def pose(self, kind: str, value: float) -> pin.SE3:
         """``world_T_object`` (canonical start at the origin) at ``value`` (tilt angle or turn)."""
-        tilted = _tilt(self.rest, self.edge, self.tilt)
         if kind in ("tilt_up", "tilt_down"):
-            return _tilt(self.rest, self.edge, value)
+            return tumble_pose(self.rest, self.edge, value)
         end = np.r_[self.ends[kind[0]], 0.0]
-        turn = pin.SE3(pin.rpy.rpyToMatrix(0, 0, value), end - pin.rpy.rpyToMatrix(0, 0, value) @ end)
-        return turn * tilted
+        rotation = pin.rpy.rpyToMatrix(0, 0, value)
+        return pin.SE3(rotation, end - rotation @ end) * self.tilted
 
     def values(self, kind: str) -> np.ndarray:
         """The sampled tilt angles (up: from the face; down: from the tilt) or turns."""
@@ -273,7 +278,7 @@ class PivotModel:
     def steer(self, s1: np.ndarray, s2: np.ndarray) -> PivotMotion:
         """The best *turn, walk, turn* motion from ``s1`` to ``s2`` (planar face-frame poses): the
         largest margin, then the shortest; turns longer than ``max_turn`` are split."""
-        d = compose(_inverse(s1), s2)
+        d = compose(inverse(s1), s2)
         delta = d[2]
         best = None
         for e1 in ("A", "B"):
@@ -286,10 +291,10 @@ class PivotModel:
                 for sign in (1.0, -1.0):
                     length = sign * math.sqrt(max(c @ c - gap * gap, 0.0))
                     v = length * self.h + gap * self.u
-                    base1 = _wrap(math.atan2(c[1], c[0]) - math.atan2(v[1], v[0])) if v @ v > 0 else 0.0
+                    base1 = wrap(math.atan2(c[1], c[0]) - math.atan2(v[1], v[0])) if v @ v > 0 else 0.0
                     # A finger pair may drive one sense of turn only: the long way round is an option.
                     for psi1 in (base1, base1 - 2 * math.pi * math.copysign(1.0, base1)):
-                        base2 = _wrap(delta - psi1)
+                        base2 = wrap(delta - psi1)
                         for psi2 in (base2, base2 - 2 * math.pi * math.copysign(1.0, base2)):
                             best = self._candidate(best, s1, e1, psi1, length, e2, psi2)
         if best is None:  # cannot happen: e1 == e2 always has a solution
@@ -340,18 +345,17 @@ class PivotModel:
         """(world_T_faceframe, value) at ``count`` values along a phase (the planar start applied)."""
         start = pin.SE3(pin.rpy.rpyToMatrix(0, 0, phase.start[2]), np.array([phase.start[0], phase.start[1], 0.0]))
         if phase.kind in ("tilt_up", "tilt_down"):
-            values = self.values(phase.kind)
-            values = np.interp(np.linspace(0, 1, count), np.linspace(0, 1, len(values)), values)
-            return [(start * self.pose(phase.kind, v), float(v)) for v in values]
-        return [(start * self.pose(phase.kind + ("+" if phase.angle >= 0 else "-"), v), float(v))
-                for v in np.linspace(0.0, phase.angle, count)]
+            tilt = self.values(phase.kind)
+            values = np.linspace(tilt[0], tilt[-1], count)
+        else:
+            values = np.linspace(0.0, phase.angle, count)
+        return [(start * self.pose(phase.key, v), float(v)) for v in values]
 
     def phase_configurations(self, phase: Phase, values: np.ndarray) -> list[list[np.ndarray]]:
         """Per finger, the joint configuration (IK, within limits) at each value along the phase."""
-        key = phase.kind if phase.kind.startswith("tilt") else phase.kind + ("+" if phase.angle >= 0 else "-")
         out = []
-        for f in self.finger_contacts(self.pose(key, float(values[0])), None):
-            out.append([self.scene.finger_configuration(self.pose(key, float(v)), f) for v in values])
+        for f in self.finger_contacts(self.pose(phase.key, float(values[0])), None):
+            out.append([self.scene.finger_configuration(self.pose(phase.key, float(v)), f) for v in values])
         return out
 
 
@@ -367,13 +371,19 @@ def pivot_models(scene: Scene, table_height: float, fingers: tuple[PivotFinger, 
     return out
 
 
-def _signature(scene: Scene, edge: TumbleEdge) -> tuple:
-    """The object's corners and inertia seen from the edge's hold frame (rounded): edges with the
-    same signature are the same pivoting problem up to a rigid motion, so they share their z."""
+def edge_frame(shape, edge: TumbleEdge) -> pin.SE3:
+    """``face_T_edge``: origin at the edge's midpoint, x the horizontal tilt direction, z up."""
     h = edge.side_normal_in_object[:2] / np.linalg.norm(edge.side_normal_in_object[:2])
-    r = np.array([[h[0], h[1], 0.0], [-h[1], h[0], 0.0], [0.0, 0.0, 1.0]])  # face frame -> hold axes
-    ends = _edge_ends(scene.object.shape, edge)
-    corners = (scene.object.shape.vertices - ends.mean(axis=0)) @ r.T
+    rotation = np.array([[h[0], -h[1], 0.0], [h[1], h[0], 0.0], [0.0, 0.0, 1.0]])
+    return pin.SE3(rotation, edge_ends(shape, edge).mean(axis=0))
+
+
+def signature(scene: Scene, edge: TumbleEdge) -> tuple:
+    """The object's corners and inertia seen from :func:`edge_frame` (rounded): edges with the
+    same signature are the same tilting problem up to a rigid motion, so they share their z."""
+    frame = edge_frame(scene.object.shape, edge)
+    r = np.asarray(frame.rotation).T  # face frame -> edge axes
+    corners = (scene.object.shape.vertices - np.asarray(frame.translation)) @ r.T
     scale = 1e-9 * scene.object.shape.size
     corners = sorted(map(tuple, np.round(corners / scale).astype(np.int64).tolist()))
     inertia = np.round(r @ scene.object.inertia @ r.T / (1e-9 * max(np.abs(scene.object.inertia).max(), 1e-300)))
@@ -381,11 +391,11 @@ def _signature(scene: Scene, edge: TumbleEdge) -> tuple:
 
 
 def _twin(models: list[PivotModel], scene: Scene, edge: TumbleEdge) -> PivotModel | None:
-    key = _signature(scene, edge)
-    return next((m for m in models if _signature(scene, m.edge) == key), None)
+    key = signature(scene, edge)
+    return next((m for m in models if signature(scene, m.edge) == key), None)
 
 
-def _edge_ends(shape, edge: TumbleEdge) -> np.ndarray:
+def edge_ends(shape, edge: TumbleEdge) -> np.ndarray:
     """The two ends of a bottom edge (face frame)."""
     tol = 1e-9 * shape.size + 1e-12
     d = shape.vertices - edge.point_in_object
@@ -396,25 +406,9 @@ def _edge_ends(shape, edge: TumbleEdge) -> np.ndarray:
     return np.array([points[np.argmin(t)], points[np.argmax(t)]])
 
 
-def _tilt(rest: pin.SE3, edge: TumbleEdge, angle: float) -> pin.SE3:
-    from .tumble import tumble_pose
-
-    return tumble_pose(rest, edge, angle)
-
-
 def _rot(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s], [s, c]])
-
-
-def _inverse(a) -> np.ndarray:
-    from .faces import inverse
-
-    return inverse(a)
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def check_pivot_finger(data: dict[str, Any], field: str) -> PivotFinger:

@@ -16,6 +16,7 @@ from tqdm import tqdm
 from robots.poses import pose_vector
 from stability.errors import GrasplessError
 
+from .faces import wrap
 from .objective import StabilityMotionValidator, StabilityObjective, StabilityValidityChecker, make_planner
 from .push import KINDS, PushModel
 from .scenario import Scenario
@@ -88,25 +89,13 @@ class Plan:
                 "twist_in_object": s.twist.round(12).tolist(),
                 "poses": [pose7(p) for p in s.poses],
             })
-        final = self.final_pose()
         return {
-            "scenario": sc.source,
-            "solved": self.solved,
+            **run_fields(sc.source, self.solved, self.planner, self.optimizing, self.seed, self.planning_time_s,
+                         self.first_solution_s, self.min_z, sc.min_margin, self.final_pose(), sc.goal),
             "exact": self.exact,
-            "planner": self.planner,
-            "optimizing": self.optimizing,
-            "seed": self.seed,
-            "planning_time_s": round(self.planning_time_s, 6),
-            "first_solution_s": None if math.isnan(self.first_solution_s) else round(self.first_solution_s, 6),
-            "min_z": _number(self.min_z),
-            "min_margin": sc.min_margin,
             "turning_radius_m": self.model.radius,
             "rest_z": _number(self.model.z_rest),
             "rests": [{"pose": pose7(p), "z": _number(z)} for p, z in self.rests],
-            "final_pose_error": None if final is None else {
-                "position_m": float(np.hypot(*(final[:2] - sc.goal[:2]))),
-                "yaw_rad": float(abs(_wrap(final[2] - sc.goal[2]))),
-            },
             "motion_checks": self.motion_checks,
             "motion_evaluations": self.motion_evaluations,
             "segments": segments,
@@ -117,10 +106,6 @@ def _number(z: float) -> float | str | None:
     if math.isnan(z):
         return None
     return "inf" if math.isinf(z) and z > 0 else ("-inf" if math.isinf(z) else float(z))
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | None = None,
@@ -138,34 +123,21 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     model = PushModel(scenario) if model is None else model
     n_place = len(scenario.placements)
 
-    space = ob.CompoundStateSpace()
-    dubins_space = ob.DubinsStateSpace(model.radius)
-    bounds = ob.RealVectorBounds(2)
-    for axis in range(2):
-        bounds.setLow(axis, float(scenario.bounds[axis, 0]))
-        bounds.setHigh(axis, float(scenario.bounds[axis, 1]))
-    dubins_space.setBounds(bounds)
-    space.addSubspace(dubins_space, 1.0)
     # A placement change weighs like a long push, so that trees grow from each start placement
-    # and re-place only where that pays (a robot re-places at rest, slowly). OMPL needs a
-    # discrete range of positive extent: with one placement, index 1 exists but is never valid.
-    space.addSubspace(ob.DiscreteStateSpace(0, max(n_place - 1, 1)), PLACEMENT_WEIGHT * scenario.object.shape.size)
-    si = ob.SpaceInformation(space)
-    checker = StabilityValidityChecker(si, model)
-    validator = StabilityMotionValidator(si, model)
-    si.setStateValidityChecker(checker)
-    si.setMotionValidator(validator)
-    si.setup()
+    # and re-place only where that pays (a robot re-places at rest, slowly).
+    space, si = planning_space(ob.DubinsStateSpace(model.radius), scenario, n_place, model)
     pdef = ob.ProblemDefinition(si)
     keep = []  # OMPL states must outlive the problem definition
-    starts = _add_states(space, scenario.start, model, keep, si)
+    starts = valid_states(space, si, scenario.start, [(p, model.heading(scenario.start[2], p)) for p in range(n_place)],
+                          keep)
     if not starts:
         raise GrasplessError("Expected a start pose where the object is collision-free and stable with some pusher "
                              "placement, got none", "start")
     for s in starts:
         pdef.addStartState(s)
     goal = ob.GoalStates(si)
-    goals = _add_states(space, scenario.goal, model, keep, si)
+    goals = valid_states(space, si, scenario.goal, [(p, model.heading(scenario.goal[2], p)) for p in range(n_place)],
+                         keep)
     if not goals:
         raise GrasplessError("Expected a goal pose where the object is collision-free with some pusher placement "
                              "(is it inside an obstacle or out of the bounds?)", "goal")
@@ -245,18 +217,60 @@ def solve(si, pdef, name: str, limit: float, reach: float | None, progress: bool
     return ompl_planner, optimizing, exact, elapsed, first_s
 
 
-def _add_states(space, pose: np.ndarray, model: PushModel, keep: list, si) -> list:
-    """One OMPL state per placement that is valid at this object pose."""
+def planning_space(se2, scenario: Scenario, n_discrete: int, model) -> tuple:
+    """``compound(se2 within the scenario's bounds, Discrete(n_discrete))`` and its space
+    information with the stability checkers of ``model`` (a margin model), set up.
+
+    One discrete step weighs :data:`PLACEMENT_WEIGHT` times the object's size. OMPL needs a
+    discrete range of positive extent: with one value, index 1 exists but is never valid.
+    """
+    bounds = ob.RealVectorBounds(2)
+    for axis in range(2):
+        bounds.setLow(axis, float(scenario.bounds[axis, 0]))
+        bounds.setHigh(axis, float(scenario.bounds[axis, 1]))
+    se2.setBounds(bounds)
+    space = ob.CompoundStateSpace()
+    space.addSubspace(se2, 1.0)
+    space.addSubspace(ob.DiscreteStateSpace(0, max(n_discrete - 1, 1)), PLACEMENT_WEIGHT * scenario.object.shape.size)
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(StabilityValidityChecker(si, model))
+    si.setMotionValidator(StabilityMotionValidator(si, model))
+    si.setup()
+    return space, si
+
+
+def valid_states(space, si, pose: np.ndarray, entries: list[tuple[int, float]], keep: list) -> list:
+    """The valid OMPL states at the position of ``pose`` for each (discrete value, angle [rad])."""
     out = []
-    for p in range(len(model.scenario.placements)):
+    for value, angle in entries:
         s = space.allocState()
         s[0].setXY(float(pose[0]), float(pose[1]))
-        s[0].setYaw(math.remainder(model.heading(pose[2], p), 2 * math.pi))  # OMPL refuses headings beyond ±π
-        s[1].value = p
-        keep.append(s)
+        s[0].setYaw(math.remainder(angle, 2 * math.pi))  # OMPL refuses angles beyond ±π
+        s[1].value = value
+        keep.append(s)  # OMPL states must outlive the problem definition
         if si.isValid(s):
             out.append(s)
     return out
+
+
+def run_fields(source: str | None, solved: bool, planner: str, optimizing: bool, seed: int, planning_time_s: float,
+               first_solution_s: float, min_z: float, min_margin: float, end, goal: np.ndarray) -> dict[str, Any]:
+    """The plan file's fields about the run, and the final pose's error ``end`` (x, y, yaw) vs the goal."""
+    return {
+        "scenario": source,
+        "solved": solved,
+        "planner": planner,
+        "optimizing": optimizing,
+        "seed": seed,
+        "planning_time_s": round(planning_time_s, 6),
+        "first_solution_s": None if math.isnan(first_solution_s) else round(first_solution_s, 6),
+        "min_z": _number(min_z),
+        "min_margin": min_margin,
+        "final_pose_error": None if end is None else {
+            "position_m": float(np.hypot(*(end[:2] - goal[:2]))),
+            "yaw_rad": float(abs(wrap(end[2] - goal[2]))),
+        },
+    }
 
 
 def _fill_plan(result: Plan, model: PushModel, states: list[tuple]) -> None:

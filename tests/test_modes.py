@@ -5,10 +5,12 @@ limits, collisions)."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import ROOT, set_field
 
 import stability
 from planner import faces as fc
@@ -18,8 +20,6 @@ from planner.pivot import PivotFinger, pivot_models
 from planner.tumble import tumble_twist
 from robots import Environment, FingerContact, RigidObject, Scene, Table, box, load_finger
 from stability.errors import GrasplessError
-
-from conftest import ROOT
 
 PIVOT = ROOT / "examples" / "scenarios" / "pivot_walk.toml"
 FLIP = ROOT / "examples" / "scenarios" / "flip_then_push.toml"
@@ -38,6 +38,32 @@ def test_face_frames_put_each_face_down_and_tumbles_land_on_the_side():
     np.testing.assert_allclose(landings["-y"], [0, -0.125, 0], atol=1e-12)
     with pytest.raises(GrasplessError, match="Unknown face"):
         fc.find_face(obj.shape, "+w", "goal.face")
+
+
+@pytest.mark.parametrize("source, path, value, field, message", [
+    (FLIP, ("goal", "face"), "+w", "goal.face", "Unknown face"),
+    (FLIP, ("start", "face"), [0, 0, 0], "start.face", "Expected a face label or an outward normal"),
+    (FLIP, ("modes",), ["push", "fly"], "modes", "distinct modes"),
+    (FLIP, ("tumble", "friction"), -1, "tumble.friction", ">= 0"),
+    (FLIP, ("tumble", "samples"), 1, "tumble.samples", ">= 3"),
+    (FLIP, ("tumble", "speed"), 1, "tumble.speed", "Unknown field; expected one of"),
+    (PIVOT, ("pivot", "tilt"), -0.1, "pivot.tilt", "> 0"),
+    (PIVOT, ("pivot", "max_turn"), 2.0, "pivot.max_turn", "at most pi/2"),
+    (PIVOT, ("pivot", "fingers", 0, "robot"), "nofinger", "pivot.fingers[0].robot", "Unknown robot"),
+    (PIVOT, ("pivot", "fingers", 1, "force"), math.nan, "pivot.fingers[1].force", "finite"),
+    (PIVOT, ("pivot", "fingers", 0, "face"), "side", "pivot.fingers[0].face", "'back' or 'front'"),
+    (PIVOT, ("pivot", "fingers", 0, "q0"), [0.0, -0.3], "pivot.fingers[0].q0", "shape (3,)"),
+    (PIVOT, ("pivot", "fingers", 0, "height"), 1.5, "pivot.fingers[0].height", "fraction"),
+    (PIVOT, ("pivot", "fingers"), [], "pivot.fingers", "two [[pivot.fingers]]"),
+])
+def test_bad_mode_scenarios_name_the_field(source, path, value, field, message):
+    import tomllib
+
+    data = tomllib.loads(source.read_text())
+    set_field(data, path, value)
+    with pytest.raises(GrasplessError, match=re.escape(message)) as info:
+        load_mode_scenario(data, name="bad.toml")
+    assert info.value.field == field and info.value.source == "bad.toml"
 
 
 def _pivot_setup(control_back="position", control_front="force"):
@@ -192,7 +218,7 @@ def test_flip_then_push_contains_a_tumble(flip_model, seed):
                 z = max(stability.evaluate(problem).z if stability.evaluate(problem).feasible else -1,
                         stability.evaluate(problem_rev).z if stability.evaluate(problem_rev).feasible else -1)
                 assert z >= min(float(seg["z"]) if seg["z"] != "inf" else math.inf, 1e9) - 1e-6 or z == math.inf
-                assert not scene.object_collisions(pose) or all(c.second == "table" for c in scene.object_collisions(pose))
+                assert all(c.second == "table" for c in scene.object_collisions(pose))
         elif seg["mode"] == "push":
             pose = pin.XYZQUATToSE3(np.array(seg["poses"][len(seg["poses"]) // 2]))
             pts = [FingerContact(p, friction=ms.base.pusher_friction) for p in seg["pusher"]["points_in_object"]]
