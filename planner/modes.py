@@ -8,7 +8,7 @@ a (face, push placement) or a (face, pivot edge). OMPL plans over
   :mod:`planner.push`) or a pivot motion (turn, walk, turn, as in :mod:`planner.pivot`);
 - adjacent faces: a tumble about the shared edge, either at the first state and then the
   continuous motion on the new face, or the continuous motion on the old face to the pose that
-  tumbles onto the second state (whichever keeps the larger minimum z);
+  tumbles onto the second state (of those collision-free and in bounds, the larger minimum z);
 
 with a rest (the object alone, z > 0) before and after every tumble and at every change of
 hold. The sequence of modes is whatever the tree finds; nothing is fixed per scenario.
@@ -167,8 +167,12 @@ class Part:
 
 @dataclass(frozen=True)
 class ModeMotion:
+    """The motion a plan executes between two states: ``margin`` its minimum z, ``valid`` whether
+    it keeps ``margin >= min_margin``, ``margin > 0`` and is free of collisions and in bounds."""
+
     parts: tuple[Part, ...]
     margin: float
+    valid: bool
 
 
 class ModeModel:
@@ -303,11 +307,16 @@ class ModeModel:
                 options.append(first + [self.continuous(h2, first[-1].end, s2)])
                 pre = fc.compose(s2, fc.inverse(t.transform))
                 options.append([self.continuous(h1, s1, pre)] + self._tumble_at(pre, h1.face, h2.face, t, choice))
-        if not options:
-            motion = ModeMotion((), -math.inf)
-        else:
-            best = max(options, key=lambda parts: (min(p.z for p in parts), -len(parts)))
-            motion = ModeMotion(tuple(best), float(min(p.z for p in best)))
+        # The best valid option, by margin then fewer parts: judging only the best margin would
+        # refuse a motion whose other option (tumble first instead of last) stays in the bounds.
+        motion = ModeMotion((), -math.inf, False)
+        for parts in sorted(options, key=lambda parts: (min(p.z for p in parts), -len(parts)), reverse=True):
+            margin = float(min(p.z for p in parts))
+            if not (margin >= self.ms.base.min_margin and margin > 0):
+                break
+            if all(self.part_free(p) for p in parts):
+                motion = ModeMotion(tuple(parts), margin, True)
+                break
         if len(self._cache) > 200_000:
             self._cache.clear()
         self._cache[key] = motion
@@ -331,10 +340,7 @@ class ModeModel:
         a, b = self.values(s1), self.values(s2)
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
             return False
-        motion = self.motion(a, b)
-        if not motion.margin >= self.ms.base.min_margin or not motion.margin > 0:
-            return False
-        return all(self.part_free(p) for p in motion.parts)
+        return self.motion(a, b).valid
 
     def part_free(self, part: Part) -> bool:
         fm = self.faces[part.face]

@@ -191,10 +191,30 @@ def test_pivot_walk_is_solved_by_pivoting(pivot_model, seed):
         _check_pivot_segment(ms, seg)
 
 
+def test_a_cross_face_motion_uses_its_valid_option(flip_model):
+    """A motion whose best-margin option leaves the bounds is made by its other option."""
+    ms, model = flip_model
+    start = [h for h, hold in enumerate(model.holds) if hold.face == model.face_of[ms.start_face.index]]
+    goal = [h for h, hold in enumerate(model.holds) if hold.face == model.face_of[ms.goal_face.index]]
+    a, b = (0.0, 0.0, 0.0, start[2]), (0.6, 0.0, 0.0, goal[0])
+    s1, s2 = np.array(a[:3]), np.array(b[:3])
+    t, choice = next((t, c) for t, c in model.faces[model.holds[a[3]].face].tumbles
+                     if model.face_of[t.target] == model.holds[b[3]].face)
+    # tumble first, then push on the goal face: the larger margin, but the push loops out of the bounds
+    first = model._tumble_at(s1, model.holds[a[3]].face, model.holds[b[3]].face, t, choice)
+    tumble_first = first + [model.continuous(model.holds[b[3]], first[-1].end, s2)]
+    motion = model.motion(a, b)
+    assert min(p.z for p in tumble_first) > motion.margin >= ms.base.min_margin
+    assert not all(model.part_free(p) for p in tumble_first)
+    assert motion.valid and [p.kind for p in motion.parts] == ["push", "rest", "tumble", "rest"]
+    assert all(model.part_free(p) for p in motion.parts)
+    np.testing.assert_allclose(motion.parts[-1].end, s2, atol=1e-9)
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_flip_then_push_contains_a_tumble(flip_model, seed):
     ms, model = flip_model
-    result = plan_modes(ms, model=model, seed=seed, time_limit=20.0)
+    result = plan_modes(ms, model=model, seed=seed, time_limit=10.0)
     assert result.solved
     assert "tumble" in result.modes()
     data = result.to_dict()
