@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass, field
 from os import PathLike
 
+import coal
 import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
@@ -236,6 +237,7 @@ class ModeModel:
             notes = "; ".join(f"{fm.face.label}: {', '.join(fm.notes)}" for fm in self.faces if fm.notes)
             raise GrasplessError(f"Expected some way to move the object, got none ({notes})", "modes")
         self.face_of = {f.index: k for k, f in enumerate(self.all_faces)}
+        self._planes = [o.planes() for o in sc.environment.obstacles]
         self._cache: dict[tuple, ModeMotion] = {}
         self.checks = 0
         self.evaluations = 0
@@ -262,7 +264,7 @@ class ModeModel:
         pm = self.faces[hold.face].push
         if hold.mode == "push":  # the object and the pusher's spheres
             return bool(pm._collision.free(np.array([[x, y, yaw]]), pm.scenario.placements[hold.index]))
-        return self._free([self.world_pose(hold.face, (x, y, yaw))])
+        return self._free(hold.face, [fc.pose3(self.faces[hold.face].object, (x, y, yaw), self.table_height)])
 
     def state_margin(self, state) -> float:
         hold = self.hold(int(state[1].value))
@@ -348,30 +350,66 @@ class ModeModel:
             return True
         if part.kind == "push":
             return fm.push.motion_is_free(part.push)
-        return self._free(self.part_poses(part))
+        if not self._free(part.face, self._face_poses(part)):
+            return False
+        if not self.ms.base.environment.obstacles:
+            return True
+        return self._pushers_free(part) if part.kind == "tumble" else self._fingers_free(part)
 
-    def _free(self, poses: list[pin.SE3]) -> bool:
+    def _pushers_free(self, part: Part) -> bool:
+        """The tumble's pusher spheres (the scenario's pusher radius, just outside the object) clear
+        of the obstacles at every tumble pose."""
+        fm = self.faces[part.face]
+        _, choice = part.tumble
+        radius = self.ms.base.pusher_radius
+        centres = [f.p_in_object - radius * fm.scene.contact_normal(f) for f in choice.fingers]  # face frame
+        sphere = coal.Sphere(max(radius, 1e-9))
+        scene = self.ms.base.scene
+        for pose in self._face_poses(part):
+            for c in centres:
+                if scene.collisions("pusher", sphere, pin.SE3(np.eye(3), pose.act(c)), table=False):
+                    return False
+        return True
+
+    def _fingers_free(self, part: Part) -> bool:
+        """The pivot fingers' links clear of the obstacles at the table's samples every phase passes
+        through (a phase whose bounding sphere is beyond some face plane of every obstacle is skipped)."""
+        model = self.faces[part.face].pivots[part.hold.index]
+        scene = self.ms.base.scene
+        for phase in part.pivot.phases:
+            start = pin.SE3(pin.rpy.rpyToMatrix(0, 0, phase.start[2]), np.array([*phase.start[:2], 0.0]))
+            centre = start.act(np.asarray(model.hold.translation))
+            if all((normals @ centre + offsets).max() > model.reach for normals, offsets in self._planes):
+                continue
+            for k in model.samples_of(phase):
+                for name, geometry, placement in model.links(phase.key, k):
+                    if scene.collisions(name, geometry, start * placement, table=False):
+                        return False
+        return True
+
+    def _free(self, face: int, poses: list[pin.SE3]) -> bool:
         """The COM inside the bounds and the object clear of the obstacles (touching the table) at
-        every pose."""
+        every pose (``world_T_faceframe`` of ``face``: the COM is the frame's origin)."""
         b = self.ms.base.bounds
         xy = np.array([np.asarray(p.translation)[:2] for p in poses]).reshape(-1, 2)
         if np.any(xy < b[:, 0]) or np.any(xy > b[:, 1]):
             return False
+        if not self._planes:
+            return True
         scene = self.ms.base.scene
-        return not any(c.second != "table" for p in poses for c in scene.object_collisions(p))
+        geometry = self.faces[face].object.shape.geometry
+        return not any(scene.collisions("object", geometry, p, table=False) for p in poses)
 
     def part_poses(self, part: Part) -> list[pin.SE3]:
         """``world_T_object`` along a tumble or a pivot motion."""
+        return [self.world_pose(part.face, None, pose) for pose in self._face_poses(part)]
+
+    def _face_poses(self, part: Part) -> list[pin.SE3]:
+        """``world_T_faceframe`` along a tumble or a pivot motion."""
         fm = self.faces[part.face]
-        poses: list[pin.SE3] = []
         if part.kind == "tumble":
             t, choice = part.tumble
             frame = fc.pose3(fm.object, part.start, self.table_height)
-            for angle in choice.profile.angles:
-                poses.append(self.world_pose(part.face, None, tumble_pose(frame, t.edge, float(angle))))
-        else:
-            model = fm.pivots[part.hold.index]
-            for phase in part.pivot.phases:
-                for pose, _ in model.phase_poses(phase, model.samples):
-                    poses.append(self.world_pose(part.face, None, pose))
-        return poses
+            return [tumble_pose(frame, t.edge, float(angle)) for angle in choice.profile.angles]
+        model = fm.pivots[part.hold.index]
+        return [pose for phase in part.pivot.phases for pose, _ in model.phase_poses(phase, model.samples)]

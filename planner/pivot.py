@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -78,7 +79,7 @@ class Phase:
 class PivotMotion:
     phases: tuple[Phase, ...]
     margin: float
-    length: float  # [m] walked, plus the turns' arcs at the edge's half-length
+    length: float  # [m] walked, plus the arcs the far end of the edge sweeps in the two turns
 
 
 @dataclass(eq=False)
@@ -126,10 +127,12 @@ class PivotModel:
             t = self._twin
             self.profiles, self.configurations, self.torques, self.reasons = t.profiles, t.configurations, t.torques, t.reasons
             self._twin = None
+            self._links = {}
             return
         self.profiles, self.configurations, self.torques, self.reasons = {}, {}, {}, {}
         for kind in PHASE_KINDS:
             self._profile(kind)
+        self._links: dict[tuple[str, int], list[tuple[str, coal.ShapeBase, pin.SE3]]] = {}
 
     # --- geometry -----------------------------------------------------------------------------------
 
@@ -155,7 +158,8 @@ class PivotModel:
         """``world_T_object`` (canonical start at the origin) at ``value`` (tilt angle or turn)."""
         if kind in ("tilt_up", "tilt_down"):
             return tumble_pose(self.rest, self.edge, value)
-        end = np.r_[self.ends[kind[0]], 0.0]
+        a = self.ends[kind[0]]
+        end = np.array([a[0], a[1], 0.0])
         rotation = pin.rpy.rpyToMatrix(0, 0, value)
         return pin.SE3(rotation, end - rotation @ end) * self.tilted
 
@@ -223,6 +227,40 @@ class PivotModel:
         self.torques[kind] = torques
         self.reasons[kind] = reason
 
+    def links(self, key: str, sample: int) -> list[tuple[str, coal.ShapeBase, pin.SE3]]:
+        """(name, coal shape, ``world_T_geometry``) of every finger link at a sample of phase
+        ``key`` ("tilt_up", "A+", ...), the phase starting at the canonical pose."""
+        hit = self._links.get((key, sample))
+        if hit is None:
+            hit = [(f"{finger.name}:{g.name}", g.geometry, placement)
+                   for finger, qs in zip(self.fingers_models, self.configurations[key])
+                   for g, placement in finger.geometry_placements(qs[sample])]
+            self._links[(key, sample)] = hit
+        return hit
+
+    @property
+    def reach(self) -> float:
+        """Radius [m] about the hold frame's origin of a sphere holding every finger link at every
+        sample of every phase (a phase that starts at the canonical pose)."""
+        if "_reach" not in self.__dict__:
+            origin = np.asarray(self.hold.translation)
+            radii = [0.0]
+            for key, per_finger in self.configurations.items():
+                for k in range(min((len(qs) for qs in per_finger), default=0)):
+                    for _, geometry, placement in self.links(key, k):
+                        geometry.computeLocalAABB()
+                        radii.append(float(np.linalg.norm(placement.translation - origin)) + geometry.aabb_radius)
+            self._reach = max(radii)
+        return self._reach
+
+    def samples_of(self, phase: Phase) -> range:
+        """The table's samples a phase passes through (a turn: up to the first at or beyond its angle)."""
+        return range(self.samples if phase.kind.startswith("tilt") else self._last_sample(phase.angle) + 1)
+
+    def _last_sample(self, angle: float) -> int:
+        """The first sample of a turn's table at or beyond ``|angle|``."""
+        return min(math.ceil(abs(angle) / self.max_turn * (self.samples - 1) - 1e-9), self.samples - 1)
+
     # --- margins ------------------------------------------------------------------------------------
 
     def phase_margin(self, kind: str, angle: float = 0.0) -> float:
@@ -231,9 +269,7 @@ class PivotModel:
             return float(self.profiles[kind][-1])
         if angle == 0.0:
             return math.inf
-        key = kind + ("+" if angle > 0 else "-")
-        k = min(int(math.ceil(abs(angle) / self.max_turn * (self.samples - 1) - 1e-9)), self.samples - 1)
-        return float(self.profiles[key][k])
+        return float(self.profiles[kind + ("+" if angle > 0 else "-")][self._last_sample(angle)])
 
     @property
     def usable(self) -> bool:

@@ -274,11 +274,8 @@ class _CollisionChecker:
         self.radius = float(np.linalg.norm(sc.object.shape.vertices, axis=1).max())
         self.obstacles = []
         for o in sc.environment.obstacles:
-            rotation = np.asarray(o.pose.rotation)
-            normals = o.shape.facet_normals @ rotation.T  # world
-            offsets = o.shape.facet_offsets - normals @ np.asarray(o.pose.translation)
-            self.obstacles.append((o.shape.geometry, coal.Transform3s(rotation, np.asarray(o.pose.translation)),
-                                   normals, offsets))
+            self.obstacles.append((o.shape.geometry, coal.Transform3s(np.asarray(o.pose.rotation),
+                                                                      np.asarray(o.pose.translation)), *o.planes()))
         self.sphere = coal.Sphere(max(sc.pusher_radius, 1e-9))
         self.tolerance = sc.scene.contact_tolerance
         self.request = coal.CollisionRequest()

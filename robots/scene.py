@@ -63,6 +63,11 @@ class Obstacle:
         object.__setattr__(self, "pose", check_pose(self.pose, "pose"))
         object.__setattr__(self, "friction", check_number(self.friction, "friction", minimum=0.0))
 
+    def planes(self) -> tuple[np.ndarray, np.ndarray]:
+        """The obstacle as ``{x : normals @ x + offsets <= 0}`` in the world (outward unit normals)."""
+        normals = self.shape.facet_normals @ np.asarray(self.pose.rotation).T
+        return normals, self.shape.facet_offsets - normals @ np.asarray(self.pose.translation)
+
 
 @dataclass(frozen=True, eq=False)
 class Environment:
@@ -340,12 +345,19 @@ class Scene:
 
     def object_collisions(self, object_pose: Any) -> list[Collision]:
         """Environment bodies the object overlaps (by more than the contact tolerance)."""
-        tf = to_coal(check_pose(object_pose, "pose"))
+        return self.collisions("object", self.object.shape.geometry, object_pose)
+
+    def collisions(self, name: str, geometry: coal.ShapeBase, placement: Any, *, table: bool = True) -> list[Collision]:
+        """Environment bodies (the table too unless ``table`` is False) that ``geometry`` at
+        ``placement`` (``world_T_geometry``) overlaps by more than the contact tolerance."""
+        tf = to_coal(check_pose(placement, "pose"))
         out = []
-        for name, body, body_tf, _ in self.environment.bodies():
-            depth = self._overlap(self.object.shape.geometry, tf, body, body_tf)
+        for body_name, body, body_tf, _ in self.environment.bodies():
+            if body_name == "table" and not table:
+                continue
+            depth = self._overlap(geometry, tf, body, body_tf)
             if depth > self.contact_tolerance:
-                out.append(Collision("object", name, depth))
+                out.append(Collision(name, body_name, depth))
         return out
 
     def finger_collisions(self, object_pose: Any, finger: Finger, q: Any) -> list[Collision]:

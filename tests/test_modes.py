@@ -224,7 +224,8 @@ def test_flip_then_push_contains_a_tumble(flip_model, seed):
     # the plan ends on the goal face (a tumble's poses stop just short of landing; its rest follows)
     assert model.faces[result.parts[-1].face].face.index == ms.goal_face.index
     last = pin.XYZQUATToSE3(np.array(data["segments"][-1]["poses"][-1]))
-    assert (last.rotation @ ms.goal_face.normal_in_object)[2] < -0.99
+    # cos(FACE_CLEARANCE): a tumble's last pose is 1e-3 rad short of landing
+    assert (last.rotation @ ms.goal_face.normal_in_object)[2] == pytest.approx(-1, abs=1e-6)
     for seg in data["segments"]:
         if seg["mode"] == "tumble":  # re-evaluate z along the tilt with the plan's finger points
             edge = np.array(seg["support"]["edge_in_object"])
@@ -244,3 +245,45 @@ def test_flip_then_push_contains_a_tumble(flip_model, seed):
             pts = [FingerContact(p, friction=ms.base.pusher_friction) for p in seg["pusher"]["points_in_object"]]
             result_z = stability.evaluate(scene.contacts(pose, pts, seg["twist_in_object"]))
             assert result_z.z == pytest.approx(float(seg["z"]), rel=1e-6, abs=1e-9)
+
+
+def _with_block(source, position, size=(0.05, 0.05, 0.05), **changes):
+    import tomllib
+
+    data = tomllib.loads(source.read_text())
+    data["environment"]["obstacles"] = [{"name": "block", "shape": "box", "size": list(size),
+                                         "pose": {"position": list(position)}, "friction": 0.5}]
+    for path, value in changes.items():
+        set_field(data, path.split("."), value)
+    return load_mode_scenario(data, name="block.toml")
+
+
+def test_pivot_fingers_are_checked_against_obstacles():
+    """A block where the front finger's base stands (0.22 m ahead of the +x edge) but clear of the
+    box: the pivot from there is refused for the finger, the same pivot elsewhere is free."""
+    ms = _with_block(PIVOT, (0.27, 0.0, 0.025))
+    model = ModeModel(ms)
+    hold = next(h for h, x in enumerate(model.holds)
+                if x.mode == "pivot" and model.faces[x.face].pivots[x.index].h @ [1, 0] > 0.99)
+    for start, free in (((0.0, 0.0, 0.0), False), ((0.0, -0.35, 0.0), True)):
+        s1 = np.array(start)
+        part = model.continuous(model.holds[hold], s1, s1 + [0.05, 0.0, 0.0])
+        assert model._free(part.face, model._face_poses(part))  # the box alone never touches the block
+        assert model._fingers_free(part) is free
+        assert model.motion((*start, hold), (start[0] + 0.05, start[1], 0.0, hold)).valid is free
+
+
+def test_tumble_pushers_are_checked_against_obstacles():
+    """A 1 cm block just behind the pusher point on the back face (its sphere's centre is at
+    x = -0.06, 5 cm up) of a 10 cm cube tumbled over +x: the object clears it, the sphere does not."""
+    ms = _with_block(FLIP, (-0.0625, 0.0, 0.05), size=(0.01, 0.01, 0.01), **{"object.size": [0.1, 0.1, 0.1],
+                                                                             "planning.turning_radius": 0.3})
+    model = ModeModel(ms)
+    k = model.face_of[ms.start_face.index]
+    t, choice = next((t, c) for t, c in model.faces[k].tumbles if model.all_faces[t.target].label == "+x")
+    np.testing.assert_allclose(sorted(f.p_in_object[0] for f in choice.fingers), [-0.05, 0.0], atol=1e-12)
+    for start, free in (((0.0, 0.0, 0.0), False), ((0.0, 0.3, 0.0), True)):
+        s1 = np.array(start)
+        part = model._tumble_at(s1, k, model.face_of[t.target], t, choice)[1]
+        assert model._free(part.face, model._face_poses(part))
+        assert model._pushers_free(part) is free
