@@ -15,7 +15,8 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/graspless z examples/paper/*.json examples/scenes/*.toml
 	$(VENV)/bin/graspless plan examples/scenarios/push_around_wall.toml --time 3
-	$(VENV)/bin/graspless plan examples/scenarios/pivot_walk.toml --time 8 -o benchmarks/results/pivot_walk_plan.json --plot benchmarks/results/pivot_walk_plan.png
+	mkdir -p out
+	$(VENV)/bin/graspless plan examples/scenarios/pivot_walk.toml --time 8 -o out/pivot_walk_plan.json --plot out/pivot_walk_plan.png
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest

@@ -7,12 +7,15 @@ import sys
 from conftest import ROOT
 
 
-def test_bench_stability_quick(tmp_path):
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "bench_stability.py"), "--quick", "--out", str(tmp_path)],
-        capture_output=True, text=True, cwd=ROOT, timeout=600,
-    )
+def _run_quick(script: str, out) -> None:
+    """``benchmarks/<script> --quick --out <out>`` succeeds."""
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--quick", "--out", str(out)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_bench_stability_quick(tmp_path):
+    _run_quick("bench_stability.py", tmp_path)
     data = json.loads((tmp_path / "stability.json").read_text())
     assert len(data["section_6"]) == 6
     assert all(row["max_rel_dz"] <= 1e-7 for row in data["section_6"])
@@ -23,13 +26,18 @@ def test_bench_stability_quick(tmp_path):
 
 
 def test_bench_planning_quick(tmp_path):
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "bench_planning.py"), "--quick", "--out", str(tmp_path)],
-        capture_output=True, text=True, cwd=ROOT, timeout=600,
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
+    _run_quick("bench_planning.py", tmp_path)
     data = json.loads((tmp_path / "planning.json").read_text())
     assert [row["planner"] for row in data["planners"]] == ["RRTstar", "RRTConnect"]
     assert all(row["success_rate"] == 1.0 for row in data["planners"])
     assert data["motion_checks"]["valid"] > 0
     assert (tmp_path / "planning.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_modes_quick(tmp_path):
+    _run_quick("bench_modes.py", tmp_path)
+    data = json.loads((tmp_path / "modes.json").read_text())
+    assert [row["scenario"] for row in data["scenarios"]] == ["pivot_walk"]
+    assert data["scenarios"][0]["runs"][0]["modes"]["pivot"] >= 1
+    assert data["push_only_pivot_walk"].startswith("Expected some way to move the object")
+    assert (tmp_path / "pivot_walk_plan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
