@@ -1,10 +1,20 @@
-"""Batches of problems, spread over processes."""
+"""Batches of tasks, spread over local processes or an existing Dask cluster.
+
+:func:`run_tasks` is the one executor of graspless: ``evaluate_many``, ``graspless sweep`` and
+``graspless bench`` all hand it a module-level function and a list of picklable inputs. A task
+that raises, or whose worker process dies, comes back as a :class:`TaskFailure` that carries its
+input: it is reported, never lost, and the other tasks still run.
+"""
 
 from __future__ import annotations
 
+import multiprocessing
 import os
-from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any
 
 from tqdm import tqdm
 
@@ -15,22 +25,187 @@ from .result import Result
 from .validation import check_integer
 
 
-def _evaluate(args: tuple[Problem, dict]) -> Result:
-    problem, options = args
-    result = evaluate(problem, **options)
-    result.internal_force_unbounded  # computed here, in the worker, not in the parent
-    return result
+@dataclass(frozen=True)
+class TaskFailure:
+    """A task that raised or whose worker died: its position in the batch, its input, the error."""
+
+    index: int
+    input: Any
+    error: str  # "ExceptionType: message", one line
+
+    def __str__(self) -> str:
+        return f"task {self.index} failed: {self.error}"
+
+
+class BatchError(GrasplessError):
+    """Some tasks of a batch failed; ``failures`` holds each one with its input."""
+
+    def __init__(self, failures: Sequence[TaskFailure], field: str | None = None, source: str | None = None):
+        self.failures = list(failures)
+        first = self.failures[0] if self.failures else None
+        more = f" (and {len(self.failures) - 1} more)" if len(self.failures) > 1 else ""
+        super().__init__(f"{first}{more}" if first else "no task failed", field, source)
+
+    def within(self, prefix: str | None = None, source: str | None = None) -> GrasplessError:
+        copy = super().within(prefix, source)
+        return BatchError(self.failures, copy.field, copy.source)
+
+
+def describe_error(exc: BaseException) -> str:
+    """``"Type: message"`` on one line, with a hint where the fix is known."""
+    text = " ".join(str(exc).split()) or repr(exc)
+    if isinstance(exc, ModuleNotFoundError):
+        text += " (are graspless and its dependencies installed where the workers run?)"
+    return f"{type(exc).__name__}: {text}"
+
+
+def run_tasks(
+    fn: Callable[[Any], Any],
+    items: Iterable[Any],
+    *,
+    workers: int = 1,
+    dask: Any = None,
+    progress: bool = False,
+    desc: str = "tasks",
+    unit: str = "task",
+    sizes: Sequence[int] | None = None,
+) -> list[Any]:
+    """``[fn(item) for item in items]``, in order, each entry a result or a :class:`TaskFailure`.
+
+    Parameters
+    ----------
+    fn:
+        A module-level function (workers import it by name).
+    items:
+        The tasks' inputs (picklable).
+    workers:
+        Local processes: 1 runs the tasks in this process, 0 means one per CPU. Ignored with ``dask``.
+    dask:
+        The address of an existing Dask scheduler (``"tcp://host:8786"``) or a
+        ``distributed.Client``: the tasks run on that cluster instead.
+    progress:
+        Show a progress bar (tqdm, on stderr) of ``desc`` in ``unit``.
+    sizes:
+        The bar's count for each task (e.g. the points of a chunk; default 1 each).
+    """
+    items = list(items)
+    sizes = [1] * len(items) if sizes is None else list(sizes)
+    if len(sizes) != len(items):
+        raise GrasplessError(f"Expected {len(items)} sizes, got {len(sizes)}", "sizes")
+    client, own = _client(dask) if dask is not None else (None, False)  # refuse a bad address before any work
+    workers = check_integer(workers, "workers", minimum=0) or os.cpu_count() or 1
+    bar = tqdm(total=sum(sizes), desc=desc, unit=unit, disable=None if progress else True, leave=False)
+    try:
+        if client is not None:
+            return _on_dask(fn, items, client, bar, sizes)
+        if workers == 1 or len(items) <= 1:
+            return [_in_process(fn, i, item, bar, sizes[i]) for i, item in enumerate(items)]
+        return _on_processes(fn, items, workers, bar, sizes)
+    finally:
+        bar.close()
+        if own:
+            client.close()
+
+
+def _in_process(fn, index: int, item, bar, size: int):
+    try:
+        return fn(item)
+    except Exception as exc:  # reported with its input, the batch goes on
+        return TaskFailure(index, item, describe_error(exc))
+    finally:
+        bar.update(size)
+
+
+def _on_processes(fn, items: list, workers: int, bar, sizes: list[int]) -> list:
+    """A pool of fresh (spawned) processes; when a worker dies, the tasks it took down are rerun
+    one process each, so that only the task that kills its process is reported."""
+    results: list[Any] = [None] * len(items)
+    orphans = _pool_run(fn, items, range(len(items)), min(workers, len(items)), results, bar, sizes)
+    for i in orphans:
+        if _pool_run(fn, items, [i], 1, results, bar, sizes):
+            results[i] = TaskFailure(i, items[i], "the worker process died running this task (a crash in native "
+                                                  "code, or out of memory)")
+            bar.update(sizes[i])
+    return results
+
+
+def _pool_run(fn, items: list, indices: Iterable[int], workers: int, results: list, bar, sizes) -> list[int]:
+    """Run ``indices`` on a new pool; returns those lost to a dead worker."""
+    context = multiprocessing.get_context("spawn")  # no inherited OMPL/coal threads or locks
+    lost = []
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        pending: dict[Future, int] = {pool.submit(fn, items[i]): i for i in indices}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                i = pending.pop(future)
+                try:
+                    results[i] = future.result()
+                except BrokenProcessPool:
+                    lost.append(i)
+                    continue
+                except Exception as exc:
+                    results[i] = TaskFailure(i, items[i], describe_error(exc))
+                bar.update(sizes[i])
+    return sorted(lost)
+
+
+def _on_dask(fn, items: list, client: Any, bar, sizes: list[int]) -> list:
+    from distributed import as_completed
+
+    futures = client.map(fn, items, pure=False)
+    index = {f.key: i for i, f in enumerate(futures)}
+    results: list[Any] = [None] * len(items)
+    for future in as_completed(futures, loop=client.loop):
+        i = index[future.key]
+        if future.status == "finished":
+            results[i] = future.result()
+        else:  # an exception in the task, or KilledWorker when it took down its workers
+            results[i] = TaskFailure(i, items[i], describe_error(future.exception()))
+        bar.update(sizes[i])
+        future.release()
+    return results
+
+
+def _client(dask: Any) -> tuple[Any, bool]:
+    """A ``distributed.Client`` for ``dask`` and whether this module opened it (and closes it)."""
+    if not isinstance(dask, str):
+        if not hasattr(dask, "map"):
+            raise GrasplessError(f"Expected a Dask scheduler address or a distributed.Client, got "
+                                 f"{type(dask).__name__}", "dask")
+        return dask, False
+    if not dask.strip():
+        raise GrasplessError("Expected a Dask scheduler address such as tcp://127.0.0.1:8786, got ''", "dask")
+    try:
+        from distributed import Client
+    except ImportError:
+        raise GrasplessError("running on a Dask cluster needs dask.distributed: pip install 'graspless[dask]'",
+                             "dask") from None
+    try:
+        return Client(dask, timeout="10s", set_as_default=False), True
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise GrasplessError(f"cannot connect to the Dask scheduler at {dask!r}: {' '.join(str(exc).split())}",
+                             "dask") from None
+
+
+def _evaluate_chunk(args: tuple[list[Problem], dict]) -> list[Result]:
+    problems, options = args
+    results = [evaluate(p, **options) for p in problems]
+    for r in results:
+        r.internal_force_unbounded  # computed here, in the worker, not in the parent
+    return results
 
 
 def evaluate_many(
     problems: Iterable[Problem],
     *,
     workers: int = 1,
+    dask: Any = None,
     progress: bool = False,
     chunksize: int | None = None,
     **options,
 ) -> list[Result]:
-    """Evaluate many problems, in order, on ``workers`` processes.
+    """Evaluate many problems, in order, on ``workers`` processes or a Dask cluster.
 
     Parameters
     ----------
@@ -39,6 +214,8 @@ def evaluate_many(
     workers:
         Processes to use; 1 evaluates in this process (sharing its geometry caches), 0 means one
         per CPU.
+    dask:
+        A Dask scheduler address or ``distributed.Client``: evaluate on that cluster instead.
     progress:
         Show a progress bar (tqdm, on stderr).
     chunksize:
@@ -51,28 +228,35 @@ def evaluate_many(
     -------
     list[Result]
         One result per problem, in the order given.
+
+    Raises
+    ------
+    BatchError
+        When some problems could not be evaluated; its ``failures`` name each chunk's problems.
     """
     problems = list(problems)
     for i, p in enumerate(problems):
         if not isinstance(p, Problem):
             raise GrasplessError(f"Expected a stability.Problem, got {type(p).__name__}", f"problems[{i}]")
-    workers = check_integer(workers, "workers", minimum=0)
-    workers = workers or os.cpu_count() or 1
-    bar = tqdm(total=len(problems), desc="z", unit="problem", disable=not progress)
-    try:
-        if workers == 1 or len(problems) <= 1:
-            results = []
-            for p in problems:
-                results.append(evaluate(p, **options))
-                bar.update()
-            return results
-        if chunksize is None:
-            chunksize = max(1, min(64, len(problems) // (4 * workers)))
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            results = []
-            for result in pool.map(_evaluate, [(p, options) for p in problems], chunksize=chunksize):
-                results.append(result)
-                bar.update()
-            return results
-    finally:
-        bar.close()
+    workers = check_integer(workers, "workers", minimum=0) or os.cpu_count() or 1
+    if workers == 1 and dask is None:
+        bar = tqdm(total=len(problems), desc="z", unit="problem", disable=not progress)
+        with bar:
+            return [_evaluate_one(p, options, bar) for p in problems]
+    if chunksize is None:
+        chunksize = max(1, min(64, len(problems) // (4 * workers)))
+    chunksize = check_integer(chunksize, "chunksize", minimum=1)
+    chunks = [problems[i:i + chunksize] for i in range(0, len(problems), chunksize)]
+    outcomes = run_tasks(_evaluate_chunk, [(c, options) for c in chunks], workers=workers, dask=dask,
+                         progress=progress, desc="z", unit="problem", sizes=[len(c) for c in chunks])
+    failures = [TaskFailure(o.index, f"problems[{o.index * chunksize}:{o.index * chunksize + len(chunks[o.index])}]",
+                            o.error) for o in outcomes if isinstance(o, TaskFailure)]
+    if failures:
+        raise BatchError(failures, "problems")
+    return [r for chunk in outcomes for r in chunk]
+
+
+def _evaluate_one(problem: Problem, options: dict, bar) -> Result:
+    result = evaluate(problem, **options)
+    bar.update()
+    return result

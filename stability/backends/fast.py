@@ -703,6 +703,11 @@ def _invert(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 _DEFAULT = FastEngine()
 
 
+def clear_caches() -> None:
+    """Make the process's default engine cold (a batch task that must not depend on earlier ones)."""
+    _DEFAULT.clear()
+
+
 def evaluate(problem: Problem, *, threshold: float | None = None, per_direction: bool = False) -> Result:
     """Evaluate z on the process's default engine (its caches serve every call)."""
     return _DEFAULT.evaluate(problem, threshold=threshold, per_direction=per_direction)
