@@ -9,6 +9,7 @@ written, since every file is read and checked before any result is printed.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -16,6 +17,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -50,7 +52,28 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
     p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--plot", metavar="PLAN.png", help="write a picture of the plan")
+    b = sub.add_parser("bench", help="benchmark OMPL planners on scenarios (OMPL logs, Planner Arena database, plots)")
+    b.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files (.toml or .json)")
+    b.add_argument("--planners", required=True, help="comma-separated OMPL planners, e.g. RRTstar,BITstar,RRTConnect")
+    b.add_argument("--runs", type=int, default=10, help="runs per planner and scenario (default: 10)")
+    b.add_argument("--time", type=float, default=5.0, help="time per run [s] (default: 5)")
+    b.add_argument("--seed", type=int, help="random seed (default: each scenario's)")
+    b.add_argument("--out", required=True, metavar="DIR", help="folder for the .log files, benchmark.db and plots")
+    _batch_options(b, workers=1)
+    w = sub.add_parser("sweep", help="z over a grid of parameters of a scene (sweep file, TOML)")
+    w.add_argument("sweep", metavar="SWEEP", help="sweep file (.toml or .json)")
+    w.add_argument("-o", "--output", metavar="TABLE.csv", help="write the table (.csv or .parquet)")
+    w.add_argument("--plot", metavar="SWEEP.png", help="write a heatmap of z")
+    _batch_options(w, workers=0)
     return parser
+
+
+def _batch_options(parser: argparse.ArgumentParser, workers: int) -> None:
+    default = "one per CPU" if workers == 0 else str(workers)
+    parser.add_argument("--workers", type=int, default=workers,
+                        help=f"local processes (default: {default}; 0: one per CPU)")
+    parser.add_argument("--dask", metavar="ADDRESS",
+                        help="run on an existing Dask cluster instead, e.g. tcp://127.0.0.1:8786")
 
 
 def _format_z(z: float) -> str:
@@ -107,7 +130,7 @@ def _temporary(path: Path) -> Path:
     return path.with_name(f".{path.name}.{os.getpid()}.tmp")
 
 
-def _check_output(value: str | None, suffixes: tuple[str, ...] | None = None) -> Path | None:
+def _check_output(value: str | None, suffixes: tuple[str, ...] | None = None, what: str = "a picture") -> Path | None:
     """Refuse an output path before planning, not after: missing folder, a folder, a bad suffix."""
     if value is None:
         return None
@@ -117,7 +140,7 @@ def _check_output(value: str | None, suffixes: tuple[str, ...] | None = None) ->
     if not path.parent.is_dir():
         raise GrasplessError("cannot write there: the folder does not exist", source=value)
     if suffixes is not None and path.suffix.lower() not in suffixes:
-        raise GrasplessError(f"Expected a picture file ending in {', '.join(suffixes)}, got {path.name!r}",
+        raise GrasplessError(f"Expected {what} file ending in {', '.join(suffixes)}, got {path.name!r}",
                              source=value)
     return path
 
@@ -191,30 +214,148 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
 
 
 def _write(data: dict, output: Path | None, picture: Path | None, draw) -> None:
-    """Both files are written to temporaries first and renamed only when both exist."""
-    written = []
+    """The plan file and its picture, renamed into place only when both exist."""
+    _write_files([(output, lambda tmp: tmp.write_text(json.dumps(data, indent=1) + "\n")),
+                  (picture, lambda tmp: draw(tmp, picture.suffix.lower()[1:]))])
+
+
+@contextlib.contextmanager
+def _dask_field():
+    """Errors about the Dask cluster name the option they came from."""
     try:
-        if output is not None:
-            _temporary(output).write_text(json.dumps(data, indent=1) + "\n")
-            written.append(output)
-        if picture is not None:
-            draw(_temporary(picture), picture.suffix.lower()[1:])
-            written.append(picture)
-        for path in written:
+        yield
+    except GrasplessError as exc:
+        if exc.field == "dask":
+            raise GrasplessError(exc.message, "--dask") from None
+        raise
+
+
+def _check_workers(args: argparse.Namespace) -> None:
+    if args.workers < 0:
+        raise GrasplessError(f"Expected 0 (one per CPU) or more processes, got {args.workers}", "--workers")
+
+
+def command_sweep(args: argparse.Namespace) -> int:
+    from robots.sweep import TABLE_FORMATS, failure_lines, load_sweep, run_sweep
+
+    from .figures import check_sweep_plot, plot_sweep
+
+    sweep = load_sweep(args.sweep)
+    _check_workers(args)
+    output = _check_output(args.output, TABLE_FORMATS, "a table")
+    picture = _check_output(args.plot, PLOT_FORMATS)
+    if picture is not None:
+        try:
+            check_sweep_plot(sweep.shape)
+        except GrasplessError as exc:
+            raise exc.within(source=args.sweep) from None
+    if output is not None and output.suffix.lower() == ".parquet":
+        try:
+            import pyarrow.parquet  # noqa: F401
+        except ImportError:
+            raise GrasplessError("writing Parquet needs pyarrow: pip install pyarrow", "--output") from None
+    with _dask_field():
+        table = run_sweep(sweep, workers=args.workers, dask=args.dask, progress=True)
+    _write_files([(output, table.write), (picture, lambda tmp: plot_sweep(table, tmp, picture.suffix.lower()[1:]))])
+    for line in failure_lines(table):
+        print(f"graspless: sweep point failed: {line}", file=sys.stderr)
+    points = table.z.size
+    feasible = int(table.feasible.sum())
+    best = ""
+    if np.isfinite(np.where(table.feasible, table.z, np.nan)).any():
+        k = np.unravel_index(np.nanargmax(np.where(table.feasible, table.z, np.nan)), table.z.shape)
+        label = ", ".join(f"{n}={v}" for n, v in sweep.label(tuple(int(i) for i in k)).items())
+        best = f", max z = {_format_z(float(table.z[k]))} at {label}"
+    grid = " x ".join(map(str, sweep.shape))
+    print(f"{args.sweep}: {points} points ({grid}) in {table.seconds:.2f} s, {feasible} feasible{best}, "
+          f"{len(table.errors)} failed")
+    return 1 if table.errors else 0
+
+
+def command_bench(args: argparse.Namespace) -> int:
+    from stability.batch import TaskFailure, run_tasks
+
+    from .bench import DATABASE, BenchTask, bench_experiment, check_planners, format_summary, read_progress, \
+        read_summary, write_database
+    from .figures import plot_benchmark
+    from .modes import is_mode_scenario, load_mode_scenario
+    from .scenario import load_scenario
+
+    try:
+        planners = check_planners([n.strip() for n in args.planners.split(",") if n.strip()])
+    except GrasplessError as exc:
+        raise GrasplessError(exc.message, "--planners") from None
+    if args.runs < 1:
+        raise GrasplessError(f"Expected at least 1 run, got {args.runs}", "--runs")
+    _check_run(args)
+    _check_workers(args)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise GrasplessError("Expected a folder, got a file", source=args.out)
+    if not out.parent.is_dir():
+        raise GrasplessError("cannot write there: the parent folder does not exist", source=args.out)
+    tasks = []
+    for path in args.scenarios:
+        document = read_document(path)
+        scenario = (load_mode_scenario(document, name=path).base if is_mode_scenario(document)
+                    else load_scenario(document, name=path))
+        name = Path(path).stem
+        if any(t.name == name for t in tasks):
+            raise GrasplessError(f"Expected scenario files of distinct names (each names its experiment and "
+                                 f"log), got {name!r} twice", source=path)
+        seed = scenario.seed if args.seed is None else args.seed
+        tasks.append(BenchTask(document, path, name, planners, args.runs, args.time, seed,
+                               progress=args.dask is None and args.workers == 1 and sys.stderr.isatty()))
+    out.mkdir(exist_ok=True)
+    with _dask_field():
+        outcomes = run_tasks(bench_experiment, tasks, workers=args.workers, dask=args.dask, progress=len(tasks) > 1,
+                             desc="bench", unit="scenario")
+    done = [o for o in outcomes if not isinstance(o, TaskFailure)]
+    for o in outcomes:
+        if isinstance(o, TaskFailure):
+            task = tasks[o.index]
+            print(f"graspless: bench failed on {task.source} (planners {','.join(task.planners)}, {task.runs} runs "
+                  f"of {task.time:g} s, seed {task.seed}): {o.error}", file=sys.stderr)
+    if not done:
+        return 1
+    logs = [out / f"{e.name}.log" for e in done]
+    database = out / DATABASE
+    _write_files([(log, lambda tmp, e=e: tmp.write_text(e.log)) for log, e in zip(logs, done)])
+    write_database(logs, database)
+    pictures = []
+    for e in done:
+        series, finals, limit = read_progress(database, e.name)
+        pictures.append((out / f"{e.name}_min_z.png",
+                         lambda tmp, e=e, s=series, f=finals, t=limit: plot_benchmark(e.name, s, f, t, tmp)))
+    _write_files(pictures)
+    print(format_summary(read_summary(database)))
+    names = ", ".join(e.name for e in done)
+    print(f"wrote to {out}/: OMPL logs and min z plots of {names}; {DATABASE} for Planner Arena")
+    return 0 if len(done) == len(tasks) else 1
+
+
+def _write_files(files: list[tuple[Path | None, Any]]) -> None:
+    """``write(temporary path)`` for every (path, write) whose path is given; all are renamed into
+    place only when all exist, so that a failure leaves no half output."""
+    files = [(p, w) for p, w in files if p is not None]
+    try:
+        for path, write in files:
+            write(_temporary(path))
+        for path, _ in files:
             os.replace(_temporary(path), path)
     except OSError as exc:
         raise GrasplessError(f"cannot write the file: {exc.strerror or exc}", source=str(exc.filename)) from None
     finally:
-        for path in (output, picture):
-            if path is not None:
-                _temporary(path).unlink(missing_ok=True)
+        for path, _ in files:
+            _temporary(path).unlink(missing_ok=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 success, 1 no plan found, 2 invalid input)."""
     try:
         args = _parser().parse_args(argv)
-        return {"z": command_z, "plan": command_plan}[args.command](args)
+        commands = {"z": command_z, "plan": command_plan, "bench": command_bench, "sweep": command_sweep}
+        return commands[args.command](args)
     except GrasplessError as exc:
         print(f"graspless: error: {exc}", file=sys.stderr)
         return 2

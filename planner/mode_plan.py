@@ -168,9 +168,29 @@ def plan_modes(ms: ModeScenario, *, planner: str | None = None, time_limit: floa
     seed = sc.seed if seed is None else int(seed)
     start_run(limit, seed)
     model = ModeModel(ms, progress) if model is None else model
-    space, si = planning_space(ob.SE2StateSpace(), sc, len(model.holds), model)
+    space, si = mode_space(ms, model)
     pdef = ob.ProblemDefinition(si)
-    keep: list = []
+    keep: list = []  # OMPL states must outlive the problem definition
+    mode_problem(pdef, space, si, ms, model, keep)
+    ompl_planner, optimizing, exact, elapsed, first = solve(si, pdef, name, limit, sc.range, progress)
+    result = ModePlan(ms, model, exact, name, optimizing, elapsed, seed, first)
+    if exact:
+        path = pdef.getSolutionPath()
+        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
+        for a, b in zip(states, states[1:]):
+            result.parts += list(model.motion(a, b).parts)
+    ompl_planner.clear()
+    return result
+
+
+def mode_space(ms: ModeScenario, model: ModeModel) -> tuple:
+    """(SE2 of the face frame x hold) space and its space information with the mode checkers."""
+    return planning_space(ob.SE2StateSpace(), ms.base, len(model.holds), model)
+
+
+def mode_problem(pdef, space, si, ms: ModeScenario, model: ModeModel, keep: list) -> None:
+    """Fill ``pdef``: the valid start and goal states on their faces, and the stability objective."""
+    sc = ms.base
     starts = valid_states(space, si, sc.start, _entries(model, sc.start, ms.start_face), keep)
     if not starts:
         raise GrasplessError(f"Expected a start pose on face {ms.start_face.label!r} where the object is free and "
@@ -188,15 +208,6 @@ def plan_modes(ms: ModeScenario, *, planner: str | None = None, time_limit: floa
     goal.setThreshold(min(sc.position_tolerance, 0.5 * sc.yaw_tolerance))
     pdef.setGoal(goal)
     pdef.setOptimizationObjective(StabilityObjective(si, model))
-    ompl_planner, optimizing, exact, elapsed, first = solve(si, pdef, name, limit, sc.range, progress)
-    result = ModePlan(ms, model, exact, name, optimizing, elapsed, seed, first)
-    if exact:
-        path = pdef.getSolutionPath()
-        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
-        for a, b in zip(states, states[1:]):
-            result.parts += list(model.motion(a, b).parts)
-    ompl_planner.clear()
-    return result
 
 
 def _notes(model: ModeModel, face_index: int) -> str:

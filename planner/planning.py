@@ -121,13 +121,37 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     seed = scenario.seed if seed is None else int(seed)
     start_run(limit, seed)
     model = PushModel(scenario) if model is None else model
-    n_place = len(scenario.placements)
-
-    # A placement change weighs like a long push, so that trees grow from each start placement
-    # and re-place only where that pays (a robot re-places at rest, slowly).
-    space, si = planning_space(ob.DubinsStateSpace(model.radius), scenario, n_place, model)
+    space, si = push_space(scenario, model)
     pdef = ob.ProblemDefinition(si)
-    keep = []  # OMPL states must outlive the problem definition
+    keep: list = []  # OMPL states must outlive the problem definition
+    push_problem(pdef, space, si, scenario, model, keep)
+    checks0, evals0 = model.checks, model.evaluations
+    ompl_planner, optimizing, exact, elapsed, first = solve(si, pdef, name, limit, scenario.range, progress)
+    solved = exact
+    result = Plan(scenario, model, solved, exact, name, optimizing, elapsed, seed,
+                  first_solution_s=first,
+                  motion_checks=model.checks - checks0, motion_evaluations=model.evaluations - evals0)
+    if solved:
+        path = pdef.getSolutionPath()
+        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
+        _fill_plan(result, model, states)
+    ompl_planner.clear()
+    return result
+
+
+def push_space(scenario: Scenario, model: PushModel) -> tuple:
+    """(Dubins SE2 x placement) space and its space information with the push checkers.
+
+    A placement change weighs like a long push, so that trees grow from each start placement and
+    re-place only where that pays (a robot re-places at rest, slowly).
+    """
+    return planning_space(ob.DubinsStateSpace(model.radius), scenario, len(scenario.placements), model)
+
+
+def push_problem(pdef, space, si, scenario: Scenario, model: PushModel, keep: list) -> None:
+    """Fill ``pdef``: every valid start state (one per pusher placement), the goal states within
+    the scenario's tolerances, and the stability objective. ``keep`` holds the OMPL states."""
+    n_place = len(scenario.placements)
     starts = valid_states(space, si, scenario.start, [(p, model.heading(scenario.start[2], p)) for p in range(n_place)],
                           keep)
     if not starts:
@@ -147,20 +171,13 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     # heading error by d / ρ, so this threshold enforces both tolerances.
     goal.setThreshold(min(scenario.position_tolerance, model.radius * scenario.yaw_tolerance))
     pdef.setGoal(goal)
-    objective = StabilityObjective(si, model)
-    pdef.setOptimizationObjective(objective)
-    checks0, evals0 = model.checks, model.evaluations
-    ompl_planner, optimizing, exact, elapsed, first = solve(si, pdef, name, limit, scenario.range, progress)
-    solved = exact
-    result = Plan(scenario, model, solved, exact, name, optimizing, elapsed, seed,
-                  first_solution_s=first,
-                  motion_checks=model.checks - checks0, motion_evaluations=model.evaluations - evals0)
-    if solved:
-        path = pdef.getSolutionPath()
-        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
-        _fill_plan(result, model, states)
-    ompl_planner.clear()
-    return result
+    pdef.setOptimizationObjective(StabilityObjective(si, model))
+
+
+def path_min_z(model, path) -> float:
+    """The minimum z along an OMPL geometric path: the least motion margin of its motions."""
+    states = [path.getState(i) for i in range(path.getStateCount())]
+    return min((model.motion_margin(a, b) for a, b in zip(states, states[1:])), default=math.nan)
 
 
 def start_run(limit: float, seed: int) -> None:

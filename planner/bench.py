@@ -1,0 +1,345 @@
+"""Planner benchmarks (``graspless bench``): OMPL's own Benchmark, logs and Planner Arena database.
+
+Each scenario is one OMPL experiment, run by ``ompl.tools.Benchmark`` with the stability
+objective and written as an OMPL ``.log`` file; the ``ompl_benchmark_statistics`` script shipped
+with OMPL turns the logs into the SQLite database that Planner Arena (plannerarena.org) reads.
+
+Two run properties are added to OMPL's own (they are in the logs and the database):
+
+- ``min z``: the minimum z along the run's exact solution path, re-evaluated on the scenario's
+  model (empty when the run found no exact path). For optimizing planners it equals OMPL's
+  ``best cost``; feasibility planners have no cost of their own.
+- ``time to first solution``: [s] the first progress sample with a path (optimizing planners,
+  sampled every ``update`` seconds), or the run's time (feasibility planners stop at their path).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import sqlite3
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+import numpy as np
+from ompl import geometric as og
+from ompl import tools as ot
+from ompl import util as ou
+from tqdm import tqdm
+
+from stability.errors import GrasplessError
+
+from .objective import OPTIMIZING, make_planner
+from .planning import path_min_z, push_problem, push_space, start_run
+
+#: [s] between OMPL's progress samples (the resolution of the time to the first solution).
+UPDATE_S = 0.02
+#: [MB] OMPL's memory limit per run.
+MAX_MEMORY_MB = 4096.0
+#: The run properties graspless adds to OMPL's (name, type), in this order.
+EXTRA_PROPERTIES = (("min z", "REAL"), ("time to first solution", "REAL"))
+DATABASE = "benchmark.db"
+
+
+@dataclass(frozen=True)
+class BenchTask:
+    """One experiment: a scenario document, the planners, runs per planner, time per run [s], seed."""
+
+    document: dict
+    source: str
+    name: str
+    planners: tuple[str, ...]
+    runs: int
+    time: float
+    seed: int
+    progress: bool = False
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One scenario's benchmark as OMPL logged it, with graspless's run properties added."""
+
+    name: str
+    source: str
+    log: str
+
+
+def check_planners(names: list[str]) -> tuple[str, ...]:
+    """The planner names, each one that the stability objective can use (else the reason)."""
+    from ompl import base as ob
+
+    if not names:
+        raise GrasplessError("Expected at least one planner", "planners")
+    if len(set(names)) != len(names):
+        raise GrasplessError(f"Expected distinct planners, got {', '.join(names)}", "planners")
+    space = ob.RealVectorStateSpace(2)
+    space.setBounds(0.0, 1.0)
+    si = ob.SpaceInformation(space)
+    for n in names:
+        make_planner(si, n)  # raises with the reason or the choices
+    return tuple(names)
+
+
+def _model(task: BenchTask):
+    """The scenario's margin model with its OMPL space and the problem filled into a SimpleSetup."""
+    from .modes import ModeModel, is_mode_scenario, load_mode_scenario
+    from .mode_plan import mode_problem, mode_space
+    from .push import PushModel
+    from .scenario import load_scenario
+
+    keep: list = []
+    if is_mode_scenario(task.document):
+        ms = load_mode_scenario(task.document, name=task.source)
+        model = ModeModel(ms)
+        space, si = mode_space(ms, model)
+        ss = og.SimpleSetup(si)
+        mode_problem(ss.getProblemDefinition(), space, si, ms, model, keep)
+        return ss, model, ms.base, keep
+    scenario = load_scenario(task.document, name=task.source)
+    model = PushModel(scenario)
+    space, si = push_space(scenario, model)
+    ss = og.SimpleSetup(si)
+    push_problem(ss.getProblemDefinition(), space, si, scenario, model, keep)
+    return ss, model, scenario, keep
+
+
+def bench_experiment(task: BenchTask) -> Experiment:
+    """:func:`run_experiment` in a fresh Python process (the batch task of ``graspless bench``).
+
+    One process per experiment, because the OMPL bindings leak wrappers of freed states: a
+    second Benchmark in the same process can be handed a stale wrapper of the wrong type
+    (measured on a Dask worker: ``'CompoundState' object has no attribute 'value'``). A fresh
+    process also turns a crash in native code into an error of this task alone.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        inbox, outbox = Path(tmp) / "task.pickle", Path(tmp) / "result.pickle"
+        inbox.write_bytes(pickle.dumps(task))
+        code = "import sys; from planner.bench import child; child(*sys.argv[1:])"
+        done = subprocess.run([sys.executable, "-c", code, str(inbox), str(outbox)], stdout=subprocess.DEVNULL)
+        if not outbox.exists():
+            how = f"signal {-done.returncode}" if done.returncode < 0 else f"status {done.returncode}"
+            raise RuntimeError(f"the benchmark process of {task.source} died ({how})")
+        ok, value = pickle.loads(outbox.read_bytes())
+    if not ok:
+        raise GrasplessError(value)
+    return value
+
+
+def child(inbox: str, outbox: str) -> None:
+    """The child process of :func:`bench_experiment`: task in ``inbox``, (ok, result or error) out."""
+    task = pickle.loads(Path(inbox).read_bytes())
+    try:
+        result = (True, run_experiment(task))
+    except Exception as exc:  # the parent reports it with the task's input
+        result = (False, " ".join(str(exc).split()) or type(exc).__name__)
+    Path(outbox).write_bytes(pickle.dumps(result))
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)  # skip the interpreter's teardown, where nanobind lists the OMPL objects it leaked
+
+
+def run_experiment(task: BenchTask) -> Experiment:
+    """Run one experiment with ``ompl.tools.Benchmark`` in this process (see :func:`bench_experiment`)."""
+    start_run(task.time, task.seed)  # OMPL's generator seeded before any planner exists
+    try:
+        ss, model, scenario, keep = _model(task)
+    except GrasplessError as exc:
+        raise exc.within(source=task.source) from None
+    bench = ot.Benchmark(ss, task.name)
+    bench.addExperimentParameter("scenario", "VARCHAR(512)", task.source)
+    bench.addExperimentParameter("min_margin", "REAL", repr(float(scenario.min_margin)))
+    bench.addExperimentParameter("graspless_seed", "INTEGER", str(task.seed))  # OMPL's "seed" is its own
+    planners = []
+    for name in task.planners:
+        planner, _ = make_planner(ss.getSpaceInformation(), name)
+        if scenario.range is not None and hasattr(planner, "setRange"):
+            planner.setRange(scenario.range)
+        planners.append(planner)
+        bench.addPlanner(planner)
+    records: list[tuple[bool, float]] = []  # (exact, min z) per run, in OMPL's order
+    bar = tqdm(total=len(planners) * task.runs, desc=f"bench {task.name}", unit="run", disable=not task.progress,
+               leave=False)
+
+    def after_run(planner, run) -> None:  # OMPL's post-run event, in the benchmark's thread
+        exact = bool(ss.haveExactSolutionPath())
+        records.append((exact, path_min_z(model, ss.getSolutionPath()) if exact else math.nan))
+        bar.update()
+
+    bench.setPostRunEvent(after_run)
+    # No progress printing, no console file (OMPL writes it into the working folder), no simplification.
+    request = ot.Request(task.time, MAX_MEMORY_MB, task.runs, UPDATE_S, False, False, False)
+    ou.setLogLevel(ou.LOG_NONE)  # BIT*: "no cost-to-go heuristic"; Dubins: "distance larger than the extent"
+    try:
+        bench.benchmark(request)
+    finally:
+        ou.setLogLevel(ou.LOG_WARN)
+        bar.close()
+    data = bench.getRecordedExperimentData()
+    extras = []
+    for k, (name, recorded) in enumerate(zip(task.planners, data.planners)):
+        rows = []
+        for j in range(task.runs):
+            exact, min_z = records[k * task.runs + j]
+            first = math.nan
+            if exact:
+                first = float(recorded.runs[j].to_dict()["time REAL"])
+                if name in OPTIMIZING and j < len(recorded.runsProgressData):
+                    first = min(first, _first_path_s(recorded.runsProgressData[j]))
+            rows.append([min_z, first])
+        extras.append(rows)
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / f"{task.name}.log"
+        bench.saveResultsToFile(str(log))
+        text = add_run_properties(log.read_text(), extras)
+    planners.clear()
+    keep.clear()
+    return Experiment(task.name, task.source, text)
+
+
+def _first_path_s(samples: list[dict]) -> float:
+    """[s] the first progress sample whose best cost (best min z) is finite (inf: none)."""
+    for s in samples:
+        cost = next((v for k, v in s.items() if k.startswith("best cost")), "-inf")
+        if math.isfinite(float(cost)) and "time REAL" in s:
+            return float(s["time REAL"])
+    return math.inf
+
+
+def add_run_properties(log: str, values: list[list[list[float]]]) -> str:
+    """The OMPL log ``log`` with :data:`EXTRA_PROPERTIES` appended to every planner's run
+    properties; ``values[planner][run]`` holds them (nan: no value, written empty as OMPL does)."""
+    lines = log.split("\n")
+    out: list[str] = []
+    i = 0
+    while i < len(lines) and not lines[i].strip().endswith(" planners"):
+        out.append(lines[i])
+        i += 1
+    if i == len(lines):
+        raise GrasplessError("the OMPL log has no planners line (OMPL changed its log format?)")
+    count = int(lines[i].split()[0])
+    if count != len(values):
+        raise GrasplessError(f"Expected {len(values)} planners in the OMPL log, got {count}")
+    out.append(lines[i])
+    i += 1
+    for k in range(count):
+        out.append(lines[i])  # the planner's name
+        n_common = int(lines[i + 1].split()[0])
+        out += lines[i + 1:i + 2 + n_common]
+        i += 2 + n_common
+        n_props = int(lines[i].split()[0])
+        out.append(f"{n_props + len(EXTRA_PROPERTIES)} properties for each run")
+        out += lines[i + 1:i + 1 + n_props]
+        out += [f"{name} {kind}" for name, kind in EXTRA_PROPERTIES]
+        i += 1 + n_props
+        n_runs = int(lines[i].split()[0])
+        out.append(lines[i])
+        for j in range(n_runs):
+            extra = "".join(f"{'' if not math.isfinite(v) else repr(float(v))}; " for v in values[k][j])
+            out.append(lines[i + 1 + j] + extra)
+        i += 1 + n_runs
+        while lines[i].strip() != ".":  # progress properties and samples, unchanged
+            out.append(lines[i])
+            i += 1
+        out.append(lines[i])
+        i += 1
+    out += lines[i:]
+    return "\n".join(out)
+
+
+def write_database(logs: list[Path], database: Path) -> None:
+    """Run OMPL's ``ompl_benchmark_statistics`` on ``logs``; the database appears only when complete."""
+    tmp = database.with_name(f".{database.name}.{os.getpid()}.tmp")
+    tmp.unlink(missing_ok=True)
+    try:
+        done = subprocess.run([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp),
+                               *map(str, logs)], capture_output=True, text=True)
+        if done.returncode != 0:
+            last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
+            raise GrasplessError(f"ompl_benchmark_statistics failed: {last}", source=str(database))
+        os.replace(tmp, database)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@dataclass
+class Summary:
+    """One row of the summary table, read back from the database."""
+
+    experiment: str
+    planner: str
+    runs: int
+    solved: int
+    first_solution_s: list[float]
+    min_z: list[float]
+
+    def text(self) -> tuple[str, ...]:
+        first = _median_range(self.first_solution_s, "{:.3f}")
+        z = _median_range(self.min_z, "{:.4f}")
+        return self.experiment, self.planner, f"{self.solved}/{self.runs}", first, z
+
+
+def _median_range(values: list[float], fmt: str) -> str:
+    if not values:
+        return "-"
+    v = np.asarray(values)
+    return f"{fmt.format(np.median(v))} [{fmt.format(v.min())}, {fmt.format(v.max())}]"
+
+
+def read_summary(database: Path) -> list[Summary]:
+    """Per experiment and planner: runs, exact solutions, time to first solution and final min z."""
+    with sqlite3.connect(database) as db:
+        rows = db.execute(
+            "SELECT experiments.name, plannerConfigs.name, runs.solved, runs.approximate_solution, "
+            "runs.time_to_first_solution, runs.min_z FROM runs "
+            "JOIN experiments ON runs.experimentid = experiments.id "
+            "JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id ORDER BY runs.id").fetchall()
+    table: dict[tuple[str, str], Summary] = {}
+    for experiment, planner, solved, approximate, first, min_z in rows:
+        planner = planner.removeprefix("geometric_")
+        s = table.setdefault((experiment, planner), Summary(experiment, planner, 0, 0, [], []))
+        s.runs += 1
+        if solved and not approximate and min_z is not None:
+            s.solved += 1
+            s.first_solution_s.append(float(first))
+            s.min_z.append(float(min_z))
+    return list(table.values())
+
+
+def format_summary(rows: list[Summary]) -> str:
+    header = ("scenario", "planner", "solved", "first solution [s] median [min, max]", "final min z median [min, max]")
+    cells = [header, *(r.text() for r in rows)]
+    widths = [max(len(c[k]) for c in cells) for k in range(len(header))]
+    lines = ["  ".join(c[k].ljust(widths[k]) for k in range(len(header))).rstrip() for c in cells]
+    lines.insert(1, "-" * len(lines[0]))
+    return "\n".join(lines)
+
+
+
+def read_progress(database: Path, experiment: str) -> tuple[dict, dict, float]:
+    """Per planner of ``experiment``: (times [s], best min z) per run of the optimizing planners,
+    (time to first solution [s], min z) per run of every planner (nan: unsolved), and the time limit."""
+    with sqlite3.connect(database) as db:
+        (exp_id, limit), = db.execute("SELECT id, timelimit FROM experiments WHERE name = ?", (experiment,))
+        runs = db.execute("SELECT runs.id, plannerConfigs.name, runs.solved, runs.approximate_solution, "
+                          "runs.time_to_first_solution, runs.min_z FROM runs JOIN plannerConfigs ON "
+                          "runs.plannerid = plannerConfigs.id WHERE runs.experimentid = ? ORDER BY runs.id",
+                          (exp_id,)).fetchall()
+        columns = [c[1] for c in db.execute("PRAGMA table_info(progress)")]
+        samples: dict[int, list] = {}
+        if "best_cost" in columns:
+            for run_id, t, cost in db.execute("SELECT runid, time, best_cost FROM progress ORDER BY runid, time"):
+                samples.setdefault(run_id, []).append((float(t), float(cost) if cost is not None else math.inf))
+    series: dict[str, list] = {}
+    finals: dict[str, list] = {}
+    for run_id, planner, solved, approximate, first, min_z in runs:
+        name = planner.removeprefix("geometric_")
+        ok = bool(solved) and not approximate and min_z is not None
+        finals.setdefault(name, []).append((float(first) if ok else math.nan, float(min_z) if ok else math.nan))
+        if run_id in samples:
+            t, z = np.array(samples[run_id]).T
+            series.setdefault(name, []).append((t, z))
+    return series, finals, float(limit)
+

@@ -1,0 +1,401 @@
+"""Sweeps: z of a scene over a grid of parameters (``graspless sweep``).
+
+A sweep file names a base scene and its axes; every grid point is the base scene with each
+axis applied in turn, evaluated like ``graspless z``. Example
+(``examples/sweeps/one_vs_two_point_push.toml``)::
+
+    scene = "../scenes/paper_two_point_push.toml"   # relative to this file, or an inline [scene] table
+
+    [[axes]]                      # whole sub-tables swapped in: one case per value
+    name = "pusher"
+    cases.one_point = { fingers = [{ contact = [1, 0, 0], friction = 0.2 }] }
+    cases.two_point = { fingers = [{ contact = [1, 0.5, 0], friction = 0.2 },
+                                   { contact = [1, -0.5, 0], friction = 0.2 }] }
+
+    [[axes]]
+    name = "direction_deg"
+    rotate = "motion.twist"       # rotate a 3-vector, or both halves of a twist, about an axis
+    about = [0, 0, 1]
+    units = "deg"
+    values = { start = -30, stop = 30, num = 13 }
+
+Axis kinds (exactly one per axis):
+
+- ``set = "environment.table.friction"``: the field takes each value;
+- ``shift = "fingers.*.contact"``, ``along = [0, 1, 0]``: the vector plus value x along [m];
+- ``rotate = "motion.twist"``, ``about = [0, 0, 1]``: the vector turned by value about the axis;
+- ``tilt = [[x, y, z], [x, y, z]]``: the object turned by value about that line of the object
+  frame (an edge on the table keeps touching it), from the first point towards the second;
+- ``cases = {name = {sub-table}, ...}``: each case merged into the scene (tables merge, lists
+  and values replace).
+
+Paths are dotted; ``*`` stands for every element of a list. Angles are in radians unless
+``units = "deg"``. ``values`` is a list or ``{start, stop, num}`` (both ends included).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from stability import evaluate
+from stability.backends import fast
+from stability.batch import TaskFailure, describe_error, run_tasks
+from stability.errors import GrasplessError
+from stability.measure import METHODS
+from stability.problem_file import check_keys, read_document
+from stability.validation import check_array, check_integer, check_number, check_unit_direction, check_vector
+
+from .poses import check_pose
+from .scene_file import document_header, expect_table, load_scene
+
+KINDS = ("set", "shift", "rotate", "tilt", "cases")
+AXIS_KEYS = {"name", "values", "units", "along", "about", *KINDS}
+TOP_KEYS = {"description", "scene", "axes", "method"}
+#: Grid points per task. Fixed, so that local and Dask runs evaluate the same points in the same
+#: order on a cold engine, and give identical numbers.
+CHUNK = 16
+#: Table formats by suffix.
+TABLE_FORMATS = (".csv", ".parquet")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One axis of the grid: its name, kind, target and values (radians for angles)."""
+
+    name: str
+    kind: str
+    target: Any  # the dotted path; the two points of the line for "tilt"; None for "cases"
+    values: tuple  # numbers, or case names
+    vector: np.ndarray | None = None  # "along" or "about", unit for "about"
+    cases: dict[str, dict] | None = None
+    degrees: bool = False
+
+    @property
+    def labels(self) -> list:
+        """The values as written in the file (degrees stay degrees)."""
+        return [math.degrees(v) if self.degrees else v for v in self.values] if self.kind != "cases" else \
+            list(self.values)
+
+
+@dataclass
+class Sweep:
+    """A sweep file read and checked: the base scene document and the axes."""
+
+    base: dict
+    axes: list[Axis]
+    method: str = "fast"
+    description: str = ""
+    source: str | None = None
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(a.values) for a in self.axes)
+
+    def points(self) -> list[tuple]:
+        """Every grid point as a tuple of axis values (indices of ``values``), first axis slowest."""
+        return [tuple(int(i) for i in idx) for idx in np.ndindex(*self.shape)]
+
+    def label(self, point: tuple) -> dict[str, Any]:
+        """The grid point as ``{axis name: value as written}``."""
+        return {a.name: _plain(a.labels[i]) for a, i in zip(self.axes, point)}
+
+    def document(self, point: tuple) -> dict:
+        """The base scene with every axis applied at ``point``."""
+        doc = copy.deepcopy(self.base)
+        for axis, i in zip(self.axes, point):
+            doc = _apply(doc, axis, axis.values[i])
+        return doc
+
+
+@dataclass
+class SweepTable:
+    """The result of :func:`run_sweep`: one row per grid point, first axis slowest."""
+
+    sweep: Sweep
+    z: np.ndarray  # grid-shaped; nan where the point failed
+    feasible: np.ndarray  # grid-shaped bool
+    errors: dict[tuple, str] = field(default_factory=dict)  # point -> error
+    seconds: float = 0.0
+
+    def rows(self) -> list[dict[str, Any]]:
+        out = []
+        for point in self.sweep.points():
+            error = self.errors.get(point, "")
+            out.append({**self.sweep.label(point),
+                        "feasible": None if error else bool(self.feasible[point]),
+                        "z": None if error else float(self.z[point]),
+                        "error": error})
+        return out
+
+    def write(self, path: str | os.PathLike) -> None:
+        """Write the table as CSV or Parquet (by suffix), through a temporary file."""
+        path = Path(path)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        try:
+            if path.suffix.lower() == ".parquet":
+                self._parquet(tmp)
+            else:
+                self._csv(tmp)
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)
+
+    def _csv(self, path: Path) -> None:
+        rows = self.rows()
+        with path.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            for row in rows:
+                writer.writerow({k: "" if v is None else (repr(v) if isinstance(v, float) else v)
+                                 for k, v in row.items()})
+
+    def _parquet(self, path: Path) -> None:
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise GrasplessError("writing Parquet needs pyarrow: pip install pyarrow", source=str(path)) from None
+        rows = self.rows()
+        table = pa.table({k: [r[k] for r in rows] for k in rows[0]})
+        pq.write_table(table, path)
+
+
+def load_sweep(source: str | os.PathLike | dict, *, name: str | None = None) -> Sweep:
+    """Read a sweep file (TOML or JSON) or a dict; errors name the file and the field."""
+    name = name if isinstance(source, dict) else str(source)
+    data = source if isinstance(source, dict) else read_document(source)
+    try:
+        return _sweep(data, name)
+    except GrasplessError as exc:
+        raise exc.within(source=exc.source or name) from None
+
+
+def _sweep(data: dict, name: str | None) -> Sweep:
+    description = document_header(data, TOP_KEYS, ("scene", "axes"))
+    method = data.get("method", "fast")
+    if method not in METHODS:
+        raise GrasplessError(f"Expected one of {', '.join(sorted(METHODS))}, got {method!r}", "method")
+    base = data["scene"]
+    if isinstance(base, str):
+        here = Path(name).parent if name else Path(".")
+        path = here / base
+        base = read_document(path)  # errors name that file
+        scene_name = str(path)
+    else:
+        base = expect_table(base, "scene")
+        scene_name = f"{name}: scene" if name else "scene"
+    load_scene(base, name=scene_name)  # the base scene must be valid on its own
+    axes = data["axes"]
+    if not isinstance(axes, list) or not axes:
+        raise GrasplessError("Expected a non-empty list of tables ([[axes]])", "axes")
+    checked = []
+    for i, a in enumerate(axes):
+        try:
+            checked.append(_axis(expect_table(a, f"axes[{i}]"), base))
+        except GrasplessError as exc:
+            raise exc.within(f"axes[{i}]") from None
+    names = [a.name for a in checked]
+    for i, n in enumerate(names):
+        if n in names[:i] or n in ("feasible", "z", "error"):
+            raise GrasplessError(f"Expected a distinct name, not one of the table's own columns, got {n!r}",
+                                 f"axes[{i}].name")
+    return Sweep(base, checked, method, description, name)
+
+
+def _axis(data: dict, base: dict) -> Axis:
+    check_keys(data, AXIS_KEYS)
+    name = data.get("name")
+    if not isinstance(name, str) or not name.strip():
+        raise GrasplessError(f"Expected a non-empty string, got {name!r}", "name")
+    kinds = [k for k in KINDS if k in data]
+    if len(kinds) != 1:
+        raise GrasplessError(f"Expected exactly one of {', '.join(KINDS)}, got {len(kinds)}", kinds[1] if kinds else
+                             "set")
+    kind = kinds[0]
+    units = data.get("units", "rad")
+    if units not in ("rad", "deg"):
+        raise GrasplessError(f"Expected 'rad' or 'deg', got {units!r}", "units")
+    degrees = units == "deg"
+    if degrees and kind not in ("rotate", "tilt"):
+        raise GrasplessError("Expected units only on an angle axis (rotate or tilt)", "units")
+    if kind == "cases":
+        cases = expect_table(data["cases"], "cases")
+        if not cases:
+            raise GrasplessError("Expected at least one case", "cases")
+        if "values" in data:
+            raise GrasplessError("Expected no values for a cases axis (the cases are its values)", "values")
+        for key, case in cases.items():
+            expect_table(case, f"cases.{key}")
+        return Axis(name, kind, None, tuple(cases), cases={k: dict(v) for k, v in cases.items()})
+    if "values" not in data:
+        raise GrasplessError("Missing required field (a list, or {start, stop, num})", "values")
+    values = _values(data["values"])
+    if degrees:
+        values = tuple(math.radians(v) for v in values)
+    vector = None
+    if kind in ("shift", "rotate"):
+        key = "along" if kind == "shift" else "about"
+        if key not in data:
+            raise GrasplessError("Missing required field (a 3-vector in the scene's frame)", key)
+        vector = check_vector(data[key], key, 3) if kind == "shift" else check_unit_direction(data[key], key)
+    for key in ("along", "about"):
+        if key in data and (vector is None or key != ("along" if kind == "shift" else "about")):
+            raise GrasplessError(f"Expected no {key} for a {kind} axis", key)
+    if kind == "tilt":
+        line = check_array(data["tilt"], "tilt", (2, 3), "two points [[x, y, z], [x, y, z]] of the object frame [m]")
+        if np.linalg.norm(line[1] - line[0]) < 1e-9:
+            raise GrasplessError("Expected two distinct points of the line [m], got the same point twice", "tilt")
+        return Axis(name, kind, line, values, degrees=degrees)
+    target = data[kind]
+    if not isinstance(target, str) or not target:
+        raise GrasplessError(f"Expected a dotted path such as 'fingers.*.contact', got {target!r}", kind)
+    axis = Axis(name, kind, target, values, vector, degrees=degrees)
+    try:
+        _apply(copy.deepcopy(base), axis, values[0])  # the path exists and holds what the kind needs
+    except GrasplessError as exc:
+        raise exc.within(kind) from None
+    return axis
+
+
+def _values(value: Any) -> tuple:
+    if isinstance(value, dict):
+        check_keys(value, {"start", "stop", "num"})
+        for key in ("start", "stop", "num"):
+            if key not in value:
+                raise GrasplessError("Missing required field", f"values.{key}")
+        start = check_number(value["start"], "values.start")
+        stop = check_number(value["stop"], "values.stop")
+        num = check_integer(value["num"], "values.num", minimum=1, maximum=100_000)
+        return tuple(float(v) for v in np.linspace(start, stop, num))
+    if not isinstance(value, list) or not value:
+        raise GrasplessError(f"Expected a non-empty list of numbers or {{start, stop, num}}, got {value!r}", "values")
+    return tuple(check_number(v, f"values[{i}]") for i, v in enumerate(value))
+
+
+def _apply(doc: dict, axis: Axis, value: Any) -> dict:
+    """``doc`` with ``axis`` at ``value`` (edits ``doc`` in place and returns it)."""
+    if axis.kind == "cases":
+        return _merge(doc, copy.deepcopy(axis.cases[value]))
+    if axis.kind == "tilt":
+        pose = check_pose(doc.get("pose"), "pose")
+        a, b = axis.target
+        turn = pin.SE3(pin.exp3((b - a) / np.linalg.norm(b - a) * value), np.zeros(3))
+        about_line = pin.SE3(np.eye(3), a) * turn * pin.SE3(np.eye(3), -a)
+        tilted = pose * about_line
+        q = pin.Quaternion(tilted.rotation).coeffs()
+        doc["pose"] = {"position": [float(x) for x in tilted.translation], "quaternion": [float(x) for x in q]}
+        return doc
+    for parent, key, path in _targets(doc, axis.target.split("."), []):
+        old = parent[key]
+        if axis.kind == "set":
+            parent[key] = value
+            continue
+        vec = check_vector(old, path, None)
+        if axis.kind == "shift":
+            if vec.size != 3:
+                raise GrasplessError(f"Expected a 3-vector to shift, got {vec.size} numbers", path)
+            parent[key] = (vec + value * axis.vector).tolist()
+        else:
+            if vec.size not in (3, 6):
+                raise GrasplessError(f"Expected a 3-vector or a twist (6) to rotate, got {vec.size} numbers", path)
+            r = pin.exp3(axis.vector * value)
+            parent[key] = np.concatenate([r @ part for part in vec.reshape(-1, 3)]).tolist()
+    return doc
+
+
+def _targets(node: Any, parts: list[str], done: list[str]):
+    """(container, key, dotted path) of every field that ``parts`` names under ``node``."""
+    here = ".".join(done) or "the scene"
+    key, rest = parts[0], parts[1:]
+    if isinstance(node, dict):
+        if key not in node:
+            raise GrasplessError(f"Expected a field {key!r} in {here}, got none (fields: {', '.join(node) or '-'})",
+                                 ".".join([*done, key]))
+        keys = [key]
+    elif isinstance(node, list):
+        if key == "*":
+            keys = list(range(len(node)))
+        elif key.isdigit() and int(key) < len(node):
+            keys = [int(key)]
+        else:
+            raise GrasplessError(f"Expected '*' or an index below {len(node)} into {here}, got {key!r}",
+                                 ".".join([*done, key]))
+    else:
+        raise GrasplessError(f"Expected a table or a list at {here}, got {type(node).__name__}", here)
+    for k in keys:
+        path = [*done, str(k)]
+        if rest:
+            yield from _targets(node[k], rest, path)
+        else:
+            yield node, k, ".".join(path)
+
+
+def _merge(doc: dict, case: dict) -> dict:
+    for key, value in case.items():
+        if isinstance(value, dict) and isinstance(doc.get(key), dict):
+            _merge(doc[key], value)
+        else:
+            doc[key] = value
+    return doc
+
+
+def _plain(v: Any) -> Any:
+    return round(float(v), 12) if isinstance(v, (float, np.floating)) else v
+
+
+def evaluate_chunk(task: tuple[str, str | None, list[dict]]) -> list[tuple[bool, float] | str]:
+    """z of each scene document of a chunk: (feasible, z), or the error as one line.
+
+    Starts on a cold engine, so that the numbers do not depend on what the worker did before.
+    """
+    method, source, docs = task
+    fast.clear_caches()
+    out: list[tuple[bool, float] | str] = []
+    for doc in docs:
+        try:
+            problem = load_scene(doc, name=source).problem()
+            r = evaluate(problem, method=method)
+            out.append((bool(r.feasible), float(r.z)))
+        except Exception as exc:  # reported with its point; the sweep goes on
+            out.append(describe_error(exc))
+    return out
+
+
+def run_sweep(sweep: Sweep, *, workers: int = 0, dask: Any = None, progress: bool = False) -> SweepTable:
+    """Evaluate every grid point of ``sweep`` on local processes (``workers``, 0: one per CPU) or on
+    the Dask cluster ``dask`` (an address or a ``distributed.Client``); identical numbers either way."""
+    points = sweep.points()
+    chunks = [points[i:i + CHUNK] for i in range(0, len(points), CHUNK)]
+    tasks = [(sweep.method, sweep.source, [sweep.document(p) for p in chunk]) for chunk in chunks]
+    started = time.perf_counter()
+    outcomes = run_tasks(evaluate_chunk, tasks, workers=workers, dask=dask, progress=progress, desc="sweep",
+                         unit="point", sizes=[len(c) for c in chunks])
+    table = SweepTable(sweep, np.full(sweep.shape, math.nan), np.zeros(sweep.shape, dtype=bool))
+    for chunk, outcome in zip(chunks, outcomes):
+        values = [outcome.error] * len(chunk) if isinstance(outcome, TaskFailure) else outcome
+        for point, value in zip(chunk, values):
+            if isinstance(value, str):
+                table.errors[point] = value
+            else:
+                table.feasible[point], table.z[point] = value
+    table.seconds = time.perf_counter() - started
+    return table
+
+
+def _text(label: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in label.items())
+
+
+def failure_lines(table: SweepTable) -> list[str]:
+    """One line per failed point: its input and its error."""
+    return [f"{_text(table.sweep.label(p))}: {e}" for p, e in table.errors.items()]

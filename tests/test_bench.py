@@ -1,0 +1,169 @@
+"""graspless bench: OMPL's Benchmark, the logs, the Planner Arena database, summary, plots, bad input."""
+
+import math
+import os
+import sqlite3
+
+import pytest
+
+from conftest import ROOT
+from planner.bench import BenchTask, add_run_properties, bench_experiment, read_summary, write_database
+from planner.cli import main
+from stability.problem_file import read_document
+
+SCENARIOS = ROOT / "examples" / "scenarios"
+PAPER_PUSH = SCENARIOS / "paper_push.toml"
+
+
+@pytest.fixture(scope="module")
+def wall_bench(tmp_path_factory):
+    """push_around_wall, RRTstar and RRTConnect, 2 runs of 0.6 s, through the CLI, from an empty
+    working folder that must stay empty (OMPL can write console files there)."""
+    out, cwd = tmp_path_factory.mktemp("bench"), tmp_path_factory.mktemp("cwd")
+    here = os.getcwd()
+    os.chdir(cwd)
+    try:
+        status = main(["bench", str(SCENARIOS / "push_around_wall.toml"), "--planners", "RRTstar,RRTConnect",
+                       "--runs", "2", "--time", "0.6", "--out", str(out)])
+    finally:
+        os.chdir(here)
+    assert list(cwd.iterdir()) == []
+    return status, out
+
+
+def test_cli_writes_logs_database_and_plots(wall_bench, capsys):
+    status, out = wall_bench
+    assert status == 0
+    assert sorted(p.name for p in out.iterdir()) == ["benchmark.db", "push_around_wall.log",
+                                                     "push_around_wall_min_z.png"]
+    assert (out / "push_around_wall_min_z.png").read_bytes()[:4] == b"\x89PNG"
+    log = (out / "push_around_wall.log").read_text()
+    assert log.startswith("OMPL version 2.") and "19 properties for each run" in log  # RRTstar's 17 + ours
+
+
+def test_database_is_planner_arena_shaped_and_consistent(wall_bench):
+    _, out = wall_bench
+    with sqlite3.connect(out / "benchmark.db") as db:
+        names = {n for (n,) in db.execute("SELECT name FROM sqlite_master")}
+        assert {"experiments", "plannerConfigs", "runs", "progress", "enums", "bestPlannerConfigs"} <= names
+        (experiment, limit, runcount, scenario, seed), = db.execute(
+            "SELECT name, timelimit, runcount, scenario, graspless_seed FROM experiments")
+        assert (experiment, limit, runcount, seed) == ("push_around_wall", 0.6, 2, 1)
+        assert scenario.endswith("push_around_wall.toml")
+        rows = db.execute("SELECT plannerConfigs.name, solved, approximate_solution, best_cost, min_z, "
+                          "time_to_first_solution, time FROM runs JOIN plannerConfigs ON plannerid = plannerConfigs.id"
+                          ).fetchall()
+        progress = db.execute("SELECT COUNT(*) FROM progress").fetchone()[0]
+    assert [r[0] for r in rows] == ["geometric_RRTstar"] * 2 + ["geometric_RRTConnect"] * 2
+    assert progress > 10  # RRT*'s best cost sampled every 0.02 s
+    for planner, solved, approximate, best, min_z, first, seconds in rows:
+        assert solved == 1 and approximate == 0
+        assert 0 < first <= seconds + 1e-9
+        # min z re-evaluated on the model along the exact path (the push through the gap has z = 1.0332
+        # at worst, 1.3222 at best); for RRT* it is OMPL's own best cost to its printed precision.
+        assert 1.0 < min_z <= 1.3222 + 1e-4
+        if planner == "geometric_RRTstar":
+            assert min_z == pytest.approx(best, abs=1e-6)
+        else:
+            assert first == seconds  # a feasibility planner stops at its path
+
+
+def test_summary_reads_the_database(wall_bench, capsys):
+    _, out = wall_bench
+    rows = read_summary(out / "benchmark.db")
+    assert [(r.experiment, r.planner, r.runs, r.solved) for r in rows] == [
+        ("push_around_wall", "RRTstar", 2, 2), ("push_around_wall", "RRTConnect", 2, 2)]
+    assert all(len(r.min_z) == 2 for r in rows)
+
+
+def test_mode_scenario_and_a_failed_scenario_in_one_bench(tmp_path, capsys):
+    """A pivot scenario benchmarks like a push one; a scenario whose goal is inside an obstacle
+    fails in its task, is reported with its input, and the other experiment is still written."""
+    blocked = tmp_path / "blocked.toml"
+    blocked.write_text(PAPER_PUSH.read_text().replace("[pusher]", "[[environment.obstacles]]\nname = \"rock\"\n"
+                       "shape = \"box\"\nsize = [1, 1, 1]\npose = { position = [-10, 0, 0.5] }\nfriction = 0.5\n\n"
+                       "[pusher]", 1))
+    out = tmp_path / "out"
+    status = main(["bench", str(SCENARIOS / "pivot_walk.toml"), str(blocked), "--planners", "RRTstar",
+                   "--runs", "1", "--time", "1.5", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert status == 1
+    assert f"bench failed on {blocked} (planners RRTstar, 1 runs of 1.5 s, seed 1)" in captured.err
+    assert "goal: Expected a goal pose where the object is collision-free" in captured.err
+    assert sorted(p.name for p in out.iterdir()) == ["benchmark.db", "pivot_walk.log", "pivot_walk_min_z.png"]
+    assert "pivot_walk" in captured.out and "RRTstar" in captured.out
+
+
+def test_log_properties_are_added_where_ompl_reads_them(tmp_path):
+    task = BenchTask(read_document(PAPER_PUSH), str(PAPER_PUSH), "paper_push", ("RRTConnect", "BITstar"), 2, 0.3, 4)
+    experiment = bench_experiment(task)
+    log = tmp_path / "paper_push.log"
+    log.write_text(experiment.log)
+    write_database([log], tmp_path / "b.db")
+    with sqlite3.connect(tmp_path / "b.db") as db:
+        rows = db.execute("SELECT plannerConfigs.name, min_z, time_to_first_solution FROM runs JOIN plannerConfigs "
+                          "ON plannerid = plannerConfigs.id ORDER BY runs.id").fetchall()
+    assert [r[0] for r in rows] == ["geometric_RRTConnect"] * 2 + ["geometric_kBITstar"] * 2
+    # The straight two-point push is the only way (z = 0.2642); an S of arcs can do better.
+    assert all(0.2642 - 1e-4 <= z for _, z, _ in rows)
+    with pytest.raises(Exception, match="Expected 3 planners in the OMPL log, got 2"):
+        add_run_properties(experiment.log, [[[1.0, 1.0]] * 2] * 3)
+
+
+def test_unsolved_runs_get_empty_values_that_become_null(tmp_path):
+    log = "\n".join([
+        "OMPL version 2.0.1", "Experiment x", "0 experiment properties", "Running on vm",
+        "Starting at 2026-01-01 00:00:00",
+        "<<<|", "setup", "|>>>", "<<<|", "cpu", "|>>>", "1 is the random seed", "1 seconds per run",
+        "4096 MB per run", "2 runs per planner", "2.0 seconds spent to collect the data", "0 enum types",
+        "1 planners", "geometric_RRT", "1 common properties", "range = 1", "2 properties for each run",
+        "solved BOOLEAN", "time REAL", "2 runs", "1; 0.5; ", "0; 1.0; ", "1 progress properties for each run",
+        "time REAL", "2 runs", "0.1,;0.2,;", "0.1,;", ".", ""])
+    patched = add_run_properties(log, [[[0.75, 0.5], [math.nan, math.nan]]])
+    assert "4 properties for each run" in patched and "1; 0.5; 0.75; 0.5; " in patched and "0; 1.0; ; ; " in patched
+    path = tmp_path / "x.log"
+    path.write_text(patched)
+    write_database([path], tmp_path / "x.db")
+    with sqlite3.connect(tmp_path / "x.db") as db:
+        assert db.execute("SELECT solved, min_z, time_to_first_solution FROM runs").fetchall() == [
+            (1, 0.75, 0.5), (0, None, None)]
+        assert db.execute("SELECT COUNT(*) FROM progress").fetchone() == (3,)
+
+
+BAD = [
+    (["--planners", "RRTstr"], "--planners: Unknown planner 'RRTstr'; expected one of BITstar"),
+    (["--planners", "RRTstar,PRM"],
+     "--planners: Planner 'PRM' cannot be used with the stability objective: it deadlocks"),
+    (["--planners", "RRTstar,RRTstar"], "--planners: Expected distinct planners"),
+    (["--planners", "RRTstar", "--runs", "0"], "--runs: Expected at least 1 run, got 0"),
+    (["--planners", "RRTstar", "--time", "-1"], "--time: Expected a positive, finite time [s], got -1"),
+    (["--planners", "RRTstar", "--time", "nan"], "--time: Expected a positive, finite time [s], got nan"),
+    (["--planners", "RRTstar", "--workers", "-2"], "--workers: Expected 0 (one per CPU) or more processes"),
+    (["--planners", "RRTstar", "--seed", "-3"], "--seed: Expected a seed in 0 .. 2^31 - 2, got -3"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), BAD)
+def test_bad_arguments_exit_2_with_one_line_and_write_nothing(args, message, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["bench", str(PAPER_PUSH), *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err
+    assert not out.exists()
+
+
+def test_bad_files_and_folders(tmp_path, capsys):
+    twin = tmp_path / "paper_push.toml"
+    twin.write_text(PAPER_PUSH.read_text())
+    file_out = tmp_path / "a_file"
+    file_out.write_text("")
+    for argv, message in [
+        ([str(PAPER_PUSH), str(twin), "--out", str(tmp_path / "o")], "Expected scenario files of distinct names"),
+        ([str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o")], "missing.toml: cannot read the file"),
+        ([str(PAPER_PUSH), "--out", str(file_out)], "a_file: Expected a folder, got a file"),
+        ([str(PAPER_PUSH), "--out", str(tmp_path / "no" / "such")], "the parent folder does not exist"),
+    ]:
+        assert main(["bench", *argv, "--planners", "RRTstar"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and message in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "paper_push.toml"]
