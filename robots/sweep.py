@@ -64,6 +64,9 @@ TOP_KEYS = {"description", "scene", "axes", "method"}
 #: Grid points per task. Fixed, so that local and Dask runs evaluate the same points in the same
 #: order on a cold engine, and give identical numbers.
 CHUNK = 16
+#: [s] Local processes take about a second each to start (imports): a sweep whose rest, timed
+#: on its first chunk, would take less than this stays in this process.
+PROCESSES_PAY_S = 3.0
 #: Table formats by suffix.
 TABLE_FORMATS = (".csv", ".parquet")
 
@@ -372,14 +375,25 @@ def evaluate_chunk(task: tuple[str, str | None, list[dict]]) -> list[tuple[bool,
 
 
 def run_sweep(sweep: Sweep, *, workers: int = 0, dask: Any = None, progress: bool = False) -> SweepTable:
-    """Evaluate every grid point of ``sweep`` on local processes (``workers``, 0: one per CPU) or on
-    the Dask cluster ``dask`` (an address or a ``distributed.Client``); identical numbers either way."""
+    """Evaluate every grid point of ``sweep``; identical numbers however it runs.
+
+    ``dask``: on that Dask cluster (an address or a ``distributed.Client``). Else ``workers``
+    local processes; 0 (the default) times the first chunk here and uses one process per CPU
+    only if the rest would take longer than :data:`PROCESSES_PAY_S`.
+    """
     points = sweep.points()
     chunks = [points[i:i + CHUNK] for i in range(0, len(points), CHUNK)]
     tasks = [(sweep.method, sweep.source, [sweep.document(p) for p in chunk]) for chunk in chunks]
+    sizes = [len(c) for c in chunks]
     started = time.perf_counter()
-    outcomes = run_tasks(evaluate_chunk, tasks, workers=workers, dask=dask, progress=progress, desc="sweep",
-                         unit="point", sizes=[len(c) for c in chunks])
+    outcomes: list = []
+    if dask is None and workers == 0 and len(tasks) > 1:
+        outcomes = run_tasks(evaluate_chunk, tasks[:1], workers=1, progress=progress, desc="sweep", unit="point",
+                             sizes=sizes[:1])
+        if (time.perf_counter() - started) * (len(tasks) - 1) < PROCESSES_PAY_S:
+            workers = 1
+    outcomes += run_tasks(evaluate_chunk, tasks[len(outcomes):], workers=workers, dask=dask, progress=progress,
+                          desc="sweep", unit="point", sizes=sizes[len(outcomes):])
     table = SweepTable(sweep, np.full(sweep.shape, math.nan), np.zeros(sweep.shape, dtype=bool))
     for chunk, outcome in zip(chunks, outcomes):
         values = [outcome.error] * len(chunk) if isinstance(outcome, TaskFailure) else outcome

@@ -92,8 +92,8 @@ def run_tasks(
     sizes = [1] * len(items) if sizes is None else list(sizes)
     if len(sizes) != len(items):
         raise GrasplessError(f"Expected {len(items)} sizes, got {len(sizes)}", "sizes")
-    client, own = _client(dask) if dask is not None else (None, False)  # refuse a bad address before any work
     workers = check_integer(workers, "workers", minimum=0) or os.cpu_count() or 1
+    client, own = _client(dask) if dask is not None else (None, False)  # refuse a bad address before any work
     bar = tqdm(total=sum(sizes), desc=desc, unit=unit, disable=None if progress else True, leave=False)
     try:
         if client is not None:

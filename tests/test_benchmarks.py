@@ -41,3 +41,31 @@ def test_bench_modes_quick(tmp_path):
     assert data["scenarios"][0]["runs"][0]["modes"]["pivot"] >= 1
     assert data["push_only_pivot_walk"].startswith("Expected some way to move the object")
     assert (tmp_path / "pivot_walk_plan.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_section6(tmp_path):
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "section6.py"), "--out", str(tmp_path)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    data = json.loads((tmp_path / "section6.json").read_text())
+    assert [round(r["z"], 4) for r in data["examples"]] == [1.3208, 0.0, 0.2642, 1.2474, 1.1354, 0.7472]
+    assert all(r["abs_diff"] <= 1e-7 for r in data["examples"])
+    assert data["sweep"]["one_point_feasible_deg"] == [0.0] and data["sweep"]["one_point_straight"] == 0.0
+    assert data["sweep"]["two_point_positive_deg"] == data["sweep"]["two_point_feasible_deg"]
+    assert len(data["sweep"]["two_point_feasible_deg"]) == 11
+    assert (tmp_path / "one_vs_two_point_push.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_batch_quick(tmp_path):
+    _run_quick("bench_batch.py", tmp_path)
+    data = json.loads((tmp_path / "batch.json").read_text())
+    assert [(r["sweep"], r["points"], r["identical"]) for r in data["sweeps"]] == [("friction", 30, True)]
+    assert (tmp_path / "friction.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_ompl_quick(tmp_path):
+    _run_quick("bench_ompl.py", tmp_path)
+    summary = (tmp_path / "summary.txt").read_text()
+    assert "paper_push  RRTstar     2/2" in summary and "paper_push  RRTConnect  2/2" in summary
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["benchmark.db", "paper_push.log", "paper_push_min_z.png",
+                                                          "summary.txt"]
