@@ -267,8 +267,8 @@ def command_sweep(args: argparse.Namespace) -> int:
         label = ", ".join(f"{n}={v}" for n, v in sweep.label(tuple(int(i) for i in k)).items())
         best = f", max z = {_format_z(float(table.z[k]))} at {label}"
     grid = " x ".join(map(str, sweep.shape))
-    print(f"{args.sweep}: {points} points ({grid}) in {table.seconds:.2f} s, {feasible} feasible{best}, "
-          f"{len(table.errors)} failed")
+    print(f"{args.sweep}: {points} points ({grid}) in {table.seconds:.2f} s ({table.ran_on}), {feasible} feasible"
+          f"{best}, {len(table.errors)} failed")
     return 1 if table.errors else 0
 
 

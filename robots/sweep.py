@@ -129,6 +129,7 @@ class SweepTable:
     feasible: np.ndarray  # grid-shaped bool
     errors: dict[tuple, str] = field(default_factory=dict)  # point -> error
     seconds: float = 0.0
+    ran_on: str = ""  # "this process", "N processes" or "Dask"
 
     def rows(self) -> list[dict[str, Any]]:
         out = []
@@ -392,9 +393,12 @@ def run_sweep(sweep: Sweep, *, workers: int = 0, dask: Any = None, progress: boo
                              sizes=sizes[:1])
         if (time.perf_counter() - started) * (len(tasks) - 1) < PROCESSES_PAY_S:
             workers = 1
-    outcomes += run_tasks(evaluate_chunk, tasks[len(outcomes):], workers=workers, dask=dask, progress=progress,
-                          desc="sweep", unit="point", sizes=sizes[len(outcomes):])
-    table = SweepTable(sweep, np.full(sweep.shape, math.nan), np.zeros(sweep.shape, dtype=bool))
+    rest = tasks[len(outcomes):]
+    outcomes += run_tasks(evaluate_chunk, rest, workers=workers, dask=dask, progress=progress, desc="sweep",
+                          unit="point", sizes=sizes[len(outcomes):])
+    processes = min(workers or os.cpu_count() or 1, len(rest))  # as run_tasks chooses
+    ran_on = "Dask" if dask is not None else f"{processes} processes" if processes > 1 else "this process"
+    table = SweepTable(sweep, np.full(sweep.shape, math.nan), np.zeros(sweep.shape, dtype=bool), ran_on=ran_on)
     for chunk, outcome in zip(chunks, outcomes):
         values = [outcome.error] * len(chunk) if isinstance(outcome, TaskFailure) else outcome
         for point, value in zip(chunk, values):

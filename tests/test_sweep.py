@@ -131,6 +131,7 @@ def test_tables_round_trip(one_vs_two, tmp_path):
 def test_local_processes_give_identical_numbers(one_vs_two):
     sweep, table = one_vs_two
     other = run_sweep(sweep, workers=2)
+    assert other.ran_on == "2 processes" and table.ran_on == "this process"
     np.testing.assert_array_equal(other.z, table.z)
     np.testing.assert_array_equal(other.feasible, table.feasible)
 
@@ -158,7 +159,9 @@ def test_cli_writes_table_and_heatmap(tmp_path, capsys):
     assert main(["sweep", str(SWEEPS / "one_vs_two_point_push.toml"), "-o", str(table), "--plot", str(picture),
                  "--workers", "1"]) == 0
     out, _ = capsys.readouterr()
-    assert "42 points (2 x 21)" in out and "max z = 0.2642 at pusher=two_point, direction_deg=0.0" in out
+    # 42 points: the rest after the first chunk is too little work for processes to pay.
+    assert "42 points (2 x 21) in " in out and " s (this process), 12 feasible" in out
+    assert "max z = 0.2642 at pusher=two_point, direction_deg=0.0" in out
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and picture.stat().st_size > 20_000
     assert len(list(csv.DictReader(table.open()))) == 42
 
