@@ -7,7 +7,8 @@ with OMPL turns the logs into the SQLite database that Planner Arena (plannerare
 Two run properties are added to OMPL's own (they are in the logs and the database):
 
 - ``min z``: the minimum z along the run's exact solution path, re-evaluated on the scenario's
-  model (empty when the run found no exact path). For optimizing planners it equals OMPL's
+  model (empty when the run found no exact path, and when it is inf: OMPL's log reader turns
+  "inf" into NULL; the time to the first solution tells the two apart). For optimizing planners it equals OMPL's
   ``best cost``; feasibility planners have no cost of their own.
 - ``time to first solution``: [s] the first progress sample with a path (optimizing planners,
   sampled every ``update`` seconds), or the run's time (feasibility planners stop at their path).
@@ -18,6 +19,7 @@ from __future__ import annotations
 import math
 import os
 import pickle
+import re
 import sqlite3
 import subprocess
 import sys
@@ -63,8 +65,19 @@ class Experiment:
     """One scenario's benchmark as OMPL logged it, with graspless's run properties added."""
 
     name: str
-    source: str
     log: str
+
+
+def experiment_name(path: str) -> str:
+    """The experiment (and log) name of a scenario file: its stem, whitespace as ``_`` (OMPL's log
+    reader keeps only the last word of the experiment's name)."""
+    return re.sub(r"\s+", "_", Path(path).stem.strip()) or "scenario"
+
+
+def display_name(ompl_name: str) -> str:
+    """A planner's name as the user asked for it (OMPL names the k-nearest BIT* ``kBITstar``)."""
+    name = ompl_name.removeprefix("geometric_")
+    return {"kBITstar": "BITstar"}.get(name, name)
 
 
 def check_planners(names: list[str]) -> tuple[str, ...]:
@@ -178,6 +191,8 @@ def run_experiment(task: BenchTask) -> Experiment:
         ou.setLogLevel(ou.LOG_WARN)
         bar.close()
     data = bench.getRecordedExperimentData()
+    if len(records) != len(planners) * task.runs:  # OMPL skipped the post-run event of some run
+        raise RuntimeError(f"Expected {len(planners) * task.runs} finished runs, got {len(records)}")
     extras = []
     for k, (name, recorded) in enumerate(zip(task.planners, data.planners)):
         rows = []
@@ -196,7 +211,7 @@ def run_experiment(task: BenchTask) -> Experiment:
         text = add_run_properties(log.read_text(), extras)
     planners.clear()
     keep.clear()
-    return Experiment(task.name, task.source, text)
+    return Experiment(task.name, text)
 
 
 def _first_path_s(samples: list[dict]) -> float:
@@ -288,6 +303,12 @@ def _median_range(values: list[float], fmt: str) -> str:
     return f"{fmt.format(np.median(v))} [{fmt.format(v.min())}, {fmt.format(v.max())}]"
 
 
+def _exact(solved, approximate, first) -> bool:
+    """A run with an exact path: OMPL's solved and not approximate, and graspless's time to it (its
+    min z is empty both without a path and for z = inf, which OMPL's log reader cannot store)."""
+    return bool(solved) and not approximate and first is not None
+
+
 def read_summary(database: Path) -> list[Summary]:
     """Per experiment and planner: runs, exact solutions, time to first solution and final min z."""
     with sqlite3.connect(database) as db:
@@ -298,13 +319,13 @@ def read_summary(database: Path) -> list[Summary]:
             "JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id ORDER BY runs.id").fetchall()
     table: dict[tuple[str, str], Summary] = {}
     for experiment, planner, solved, approximate, first, min_z in rows:
-        planner = planner.removeprefix("geometric_")
+        planner = display_name(planner)
         s = table.setdefault((experiment, planner), Summary(experiment, planner, 0, 0, [], []))
         s.runs += 1
-        if solved and not approximate and min_z is not None:
+        if _exact(solved, approximate, first):
             s.solved += 1
             s.first_solution_s.append(float(first))
-            s.min_z.append(float(min_z))
+            s.min_z.append(math.inf if min_z is None else float(min_z))
     return list(table.values())
 
 
@@ -335,9 +356,10 @@ def read_progress(database: Path, experiment: str) -> tuple[dict, dict, float]:
     series: dict[str, list] = {}
     finals: dict[str, list] = {}
     for run_id, planner, solved, approximate, first, min_z in runs:
-        name = planner.removeprefix("geometric_")
-        ok = bool(solved) and not approximate and min_z is not None
-        finals.setdefault(name, []).append((float(first) if ok else math.nan, float(min_z) if ok else math.nan))
+        name = display_name(planner)
+        ok = _exact(solved, approximate, first)
+        z = (math.inf if min_z is None else float(min_z)) if ok else math.nan
+        finals.setdefault(name, []).append((float(first) if ok else math.nan, z))
         if run_id in samples:
             t, z = np.array(samples[run_id]).T
             series.setdefault(name, []).append((t, z))

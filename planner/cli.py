@@ -13,6 +13,7 @@ import contextlib
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -256,16 +257,20 @@ def command_sweep(args: argparse.Namespace) -> int:
             raise GrasplessError("writing Parquet needs pyarrow: pip install pyarrow", "--output") from None
     with _dask_field():
         table = run_sweep(sweep, workers=args.workers, dask=args.dask, progress=True)
-    _write_files([(output, table.write), (picture, lambda tmp: plot_sweep(table, tmp, picture.suffix.lower()[1:]))])
+    _write_files([(output, lambda tmp: table.write(tmp, output.suffix.lower()[1:])),
+                  (picture, lambda tmp: plot_sweep(table, tmp, picture.suffix.lower()[1:]))])
     for line in failure_lines(table):
         print(f"graspless: sweep point failed: {line}", file=sys.stderr)
     points = table.z.size
     feasible = int(table.feasible.sum())
     best = ""
-    if np.isfinite(np.where(table.feasible, table.z, np.nan)).any():
-        k = np.unravel_index(np.nanargmax(np.where(table.feasible, table.z, np.nan)), table.z.shape)
-        label = ", ".join(f"{n}={v}" for n, v in sweep.label(tuple(int(i) for i in k)).items())
-        best = f", max z = {_format_z(float(table.z[k]))} at {label}"
+    values = np.where(table.feasible, table.z, np.nan)
+    if not np.isnan(values).all():
+        top = np.nanmax(values)
+        ties = np.argwhere(values == top if math.isinf(top) else np.abs(values - top) <= 1e-9 * max(1.0, top))
+        label = ", ".join(f"{n}={v}" for n, v in sweep.label(tuple(int(i) for i in ties[0])).items())
+        more = f" and {len(ties) - 1} more points within 1e-9" if len(ties) > 1 else ""
+        best = f", max z = {_format_z(float(top))} at {label}{more}"
     grid = " x ".join(map(str, sweep.shape))
     print(f"{args.sweep}: {points} points ({grid}) in {table.seconds:.2f} s ({table.ran_on}), {feasible} feasible"
           f"{best}, {len(table.errors)} failed")
@@ -275,8 +280,8 @@ def command_sweep(args: argparse.Namespace) -> int:
 def command_bench(args: argparse.Namespace) -> int:
     from stability.batch import TaskFailure, run_tasks
 
-    from .bench import DATABASE, BenchTask, bench_experiment, check_planners, format_summary, read_progress, \
-        read_summary, write_database
+    from .bench import DATABASE, BenchTask, bench_experiment, check_planners, experiment_name, format_summary, \
+        read_progress, read_summary, write_database
     from .figures import plot_benchmark
     from .modes import is_mode_scenario, load_mode_scenario
     from .scenario import load_scenario
@@ -299,14 +304,13 @@ def command_bench(args: argparse.Namespace) -> int:
         document = read_document(path)
         scenario = (load_mode_scenario(document, name=path).base if is_mode_scenario(document)
                     else load_scenario(document, name=path))
-        name = Path(path).stem
+        name = experiment_name(path)
         if any(t.name == name for t in tasks):
             raise GrasplessError(f"Expected scenario files of distinct names (each names its experiment and "
                                  f"log), got {name!r} twice", source=path)
         seed = scenario.seed if args.seed is None else args.seed
         tasks.append(BenchTask(document, path, name, planners, args.runs, args.time, seed,
                                progress=args.dask is None and args.workers == 1 and sys.stderr.isatty()))
-    out.mkdir(exist_ok=True)
     with _dask_field():
         outcomes = run_tasks(bench_experiment, tasks, workers=args.workers, dask=args.dask, progress=len(tasks) > 1,
                              desc="bench", unit="scenario")
@@ -318,20 +322,37 @@ def command_bench(args: argparse.Namespace) -> int:
                   f"of {task.time:g} s, seed {task.seed}): {o.error}", file=sys.stderr)
     if not done:
         return 1
-    logs = [out / f"{e.name}.log" for e in done]
-    database = out / DATABASE
-    _write_files([(log, lambda tmp, e=e: tmp.write_text(e.log)) for log, e in zip(logs, done)])
-    write_database(logs, database)
-    pictures = []
-    for e in done:
-        series, finals, limit = read_progress(database, e.name)
-        pictures.append((out / f"{e.name}_min_z.png",
-                         lambda tmp, e=e, s=series, f=finals, t=limit: plot_benchmark(e.name, s, f, t, tmp)))
-    _write_files(pictures)
-    print(format_summary(read_summary(database)))
+    with _staging(out) as stage:  # logs, database and plots appear in DIR together, or not at all
+        logs = [stage / f"{e.name}.log" for e in done]
+        for log, e in zip(logs, done):
+            log.write_text(e.log)
+        write_database(logs, stage / DATABASE)
+        for e in done:
+            series, finals, limit = read_progress(stage / DATABASE, e.name)
+            plot_benchmark(e.name, series, finals, limit, stage / f"{e.name}_min_z.png")
+        summary = format_summary(read_summary(stage / DATABASE))
+    print(summary)
     names = ", ".join(e.name for e in done)
     print(f"wrote to {out}/: OMPL logs and min z plots of {names}; {DATABASE} for Planner Arena")
     return 0 if len(done) == len(tasks) else 1
+
+
+@contextlib.contextmanager
+def _staging(out: Path):
+    """A folder beside ``out`` to write into; its files are moved into ``out`` (created if need be)
+    when the block succeeds, and nothing reaches ``out`` when it fails."""
+    stage = out.parent / f".{out.name}.{os.getpid()}.staging"
+    shutil.rmtree(stage, ignore_errors=True)
+    try:
+        stage.mkdir()
+        yield stage
+        out.mkdir(exist_ok=True)
+        for path in sorted(stage.iterdir()):
+            os.replace(path, out / path.name)
+    except OSError as exc:
+        raise GrasplessError(f"cannot write the file: {exc.strerror or exc}", source=str(exc.filename)) from None
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def _write_files(files: list[tuple[Path | None, Any]]) -> None:

@@ -100,22 +100,34 @@ def _heatmap(ax, z, feasible, failed, row_axis, col_axis, norm):
 
 
 def _curve(ax, table: SweepTable) -> None:
+    """z along one axis: a curve (numbers) or bars (cases); z = 0 drawn as a point on the axis, z = inf
+    as a triangle at the top, infeasible points as grey squares and failed ones as crosses."""
     axis = table.sweep.axes[0]
     labels = axis.labels
-    z = np.where(table.feasible & np.isfinite(table.z), table.z, np.nan)
+    z = np.where(table.feasible, table.z, np.nan)
+    finite = np.isfinite(z)
+    top = max(float(z[finite].max()) if finite.any() else 1.0, 1e-9) * 1.1
     x = np.arange(len(labels)) if axis.kind == "cases" else np.asarray(labels, dtype=float)
     if axis.kind == "cases":
-        ax.bar(x, np.nan_to_num(z), color="tab:blue")
+        ax.bar(x[finite], z[finite], color="tab:blue")
         ax.set_xticks(x, labels)
     else:
-        ax.plot(x, z, "o-", color="tab:blue", markersize=4)
-    bad = ~np.isfinite(z)
-    ax.plot(x[bad], np.zeros(bad.sum()), "s", color="0.6", markersize=5, label="infeasible or failed")
-    if bad.any():
-        ax.legend(loc="best", fontsize=8)
+        ax.plot(x, np.where(finite, z, np.nan), "-", color="tab:blue")
+    ax.plot(x[finite], z[finite], "o", color="tab:blue", markersize=4, label="z")
+    unbounded = np.isposinf(z)
+    failed = np.zeros(len(labels), dtype=bool)
+    failed[[p[0] for p in table.errors]] = True
+    infeasible = ~table.feasible & ~failed
+    for mask, style, name in ((unbounded, dict(marker="^", color="tab:pink"), "z = inf"),
+                              (infeasible, dict(marker="s", color="0.6"), "infeasible"),
+                              (failed, dict(marker="x", color="crimson"), "failed")):
+        if mask.any():
+            y = np.full(mask.sum(), top if name == "z = inf" else 0.0)
+            ax.plot(x[mask], y, linestyle="none", markersize=7, label=name, **style)
+    ax.legend(loc="best", fontsize=8)
     ax.set_xlabel(axis.name)
     ax.set_ylabel("z")
-    ax.set_ylim(bottom=0)
+    ax.set_ylim(-0.03 * top, top * 1.05)
     ax.grid(alpha=0.3)
 
 

@@ -67,6 +67,8 @@ CHUNK = 16
 #: [s] Local processes take about a second each to start (imports): a sweep whose rest, timed
 #: on its first chunk, would take less than this stays in this process.
 PROCESSES_PAY_S = 3.0
+#: Largest grid (points) a sweep file may ask for.
+MAX_POINTS = 1_000_000
 #: Table formats by suffix.
 TABLE_FORMATS = (".csv", ".parquet")
 
@@ -115,8 +117,13 @@ class Sweep:
     def document(self, point: tuple) -> dict:
         """The base scene with every axis applied at ``point``."""
         doc = copy.deepcopy(self.base)
-        for axis, i in zip(self.axes, point):
-            doc = _apply(doc, axis, axis.values[i])
+        for k, (axis, i) in enumerate(zip(self.axes, point)):
+            try:
+                doc = _apply(doc, axis, axis.values[i])
+            except GrasplessError as exc:
+                at = ", ".join(f"{n}={v}" for n, v in self.label(point).items())
+                raise GrasplessError(f"{exc.message} (at {at})", _join(f"axes[{k}]", exc.field),
+                                     self.source) from None
         return doc
 
 
@@ -141,18 +148,13 @@ class SweepTable:
                         "error": error})
         return out
 
-    def write(self, path: str | os.PathLike) -> None:
-        """Write the table as CSV or Parquet (by suffix), through a temporary file."""
+    def write(self, path: str | os.PathLike, format: str | None = None) -> None:
+        """Write the table as ``format`` ("csv" or "parquet"; default: by the suffix of ``path``)."""
         path = Path(path)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        try:
-            if path.suffix.lower() == ".parquet":
-                self._parquet(tmp)
-            else:
-                self._csv(tmp)
-            os.replace(tmp, path)
-        finally:
-            tmp.unlink(missing_ok=True)
+        format = format or ("parquet" if path.suffix.lower() == ".parquet" else "csv")
+        if format not in ("csv", "parquet"):
+            raise GrasplessError(f"Expected 'csv' or 'parquet', got {format!r}", "format")
+        (self._parquet if format == "parquet" else self._csv)(path)
 
     def _csv(self, path: Path) -> None:
         rows = self.rows()
@@ -197,23 +199,49 @@ def _sweep(data: dict, name: str | None) -> Sweep:
         scene_name = str(path)
     else:
         base = expect_table(base, "scene")
-        scene_name = f"{name}: scene" if name else "scene"
-    load_scene(base, name=scene_name)  # the base scene must be valid on its own
+        scene_name = None
+    try:
+        load_scene(base, name=scene_name)  # the base scene must be valid on its own
+    except GrasplessError as exc:
+        raise (exc if scene_name else exc.within("scene", source=name)) from None
     axes = data["axes"]
     if not isinstance(axes, list) or not axes:
         raise GrasplessError("Expected a non-empty list of tables ([[axes]])", "axes")
     checked = []
     for i, a in enumerate(axes):
+        if not isinstance(a, dict):
+            raise GrasplessError(f"Expected a table, got {type(a).__name__}", f"axes[{i}]")
         try:
-            checked.append(_axis(expect_table(a, f"axes[{i}]"), base))
+            checked.append(_axis(a, base))
         except GrasplessError as exc:
             raise exc.within(f"axes[{i}]") from None
+    points = math.prod(len(a.values) for a in checked)
+    if points > MAX_POINTS:
+        raise GrasplessError(f"Expected at most {MAX_POINTS:,} grid points, got {points:,}", "axes")
     names = [a.name for a in checked]
     for i, n in enumerate(names):
         if n in names[:i] or n in ("feasible", "z", "error"):
             raise GrasplessError(f"Expected a distinct name, not one of the table's own columns, got {n!r}",
                                  f"axes[{i}].name")
+    for k, axis in enumerate(checked):
+        _check_values(base, k, axis)
     return Sweep(base, checked, method, description, name)
+
+
+def _check_values(base: dict, k: int, axis: Axis) -> None:
+    """Every value of axis ``k``, applied to the base scene alone, must make a valid scene file:
+    a negative friction or a malformed case is a mistake of the sweep file, not of a point."""
+    for i, value in enumerate(axis.values):
+        try:
+            load_scene(_apply(copy.deepcopy(base), axis, value))
+        except GrasplessError as exc:
+            label = axis.labels[i]
+            raise GrasplessError(f"{exc.message} (with {axis.name} = {_plain(label)})",
+                                 _join(f"axes[{k}]", exc.field)) from None
+
+
+def _join(prefix: str, field: str | None) -> str:
+    return f"{prefix}: {field}" if field else prefix
 
 
 def _axis(data: dict, base: dict) -> Axis:

@@ -18,11 +18,18 @@ from typing import Any
 
 from tqdm import tqdm
 
+from .backends.fast import clear_caches
 from .errors import GrasplessError
 from .measure import evaluate
 from .problem import Problem
 from .result import Result
 from .validation import check_integer
+
+
+#: Problems per task of :func:`evaluate_many` (fixed, so that results do not depend on the workers).
+CHUNK = 16
+#: [s] How long a Dask scheduler given by address may take to have a worker.
+WORKERS_TIMEOUT_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -160,8 +167,11 @@ def _on_dask(fn, items: list, client: Any, bar, sizes: list[int]) -> list:
         i = index[future.key]
         if future.status == "finished":
             results[i] = future.result()
-        else:  # an exception in the task, or KilledWorker when it took down its workers
+        elif future.status == "error":  # an exception in the task, or KilledWorker when it took down its workers
             results[i] = TaskFailure(i, items[i], describe_error(future.exception()))
+        else:
+            results[i] = TaskFailure(i, items[i], f"lost ({future.status}): the Dask scheduler or its workers went "
+                                                  f"away")
         bar.update(sizes[i])
         future.release()
     return results
@@ -182,14 +192,22 @@ def _client(dask: Any) -> tuple[Any, bool]:
         raise GrasplessError("running on a Dask cluster needs dask.distributed: pip install 'graspless[dask]'",
                              "dask") from None
     try:
-        return Client(dask, timeout="10s", set_as_default=False), True
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise GrasplessError(f"cannot connect to the Dask scheduler at {dask!r}: {' '.join(str(exc).split())}",
+        client = Client(dask, timeout="10s", set_as_default=False)
+    except Exception as exc:  # OSError, TimeoutError, TypeError for tls:// without a context, ...
+        raise GrasplessError(f"cannot connect to the Dask scheduler at {dask!r}: {describe_error(exc)}",
                              "dask") from None
+    try:
+        client.wait_for_workers(1, timeout=WORKERS_TIMEOUT_S)
+    except Exception:
+        client.close()
+        raise GrasplessError(f"the Dask scheduler at {dask!r} has no workers (none joined in "
+                             f"{WORKERS_TIMEOUT_S:g} s)", "dask") from None
+    return client, True
 
 
 def _evaluate_chunk(args: tuple[list[Problem], dict]) -> list[Result]:
     problems, options = args
+    clear_caches()  # a cold engine: the numbers do not depend on what this worker did before
     results = [evaluate(p, **options) for p in problems]
     for r in results:
         r.internal_force_unbounded  # computed here, in the worker, not in the parent
@@ -219,8 +237,10 @@ def evaluate_many(
     progress:
         Show a progress bar (tqdm, on stderr).
     chunksize:
-        Problems handed to a worker at a time (default: spread evenly, at most 64). Problems of one
-        geometry in one chunk share that worker's caches.
+        Problems handed to a worker at a time (default :data:`CHUNK`). Each chunk starts on a cold
+        engine and its problems share its caches, so local processes and Dask give identical
+        numbers for the same chunks. In this process (``workers=1``) the engine stays warm across
+        the whole batch: the same values to rounding (about 1e-15), often much sooner.
     **options:
         Passed to :func:`stability.evaluate` (``method``, ``threshold``, ``per_direction``).
 
@@ -243,9 +263,7 @@ def evaluate_many(
         bar = tqdm(total=len(problems), desc="z", unit="problem", disable=not progress)
         with bar:
             return [_evaluate_one(p, options, bar) for p in problems]
-    if chunksize is None:
-        chunksize = max(1, min(64, len(problems) // (4 * workers)))
-    chunksize = check_integer(chunksize, "chunksize", minimum=1)
+    chunksize = check_integer(CHUNK if chunksize is None else chunksize, "chunksize", minimum=1)
     chunks = [problems[i:i + chunksize] for i in range(0, len(problems), chunksize)]
     outcomes = run_tasks(_evaluate_chunk, [(c, options) for c in chunks], workers=workers, dask=dask,
                          progress=progress, desc="z", unit="problem", sizes=[len(c) for c in chunks])

@@ -116,11 +116,13 @@ def test_unsolved_runs_get_empty_values_that_become_null(tmp_path):
         "Starting at 2026-01-01 00:00:00",
         "<<<|", "setup", "|>>>", "<<<|", "cpu", "|>>>", "1 is the random seed", "1 seconds per run",
         "4096 MB per run", "2 runs per planner", "2.0 seconds spent to collect the data", "0 enum types",
-        "1 planners", "geometric_RRT", "1 common properties", "range = 1", "2 properties for each run",
-        "solved BOOLEAN", "time REAL", "2 runs", "1; 0.5; ", "0; 1.0; ", "1 progress properties for each run",
+        "1 planners", "geometric_RRT", "1 common properties", "range = 1", "3 properties for each run",
+        "approximate solution BOOLEAN", "solved BOOLEAN", "time REAL", "2 runs", "0; 1; 0.5; ", "0; 0; 1.0; ", "1 progress properties for each run",
         "time REAL", "2 runs", "0.1,;0.2,;", "0.1,;", ".", ""])
     patched = add_run_properties(log, [[[0.75, 0.5], [math.nan, math.nan]]])
-    assert "4 properties for each run" in patched and "1; 0.5; 0.75; 0.5; " in patched and "0; 1.0; ; ; " in patched
+    with_inf = add_run_properties(log, [[[math.inf, 0.25], [math.nan, math.nan]]])
+    assert "5 properties for each run" in patched and "0; 1; 0.5; 0.75; 0.5; " in patched
+    assert "0; 0; 1.0; ; ; " in patched
     path = tmp_path / "x.log"
     path.write_text(patched)
     write_database([path], tmp_path / "x.db")
@@ -128,6 +130,10 @@ def test_unsolved_runs_get_empty_values_that_become_null(tmp_path):
         assert db.execute("SELECT solved, min_z, time_to_first_solution FROM runs").fetchall() == [
             (1, 0.75, 0.5), (0, None, None)]
         assert db.execute("SELECT COUNT(*) FROM progress").fetchone() == (3,)
+    path.write_text(with_inf)
+    write_database([path], tmp_path / "inf.db")
+    (row,) = read_summary(tmp_path / "inf.db")
+    assert (row.planner, row.runs, row.solved, row.min_z, row.first_solution_s) == ("RRT", 2, 1, [math.inf], [0.25])
 
 
 BAD = [
@@ -150,6 +156,21 @@ def test_bad_arguments_exit_2_with_one_line_and_write_nothing(args, message, tmp
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and message in err
     assert not out.exists()
+
+
+def test_scenario_names_with_spaces_and_outputs_all_or_nothing(tmp_path, capsys):
+    spaced = tmp_path / "my push.toml"
+    spaced.write_text(PAPER_PUSH.read_text())
+    out = tmp_path / "out"
+    assert main(["bench", str(spaced), "--planners", "RRTConnect", "--runs", "2", "--time", "0.2",
+                 "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["benchmark.db", "my_push.log", "my_push_min_z.png"]
+    assert ["my_push", "RRTConnect", "2/2"] in [line.split()[:3] for line in capsys.readouterr().out.splitlines()]
+    # An unreachable Dask scheduler: refused before any work, no folder made.
+    assert main(["bench", str(PAPER_PUSH), "--planners", "RRTstar", "--out", str(tmp_path / "never"),
+                 "--dask", "tcp://127.0.0.1:9"]) == 2
+    assert not (tmp_path / "never").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["my push.toml", "out"]  # no staging left
 
 
 def test_bad_files_and_folders(tmp_path, capsys):

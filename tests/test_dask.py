@@ -11,7 +11,9 @@ import stability
 from conftest import ROOT
 from planner.bench import BenchTask, bench_experiment
 from planner.cli import main
+from robots.scene_file import load_scene
 from robots.sweep import load_sweep, run_sweep
+from stability import batch
 from stability.batch import BatchError, TaskFailure, run_tasks
 from stability.problem_file import read_document
 
@@ -73,11 +75,22 @@ def test_a_dead_worker_loses_only_its_task():
     assert isinstance(out[1], TaskFailure) and out[1].input == 1 and out[1].error.startswith("KilledWorker")
 
 
-def test_evaluate_many_on_dask(cluster):
-    problems = [stability.load_problem(p) for p in sorted((ROOT / "examples" / "paper").glob("*.json"))]
-    local = stability.evaluate_many(problems)
-    remote = stability.evaluate_many(problems, dask=cluster, chunksize=2)
-    assert [r.z for r in remote] == [r.z for r in local]
+def test_evaluate_many_on_dask_equals_local_processes(cluster):
+    """Many problems of one geometry (the offset sweep's scenes): warm-cache history changes z in the
+    last bits, so only fixed chunks on cold engines make Dask and local processes agree exactly."""
+    sweep = load_sweep(SWEEPS / "push_offset_direction.toml")
+    problems = []
+    for p in sweep.points()[::3]:
+        try:
+            problems.append(load_scene(sweep.document(p)).problem())
+        except stability.GrasplessError:
+            pass
+    local = stability.evaluate_many(problems, workers=2)
+    remote = stability.evaluate_many(problems, dask=cluster)
+    assert len(problems) > 80
+    np.testing.assert_array_equal([r.z for r in remote], [r.z for r in local])  # nan where infeasible
+    here = stability.evaluate_many(problems)  # one warm engine: the same to rounding
+    np.testing.assert_allclose([r.z for r in here], [r.z for r in local], rtol=1e-12, atol=1e-12, equal_nan=True)
     bad = stability.Problem.__new__(stability.Problem)  # a problem whose evaluation raises in the worker
     with pytest.raises(BatchError) as info:
         stability.evaluate_many([problems[0], bad], dask=cluster, chunksize=1)
@@ -92,6 +105,14 @@ def test_bench_on_dask(cluster, tmp_path, capsys):
     assert main(["bench", str(scenario), "--planners", "RRTstar", "--runs", "1", "--time", "0.5",
                  "--out", str(tmp_path), "--dask", cluster]) == 0
     assert "paper_push  RRTstar  1/1" in capsys.readouterr().out
+
+
+def test_a_scheduler_without_workers_is_refused(monkeypatch, capsys):
+    monkeypatch.setattr(batch, "WORKERS_TIMEOUT_S", 1.0)
+    with LocalCluster(n_workers=0, processes=True, dashboard_address=None) as empty:
+        assert main(["sweep", str(SWEEPS / "friction.toml"), "--dask", empty.scheduler_address]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("has no workers (none joined in 1 s)") and "--dask: the Dask scheduler at" in err
 
 
 def test_unreachable_scheduler_is_one_line_exit_2(capsys):

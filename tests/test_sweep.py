@@ -200,6 +200,12 @@ BAD = [
     ({"axes": [{"name": "c", "cases": {}}]}, "axes[0].cases: Expected at least one case"),
     ({"axes": [{"name": "a", "set": "environment.table.friction", "values": [1]}], "method": "fastest"},
      "method: Expected one of brute_force, fast"),
+    ({"axes": [{"name": "a", "set": "environment.table.friction", "values": [1]}, 3]},
+     "sweep.toml: axes[1]: Expected a table, got int"),
+    ({"axes": [{"name": "c", "cases": {"x": {"fingers": "oops"}}}]},
+     "axes[0]: fingers: Expected a list of tables ([[fingers]]), got str (with c = x)"),
+    ({"axes": [{"name": f"a{k}", "set": "environment.table.friction", "values": {"start": 0, "stop": 1, "num": 1001}}
+               for k in range(2)]}, "axes: Expected at most 1,000,000 grid points, got 1,002,001"),
 ]
 
 
@@ -213,6 +219,33 @@ def test_bad_sweep_files_name_the_field(change, message, tmp_path):
     assert str(info.value).startswith("sweep.toml: ") and message in str(info.value)
 
 
+def test_an_axis_that_breaks_a_later_one_names_both(tmp_path):
+    """A case that drops the contacts a later shift axis moves: refused with the axis, the point and the file."""
+    data = {"scene": str(SCENE), "axes": [
+        {"name": "pusher", "cases": {"keep": {}, "none": {"fingers": []}}},
+        {"name": "offset", "shift": "fingers.0.contact", "along": [0, 1, 0], "values": [0.1]}]}
+    sweep = load_sweep(data, name=str(tmp_path / "s.toml"))
+    with pytest.raises(stability.GrasplessError) as info:
+        run_sweep(sweep, workers=1)
+    assert str(info.value) == (f"{tmp_path / 's.toml'}: axes[1]: fingers.0: Expected '*' or an index below 0 into "
+                               "fingers, got '0' (at pusher=none, offset=0.1)")
+
+
+def test_cli_parquet_and_one_axis_picture(tmp_path, capsys):
+    pq = pytest.importorskip("pyarrow.parquet")
+    path = tmp_path / "offset.toml"
+    path.write_text(f'scene = "{SCENE}"\n[[axes]]\nname = "offset_m"\nshift = "fingers.*.contact"\n'
+                    'along = [0, 1, 0]\nvalues = { start = -0.6, stop = 0.6, num = 13 }\n')
+    out, picture = tmp_path / "t.parquet", tmp_path / "t.png"
+    assert main(["sweep", str(path), "-o", str(out), "--plot", str(picture)]) == 1  # ±0.5, ±0.6: off the face
+    rows = pq.read_table(out).to_pylist()
+    assert [r["offset_m"] for r in rows] == pytest.approx(np.linspace(-0.6, 0.6, 13).tolist())
+    assert [bool(r["error"]) for r in rows] == [True, True] + [False] * 9 + [True, True]
+    assert max(r["z"] for r in rows if not r["error"]) == pytest.approx(0.2642, abs=5e-5)
+    assert picture.read_bytes()[:4] == b"\x89PNG"
+    assert "max z = 0.2642 at offset_m=-0.3 and 6 more points within 1e-9" in capsys.readouterr().out
+
+
 def test_bad_scene_and_cli_input_exit_2_with_one_line(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text('scene = "missing.toml"\n[[axes]]\nname = "a"\nset = "mass"\nvalues = [1]\n')
@@ -222,12 +255,13 @@ def test_bad_scene_and_cli_input_exit_2_with_one_line(tmp_path, capsys):
     negative = tmp_path / "negative.toml"
     negative.write_text(f'scene = "{SCENE}"\n[[axes]]\nname = "mu"\nset = "environment.table.friction"\n'
                         'values = [0.2, -0.1]\n')
-    assert main(["sweep", str(negative), "-o", str(tmp_path / "t.csv")]) == 1  # a point fails, reported
-    assert "mu=-0.1" in capsys.readouterr()[1]
+    assert main(["sweep", str(negative), "-o", str(tmp_path / "t.csv")]) == 2  # a mistake of the sweep file
+    assert capsys.readouterr()[1].strip() == (f"graspless: error: {negative}: axes[0]: environment.table.friction: "
+                                              "Expected a number >= 0, got -0.1 (with mu = -0.1)")
     for args, text in [(["-o", str(tmp_path / "t.xlsx")], "Expected a table file ending in .csv, .parquet"),
                        (["--plot", str(tmp_path / "p.jpg")], "Expected a picture file ending in .png"),
                        (["--workers", "-1"], "--workers: Expected 0 (one per CPU) or more")]:
         assert main(["sweep", str(SWEEPS / "friction.toml"), *args]) == 2
         err = capsys.readouterr()[1].strip()
         assert len(err.splitlines()) == 1 and text in err
-    assert sorted(x.name for x in tmp_path.iterdir()) == ["bad.toml", "negative.toml", "t.csv"]
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["bad.toml", "negative.toml"]
