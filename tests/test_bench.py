@@ -117,7 +117,8 @@ def test_unsolved_runs_get_empty_values_that_become_null(tmp_path):
         "<<<|", "setup", "|>>>", "<<<|", "cpu", "|>>>", "1 is the random seed", "1 seconds per run",
         "4096 MB per run", "2 runs per planner", "2.0 seconds spent to collect the data", "0 enum types",
         "1 planners", "geometric_RRT", "1 common properties", "range = 1", "3 properties for each run",
-        "approximate solution BOOLEAN", "solved BOOLEAN", "time REAL", "2 runs", "0; 1; 0.5; ", "0; 0; 1.0; ", "1 progress properties for each run",
+        "approximate solution BOOLEAN", "solved BOOLEAN", "time REAL", "2 runs", "0; 1; 0.5; ", "0; 0; 1.0; ",
+        "1 progress properties for each run",
         "time REAL", "2 runs", "0.1,;0.2,;", "0.1,;", ".", ""])
     patched = add_run_properties(log, [[[0.75, 0.5], [math.nan, math.nan]]])
     with_inf = add_run_properties(log, [[[math.inf, 0.25], [math.nan, math.nan]]])
