@@ -43,8 +43,8 @@ def main() -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     argv = ["bench", *(str(SCENARIOS / f"{n}.toml") for n in names), "--planners", planners, "--runs", str(runs),
             "--time", str(limit), "--out", str(args.out)]
-    print("graspless " + " ".join(argv[:1] + [str(Path(a).relative_to(ROOT)) if a.startswith(str(ROOT)) else a
-                                              for a in argv[1:]]), flush=True)
+    command = "graspless " + " ".join(str(Path(a).relative_to(ROOT)) if a.startswith(str(ROOT)) else a for a in argv)
+    print(command, flush=True)
     buffer = io.StringIO()
     with contextlib.redirect_stdout(buffer):
         status = cli(argv)
@@ -54,7 +54,7 @@ def main() -> int:
     print(f"machine: {machine}")
     if status == 0:
         table = "".join(line for line in text.splitlines(keepends=True) if not line.startswith("wrote to "))
-        (args.out / "summary.txt").write_text(f"{' '.join(argv[:1])} ...\n{table}machine: {machine}\n")
+        (args.out / "summary.txt").write_text(f"{command}\n{table}machine: {machine}\n")
     return status
 
 

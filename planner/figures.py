@@ -163,6 +163,11 @@ def plot_benchmark(experiment: str, series: dict[str, list[tuple[np.ndarray, np.
         first = np.array([t for t, z in finals[planner] if math.isfinite(z)])
         solved = (first[None, :] <= grid[:, None]).sum(axis=1) / max(len(finals[planner]), 1)
         bottom.step(grid, solved, where="post", color=colour, lw=2, label=planner)
+    top.ticklabel_format(axis="y", useOffset=False)
+    low, high = top.get_ylim()
+    if high - low < 0.02 * max(abs(high), 1e-9):  # every path as stable as the others: say so, not 1e-7 noise
+        middle = 0.5 * (low + high)
+        top.set_ylim(middle - 0.05 * max(abs(middle), 1e-3), middle + 0.05 * max(abs(middle), 1e-3))
     top.set_ylabel("min z along the best path")
     top.set_title(f"{experiment}: min z versus time", fontsize=11)
     top.grid(alpha=0.3)

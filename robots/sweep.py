@@ -66,7 +66,7 @@ TOP_KEYS = {"description", "scene", "axes", "method"}
 CHUNK = 16
 #: [s] Local processes take about a second each to start (imports): a sweep whose rest, timed
 #: on its first chunk, would take less than this stays in this process.
-PROCESSES_PAY_S = 3.0
+PROCESSES_PAY_S = 6.0
 #: Largest grid (points) a sweep file may ask for.
 MAX_POINTS = 1_000_000
 #: Table formats by suffix.

@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 from scipy.spatial import ConvexHull
-from scipy.stats import norm, qmc
 
 from .errors import GrasplessError
 from .validation import check_array, check_integer
@@ -49,6 +48,8 @@ def paper76() -> np.ndarray:
 
 @lru_cache(maxsize=None)
 def _sphere(n: int) -> np.ndarray:
+    from scipy.stats import norm, qmc  # here: scipy.stats takes 0.6 s to import, every process would pay it
+
     halton = qmc.Halton(d=6, scramble=False).random(n + 1)[1:]
     x = norm.ppf(np.clip(halton, 1e-6, 1 - 1e-6))
     x /= np.linalg.norm(x, axis=1, keepdims=True)
