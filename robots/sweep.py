@@ -385,18 +385,20 @@ def _plain(v: Any) -> Any:
     return round(float(v), 12) if isinstance(v, (float, np.floating)) else v
 
 
-def evaluate_chunk(task: tuple[str, str | None, list[dict]]) -> list[tuple[bool, float] | str]:
-    """z of each scene document of a chunk: (feasible, z), or the error as one line.
+def evaluate_chunk(task: tuple[Sweep, list[tuple]]) -> list[tuple[bool, float] | str]:
+    """z at each grid point of a chunk: (feasible, z), or the error as one line.
 
-    Starts on a cold engine, so that the numbers do not depend on what the worker did before.
+    The worker builds the points' scenes (a task is the sweep and its points, not their
+    documents: a big grid does not sit in memory twice). Starts on a cold engine, so that the
+    numbers do not depend on what the worker did before.
     """
-    method, source, docs = task
+    sweep, points = task
     fast.clear_caches()
     out: list[tuple[bool, float] | str] = []
-    for doc in docs:
+    for point in points:
         try:
-            problem = load_scene(doc, name=source).problem()
-            r = evaluate(problem, method=method)
+            problem = load_scene(sweep.document(point), name=sweep.source).problem()
+            r = evaluate(problem, method=sweep.method)
             out.append((bool(r.feasible), float(r.z)))
         except Exception as exc:  # reported with its point; the sweep goes on
             out.append(describe_error(exc))
@@ -411,8 +413,10 @@ def run_sweep(sweep: Sweep, *, workers: int = 0, dask: Any = None, progress: boo
     only if the rest would take longer than :data:`PROCESSES_PAY_S`.
     """
     points = sweep.points()
+    for p in points:  # an axis that breaks a later one is refused before any work
+        sweep.document(p)
     chunks = [points[i:i + CHUNK] for i in range(0, len(points), CHUNK)]
-    tasks = [(sweep.method, sweep.source, [sweep.document(p) for p in chunk]) for chunk in chunks]
+    tasks = [(sweep, chunk) for chunk in chunks]
     sizes = [len(c) for c in chunks]
     started = time.perf_counter()
     outcomes: list = []
