@@ -207,14 +207,18 @@ def _sweep(data: dict, name: str | None) -> Sweep:
     axes = data["axes"]
     if not isinstance(axes, list) or not axes:
         raise GrasplessError("Expected a non-empty list of tables ([[axes]])", "axes")
-    checked = []
+    # Axis k is checked on the base scene with the axes before it at their first values, so that
+    # a case may bring the fields a later axis moves; run_sweep then checks every combination.
+    checked, reference = [], copy.deepcopy(base)
     for i, a in enumerate(axes):
         if not isinstance(a, dict):
             raise GrasplessError(f"Expected a table, got {type(a).__name__}", f"axes[{i}]")
         try:
-            checked.append(_axis(a, base))
+            checked.append(_axis(a, reference))
         except GrasplessError as exc:
             raise exc.within(f"axes[{i}]") from None
+        _check_values(reference, i, checked[-1])
+        reference = _apply(reference, checked[-1], checked[-1].values[0])
     points = math.prod(len(a.values) for a in checked)
     if points > MAX_POINTS:
         raise GrasplessError(f"Expected at most {MAX_POINTS:,} grid points, got {points:,}", "axes")
@@ -223,14 +227,12 @@ def _sweep(data: dict, name: str | None) -> Sweep:
         if n in names[:i] or n in ("feasible", "z", "error"):
             raise GrasplessError(f"Expected a distinct name, not one of the table's own columns, got {n!r}",
                                  f"axes[{i}].name")
-    for k, axis in enumerate(checked):
-        _check_values(base, k, axis)
     return Sweep(base, checked, method, description, name)
 
 
 def _check_values(base: dict, k: int, axis: Axis) -> None:
-    """Every value of axis ``k``, applied to the base scene alone, must make a valid scene file:
-    a negative friction or a malformed case is a mistake of the sweep file, not of a point."""
+    """Every value of axis ``k``, applied to ``base``, must make a valid scene file: a negative
+    friction or a malformed case is a mistake of the sweep file, not of a point."""
     for i, value in enumerate(axis.values):
         try:
             load_scene(_apply(copy.deepcopy(base), axis, value))

@@ -231,6 +231,17 @@ def test_an_axis_that_breaks_a_later_one_names_both(tmp_path):
                                "fingers, got '0' (at pusher=none, offset=0.1)")
 
 
+def test_a_case_may_bring_the_fields_a_later_axis_moves():
+    base = read_document(SCENE)
+    del base["fingers"]
+    sweep = load_sweep({"scene": base, "axes": [
+        {"name": "pusher", "cases": {"two": {"fingers": [{"contact": [1, 0.5, 0], "friction": 0.2},
+                                                         {"contact": [1, -0.5, 0], "friction": 0.2}]}}},
+        {"name": "offset", "shift": "fingers.*.contact", "along": [0, 1, 0], "values": [0.0, 0.2]}]})
+    table = run_sweep(sweep, workers=1)
+    assert table.z[0, 0] == pytest.approx(0.2642, abs=5e-5) and not table.errors
+
+
 def test_cli_parquet_and_one_axis_picture(tmp_path, capsys):
     pq = pytest.importorskip("pyarrow.parquet")
     path = tmp_path / "offset.toml"
