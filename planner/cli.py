@@ -123,6 +123,8 @@ def command_z(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Failed sweep points listed on stderr, at most.
+MAX_FAILURE_LINES = 10
 #: Picture formats ``--plot`` writes (by the file's suffix).
 PLOT_FORMATS = (".png", ".pdf", ".svg")
 
@@ -259,8 +261,12 @@ def command_sweep(args: argparse.Namespace) -> int:
         table = run_sweep(sweep, workers=args.workers, dask=args.dask, progress=True)
     _write_files([(output, lambda tmp: table.write(tmp, output.suffix.lower()[1:])),
                   (picture, lambda tmp: plot_sweep(table, tmp, picture.suffix.lower()[1:]))])
-    for line in failure_lines(table):
+    lines = failure_lines(table)
+    for line in lines[:MAX_FAILURE_LINES]:
         print(f"graspless: sweep point failed: {line}", file=sys.stderr)
+    if len(lines) > MAX_FAILURE_LINES:
+        print(f"graspless: ... and {len(lines) - MAX_FAILURE_LINES} more failed points (the table's error column "
+              f"has each)", file=sys.stderr)
     points = table.z.size
     feasible = int(table.feasible.sum())
     best = ""
@@ -269,7 +275,9 @@ def command_sweep(args: argparse.Namespace) -> int:
         top = np.nanmax(values)
         ties = np.argwhere(values == top if math.isinf(top) else np.abs(values - top) <= 1e-9 * max(1.0, top))
         label = ", ".join(f"{n}={v}" for n, v in sweep.label(tuple(int(i) for i in ties[0])).items())
-        more = f" and {len(ties) - 1} more points within 1e-9" if len(ties) > 1 else ""
+        n = len(ties) - 1
+        more = "" if not n else f" and {n} more point{'s' if n > 1 else ''} " + ("with z = inf" if math.isinf(top)
+                                                                              else "within 1e-9")
         best = f", max z = {_format_z(float(top))} at {label}{more}"
     grid = " x ".join(map(str, sweep.shape))
     print(f"{args.sweep}: {points} points ({grid}) in {table.seconds:.2f} s ({table.ran_on}), {feasible} feasible"
@@ -311,6 +319,7 @@ def command_bench(args: argparse.Namespace) -> int:
         seed = scenario.seed if args.seed is None else args.seed
         tasks.append(BenchTask(document, path, name, planners, args.runs, args.time, seed,
                                progress=args.dask is None and args.workers == 1 and sys.stderr.isatty()))
+    _check_destinations(out, [DATABASE, *(f"{t.name}{suffix}" for t in tasks for suffix in (".log", "_min_z.png"))])
     with _dask_field():
         outcomes = run_tasks(bench_experiment, tasks, workers=args.workers, dask=args.dask, progress=len(tasks) > 1,
                              desc="bench", unit="scenario")
@@ -322,7 +331,8 @@ def command_bench(args: argparse.Namespace) -> int:
                   f"of {task.time:g} s, seed {task.seed}): {o.error}", file=sys.stderr)
     if not done:
         return 1
-    with _staging(out) as stage:  # logs, database and plots appear in DIR together, or not at all
+    names = [DATABASE, *(f"{e.name}{suffix}" for e in done for suffix in (".log", "_min_z.png"))]
+    with _staging(out, names) as stage:  # logs, database and plots appear in DIR together, or not at all
         logs = [stage / f"{e.name}.log" for e in done]
         for log, e in zip(logs, done):
             log.write_text(e.log)
@@ -332,27 +342,38 @@ def command_bench(args: argparse.Namespace) -> int:
             plot_benchmark(e.name, series, finals, limit, stage / f"{e.name}_min_z.png")
         summary = format_summary(read_summary(stage / DATABASE))
     print(summary)
-    names = ", ".join(e.name for e in done)
-    print(f"wrote to {out}/: OMPL logs and min z plots of {names}; {DATABASE} for Planner Arena")
+    print(f"wrote to {out}/: OMPL logs and min z plots of {', '.join(e.name for e in done)}; {DATABASE} for "
+          f"Planner Arena")
     return 0 if len(done) == len(tasks) else 1
 
 
 @contextlib.contextmanager
-def _staging(out: Path):
-    """A folder beside ``out`` to write into; its files are moved into ``out`` (created if need be)
-    when the block succeeds, and nothing reaches ``out`` when it fails."""
-    stage = out.parent / f".{out.name}.{os.getpid()}.staging"
-    shutil.rmtree(stage, ignore_errors=True)
+def _staging(out: Path, names: list[str]):
+    """A folder inside ``out`` (made if need be) to write ``names`` into; they are moved into
+    ``out`` when the block succeeds (same filesystem: renames), and nothing reaches ``out`` when
+    it fails (a folder made here is removed again)."""
+    made = not out.exists()
+    stage = out / f".staging-{os.getpid()}"
     try:
+        out.mkdir(exist_ok=True)
+        shutil.rmtree(stage, ignore_errors=True)
         stage.mkdir()
         yield stage
-        out.mkdir(exist_ok=True)
-        for path in sorted(stage.iterdir()):
-            os.replace(path, out / path.name)
+        for name in names:
+            os.replace(stage / name, out / name)
     except OSError as exc:
         raise GrasplessError(f"cannot write the file: {exc.strerror or exc}", source=str(exc.filename)) from None
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+        if made and not any(out.iterdir()):
+            out.rmdir()
+
+
+def _check_destinations(out: Path, names: list[str]) -> None:
+    """Refuse, before any work, an output that is a folder (it could not be replaced)."""
+    for name in names:
+        if (out / name).is_dir():
+            raise GrasplessError("cannot write there: it is a folder", source=str(out / name))
 
 
 def _write_files(files: list[tuple[Path | None, Any]]) -> None:

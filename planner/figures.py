@@ -113,7 +113,8 @@ def _curve(ax, table: SweepTable) -> None:
         ax.set_xticks(x, labels)
     else:
         ax.plot(x, np.where(finite, z, np.nan), "-", color="tab:blue")
-    ax.plot(x[finite], z[finite], "o", color="tab:blue", markersize=4, label="z")
+    if finite.any():
+        ax.plot(x[finite], z[finite], "o", color="tab:blue", markersize=4, label="z")
     unbounded = np.isposinf(z)
     failed = np.zeros(len(labels), dtype=bool)
     failed[[p[0] for p in table.errors]] = True

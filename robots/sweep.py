@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from tqdm import tqdm
 
 from stability import evaluate
 from stability.backends import fast
@@ -215,13 +216,17 @@ def _sweep(data: dict, name: str | None) -> Sweep:
             raise GrasplessError(f"Expected a table, got {type(a).__name__}", f"axes[{i}]")
         try:
             checked.append(_axis(a, reference))
+            reference = _apply(reference, checked[-1], checked[-1].values[0])
         except GrasplessError as exc:
             raise exc.within(f"axes[{i}]") from None
-        _check_values(reference, i, checked[-1])
-        reference = _apply(reference, checked[-1], checked[-1].values[0])
     points = math.prod(len(a.values) for a in checked)
     if points > MAX_POINTS:
         raise GrasplessError(f"Expected at most {MAX_POINTS:,} grid points, got {points:,}", "axes")
+    reference = copy.deepcopy(base)
+    for i, axis in enumerate(checked):
+        earlier = ", ".join(f"{a.name}={_plain(a.labels[0])}" for a in checked[:i])
+        _check_values(reference, i, axis, earlier)
+        reference = _apply(reference, axis, axis.values[0])
     names = [a.name for a in checked]
     for i, n in enumerate(names):
         if n in names[:i] or n in ("feasible", "z", "error"):
@@ -230,16 +235,16 @@ def _sweep(data: dict, name: str | None) -> Sweep:
     return Sweep(base, checked, method, description, name)
 
 
-def _check_values(base: dict, k: int, axis: Axis) -> None:
-    """Every value of axis ``k``, applied to ``base``, must make a valid scene file: a negative
-    friction or a malformed case is a mistake of the sweep file, not of a point."""
+def _check_values(reference: dict, k: int, axis: Axis, earlier: str) -> None:
+    """Every value of axis ``k``, applied to ``reference`` (the base scene with the ``earlier`` axes
+    at their first values), must make a valid scene file: a negative friction or a malformed case
+    is a mistake of the sweep file, not of a grid point."""
     for i, value in enumerate(axis.values):
         try:
-            load_scene(_apply(copy.deepcopy(base), axis, value))
+            load_scene(_apply(copy.deepcopy(reference), axis, value))
         except GrasplessError as exc:
-            label = axis.labels[i]
-            raise GrasplessError(f"{exc.message} (with {axis.name} = {_plain(label)})",
-                                 _join(f"axes[{k}]", exc.field)) from None
+            at = ", ".join(filter(None, [earlier, f"{axis.name}={_plain(axis.labels[i])}"]))
+            raise GrasplessError(f"{exc.message} (at {at})", _join(f"axes[{k}]", exc.field)) from None
 
 
 def _join(prefix: str, field: str | None) -> str:
@@ -415,8 +420,9 @@ def run_sweep(sweep: Sweep, *, workers: int = 0, dask: Any = None, progress: boo
     only if the rest would take longer than :data:`PROCESSES_PAY_S`.
     """
     points = sweep.points()
-    for p in points:  # an axis that breaks a later one is refused before any work
-        sweep.document(p)
+    for p in tqdm(points, desc="check", unit="point", disable=None if progress and len(points) > 10_000 else True,
+                  leave=False):
+        sweep.document(p)  # an axis that breaks a later one is refused before any work
     chunks = [points[i:i + CHUNK] for i in range(0, len(points), CHUNK)]
     tasks = [(sweep, chunk) for chunk in chunks]
     sizes = [len(c) for c in chunks]
@@ -427,11 +433,14 @@ def run_sweep(sweep: Sweep, *, workers: int = 0, dask: Any = None, progress: boo
                              sizes=sizes[:1])
         if (time.perf_counter() - started) * (len(tasks) - 1) < PROCESSES_PAY_S:
             workers = 1
-    rest = tasks[len(outcomes):]
+    here = len(outcomes)  # chunks evaluated in this process to time them
+    rest = tasks[here:]
     outcomes += run_tasks(evaluate_chunk, rest, workers=workers, dask=dask, progress=progress, desc="sweep",
-                          unit="point", sizes=sizes[len(outcomes):])
+                          unit="point", sizes=sizes[here:])
     processes = min(workers or os.cpu_count() or 1, len(rest))  # as run_tasks chooses
     ran_on = "Dask" if dask is not None else f"{processes} processes" if processes > 1 else "this process"
+    if here and processes > 1:
+        ran_on = f"this process, then {ran_on}"
     table = SweepTable(sweep, np.full(sweep.shape, math.nan), np.zeros(sweep.shape, dtype=bool), ran_on=ran_on)
     for chunk, outcome in zip(chunks, outcomes):
         values = [outcome.error] * len(chunk) if isinstance(outcome, TaskFailure) else outcome

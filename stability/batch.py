@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -158,23 +159,55 @@ def _pool_run(fn, items: list, indices: Iterable[int], workers: int, results: li
 
 
 def _on_dask(fn, items: list, client: Any, bar, sizes: list[int]) -> list:
+    """Submit every task and collect them as they finish. When the cluster has had no worker for
+    :data:`WORKERS_TIMEOUT_S` (all left, or none ever came), the tasks still waiting are cancelled
+    and come back as lost: a run never waits forever."""
     from distributed import as_completed
 
     futures = client.map(fn, items, pure=False)
     index = {f.key: i for i, f in enumerate(futures)}
     results: list[Any] = [None] * len(items)
-    for future in as_completed(futures, loop=client.loop):
-        i = index[future.key]
-        if future.status == "finished":
-            results[i] = future.result()
-        elif future.status == "error":  # an exception in the task, or KilledWorker when it took down its workers
-            results[i] = TaskFailure(i, items[i], describe_error(future.exception()))
-        else:
-            results[i] = TaskFailure(i, items[i], f"lost ({future.status}): the Dask scheduler or its workers went "
-                                                  f"away")
-        bar.update(sizes[i])
-        future.release()
+    done: set[int] = set()
+    waiting = as_completed(futures, loop=client.loop)
+    idle_since = None
+    checked = time.monotonic()
+    while not waiting.is_empty():
+        batch = waiting.next_batch(block=False)
+        if not batch:
+            time.sleep(0.05)
+            if time.monotonic() - checked >= 1.0:  # ask the scheduler about once a second
+                checked = time.monotonic()
+                idle_since = None if _workers(client) else (idle_since or checked)
+                if idle_since is not None and checked - idle_since >= WORKERS_TIMEOUT_S:
+                    for future in futures:
+                        i = index[future.key]
+                        if i not in done:
+                            future.cancel()
+                            results[i] = TaskFailure(i, items[i], "lost: the Dask cluster had no worker for "
+                                                                  f"{WORKERS_TIMEOUT_S:g} s")
+                            bar.update(sizes[i])
+                    break
+            continue
+        for future in batch:
+            i = index[future.key]
+            if future.status == "finished":
+                results[i] = future.result()
+            elif future.status == "error":  # an exception in the task, or KilledWorker when it took down its workers
+                results[i] = TaskFailure(i, items[i], describe_error(future.exception()))
+            else:
+                results[i] = TaskFailure(i, items[i], f"lost ({future.status}): the Dask scheduler or its workers "
+                                                      f"went away")
+            done.add(i)
+            bar.update(sizes[i])
+            future.release()
     return results
+
+
+def _workers(client: Any) -> int:
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # the scheduler is gone: its futures are cancelled and come back as lost
+        return 0
 
 
 def _client(dask: Any) -> tuple[Any, bool]:

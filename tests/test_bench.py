@@ -189,3 +189,19 @@ def test_bad_files_and_folders(tmp_path, capsys):
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and message in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "paper_push.toml"]
+    # An output that is a folder could not be replaced: refused before any run, nothing moved.
+    out = tmp_path / "o"
+    (out / "paper_push_min_z.png").mkdir(parents=True)
+    assert main(["bench", str(PAPER_PUSH), "--planners", "RRTConnect", "--runs", "1", "--out", str(out)]) == 2
+    assert "o/paper_push_min_z.png: cannot write there: it is a folder" in capsys.readouterr().err
+    assert [p.name for p in out.iterdir()] == ["paper_push_min_z.png"]
+
+
+def test_out_through_a_symlink(tmp_path, capsys):
+    """The staging folder is inside DIR, so results reach a DIR behind a link (or on another disk)."""
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    assert main(["bench", str(PAPER_PUSH), "--planners", "RRTConnect", "--runs", "1", "--time", "0.2",
+                 "--out", str(tmp_path / "link")]) == 0
+    assert sorted(p.name for p in (tmp_path / "real").iterdir()) == ["benchmark.db", "paper_push.log",
+                                                                    "paper_push_min_z.png"]

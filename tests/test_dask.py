@@ -1,11 +1,16 @@
 """Batches on a real dask.distributed LocalCluster: the same numbers as local runs, failures kept."""
 
 import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
 
 import dask
 import numpy as np
 import pytest
-from distributed import LocalCluster
+from distributed import Client, LocalCluster
 
 import stability
 from conftest import ROOT
@@ -113,6 +118,30 @@ def test_a_scheduler_without_workers_is_refused(monkeypatch, capsys):
         assert main(["sweep", str(SWEEPS / "friction.toml"), "--dask", empty.scheduler_address]) == 2
     err = capsys.readouterr().err.strip()
     assert err.endswith("has no workers (none joined in 1 s)") and "--dask: the Dask scheduler at" in err
+
+
+def test_workers_that_all_leave_do_not_hang_the_run(monkeypatch, tmp_path):
+    """A real scheduler and one worker (no nanny to restart it), killed a second into the run."""
+    monkeypatch.setattr(batch, "WORKERS_TIMEOUT_S", 2.0)
+    dask_bin = Path(sys.executable).parent / "dask"
+    address = "tcp://127.0.0.1:8793"
+    scheduler = subprocess.Popen([str(dask_bin), "scheduler", "--port", "8793", "--no-dashboard"],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen([str(dask_bin), "worker", address, "--no-nanny", "--nthreads", "1", "--no-dashboard"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
+    try:
+        with Client(address, timeout="20s") as client:
+            client.wait_for_workers(1, timeout=60)
+            threading.Timer(1.5, worker.kill).start()
+            started = time.monotonic()
+            out = run_tasks(time.sleep, [0.4] * 40, dask=client)  # a function the scheduler can import
+        assert time.monotonic() - started < 30
+        lost = [o for o in out if isinstance(o, TaskFailure)]
+        assert 1 <= 40 - len(lost) < 40  # some ran before the kill
+        assert all(f.error == "lost: the Dask cluster had no worker for 2 s" and f.input == 0.4 for f in lost)
+    finally:
+        worker.kill()
+        scheduler.kill()
 
 
 def test_unreachable_scheduler_is_one_line_exit_2(capsys):

@@ -203,7 +203,7 @@ BAD = [
     ({"axes": [{"name": "a", "set": "environment.table.friction", "values": [1]}, 3]},
      "sweep.toml: axes[1]: Expected a table, got int"),
     ({"axes": [{"name": "c", "cases": {"x": {"fingers": "oops"}}}]},
-     "axes[0]: fingers: Expected a list of tables ([[fingers]]), got str (with c = x)"),
+     "axes[0]: fingers: Expected a list of tables ([[fingers]]), got str (at c=x)"),
     ({"axes": [{"name": f"a{k}", "set": "environment.table.friction", "values": {"start": 0, "stop": 1, "num": 1001}}
                for k in range(2)]}, "axes: Expected at most 1,000,000 grid points, got 1,002,001"),
 ]
@@ -268,7 +268,7 @@ def test_bad_scene_and_cli_input_exit_2_with_one_line(tmp_path, capsys):
                         'values = [0.2, -0.1]\n')
     assert main(["sweep", str(negative), "-o", str(tmp_path / "t.csv")]) == 2  # a mistake of the sweep file
     assert capsys.readouterr()[1].strip() == (f"graspless: error: {negative}: axes[0]: environment.table.friction: "
-                                              "Expected a number >= 0, got -0.1 (with mu = -0.1)")
+                                              "Expected a number >= 0, got -0.1 (at mu=-0.1)")
     for args, text in [(["-o", str(tmp_path / "t.xlsx")], "Expected a table file ending in .csv, .parquet"),
                        (["--plot", str(tmp_path / "p.jpg")], "Expected a picture file ending in .png"),
                        (["--workers", "-1"], "--workers: Expected 0 (one per CPU) or more")]:
