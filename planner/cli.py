@@ -327,8 +327,9 @@ def command_bench(args: argparse.Namespace) -> int:
     for o in outcomes:
         if isinstance(o, TaskFailure):
             task = tasks[o.index]
-            print(f"graspless: bench failed on {task.source} (planners {','.join(task.planners)}, {task.runs} runs "
-                  f"of {task.time:g} s, seed {task.seed}): {o.error}", file=sys.stderr)
+            runs = f"{task.runs} run{'s' if task.runs > 1 else ''}"
+            print(f"graspless: bench failed on {task.source} (planners {','.join(task.planners)}, {runs} of "
+                  f"{task.time:g} s, seed {task.seed}): {o.error}", file=sys.stderr)
     if not done:
         return 1
     names = [DATABASE, *(f"{e.name}{suffix}" for e in done for suffix in (".log", "_min_z.png"))]

@@ -88,7 +88,7 @@ def test_mode_scenario_and_a_failed_scenario_in_one_bench(tmp_path, capsys):
                    "--runs", "1", "--time", "1.5", "--out", str(out)])
     captured = capsys.readouterr()
     assert status == 1
-    assert f"bench failed on {blocked} (planners RRTstar, 1 runs of 1.5 s, seed 1)" in captured.err
+    assert f"bench failed on {blocked} (planners RRTstar, 1 run of 1.5 s, seed 1)" in captured.err
     assert "goal: Expected a goal pose where the object is collision-free" in captured.err
     assert sorted(p.name for p in out.iterdir()) == ["benchmark.db", "pivot_walk.log", "pivot_walk_min_z.png"]
     assert "pivot_walk" in captured.out and "RRTstar" in captured.out
