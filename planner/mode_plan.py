@@ -11,12 +11,10 @@ import pinocchio as pin
 from ompl import base as ob
 
 from robots.poses import pose_vector
-from stability.errors import GrasplessError
 
 from .modes import ModeModel, ModeScenario, Part
-from .objective import StabilityObjective
 from .pivot import edge_ends
-from .planning import POSES_PER_STEP, _number, planning_space, run_fields, solve, start_run, valid_states
+from .planning import POSES_PER_STEP, _number, fill_problem, planning_space, run_fields, solve, start_run
 from .push import KINDS
 
 
@@ -191,24 +189,15 @@ def mode_space(ms: ModeScenario, model: ModeModel) -> tuple:
 def mode_problem(pdef, space, si, ms: ModeScenario, model: ModeModel, keep: list) -> None:
     """Fill ``pdef``: the valid start and goal states on their faces, and the stability objective."""
     sc = ms.base
-    starts = valid_states(space, si, sc.start, _entries(model, sc.start, ms.start_face), keep)
-    if not starts:
-        raise GrasplessError(f"Expected a start pose on face {ms.start_face.label!r} where the object is free and "
-                             f"some hold is usable, got none ({_notes(model, ms.start_face.index)})", "start")
-    for s in starts:
-        pdef.addStartState(s)
-    goal = ob.GoalStates(si)
-    goals = valid_states(space, si, sc.goal, _entries(model, sc.goal, ms.goal_face), keep)
-    if not goals:
-        raise GrasplessError(f"Expected a goal pose on face {ms.goal_face.label!r} where the object is free and some "
-                             f"hold is usable, got none ({_notes(model, ms.goal_face.index)})", "goal")
-    for g in goals:
-        goal.addState(g)
     # OMPL's SE2 distance is |dxy| + 0.5 |dyaw|: this threshold bounds both tolerances.
-    goal.setThreshold(min(sc.position_tolerance, 0.5 * sc.yaw_tolerance))
-    pdef.setGoal(goal)
-    pdef.setOptimizationObjective(StabilityObjective(si, model))
-
+    fill_problem(pdef, space, si, model, keep,
+                 start=(sc.start, _entries(model, sc.start, ms.start_face),
+                        f"Expected a start pose on face {ms.start_face.label!r} where the object is free and some "
+                        f"hold is usable, got none ({_notes(model, ms.start_face.index)})"),
+                 goal=(sc.goal, _entries(model, sc.goal, ms.goal_face),
+                       f"Expected a goal pose on face {ms.goal_face.label!r} where the object is free and some "
+                       f"hold is usable, got none ({_notes(model, ms.goal_face.index)})"),
+                 threshold=min(sc.position_tolerance, 0.5 * sc.yaw_tolerance))
 
 def _notes(model: ModeModel, face_index: int) -> str:
     fm = model.faces[model.face_of[face_index]]

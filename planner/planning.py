@@ -151,28 +151,38 @@ def push_space(scenario: Scenario, model: PushModel) -> tuple:
 def push_problem(pdef, space, si, scenario: Scenario, model: PushModel, keep: list) -> None:
     """Fill ``pdef``: every valid start state (one per pusher placement), the goal states within
     the scenario's tolerances, and the stability objective. ``keep`` holds the OMPL states."""
-    n_place = len(scenario.placements)
-    starts = valid_states(space, si, scenario.start, [(p, model.heading(scenario.start[2], p)) for p in range(n_place)],
-                          keep)
-    if not starts:
-        raise GrasplessError("Expected a start pose where the object is collision-free and stable with some pusher "
-                             "placement, got none", "start")
-    for s in starts:
-        pdef.addStartState(s)
-    goal = ob.GoalStates(si)
-    goals = valid_states(space, si, scenario.goal, [(p, model.heading(scenario.goal[2], p)) for p in range(n_place)],
-                         keep)
-    if not goals:
-        raise GrasplessError("Expected a goal pose where the object is collision-free with some pusher placement "
-                             "(is it inside an obstacle or out of the bounds?)", "goal")
-    for g in goals:
-        goal.addState(g)
+    places = range(len(scenario.placements))
     # A Dubins distance d from a state to a goal state bounds the position error by d and the
     # heading error by d / ρ, so this threshold enforces both tolerances.
-    goal.setThreshold(min(scenario.position_tolerance, model.radius * scenario.yaw_tolerance))
-    pdef.setGoal(goal)
-    pdef.setOptimizationObjective(StabilityObjective(si, model))
+    fill_problem(pdef, space, si, model, keep,
+                 start=(scenario.start, [(p, model.heading(scenario.start[2], p)) for p in places],
+                        "Expected a start pose where the object is collision-free and stable with some pusher "
+                        "placement, got none"),
+                 goal=(scenario.goal, [(p, model.heading(scenario.goal[2], p)) for p in places],
+                       "Expected a goal pose where the object is collision-free with some pusher placement "
+                       "(is it inside an obstacle or out of the bounds?)"),
+                 threshold=min(scenario.position_tolerance, model.radius * scenario.yaw_tolerance))
 
+
+def fill_problem(pdef, space, si, model, keep: list, *, start: tuple, goal: tuple, threshold: float) -> None:
+    """Fill ``pdef`` with the valid states of ``start`` and ``goal`` (each ``(pose, [(discrete value,
+    angle [rad])], the error when none is valid)``), the goal threshold and the stability objective
+    of the margin model ``model``."""
+    def states(which: tuple, name: str) -> list:
+        pose, entries, error = which
+        found = valid_states(space, si, pose, entries, keep)
+        if not found:
+            raise GrasplessError(error, name)
+        return found
+
+    for s in states(start, "start"):
+        pdef.addStartState(s)
+    region = ob.GoalStates(si)
+    for g in states(goal, "goal"):
+        region.addState(g)
+    region.setThreshold(threshold)
+    pdef.setGoal(region)
+    pdef.setOptimizationObjective(StabilityObjective(si, model))
 
 def path_min_z(model, path) -> float:
     """The minimum z along an OMPL geometric path: the least motion margin of its motions."""
