@@ -38,8 +38,10 @@ def divide(pair):
 
 
 def crash(x):
-    """A task whose process dies for x = 1 (native crashes and the OOM killer look like this)."""
+    """A task whose process dies for x = 1 (native crashes and the OOM killer look like this), after
+    the other tasks, which run beside it, are done."""
     if x == 1:
+        time.sleep(0.5)
         os._exit(3)
     return x * 10
 
@@ -74,7 +76,9 @@ def test_a_dead_worker_loses_only_its_task():
     assert isinstance(out[1], TaskFailure) and out[1].input == 1 and "worker process died" in out[1].error
     # Dask reruns a task whose worker died on another one, and gives up after allowed-failures.
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        # Two threads a worker: a task queued behind the crash on its worker would die with it and,
+        # dying twice, be reported too.
+        with LocalCluster(n_workers=2, threads_per_worker=2, processes=True, dashboard_address=None) as c:
             out = run_tasks(crash, [0, 1, 2], dask=c.scheduler_address)
     assert [out[0], out[2]] == [0, 20]
     assert isinstance(out[1], TaskFailure) and out[1].input == 1 and out[1].error.startswith("KilledWorker")
