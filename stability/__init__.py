@@ -14,11 +14,13 @@ from .directions import disturbance_directions, paper76, sphere, unit_directions
 from .errors import GrasplessError, SolverError
 from .backends.fast import FastEngine
 from .measure import METHODS, evaluate
+from .pieces import MAX_PIECES, TooManyPieces
 from .problem import Problem, mass_matrix
 from .problem_file import load_problem, problem_from_dict
 from .result import Result
 
 __all__ = [
+    "MAX_PIECES",
     "METHODS",
     "ContactKind",
     "ContactPoint",
@@ -30,6 +32,7 @@ __all__ = [
     "Result",
     "SolverError",
     "SurfaceContact",
+    "TooManyPieces",
     "disturbance_directions",
     "evaluate",
     "evaluate_many",

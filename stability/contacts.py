@@ -99,7 +99,7 @@ class PointContact:
         object.__setattr__(self, "p_in_object", check_vector(self.p_in_object, "position", 3))
         if self.sliding_velocity is not None:
             v = check_vector(self.sliding_velocity, "sliding_velocity", 3)
-            if abs(v @ self.normal) > 1e-6 * np.linalg.norm(v) + 1e-9:
+            if abs(v @ self.normal) > 1e-6 * np.linalg.norm(v):
                 raise GrasplessError(
                     f"Expected a velocity in the contact's tangent plane, got {v.tolist()} with "
                     f"{v @ self.normal:.3g} m/s along the normal (the contact would break)",

@@ -6,8 +6,12 @@ import numpy as np
 
 from .vec import cross
 
-#: Tangential speed [m/s] below which a contact counts as sticking.
-STICKING_SPEED = 1e-9
+#: A contact sticks when its tangential speed is at most this fraction of the motion's speed
+#: scale (``|v| + |ω| L``, L the farthest contact point from the COM): unit-free, so a push at
+#: 1e-12 m/s slides like one at 1 m/s. Not tighter: contact points from geometry (coal patches,
+#: composed poses) are exact to about 1e-9 of the object's size, and the ends of an edge the
+#: object tilts about then move at about 1e-9 of the motion's speed: they must stick.
+STICKING_RTOL = 1e-7
 
 
 def tangent_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -45,14 +49,17 @@ def sliding_edge(normal: np.ndarray, friction: float, v_tangential: np.ndarray) 
     return (c / np.linalg.norm(c))[:, None]
 
 
-def contact_edges(normal: np.ndarray, friction: float, edges: int, velocity: np.ndarray | None) -> np.ndarray:
+def contact_edges(
+    normal: np.ndarray, friction: float, edges: int, velocity: np.ndarray | None, speed_scale: float = 0.0
+) -> np.ndarray:
     """Cone edges of a contact whose object point moves with ``velocity`` relative to the touching body.
 
-    Sticking (no velocity, or tangential speed below :data:`STICKING_SPEED`) gives the full cone,
-    sliding gives the single edge opposing the motion.
+    Sticking (no velocity, or a tangential speed of at most :data:`STICKING_RTOL` times
+    ``speed_scale`` [m/s], the speed scale of the motion) gives the full cone, sliding gives the
+    single edge opposing the motion.
     """
     if velocity is not None:
         vt = tangential(velocity, normal)
-        if np.linalg.norm(vt) >= STICKING_SPEED:
+        if np.linalg.norm(vt) > STICKING_RTOL * speed_scale:
             return sliding_edge(normal, friction, vt)
     return cone_edges(normal, friction, edges)

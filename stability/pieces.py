@@ -8,15 +8,20 @@ linearly independent, plus every force-controlled contact, and contributes::
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .contacts import ContactPoint
-from .scaling import LpScaling, normalize_columns
+from .errors import GrasplessError
+from .scaling import LpScaling, lever_scale, normalize_columns
 
 #: Relative tolerance for linear independence of normal wrenches.
 RANK_RTOL = 1e-9
+#: Default cap on the candidate pieces of one problem (``evaluate(..., max_pieces=)``): the
+#: pieces grow combinatorially with the contacts (a polygon of k vertices has C(k, 3)).
+MAX_PIECES = 20_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,17 +38,54 @@ class Piece:
         return self.wrenches.shape[1]
 
 
+def normal_wrenches(points: list[ContactPoint], mass_matrix: np.ndarray) -> np.ndarray:
+    """The unit-free normal wrenches ``(n_j, p_j × n_j / L)`` of the C_env points (k, 6), ``L`` the
+    lever scale: the same ranks as ``(n_j, p_j × n_j)`` in any unit of length."""
+    rows = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
+    rows[:, 3:] /= lever_scale(points, mass_matrix)
+    return rows
+
+
 def rank_tolerance(vectors: np.ndarray) -> float:
-    """Absolute tolerance for ranks of the rows of ``vectors``."""
+    """Absolute tolerance for ranks of the rows of ``vectors`` (relative to the longest)."""
     scale = float(np.max(np.linalg.norm(vectors, axis=1))) if len(vectors) else 1.0
-    return RANK_RTOL * max(1.0, scale)
+    return RANK_RTOL * scale
 
 
-def independent_bases(vectors: np.ndarray) -> list[tuple[int, ...]]:
+class TooManyPieces(GrasplessError):
+    """The decomposition of C_env has more pieces than the cap allows (``count`` of them, or more
+    when the search stopped early; ``limit``: the cap)."""
+
+    def __init__(self, message: str, field: str | None = None, source: str | None = None, count: int = 0,
+                 limit: int = 0):
+        self.count, self.limit = count, limit
+        super().__init__(message, field, source)
+
+    @classmethod
+    def found(cls, count: int, limit: int, points: int, rank: int, exact: bool) -> TooManyPieces:
+        """The error for ``count`` pieces (``exact``), or for more than ``limit`` of up to C(points, rank)."""
+        what = f"{count}" if exact else f"more than {limit} (up to C({points}, {rank}) = {math.comb(points, rank)})"
+        return cls(
+            f"Expected at most {limit} candidate pieces of A, got {what} from {points} environment contact points: "
+            f"use fewer contact points (a support polygon of k vertices gives C(k, 3) pieces: 32 give 4960) or "
+            f"raise the cap (max_pieces=, graspless z --max-pieces)",
+            "contacts", None, count, limit,
+        )
+
+    def within(self, prefix: str | None = None, source: str | None = None) -> TooManyPieces:
+        plain = GrasplessError(self.message, self.field, self.source).within(prefix, source)
+        return TooManyPieces(self.message, plain.field, plain.source, self.count, self.limit)
+
+    def __reduce__(self):
+        return TooManyPieces, (self.message, self.field, self.source, self.count, self.limit)
+
+
+def independent_bases(vectors: np.ndarray, limit: int | None = None) -> list[tuple[int, ...]]:
     """All maximal linearly independent subsets of the rows of ``vectors`` (the bases of their
     matroid), in lexicographic order, by depth-first search with Gram-Schmidt residuals.
 
-    A branch is cut when the rows still available cannot complete a basis.
+    A branch is cut when the rows still available cannot complete a basis. More than ``limit``
+    bases raise :class:`TooManyPieces` as soon as the search finds them.
     """
     m = len(vectors)
     if m == 0:
@@ -51,10 +93,14 @@ def independent_bases(vectors: np.ndarray) -> list[tuple[int, ...]]:
     tol = rank_tolerance(vectors)
     rank = int(np.linalg.matrix_rank(vectors, tol=tol))
     bases: list[tuple[int, ...]] = []
+    # The loose search below may find a few sets that the strict test drops: stop only well past.
+    budget = None if limit is None or math.comb(m, rank) <= limit else 2 * limit + 64
 
     def extend(chosen: list[int], q: np.ndarray, start: int) -> None:
         if len(chosen) == rank:
             bases.append(tuple(chosen))
+            if budget is not None and len(bases) > budget:
+                raise TooManyPieces.found(len(bases), limit, m, rank, exact=False)
             return
         need = rank - len(chosen)
         rest = vectors[start:]
@@ -72,7 +118,10 @@ def independent_bases(vectors: np.ndarray) -> list[tuple[int, ...]]:
     # the exhaustive reference, also at the tolerance's edge.
     tol, strict = tol / 10.0, tol
     extend([], np.zeros((0, vectors.shape[1])), 0)
-    return [b for b in bases if np.linalg.matrix_rank(vectors[list(b)], tol=strict) == rank]
+    bases = [b for b in bases if np.linalg.matrix_rank(vectors[list(b)], tol=strict) == rank]
+    if limit is not None and len(bases) > limit:
+        raise TooManyPieces.found(len(bases), limit, m, rank, exact=True)
+    return bases
 
 
 def build_pieces(points: list[ContactPoint], bases: list[tuple[int, ...]]) -> list[Piece]:

@@ -11,11 +11,12 @@ from .contacts import ContactKind, ContactPoint, PointContact, Representation, S
 from .directions import unit_directions
 from .errors import GrasplessError
 from .friction import contact_edges
+from .scaling import check_conditioning
 from .surfaces import polygon_frame, representative_points
 from .validation import check_number, check_positive_definite, check_vector
 from .vec import cross
 
-#: Relative tolerance on the normal velocity of a maintained contact.
+#: Relative tolerance (of the motion's speed scale) on the normal velocity of a maintained contact.
 NORMAL_SPEED_RTOL = 1e-6
 
 
@@ -70,7 +71,12 @@ class Problem:
         if isinstance(self.directions, np.ndarray):
             object.__setattr__(self, "directions", self.directions.copy())
         unit_directions(self.directions)  # validate now, not at the first evaluation
-        object.__setattr__(self, "_points", tuple(self._resolve_points()))
+        points, skipped = self._resolve_points()
+        points, merged = _merge_duplicates(points)
+        check_conditioning(points, self.mass_matrix)
+        object.__setattr__(self, "_points", tuple(points))
+        #: How many C_env contact points were identical to an earlier one and merged into it.
+        object.__setattr__(self, "merged_points", skipped + merged)
         object.__setattr__(self, "memo", {})  # derived data that backends compute once per problem
 
     @classmethod
@@ -79,17 +85,40 @@ class Problem:
         return cls(mass_matrix(mass, inertia), known_wrench, **kwargs)
 
     def contact_points(self) -> list[ContactPoint]:
-        """All contacts resolved into point contacts with their cone edges (surfaces expanded)."""
+        """All contacts resolved into point contacts with their cone edges (surfaces expanded,
+        identical C_env points merged)."""
         return list(self._points)
 
-    def _resolve_points(self) -> list[ContactPoint]:
+    def _resolve_points(self) -> tuple[list[ContactPoint], int]:
+        """The contact points, and how many C_env contacts were skipped as repeats of earlier ones."""
+        reach = max(
+            [float(np.linalg.norm(c.p_in_object)) for c in self.contacts]
+            + [float(np.linalg.norm(s.polygon, axis=1).max()) for s in self.surfaces],
+            default=0.0,
+        )
+
+        def speed_scale(twist: np.ndarray) -> float:
+            """[m/s] the fastest a contact point could move under ``twist``: sticking is relative to it."""
+            return float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
+
         points: list[ContactPoint] = []
+        problem_scale = speed_scale(self.twist)
+        seen: set[tuple] = set()
+        skipped = 0
         for i, c in enumerate(self.contacts):
             source = f"contacts[{i}]"
+            if c.kind is not ContactKind.FORCE_FINGER:  # a repeat adds nothing (see _merge_duplicates)
+                velocity = None if c.sliding_velocity is None else c.sliding_velocity.tobytes()
+                key = (c.kind, c.p_in_object.tobytes(), c.normal.tobytes(), c.friction, c.edges, velocity)
+                if key in seen:
+                    skipped += 1
+                    continue
+                seen.add(key)
+            scale = problem_scale
             if c.sliding_velocity is not None:
-                velocity = c.sliding_velocity
+                velocity, scale = c.sliding_velocity, float(np.linalg.norm(c.sliding_velocity))
             elif c.kind is ContactKind.ENVIRONMENT:
-                velocity = self._point_velocity(self.twist, c.p_in_object, c.normal, source)
+                velocity = self._point_velocity(self.twist, c.p_in_object, c.normal, source, scale)
             else:
                 velocity = None
             points.append(
@@ -97,7 +126,7 @@ class Problem:
                     in_env=c.kind is not ContactKind.FORCE_FINGER,
                     p_in_object=c.p_in_object,
                     normal=c.normal,
-                    edges=contact_edges(c.normal, c.friction, c.edges, velocity),
+                    edges=contact_edges(c.normal, c.friction, c.edges, velocity, scale),
                     source=source,
                     jacobian=c.jacobian,
                     torque=c.torque,
@@ -112,27 +141,29 @@ class Problem:
             else:
                 twist = np.zeros(6)
             frame = polygon_frame(s.polygon, s.normal)
+            scale = speed_scale(twist)
             for vertex in frame.vertices:
-                self._point_velocity(twist, vertex, s.normal, source)
+                self._point_velocity(twist, vertex, s.normal, source, scale)
             rotation = s.representation is Representation.ROTATION
-            for r in representative_points(frame, twist, rotation, s.half_lines):
+            for r in representative_points(frame, twist, rotation, s.half_lines, scale):
                 points.append(
                     ContactPoint(
                         in_env=True,
                         p_in_object=r.p_in_object,
                         normal=s.normal,
-                        edges=contact_edges(s.normal, s.friction, s.edges, r.velocity),
+                        edges=contact_edges(s.normal, s.friction, s.edges, r.velocity, scale),
                         source=f"{source} {r.label}",
                     )
                 )
-        return points
+        return points, skipped
 
     @staticmethod
-    def _point_velocity(twist: np.ndarray, p: np.ndarray, normal: np.ndarray, source: str) -> np.ndarray:
-        """Velocity of the object point ``p`` under ``twist``; refuses a motion that breaks the contact."""
+    def _point_velocity(twist: np.ndarray, p: np.ndarray, normal: np.ndarray, source: str, scale: float) -> np.ndarray:
+        """Velocity of the object point ``p`` under ``twist``; refuses a motion that breaks the contact
+        (a normal speed above :data:`NORMAL_SPEED_RTOL` of the motion's speed ``scale`` [m/s])."""
         velocity = twist[:3] + cross(twist[3:], p)
         normal_speed = float(velocity @ normal)
-        if abs(normal_speed) > NORMAL_SPEED_RTOL * float(np.linalg.norm(velocity)) + 1e-9:
+        if abs(normal_speed) > NORMAL_SPEED_RTOL * scale:
             what = "away from" if normal_speed > 0 else "into"
             raise GrasplessError(
                 f"Expected a motion that keeps the contact at {np.round(p, 6).tolist()}, but the twist moves the "
@@ -140,3 +171,19 @@ class Problem:
                 source,
             )
         return velocity
+
+
+def _merge_duplicates(points: list[ContactPoint]) -> tuple[list[ContactPoint], int]:
+    """Drop every C_env point identical to an earlier one (position and cone edges, bit for bit):
+    the cone of a duplicate adds nothing, but it multiplies the pieces of Eq. (6). Force fingers
+    are never merged: two identical ones apply twice the force."""
+    seen: set[bytes] = set()
+    out = []
+    for p in points:
+        if p.in_env:
+            key = p.p_in_object.tobytes() + p.edges.tobytes()
+            if key in seen:
+                continue
+            seen.add(key)
+        out.append(p)
+    return out, len(points) - len(out)

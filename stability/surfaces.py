@@ -17,7 +17,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from .errors import GrasplessError
-from .friction import STICKING_SPEED, tangent_basis
+from .friction import STICKING_RTOL, tangent_basis
 from .vec import cross
 
 #: Relative tolerance (of the polygon's diameter) for planarity, convexity and coincidence.
@@ -99,9 +99,9 @@ class RepresentativePoint:
     label: str  # "vertex 2", "COR", "boundary 1"
 
 
-def center_of_rotation(frame: PolygonFrame, twist: np.ndarray) -> np.ndarray | None:
+def center_of_rotation(frame: PolygonFrame, twist: np.ndarray, speed_scale: float) -> np.ndarray | None:
     """The point (uv) of the surface's plane with zero tangential velocity, or None without rotation
-    about the normal.
+    about the normal (the surface turns by at most :data:`STICKING_RTOL` of ``speed_scale``).
 
     With ``w = P_t (v + ω × o)`` the tangential velocity at the plane origin ``o`` and
     ``ω_n = ω · n``, a point ``o + d`` moves tangentially with ``w + ω_n n × d``; zero at
@@ -109,7 +109,7 @@ def center_of_rotation(frame: PolygonFrame, twist: np.ndarray) -> np.ndarray | N
     """
     v, omega = twist[:3], twist[3:]
     omega_n = float(omega @ frame.normal)
-    if abs(omega_n) * frame.diameter < STICKING_SPEED:
+    if abs(omega_n) * frame.diameter <= STICKING_RTOL * speed_scale:
         return None
     vel = v + cross(omega, frame.origin)
     w = vel - (vel @ frame.normal) * frame.normal
@@ -118,14 +118,18 @@ def center_of_rotation(frame: PolygonFrame, twist: np.ndarray) -> np.ndarray | N
 
 
 def representative_points(
-    frame: PolygonFrame, twist: np.ndarray, rotation: bool, half_lines: int
+    frame: PolygonFrame, twist: np.ndarray, rotation: bool, half_lines: int, speed_scale: float | None = None
 ) -> list[RepresentativePoint]:
     """Representative points of a surface moving with ``twist`` relative to the touching body.
 
     ``rotation`` selects the Section 4.2 representation; without rotation about the normal it
-    falls back to the vertices, which are then exact.
+    falls back to the vertices, which are then exact. ``speed_scale`` [m/s]: see
+    :func:`center_of_rotation` (default: the fastest a point of the surface could move).
     """
-    cor = center_of_rotation(frame, twist) if rotation else None
+    if speed_scale is None:
+        reach = float(np.linalg.norm(frame.origin)) + frame.diameter
+        speed_scale = float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
+    cor = center_of_rotation(frame, twist, speed_scale) if rotation else None
     tol = GEOMETRY_TOL * frame.diameter
     points = []  # (uv, label, sticking); the COR goes first so that it wins over a coinciding vertex
     if cor is not None and _contains(frame, cor, tol):

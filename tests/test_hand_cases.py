@@ -117,9 +117,15 @@ def test_sliding_contact_uses_one_edge_against_the_motion():
     contact = PointContact("environment", [0, 0, -0.5], [0, 0, 1], 0.2, 12)
     points = Problem(np.eye(6), np.zeros(6), contacts=[contact], twist=[0, 3.0, 0, 0, 0, 0]).contact_points()
     np.testing.assert_allclose(points[0].edges[:, 0], np.array([0, -0.2, 1]) / math.hypot(0.2, 1), atol=1e-12)
-    # Below the sticking threshold the full cone is used.
-    still = Problem(np.eye(6), np.zeros(6), contacts=[contact], twist=[0, 1e-10, 0, 0, 0, 0]).contact_points()
+    # Sticking is relative to the motion: a push at 1e-12 m/s slides like one at 3 m/s ...
+    slow = Problem(np.eye(6), np.zeros(6), contacts=[contact], twist=[0, 3e-12, 0, 0, 0, 0]).contact_points()
+    np.testing.assert_allclose(slow[0].edges, points[0].edges, atol=1e-12)
+    # ... a point that moves 1e-8 of the motion's speed scale (a turn about an axis 1e-8 m from
+    # it, 0.5 m from the COM: |v| + |w| L = 1 m/s) sticks: the full cone; at 1e-6 it slides.
+    still = Problem(np.eye(6), np.zeros(6), contacts=[contact], twist=[0.5 + 1e-8, 0, 0, 0, 1, 0]).contact_points()
     assert still[0].edges.shape == (3, 12)
+    moving = Problem(np.eye(6), np.zeros(6), contacts=[contact], twist=[0.5 + 1e-6, 0, 0, 0, 1, 0]).contact_points()
+    assert moving[0].edges.shape == (3, 1)
 
 
 def test_given_sliding_velocity_overrides_the_twist_and_fingers_stick_by_default():

@@ -15,19 +15,24 @@ import numpy as np
 from .. import highs
 from ..directions import disturbance_directions
 from ..internal_force import InternalForceCheck
-from ..pieces import Piece, build_pieces, rank_tolerance, ray_lp
+from ..pieces import MAX_PIECES, Piece, TooManyPieces, build_pieces, normal_wrenches, rank_tolerance, ray_lp
 from ..problem import Problem
 from ..scaling import LpScaling
 from ..errors import SolverError
 from ..result import Result, summarize
 
 
-def all_bases(normal_wrenches: np.ndarray) -> list[tuple[int, ...]]:
-    """Every subset of the rows of the rank's size that is linearly independent."""
+def all_bases(normal_wrenches: np.ndarray, limit: int | None = None) -> list[tuple[int, ...]]:
+    """Every subset of the rows of the rank's size that is linearly independent.
+
+    Refuses (:class:`TooManyPieces`) when there are more than ``limit`` subsets to try.
+    """
     if len(normal_wrenches) == 0:
         return [()]
     tol = rank_tolerance(normal_wrenches)
     rank = int(np.linalg.matrix_rank(normal_wrenches, tol=tol))
+    if limit is not None and math.comb(len(normal_wrenches), rank) > limit:
+        raise TooManyPieces.found(math.comb(len(normal_wrenches), rank), limit, len(normal_wrenches), rank, exact=True)
     return [
         subset
         for subset in itertools.combinations(range(len(normal_wrenches)), rank)
@@ -52,7 +57,7 @@ def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, sca
     """``z_ij`` from a fresh LP of an admissible piece; inf when unbounded."""
     status, value = _solve_fresh(*ray_lp(piece, known_wrench, direction, scaling), z_upper=highs.INF)
     if status == highs.Status.kOptimal:
-        return max(0.0, value) * scaling.rhs_scale
+        return max(0.0, value) * scaling.z_scale
     if status == highs.Status.kUnbounded:
         return math.inf
     if status == highs.Status.kInfeasible:  # z = 0 holds the equilibrium up to HiGHS's tolerance
@@ -67,13 +72,12 @@ def holds_equilibrium(piece: Piece, known_wrench: np.ndarray, scaling: LpScaling
     return status == highs.Status.kOptimal
 
 
-def evaluate(problem: Problem) -> Result:
+def evaluate(problem: Problem, max_pieces: int = MAX_PIECES) -> Result:
     """Evaluate z by brute force: every direction against every admissible piece."""
     points = problem.contact_points()
     directions = disturbance_directions(problem.directions, problem.mass_matrix)
-    normals = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
-    candidates = build_pieces(points, all_bases(normals))
-    scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
+    candidates = build_pieces(points, all_bases(normal_wrenches(points, problem.mass_matrix), max_pieces))
+    scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench, directions)
     admissible = [p for p in candidates if holds_equilibrium(p, problem.known_wrench, scaling)]
     table = np.array([[ray_value(p, problem.known_wrench, d, scaling) for p in admissible] for d in directions])
     values = table.max(axis=1) if admissible else np.zeros(0)

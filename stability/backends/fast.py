@@ -26,17 +26,20 @@ import math
 from collections import OrderedDict
 
 import numpy as np
+from tqdm import tqdm
 
 from .. import highs
 from ..contacts import ContactPoint
 from ..directions import disturbance_directions
 from ..internal_force import InternalForceCheck
-from ..pieces import independent_bases, union_matrix
+from ..pieces import MAX_PIECES, TooManyPieces, independent_bases, normal_wrenches, union_matrix
 from ..problem import Problem
 from ..scaling import LpScaling, normalize_columns
 from ..errors import SolverError
 from ..result import Result, summarize
 
+#: [s] An evaluation shows a progress bar (``progress=True``) once it has taken this long.
+PROGRESS_DELAY_S = 3.0
 #: Relative tolerances of the certificates.
 PRIMAL_TOL = 1e-9
 DUAL_TOL = 1e-9
@@ -53,11 +56,12 @@ FACETS_PER_PIECE = 48
 class _Geometry:
     """What one contact structure keeps between evaluations: pieces, the model, the bases."""
 
-    def __init__(self, points: list[ContactPoint], a: np.ndarray, slices: list[slice], n_dir: int):
+    def __init__(self, points: list[ContactPoint], normals: np.ndarray, a: np.ndarray, slices: list[slice], n_dir: int,
+                 max_pieces: int):
         env = [i for i, p in enumerate(points) if p.in_env]
         rob = tuple(i for i, p in enumerate(points) if not p.in_env)
-        normals = np.array([points[i].normal_wrench for i in env]).reshape(-1, 6)
-        self.bases = independent_bases(normals)  # indices into the C_env points
+        self.bases = independent_bases(normals, max_pieces)  # indices into the C_env points
+        self.n_env = len(env)
         self.members = [tuple(env[b] for b in basis) + rob for basis in self.bases]
         self.m, self.n = a.shape
         n_pieces = len(self.members)
@@ -125,34 +129,48 @@ class FastEngine:
         """Forget every cached geometry: the next evaluation starts cold."""
         self._cache.clear()
 
-    def evaluate(self, problem: Problem, *, threshold: float | None = None, per_direction: bool = False) -> Result:
+    def evaluate(
+        self, problem: Problem, *, threshold: float | None = None, per_direction: bool = False,
+        max_pieces: int = MAX_PIECES, progress: bool = False,
+    ) -> Result:
         memo = problem.memo
         if "fast" not in memo:
             points = problem.contact_points()
             a, tau, slices = union_matrix(points)
             directions = disturbance_directions(problem.directions, problem.mass_matrix)
-            scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
+            scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench, directions)
             scaled = (
                 normalize_columns(scaling.rows(a)),
                 scaling.rhs(np.concatenate([-problem.known_wrench, tau])),
                 scaling.direction(directions),
             )
             key = _structure_key(points, len(directions))
-            memo["fast"] = (points, scaled, slices, directions, scaling.rhs_scale, key)
+            memo["fast"] = (points, scaled, slices, directions, scaling.z_scale, key)
         points, (a, rhs, rays), slices, directions, s, key = memo["fast"]
         geo = self._cache.get(key)
         if geo is None:
-            geo = self._cache[key] = _Geometry(points, a, slices, len(directions))
+            normals = normal_wrenches(points, problem.mass_matrix)
+            geo = self._cache[key] = _Geometry(points, normals, a, slices, len(directions), max_pieces)
             if len(self._cache) > self.max_geometries:
                 self._cache.popitem(last=False)
         else:
+            if len(geo.members) > max_pieces:  # built under a larger cap
+                raise TooManyPieces.found(len(geo.members), max_pieces, geo.n_env, 0, exact=True)
             self._cache.move_to_end(key)
-        run = _Run(geo, a, rhs, rays)
-        admissible = run.admissible_pieces()
+        # A bar only for the rare evaluation that takes seconds (thousands of pieces); none at all
+        # otherwise (a disabled tqdm costs 30 us, a fifth of a warm evaluation).
+        bar = (tqdm(total=len(geo.members) + len(directions), desc="z", unit="step", delay=PROGRESS_DELAY_S,
+                    leave=False, disable=None) if progress else _NoBar())
+        with bar:
+            run = _Run(geo, a, rhs, rays, bar)
+            admissible = run.admissible_pieces()
+            bar.n = len(geo.members)
+            if admissible.size:
+                values, exact, meets = run.search(admissible, None if threshold is None else threshold / s,
+                                                  per_direction)
         if admissible.size == 0:
             result = summarize(np.zeros(0), directions, points, [], len(geo.members), InternalForceCheck(()), "fast", run.solves)
             return result if threshold is None else _thresholded(result, threshold, False, True, result.z)
-        values, exact, meets = run.search(admissible, None if threshold is None else threshold / s, per_direction)
         values = values * s  # back from the unit-free LPs
         result = summarize(
             values,
@@ -172,6 +190,21 @@ class FastEngine:
         return _thresholded(result, threshold, meets, False, float(np.nanmin(values)))
 
 
+class _NoBar:
+    """What :class:`_Run` asks of a progress bar, doing nothing."""
+
+    n = 0
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def __enter__(self) -> _NoBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+
 def _thresholded(result: Result, threshold: float, meets: bool, exact: bool, z: float) -> Result:
     return dataclasses.replace(result, threshold=float(threshold), meets_threshold=meets, z_exact=exact, z=z)
 
@@ -179,8 +212,8 @@ def _thresholded(result: Result, threshold: float, meets: bool, exact: bool, z: 
 class _Run:
     """One evaluation against a cached geometry: the current (unit-free) A, rhs and rays u_i."""
 
-    def __init__(self, geo: _Geometry, a: np.ndarray, rhs: np.ndarray, directions: np.ndarray):
-        self.geo, self.a, self.rhs, self.dirs = geo, a, rhs, directions
+    def __init__(self, geo: _Geometry, a: np.ndarray, rhs: np.ndarray, directions: np.ndarray, bar: tqdm | _NoBar):
+        self.geo, self.a, self.rhs, self.dirs, self.bar = geo, a, rhs, directions, bar
         self.solves = 0
         self.fresh: list[int] = []  # pieces whose LP just gave a new basis
         self.last_values: dict[int, float] = {}  # their z_ij
@@ -298,6 +331,7 @@ class _Run:
             else:
                 status[j] = -1
                 self._share_farkas(int(j), status)
+            self.bar.update(int(np.count_nonzero(status)) - self.bar.n)
         geo.eq_key, geo.eq_admissible = key, np.flatnonzero(status == 1)
         return geo.eq_admissible
 
@@ -376,11 +410,19 @@ class _Run:
         self._select(h, j, True, None)
         self.solves += 1
         status = highs.solve(h)
-        if status == highs.Status.kOptimal:
+        for retry in (True, False):
+            if status != highs.Status.kOptimal:
+                break
             basis = self._basis(h, j, with_z=False)
             geo.eq_basis[j] = -1 if basis is None else basis  # never keep a basis of older data
             geo.eq_inv_ok[j] = False
-            return True
+            if not retry or basis is None or self._certify_feasible(np.array([j]))[0]:
+                return True
+            # Warm-started at a tipping point, HiGHS can end on a basis infeasible by ~1e-8 (its
+            # internal scaling): decide from scratch, as a cold evaluation and the reference do.
+            h.clearSolver()
+            self.solves += 1
+            status = highs.solve(h)
         if status == highs.Status.kInfeasible:
             _, has_ray, ray = h.getDualRay()
             if has_ray:
@@ -633,6 +675,7 @@ class _Run:
             # low early, so that the others close on their certified bounds.
             pick = int(np.lexsort((lb, geo.rank[open_dirs]))[0])
             i = int(open_dirs[pick])
+            self.bar.update(len(geo.members) + n_dir - open_dirs.size - self.bar.n)
             open_dirs, lb = np.delete(open_dirs, pick), np.delete(lb, pick)
             self.fresh = []
             values[i], exact[i] = self._direction_value(i, admissible, math.inf if per_direction else upper)
@@ -708,6 +751,10 @@ def clear_caches() -> None:
     _DEFAULT.clear()
 
 
-def evaluate(problem: Problem, *, threshold: float | None = None, per_direction: bool = False) -> Result:
+def evaluate(
+    problem: Problem, *, threshold: float | None = None, per_direction: bool = False, max_pieces: int = MAX_PIECES,
+    progress: bool = False,
+) -> Result:
     """Evaluate z on the process's default engine (its caches serve every call)."""
-    return _DEFAULT.evaluate(problem, threshold=threshold, per_direction=per_direction)
+    return _DEFAULT.evaluate(problem, threshold=threshold, per_direction=per_direction, max_pieces=max_pieces,
+                             progress=progress)
