@@ -31,11 +31,11 @@ import robots
 import stability
 from robots.scene_file import expect_table, load_document, nested
 from stability.errors import GrasplessError
-from stability.validation import check_integer, check_number
+from stability.validation import check_integer, check_number, shown
 
 from . import faces as fc
 from .pivot import PivotFinger, PivotModel, PivotMotion, check_pivot_finger, edge_frame, pivot_models, signature
-from .push import Motion, PushModel
+from .push import Motion, PushModel, z_text
 from .scenario import Scenario, _check_prism, _scenario, pusher_placements
 from .tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
 
@@ -86,8 +86,8 @@ def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
     goal_face = fc.find_face(shape, faces_wanted["goal"], "goal.face")
     modes = data["modes"]
     if not isinstance(modes, list) or not modes or any(m not in MODES for m in modes) or len(set(modes)) != len(modes):
-        raise GrasplessError(f"Expected a list of distinct modes out of {', '.join(map(repr, MODES))}, got {modes!r}",
-                             "modes")
+        raise GrasplessError(
+            f"Expected a list of distinct modes out of {', '.join(map(repr, MODES))}, got {shown(modes)}", "modes")
     tumble = expect_table(data.get("tumble", {}), "tumble")
     nested(lambda t: _keys(t, {"friction", "samples"}), tumble, "tumble")
     pivot = expect_table(data.get("pivot", {}), "pivot")
@@ -197,7 +197,7 @@ class ModeModel:
             fm = FaceModes(face, fobj, scene, result.z if result.feasible else -math.inf)
             self.faces.append(fm)
             if not fm.z_rest > 0:
-                fm.notes.append(f"the object alone is not stable at rest on it (z = {fm.z_rest:.4g})")
+                fm.notes.append(f"the object alone is not stable at rest on it ({z_text(fm.z_rest)})")
                 continue
             if "push" in ms.modes:
                 try:

@@ -32,6 +32,7 @@ import robots
 import stability
 from robots import FingerContact, Scene
 from stability.errors import GrasplessError
+from stability.validation import shown
 
 from .faces import compose, inverse, wrap
 from .tumble import FACE_CLEARANCE, TumbleEdge, bottom_edges, tumble_pose, tumble_twist
@@ -457,8 +458,8 @@ def check_pivot_finger(data: dict[str, Any], field: str) -> PivotFinger:
         if key not in data:
             raise GrasplessError("Missing required field", f"{field}.{key}")
     robot = data["robot"]
-    if robot not in robots.ROBOTS:
-        raise GrasplessError(f"Unknown robot {robot!r}; known: {', '.join(robots.ROBOTS)}", f"{field}.robot")
+    if not isinstance(robot, str) or robot not in robots.ROBOTS:
+        raise GrasplessError(f"Unknown robot {shown(robot)}; known: {', '.join(robots.ROBOTS)}", f"{field}.robot")
     face = data["face"]
     if face not in ("back", "front"):
         raise GrasplessError(f"Expected 'back' or 'front', got {face!r}", f"{field}.face")

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,7 +22,7 @@ from stability.errors import GrasplessError
 from .faces import wrap
 from .objective import StabilityMotionValidator, StabilityObjective, StabilityValidityChecker, make_planner
 from .push import KINDS, PushModel
-from .scenario import Scenario
+from .scenario import Scenario, check_seed
 
 #: Distance of one placement index in the planner's metric, times the object's size.
 PLACEMENT_WEIGHT = 10.0
@@ -200,8 +203,7 @@ def start_run(limit: float, seed: int) -> None:
     """
     if not (limit > 0 and math.isfinite(limit)):
         raise GrasplessError(f"Expected a positive, finite time limit [s], got {limit:g}", "time")
-    if not 0 <= seed < 2**31 - 1:
-        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {seed}", "seed")
+    seed = check_seed(seed, "seed")
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(seed + 1)
     ou.setLogLevel(ou.LOG_WARN)
@@ -225,6 +227,8 @@ def solve(si, pdef, name: str, limit: float, reach: float | None, progress: bool
     first = [math.nan]
 
     def done() -> bool:  # polled by the planner between iterations (main thread)
+        if interrupted[0]:
+            return True
         elapsed = time.perf_counter() - started
         if math.isnan(first[0]) and best_cost is not None and best_cost().value() > -math.inf:
             first[0] = elapsed
@@ -235,13 +239,45 @@ def solve(si, pdef, name: str, limit: float, reach: float | None, progress: bool
         return elapsed >= limit
 
     try:
-        status = ompl_planner.solve(ob.PlannerTerminationCondition(done))
+        with _stop_on_sigint() as interrupted:  # Ctrl-C: the planner stops, then KeyboardInterrupt
+            status = ompl_planner.solve(ob.PlannerTerminationCondition(done))
     finally:
         bar.close()
     elapsed = time.perf_counter() - started
     exact = "Exact" in str(status) or pdef.hasExactSolution()
     first_s = first[0] if best_cost is not None else (elapsed if exact else math.nan)
     return ompl_planner, optimizing, exact, elapsed, first_s
+
+
+@contextlib.contextmanager
+def _stop_on_sigint():
+    """A flag ``[bool]`` set by SIGINT (Ctrl-C) for the block, which raises KeyboardInterrupt
+    after the block has ended normally.
+
+    Python runs signal handlers in the main thread between bytecodes, and OMPL's solve() calls
+    Python (the termination condition each iteration, the checkers and the objective), so the
+    handler runs within milliseconds of the signal (measured: well under 0.1 s). Without this,
+    KeyboardInterrupt would be raised inside whichever callback runs and unwind through OMPL's C++
+    stack; with it, the termination condition reports "stop", solve() returns normally, and the
+    interrupt is raised afterwards. Only the default handler in the main thread is replaced (a
+    program's own handler, or planning in a thread, is left alone).
+    """
+    flag = [False]
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield flag
+        return
+
+    def handler(signum, frame) -> None:
+        flag[0] = True
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if flag[0]:
+        raise KeyboardInterrupt
 
 
 def planning_space(se2, scenario: Scenario, n_discrete: int, model) -> tuple:

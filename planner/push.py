@@ -73,7 +73,7 @@ class PushModel:
         self.z_rest = _z(stability.evaluate(self._support))
         if not self.z_rest > 0:
             raise GrasplessError(
-                f"Expected an object stable at rest on the table (z > 0), got z = {self.z_rest:.4g}: pushing it "
+                f"Expected an object stable at rest on the table (z > 0), got {z_text(self.z_rest)}: pushing it "
                 f"cannot start",
                 "start",
             )
@@ -139,7 +139,7 @@ class PushModel:
         if not straight.size:
             raise GrasplessError(
                 f"Expected a pusher placement whose straight push has z >= min_margin = {sc.min_margin:g}, got none "
-                f"(best z = {self.z_push[:, 0].max():.4g})",
+                f"(best: {z_text(float(self.z_push[:, 0].max()))})",
                 "pusher.placements",
             )
         for factor in AUTO_RADII:
@@ -257,6 +257,11 @@ class PushModel:
 def _z(result: stability.Result) -> float:
     """z as a number for comparisons: an infeasible motion is -inf (never chosen, never valid)."""
     return result.z if result.feasible else -math.inf
+
+
+def z_text(z: float) -> str:
+    """``"z = 0.2642"`` for messages, ``"infeasible (no equilibrium)"`` for -inf."""
+    return "infeasible (no equilibrium)" if z == -math.inf else f"z = {z:.4g}"
 
 
 class _CollisionChecker:

@@ -19,7 +19,7 @@ from robots.scene_file import (document_header, environment_from_dict, expect_ta
 from stability.contacts import MAX_EDGES
 from stability.errors import GrasplessError
 from stability.problem_file import check_keys
-from stability.validation import check_integer, check_number, check_vector
+from stability.validation import check_integer, check_number, check_vector, shown
 
 TOP_KEYS = {"description", "planner", "time", "seed", "min_margin", "object", "environment", "pusher", "start",
             "goal", "planning", "measure"}
@@ -31,6 +31,17 @@ PLANNING_KEYS = {"bounds", "turning_radius", "collision_step", "range"}
 MEASURE_KEYS = {"half_lines", "edges", "directions"}
 #: Horizontal side faces: |n_z| below this.
 VERTICAL_TOL = 1e-9
+#: Largest seed: OMPL ignores seed 0, so planning seeds its generator with seed + 1 < 2^31.
+MAX_SEED = 2**31 - 2
+
+
+def check_seed(value: Any, field: str) -> int:
+    """A random seed in 0 .. :data:`MAX_SEED`: the one rule of a scenario's ``seed`` and of ``--seed``."""
+    integral = (isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+                or isinstance(value, float) and value.is_integer())
+    if not (integral and 0 <= value <= MAX_SEED):
+        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {shown(value)}", field)
+    return int(value)
 
 
 @dataclass(frozen=True)
@@ -169,7 +180,7 @@ def _scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset(
         min_margin=check_number(data.get("min_margin", 0.0), "min_margin", minimum=0.0),
         planner=planner,
         time=check_number(data.get("time", 10.0), "time", minimum=0.0, strict=True),
-        seed=check_integer(data.get("seed", 0), "seed", minimum=0, maximum=2**31 - 1),
+        seed=check_seed(data.get("seed", 0), "seed"),
         turning_radius=turning,
         collision_step=step,
         range=reach,
@@ -220,7 +231,7 @@ def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, 
     check_keys(data, PUSHER_KEYS)
     kind = data.get("type", "two_point")
     if kind not in PUSHER_TYPES:
-        raise GrasplessError(f"Expected one of {', '.join(map(repr, PUSHER_TYPES))}, got {kind!r}", "type")
+        raise GrasplessError(f"Expected one of {', '.join(map(repr, PUSHER_TYPES))}, got {shown(kind)}", "type")
     if "friction" not in data:
         raise GrasplessError("Missing required field (Coulomb coefficient between pusher and object)", "friction")
     friction = check_number(data["friction"], "friction", minimum=0.0)
@@ -257,8 +268,8 @@ def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, 
             item = expect_table(item, f"placements[{i}]")
             nested(lambda t: check_keys(t, {"face", "offset", "spacing"}), item, f"placements[{i}]")
             label = item.get("face")
-            if label not in faces:
-                raise GrasplessError(f"Unknown face {label!r}; the side faces are {', '.join(faces)}",
+            if not isinstance(label, str) or label not in faces:
+                raise GrasplessError(f"Unknown face {shown(label)}; the side faces are {', '.join(faces)}",
                                      f"placements[{i}].face")
             gap = item.get("spacing", spacing)
             gap = 0.5 * faces[label][3] if gap == "auto" else check_number(gap, f"placements[{i}].spacing",

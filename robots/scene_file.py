@@ -32,8 +32,8 @@ import pinocchio as pin
 
 from stability import Problem
 from stability.errors import GrasplessError
-from stability.problem_file import check_keys, read_document
-from stability.validation import check_vector
+from stability.problem_file import check_description, check_keys, read_document
+from stability.validation import check_vector, shown
 
 from .loaders import load_finger
 from .poses import check_pose
@@ -116,10 +116,7 @@ def document_header(data: dict, keys: set[str], required: tuple[str, ...]) -> st
     for key in required:
         if key not in data:
             raise GrasplessError("Missing required table", key)
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise GrasplessError(f"Expected a string, got {type(description).__name__}", "description")
-    return description
+    return check_description(data)
 
 
 def _setup(data: dict, source: str | None) -> SceneSetup:
@@ -169,7 +166,7 @@ def _shape(data: dict) -> Shape:
         if "size" in data:
             raise GrasplessError("Expected no size for a convex shape (its vertices give it)", "size")
         return convex(data["vertices"], data.get("faces"))
-    raise GrasplessError(f"Expected 'box' or 'convex', got {kind!r}", "shape")
+    raise GrasplessError(f"Expected 'box' or 'convex', got {shown(kind)}", "shape")
 
 
 def object_from_dict(data: dict) -> RigidObject:
@@ -203,7 +200,7 @@ def _obstacle(data: dict, index: int) -> Obstacle:
         raise GrasplessError("Missing required field", "friction")
     name = data.get("name", f"obstacle {index}")
     if not isinstance(name, str) or not name:
-        raise GrasplessError(f"Expected a non-empty string, got {name!r}", "name")
+        raise GrasplessError(f"Expected a non-empty string, got {shown(name)}", "name")
     return Obstacle(name, _shape(data), check_pose(data.get("pose"), "pose"), data["friction"])
 
 

@@ -54,7 +54,7 @@ from stability.batch import TaskFailure, describe_error, run_tasks
 from stability.errors import GrasplessError
 from stability.measure import METHODS
 from stability.problem_file import check_keys, read_document
-from stability.validation import check_array, check_integer, check_number, check_unit_direction, check_vector
+from stability.validation import check_array, check_integer, check_number, check_unit_direction, check_vector, shown
 
 from .poses import check_pose
 from .scene_file import document_header, expect_table, load_scene
@@ -190,8 +190,8 @@ def load_sweep(source: str | os.PathLike | dict, *, name: str | None = None) -> 
 def _sweep(data: dict, name: str | None) -> Sweep:
     description = document_header(data, TOP_KEYS, ("scene", "axes"))
     method = data.get("method", "fast")
-    if method not in METHODS:
-        raise GrasplessError(f"Expected one of {', '.join(sorted(METHODS))}, got {method!r}", "method")
+    if not isinstance(method, str) or method not in METHODS:
+        raise GrasplessError(f"Expected one of {', '.join(sorted(METHODS))}, got {shown(method)}", "method")
     base = data["scene"]
     if isinstance(base, str):
         here = Path(name).parent if name else Path(".")
@@ -230,7 +230,7 @@ def _sweep(data: dict, name: str | None) -> Sweep:
     names = [a.name for a in checked]
     for i, n in enumerate(names):
         if n in names[:i] or n in ("feasible", "z", "error"):
-            raise GrasplessError(f"Expected a distinct name, not one of the table's own columns, got {n!r}",
+            raise GrasplessError(f"Expected a distinct name, not one of the table's own columns, got {shown(n)}",
                                  f"axes[{i}].name")
     return Sweep(base, checked, method, description, name)
 
@@ -255,7 +255,7 @@ def _axis(data: dict, base: dict) -> Axis:
     check_keys(data, AXIS_KEYS)
     name = data.get("name")
     if not isinstance(name, str) or not name.strip():
-        raise GrasplessError(f"Expected a non-empty string, got {name!r}", "name")
+        raise GrasplessError(f"Expected a non-empty string, got {shown(name)}", "name")
     kinds = [k for k in KINDS if k in data]
     if len(kinds) != 1:
         raise GrasplessError(f"Expected exactly one of {', '.join(KINDS)}, got {len(kinds)}", kinds[1] if kinds else
@@ -263,7 +263,7 @@ def _axis(data: dict, base: dict) -> Axis:
     kind = kinds[0]
     units = data.get("units", "rad")
     if units not in ("rad", "deg"):
-        raise GrasplessError(f"Expected 'rad' or 'deg', got {units!r}", "units")
+        raise GrasplessError(f"Expected 'rad' or 'deg', got {shown(units)}", "units")
     degrees = units == "deg"
     if degrees and kind not in ("rotate", "tilt"):
         raise GrasplessError("Expected units only on an angle axis (rotate or tilt)", "units")
@@ -297,7 +297,7 @@ def _axis(data: dict, base: dict) -> Axis:
         return Axis(name, kind, line, values, degrees=degrees)
     target = data[kind]
     if not isinstance(target, str) or not target:
-        raise GrasplessError(f"Expected a dotted path such as 'fingers.*.contact', got {target!r}", kind)
+        raise GrasplessError(f"Expected a dotted path such as 'fingers.*.contact', got {shown(target)}", kind)
     axis = Axis(name, kind, target, values, vector, degrees=degrees)
     try:
         _apply(copy.deepcopy(base), axis, values[0])  # the path exists and holds what the kind needs
@@ -317,7 +317,8 @@ def _values(value: Any) -> tuple:
         num = check_integer(value["num"], "values.num", minimum=1, maximum=100_000)
         return tuple(float(v) for v in np.linspace(start, stop, num))
     if not isinstance(value, list) or not value:
-        raise GrasplessError(f"Expected a non-empty list of numbers or {{start, stop, num}}, got {value!r}", "values")
+        raise GrasplessError(f"Expected a non-empty list of numbers or {{start, stop, num}}, got {shown(value)}",
+                             "values")
     return tuple(check_number(v, f"values[{i}]") for i, v in enumerate(value))
 
 
@@ -358,16 +359,17 @@ def _targets(node: Any, parts: list[str], done: list[str]):
     key, rest = parts[0], parts[1:]
     if isinstance(node, dict):
         if key not in node:
-            raise GrasplessError(f"Expected a field {key!r} in {here}, got none (fields: {', '.join(node) or '-'})",
+            fields = ", ".join(node) or "-"
+            raise GrasplessError(f"Expected a field {shown(key)} in {here}, got none (fields: {fields})",
                                  ".".join([*done, key]))
         keys = [key]
     elif isinstance(node, list):
         if key == "*":
             keys = list(range(len(node)))
-        elif key.isdigit() and int(key) < len(node):
+        elif key.isascii() and key.isdigit() and len(key) < 19 and int(key) < len(node):
             keys = [int(key)]
         else:
-            raise GrasplessError(f"Expected '*' or an index below {len(node)} into {here}, got {key!r}",
+            raise GrasplessError(f"Expected '*' or an index below {len(node)} into {here}, got {shown(key)}",
                                  ".".join([*done, key]))
     else:
         raise GrasplessError(f"Expected a table or a list at {here}, got {type(node).__name__}", here)

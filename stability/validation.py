@@ -8,6 +8,8 @@ Each returns a clean value (a float64 array, a float, an int) or raises
 from __future__ import annotations
 
 import math
+import reprlib
+import sys
 from typing import Any
 
 import numpy as np
@@ -18,6 +20,18 @@ from .errors import GrasplessError
 #: Largest magnitude accepted for any input number: beyond it no physical unit system is meant,
 #: and products in the LPs would overflow.
 MAX_MAGNITUDE = 1e12
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxstring, _REPR.maxother = 3, 8, 60, 60
+
+
+def shown(value: Any) -> str:
+    """``repr(value)`` for messages, long or deeply nested values abbreviated with "..."."""
+    try:
+        return _REPR.repr(value)
+    except ValueError:  # an integer too long for str()
+        return f"an integer with more than {sys.get_int_max_str_digits()} digits"
 
 
 def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str = "an array") -> np.ndarray:
@@ -32,7 +46,8 @@ def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str
     try:
         arr = np.array(value)
     except (TypeError, ValueError, OverflowError):
-        raise GrasplessError(f"Expected {what} of numbers with shape {_shape_str(shape)}, got {value!r}", field) from None
+        raise GrasplessError(f"Expected {what} of numbers with shape {_shape_str(shape)}, got {shown(value)}",
+                             field) from None
     if arr.dtype == object:  # ragged lists, or integers too large for int64
         try:
             arr = np.array(value, dtype=float)
@@ -52,16 +67,23 @@ def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str
     if arr.ndim != len(shape) or any(want is not None and got != want for got, want in zip(arr.shape, shape)):
         raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {arr.shape}", field)
     if not np.all(np.isfinite(arr)):
-        shown = np.array2string(arr, threshold=12, max_line_width=10**6).replace("\n", "")
-        raise GrasplessError(f"Expected finite numbers, got {shown}", field)
+        values = np.array2string(arr, threshold=12, max_line_width=10**6).replace("\n", "")
+        raise GrasplessError(f"Expected finite numbers, got {values}", field)
     if arr.size and np.abs(arr).max() > MAX_MAGNITUDE:
         raise GrasplessError(f"Expected numbers of magnitude at most {MAX_MAGNITUDE:g}, got {np.abs(arr).max():g}", field)
     return arr
 
 
 def _has_bool(value: list | tuple) -> bool:
-    """True if a (nested) list holds a boolean, which numpy would silently turn into 0 or 1."""
-    return any(isinstance(v, bool) or (isinstance(v, (list, tuple)) and _has_bool(v)) for v in value)
+    """True if a (nested) list holds a boolean, which numpy would silently turn into 0 or 1 (iterative: any depth)."""
+    stack = [value]
+    while stack:
+        for v in stack.pop():
+            if isinstance(v, bool):
+                return True
+            if isinstance(v, (list, tuple)):
+                stack.append(v)
+    return False
 
 
 def check_vector(value: Any, field: str, size: int | None = None) -> np.ndarray:
@@ -81,13 +103,13 @@ def check_unit_direction(value: Any, field: str) -> np.ndarray:
 def check_number(value: Any, field: str, minimum: float | None = None, strict: bool = False) -> float:
     """A finite real number, optionally bounded below (``strict``: ``> minimum``)."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise GrasplessError(f"Expected a number, got {value!r}", field)
+        raise GrasplessError(f"Expected a number, got {shown(value)}", field)
     try:
         x = float(value)
     except OverflowError:
         raise GrasplessError(f"Expected a number of magnitude at most {MAX_MAGNITUDE:g}, got a larger one", field) from None
     if not math.isfinite(x):
-        raise GrasplessError(f"Expected a finite number, got {value!r}", field)
+        raise GrasplessError(f"Expected a finite number, got {shown(value)}", field)
     if abs(x) > MAX_MAGNITUDE:
         raise GrasplessError(f"Expected a number of magnitude at most {MAX_MAGNITUDE:g}, got {x:g}", field)
     if minimum is not None and (x <= minimum if strict else x < minimum):
@@ -101,12 +123,12 @@ def check_integer(value: Any, field: str, minimum: int, maximum: int | None = No
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) and not (
         isinstance(value, float) and value.is_integer()
     ):
-        raise GrasplessError(f"Expected an integer, got {value!r}", field)
+        raise GrasplessError(f"Expected an integer, got {shown(value)}", field)
     n = int(value)
     if n < minimum:
-        raise GrasplessError(f"Expected an integer >= {minimum}, got {n}", field)
+        raise GrasplessError(f"Expected an integer >= {minimum}, got {shown(n)}", field)
     if maximum is not None and n > maximum:
-        raise GrasplessError(f"Expected an integer <= {maximum}, got {n}", field)
+        raise GrasplessError(f"Expected an integer <= {maximum}, got {shown(n)}", field)
     return n
 
 
