@@ -130,7 +130,10 @@ def bench_experiment(task: BenchTask) -> Experiment:
     with tempfile.TemporaryDirectory() as tmp:
         inbox, outbox = Path(tmp) / "task.pickle", Path(tmp) / "result.pickle"
         inbox.write_bytes(pickle.dumps(task))
-        code = "import sys; from planner.bench import child; child(*sys.argv[1:])"
+        # The child ignores SIGINT: Ctrl-C reaches the whole process group, and the parent, which
+        # gets KeyboardInterrupt, kills the child (subprocess.run) without a second traceback.
+        code = ("import signal; signal.signal(signal.SIGINT, signal.SIG_IGN); import sys; "
+                "from planner.bench import child; child(*sys.argv[1:])")
         done = subprocess.run([sys.executable, "-c", code, str(inbox), str(outbox)], stdout=subprocess.DEVNULL)
         if not outbox.exists():
             how = f"signal {-done.returncode}" if done.returncode < 0 else f"status {done.returncode}"

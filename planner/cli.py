@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import hashlib
 import json
 import math
 import os
@@ -17,6 +18,7 @@ import shutil
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     z = sub.add_parser("z", help="evaluate the stability measure z of problem or scene files (JSON or TOML)")
     z.add_argument("files", nargs="+", metavar="FILE", help="problem or scene files (.json or .toml)")
     z.add_argument("--json", action="store_true", help="print one JSON object per file instead of a table")
+    z.add_argument("--max-pieces", type=int, default=stability.MAX_PIECES, metavar="N",
+                   help=f"refuse a problem with more candidate pieces of A (default: {stability.MAX_PIECES})")
     z.add_argument(
         "--method", choices=sorted(stability.METHODS), default="fast", help="LP backend (default: fast)"
     )
@@ -95,18 +99,30 @@ def load(path: str) -> stability.Problem:
 
 
 def command_z(args: argparse.Namespace) -> int:
+    if args.max_pieces < 1:
+        raise GrasplessError(f"Expected at least 1 piece, got {args.max_pieces}", "--max-pieces")
     problems = [load(path) for path in args.files]
     rows = []
     for path, problem in tqdm(
         list(zip(args.files, problems)), desc="z", unit="file", disable=None if len(problems) > 1 else True, leave=False
     ):
         start = time.perf_counter()
-        # JSON lists every z_i, so compute them all exactly; the table needs only z.
-        result = stability.evaluate(problem, method=args.method, per_direction=args.json)
+        try:
+            # JSON lists every z_i, so compute them all exactly; the table needs only z.
+            result = stability.evaluate(problem, method=args.method, per_direction=args.json,
+                                        max_pieces=args.max_pieces, progress=len(problems) == 1)
+        except GrasplessError as exc:
+            raise exc.within(source=path) from None
         rows.append((path, result, time.perf_counter() - start))
+    for path, problem in zip(args.files, problems):
+        if problem.merged_points:
+            print(f"graspless: note: {path}: merged {problem.merged_points} duplicate contact point"
+                  f"{'s' if problem.merged_points > 1 else ''} (same place, cone and motion as an earlier one)",
+                  file=sys.stderr)
     if args.json:
-        for path, result, seconds in rows:
-            print(json.dumps({"file": path, **result.to_dict(), "time_s": round(seconds, 6)}))
+        for (path, result, seconds), problem in zip(rows, problems):
+            print(json.dumps({"file": path, **result.to_dict(), "merged_points": problem.merged_points,
+                              "time_s": round(seconds, 6)}))
         return 0
     width = max(len("file"), *(len(p) for p, _, _ in rows))
     header = f"{'file':<{width}}  {'feasible':>8}  {'z':>8}  {'pieces':>9}  {'points':>6}  {'internal':>8}  {'time':>8}"
@@ -129,23 +145,116 @@ MAX_FAILURE_LINES = 10
 PLOT_FORMATS = (".png", ".pdf", ".svg")
 
 
-def _temporary(path: Path) -> Path:
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+#: Bytes of one file name, at most, where the filesystem does not say (``os.pathconf``).
+NAME_MAX = 255
 
 
-def _check_output(value: str | None, suffixes: tuple[str, ...] | None = None, what: str = "a picture") -> Path | None:
-    """Refuse an output path before planning, not after: missing folder, a folder, a bad suffix."""
+@dataclass(frozen=True)
+class Output:
+    """An output file, checked before any work: the user's path, the option that named it, and
+    the temporary in the same folder that it is written to first (then renamed into place)."""
+
+    path: Path
+    option: str
+
+    @property
+    def temporary(self) -> Path:
+        name = f".{self.path.name}.{os.getpid()}.tmp"
+        if len(os.fsencode(name)) > _name_max(self.path.parent):  # a long name: a short, distinct temporary
+            digest = hashlib.sha1(os.fsencode(self.path.name)).hexdigest()[:16]
+            name = f".graspless-{digest}.{os.getpid()}.tmp"
+        return self.path.parent / name
+
+    def error(self, message: str) -> GrasplessError:
+        return GrasplessError(message, self.option, str(self.path))
+
+    def write_error(self, exc: OSError) -> GrasplessError:
+        """A write that failed, named by the user's path (never the temporary's)."""
+        return self.error(f"cannot write the file: {exc.strerror or exc}")
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return os.pathconf(folder if os.path.isdir(folder) else ".", "PC_NAME_MAX")
+    except (OSError, ValueError):
+        return NAME_MAX
+
+
+def _check_output(value: str | None, option: str, suffixes: tuple[str, ...] | None = None,
+                  what: str = "a picture") -> Output | None:
+    """Refuse an output path before any work, not after: an empty path, a name too long, a folder,
+    a missing folder, a bad suffix, a folder that cannot be written to (a temporary is created and
+    removed there: this also catches read-only filesystems, /proc and paths too long)."""
     if value is None:
         return None
-    path = Path(value)
-    if path.is_dir():
-        raise GrasplessError("cannot write there: it is a folder", source=value)
-    if not path.parent.is_dir():
-        raise GrasplessError("cannot write there: the folder does not exist", source=value)
-    if suffixes is not None and path.suffix.lower() not in suffixes:
-        raise GrasplessError(f"Expected {what} file ending in {', '.join(suffixes)}, got {path.name!r}",
-                             source=value)
-    return path
+    output = _output_path(value, option)
+    if suffixes is not None and output.path.suffix.lower() not in suffixes:
+        raise output.error(f"Expected {what} file ending in {', '.join(suffixes)}, got {output.path.name!r}")
+    _probe(output.temporary, output)
+    return output
+
+
+def _output_path(value: str, option: str, folder: bool = False, parent: bool = True) -> Output:
+    """``value`` as an :class:`Output`, refused when empty, with a name too long, or when it
+    cannot become a file (``folder``: a folder) in an existing folder (``parent``: checked).
+    Nothing is created."""
+    if not value:
+        raise GrasplessError(f"Expected a {'folder' if folder else 'file'} path, got an empty one", option)
+    output = Output(Path(value), option)
+    limit = _name_max(output.path.parent)
+    for part in output.path.parts:
+        size = len(os.fsencode(part))
+        if size > limit:
+            shown = part if len(part) <= 40 else f"{part[:20]}...{part[-12:]}"
+            raise output.error(f"Expected file and folder names of at most {limit} bytes, got {size} ({shown!r})")
+    if not folder and os.path.isdir(value):
+        raise output.error("cannot write there: it is a folder")
+    if folder and os.path.lexists(value) and not os.path.isdir(value):
+        raise output.error("Expected a folder, got a file" if os.path.exists(value) else
+                           f"cannot write there: it is a link to {os.readlink(value)!r}, which does not exist")
+    if parent and not os.path.isdir(output.path.parent):
+        where = "parent folder" if folder else "folder"
+        raise output.error(f"cannot write there: the {where} does not exist"
+                           if not os.path.lexists(output.path.parent) else
+                           f"cannot write there: {str(output.path.parent)!r} is not a folder")
+    return output
+
+
+def _probe(temporary: Path, output: Output) -> None:
+    """Create and remove ``temporary`` (a file in the output's folder): the folder can be written."""
+    try:
+        os.close(os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+        os.unlink(temporary)
+    except FileExistsError:  # a temporary of an earlier process of this pid: the write replaces it
+        pass
+    except OSError as exc:
+        raise output.error(f"cannot create a file in {str(temporary.parent)!r}: {exc.strerror or exc}") from None
+
+
+def _check_distinct(outputs: Sequence[Output | None], inputs: Sequence[tuple[str, str]]) -> None:
+    """Refuse, before any work, an output that is one of the ``inputs`` ((what, path), e.g.
+    ("scenario file", path)) or the same file as another output: same path, also through
+    relative paths, symbolic links and hard links."""
+    outputs = [o for o in outputs if o is not None]
+    for k, output in enumerate(outputs):
+        for what, path in inputs:
+            if _same_file(output.path, Path(path)):
+                raise output.error(f"cannot write there: it is an input, the {what} {path}")
+        for other in outputs[:k]:
+            if _same_file(output.path, other.path):
+                raise output.error(f"cannot write there: {other.option} names the same file ({other.path})")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        if a.resolve() == b.resolve():
+            return True
+    except (OSError, RuntimeError):  # a loop of links: compare what exists
+        pass
+    try:
+        return os.path.samefile(a, b)  # hard links (both must exist)
+    except (OSError, ValueError):
+        return False
 
 
 def command_plan(args: argparse.Namespace) -> int:
@@ -160,8 +269,7 @@ def command_plan(args: argparse.Namespace) -> int:
         return _plan_modes(args, document)
     scenario = load_scenario(document, name=args.scenario)
     _check_run(args)
-    output = _check_output(args.output)
-    picture = _check_output(args.plot, PLOT_FORMATS)
+    output, picture = _plan_outputs(args)
     try:
         if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
             print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
@@ -182,8 +290,10 @@ def command_plan(args: argparse.Namespace) -> int:
 
 
 def _check_run(args: argparse.Namespace) -> None:
-    if args.seed is not None and not 0 <= args.seed < 2**31 - 1:
-        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {args.seed}", "--seed")
+    from .scenario import check_seed
+
+    if args.seed is not None:
+        check_seed(args.seed, "--seed")
     if args.time is not None and not (args.time > 0 and math.isfinite(args.time)):
         raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
 
@@ -195,8 +305,7 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
 
     ms = load_mode_scenario(document, name=args.scenario)
     _check_run(args)
-    output = _check_output(args.output)
-    picture = _check_output(args.plot, PLOT_FORMATS)
+    output, picture = _plan_outputs(args)
     try:
         if sys.stderr.isatty():
             print(f"building the z tables of modes {', '.join(ms.modes)} on every face ...", file=sys.stderr)
@@ -216,10 +325,19 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
     return 0 if result.solved else 1
 
 
-def _write(data: dict, output: Path | None, picture: Path | None, draw) -> None:
+def _plan_outputs(args: argparse.Namespace) -> tuple[Output | None, Output | None]:
+    """``--output`` and ``--plot`` of ``plan``, checked before any work (also against each other
+    and the scenario file)."""
+    output = _check_output(args.output, "--output")
+    picture = _check_output(args.plot, "--plot", PLOT_FORMATS)
+    _check_distinct([output, picture], [("scenario file", args.scenario)])
+    return output, picture
+
+
+def _write(data: dict, output: Output | None, picture: Output | None, draw) -> None:
     """The plan file and its picture, renamed into place only when both exist."""
     _write_files([(output, lambda tmp: tmp.write_text(json.dumps(data, indent=1) + "\n")),
-                  (picture, lambda tmp: draw(tmp, picture.suffix.lower()[1:]))])
+                  (picture, lambda tmp: draw(tmp, picture.path.suffix.lower()[1:]))])
 
 
 @contextlib.contextmanager
@@ -243,24 +361,29 @@ def command_sweep(args: argparse.Namespace) -> int:
 
     from .figures import check_sweep_plot, plot_sweep
 
-    sweep = load_sweep(args.sweep)
+    document = read_document(args.sweep)
+    sweep = load_sweep(document, name=args.sweep)
     _check_workers(args)
-    output = _check_output(args.output, TABLE_FORMATS, "a table")
-    picture = _check_output(args.plot, PLOT_FORMATS)
+    output = _check_output(args.output, "--output", TABLE_FORMATS, "a table")
+    picture = _check_output(args.plot, "--plot", PLOT_FORMATS)
+    inputs = [("sweep file", args.sweep)]
+    if isinstance(document.get("scene"), str):  # the base scene's file (a path relative to the sweep file)
+        inputs.append(("scene file", str(Path(args.sweep).parent / document["scene"])))
+    _check_distinct([output, picture], inputs)
     if picture is not None:
         try:
             check_sweep_plot(sweep.shape)
         except GrasplessError as exc:
             raise exc.within(source=args.sweep) from None
-    if output is not None and output.suffix.lower() == ".parquet":
+    if output is not None and output.path.suffix.lower() == ".parquet":
         try:
             import pyarrow.parquet  # noqa: F401
         except ImportError:
             raise GrasplessError("writing Parquet needs pyarrow: pip install pyarrow", "--output") from None
     with _dask_field():
         table = run_sweep(sweep, workers=args.workers, dask=args.dask, progress=True)
-    _write_files([(output, lambda tmp: table.write(tmp, output.suffix.lower()[1:])),
-                  (picture, lambda tmp: plot_sweep(table, tmp, picture.suffix.lower()[1:]))])
+    _write_files([(output, lambda tmp: table.write(tmp, output.path.suffix.lower()[1:])),
+                  (picture, lambda tmp: plot_sweep(table, tmp, picture.path.suffix.lower()[1:]))])
     lines = failure_lines(table)
     for line in lines[:MAX_FAILURE_LINES]:
         print(f"graspless: sweep point failed: {line}", file=sys.stderr)
@@ -302,11 +425,7 @@ def command_bench(args: argparse.Namespace) -> int:
         raise GrasplessError(f"Expected at least 1 run, got {args.runs}", "--runs")
     _check_run(args)
     _check_workers(args)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise GrasplessError("Expected a folder, got a file", source=args.out)
-    if not out.parent.is_dir():
-        raise GrasplessError("cannot write there: the parent folder does not exist", source=args.out)
+    out = _check_folder(args.out, "--out")
     tasks = []
     for path in args.scenarios:
         document = read_document(path)
@@ -319,7 +438,9 @@ def command_bench(args: argparse.Namespace) -> int:
         seed = scenario.seed if args.seed is None else args.seed
         tasks.append(BenchTask(document, path, name, planners, args.runs, args.time, seed,
                                progress=args.dask is None and args.workers == 1 and sys.stderr.isatty()))
-    _check_destinations(out, [DATABASE, *(f"{t.name}{suffix}" for t in tasks for suffix in (".log", "_min_z.png"))])
+    results = [_output_path(str(out / name), "--out", parent=False)  # refused when a folder, or its name too long
+               for name in [DATABASE, *(f"{t.name}{suffix}" for t in tasks for suffix in (".log", "_min_z.png"))]]
+    _check_distinct(results, [("scenario file", t.source) for t in tasks])
     with _dask_field():
         outcomes = run_tasks(bench_experiment, tasks, workers=args.workers, dask=args.dask, progress=len(tasks) > 1,
                              desc="bench", unit="scenario")
@@ -352,9 +473,14 @@ def command_bench(args: argparse.Namespace) -> int:
 def _staging(out: Path, names: list[str]):
     """A folder inside ``out`` (made if need be) to write ``names`` into; they are moved into
     ``out`` when the block succeeds (same filesystem: renames), and nothing reaches ``out`` when
-    it fails (a folder made here is removed again)."""
-    made = not out.exists()
+    it fails (a folder made here is removed again). Errors name ``out``, never the staging folder."""
+    made = not os.path.lexists(out)
     stage = out / f".staging-{os.getpid()}"
+
+    def shown(path) -> str:  # the user's name of a path in the staging folder
+        path = Path(os.fsdecode(path)) if path is not None else out
+        return str(out / path.relative_to(stage)) if path == stage or stage in path.parents else str(path)
+
     try:
         out.mkdir(exist_ok=True)
         shutil.rmtree(stage, ignore_errors=True)
@@ -363,38 +489,55 @@ def _staging(out: Path, names: list[str]):
         for name in names:
             os.replace(stage / name, out / name)
     except OSError as exc:
-        raise GrasplessError(f"cannot write the file: {exc.strerror or exc}", source=str(exc.filename)) from None
+        raise GrasplessError(f"cannot write the results: {exc.strerror or exc}", "--out",
+                             shown(exc.filename)) from None
+    except GrasplessError as exc:  # e.g. the database, named by its file in the staging folder
+        raise GrasplessError(exc.message, exc.field or "--out", shown(exc.source)) from None
     finally:
         shutil.rmtree(stage, ignore_errors=True)
-        if made and not any(out.iterdir()):
-            out.rmdir()
+        if made:
+            with contextlib.suppress(OSError):  # removed only when empty; gone or never made: nothing to do
+                out.rmdir()
 
 
-def _check_destinations(out: Path, names: list[str]) -> None:
-    """Refuse, before any work, an output that is a folder (it could not be replaced)."""
-    for name in names:
-        if (out / name).is_dir():
-            raise GrasplessError("cannot write there: it is a folder", source=str(out / name))
+def _check_folder(value: str, option: str) -> Path:
+    """Refuse, before any work, an output folder that cannot be made or written to: it is a file
+    or a link to nothing, its parent is missing, or a folder or file made there (and removed at
+    once) fails: /proc, read-only filesystems, names too long."""
+    output = _output_path(value, option, folder=True)
+    if os.path.isdir(value):
+        _probe(output.path / f".graspless-probe.{os.getpid()}.tmp", output)
+    else:
+        try:
+            os.mkdir(value)
+            os.rmdir(value)
+        except OSError as exc:
+            raise output.error(f"cannot create the folder: {exc.strerror or exc}") from None
+    return output.path
 
 
-def _write_files(files: list[tuple[Path | None, Any]]) -> None:
-    """``write(temporary path)`` for every (path, write) whose path is given; all are renamed into
-    place only when all exist, so that a failure leaves no half output."""
-    files = [(p, w) for p, w in files if p is not None]
+def _write_files(files: list[tuple[Output | None, Any]]) -> None:
+    """``write(temporary path)`` for every (output, write) whose output is given; all are renamed
+    into place only when all exist, so that a failure leaves no half output. Errors name the
+    user's path (and option), never the temporary."""
+    files = [(o, w) for o, w in files if o is not None]
+    current = None
     try:
-        for path, write in files:
-            write(_temporary(path))
-        for path, _ in files:
-            os.replace(_temporary(path), path)
+        for current, write in files:
+            write(current.temporary)
+        for current, _ in files:
+            os.replace(current.temporary, current.path)
     except OSError as exc:
-        raise GrasplessError(f"cannot write the file: {exc.strerror or exc}", source=str(exc.filename)) from None
+        raise current.write_error(exc) from None
     finally:
-        for path, _ in files:
-            _temporary(path).unlink(missing_ok=True)
+        for output, _ in files:
+            with contextlib.suppress(OSError):
+                output.temporary.unlink(missing_ok=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 success, 1 no plan found, 2 invalid input)."""
+    """Run the CLI; returns the exit status (0 success, 1 no plan found, 2 invalid input, 130
+    interrupted by Ctrl-C)."""
     try:
         args = _parser().parse_args(argv)
         commands = {"z": command_z, "plan": command_plan, "bench": command_bench, "sweep": command_sweep}
@@ -402,6 +545,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GrasplessError as exc:
         print(f"graspless: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: temporaries are removed on the way out, no output is left half written
+        clear = "\r\x1b[K" if sys.stderr.isatty() else ""  # a progress bar of a killed child process
+        print(f"{clear}graspless: interrupted", file=sys.stderr)
+        return 130
 
 
 def entry() -> None:

@@ -27,8 +27,9 @@ from .finger import Finger
 from .poses import check_pose, to_coal
 from .shapes import RigidObject, Shape
 
-#: Default gap [m] up to which two bodies count as touching (and overlap beyond which is a collision).
-CONTACT_TOLERANCE = 1e-6
+#: Default gap up to which two bodies count as touching (and overlap beyond which is a collision),
+#: times the object's size: 1e-6 m for a 1 m object, in any unit of length.
+CONTACT_RTOL = 1e-6
 #: Default coal ``patch_tolerance``, times the object's size: how far a slightly tilted face may lift
 #: and still count as a face (about 1e-4 rad of tilt).
 PATCH_RTOL = 1e-4
@@ -229,7 +230,7 @@ class Scene:
         Disturbance directions: ``"paper76"``, ``{"sphere": N}`` or an explicit (N, 6) list.
     contact_tolerance:
         Gap [m] still counted as touching; overlap beyond it is a collision (> 0, at most 1 % of
-        the object's size).
+        the object's size; default: 1e-6 of the object's size).
     patch_tolerance:
         coal's patch tolerance [m]: a face lifted by less than this still counts as a face
         (default: 1e-4 of the object's size).
@@ -241,7 +242,7 @@ class Scene:
     surface: Any = Representation.VERTICES
     half_lines: int = 4
     directions: Any = "paper76"
-    contact_tolerance: float = CONTACT_TOLERANCE
+    contact_tolerance: float | None = None
     patch_tolerance: float | None = None
     _mass_matrix: np.ndarray = field(init=False, repr=False)
 
@@ -250,6 +251,8 @@ class Scene:
         self.surface = Representation.parse(self.surface, "surface")
         self.half_lines = check_integer(self.half_lines, "half_lines", minimum=0, maximum=MAX_HALF_LINES)
         size = self.object.shape.size
+        if self.contact_tolerance is None:
+            self.contact_tolerance = CONTACT_RTOL * size
         self.contact_tolerance = check_number(self.contact_tolerance, "contact_tolerance", minimum=0.0, strict=True)
         if self.contact_tolerance > 0.01 * size:
             raise GrasplessError(

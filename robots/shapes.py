@@ -11,7 +11,7 @@ from scipy.optimize import nnls
 from scipy.spatial import ConvexHull, QhullError
 
 from stability.errors import GrasplessError
-from stability.validation import check_array, check_number, check_positive_definite, check_vector
+from stability.validation import MAX_MAGNITUDE, check_array, check_number, check_positive_definite, check_vector
 
 #: Relative tolerance (of the shape's size) for convexity and "on the surface" tests.
 SHAPE_RTOL = 1e-7
@@ -216,6 +216,13 @@ class RigidObject:
             shape = convex(shape.vertices - com)
         if inertia is None:
             inertia = shape.unit_inertia * (mass / shape.volume)
+            largest = float(np.abs(inertia).max())
+            if largest > MAX_MAGNITUDE:
+                raise GrasplessError(
+                    f"Expected an object whose inertia (from its shape and mass) is at most {MAX_MAGNITUDE:g} kg·m², "
+                    f"got {largest:.3g}: use smaller units (a {shape.size:.3g} m object of {mass:.3g} kg)",
+                    "size" if shape.kind == "box" else "vertices",
+                )
         else:
             inertia = check_positive_definite(inertia, "inertia", 3)
             moments = np.linalg.eigvalsh(inertia)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -141,21 +142,33 @@ def _pool_run(fn, items: list, indices: Iterable[int], workers: int, results: li
     """Run ``indices`` on a new pool; returns those lost to a dead worker."""
     context = multiprocessing.get_context("spawn")  # no inherited OMPL/coal threads or locks
     lost = []
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        pending: dict[Future, int] = {pool.submit(fn, items[i]): i for i in indices}
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                i = pending.pop(future)
-                try:
-                    results[i] = future.result()
-                except BrokenProcessPool:
-                    lost.append(i)
-                    continue
-                except Exception as exc:
-                    results[i] = TaskFailure(i, items[i], describe_error(exc))
-                bar.update(sizes[i])
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_ignore_interrupts) as pool:
+        try:
+            pending: dict[Future, int] = {pool.submit(fn, items[i]): i for i in indices}
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    i = pending.pop(future)
+                    try:
+                        results[i] = future.result()
+                    except BrokenProcessPool:
+                        lost.append(i)
+                        continue
+                    except Exception as exc:
+                        results[i] = TaskFailure(i, items[i], describe_error(exc))
+                    bar.update(sizes[i])
+        except KeyboardInterrupt:  # Ctrl-C: stop now, not after the queued tasks
+            processes = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
+            for process in processes:
+                process.terminate()
+            pool.shutdown(wait=True, cancel_futures=True)  # joins the pool's thread: its queues are released
+            raise
     return sorted(lost)
+
+
+def _ignore_interrupts() -> None:
+    """Workers leave Ctrl-C to the parent, which stops them (no traceback from each worker)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _on_dask(fn, items: list, client: Any, bar, sizes: list[int]) -> list:

@@ -182,7 +182,7 @@ def test_bad_files_and_folders(tmp_path, capsys):
     for argv, message in [
         ([str(PAPER_PUSH), str(twin), "--out", str(tmp_path / "o")], "Expected scenario files of distinct names"),
         ([str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o")], "missing.toml: cannot read the file"),
-        ([str(PAPER_PUSH), "--out", str(file_out)], "a_file: Expected a folder, got a file"),
+        ([str(PAPER_PUSH), "--out", str(file_out)], "a_file: --out: Expected a folder, got a file"),
         ([str(PAPER_PUSH), "--out", str(tmp_path / "no" / "such")], "the parent folder does not exist"),
     ]:
         assert main(["bench", *argv, "--planners", "RRTstar"]) == 2
@@ -193,7 +193,7 @@ def test_bad_files_and_folders(tmp_path, capsys):
     out = tmp_path / "o"
     (out / "paper_push_min_z.png").mkdir(parents=True)
     assert main(["bench", str(PAPER_PUSH), "--planners", "RRTConnect", "--runs", "1", "--out", str(out)]) == 2
-    assert "o/paper_push_min_z.png: cannot write there: it is a folder" in capsys.readouterr().err
+    assert "o/paper_push_min_z.png: --out: cannot write there: it is a folder" in capsys.readouterr().err
     assert [p.name for p in out.iterdir()] == ["paper_push_min_z.png"]
 
 
