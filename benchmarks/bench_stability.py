@@ -122,14 +122,13 @@ def cold_eval(problem: stability.Problem) -> stability.Result:
 def brute_estimate(problem: stability.Problem, sample: int, rng: np.random.Generator) -> tuple[float, int]:
     """Brute-force time extrapolated from ``sample`` random (direction, piece) LPs: (seconds, LPs)."""
     from stability.backends.brute_force import all_bases, holds_equilibrium, ray_value
-    from stability.pieces import build_pieces
+    from stability.pieces import build_pieces, normal_wrenches
     from stability.scaling import LpScaling
 
     points = problem.contact_points()
     dirs = stability.disturbance_directions(problem.directions, problem.mass_matrix)
     start = time.perf_counter()
-    normals = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
-    pieces = build_pieces(points, all_bases(normals))
+    pieces = build_pieces(points, all_bases(normal_wrenches(points, problem.mass_matrix)))
     scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
     setup = time.perf_counter() - start
     picks = rng.integers(0, len(pieces), sample)

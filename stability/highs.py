@@ -17,8 +17,6 @@ BASIC = highspy.HighsBasisStatus.kBasic
 #: Primal and dual feasibility tolerance of every LP (HiGHS's default is 1e-7).
 FEASIBILITY_TOL = 1e-9
 LOWER = highspy.HighsBasisStatus.kLower
-#: Smallest matrix coefficient HiGHS keeps (the least it accepts).
-SMALL_MATRIX_VALUE = 1e-12
 
 
 @lru_cache(maxsize=1)
@@ -48,9 +46,6 @@ def new_solver(presolve: bool = True) -> highspy.Highs:
     # admissibility decisions at a support's tipping point the same in every backend.
     h.setOptionValue("primal_feasibility_tolerance", FEASIBILITY_TOL)
     h.setOptionValue("dual_feasibility_tolerance", FEASIBILITY_TOL)
-    # HiGHS drops coefficients below 1e-9 by default; the rays of a body whose radius of gyration is
-    # far from its lever arms have parts that small (stability.scaling), so keep down to its minimum.
-    h.setOptionValue("small_matrix_value", SMALL_MATRIX_VALUE)
     if not presolve:
         h.setOptionValue("presolve", "off")
     return h

@@ -155,13 +155,13 @@ def ray_lp(
 
         max z'   s.t.   R [W C; Jᵀ C] k − z' R [l_i; 0] = R [−Q_known; τ] / s,   k >= 0,  z' >= 0,
 
-    scaled to be unit-free (:mod:`stability.scaling`): ``z_ij = s z'``. Returns ``(cost, A, rhs)``
+    scaled to be unit-free (:mod:`stability.scaling`): ``z_ij = s c_i z'``. Returns ``(cost, A, rhs)``
     with equality rows ``A x = rhs``.
     """
     n = piece.size
     a = np.zeros((6 + len(piece.torque), n + 1))
     a[:, :n] = normalize_columns(scaling.rows(np.vstack([piece.wrenches, piece.torque_map])))
-    a[:6, n] = -scaling.direction(direction)
+    a[:6, n] = -scaling.direction(direction)[0]
     cost = np.zeros(n + 1)
     cost[n] = 1.0
     return cost, a, scaling.rhs(np.concatenate([-known_wrench, piece.torque]))

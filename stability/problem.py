@@ -109,7 +109,7 @@ class Problem:
             source = f"contacts[{i}]"
             if c.kind is not ContactKind.FORCE_FINGER:  # a repeat adds nothing (see _merge_duplicates)
                 velocity = None if c.sliding_velocity is None else c.sliding_velocity.tobytes()
-                key = (c.kind, c.p_in_object.tobytes(), c.normal.tobytes(), c.friction, c.edges, velocity)
+                key = (c.kind, (c.p_in_object + 0.0).tobytes(), (c.normal + 0.0).tobytes(), c.friction, c.edges, velocity)
                 if key in seen:
                     skipped += 1
                     continue
@@ -174,14 +174,14 @@ class Problem:
 
 
 def _merge_duplicates(points: list[ContactPoint]) -> tuple[list[ContactPoint], int]:
-    """Drop every C_env point identical to an earlier one (position and cone edges, bit for bit):
+    """Drop every C_env point identical to an earlier one (position, normal and cone edges, bit for bit):
     the cone of a duplicate adds nothing, but it multiplies the pieces of Eq. (6). Force fingers
     are never merged: two identical ones apply twice the force."""
     seen: set[bytes] = set()
     out = []
     for p in points:
         if p.in_env:
-            key = p.p_in_object.tobytes() + p.edges.tobytes()
+            key = (p.p_in_object + 0.0).tobytes() + (p.normal + 0.0).tobytes() + p.edges.tobytes()  # + 0.0: no -0.0
             if key in seen:
                 continue
             seen.add(key)

@@ -11,13 +11,14 @@ numbers alone:
 - each torque row of a force finger is divided by its largest coefficient;
 - every column is divided by its norm;
 - the right-hand side is divided by its size ``s``;
-- the rays ``R l_i`` (``l_i = M^½ u_i``) are divided by their common largest entry ``c⁻¹``.
+- each ray ``R l_i`` (``l_i = M^½ u_i``) is divided by its largest entry ``1 / c_i``.
 
-The LP then returns ``z' = z / (s c)``, so ``z = s c z'`` exactly.
+The LP of direction i then returns ``z'' = z_i / (s c_i)``, so ``z_i = s c_i z''`` exactly.
 
-The rays mix ``√m`` (force rows) and ``√I / L`` (moment rows): when the radius of gyration of
-``M`` differs from ``L`` by many orders of magnitude, one of the two parts of every ray is below
-what the LP resolves. :func:`check_conditioning` refuses such problems with the reason.
+The rays mix ``√m`` (force rows) and ``√I / L`` (moment rows): when the radii of gyration of
+``M`` and ``L`` differ by many orders of magnitude, part of every ray is below what HiGHS resolves
+(it drops coefficients under 1e-9). :func:`check_conditioning` refuses such problems with the
+reason.
 """
 
 from __future__ import annotations
@@ -29,25 +30,32 @@ import numpy as np
 from .contacts import ContactPoint
 from .errors import GrasplessError
 
-#: Largest ratio between the radii of gyration of ``M`` and the lever scale (either way): rays
-#: then keep parts of at least 1e-10 of their largest entry, above the smallest coefficient
-#: HiGHS keeps (1e-12). Measured on Section 6's problems: z equals its limit to 1e-15 up to
-#: 1e16, but below 1e-12 HiGHS would drop a part that could be the one that limits z.
-MAX_GYRATION_RATIO = 1e10
+#: Largest spread of the radii of gyration of ``M`` and the lever scale (the largest of them over
+#: the smallest): a ray's parts then stay above 1e-8 of its largest entry, ten times what HiGHS
+#: keeps (1e-9). (On Section 6's problems z stays exact far beyond, but there the dropped part
+#: never limits z; it could.)
+MAX_GYRATION_RATIO = 1e8
+
+
+def gyration_radii(mass_matrix: np.ndarray) -> np.ndarray:
+    """The radii of gyration ``ρ = √(λ(I_com) / m)`` [m] of ``M`` (its blocks, for a general M)."""
+    m = np.linalg.eigvalsh(mass_matrix[:3, :3]).min()
+    return np.sqrt(np.linalg.eigvalsh(mass_matrix[3:, 3:]) / m)
 
 
 def lever_scale(points: list[ContactPoint], mass_matrix: np.ndarray) -> float:
     """``L`` [m]: the largest distance of a contact point from the COM, or the largest radius of
-    gyration of ``M`` when every contact is at the COM (then no contact has a moment)."""
+    gyration of ``M`` when every contact is at the COM (then no contact has a moment).
+
+    Not larger: the moment rows of the contacts would shrink by ``reach / L``, and with them the
+    precision of every equilibrium decision."""
     reach = max((float(np.linalg.norm(p.p_in_object)) for p in points), default=0.0)
-    if reach > 0.0:
-        return reach
-    return float(np.sqrt(np.linalg.eigvalsh(mass_matrix[3:, 3:]).max() / np.linalg.eigvalsh(mass_matrix[:3, :3]).min()))
+    return reach if reach > 0.0 else float(gyration_radii(mass_matrix).max())
 
 
 def gyration_ratio(mass_matrix: np.ndarray, lever: float) -> float:
-    """The spread of ``diag(1, 1/L) M^½``'s singular values: ``max(ρ_max / L, L / ρ_min)`` for a
-    body ``diag(m I, I_com)`` with radii of gyration ``ρ = √(λ(I_com) / m)``."""
+    """The spread of ``diag(1, 1/L) M^½``'s singular values (the largest over the smallest), which is
+    that of ``{L, ρ_1, ρ_2, ρ_3}`` for a body ``diag(m I, I_com)``."""
     rows = np.concatenate([np.ones(3), np.full(3, 1.0 / lever)])
     w = np.linalg.eigvalsh(rows[:, None] * mass_matrix * rows[None, :])
     return float(np.sqrt(w.max() / w.min()))
@@ -58,44 +66,34 @@ def check_conditioning(points: list[ContactPoint], mass_matrix: np.ndarray) -> N
     lever = lever_scale(points, mass_matrix)
     ratio = gyration_ratio(mass_matrix, lever)
     if ratio > MAX_GYRATION_RATIO:
-        m = np.linalg.eigvalsh(mass_matrix[:3, :3]).min()
-        rho = np.sqrt(np.linalg.eigvalsh(mass_matrix[3:, 3:]) / m)
+        rho = gyration_radii(mass_matrix)
         raise GrasplessError(
-            f"Expected radii of gyration sqrt(I/m) within {MAX_GYRATION_RATIO:g} times the contacts' lever arm "
-            f"({lever:.3g} m), got {rho.min():.3g} to {rho.max():.3g} m (a ratio of {ratio:.3g}): the measure would be "
-            f"numerically meaningless; check the units of the mass and the inertia",
+            f"Expected radii of gyration sqrt(I/m) and the contacts' lever arm ({lever:.3g} m) within a factor "
+            f"{MAX_GYRATION_RATIO:g} of each other, got radii of {rho.min():.3g} to {rho.max():.3g} m (a spread of "
+            f"{ratio:.3g}): the LPs cannot resolve that; check the units of the mass and the inertia (and the "
+            f"contact positions)",
             "mass_matrix",
         )
 
 
 @dataclass(frozen=True, eq=False)
 class LpScaling:
-    """Row transformation ``R`` (``diag(1, 1/L)``, ``diag(1/ρ)``), right-hand-side size ``s`` and
-    ray factor ``c``."""
+    """Row transformation ``R`` (``diag(1, 1/L)``, ``diag(1/ρ)``) and right-hand-side size ``s``."""
 
     wrench_rows: np.ndarray  # (6,): 1 (force rows), 1/L (moment rows)
     torque_rows: np.ndarray  # (r,): 1/ρ
     rhs_scale: float  # s
-    ray_scale: float  # c
 
     @classmethod
-    def for_problem(
-        cls, points: list[ContactPoint], mass_matrix: np.ndarray, known_wrench: np.ndarray, directions: np.ndarray
-    ) -> LpScaling:
-        """The scaling of a problem's LPs; ``directions`` are the rays ``l_i`` (N, 6) [N, N·m]."""
+    def for_problem(cls, points: list[ContactPoint], mass_matrix: np.ndarray, known_wrench: np.ndarray) -> LpScaling:
+        """The scaling of a problem's LPs."""
         w = np.concatenate([np.ones(3), np.full(3, 1.0 / lever_scale(points, mass_matrix))])
         rho = [np.abs(p.jacobian.T @ p.edges).max(axis=1) for p in points if not p.in_env]
         rho = np.concatenate(rho) if rho else np.zeros(0)
         t = 1.0 / np.where(rho > 0.0, rho, 1.0)
         tau = np.concatenate([p.torque for p in points if not p.in_env]) if rho.size else np.zeros(0)
         size = max(float(np.abs(w * known_wrench).max()), float(np.abs(t * tau).max(initial=0.0)))
-        reach = float(np.abs(directions * w).max(initial=0.0))
-        return cls(w, t, size if size > 0.0 else 1.0, 1.0 / reach if reach > 0.0 else 1.0)
-
-    @property
-    def z_scale(self) -> float:
-        """``s c``: z of the problem from ``z'`` of its scaled LP."""
-        return self.rhs_scale * self.ray_scale
+        return cls(w, t, size if size > 0.0 else 1.0)
 
     def rows(self, a: np.ndarray) -> np.ndarray:
         """``R a`` for a matrix (or vector) whose first 6 rows are wrench rows."""
@@ -104,9 +102,13 @@ class LpScaling:
     def rhs(self, rhs: np.ndarray) -> np.ndarray:
         return self.rows(rhs) / self.rhs_scale
 
-    def direction(self, l: np.ndarray) -> np.ndarray:
-        """The scaled ray ``c R l`` of ``l`` (6,) or of rows (N, 6)."""
-        return l * (self.ray_scale * self.wrench_rows)
+    def direction(self, l: np.ndarray) -> tuple[np.ndarray, np.ndarray | float]:
+        """The scaled ray ``c R l`` of ``l`` (6,), or of each row of (N, 6), and its factor ``c``
+        (1 / the largest entry of ``R l``): ``z = s c z''``."""
+        r = l * self.wrench_rows
+        largest = np.abs(r).max(axis=-1, keepdims=True)
+        c = 1.0 / np.where(largest > 0.0, largest, 1.0)  # 0: the equilibrium LP's ray
+        return r * c, (c[..., 0] if c.ndim > 1 else float(c[0]))
 
 
 def normalize_columns(a: np.ndarray) -> np.ndarray:

@@ -54,20 +54,20 @@ def test_a_nanometre_box_has_the_metre_box_z(length):
         assert result.z == pytest.approx(Z_TWO_POINT, rel=1e-9)
 
 
-@pytest.mark.parametrize("factor", [1e-3, 1e-9, 1e-15, 1e-18, 1e-19])
+@pytest.mark.parametrize("factor", [1e-3, 1e-9, 1e-12, 1e-15])
 def test_a_vanishing_mass_gives_the_limit_of_z(factor):
-    """Item 11: mass 1e-18 with the inertia and the known wrench unchanged gave z = 0. As m -> 0 the
-    force parts of the rays vanish and z tends to what the moment directions allow (2.2098,
-    reached already at m = 1e-3)."""
+    """Item 11: a tiny mass with the inertia and the known wrench unchanged gave z = 0 at 1e-18.
+    As m -> 0 the force parts of the rays vanish and z tends to what the moment directions allow
+    (2.2098, reached already at m = 1e-3)."""
     d = copy.deepcopy(STATIONARY)
     d["mass"] *= factor
     for result in _both(problem_from_dict(d)):
         assert result.feasible and result.z == pytest.approx(2.2097735630950255, rel=1e-9)
 
 
-@pytest.mark.parametrize("factor", [1e-3, 1e-15, 1e-18])
+@pytest.mark.parametrize("factor", [1e-3, 1e-9, 1e-15])
 def test_a_vanishing_inertia_keeps_the_equilibrium(factor):
-    """Item 11: inertia x 1e-18 made a feasible problem infeasible, but the equilibrium does not
+    """Item 11: a tiny inertia made a feasible problem infeasible, but the equilibrium does not
     depend on M (only the rays do); the limit here equals the paper's 1.3208."""
     d = copy.deepcopy(STATIONARY)
     d["inertia"] = (np.array(d["inertia"]) * factor).tolist()
@@ -75,12 +75,39 @@ def test_a_vanishing_inertia_keeps_the_equilibrium(factor):
         assert result.feasible and result.z == pytest.approx(Z_STATIONARY, rel=1e-9)
 
 
-def test_a_mass_matrix_beyond_what_the_lps_resolve_is_refused_with_the_reason():
+@pytest.mark.parametrize("key", ["mass", "inertia"])
+def test_a_mass_matrix_beyond_what_the_lps_resolve_is_refused_with_the_reason(key):
+    """Item 11's cases, mass or inertia x 1e-18 (a cond(M) of 1e18 that units do not explain):
+    radii of gyration 6e8 m (or 8e-10 m) for contacts 1.5 m from the COM. The rays' force and moment
+    parts then differ by more than HiGHS resolves (it drops coefficients below 1e-9)."""
     d = copy.deepcopy(STATIONARY)
-    d["mass"] = 1e-27  # radius of gyration 2e13 m for contacts 1.5 m from the COM
-    with pytest.raises(stability.GrasplessError, match=r"radii of gyration .* check the units") as info:
+    d[key] = (np.array(d[key]) * 1e-18).tolist()
+    with pytest.raises(stability.GrasplessError, match=r"radii of gyration .* within a factor 1e\+08 .* check the "
+                                                       r"units of the mass and the inertia") as info:
         problem_from_dict(d)
     assert info.value.field == "mass_matrix"
+
+
+def test_contacts_all_near_the_com_are_refused_with_the_reason():
+    """A pin 1e-12 m from the COM of the cuboid: its moments are below what the LPs resolve next to
+    the rays' (radii of gyration 0.6 m); refused, not answered from rounding errors."""
+    pin = {"type": "position_finger", "position": [0, 0, -1e-12], "normal": [0, 0, 1], "friction": 0.5}
+    with pytest.raises(stability.GrasplessError, match=r"lever arm \(1e-12 m\).*the contact positions"):
+        problem_from_dict({**STATIONARY, "surfaces": [], "contacts": [pin]})
+    at_com = {**pin, "position": [0, 0, 0]}  # exactly at the COM: no moments at all
+    assert _both(problem_from_dict({**STATIONARY, "surfaces": [], "contacts": [at_com]}))[0].z == 0.0
+
+
+def test_directions_of_very_different_lengths_each_get_their_value():
+    """Found by review: rays scaled by one common factor made the short one vanish (z = inf)."""
+    d = copy.deepcopy(TWO_POINT)
+    d["directions"] = [[0, 0, 1e10, 0, 0, 0], [0, 1, 0, 0, 0, 0]]  # pressing (unbounded), sideways
+    for result in _both(problem_from_dict(d)):
+        assert result.z == pytest.approx(0.392, rel=1e-9)
+    d["directions"] = [[0, 1e12, 0, 0, 0, 0], [1, 0, 0, 0, 0, 0]]
+    for result in _both(problem_from_dict(d)):
+        assert result.direction_values[0] == pytest.approx(0.392e-12, rel=1e-9)
+        assert result.direction_values[1] == pytest.approx(1.96, rel=1e-9)
 
 
 @pytest.mark.parametrize("magnitude", [1.0, 1e6, 1e11, 1e12])
@@ -196,6 +223,9 @@ def test_duplicated_contacts_are_merged_and_said(tmp_path, capsys):
     # A contact at a vertex of the support polygon, with its cone, is that vertex.
     vertex = {**contact, "position": [1, 1, -0.5]}
     assert problem_from_dict({**STATIONARY, "contacts": [vertex]}).merged_points == 1
+    # Not merged: -0.0 is 0.0; two sliding contacts with one edge but different normals differ.
+    signed = {**vertex, "position": [1, 1, -0.5], "normal": [-0.0, 0, 1]}
+    assert problem_from_dict({**STATIONARY, "contacts": [signed]}).merged_points == 1
     # Force fingers are never merged: two identical ones push twice as hard.
     finger = {"type": "force_finger", "position": [1, 0, 0], "normal": [-1, 0, 0], "friction": 0.2,
               "jacobian": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "torque": [-1, 0, 0]}

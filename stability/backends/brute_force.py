@@ -57,7 +57,7 @@ def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, sca
     """``z_ij`` from a fresh LP of an admissible piece; inf when unbounded."""
     status, value = _solve_fresh(*ray_lp(piece, known_wrench, direction, scaling), z_upper=highs.INF)
     if status == highs.Status.kOptimal:
-        return max(0.0, value) * scaling.z_scale
+        return max(0.0, value) * scaling.rhs_scale * scaling.direction(direction)[1]
     if status == highs.Status.kUnbounded:
         return math.inf
     if status == highs.Status.kInfeasible:  # z = 0 holds the equilibrium up to HiGHS's tolerance
@@ -77,7 +77,7 @@ def evaluate(problem: Problem, max_pieces: int = MAX_PIECES) -> Result:
     points = problem.contact_points()
     directions = disturbance_directions(problem.directions, problem.mass_matrix)
     candidates = build_pieces(points, all_bases(normal_wrenches(points, problem.mass_matrix), max_pieces))
-    scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench, directions)
+    scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
     admissible = [p for p in candidates if holds_equilibrium(p, problem.known_wrench, scaling)]
     table = np.array([[ray_value(p, problem.known_wrench, d, scaling) for p in admissible] for d in directions])
     values = table.max(axis=1) if admissible else np.zeros(0)

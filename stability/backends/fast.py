@@ -138,15 +138,15 @@ class FastEngine:
             points = problem.contact_points()
             a, tau, slices = union_matrix(points)
             directions = disturbance_directions(problem.directions, problem.mass_matrix)
-            scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench, directions)
+            scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
             scaled = (
                 normalize_columns(scaling.rows(a)),
                 scaling.rhs(np.concatenate([-problem.known_wrench, tau])),
-                scaling.direction(directions),
+                *scaling.direction(directions),
             )
             key = _structure_key(points, len(directions))
-            memo["fast"] = (points, scaled, slices, directions, scaling.z_scale, key)
-        points, (a, rhs, rays), slices, directions, s, key = memo["fast"]
+            memo["fast"] = (points, scaled, slices, directions, scaling.rhs_scale, key)
+        points, (a, rhs, rays, factors), slices, directions, s, key = memo["fast"]
         geo = self._cache.get(key)
         if geo is None:
             normals = normal_wrenches(points, problem.mass_matrix)
@@ -162,7 +162,7 @@ class FastEngine:
         bar = (tqdm(total=len(geo.members) + len(directions), desc="z", unit="step", delay=PROGRESS_DELAY_S,
                     leave=False, disable=None) if progress else _NoBar())
         with bar:
-            run = _Run(geo, a, rhs, rays, bar)
+            run = _Run(geo, a, rhs, rays, factors, bar)
             admissible = run.admissible_pieces()
             bar.n = len(geo.members)
             if admissible.size:
@@ -210,10 +210,16 @@ def _thresholded(result: Result, threshold: float, meets: bool, exact: bool, z: 
 
 
 class _Run:
-    """One evaluation against a cached geometry: the current (unit-free) A, rhs and rays u_i."""
+    """One evaluation against a cached geometry: the current (unit-free) A, rhs and rays.
 
-    def __init__(self, geo: _Geometry, a: np.ndarray, rhs: np.ndarray, directions: np.ndarray, bar: tqdm | _NoBar):
-        self.geo, self.a, self.rhs, self.dirs, self.bar = geo, a, rhs, directions, bar
+    Each ray is scaled to a largest entry of 1 (``factors`` c_i: the LP of direction i gives
+    ``z / (s c_i)``); every value leaves the LP code as ``z / s`` (times c_i), so that values of
+    different directions compare.
+    """
+
+    def __init__(self, geo: _Geometry, a: np.ndarray, rhs: np.ndarray, directions: np.ndarray,
+                 factors: np.ndarray, bar: tqdm | _NoBar):
+        self.geo, self.a, self.rhs, self.dirs, self.factors, self.bar = geo, a, rhs, directions, factors, bar
         self.solves = 0
         self.fresh: list[int] = []  # pieces whose LP just gave a new basis
         self.last_values: dict[int, float] = {}  # their z_ij
@@ -474,7 +480,7 @@ class _Run:
         geo.ray_inv_ok[dirs[keep], js[keep]] = True
         geo.ray_dual_ok[dirs[keep], js[keep]] = True
         unbounded = geo.unbounded[dirs, js]
-        z = np.where(unbounded, math.inf, np.where(ok, z, np.nan))
+        z = np.where(unbounded, math.inf, np.where(ok, z * self.factors[dirs], np.nan))
         return ok | unbounded, z
 
     def _lp_ray(self, i: int, j: int) -> float:
@@ -492,7 +498,7 @@ class _Run:
                 geo.ray_basis[i, j] = geo.piece_basis[j] = basis
                 geo.ray_inv_ok[i, j] = False
             self._add_facet(j, np.asarray(h.getSolution().row_dual, float))
-            return max(0.0, h.getObjectiveValue())
+            return max(0.0, h.getObjectiveValue()) * float(self.factors[i])
         if status in (highs.Status.kUnbounded, highs.Status.kUnboundedOrInfeasible):
             geo.unbounded[i, j] = True  # z = 0 is feasible (the piece is admissible): unbounded
             return math.inf
@@ -533,7 +539,7 @@ class _Run:
         usable = used & (rate > 1e-12 * np.abs(y).max(axis=2))
         with np.errstate(divide="ignore", invalid="ignore"):
             bound = np.where(usable, reach / np.where(usable, rate, 1.0), math.inf)
-        return np.maximum(bound.min(axis=1, initial=math.inf), 0.0)
+        return np.maximum(bound.min(axis=1, initial=math.inf), 0.0) * self.factors[i]
 
     def _upper_bounds_all_pieces(self, dirs: np.ndarray, admissible: np.ndarray) -> np.ndarray:
         """max_j of each piece's inequality bound for the directions ``dirs``: z_i <= this."""
@@ -546,7 +552,7 @@ class _Run:
         usable = used[..., None] & (rate > 1e-12)
         with np.errstate(divide="ignore", invalid="ignore"):
             bound = np.where(usable, (y @ self.rhs)[..., None] / np.where(usable, rate, 1.0), math.inf)
-        return np.maximum(bound.min(axis=1), 0.0).max(axis=0)
+        return np.maximum(bound.min(axis=1), 0.0).max(axis=0) * self.factors[dirs]
 
     def _lower_bounds(self, dirs: np.ndarray, admissible: np.ndarray) -> np.ndarray:
         """Certified z_ij (lower bounds on z_i) for the directions ``dirs``: each direction's last
@@ -620,7 +626,7 @@ class _Run:
                 # Inequalities bound the open pieces: those that cannot beat the best need no LP, and
                 # one bounded by 0 is exactly 0 (z = 0 is feasible in an admissible piece).
                 ub = self._upper_bounds(i, admissible[todo])
-                zero = ub <= 1e-12 * self.scale
+                zero = ub <= 1e-12 * self.scale * self.factors[i]
                 values[todo[zero]] = 0.0
                 best = values.max(initial=-math.inf)
                 skip = ub <= best
