@@ -16,7 +16,7 @@ demo: $(STAMP)
 	$(VENV)/bin/graspless z examples/paper/*.json examples/scenes/*.toml
 	$(VENV)/bin/graspless plan examples/scenarios/push_around_wall.toml --time 3
 	mkdir -p out
-	$(VENV)/bin/graspless plan examples/scenarios/pivot_walk.toml --time 8 -o out/pivot_walk_plan.json --plot out/pivot_walk_plan.png
+	$(VENV)/bin/graspless plan examples/scenarios/pivot_walk.toml --time 30 -o out/pivot_walk_plan.json --plot out/pivot_walk_plan.png
 	$(VENV)/bin/graspless sweep examples/sweeps/one_vs_two_point_push.toml -o out/one_vs_two_point_push.csv --plot out/one_vs_two_point_push.png
 
 test: $(STAMP)
