@@ -128,8 +128,8 @@ def brute_estimate(problem: stability.Problem, sample: int, rng: np.random.Gener
     points = problem.contact_points()
     dirs = stability.disturbance_directions(problem.directions, problem.mass_matrix)
     start = time.perf_counter()
-    pieces = build_pieces(points, all_bases(normal_wrenches(points, problem.mass_matrix)))
-    scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
+    pieces = build_pieces(points, all_bases(normal_wrenches(points, problem.lever_scale)))
+    scaling = LpScaling.for_problem(points, problem.lever_scale, problem.known_wrench)
     setup = time.perf_counter() - start
     picks = rng.integers(0, len(pieces), sample)
     start = time.perf_counter()

@@ -15,7 +15,7 @@ import numpy as np
 
 from .contacts import ContactPoint
 from .errors import GrasplessError
-from .scaling import LpScaling, lever_scale, normalize_columns
+from .scaling import LpScaling, normalize_columns
 
 #: Relative tolerance for linear independence of normal wrenches.
 RANK_RTOL = 1e-9
@@ -38,11 +38,11 @@ class Piece:
         return self.wrenches.shape[1]
 
 
-def normal_wrenches(points: list[ContactPoint], mass_matrix: np.ndarray) -> np.ndarray:
+def normal_wrenches(points: list[ContactPoint], lever: float) -> np.ndarray:
     """The unit-free normal wrenches ``(n_j, p_j × n_j / L)`` of the C_env points (k, 6), ``L`` the
-    lever scale: the same ranks as ``(n_j, p_j × n_j)`` in any unit of length."""
+    lever scale [m]: the same ranks as ``(n_j, p_j × n_j)`` in any unit of length."""
     rows = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
-    rows[:, 3:] /= lever_scale(points, mass_matrix)
+    rows[:, 3:] /= lever
     return rows
 
 

@@ -11,7 +11,7 @@ from .contacts import ContactKind, ContactPoint, PointContact, Representation, S
 from .directions import unit_directions
 from .errors import GrasplessError
 from .friction import contact_edges
-from .scaling import check_conditioning
+from .scaling import check_conditioning, lever_scale
 from .surfaces import polygon_frame, representative_points
 from .validation import check_number, check_positive_definite, check_vector
 from .vec import cross
@@ -73,8 +73,11 @@ class Problem:
         unit_directions(self.directions)  # validate now, not at the first evaluation
         points, skipped = self._resolve_points()
         points, merged = _merge_duplicates(points)
-        check_conditioning(points, self.mass_matrix)
+        lever = lever_scale(points, self.mass_matrix)
+        check_conditioning(lever, self.mass_matrix)
         object.__setattr__(self, "_points", tuple(points))
+        #: [m] The farthest contact point from the COM: the length the LPs are made unit-free with.
+        object.__setattr__(self, "lever_scale", lever)
         #: How many C_env contact points were identical to an earlier one and merged into it.
         object.__setattr__(self, "merged_points", skipped + merged)
         object.__setattr__(self, "memo", {})  # derived data that backends compute once per problem

@@ -61,9 +61,8 @@ def gyration_ratio(mass_matrix: np.ndarray, lever: float) -> float:
     return float(np.sqrt(w.max() / w.min()))
 
 
-def check_conditioning(points: list[ContactPoint], mass_matrix: np.ndarray) -> None:
-    """Refuse a mass matrix whose radii of gyration are too far from the contacts' lever arms."""
-    lever = lever_scale(points, mass_matrix)
+def check_conditioning(lever: float, mass_matrix: np.ndarray) -> None:
+    """Refuse a mass matrix whose radii of gyration are too far from the contacts' lever arm ``lever`` [m]."""
     ratio = gyration_ratio(mass_matrix, lever)
     if ratio > MAX_GYRATION_RATIO:
         rho = gyration_radii(mass_matrix)
@@ -85,9 +84,9 @@ class LpScaling:
     rhs_scale: float  # s
 
     @classmethod
-    def for_problem(cls, points: list[ContactPoint], mass_matrix: np.ndarray, known_wrench: np.ndarray) -> LpScaling:
-        """The scaling of a problem's LPs."""
-        w = np.concatenate([np.ones(3), np.full(3, 1.0 / lever_scale(points, mass_matrix))])
+    def for_problem(cls, points: list[ContactPoint], lever: float, known_wrench: np.ndarray) -> LpScaling:
+        """The scaling of a problem's LPs (``lever``: its :func:`lever_scale` [m])."""
+        w = np.concatenate([np.ones(3), np.full(3, 1.0 / lever)])
         rho = [np.abs(p.jacobian.T @ p.edges).max(axis=1) for p in points if not p.in_env]
         rho = np.concatenate(rho) if rho else np.zeros(0)
         t = 1.0 / np.where(rho > 0.0, rho, 1.0)

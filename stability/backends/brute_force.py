@@ -76,8 +76,8 @@ def evaluate(problem: Problem, max_pieces: int = MAX_PIECES) -> Result:
     """Evaluate z by brute force: every direction against every admissible piece."""
     points = problem.contact_points()
     directions = disturbance_directions(problem.directions, problem.mass_matrix)
-    candidates = build_pieces(points, all_bases(normal_wrenches(points, problem.mass_matrix), max_pieces))
-    scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
+    candidates = build_pieces(points, all_bases(normal_wrenches(points, problem.lever_scale), max_pieces))
+    scaling = LpScaling.for_problem(points, problem.lever_scale, problem.known_wrench)
     admissible = [p for p in candidates if holds_equilibrium(p, problem.known_wrench, scaling)]
     table = np.array([[ray_value(p, problem.known_wrench, d, scaling) for p in admissible] for d in directions])
     values = table.max(axis=1) if admissible else np.zeros(0)

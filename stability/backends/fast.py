@@ -138,7 +138,7 @@ class FastEngine:
             points = problem.contact_points()
             a, tau, slices = union_matrix(points)
             directions = disturbance_directions(problem.directions, problem.mass_matrix)
-            scaling = LpScaling.for_problem(points, problem.mass_matrix, problem.known_wrench)
+            scaling = LpScaling.for_problem(points, problem.lever_scale, problem.known_wrench)
             scaled = (
                 normalize_columns(scaling.rows(a)),
                 scaling.rhs(np.concatenate([-problem.known_wrench, tau])),
@@ -149,7 +149,7 @@ class FastEngine:
         points, (a, rhs, rays, factors), slices, directions, s, key = memo["fast"]
         geo = self._cache.get(key)
         if geo is None:
-            normals = normal_wrenches(points, problem.mass_matrix)
+            normals = normal_wrenches(points, problem.lever_scale)
             geo = self._cache[key] = _Geometry(points, normals, a, slices, len(directions), max_pieces)
             if len(self._cache) > self.max_geometries:
                 self._cache.popitem(last=False)
