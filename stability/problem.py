@@ -71,9 +71,16 @@ class Problem:
         if isinstance(self.directions, np.ndarray):
             object.__setattr__(self, "directions", self.directions.copy())
         unit_directions(self.directions)  # validate now, not at the first evaluation
-        points, skipped = self._resolve_points()
+        # The farthest contact from the COM: representative points lie in their polygons, so the
+        # contacts and the polygons' vertices bound every contact point.
+        reach = max(
+            [float(np.linalg.norm(c.p_in_object)) for c in self.contacts]
+            + [float(np.linalg.norm(s.polygon, axis=1).max()) for s in self.surfaces],
+            default=0.0,
+        )
+        points, skipped = self._resolve_points(reach)
         points, merged = _merge_duplicates(points)
-        lever = lever_scale(points, self.mass_matrix)
+        lever = lever_scale(reach, self.mass_matrix)
         check_conditioning(lever, self.mass_matrix)
         object.__setattr__(self, "_points", tuple(points))
         #: [m] The farthest contact point from the COM: the length the LPs are made unit-free with.
@@ -92,13 +99,9 @@ class Problem:
         identical C_env points merged)."""
         return list(self._points)
 
-    def _resolve_points(self) -> tuple[list[ContactPoint], int]:
-        """The contact points, and how many C_env contacts were skipped as repeats of earlier ones."""
-        reach = max(
-            [float(np.linalg.norm(c.p_in_object)) for c in self.contacts]
-            + [float(np.linalg.norm(s.polygon, axis=1).max()) for s in self.surfaces],
-            default=0.0,
-        )
+    def _resolve_points(self, reach: float) -> tuple[list[ContactPoint], int]:
+        """The contact points, and how many C_env contacts were skipped as repeats of earlier ones
+        (``reach`` [m]: the farthest contact from the COM)."""
 
         def speed_scale(twist: np.ndarray) -> float:
             """[m/s] the fastest a contact point could move under ``twist``: sticking is relative to it."""

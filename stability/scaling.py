@@ -43,13 +43,12 @@ def gyration_radii(mass_matrix: np.ndarray) -> np.ndarray:
     return np.sqrt(np.linalg.eigvalsh(mass_matrix[3:, 3:]) / m)
 
 
-def lever_scale(points: list[ContactPoint], mass_matrix: np.ndarray) -> float:
-    """``L`` [m]: the largest distance of a contact point from the COM, or the largest radius of
-    gyration of ``M`` when every contact is at the COM (then no contact has a moment).
+def lever_scale(reach: float, mass_matrix: np.ndarray) -> float:
+    """``L`` [m]: ``reach``, the largest distance of a contact point from the COM, or the largest
+    radius of gyration of ``M`` when every contact is at the COM (then no contact has a moment).
 
     Not larger: the moment rows of the contacts would shrink by ``reach / L``, and with them the
     precision of every equilibrium decision."""
-    reach = max((float(np.linalg.norm(p.p_in_object)) for p in points), default=0.0)
     return reach if reach > 0.0 else float(gyration_radii(mass_matrix).max())
 
 
