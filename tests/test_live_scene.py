@@ -1,0 +1,412 @@
+"""The live chain ``scene.contacts(pose, fingers, twist)`` gives the same problems as before it was made fast.
+
+``RECORDED`` holds, for seeded poses and twists, digests of the exact problem contents (contact
+positions, normals, friction, cone edges, support polygons, gravity, twist) and z, written by the
+code before the speed-up (commit bd24e37). Geometry must match bit for bit (-0.0 counted as
+0.0). The Jacobians of force fingers come from an IK solved to rounding: they must agree to
+1e-12, and z to 1e-12.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import robots
+import stability
+from conftest import ROOT
+from stability import GrasplessError
+
+SCENES = ROOT / "examples" / "scenes"
+
+
+# --- the seeded cases ---------------------------------------------------------------------------------
+
+
+def push_samples(count: int = 8, seed: int = 11):
+    """The paper's two-point push: the pose moved along the sliding direction (and yawed every
+    other sample), a new planar twist each time."""
+    setup = robots.load_scene(SCENES / "paper_two_point_push.toml")
+    rng = np.random.default_rng(seed)
+    rotation = np.asarray(setup.pose.rotation)
+    slide = rotation @ (setup.twist[:3] / np.linalg.norm(setup.twist[:3]))
+    samples = []
+    for k in range(count):
+        yaw = rng.uniform(-0.3, 0.3) if k % 2 else 0.0
+        pose = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, yaw) @ rotation,
+                       np.asarray(setup.pose.translation) + rng.uniform(-0.2, 0.2) * slide)
+        twist = np.array([-rng.uniform(0.5, 1.5), rng.uniform(-0.2, 0.2), 0.0, 0.0, 0.0, rng.uniform(-0.3, 0.3)])
+        samples.append((pose, tuple(setup.fingers), twist))
+    return setup.scene, samples
+
+
+def pivot_model(samples: int = 2):
+    """The pivot walk's hold on its first bottom edge (two graspless_finger robots, the front one
+    force-controlled), built the way the planner builds it."""
+    from planner import faces as fc
+    from planner.modes import load_mode_scenario
+    from planner.pivot import PivotModel
+    from planner.tumble import bottom_edges
+
+    ms = load_mode_scenario(ROOT / "examples" / "scenarios" / "pivot_walk.toml")
+    base = ms.base
+    table_only = robots.Environment(base.environment.table, (), base.environment.gravity)
+    fobj = fc.face_object(base.object, ms.start_face)
+    scene = dataclasses.replace(base.scene, object=fobj, environment=table_only)
+    height = base.environment.table.height
+    edge = bottom_edges(scene, fc.pose3(fobj, (0.0, 0.0, 0.0), height))[0]
+    return PivotModel(scene, edge, ms.pivot_fingers, height, ms.pivot_tilt, ms.pivot_max_turn, samples)
+
+
+def pivot_samples(model, torques: dict[str, list], count: int = 6, seed: int = 12):
+    """Turns about end A (``"A+"``) and tilts up, with the phase's constant torques ``torques[kind]``
+    (recorded: they come from an IK too), a new pose and a rescaled twist each time."""
+    from planner.tumble import FACE_CLEARANCE
+
+    rng = np.random.default_rng(seed)
+    samples = []
+    for kind, low, high in (("A+", 0.0, model.max_turn), ("tilt_up", FACE_CLEARANCE, model.tilt)):
+        taus = [None if t is None else np.array(t) for t in torques[kind]]
+        fingers = tuple(model.finger_contacts(model.pose(kind, low), taus))
+        for _ in range(count):
+            pose = model.pose(kind, rng.uniform(low, high))
+            samples.append((pose, fingers, model.twist(kind, pose) * rng.uniform(0.5, 2.0)))
+    return model.scene, samples
+
+
+def finger_edu_samples(count: int = 4, seed: int = 13):
+    """The box pressed by a force-controlled finger_edu (τ = Jᵀ f): small moves of the box."""
+    setup = robots.load_scene(SCENES / "finger_edu_force.toml")
+    rng = np.random.default_rng(seed)
+    samples = []
+    for _ in range(count):
+        pose = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, rng.uniform(-0.05, 0.05)),
+                       np.asarray(setup.pose.translation) + np.array([rng.uniform(-0.004, 0.004),
+                                                                      rng.uniform(-0.004, 0.004), 0.0]))
+        samples.append((pose, tuple(setup.fingers), np.zeros(6)))
+    return setup.scene, samples
+
+
+def geometry_samples():
+    """Supports of every kind at rest: faces, an edge, a vertex, an octagon, an overhang, a convex prism."""
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-0.5, 0.5)])
+    obj = robots.RigidObject.from_shape(robots.box([2, 2, 1]), mass=1.0)
+    table = robots.Scene(obj, robots.Environment(robots.Table(0.2), gravity=(0, 0, -9.8)), surface="rotation")
+
+    def resting(rpy, x=0.3, y=-0.2):
+        rotation = pin.rpy.rpyToMatrix(np.array(rpy, dtype=float))
+        return pin.SE3(rotation, np.array([x, y, -(corners @ rotation.T)[:, 2].min()]))
+
+    block = robots.Obstacle("block", robots.box([2, 2, 1]), {"position": [0, 0, -0.5]}, 0.3)
+    on_block = robots.Scene(obj, robots.Environment(None, (block,), (0, 0, -9.8)))
+    prism = robots.RigidObject.from_shape(
+        robots.convex([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 0.7], [1, 0, 0.7], [0, 1, 0.7]]), density=100.0)
+    lowest = -prism.shape.vertices[:, 2].min()
+    prism_scene = robots.Scene(prism, robots.Environment(robots.Table(0.4), gravity=(0, 0, -9.8)))
+    return [
+        (table, [(resting([0, 0, 0.7]), (), None), (resting([0.3, 0, 0.2]), (), None),
+                 (resting([0.3, 0.4, 0]), (), None)]),
+        (on_block, [(pin.SE3(pin.rpy.rpyToMatrix(0, 0, np.pi / 4), np.array([0.0, 0.0, 0.5])), (), None),
+                    (pin.SE3(np.eye(3), np.array([1.5, 0.3, 0.5])), (), None)]),
+        (prism_scene, [({"position": [0.2, 0.1, lowest], "rpy": [0, 0, 0.4]}, (), None)]),
+    ]
+
+
+def cases(model=None) -> dict[str, tuple]:
+    """name -> (scene, [(pose, fingers, twist), ...])."""
+    model = pivot_model() if model is None else model
+    out = {"push": push_samples(), "pivot": pivot_samples(model, RECORDED_TORQUES), "finger_edu": finger_edu_samples()}
+    for k, (scene, samples) in enumerate(geometry_samples()):
+        out[f"geometry{k}"] = (scene, samples)
+    return out
+
+
+# --- what is compared -----------------------------------------------------------------------------------
+
+
+def _digest(*parts) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        if isinstance(p, np.ndarray):
+            h.update(repr(p.shape).encode())
+            h.update((np.asarray(p, dtype=float) + 0.0).tobytes())  # + 0.0: -0.0 counts as 0.0
+        else:
+            h.update(repr(p).encode())
+    return h.hexdigest()[:12]
+
+
+def summary(problem: stability.Problem) -> tuple:
+    """("digests of contacts, surfaces, gravity, twist, M, directions", z, [(i, J, τ)] of the force fingers).
+
+    The digests are exact: the contacts' kind, position, normal, friction, cone edges and sliding
+    velocity; the surfaces' kind, polygon, normal, friction, edges, representation, half-lines
+    and relative twist.
+    """
+    contacts = [(c.kind.value, c.p_in_object, c.normal, c.friction, c.edges, c.sliding_velocity)
+                for c in problem.contacts]
+    surfaces = [(s.kind.value, s.polygon, s.normal, s.friction, s.edges, s.representation.value, s.half_lines,
+                 s.relative_twist) for s in problem.surfaces]
+    digests = " ".join([_digest(*[x for c in contacts for x in c]), _digest(*[x for s in surfaces for x in s]),
+                        _digest(problem.known_wrench), _digest(problem.twist), _digest(problem.mass_matrix),
+                        _digest(problem.directions)])
+    forces = [(i, c.jacobian.tolist(), c.torque.tolist()) for i, c in enumerate(problem.contacts) if c.jacobian is not None]
+    return digests, stability.evaluate(problem).z, forces
+
+
+def record(model=None) -> dict:
+    return {name: [summary(scene.contacts(*sample)) for sample in samples]
+            for name, (scene, samples) in cases(model).items()}
+
+
+def bad_inputs(scene, fingers):
+    """(label, pose, fingers, twist) that the public scene.contacts refuses."""
+    good = pin.SE3(np.eye(3), np.array([3.0, 1.0, 0.5]))
+    return [
+        ("pose not a rotation", np.diag([2.0, 1.0, 1.0, 1.0]), fingers, None),
+        ("pose bad last row", np.vstack([np.eye(4)[:3], [0, 0, 1, 1]]), fingers, None),
+        ("pose unknown key", {"position": [3, 1, 0.5], "yaw": 1}, fingers, None),
+        ("pose both rpy and quaternion", {"rpy": [0, 0, 0], "quaternion": [0, 0, 0, 1]}, fingers, None),
+        ("pose nan", {"position": [3, float("nan"), 0.5]}, fingers, None),
+        ("pose zero quaternion", {"position": [3, 1, 0.5], "quaternion": [0, 0, 0, 0]}, fingers, None),
+        ("pose string", "here", fingers, None),
+        ("twist short", good, fingers, [1, 0, 0]),
+        ("twist nan", good, fingers, [float("nan"), 0, 0, 0, 0, 0]),
+        ("twist booleans", good, fingers, [True, 0, 0, 0, 0, 0]),
+        ("twist breaks the table contact", good, fingers, [0, 0, 1, 0, 0, 0]),
+        ("finger not a FingerContact", good, [fingers[0], "finger"], None),
+        ("pose in the air", {"position": [3, 1, 2.0]}, (), None),
+        ("pose inside the table", {"position": [3, 1, 0.3]}, fingers, None),
+    ]
+
+
+def record_errors() -> list:
+    setup = robots.load_scene(SCENES / "paper_two_point_push.toml")
+    out = []
+    for label, pose, fingers, twist in bad_inputs(setup.scene, setup.fingers):
+        with pytest.raises(GrasplessError) as info:
+            setup.scene.contacts(pose, fingers, twist)
+        out.append((label, info.value.field, info.value.message))
+    return out
+
+
+# --- the tests ------------------------------------------------------------------------------------------
+
+# Written by the code of commit bd24e37 (before the speed-up).
+nan = math.nan
+RECORDED_TORQUES: dict[str, list] = {'A+': [None, [0.0, -0.027797346179645622, 0.04262984428250907]],
+ 'tilt_up': [None, [0.0, -0.059780030036664024, 0.006364864415949672]]}
+# name -> per sample: ('digests of contacts surfaces known_wrench twist mass_matrix directions', z, force fingers)
+RECORDED: dict[str, list[tuple]] = {
+    'push': [
+        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 0f472b3cefab ae31b2f99144 39ea093e1254', 0.24304585972239126, []),
+        ('cbc22aa09826 ae0b53751cd8 9a8281297c7e e22f1fad126a ae31b2f99144 39ea093e1254', nan, []),
+        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 98ea515e4c84 ae31b2f99144 39ea093e1254', 0.26940590315286383, []),
+        ('cbc22aa09826 0c0c0fec3cce 9a8281297c7e 7e625167d4a9 ae31b2f99144 39ea093e1254', 0.1948182539462239, []),
+        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 3b6b70014bd8 ae31b2f99144 39ea093e1254', 0.030244400751754115, []),
+        ('cbc22aa09826 86ef2200595a 9a8281297c7e c65611646765 ae31b2f99144 39ea093e1254', 0.21970448988438718, []),
+        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 1c1d7b6398a5 ae31b2f99144 39ea093e1254', 0.12217134249943547, []),
+        ('cbc22aa09826 c252af7b8154 9a8281297c7e 9b2499a1c7f8 ae31b2f99144 39ea093e1254', 0.2820228126059996, []),
+    ],
+    'pivot': [
+        ('bebff63f07ea adc28971bcaf 54628fd18521 4f511a38eb3d 377ad261fd06 39ea093e1254', 0.13770220390758342, [
+            (1, [[-0.022036722159720672, 0.0266640401532759, -0.0382629182844583],
+                 [-0.2059691627612609, -0.006623905233531261, 0.0023802484646195336],
+                 [-0.0033305248088994466, 0.21355100240282152, 0.11303525595379588]],
+             [0.0, -0.027797346179645622, 0.04262984428250907]),
+        ]),
+        ('bebff63f07ea bee94fddd5be 54628fd18521 9add8d1587c0 377ad261fd06 39ea093e1254', 0.13477285746365564, [
+            (1, [[-0.016599068679058516, 0.027011096502394933, -0.0394269666903749],
+                 [-0.2052196923618699, -0.005022307831867007, 0.0019038575243337076],
+                 [-0.002508703864374124, 0.21232410191583012, 0.11263452376118004]],
+             [0.0, -0.027797346179645622, 0.04262984428250907]),
+        ]),
+        ('bebff63f07ea e88cb919a112 54628fd18521 11a728ebe70b 377ad261fd06 39ea093e1254', 0.14356094206648579, [
+            (1, [[-0.030828621379359933, 0.026015281790023076, -0.03626269299393825],
+                 [-0.20689126536951757, -0.00916851470876165, 0.002986086422984751],
+                 [-0.004659290414606181, 0.21552953909207773, 0.11367808093787932]],
+             [0.0, -0.027797346179645622, 0.04262984428250907]),
+        ]),
+        ('bebff63f07ea 208eb660a2f4 54628fd18521 af96b9d14448 377ad261fd06 39ea093e1254', 0.1795090395311887, [
+            (1, [[-0.05940714997558704, 0.023212498541984608, -0.02871456424675305],
+                 [-0.20745233316043676, -0.017065261463019836, 0.0033769787680077916],
+                 [-0.008978512565782186, 0.22191911410556578, 0.11568496251356851]],
+             [0.0, -0.027797346179645622, 0.04262984428250907]),
+        ]),
+        ('bebff63f07ea 8ab5cdc44e98 54628fd18521 1a107667b55d 377ad261fd06 39ea093e1254', 0.240108353198572, [
+            (1, [[-0.0794729683403732, 0.020659758563460518, -0.022269275277904482],
+                 [-0.20562352240484877, -0.022279407829878146, 0.0018655617180234354],
+                 [-0.012011164399862285, 0.22637152780241535, 0.11694521241631713]],
+             [0.0, -0.027797346179645622, 0.04262984428250907]),
+        ]),
+        ('bebff63f07ea d97d257d9fcc 54628fd18521 edf44bf1d570 377ad261fd06 39ea093e1254', 0.12816905129769288, [
+            (1, [[-0.00024601687134642345, 0.02778884647302577, -0.042586311001048816],
+                 [-0.20212382407371207, -7.591376676047356e-05, 3.294949280990547e-05],
+                 [-3.718181349696123e-05, 0.20861925953615545, 0.1114219069009632]],
+             [0.0, -0.027797346179645622, 0.04262984428250907]),
+        ]),
+        ('bebff63f07ea f8089a6dbb5b e564e6e5ecf6 87ff941e03ea 377ad261fd06 39ea093e1254', 2.135053680244699, [
+            (1, [[0.0, 0.056286182113167736, -0.010814462239568863],
+                 [-0.21796959611281272, 0.0, 0.0],
+                 [0.0, 0.21895330417758835, 0.11946710650450633]],
+             [0.0, -0.059780030036664024, 0.006364864415949672]),
+        ]),
+        ('bebff63f07ea 2c580fd00046 df3b6bd93bd4 4486f95d385a 377ad261fd06 39ea093e1254', 1.8790741993990765, [
+            (1, [[0.0, 0.046242840671666015, -0.02278038403096966],
+                 [-0.2124309267679217, 0.0, 0.0],
+                 [0.0, 0.21577738863888116, 0.11761530608329625]],
+             [0.0, -0.059780030036664024, 0.006364864415949672]),
+        ]),
+        ('bebff63f07ea 43a6338054c9 8a7a97e7ed40 a0790c8f5a2d 377ad261fd06 39ea093e1254', 1.8302038164650865, [
+            (1, [[0.0, 0.044597259420069923, -0.024648726053862192],
+                 [-0.21151662120586298, 0.0, 0.0],
+                 [0.0, 0.2152078686131986, 0.11720279988844347]],
+             [0.0, -0.059780030036664024, 0.006364864415949672]),
+        ]),
+        ('bebff63f07ea fe3543104145 b14554f2c179 f0e0bbe669ff 377ad261fd06 39ea093e1254', 2.034872416932784, [
+            (1, [[0.0, 0.05134668936276695, -0.016831989557704794],
+                 [-0.21525441075543272, 0.0, 0.0],
+                 [0.0, 0.21745510557020176, 0.11870457270754213]],
+             [0.0, -0.059780030036664024, 0.006364864415949672]),
+        ]),
+        ('bebff63f07ea 20c1be5a7d9b 2dfcd48cc652 429950064f85 377ad261fd06 39ea093e1254', 1.6427790111466587, [
+            (1, [[0.0, 0.03814352177274696, -0.03177529864258384],
+                 [-0.2079118108420591, 0.0, 0.0],
+                 [0.0, 0.21283683180368773, 0.11531063762115684]],
+             [0.0, -0.059780030036664024, 0.006364864415949672]),
+        ]),
+        ('bebff63f07ea ff984fc56e26 c6ddcde26e66 79aca481e3ae 377ad261fd06 39ea093e1254', 1.417683061918426, [
+            (1, [[0.0, 0.030202115909834536, -0.04016339571704214],
+                 [-0.2034332240851377, 0.0, 0.0],
+                 [0.0, 0.20960997116771238, 0.11240557428419744]],
+             [0.0, -0.059780030036664024, 0.006364864415949672]),
+        ]),
+    ],
+    'finger_edu': [
+        ('99720d6eeb6a 2347f21a5aca 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412934, [
+            (0, [[-0.00922733205331829, -0.24632847049260292, -0.10163324244008902],
+                 [-0.25283167590944017, -0.008006777875929053, -0.0301749137916405],
+                 [-0.004311770600020526, 0.06500849045647514, 0.12959846435996525]],
+             [0.00922733205331829, 0.24632847049260292, 0.10163324244008902]),
+        ]),
+        ('99720d6eeb6a 3f9a66295818 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412929, [
+            (0, [[0.006034834635834409, -0.24548475099596265, -0.0977442366413144],
+                 [-0.2529280149981754, -0.023714766454246184, -0.03531916723078423],
+                 [-0.002379071177197646, 0.07119238404505768, 0.13150886853181684]],
+             [-0.006034834635834409, 0.24548475099596265, 0.0977442366413144]),
+        ]),
+        ('99720d6eeb6a 78251e1aee21 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412989, [
+            (0, [[-0.0028788676539551867, -0.2461155372197322, -0.09868899809469746],
+                 [-0.2529836202623207, -0.015706096355674406, -0.032825986613165485],
+                 [-0.00385220360119729, 0.07163034983257871, 0.13139927921219918]],
+             [0.0028788676539551867, 0.2461155372197322, 0.09868899809469746]),
+        ]),
+        ('99720d6eeb6a 1c2da039f6fb 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478415593, [
+            (0, [[-0.012260723786256969, -0.24645755459354904, -0.1004985627709117],
+                 [-0.25270273970069246, -0.006406955634886888, -0.02970384419968556],
+                 [-0.004932356926259298, 0.06938465521742401, 0.13064824709154305]],
+             [0.012260723786256969, 0.24645755459354904, 0.1004985627709117]),
+        ]),
+    ],
+    'geometry0': [
+        ('e3b0c44298fc fddab10b1580 9a8281297c7e c6df02934b67 ae31b2f99144 39ea093e1254', 1.3208191838109336, []),
+        ('e3b0c44298fc ab75a7fe4dbe 077d324feb7b c6df02934b67 ae31b2f99144 39ea093e1254', nan, []),
+        ('928968a605d4 e3b0c44298fc 561aa1296f1d c6df02934b67 ae31b2f99144 39ea093e1254', nan, []),
+    ],
+    'geometry1': [
+        ('e3b0c44298fc f60f043001fb 9a8281297c7e c6df02934b67 ae31b2f99144 39ea093e1254', 1.981228775716414, []),
+        ('e3b0c44298fc 28af7fd7f2fb 9a8281297c7e c6df02934b67 ae31b2f99144 39ea093e1254', nan, []),
+    ],
+    'geometry2': [
+        ('e3b0c44298fc d8afa88ab9da e48a8c187610 c6df02934b67 c893fa107a84 39ea093e1254', 15.628143340947888, []),
+    ],
+}
+RECORDED_ERRORS: list[tuple[str, str, str]] = [
+    ('pose not a rotation', 'pose', 'Expected a rotation matrix (orthonormal, det +1) in the upper-left 3 x 3 block'),
+    ('pose bad last row', 'pose', 'Expected the last row [0, 0, 0, 1], got [0.0, 0.0, 1.0, 1.0]'),
+    ('pose unknown key', 'pose.yaw', 'Unknown field; expected one of position, quaternion, rpy'),
+    ('pose both rpy and quaternion', 'pose.quaternion', "Expected 'rpy' or 'quaternion', got both"),
+    ('pose nan', 'pose.position', 'Expected finite numbers, got [3.  nan 0.5]'),
+    ('pose zero quaternion', 'pose.quaternion', 'Expected a non-zero quaternion [qx, qy, qz, qw], got zero'),
+    ('pose string',
+     'pose',
+     'Expected a homogeneous transform (a pose mapping or a 4 x 4 matrix) with shape (4, 4), got str'),
+    ('twist short', 'twist', 'Expected a vector with shape (6,), got (3,)'),
+    ('twist nan', 'twist', 'Expected finite numbers, got [nan  0.  0.  0.  0.  0.]'),
+    ('twist booleans', 'twist', 'Expected a vector of numbers with shape (6,), got a boolean in it'),
+    ('twist breaks the table contact',
+     'twist',
+     'Expected a motion that keeps the contact at [-1.0, -1.0, -0.5], but the twist moves the object away from the '
+     "touching body at 1 m/s along the normal (the contact with 'table')"),
+    ('finger not a FingerContact', 'fingers[1]', 'Expected a FingerContact, got str'),
+    ('pose in the air',
+     'pose',
+     "Expected the object to touch something at this pose, got no contact: the nearest body is 'table', 1.5 m away"),
+    ('pose inside the table', 'pose', "Expected the object to touch 'table', not to overlap it: it is 0.2 m inside"),
+]
+
+
+@pytest.fixture(scope="module")
+def model():
+    return pivot_model()
+
+
+@pytest.fixture(scope="module")
+def now(model):
+    return record(model)
+
+
+@pytest.mark.parametrize("name", ["push", "pivot", "finger_edu", "geometry0", "geometry1", "geometry2"])
+def test_same_problems_as_before(now, name):
+    assert len(now[name]) == len(RECORDED[name])
+    fields = ("contacts", "surfaces", "known_wrench", "twist", "mass_matrix", "directions")
+    for k, ((digests, z, forces), (want_digests, want_z, want_forces)) in enumerate(zip(now[name], RECORDED[name])):
+        for field, got, want in zip(fields, digests.split(), want_digests.split(), strict=True):
+            assert got == want, f"{name} sample {k}: {field} differ"
+        assert [f[0] for f in forces] == [f[0] for f in want_forces], f"{name} sample {k}: force fingers"
+        for (_, jacobian, torque), (_, want_jacobian, want_torque) in zip(forces, want_forces):
+            np.testing.assert_allclose(jacobian, want_jacobian, rtol=0, atol=1e-12, err_msg=f"{name} sample {k}: J")
+            np.testing.assert_allclose(torque, want_torque, rtol=0, atol=1e-12, err_msg=f"{name} sample {k}: torque")
+        if math.isnan(want_z):
+            assert math.isnan(z), f"{name} sample {k}: infeasible before, z = {z} now"
+        else:
+            assert z == pytest.approx(want_z, rel=0, abs=1e-12), f"{name} sample {k}: z"
+
+
+def test_phase_torques_as_before(model):
+    """τ₀ = J(q₀)ᵀ f of the pivot phases: the IK behind them lands on the same configuration."""
+    for kind, taus in RECORDED_TORQUES.items():
+        for got, want in zip(model.torques[kind], taus):
+            assert (got is None) == (want is None)
+            if want is not None:
+                np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_bad_input_raises_the_same_errors():
+    assert record_errors() == RECORDED_ERRORS
+
+
+def test_the_scene_may_be_reused_after_an_error():
+    """An error in the middle of a call leaves no half-built state behind."""
+    scene, samples = push_samples(2)
+    pose, fingers, twist = samples[0]
+    first = summary(scene.contacts(pose, fingers, twist))
+    with pytest.raises(GrasplessError):
+        scene.contacts(pose, fingers, [0, 0, 1, 0, 0, 0])
+    with pytest.raises(GrasplessError):
+        scene.contacts({"position": [3, 1, 0.3]}, fingers, twist)
+    assert summary(scene.contacts(pose, fingers, twist)) == first
+
+
+def test_inputs_are_not_modified():
+    scene, samples = push_samples(1)
+    pose, fingers, twist = samples[0]
+    pose_before, twist_before = pin.SE3(pose), twist.copy()
+    problem = scene.contacts(pose, fingers, twist)
+    assert pose == pose_before and np.array_equal(twist, twist_before)
+    twist[0] = 5.0  # the problem keeps its own copy
+    assert problem.twist[0] != 5.0
