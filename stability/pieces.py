@@ -82,46 +82,32 @@ class TooManyPieces(GrasplessError):
 
 def independent_bases(vectors: np.ndarray, limit: int | None = None) -> list[tuple[int, ...]]:
     """All maximal linearly independent subsets of the rows of ``vectors`` (the bases of their
-    matroid), in lexicographic order, by depth-first search with Gram-Schmidt residuals.
+    matroid), in lexicographic order.
 
-    A branch is cut when the rows still available cannot complete a basis. More than ``limit``
-    bases raise :class:`TooManyPieces` as soon as the search finds them.
+    The compiled depth-first search (:func:`stability._kernel.independent_bases`: Gram-Schmidt
+    residuals, a branch cut when the rows left cannot complete a basis) explores with a looser
+    tolerance; the sets that ``matrix_rank`` accepts are kept (σ_min <= every Gram-Schmidt residual,
+    so none is missed): the exhaustive reference's criterion, also at the tolerance's edge. More
+    than ``limit`` bases raise :class:`TooManyPieces` as soon as the search finds them.
     """
+    from ._kernel import independent_bases as search
+
     m = len(vectors)
     if m == 0:
         return [()]
-    tol = rank_tolerance(vectors)
-    rank = int(np.linalg.matrix_rank(vectors, tol=tol))
-    bases: list[tuple[int, ...]] = []
-    # The loose search below may find a few sets that the strict test drops: stop only well past.
-    budget = None if limit is None or math.comb(m, rank) <= limit else 2 * limit + 64
-
-    def extend(chosen: list[int], q: np.ndarray, start: int) -> None:
-        if len(chosen) == rank:
-            bases.append(tuple(chosen))
-            if budget is not None and len(bases) > budget:
-                raise TooManyPieces.found(len(bases), limit, m, rank, exact=False)
-            return
-        need = rank - len(chosen)
-        rest = vectors[start:]
-        residual = rest - (rest @ q.T) @ q if len(q) else rest
-        if len(rest) < need or np.linalg.matrix_rank(residual, tol=tol) < need:
-            return
-        for offset in range(len(rest) - need + 1):
-            r = residual[offset]
-            norm = float(np.linalg.norm(r))
-            if norm > tol:
-                extend([*chosen, start + offset], np.vstack([q, r / norm]) if len(q) else (r / norm)[None], start + offset + 1)
-
-    # Explore with a looser residual test, then keep exactly the sets that matrix_rank accepts
-    # (σ_min <= every Gram-Schmidt residual, so no such set is missed): the same criterion as
-    # the exhaustive reference, also at the tolerance's edge.
-    tol, strict = tol / 10.0, tol
-    extend([], np.zeros((0, vectors.shape[1])), 0)
-    bases = [b for b in bases if np.linalg.matrix_rank(vectors[list(b)], tol=strict) == rank]
-    if limit is not None and len(bases) > limit:
-        raise TooManyPieces.found(len(bases), limit, m, rank, exact=True)
-    return bases
+    strict = rank_tolerance(vectors)
+    rank = int(np.linalg.matrix_rank(vectors, tol=strict))
+    # The loose search may find a few sets that the strict test drops: stop only well past the cap.
+    budget = -1 if limit is None or math.comb(m, rank) <= limit else 2 * limit + 64
+    found, complete = search(np.ascontiguousarray(vectors, dtype=float), rank, strict / 10.0,
+                             budget if budget >= 0 else min(math.comb(m, rank) + 1, 2**62))
+    if not complete:
+        raise TooManyPieces.found(len(found), limit, m, rank, exact=False)
+    if rank and len(found):
+        found = found[np.linalg.matrix_rank(vectors[found], tol=strict) == rank]
+    if limit is not None and len(found) > limit:
+        raise TooManyPieces.found(len(found), limit, m, rank, exact=True)
+    return [tuple(int(i) for i in b) for b in found]
 
 
 def build_pieces(points: list[ContactPoint], bases: list[tuple[int, ...]]) -> list[Piece]:

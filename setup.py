@@ -1,0 +1,7 @@
+"""The compiled kernel (stability/_kernel.cpp); everything else is in pyproject.toml."""
+
+from pybind11.setup_helpers import Pybind11Extension
+from setuptools import setup
+
+setup(ext_modules=[Pybind11Extension("stability._kernel", ["stability/_kernel.cpp"], cxx_std=17,
+                                     extra_compile_args=["-O3"])])

@@ -1,0 +1,858 @@
+// The compiled kernel of the fast path: a whole evaluation of z = min_i max_j z_ij in one call.
+//
+// Every LP of Eq. (12) is small (m = 6 + r rows, the columns of one piece), so a dense revised
+// simplex with an explicit basis inverse solves it in microseconds; the cost of the measure is
+// then the number of LPs, which the search keeps low:
+//  - admissibility of a piece is certified by a basis of the z = 0 LP (x_B = B^-1 rhs >= 0) or
+//    refuted by a Farkas ray (y^T a_k >= 0 on the piece, y^T rhs < 0); both are shared between
+//    pieces (pieces share most of their contacts) and kept between evaluations;
+//  - each ray LP warm-starts from the optimal basis of the same (direction, piece) last time, or
+//    of the same piece under another direction, or from its equilibrium basis;
+//  - a direction is closed as soon as one piece reaches the running minimum U (its LP stops
+//    there), and a piece is skipped when an inequality of its cone (an LP dual) bounds it below
+//    the direction's best.
+// Every answer is certified on a fresh factorization (primal and dual feasibility); what the
+// simplex cannot settle goes to the caller's HiGHS fallback.
+//
+// Conventions: A is passed transposed, (n, m) row-major, so a column is contiguous. Variables of
+// one piece's LP: local structural columns 0..nj-1, then z (nj), then one artificial per row
+// (nj + 1 + r). Bases are stored in union terms: a column index >= 0, Z_CODE for z, ART(r).
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numeric>
+#include <vector>
+
+namespace py = pybind11;
+
+namespace {
+
+constexpr double INF = std::numeric_limits<double>::infinity();
+constexpr int EMPTY = INT_MIN;
+constexpr int Z_CODE = -1;
+inline int art_code(int r) { return -2 - r; }
+inline bool is_art_code(int c) { return c <= -2 && c != EMPTY; }
+inline int art_row(int c) { return -2 - c; }
+
+// Relative tolerances, as the numpy certificates and HiGHS (1e-9) of the other paths.
+constexpr double PRIMAL_TOL = 1e-9;
+constexpr double DUAL_TOL = 1e-9;
+constexpr double PIVOT_TOL = 1e-9;
+constexpr double SINGULAR_TOL = 1e-11;
+constexpr double FEASIBLE_TOL = 1e-9;  // largest sum of artificials of a feasible equilibrium LP
+constexpr double FARKAS_TOL = 1e-7;    // y^T rhs below -this (relative) refutes
+constexpr int REFACTOR_EVERY = 24;
+constexpr int FACETS = 16;       // valid inequalities kept per piece
+constexpr int SHARED_RAYS = 32;  // Farkas rays kept for all pieces
+constexpr int SHARED_BASES = 8;  // feasible equilibrium bases kept for all pieces
+
+enum Status { OPTIMAL = 0, UNBOUNDED = 1, INFEASIBLE = 2, REACHED = 3, FAILED = 4 };
+
+// One LP of one piece: a dense revised simplex with an explicit basis inverse.
+struct Simplex {
+  int m = 0, nj = 0;
+  const double* at = nullptr;   // union columns, (n, m)
+  const double* rhs = nullptr;  // (m)
+  const int* cols = nullptr;    // the piece's union columns (nj)
+  double ray[6] = {0, 0, 0, 0, 0, 0};
+  bool with_z = false;
+  std::vector<int> basis;     // m local variables
+  std::vector<char> basic;    // per local variable
+  std::vector<double> binv;   // m x m, row-major
+  std::vector<double> xb, y, alpha, work, sgn;
+  int iterations = 0;
+
+  void reset(int m_, int nj_, const double* at_, const double* rhs_, const int* cols_) {
+    m = m_, nj = nj_, at = at_, rhs = rhs_, cols = cols_;
+    basis.assign(m, -1);
+    basic.assign(nj + 1 + m, 0);
+    binv.assign(m * m, 0.0);
+    xb.assign(m, 0.0), y.assign(m, 0.0), alpha.assign(m, 0.0), work.assign(2 * m * m, 0.0);
+    sgn.assign(m, 1.0);
+    iterations = 0;
+    for (int r = 0; r < m; ++r) sgn[r] = rhs[r] < 0.0 ? -1.0 : 1.0;
+  }
+  int zvar() const { return nj; }
+  bool is_art(int v) const { return v > nj; }
+
+  // The local variable's column into out (m).
+  void column(int v, double* out) const {
+    if (v < nj) {
+      std::memcpy(out, at + static_cast<size_t>(cols[v]) * m, sizeof(double) * m);
+    } else if (v == nj) {
+      for (int r = 0; r < m; ++r) out[r] = r < 6 ? -ray[r] : 0.0;
+    } else {
+      std::fill(out, out + m, 0.0);
+      out[v - nj - 1] = sgn[v - nj - 1];
+    }
+  }
+  double dot_column(int v, const double* w) const {
+    if (v < nj) {
+      const double* a = at + static_cast<size_t>(cols[v]) * m;
+      double s = 0.0;
+      for (int r = 0; r < m; ++r) s += w[r] * a[r];
+      return s;
+    }
+    if (v == nj) {
+      double s = 0.0;
+      for (int r = 0; r < 6; ++r) s -= w[r] * ray[r];
+      return s;
+    }
+    return w[v - nj - 1] * sgn[v - nj - 1];
+  }
+
+  // B^-1 from scratch (Gauss-Jordan, partial pivoting) and x_B; false if B is near singular.
+  bool factor() {
+    double* b = work.data();           // m x m, row-major: b[r*m + c] = B[r][c]
+    double* inv = work.data() + m * m;
+    for (int c = 0; c < m; ++c) {
+      column(basis[c], alpha.data());
+      for (int r = 0; r < m; ++r) b[r * m + c] = alpha[r];
+    }
+    std::fill(inv, inv + m * m, 0.0);
+    for (int r = 0; r < m; ++r) inv[r * m + r] = 1.0;
+    for (int c = 0; c < m; ++c) {
+      int p = c;
+      for (int r = c + 1; r < m; ++r)
+        if (std::fabs(b[r * m + c]) > std::fabs(b[p * m + c])) p = r;
+      double piv = b[p * m + c];
+      if (!(std::fabs(piv) > SINGULAR_TOL)) return false;
+      if (p != c) {
+        for (int k = 0; k < m; ++k) std::swap(b[p * m + k], b[c * m + k]), std::swap(inv[p * m + k], inv[c * m + k]);
+      }
+      double f = 1.0 / piv;
+      for (int k = 0; k < m; ++k) b[c * m + k] *= f, inv[c * m + k] *= f;
+      for (int r = 0; r < m; ++r) {
+        if (r == c) continue;
+        double g = b[r * m + c];
+        if (g == 0.0) continue;
+        for (int k = 0; k < m; ++k) b[r * m + k] -= g * b[c * m + k], inv[r * m + k] -= g * inv[c * m + k];
+      }
+    }
+    // Bases whose inverse is huge are rejected (ill-conditioned certificates), as in numpy's path.
+    double big = 0.0;
+    for (int k = 0; k < m * m; ++k) big = std::max(big, std::fabs(inv[k]));
+    if (!(big < 1e10)) return false;
+    std::memcpy(binv.data(), inv, sizeof(double) * m * m);
+    for (int r = 0; r < m; ++r) {
+      double s = 0.0;
+      for (int c = 0; c < m; ++c) s += binv[r * m + c] * rhs[c];
+      xb[r] = s;
+    }
+    return true;
+  }
+
+  // Load a basis of local variables; false if it has duplicates or is singular.
+  bool load(const std::vector<int>& vars) {
+    std::fill(basic.begin(), basic.end(), 0);
+    for (int r = 0; r < m; ++r) {
+      int v = vars[r];
+      if (v < 0 || v > nj + m || basic[v] || (v == nj && !with_z)) return false;
+      basic[v] = 1;
+      basis[r] = v;
+    }
+    return factor();
+  }
+
+  double xscale() const {
+    double s = 1.0;
+    for (int r = 0; r < m; ++r) s = std::max(s, std::fabs(xb[r]));
+    return s;
+  }
+  // Primal feasibility of the current basis: x_B >= 0; artificials fixed at 0 when phase 2.
+  bool primal_feasible(bool fixed_art) const {
+    double tol = PRIMAL_TOL * xscale();
+    for (int r = 0; r < m; ++r) {
+      if (xb[r] < -tol) return false;
+      if (fixed_art && is_art(basis[r]) && xb[r] > tol) return false;
+    }
+    return true;
+  }
+
+  double cost(int v, int phase) const {
+    if (phase == 1) return is_art(v) ? -1.0 : 0.0;
+    return v == nj ? 1.0 : 0.0;
+  }
+  void duals(int phase) {
+    std::fill(y.begin(), y.end(), 0.0);
+    for (int r = 0; r < m; ++r) {
+      double c = cost(basis[r], phase);
+      if (c == 0.0) continue;
+      for (int k = 0; k < m; ++k) y[k] += c * binv[r * m + k];
+    }
+  }
+  // Entering variable (largest reduced cost, or the first one under Bland's rule); -1: optimal.
+  int price(int phase, bool bland) {
+    duals(phase);
+    double ys = 1.0;
+    for (int k = 0; k < m; ++k) ys = std::max(ys, std::fabs(y[k]));
+    double tol = DUAL_TOL * ys, best = tol;
+    int q = -1;
+    int last = (phase == 2 && with_z) ? nj : nj - 1;
+    for (int v = 0; v <= last; ++v) {
+      if (basic[v]) continue;
+      double d = cost(v, phase) - dot_column(v, y.data());
+      if (d > best) {
+        best = d, q = v;
+        if (bland) break;
+      }
+    }
+    return q;
+  }
+  // Leaving row for entering q (alpha = B^-1 a_q); -1: unbounded.
+  int ratio(int q, int phase, bool bland) {
+    column(q, work.data());
+    for (int r = 0; r < m; ++r) {
+      double s = 0.0;
+      for (int c = 0; c < m; ++c) s += binv[r * m + c] * work[c];
+      alpha[r] = s;
+    }
+    double amax = 0.0;
+    for (int r = 0; r < m; ++r) amax = std::max(amax, std::fabs(alpha[r]));
+    double tol = PIVOT_TOL * std::max(1.0, amax);
+    int leave = -1;
+    double best = INF, best_a = 0.0;
+    for (int r = 0; r < m; ++r) {
+      double a = alpha[r], theta;
+      if (phase == 2 && is_art(basis[r])) {  // fixed at 0: any move blocks
+        if (std::fabs(a) <= tol) continue;
+        theta = 0.0;
+        a = std::fabs(a);
+      } else {
+        if (a <= tol) continue;
+        theta = std::max(xb[r], 0.0) / a;
+      }
+      bool better = leave < 0 || theta < best - 1e-12 ||
+                    (theta <= best + 1e-12 && (bland ? basis[r] < basis[leave] : a > best_a));
+      if (better) leave = r, best = theta, best_a = a;
+    }
+    return leave;
+  }
+  void pivot(int r, int q) {
+    double a = alpha[r];
+    double theta = (phase2_fixed_leave_ ? 0.0 : std::max(xb[r], 0.0) / a);
+    for (int i = 0; i < m; ++i) xb[i] -= theta * alpha[i];
+    xb[r] = theta;
+    double* pr = binv.data() + r * m;
+    double f = 1.0 / a;
+    for (int k = 0; k < m; ++k) pr[k] *= f;
+    for (int i = 0; i < m; ++i) {
+      if (i == r || alpha[i] == 0.0) continue;
+      double g = alpha[i];
+      double* pi = binv.data() + i * m;
+      for (int k = 0; k < m; ++k) pi[k] -= g * pr[k];
+    }
+    basic[basis[r]] = 0;
+    basic[q] = 1;
+    basis[r] = q;
+  }
+  bool phase2_fixed_leave_ = false;
+
+  double zvalue() const {
+    for (int r = 0; r < m; ++r)
+      if (basis[r] == nj) return std::max(xb[r], 0.0);
+    return 0.0;
+  }
+
+  // Primal simplex from a primal feasible basis. phase 2 stops (REACHED) once z >= stop.
+  Status run(int phase, double stop, int max_iter) {
+    int degenerate = 0;
+    bool bland = false;
+    int since = 0;
+    for (int it = 0; it < max_iter; ++it) {
+      if (since >= REFACTOR_EVERY) {
+        if (!factor()) return FAILED;
+        since = 0;
+      }
+      int q = price(phase, bland);
+      if (q < 0) {  // optimal on the updated inverse: certify on a fresh one
+        if (since > 0) {
+          if (!factor()) return FAILED;
+          since = 0;
+          if (!primal_feasible(phase == 2)) return FAILED;
+          if (price(phase, bland) >= 0) continue;
+        }
+        return OPTIMAL;
+      }
+      int r = ratio(q, phase, bland);
+      if (r < 0) return phase == 2 ? UNBOUNDED : FAILED;
+      phase2_fixed_leave_ = phase == 2 && is_art(basis[r]);
+      double theta = phase2_fixed_leave_ ? 0.0 : std::max(xb[r], 0.0) / alpha[r];
+      degenerate = theta <= 1e-12 ? degenerate + 1 : 0;
+      if (degenerate > 2 * m) bland = true;  // anti-cycling
+      pivot(r, q);
+      phase2_fixed_leave_ = false;
+      ++since;
+      ++iterations;
+      if (phase == 2 && stop < INF && zvalue() >= stop) {
+        if (!factor() || !primal_feasible(true)) return FAILED;
+        if (zvalue() >= stop) return REACHED;
+        since = 0;
+      }
+    }
+    return FAILED;
+  }
+
+  // Phase 1 from the artificial basis: OPTIMAL (feasible; artificials driven out where possible)
+  // or INFEASIBLE (y then holds a Farkas ray).
+  Status phase1(int max_iter) {
+    std::vector<int> vars(m);
+    for (int r = 0; r < m; ++r) vars[r] = nj + 1 + r;
+    bool z = with_z;
+    with_z = false;
+    if (!load(vars)) return with_z = z, FAILED;
+    Status s = run(1, INF, max_iter);
+    with_z = z;
+    if (s != OPTIMAL) return FAILED;
+    double infeas = 0.0;
+    for (int r = 0; r < m; ++r)
+      if (is_art(basis[r])) infeas += std::max(xb[r], 0.0);
+    if (infeas > FEASIBLE_TOL) {
+      duals(1);  // y^T a_k >= 0 on the piece, y^T rhs = -infeasibility < 0
+      return INFEASIBLE;
+    }
+    // Drive basic artificials (at zero) out where a structural column can replace them.
+    for (int r = 0; r < m; ++r) {
+      if (!is_art(basis[r])) continue;
+      double best = 1e-7;
+      int q = -1;
+      for (int v = 0; v < nj; ++v) {
+        if (basic[v]) continue;
+        double a = 0.0;
+        const double* col = at + static_cast<size_t>(cols[v]) * m;
+        for (int c = 0; c < m; ++c) a += binv[r * m + c] * col[c];
+        if (std::fabs(a) > best) best = std::fabs(a), q = v;
+      }
+      if (q >= 0) {
+        basic[basis[r]] = 0, basic[q] = 1, basis[r] = q;
+        if (!factor()) return FAILED;
+      }
+    }
+    if (!factor()) return FAILED;
+    return primal_feasible(true) ? OPTIMAL : FAILED;
+  }
+};
+
+struct Piece {
+  std::vector<int> eq;           // equilibrium basis (union codes), empty: none
+  std::vector<int> last;         // latest optimal ray basis
+  std::vector<int> rays;         // D x m ray bases, lazily sized
+  std::vector<double> facets;    // FACETS x m
+  int n_facets = 0;
+  int farkas = -1;               // index into the shared rays that refuted it last time
+};
+
+struct Farkas {
+  std::vector<double> y;  // (m)
+  std::vector<double> g;  // y^T A over the union columns (n)
+  double yr = 0.0;        // y^T rhs of this evaluation
+  double size = 1.0;
+};
+
+class Kernel {
+ public:
+  Kernel(int m, int n, py::array_t<int, py::array::c_style | py::array::forcecast> offsets,
+         py::array_t<int, py::array::c_style | py::array::forcecast> columns, int n_dir)
+      : m_(m), n_(n), n_dir_(n_dir) {
+    auto o = offsets.unchecked<1>();
+    auto c = columns.unchecked<1>();
+    n_pieces_ = static_cast<int>(o.shape(0)) - 1;
+    offsets_.assign(o.data(0), o.data(0) + o.shape(0));
+    cols_.assign(c.data(0), c.data(0) + c.shape(0));
+    pieces_.resize(n_pieces_);
+    winner_.assign(n_dir_, -1);
+    rank_.resize(n_dir_);
+    std::iota(rank_.begin(), rank_.end(), 0);
+    local_.assign(n_, -1);
+    stamp_.assign(n_, -1);
+  }
+
+  int max_iterations = -1;  // < 0: 50 (m + nj); 0 forces every LP to the fallback (tests)
+
+  py::tuple evaluate(py::array_t<double, py::array::c_style | py::array::forcecast> at,
+                     py::array_t<double, py::array::c_style | py::array::forcecast> rhs,
+                     py::array_t<double, py::array::c_style | py::array::forcecast> rays,
+                     py::array_t<double, py::array::c_style | py::array::forcecast> factors, double threshold,
+                     bool per_direction, py::object fallback, py::object progress) {
+    if (at.ndim() != 2 || at.shape(0) != n_ || at.shape(1) != m_ || rhs.size() != m_ || rays.ndim() != 2 ||
+        rays.shape(0) != n_dir_ || rays.shape(1) != 6 || factors.size() != n_dir_)
+      throw std::invalid_argument("kernel: arrays of the wrong shape");
+    const double* a = at.data();
+    const size_t na = static_cast<size_t>(n_) * m_;
+    if (a_.size() != na || std::memcmp(a_.data(), a, sizeof(double) * na) != 0) {
+      a_.assign(a, a + na);
+      for (auto& p : pieces_) p.n_facets = 0;  // inequalities of the old cones
+      for (auto& f : shared_) recompute_g(f);
+    }
+    rhs_.assign(rhs.data(), rhs.data() + m_);
+    rhs_scale_ = 1.0;
+    for (double v : rhs_) rhs_scale_ = std::max(rhs_scale_, std::fabs(v));
+    rays_.assign(rays.data(), rays.data() + 6 * n_dir_);
+    factors_.assign(factors.data(), factors.data() + n_dir_);
+    fallback_ = fallback;
+    progress_ = progress;
+    solves_ = fallbacks_ = 0;
+    iterations_ = 0;
+    for (auto& f : shared_) {
+      f.yr = 0.0;
+      for (int r = 0; r < m_; ++r) f.yr += f.y[r] * rhs_[r];
+    }
+
+    std::vector<int> admissible = admissibility();
+    py::array_t<double> values(n_dir_);
+    py::array_t<bool> exact(n_dir_);
+    int meets = -1;
+    if (!admissible.empty()) meets = search(admissible, threshold, per_direction, values.mutable_data(), exact.mutable_data());
+    py::array_t<int> adm(static_cast<py::ssize_t>(admissible.size()));
+    std::copy(admissible.begin(), admissible.end(), adm.mutable_data());
+    return py::make_tuple(adm, values, exact, meets, solves_, fallbacks_, iterations_);
+  }
+
+ private:
+  int m_, n_, n_dir_, n_pieces_;
+  std::vector<int> offsets_, cols_;
+  std::vector<Piece> pieces_;
+  std::vector<double> a_, rhs_, rays_, factors_;
+  double rhs_scale_ = 1.0;
+  std::vector<Farkas> shared_;
+  std::vector<std::vector<int>> feasible_;  // recent equilibrium bases feasible for this rhs
+  std::vector<int> winner_, rank_;
+  int latest_ = -1;
+  std::vector<int> local_, stamp_;
+  int stamp_id_ = 0;
+  Simplex lp_;
+  py::object fallback_, progress_;
+  long solves_ = 0, fallbacks_ = 0, iterations_ = 0;
+
+  int nj(int j) const { return offsets_[j + 1] - offsets_[j]; }
+  const int* cols(int j) const { return cols_.data() + offsets_[j]; }
+  int iter_cap(int j) const { return max_iterations >= 0 ? max_iterations : 50 * (m_ + nj(j)) + 100; }
+
+  void recompute_g(Farkas& f) {
+    f.g.assign(n_, 0.0);
+    for (int k = 0; k < n_; ++k) {
+      double s = 0.0;
+      for (int r = 0; r < m_; ++r) s += f.y[r] * a_[static_cast<size_t>(k) * m_ + r];
+      f.g[k] = s;
+    }
+  }
+
+  // Map union columns of piece j to local indices (stamp_ marks membership).
+  void mark(int j) {
+    ++stamp_id_;
+    const int* c = cols(j);
+    for (int v = 0; v < nj(j); ++v) stamp_[c[v]] = stamp_id_, local_[c[v]] = v;
+  }
+  // Union codes -> local variables of the marked piece j; false if a column is not in it.
+  bool to_local(int j, const std::vector<int>& codes, std::vector<int>& vars) const {
+    vars.resize(m_);
+    for (int r = 0; r < m_; ++r) {
+      int c = codes[r];
+      if (c >= 0) {
+        if (stamp_[c] != stamp_id_) return false;
+        vars[r] = local_[c];
+      } else if (c == Z_CODE) {
+        vars[r] = nj(j);
+      } else if (is_art_code(c)) {
+        vars[r] = nj(j) + 1 + art_row(c);
+      } else {
+        return false;
+      }
+    }
+    return true;
+  }
+  std::vector<int> to_codes(int j) const {
+    std::vector<int> out(m_);
+    const int* c = cols(j);
+    for (int r = 0; r < m_; ++r) {
+      int v = lp_.basis[r];
+      out[r] = v < lp_.nj ? c[v] : (v == lp_.nj ? Z_CODE : art_code(v - lp_.nj - 1));
+    }
+    return out;
+  }
+  void setup(int j, int dir) {
+    lp_.reset(m_, nj(j), a_.data(), rhs_.data(), cols(j));
+    lp_.with_z = dir >= 0;
+    if (dir >= 0)
+      for (int r = 0; r < 6; ++r) lp_.ray[r] = rays_[6 * dir + r];
+  }
+
+  bool refuted_by(const Farkas& f, int j) const {
+    if (!(f.yr < -FARKAS_TOL * f.size)) return false;
+    double tol = -DUAL_TOL * f.size;
+    const int* c = cols(j);
+    for (int v = 0; v < nj(j); ++v)
+      if (f.g[c[v]] < tol) return false;
+    return true;
+  }
+
+  // -- admissibility -----------------------------------------------------------------------
+
+  bool try_eq_basis(int j, const std::vector<int>& codes, std::vector<int>& vars) {
+    if (codes.empty() || !to_local(j, codes, vars)) return false;
+    return lp_.load(vars) && lp_.primal_feasible(true);
+  }
+
+  std::vector<int> admissibility() {
+    feasible_.clear();
+    std::vector<int> out, vars;
+    for (int j = 0; j < n_pieces_; ++j) {
+      if (progress_ && !progress_.is_none() && (j & 255) == 255) progress_(256);
+      Piece& p = pieces_[j];
+      setup(j, -1);
+      mark(j);
+      if (try_eq_basis(j, p.eq, vars)) {
+        remember_feasible(p.eq);
+        out.push_back(j);
+        continue;
+      }
+      if (p.farkas >= 0 && p.farkas < static_cast<int>(shared_.size()) && refuted_by(shared_[p.farkas], j)) continue;
+      bool settled = false;
+      for (size_t b = feasible_.size(); b-- > 0 && !settled;) {
+        if (try_eq_basis(j, feasible_[b], vars)) p.eq = feasible_[b], settled = true;
+      }
+      if (settled) {
+        out.push_back(j);
+        continue;
+      }
+      for (size_t f = shared_.size(); f-- > 0 && !settled;) {  // the latest first
+        if (refuted_by(shared_[f], j)) p.farkas = static_cast<int>(f), settled = true;
+      }
+      if (settled) continue;
+      if (equilibrium_lp(j)) out.push_back(j);
+    }
+    return out;
+  }
+
+  void remember_feasible(const std::vector<int>& codes) {
+    for (const auto& b : feasible_)
+      if (b == codes) return;
+    if (feasible_.size() >= SHARED_BASES) feasible_.erase(feasible_.begin());
+    feasible_.push_back(codes);
+  }
+
+  bool equilibrium_lp(int j) {
+    Piece& p = pieces_[j];
+    ++solves_;
+    Status s = lp_.phase1(iter_cap(j));
+    iterations_ += lp_.iterations;
+    if (s == OPTIMAL) {
+      p.eq = to_codes(j);
+      remember_feasible(p.eq);
+      return true;
+    }
+    if (s == INFEASIBLE) {
+      Farkas f;
+      f.y = lp_.y;
+      double size = 0.0;
+      for (double v : f.y) size = std::max(size, std::fabs(v));
+      if (size > 0.0) {
+        for (double& v : f.y) v /= size;
+        recompute_g(f);
+        f.yr = 0.0;
+        for (int r = 0; r < m_; ++r) f.yr += f.y[r] * rhs_[r];
+        if (refuted_by(f, j)) {
+          if (shared_.size() >= SHARED_RAYS) {
+            shared_.erase(shared_.begin());
+            for (auto& q : pieces_) q.farkas = -1;  // the indices moved
+          }
+          shared_.push_back(std::move(f));
+          p.farkas = static_cast<int>(shared_.size()) - 1;
+        }
+      }
+      p.eq.clear();
+      return false;
+    }
+    ++fallbacks_;
+    p.eq.clear();
+    return py::cast<bool>(fallback_(0, j, -1));
+  }
+
+  // -- rays --------------------------------------------------------------------------------
+
+  // z_ij in the LP's units (times c_i: comparable across directions); stops at ``stop``.
+  // reached: the LP stopped at the bound (a lower bound, not the value).
+  double ray(int i, int j, double stop, bool& reached) {
+    Piece& p = pieces_[j];
+    reached = false;
+    setup(j, i);
+    mark(j);
+    const double c = factors_[i];
+    const double lp_stop = stop < INF ? stop / c : INF;
+    if (p.rays.empty()) p.rays.assign(static_cast<size_t>(n_dir_) * m_, EMPTY);
+    std::vector<int> codes(p.rays.begin() + static_cast<size_t>(i) * m_, p.rays.begin() + static_cast<size_t>(i + 1) * m_);
+    std::vector<int> vars;
+    bool started = false;
+    for (const std::vector<int>* start : {&codes, &p.last, &p.eq}) {
+      if (start->empty() || (*start)[0] == EMPTY || !to_local(j, *start, vars)) continue;
+      if (lp_.load(vars) && lp_.primal_feasible(true)) {
+        started = true;
+        break;
+      }
+    }
+    ++solves_;
+    lp_.iterations = 0;
+    Status s = FAILED;
+    if (started) {
+      s = lp_.run(2, lp_stop, iter_cap(j));
+    } else if (lp_.phase1(iter_cap(j)) == OPTIMAL) {
+      s = lp_.run(2, lp_stop, iter_cap(j));
+    }
+    iterations_ += lp_.iterations;
+    if (s == OPTIMAL || s == REACHED) {
+      std::vector<int> found = to_codes(j);
+      std::copy(found.begin(), found.end(), p.rays.begin() + static_cast<size_t>(i) * m_);
+      if (s == OPTIMAL) {
+        p.last = found;
+        add_facet(p);
+      }
+      reached = s == REACHED;
+      return lp_.zvalue() * c;
+    }
+    if (s == UNBOUNDED) return INF;
+    ++fallbacks_;
+    return py::cast<double>(fallback_(1, j, i)) * c;
+  }
+
+  // The optimal LP dual y (y^T a_k >= 0 on the piece): z_i'j <= y^T rhs / (y^T w_i') for every i'.
+  void add_facet(Piece& p) {
+    lp_.duals(2);
+    if (p.facets.empty()) p.facets.assign(static_cast<size_t>(FACETS) * m_, 0.0);
+    double size = 0.0;
+    for (double v : lp_.y) size = std::max(size, std::fabs(v));
+    if (!(size > 0.0)) return;
+    double* dst = p.facets.data() + static_cast<size_t>(p.n_facets % FACETS) * m_;
+    for (int r = 0; r < m_; ++r) dst[r] = lp_.y[r] / size;
+    ++p.n_facets;
+  }
+
+  // Upper bound on z_ij (times c_i) from the piece's inequalities; inf if none applies.
+  double upper_bound(int i, int j) const {
+    const Piece& p = pieces_[j];
+    const int k = std::min(p.n_facets, FACETS);
+    const double* ray = rays_.data() + 6 * i;
+    double best = INF;
+    for (int f = 0; f < k; ++f) {
+      const double* y = p.facets.data() + static_cast<size_t>(f) * m_;
+      double rate = 0.0, reach = 0.0;
+      for (int r = 0; r < 6; ++r) rate -= y[r] * ray[r];  // y^T w_i, w_i = -[ray; 0]
+      if (!(rate > 1e-12)) continue;
+      for (int r = 0; r < m_; ++r) reach += y[r] * rhs_[r];
+      best = std::min(best, std::max(reach, 0.0) / rate);
+    }
+    return best * factors_[i];
+  }
+
+  // z_i = max_j z_ij, or a lower bound >= U once one piece reaches U: (value, exact).
+  std::pair<double, bool> direction_value(int i, const std::vector<int>& admissible, double U) {
+    double best = -INF;
+    int arg = -1;
+    bool exact = true;
+    // The last winner of this direction first, then the latest winner, then by decreasing bound.
+    std::vector<int> first;
+    auto usable = [&](int j) { return j >= 0 && std::binary_search(admissible.begin(), admissible.end(), j); };
+    if (usable(winner_[i])) first.push_back(winner_[i]);
+    if (usable(latest_) && latest_ != winner_[i]) first.push_back(latest_);
+    for (int j : first) {
+      bool reached;
+      double z = ray(i, j, U, reached);
+      if (z > best) best = z, arg = j;
+      if (reached || best >= U) {
+        winner_[i] = arg;
+        return {best, std::isinf(best)};
+      }
+    }
+    std::vector<std::pair<double, int>> rest;
+    rest.reserve(admissible.size());
+    for (int j : admissible) {
+      if (std::find(first.begin(), first.end(), j) != first.end()) continue;
+      rest.emplace_back(upper_bound(i, j), j);
+    }
+    std::sort(rest.begin(), rest.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+    for (const auto& [ub, j] : rest) {
+      if (ub <= best) break;  // sorted: no other piece can beat the best
+      bool reached;
+      double z = ray(i, j, U, reached);
+      if (z > best) best = z, arg = j;
+      if (reached || best >= U) {
+        exact = std::isinf(best);
+        break;
+      }
+    }
+    if (arg >= 0) winner_[i] = arg;
+    if (best == -INF) best = 0.0;  // every piece bounded by 0
+    return {best, exact};
+  }
+
+  int search(const std::vector<int>& admissible, double threshold, bool per_direction, double* values, bool* exact) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::fill(values, values + n_dir_, nan);
+    std::fill(exact, exact + n_dir_, false);
+    const bool thr = !std::isnan(threshold);
+    double U = thr && !per_direction ? threshold : INF;
+    std::vector<int> order(n_dir_);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int x, int y) { return rank_[x] < rank_[y]; });
+    if (thr && !per_direction) {
+      // The inequalities bound the directions that were lowest last time: one below t answers no.
+      for (int k = 0; k < std::min(n_dir_, 4); ++k) {
+        int i = order[k];
+        double ub = -INF;
+        for (int j : admissible) ub = std::max(ub, upper_bound(i, j));
+        if (ub < threshold) {
+          values[i] = ub;
+          return 0;
+        }
+      }
+    }
+    int done = 0;
+    for (int i : order) {
+      if (progress_ && !progress_.is_none()) progress_(1);
+      auto [v, ex] = direction_value(i, admissible, per_direction ? INF : U);
+      values[i] = v, exact[i] = ex;
+      if (winner_[i] >= 0) latest_ = winner_[i];
+      if (ex && v < U && !per_direction) {
+        U = v;
+        if (thr && U < threshold) return finish(values, exact, 0);
+      }
+      ++done;
+    }
+    (void)done;
+    if (!thr) return finish(values, exact, -1);
+    double zmin = INF;
+    for (int i = 0; i < n_dir_; ++i) zmin = std::min(zmin, values[i]);
+    return finish(values, exact, zmin >= threshold ? 1 : 0);
+  }
+
+  int finish(const double* values, const bool* exact, int meets) {
+    std::vector<int> idx(n_dir_);
+    std::iota(idx.begin(), idx.end(), 0);
+    auto key = [&](int i) { return exact[i] && !std::isnan(values[i]) ? values[i] : INF; };
+    std::stable_sort(idx.begin(), idx.end(), [&](int x, int y) { return key(x) < key(y); });
+    for (int r = 0; r < n_dir_; ++r) rank_[idx[r]] = r;
+    return meets;
+  }
+};
+
+// -- the pieces' independent bases -------------------------------------------------------------
+
+// All maximal linearly independent subsets of the rows of ``vectors`` (k, d) of size ``rank``,
+// in lexicographic order, by depth-first search with Gram-Schmidt residuals (a row is kept when
+// its residual exceeds ``tol``); a branch stops when the rows left cannot complete a basis.
+// Returns (bases (P, rank), complete): complete False when more than ``budget`` were found.
+py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::forcecast> vectors, int rank,
+                            double tol, long budget) {
+  if (vectors.ndim() != 2) throw std::invalid_argument("independent_bases: expected a (k, d) array");
+  const int k = static_cast<int>(vectors.shape(0)), d = static_cast<int>(vectors.shape(1));
+  const double* v = vectors.data();
+  std::vector<int> out, chosen;
+  std::vector<double> q(static_cast<size_t>(rank) * d), res(static_cast<size_t>(k) * d), tmp(static_cast<size_t>(rank + 1) * d);
+  bool complete = true;
+  long found = 0;
+
+  // Residual of row t against the first ``depth`` orthonormal rows of q, into r.
+  auto residual = [&](int t, int depth, double* r) {
+    std::memcpy(r, v + static_cast<size_t>(t) * d, sizeof(double) * d);
+    for (int a = 0; a < depth; ++a) {
+      const double* qa = q.data() + static_cast<size_t>(a) * d;
+      double s = 0.0;
+      for (int c = 0; c < d; ++c) s += r[c] * qa[c];
+      for (int c = 0; c < d; ++c) r[c] -= s * qa[c];
+    }
+  };
+  auto norm = [&](const double* r) {
+    double s = 0.0;
+    for (int c = 0; c < d; ++c) s += r[c] * r[c];
+    return std::sqrt(s);
+  };
+  // Whether the rows start.. span ``need`` more dimensions beyond q's first ``depth`` rows.
+  auto can_complete = [&](int start, int depth, int need) {
+    int got = 0;
+    std::vector<double> basis(static_cast<size_t>(need) * d);
+    std::vector<double> r(d);
+    for (int t = start; t < k && got < need; ++t) {
+      residual(t, depth, r.data());
+      for (int a = 0; a < got; ++a) {
+        const double* b = basis.data() + static_cast<size_t>(a) * d;
+        double s = 0.0;
+        for (int c = 0; c < d; ++c) s += r[c] * b[c];
+        for (int c = 0; c < d; ++c) r[c] -= s * b[c];
+      }
+      double nr = norm(r.data());
+      if (nr > tol) {
+        for (int c = 0; c < d; ++c) basis[static_cast<size_t>(got) * d + c] = r[c] / nr;
+        ++got;
+      }
+    }
+    return got >= need;
+  };
+  std::vector<double> r(d);
+  // Iterative DFS: stack of (next candidate) per depth.
+  std::vector<int> next(rank + 1, 0);
+  int depth = 0;
+  if (rank == 0) {
+    return py::make_tuple(py::array_t<int>(std::vector<py::ssize_t>{1, 0}), true);
+  }
+  next[0] = 0;
+  bool entering = true;
+  while (depth >= 0) {
+    int need = rank - depth;
+    if (entering) {
+      entering = false;
+      if (k - next[depth] < need || !can_complete(next[depth], depth, need)) {
+        --depth;
+        if (depth >= 0) chosen.pop_back();
+        continue;
+      }
+    }
+    int t = next[depth];
+    if (t > k - need) {
+      --depth;
+      if (depth >= 0) chosen.pop_back();
+      continue;
+    }
+    next[depth] = t + 1;
+    residual(t, depth, r.data());
+    double nr = norm(r.data());
+    if (!(nr > tol)) continue;
+    for (int c = 0; c < d; ++c) q[static_cast<size_t>(depth) * d + c] = r[c] / nr;
+    chosen.push_back(t);
+    if (depth + 1 == rank) {
+      out.insert(out.end(), chosen.begin(), chosen.end());
+      chosen.pop_back();
+      if (++found > budget) {
+        complete = false;
+        break;
+      }
+      continue;
+    }
+    ++depth;
+    next[depth] = t + 1;
+    entering = true;
+  }
+  py::array_t<int> arr(std::vector<py::ssize_t>{static_cast<py::ssize_t>(found), rank});
+  std::copy(out.begin(), out.end(), arr.mutable_data());
+  (void)tmp;
+  return py::make_tuple(arr, complete);
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_kernel, mod) {
+  mod.doc() = "The compiled kernel of stability's fast path (see stability/backends/fast.py)";
+  py::class_<Kernel>(mod, "Kernel")
+      .def(py::init<int, int, py::array_t<int, py::array::c_style | py::array::forcecast>,
+                    py::array_t<int, py::array::c_style | py::array::forcecast>, int>(),
+           py::arg("m"), py::arg("n"), py::arg("offsets"), py::arg("columns"), py::arg("n_dir"))
+      .def_readwrite("max_iterations", &Kernel::max_iterations)
+      .def("evaluate", &Kernel::evaluate, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
+           py::arg("threshold"), py::arg("per_direction"), py::arg("fallback"), py::arg("progress"));
+  mod.def("independent_bases", &independent_bases, py::arg("vectors"), py::arg("rank"), py::arg("tol"),
+          py::arg("budget"));
+}
