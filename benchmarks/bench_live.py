@@ -1,0 +1,188 @@
+"""Speed of the live chain: ``scene.contacts(pose, fingers, twist)``, then ``stability.evaluate``.
+
+Run from the repo root::
+
+    .venv/bin/python benchmarks/bench_live.py            # 300 calls per case
+    .venv/bin/python benchmarks/bench_live.py --quick    # 60 calls per case
+
+Two cases, every call with a new pose (a seeded random move along the sliding direction) and a
+new twist, as a controller or a planner asks:
+
+- ``push``: the paper's two-point push (``examples/scenes/paper_two_point_push.toml``): the
+  cuboid slid along -x on the table by two pusher points; new speed, sideways drift and yaw rate.
+- ``pivot``: a turn about end A of the pivot walk (``examples/scenarios/pivot_walk.toml``), the
+  tilted box held by two graspless_finger robots (IK of both at every call, the front one
+  force-controlled with the phase's constant torques); new turn angle and turn rate.
+
+Columns (medians over the calls, in ms): ``contacts`` (scene.contacts alone), ``problem``
+(rebuilding the same ``stability.Problem`` from its contacts: the part of ``contacts`` spent in
+stability/), ``contact_points`` (``problem.contact_points()`` on a new problem), ``evaluate``
+(alone, on the problems of the ``contacts`` calls) and ``contacts+evaluate`` (the chain end to
+end). A cProfile of ``scene.contacts`` (top 15 by tottime) follows for each case.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import dataclasses
+import io
+import pstats
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import robots  # noqa: E402
+import stability  # noqa: E402
+
+SEED = 2024
+
+
+@dataclasses.dataclass
+class Case:
+    """A scene, its fingers, and the (pose, twist) of every call."""
+
+    name: str
+    scene: robots.Scene
+    fingers: tuple
+    calls: list[tuple[pin.SE3, np.ndarray]]
+
+
+def push_case(count: int, rng: np.random.Generator) -> Case:
+    setup = robots.load_scene(ROOT / "examples" / "scenes" / "paper_two_point_push.toml")
+    rotation = np.asarray(setup.pose.rotation)
+    slide = rotation @ (setup.twist[:3] / np.linalg.norm(setup.twist[:3]))  # world
+    calls = []
+    for _ in range(count):
+        pose = pin.SE3(rotation, np.asarray(setup.pose.translation) + rng.uniform(-0.05, 0.05) * slide)
+        twist = np.array([-rng.uniform(0.5, 1.5), rng.uniform(-0.05, 0.05), 0.0, 0.0, 0.0, rng.uniform(-0.05, 0.05)])
+        calls.append((pose, twist))
+    return Case("push", setup.scene, tuple(setup.fingers), calls)
+
+
+def pivot_case(count: int, rng: np.random.Generator) -> Case:
+    """The hold of the pivot walk on the start face's first bottom edge, built as the planner does."""
+    from planner import faces as fc
+    from planner.modes import load_mode_scenario
+    from planner.pivot import PivotModel
+    from planner.tumble import bottom_edges
+
+    ms = load_mode_scenario(ROOT / "examples" / "scenarios" / "pivot_walk.toml")
+    base = ms.base
+    table_only = robots.Environment(base.environment.table, (), base.environment.gravity)
+    fobj = fc.face_object(base.object, ms.start_face)
+    scene = dataclasses.replace(base.scene, object=fobj, environment=table_only)
+    height = base.environment.table.height
+    edge = bottom_edges(scene, fc.pose3(fobj, (0.0, 0.0, 0.0), height))[0]
+    model = PivotModel(scene, edge, ms.pivot_fingers, height, ms.pivot_tilt, ms.pivot_max_turn, samples=2)
+    kind = "A+"
+    fingers = tuple(model.finger_contacts(model.pose(kind, 0.0), model.torques[kind]))
+    calls = []
+    for _ in range(count):
+        pose = model.pose(kind, rng.uniform(0.0, model.max_turn))
+        calls.append((pose, model.twist(kind, pose) * rng.uniform(0.5, 2.0)))
+    return Case("pivot", scene, fingers, calls)
+
+
+def _median_ms(times: list[float]) -> float:
+    return 1e3 * statistics.median(times)
+
+
+def measure(case: Case) -> dict:
+    """Median times [ms] of the chain's parts over the case's calls."""
+    scene, fingers = case.scene, case.fingers
+    for pose, twist in case.calls[:5]:  # warm up (imports, caches, first IK)
+        stability.evaluate(scene.contacts(pose, fingers, twist))
+    t_contacts, problems = [], []
+    for pose, twist in case.calls:
+        start = time.perf_counter()
+        problem = scene.contacts(pose, fingers, twist)
+        t_contacts.append(time.perf_counter() - start)
+        problems.append(problem)
+    t_problem, t_points, t_evaluate = [], [], []
+    for p in problems:
+        start = time.perf_counter()
+        again = stability.Problem(p.mass_matrix, p.known_wrench, p.contacts, p.surfaces, p.twist, p.directions)
+        t_problem.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        again.contact_points()
+        t_points.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        stability.evaluate(p)
+        t_evaluate.append(time.perf_counter() - start)
+    t_chain, feasible = [], 0
+    for pose, twist in case.calls:
+        start = time.perf_counter()
+        result = stability.evaluate(scene.contacts(pose, fingers, twist))
+        t_chain.append(time.perf_counter() - start)
+        feasible += bool(result.feasible)
+    return {
+        "case": case.name,
+        "calls": len(case.calls),
+        "feasible": feasible,
+        "contacts_ms": _median_ms(t_contacts),
+        "problem_ms": _median_ms(t_problem),
+        "contact_points_ms": _median_ms(t_points),
+        "evaluate_ms": _median_ms(t_evaluate),
+        "contacts_evaluate_ms": _median_ms(t_chain),
+    }
+
+
+def cases(quick: bool) -> list[Case]:
+    count = 60 if quick else 300
+    rng = np.random.default_rng(SEED)
+    return [push_case(count, rng), pivot_case(count, rng)]
+
+
+def live_rows(quick: bool) -> list[dict]:
+    """One row of median times [ms] per case (see the module's docstring)."""
+    return [measure(c) for c in cases(quick)]
+
+
+def profile(case: Case, top: int = 15) -> str:
+    """cProfile of ``scene.contacts`` over the case's calls, the ``top`` functions by tottime."""
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for pose, twist in case.calls:
+        case.scene.contacts(pose, case.fingers, twist)
+    profiler.disable()
+    out = io.StringIO()
+    pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(top)
+    return out.getvalue()
+
+
+def table(rows: list[dict]) -> str:
+    columns = [("contacts_ms", "contacts"), ("problem_ms", "problem"), ("contact_points_ms", "contact_points"),
+               ("evaluate_ms", "evaluate"), ("contacts_evaluate_ms", "contacts+evaluate")]
+    head = f"{'case':<8}{'calls':>7}{'feasible':>10}" + "".join(f"{label:>19}" for _, label in columns)
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['case']:<8}{r['calls']:>7}{r['feasible']:>10}"
+                     + "".join(f"{r[key]:>16.3f} ms" for key, _ in columns))
+    return "\n".join(lines)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="60 calls per case instead of 300")
+    parser.add_argument("--no-profile", action="store_true", help="skip the cProfile tables")
+    args = parser.parse_args()
+    built = cases(args.quick)
+    rows = [measure(c) for c in built]
+    print(table(rows))
+    if not args.no_profile:
+        for c in built:
+            print(f"\ncProfile of scene.contacts, case {c.name} ({len(c.calls)} calls), top 15 by tottime:")
+            print(profile(c))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
