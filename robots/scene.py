@@ -21,7 +21,7 @@ from stability.contacts import MAX_EDGES, MAX_HALF_LINES
 from stability.directions import unit_directions
 from stability.errors import GrasplessError
 from stability.friction import tangent_basis
-from stability.validation import check_integer, check_number, check_unit_direction, check_vector
+from stability.validation import MAX_MAGNITUDE, check_integer, check_number, check_unit_direction, check_vector
 
 from .finger import Finger
 from .poses import check_pose, to_coal
@@ -167,7 +167,9 @@ class FingerContact:
 
     def tip_centre(self, object_pose: Any, normal: np.ndarray) -> np.ndarray:
         """Where the tip frame goes [m, world]: the tip sphere's centre, its radius out along the normal."""
-        pose = check_pose(object_pose, "object_pose")
+        return self._tip_centre(check_pose(object_pose, "object_pose"), normal)
+
+    def _tip_centre(self, pose: pin.SE3, normal: np.ndarray) -> np.ndarray:
         radius = self.finger.tip_radius if self.finger is not None else 0.0
         return np.asarray(pose.act(self.p_in_object - radius * normal))
 
@@ -176,16 +178,24 @@ class FingerContact:
         (``normal``: into the object, object frame); ``None`` for a pusher point."""
         if self.finger is None:
             return None
-        target = self.tip_centre(object_pose, normal)
+        return self._configuration(check_pose(object_pose, "object_pose"), normal).copy()
+
+    def _configuration(self, pose: pin.SE3, normal: np.ndarray) -> np.ndarray:
+        """The IK solution for a checked pose (a finger is required); the memo's own array: do not modify it."""
+        target = self._tip_centre(pose, normal)
         key = target.tobytes()
         memo = self.__dict__.setdefault("_ik", {})
-        if key not in memo:
+        q = memo.get(key)
+        if q is None:
             try:
                 memo.clear()  # one pose at a time is what callers ask
-                memo[key] = self.finger.ik(target, self.q0)
+                if np.abs(target).max() <= MAX_MAGNITUDE:
+                    q = memo[key] = self.finger._ik(target, self.q0)
+                else:  # the checked path refuses it, as before
+                    q = memo[key] = self.finger.ik(target, self.q0)
             except GrasplessError as exc:
                 raise GrasplessError(exc.message, "contact", exc.source) from None
-        return memo[key].copy()
+        return q
 
 
 @dataclass(frozen=True, eq=False)
@@ -266,6 +276,20 @@ class Scene:
         unit_directions(self.directions)  # refuse bad directions here, not at the first problem
         self._mass_matrix = mass_matrix(self.object.mass, self.object.inertia)
 
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state.pop("_live_data", None)  # coal objects: rebuilt on first use
+        return state
+
+    def _live(self) -> _Live:
+        """The scene data of the live chain (coal requests and results, the object's facets, the
+        bodies, the memos), rebuilt if the object, the environment or a tolerance was replaced."""
+        live = self.__dict__.get("_live_data")
+        if (live is None or live.object is not self.object or live.environment is not self.environment
+                or live.contact_tolerance != self.contact_tolerance or live.patch_tolerance != self.patch_tolerance):
+            live = self.__dict__["_live_data"] = _Live(self)
+        return live
+
     # --- geometry -------------------------------------------------------------------------------
 
     def _collide(self, s1: coal.ShapeBase, t1: coal.Transform3s, s2: coal.ShapeBase, t2: coal.Transform3s,
@@ -281,48 +305,55 @@ class Scene:
 
         Raises when the object overlaps a body by more than the contact tolerance.
         """
-        pose = check_pose(object_pose, "pose")
-        tf = to_coal(pose)
-        shape = self.object.shape.geometry
+        return [Support(s.body, s.points_in_object.copy(), s.normal_in_object, s.friction)
+                for s in self._supports(check_pose(object_pose, "pose"), self._live())]
+
+    def _supports(self, pose: pin.SE3, live: _Live) -> list[Support]:
+        """:meth:`supports` at a checked pose; the polygons may be the memo's own arrays (do not modify them)."""
+        rotation = np.asarray(pose.rotation)
+        translation = np.asarray(pose.translation)
+        tf = coal.Transform3s(rotation, translation)
+        shape = live.geometry
+        result, snapped, patches = live.result, live.snapped, live.patches
+        inward = None
         out = []
-        for index, (name, body, body_tf, friction) in enumerate(self.environment.bodies()):
-            result = self._collide(body, body_tf, shape, tf, self.contact_tolerance)
+        for name, body, body_tf, friction, body_normals in live.bodies:
+            result.clear()
+            coal.collide(body, body_tf, shape, tf, live.request, result)
             if not result.isCollision():
                 continue
-            depth = -min(result.getContact(k).penetration_depth for k in range(result.numContacts()))
+            contacts = [result.getContact(k) for k in range(result.numContacts())]
+            depth = -min(c.penetration_depth for c in contacts)
             if depth > self.contact_tolerance:
                 raise GrasplessError(
                     f"Expected the object to touch {name!r}, not to overlap it: it is {depth:.3g} m inside", "pose"
                 )
-            rotation = np.asarray(pose.rotation)
             # coal's normal between two polytopes is GJK/EPA-accurate (~1e-5 rad), and the patch is cut
             # along it: snap it to a face normal of either body first, then ask for the patch.
-            inward = -self.object.shape.facet_normals @ rotation.T
-            faces = np.vstack([inward, self.environment.face_normals(index)])
-            snapped = coal.CollisionResult()
+            if inward is None:
+                inward = live.outward_negated @ rotation.T
+            faces = np.vstack([inward, body_normals])
+            snapped.clear()
             facet = None
-            for k in range(result.numContacts()):
-                c = result.getContact(k)
+            for c in contacts:
                 normal = np.asarray(c.normal, dtype=float) / np.linalg.norm(c.normal)
                 best = int(np.argmax(faces @ normal))
-                if faces[best] @ normal > np.cos(NORMAL_SNAP):
+                if faces[best] @ normal > live.cos_snap:
                     normal = faces[best]
-                    facet = best if best < len(inward) else None
+                    facet = best if best < live.facets else None
                 snapped.addContact(coal.Contact(body, shape, c.b1, c.b2, c.pos, normal, c.penetration_depth))
-            # The tolerance must go through the constructor: setting the attribute has no effect.
-            request = coal.ContactPatchRequest(1, 6, self.patch_tolerance)
-            patches = coal.ContactPatchResult(request)
-            coal.computeContactPatch(body, body_tf, shape, tf, snapped, request, patches)
+            patches.set(live.patch_request)
+            coal.computeContactPatch(body, body_tf, shape, tf, snapped, live.patch_request, patches)
             for k in range(patches.numContactPatches()):
                 patch = patches.getContactPatch(k)
                 world = np.array([patch.getPoint(i) for i in range(patch.size())])
-                points = (world - np.asarray(pose.translation)) @ rotation
+                points = (world - translation) @ rotation
                 normal = rotation.T @ np.asarray(patch.getNormal(), dtype=float)
                 normal /= np.linalg.norm(normal)
                 if facet is not None:  # the object's own face: put the points exactly on its plane
-                    f, d = self.object.shape.facet_normals[facet], self.object.shape.facet_offsets[facet]
+                    f, d = live.facet_normals[facet], live.facet_offsets[facet]
                     points = points - np.outer(points @ f + d, f)
-                out.append(Support(name, self._polygon(points, normal), normal, friction))
+                out.append(Support(name, live.polygon(self, points, normal), normal, friction))
         return out
 
     def _polygon(self, points: np.ndarray, normal: np.ndarray) -> np.ndarray:
@@ -332,19 +363,7 @@ class Scene:
         dropped: coal cuts near-aligned faces into polygons with slivers that make the LPs
         degenerate, and such a corner changes the support by less than that.
         """
-        tol = max(self.contact_tolerance, POLYGON_RTOL * self.object.shape.size)
-        centre = points.mean(axis=0)
-        t1, t2 = tangent_basis(normal)
-        uv = np.column_stack([(points - centre) @ t1, (points - centre) @ t2])
-        if len(uv) == 1 or np.abs(uv).max() <= tol:
-            return centre[None]
-        _, s, vt = np.linalg.svd(uv - uv.mean(axis=0))
-        if len(uv) > 2 and s[1] > tol:
-            uv = _simplify(uv[ConvexHull(uv).vertices], tol)
-        if len(uv) == 2 or s[1] <= tol:
-            along = uv @ vt[0]
-            uv = uv[[np.argmin(along), np.argmax(along)]]
-        return centre + uv[:, :1] * t1 + uv[:, 1:] * t2
+        return _polygon(points, normal, max(self.contact_tolerance, POLYGON_RTOL * self.object.shape.size))
 
     def object_collisions(self, object_pose: Any) -> list[Collision]:
         """Environment bodies the object overlaps (by more than the contact tolerance)."""
@@ -399,7 +418,9 @@ class Scene:
 
     def known_wrench(self, object_pose: Any) -> np.ndarray:
         """Gravity on the object, [m Rᵀ g; 0] [N, N·m], object frame at the COM."""
-        rotation = np.asarray(check_pose(object_pose, "pose").rotation)
+        return self._known_wrench(np.asarray(check_pose(object_pose, "pose").rotation))
+
+    def _known_wrench(self, rotation: np.ndarray) -> np.ndarray:
         return np.concatenate([self.object.mass * rotation.T @ self.environment.gravity, np.zeros(3)])
 
     def contacts(self, object_pose: Any, fingers: Any = (), twist: Any = None) -> Problem:
@@ -408,66 +429,175 @@ class Scene:
         ``fingers``: :class:`FingerContact` s; ``twist``: the object's velocity [v (m/s), ω (rad/s)]
         relative to the fixed environment, object frame at the COM (zero: at rest). Fingers stick
         to the object; the environment contacts slide according to the twist.
+
+        The pose and the twist are checked here, once; what depends only on the scene (coal
+        requests, facets, the point contacts of pusher points and position fingers, the contacts of
+        support polygons seen before bit for bit) is reused from earlier calls.
         """
         pose = check_pose(object_pose, "pose")
         twist = np.zeros(6) if twist is None else check_vector(twist, "twist", 6)
         fingers = list(fingers)
+        live = self._live()
         labels_contacts: list[str] = []
         labels_surfaces: list[str] = []
         contacts: list[PointContact] = []
         surfaces: list[SurfaceContact] = []
-        supports = self.supports(pose)
+        supports = self._supports(pose, live)
         if not supports and not fingers:
             nearest = min(self.distances(pose).items(), key=lambda kv: kv[1], default=None)
             where = f": the nearest body is {nearest[0]!r}, {nearest[1]:.3g} m away" if nearest else ""
             raise GrasplessError(f"Expected the object to touch something at this pose, got no contact{where}", "pose")
         for s in supports:
             try:
-                if len(s.points_in_object) == 1:
-                    contacts.append(PointContact(ContactKind.ENVIRONMENT, s.points_in_object[0], s.normal_in_object,
-                                                 s.friction, self.edges))
-                    labels_contacts.append(s.body)
-                else:
-                    surfaces.append(SurfaceContact(ContactKind.ENVIRONMENT, s.points_in_object, s.normal_in_object,
-                                                   s.friction, self.edges, self.surface, self.half_lines))
-                    labels_surfaces.append(s.body)
+                contact = live.support_contact(s, self.edges, self.surface, self.half_lines)
             except GrasplessError as exc:  # a degenerate patch
                 raise GrasplessError(f"{exc.message} (support on {s.body!r})", "pose") from None
+            if isinstance(contact, PointContact):
+                contacts.append(contact)
+                labels_contacts.append(s.body)
+            else:
+                surfaces.append(contact)
+                labels_surfaces.append(s.body)
+        rotation = np.asarray(pose.rotation)
         for i, f in enumerate(fingers):
             if not isinstance(f, FingerContact):
                 raise GrasplessError(f"Expected a FingerContact, got {type(f).__name__}", f"fingers[{i}]")
             try:
-                contacts.append(self._finger_contact(f, pose))
+                contacts.append(self._finger_point(f, pose, rotation, live))
             except GrasplessError as exc:
                 raise exc.within(f"fingers[{i}]") from None
             labels_contacts.append(f"fingers[{i}]")
         try:
-            return Problem(self._mass_matrix, self.known_wrench(pose), tuple(contacts), tuple(surfaces), twist,
+            return Problem(self._mass_matrix, self._known_wrench(rotation), tuple(contacts), tuple(surfaces), twist,
                            self.directions)
         except GrasplessError as exc:
             raise _relabel(exc, {"contacts": labels_contacts, "surfaces": labels_surfaces}) from None
 
     def finger_configuration(self, object_pose: Any, f: FingerContact) -> np.ndarray | None:
         """The joint configuration of a finger contact at this object pose (``None``: a pusher point)."""
-        return f.configuration(object_pose, self.contact_normal(f))
+        return f.configuration(object_pose, self._contact_normal(f, self._live()))
 
     def contact_normal(self, f: FingerContact) -> np.ndarray:
         """The normal into the object at a finger's contact (checked against the object's faces)."""
-        return self.object.shape.surface_normal(f.p_in_object, f.normal, self.contact_tolerance, "contact")
+        return self._contact_normal(f, self._live()).copy()
 
-    def _finger_contact(self, f: FingerContact, pose: pin.SE3) -> PointContact:
-        normal = self.contact_normal(f)
+    def _contact_normal(self, f: FingerContact, live: _Live) -> np.ndarray:
+        """:meth:`contact_normal`, computed once per finger contact and scene (the memo's own array)."""
+        memo = f.__dict__.get("_normal")
+        if memo is not None and memo[0] is live.token:
+            return memo[1]
+        normal = self.object.shape.surface_normal(f.p_in_object, f.normal, self.contact_tolerance, "contact")
+        f.__dict__["_normal"] = (live.token, normal)
+        return normal
+
+    def _finger_point(self, f: FingerContact, pose: pin.SE3, rotation: np.ndarray, live: _Live) -> PointContact:
+        """The point contact of a finger at a checked pose (``rotation``: its 3 x 3 matrix)."""
+        normal = self._contact_normal(f, live)
         edges = f.edges or self.edges
         if f.control == "position":
             if f.finger is not None:
-                f.configuration(pose, normal)  # an unreachable contact is an error, not a silent pusher point
-            return PointContact(ContactKind.POSITION_FINGER, f.p_in_object, normal, f.friction, edges)
-        q = f.configuration(pose, normal)
-        offset = np.asarray(pose.rotation) @ (f.finger.tip_radius * normal)  # tip centre -> touching point
-        jacobian = f.finger.jacobian(q, pose, offset)
+                f._configuration(pose, normal)  # an unreachable contact is an error, not a silent pusher point
+            memo = f.__dict__.get("_point")  # the same contact at every pose: built once
+            if memo is not None and memo[0] is live.token and memo[1] == edges:
+                return memo[2]
+            point = PointContact(ContactKind.POSITION_FINGER, f.p_in_object, normal, f.friction, edges)
+            f.__dict__["_point"] = (live.token, edges, point)
+            return point
+        q = f._configuration(pose, normal)
+        offset = rotation @ (f.finger.tip_radius * normal)  # tip centre -> touching point
+        jacobian = f.finger._jacobian(q, rotation, offset)
         torque = f.torque if f.torque is not None else jacobian.T @ f.force
         return PointContact(ContactKind.FORCE_FINGER, f.p_in_object, normal, f.friction, edges,
                             jacobian=jacobian, torque=torque)
+
+    def _finger_contact(self, f: FingerContact, pose: pin.SE3) -> PointContact:
+        return self._finger_point(f, pose, np.asarray(pose.rotation), self._live())
+
+
+class _Token:
+    """Identifies one :class:`_Live` in the memos kept on finger contacts (picklable, unlike coal objects)."""
+
+
+#: Entries of each memo of :class:`_Live` (cleared when full).
+MEMO_SIZE = 256
+
+
+class _Live:
+    """What :meth:`Scene.contacts` reads on every call and depends only on the scene.
+
+    The coal requests and results are reused (cleared before each use), so a scene is not
+    thread-safe (its fingers' Pinocchio data were not either). The memos map the exact bits of
+    their input to their output: a hit returns what the computation would.
+    """
+
+    def __init__(self, scene: Scene) -> None:
+        self.object, self.environment = scene.object, scene.environment
+        self.contact_tolerance, self.patch_tolerance = scene.contact_tolerance, scene.patch_tolerance
+        self.token = _Token()
+        shape = scene.object.shape
+        self.geometry = shape.geometry
+        self.facet_normals, self.facet_offsets = shape.facet_normals, shape.facet_offsets
+        self.outward_negated = -shape.facet_normals
+        self.facets = len(shape.facet_normals)
+        self.polygon_tol = max(scene.contact_tolerance, POLYGON_RTOL * shape.size)
+        env = scene.environment
+        self.bodies = [(name, body, tf, friction, env.face_normals(i))
+                       for i, (name, body, tf, friction) in enumerate(env.bodies())]
+        self.cos_snap = np.cos(NORMAL_SNAP)
+        self.request = coal.CollisionRequest()
+        self.request.security_margin = scene.contact_tolerance
+        self.result = coal.CollisionResult()
+        self.snapped = coal.CollisionResult()
+        # The tolerance must go through the constructor: setting the attribute has no effect.
+        self.patch_request = coal.ContactPatchRequest(1, 6, scene.patch_tolerance)
+        self.patches = coal.ContactPatchResult(self.patch_request)
+        self._polygons: dict[tuple, np.ndarray] = {}
+        self._contacts: dict[tuple, PointContact | SurfaceContact] = {}
+
+    def polygon(self, scene: Scene, points: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """:meth:`Scene._polygon` of these patch points, memoized on their bits."""
+        key = (points.shape[0], points.tobytes(), normal.tobytes())
+        hit = self._polygons.get(key)
+        if hit is None:
+            hit = _polygon(points, normal, self.polygon_tol)
+            if len(self._polygons) >= MEMO_SIZE:
+                self._polygons.clear()
+            self._polygons[key] = hit
+        return hit
+
+    def support_contact(self, s: Support, edges: int, surface: Representation,
+                        half_lines: int) -> PointContact | SurfaceContact:
+        """The environment contact of a support (a point for a vertex, else a surface), memoized on its bits."""
+        points = s.points_in_object
+        key = (points.shape[0], points.tobytes(), s.normal_in_object.tobytes(), s.friction, edges, surface,
+               half_lines)
+        hit = self._contacts.get(key)
+        if hit is None:
+            if len(points) == 1:
+                hit = PointContact(ContactKind.ENVIRONMENT, points[0], s.normal_in_object, s.friction, edges)
+            else:
+                hit = SurfaceContact(ContactKind.ENVIRONMENT, points, s.normal_in_object, s.friction, edges, surface,
+                                     half_lines)
+            if len(self._contacts) >= MEMO_SIZE:
+                self._contacts.clear()
+            self._contacts[key] = hit
+        return hit
+
+
+def _polygon(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
+    """:meth:`Scene._polygon` with its tolerance [m]."""
+    centre = points.mean(axis=0)
+    t1, t2 = tangent_basis(normal)
+    uv = np.column_stack([(points - centre) @ t1, (points - centre) @ t2])
+    if len(uv) == 1 or np.abs(uv).max() <= tol:
+        return centre[None]
+    _, s, vt = np.linalg.svd(uv - uv.mean(axis=0))
+    if len(uv) > 2 and s[1] > tol:
+        uv = _simplify(uv[ConvexHull(uv).vertices], tol)
+    if len(uv) == 2 or s[1] <= tol:
+        along = uv @ vt[0]
+        uv = uv[[np.argmin(along), np.argmax(along)]]
+    return centre + uv[:, :1] * t1 + uv[:, 1:] * t2
 
 
 def _simplify(polygon: np.ndarray, tol: float) -> np.ndarray:
