@@ -51,6 +51,7 @@ constexpr int REFACTOR_EVERY = 24;
 constexpr int FACETS = 16;       // valid inequalities kept per piece
 constexpr int SHARED_RAYS = 32;  // Farkas rays kept for all pieces
 constexpr int SHARED_BASES = 8;  // feasible equilibrium bases kept for all pieces
+constexpr int POOL = 64;         // optimal duals of one direction tried on its other pieces
 
 enum Status { OPTIMAL = 0, UNBOUNDED = 1, INFEASIBLE = 2, REACHED = 3, FAILED = 4 };
 
@@ -70,11 +71,11 @@ struct Simplex {
 
   void reset(int m_, int nj_, const double* at_, const double* rhs_, const int* cols_) {
     m = m_, nj = nj_, at = at_, rhs = rhs_, cols = cols_;
-    basis.assign(m, -1);
-    basic.assign(nj + 1 + m, 0);
-    binv.assign(m * m, 0.0);
-    xb.assign(m, 0.0), y.assign(m, 0.0), alpha.assign(m, 0.0), work.assign(2 * m * m, 0.0);
-    sgn.assign(m, 1.0);
+    basis.resize(m);
+    basic.resize(nj + 1 + m);
+    binv.resize(m * m);
+    xb.resize(m), y.resize(m), alpha.resize(m), work.resize(2 * m * m);
+    sgn.resize(m);
     iterations = 0;
     for (int r = 0; r < m; ++r) sgn[r] = rhs[r] < 0.0 ? -1.0 : 1.0;
   }
@@ -149,7 +150,7 @@ struct Simplex {
   }
 
   // Load a basis of local variables; false if it has duplicates or is singular.
-  bool load(const std::vector<int>& vars) {
+  bool load(const std::vector<int>& vars, bool refactor = true) {
     std::fill(basic.begin(), basic.end(), 0);
     for (int r = 0; r < m; ++r) {
       int v = vars[r];
@@ -157,7 +158,75 @@ struct Simplex {
       basic[v] = 1;
       basis[r] = v;
     }
-    return factor();
+    return !refactor || factor();
+  }
+  // x_B = B^-1 rhs for a known inverse.
+  void set_inverse(const double* inv) {
+    std::memcpy(binv.data(), inv, sizeof(double) * m * m);
+    for (int r = 0; r < m; ++r) {
+      double s = 0.0;
+      for (int c = 0; c < m; ++c) s += binv[r * m + c] * rhs[c];
+      xb[r] = s;
+    }
+  }
+
+  // The updated inverse checked against the data: ||B x_B - rhs|| and ||y^T B - c_B|| (phase's
+  // costs) tiny. Cheaper than a new factorization, and as strict a test of the certificate.
+  bool verify(int phase) {
+    double* col = work.data();
+    double rs = 1.0;
+    for (int r = 0; r < m; ++r) rs = std::max(rs, std::fabs(rhs[r]));
+    std::vector<double>& res = alpha;  // scratch: alpha is recomputed before its next use
+    std::copy(rhs, rhs + m, res.begin());
+    for (int r = 0; r < m; ++r) rs = std::max(rs, std::fabs(xb[r]));
+    for (int c = 0; c < m; ++c) {
+      column(basis[c], col);
+      for (int r = 0; r < m; ++r) res[r] -= col[r] * xb[c];
+    }
+    for (int r = 0; r < m; ++r)
+      if (std::fabs(res[r]) > 1e-11 * rs) return false;
+    if (phase == 0) return true;
+    duals(phase);
+    double ys = 1.0;
+    for (int r = 0; r < m; ++r) ys = std::max(ys, std::fabs(y[r]));
+    for (int c = 0; c < m; ++c) {
+      if (std::fabs(dot_column(basis[c], y.data()) - cost(basis[c], phase)) > 1e-11 * ys) return false;
+    }
+    return true;
+  }
+
+  // B^-1 after z's column changed from the ray ``old`` to the current one (Sherman-Morrison);
+  // false if z is not basic or the new basis is near singular.
+  bool move_z(const double* old) {
+    int k = -1;
+    for (int r = 0; r < m; ++r)
+      if (basis[r] == nj) k = r;
+    if (k < 0) return true;  // z nonbasic: B does not change
+    double u[6];
+    for (int r = 0; r < 6; ++r) u[r] = old[r] - ray[r];  // new column minus old: -(ray - old)
+    double* bu = alpha.data();
+    for (int r = 0; r < m; ++r) {
+      double s = 0.0;
+      for (int c = 0; c < 6; ++c) s += binv[r * m + c] * u[c];
+      bu[r] = s;
+    }
+    double den = 1.0 + bu[k];
+    if (!(std::fabs(den) > 1e-8)) return false;
+    std::vector<double> rowk(binv.begin() + k * m, binv.begin() + (k + 1) * m);
+    for (int r = 0; r < m; ++r) {
+      double f = bu[r] / den;
+      if (f == 0.0) continue;
+      for (int c = 0; c < m; ++c) binv[r * m + c] -= f * rowk[c];
+    }
+    double big = 0.0;
+    for (int t = 0; t < m * m; ++t) big = std::max(big, std::fabs(binv[t]));
+    if (!(big < 1e10)) return false;
+    for (int r = 0; r < m; ++r) {
+      double s = 0.0;
+      for (int c = 0; c < m; ++c) s += binv[r * m + c] * rhs[c];
+      xb[r] = s;
+    }
+    return verify(0);
   }
 
   double xscale() const {
@@ -262,6 +331,7 @@ struct Simplex {
 
   // Primal simplex from a primal feasible basis. phase 2 stops (REACHED) once z >= stop.
   Status run(int phase, double stop, int max_iter) {
+    if (phase == 2 && stop < INF && zvalue() >= stop) return REACHED;  // the start already reaches it
     int degenerate = 0;
     bool bland = false;
     int since = 0;
@@ -272,7 +342,7 @@ struct Simplex {
       }
       int q = price(phase, bland);
       if (q < 0) {  // optimal on the updated inverse: certify on a fresh one
-        if (since > 0) {
+        if (since > 0 && !verify(phase)) {
           if (!factor()) return FAILED;
           since = 0;
           if (!primal_feasible(phase == 2)) return FAILED;
@@ -291,7 +361,8 @@ struct Simplex {
       ++since;
       ++iterations;
       if (phase == 2 && stop < INF && zvalue() >= stop) {
-        if (!factor() || !primal_feasible(true)) return FAILED;
+        if (!verify(0) && !factor()) return FAILED;
+        if (!primal_feasible(true)) return FAILED;
         if (zvalue() >= stop) return REACHED;
         since = 0;
       }
@@ -341,11 +412,28 @@ struct Simplex {
 
 struct Piece {
   std::vector<int> eq;           // equilibrium basis (union codes), empty: none
+  std::vector<double> eq_inv;    // its inverse, valid while version == eq_version
+  long eq_version = -1;
   std::vector<int> last;         // latest optimal ray basis
+  std::vector<double> last_inv;  // its inverse under the ray of direction last_dir
+  int last_dir = -1;
+  long last_version = -1;
   std::vector<int> rays;         // D x m ray bases, lazily sized
   std::vector<double> facets;    // FACETS x m
   int n_facets = 0;
   int farkas = -1;               // index into the shared rays that refuted it last time
+};
+
+// The basis of one direction's best piece with its inverse, while A and the rays stay: if it
+// was optimal it stays dual feasible, so a new rhs is certified by x_B = B^-1 rhs >= 0 alone; if
+// it only reached the bound U, it still closes the direction when primal feasible with z >= U.
+struct Winner {
+  int piece = -1;
+  long version = -1;
+  bool optimal = false;
+  std::vector<int> codes;
+  std::vector<double> binv;
+  double z = -INF;  // this evaluation's value (-inf: not yet)
 };
 
 struct Farkas {
@@ -357,18 +445,29 @@ struct Farkas {
 
 class Kernel {
  public:
+  // Pieces as union columns (CSR: offsets, columns) and as contact points (members (P, w), each
+  // point's columns point_starts[p] .. point_starts[p + 1]).
   Kernel(int m, int n, py::array_t<int, py::array::c_style | py::array::forcecast> offsets,
-         py::array_t<int, py::array::c_style | py::array::forcecast> columns, int n_dir)
+         py::array_t<int, py::array::c_style | py::array::forcecast> columns,
+         py::array_t<int, py::array::c_style | py::array::forcecast> members,
+         py::array_t<int, py::array::c_style | py::array::forcecast> point_starts, int n_dir)
       : m_(m), n_(n), n_dir_(n_dir) {
     auto o = offsets.unchecked<1>();
     auto c = columns.unchecked<1>();
+    if (members.ndim() != 2 || members.shape(0) != o.shape(0) - 1 || point_starts.ndim() != 1)
+      throw std::invalid_argument("kernel: members of the wrong shape");
+    width_ = static_cast<int>(members.shape(1));
+    members_.assign(members.data(), members.data() + members.size());
+    point_starts_.assign(point_starts.data(), point_starts.data() + point_starts.size());
     n_pieces_ = static_cast<int>(o.shape(0)) - 1;
     offsets_.assign(o.data(0), o.data(0) + o.shape(0));
     cols_.assign(c.data(0), c.data(0) + c.shape(0));
     pieces_.resize(n_pieces_);
     winner_.assign(n_dir_, -1);
+    winners_.resize(n_dir_);
     rank_.resize(n_dir_);
     std::iota(rank_.begin(), rank_.end(), 0);
+    keep_inverses_ = static_cast<double>(n_pieces_) * m_ * m_ <= 4e6;
     local_.assign(n_, -1);
     stamp_.assign(n_, -1);
   }
@@ -389,7 +488,12 @@ class Kernel {
       a_.assign(a, a + na);
       for (auto& p : pieces_) p.n_facets = 0;  // inequalities of the old cones
       for (auto& f : shared_) recompute_g(f);
+      ++version_;
     }
+    if (rays_.size() != static_cast<size_t>(6 * n_dir_) ||
+        std::memcmp(rays_.data(), rays.data(), sizeof(double) * 6 * n_dir_) != 0)
+      ++version_;
+    for (auto& w : winners_) w.z = -INF;
     rhs_.assign(rhs.data(), rhs.data() + m_);
     rhs_scale_ = 1.0;
     for (double v : rhs_) rhs_scale_ = std::max(rhs_scale_, std::fabs(v));
@@ -397,7 +501,7 @@ class Kernel {
     factors_.assign(factors.data(), factors.data() + n_dir_);
     fallback_ = fallback;
     progress_ = progress;
-    solves_ = fallbacks_ = 0;
+    solves_ = fallbacks_ = certified_ = eq_lps_ = shared_certificates_ = covered_ = 0;
     iterations_ = 0;
     for (auto& f : shared_) {
       f.yr = 0.0;
@@ -411,24 +515,40 @@ class Kernel {
     if (!admissible.empty()) meets = search(admissible, threshold, per_direction, values.mutable_data(), exact.mutable_data());
     py::array_t<int> adm(static_cast<py::ssize_t>(admissible.size()));
     std::copy(admissible.begin(), admissible.end(), adm.mutable_data());
-    return py::make_tuple(adm, values, exact, meets, solves_, fallbacks_, iterations_);
+    py::dict stats;
+    stats["lp_solves"] = solves_, stats["equilibrium_lps"] = eq_lps_, stats["ray_lps"] = solves_ - eq_lps_;
+    stats["certified_rays"] = certified_, stats["shared_certificates"] = shared_certificates_;
+    stats["iterations"] = iterations_, stats["fallbacks"] = fallbacks_, stats["bounded_by_duals"] = covered_;
+    return py::make_tuple(adm, values, exact, meets, stats);
   }
 
  private:
-  int m_, n_, n_dir_, n_pieces_;
-  std::vector<int> offsets_, cols_;
+  int m_, n_, n_dir_, n_pieces_, width_ = 0;
+  std::vector<int> offsets_, cols_, members_, point_starts_;
+  // This direction's optimal duals so far, as each point's smallest y^T a_k (K x points): one
+  // valid on piece j bounds z_ij by the value of the piece it came from (<= the best).
+  std::vector<double> pool_;
+  int pool_size_ = 0;
+  std::vector<double> last_y_;
+  bool last_has_y_ = false;
   std::vector<Piece> pieces_;
   std::vector<double> a_, rhs_, rays_, factors_;
   double rhs_scale_ = 1.0;
   std::vector<Farkas> shared_;
   std::vector<std::vector<int>> feasible_;  // recent equilibrium bases feasible for this rhs
   std::vector<int> winner_, rank_;
+  std::vector<Winner> winners_;
+  long version_ = 0;
+  bool keep_inverses_ = true;  // per-piece inverses, unless they would take too much memory
+  std::vector<int> vars_, first_;
+  std::vector<std::pair<double, int>> rest_;
   int latest_ = -1;
   std::vector<int> local_, stamp_;
   int stamp_id_ = 0;
   Simplex lp_;
   py::object fallback_, progress_;
-  long solves_ = 0, fallbacks_ = 0, iterations_ = 0;
+  long solves_ = 0, fallbacks_ = 0, iterations_ = 0, certified_ = 0, eq_lps_ = 0, shared_certificates_ = 0;
+  long covered_ = 0;
 
   int nj(int j) const { return offsets_[j + 1] - offsets_[j]; }
   const int* cols(int j) const { return cols_.data() + offsets_[j]; }
@@ -451,6 +571,9 @@ class Kernel {
   }
   // Union codes -> local variables of the marked piece j; false if a column is not in it.
   bool to_local(int j, const std::vector<int>& codes, std::vector<int>& vars) const {
+    return static_cast<int>(codes.size()) == m_ && to_local(j, codes.data(), vars);
+  }
+  bool to_local(int j, const int* codes, std::vector<int>& vars) const {
     vars.resize(m_);
     for (int r = 0; r < m_; ++r) {
       int c = codes[r];
@@ -467,14 +590,12 @@ class Kernel {
     }
     return true;
   }
-  std::vector<int> to_codes(int j) const {
-    std::vector<int> out(m_);
+  void to_codes(int j, int* out) const {
     const int* c = cols(j);
     for (int r = 0; r < m_; ++r) {
       int v = lp_.basis[r];
       out[r] = v < lp_.nj ? c[v] : (v == lp_.nj ? Z_CODE : art_code(v - lp_.nj - 1));
     }
-    return out;
   }
   void setup(int j, int dir) {
     lp_.reset(m_, nj(j), a_.data(), rhs_.data(), cols(j));
@@ -494,9 +615,27 @@ class Kernel {
 
   // -- admissibility -----------------------------------------------------------------------
 
+  // Whether the equilibrium basis ``codes`` is feasible for piece j; it becomes j's own (with
+  // its inverse kept while A stays) when it is.
   bool try_eq_basis(int j, const std::vector<int>& codes, std::vector<int>& vars) {
     if (codes.empty() || !to_local(j, codes, vars)) return false;
-    return lp_.load(vars) && lp_.primal_feasible(true);
+    Piece& p = pieces_[j];
+    if (&codes == &p.eq && p.eq_version == version_) {  // its kept inverse
+      if (!lp_.load(vars, false)) return false;
+      lp_.set_inverse(p.eq_inv.data());
+    } else if (!lp_.load(vars)) {
+      return false;
+    }
+    if (!lp_.primal_feasible(true)) return false;
+    keep_eq(p, codes);
+    return true;
+  }
+  void keep_eq(Piece& p, const std::vector<int>& codes) {
+    if (&codes != &p.eq) p.eq = codes;
+    if (keep_inverses_ && p.eq_version != version_) {
+      p.eq_inv.assign(lp_.binv.begin(), lp_.binv.end());
+      p.eq_version = version_;
+    }
   }
 
   std::vector<int> admissibility() {
@@ -515,16 +654,21 @@ class Kernel {
       if (p.farkas >= 0 && p.farkas < static_cast<int>(shared_.size()) && refuted_by(shared_[p.farkas], j)) continue;
       bool settled = false;
       for (size_t b = feasible_.size(); b-- > 0 && !settled;) {
-        if (try_eq_basis(j, feasible_[b], vars)) p.eq = feasible_[b], settled = true;
+        p.eq_version = -1;  // another basis: its inverse is not p.eq_inv
+        if (try_eq_basis(j, feasible_[b], vars)) settled = true;
       }
       if (settled) {
+        ++shared_certificates_;
         out.push_back(j);
         continue;
       }
       for (size_t f = shared_.size(); f-- > 0 && !settled;) {  // the latest first
         if (refuted_by(shared_[f], j)) p.farkas = static_cast<int>(f), settled = true;
       }
-      if (settled) continue;
+      if (settled) {
+        ++shared_certificates_;
+        continue;
+      }
       if (equilibrium_lp(j)) out.push_back(j);
     }
     return out;
@@ -539,11 +683,14 @@ class Kernel {
 
   bool equilibrium_lp(int j) {
     Piece& p = pieces_[j];
-    ++solves_;
+    ++solves_, ++eq_lps_;
     Status s = lp_.phase1(iter_cap(j));
     iterations_ += lp_.iterations;
     if (s == OPTIMAL) {
-      p.eq = to_codes(j);
+      p.eq.resize(m_);
+      to_codes(j, p.eq.data());
+      p.eq_version = -1;
+      keep_eq(p, p.eq);
       remember_feasible(p.eq);
       return true;
     }
@@ -581,19 +728,48 @@ class Kernel {
   double ray(int i, int j, double stop, bool& reached) {
     Piece& p = pieces_[j];
     reached = false;
+    last_has_y_ = false;
     setup(j, i);
     mark(j);
     const double c = factors_[i];
     const double lp_stop = stop < INF ? stop / c : INF;
     if (p.rays.empty()) p.rays.assign(static_cast<size_t>(n_dir_) * m_, EMPTY);
-    std::vector<int> codes(p.rays.begin() + static_cast<size_t>(i) * m_, p.rays.begin() + static_cast<size_t>(i + 1) * m_);
-    std::vector<int> vars;
-    bool started = false;
-    for (const std::vector<int>* start : {&codes, &p.last, &p.eq}) {
-      if (start->empty() || (*start)[0] == EMPTY || !to_local(j, *start, vars)) continue;
-      if (lp_.load(vars) && lp_.primal_feasible(true)) {
-        started = true;
-        break;
+    int* slot = p.rays.data() + static_cast<size_t>(i) * m_;
+    std::vector<int>& vars = vars_;
+    Winner& w = winners_[i];
+    if (w.piece == j && w.version == version_ && to_local(j, w.codes, vars) && lp_.load(vars, false)) {
+      lp_.set_inverse(w.binv.data());
+      if (lp_.primal_feasible(true)) {
+        double z = lp_.zvalue() * c;
+        if (w.optimal || z >= stop) {
+          ++certified_;
+          w.z = std::max(w.z, z);
+          reached = !w.optimal;
+          if (w.optimal) {
+            lp_.duals(2);
+            last_y_ = lp_.y, last_has_y_ = true;
+          }
+          return z;
+        }
+      }
+    }
+    // Warm starts: this pair's basis last time; the piece's latest optimal basis with z's column
+    // moved to this ray (a rank-one update of its kept inverse); its equilibrium basis.
+    bool started = slot[0] != EMPTY && to_local(j, slot, vars) && lp_.load(vars) && lp_.primal_feasible(true);
+    if (!started && !p.last.empty() && to_local(j, p.last, vars)) {
+      if (p.last_version == version_ && lp_.load(vars, false)) {
+        lp_.set_inverse(p.last_inv.data());
+        started = lp_.move_z(rays_.data() + 6 * p.last_dir) && lp_.primal_feasible(true);
+      } else {
+        started = lp_.load(vars) && lp_.primal_feasible(true);
+      }
+    }
+    if (!started && !p.eq.empty() && to_local(j, p.eq, vars)) {
+      if (p.eq_version == version_ && lp_.load(vars, false)) {
+        lp_.set_inverse(p.eq_inv.data());
+        started = lp_.primal_feasible(true);
+      } else {
+        started = lp_.load(vars) && lp_.primal_feasible(true);
       }
     }
     ++solves_;
@@ -606,14 +782,24 @@ class Kernel {
     }
     iterations_ += lp_.iterations;
     if (s == OPTIMAL || s == REACHED) {
-      std::vector<int> found = to_codes(j);
-      std::copy(found.begin(), found.end(), p.rays.begin() + static_cast<size_t>(i) * m_);
+      to_codes(j, slot);
+      double z = lp_.zvalue() * c;
       if (s == OPTIMAL) {
-        p.last = found;
-        add_facet(p);
+        p.last.assign(slot, slot + m_);
+        if (keep_inverses_) {
+          p.last_inv.assign(lp_.binv.begin(), lp_.binv.end());
+          p.last_dir = i, p.last_version = version_;
+        }
+        add_facet(p);  // leaves the duals in lp_.y
+        last_y_ = lp_.y, last_has_y_ = true;
+      }
+      if (z >= w.z) {  // this direction's best piece so far: keep its inverse
+        w.piece = j, w.version = version_, w.z = z, w.optimal = s == OPTIMAL;
+        w.codes.assign(slot, slot + m_);
+        w.binv.assign(lp_.binv.begin(), lp_.binv.end());
       }
       reached = s == REACHED;
-      return lp_.zvalue() * c;
+      return z;
     }
     if (s == UNBOUNDED) return INF;
     ++fallbacks_;
@@ -649,13 +835,50 @@ class Kernel {
     return best * factors_[i];
   }
 
+  void pool_add() {
+    if (!last_has_y_ || width_ == 0) return;
+    const int n_points = static_cast<int>(point_starts_.size()) - 1;
+    double size = 0.0;
+    for (double v : last_y_) size = std::max(size, std::fabs(v));
+    if (!(size > 0.0)) return;
+    const int slot = pool_size_ % POOL;
+    if (pool_.size() < static_cast<size_t>(POOL) * n_points) pool_.resize(static_cast<size_t>(POOL) * n_points);
+    double* pmin = pool_.data() + static_cast<size_t>(slot) * n_points;
+    for (int q = 0; q < n_points; ++q) {
+      double lo = INF;
+      for (int k = point_starts_[q]; k < point_starts_[q + 1]; ++k) {
+        const double* a = a_.data() + static_cast<size_t>(k) * m_;
+        double s = 0.0;
+        for (int r = 0; r < m_; ++r) s += last_y_[r] * a[r];
+        lo = std::min(lo, s / size);
+      }
+      pmin[q] = lo;
+    }
+    ++pool_size_;
+  }
+  // Whether a pooled dual is valid on piece j (then z_ij <= the best of this direction).
+  bool covered(int j) const {
+    const int n_points = static_cast<int>(point_starts_.size()) - 1;
+    const int k = std::min(pool_size_, POOL);
+    const int* mem = members_.data() + static_cast<size_t>(j) * width_;
+    for (int f = 0; f < k; ++f) {
+      const double* pmin = pool_.data() + static_cast<size_t>(f) * n_points;
+      bool valid = true;
+      for (int t = 0; t < width_ && valid; ++t) valid = pmin[mem[t]] >= -DUAL_TOL;
+      if (valid) return true;
+    }
+    return false;
+  }
+
   // z_i = max_j z_ij, or a lower bound >= U once one piece reaches U: (value, exact).
   std::pair<double, bool> direction_value(int i, const std::vector<int>& admissible, double U) {
     double best = -INF;
     int arg = -1;
     bool exact = true;
     // The last winner of this direction first, then the latest winner, then by decreasing bound.
-    std::vector<int> first;
+    std::vector<int>& first = first_;
+    first.clear();
+    pool_size_ = 0;
     auto usable = [&](int j) { return j >= 0 && std::binary_search(admissible.begin(), admissible.end(), j); };
     if (usable(winner_[i])) first.push_back(winner_[i]);
     if (usable(latest_) && latest_ != winner_[i]) first.push_back(latest_);
@@ -667,9 +890,10 @@ class Kernel {
         winner_[i] = arg;
         return {best, std::isinf(best)};
       }
+      pool_add();
     }
-    std::vector<std::pair<double, int>> rest;
-    rest.reserve(admissible.size());
+    std::vector<std::pair<double, int>>& rest = rest_;
+    rest.clear();
     for (int j : admissible) {
       if (std::find(first.begin(), first.end(), j) != first.end()) continue;
       rest.emplace_back(upper_bound(i, j), j);
@@ -677,6 +901,10 @@ class Kernel {
     std::sort(rest.begin(), rest.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
     for (const auto& [ub, j] : rest) {
       if (ub <= best) break;  // sorted: no other piece can beat the best
+      if (covered(j)) {
+        ++covered_;
+        continue;
+      }
       bool reached;
       double z = ray(i, j, U, reached);
       if (z > best) best = z, arg = j;
@@ -684,6 +912,7 @@ class Kernel {
         exact = std::isinf(best);
         break;
       }
+      pool_add();
     }
     if (arg >= 0) winner_[i] = arg;
     if (best == -INF) best = 0.0;  // every piece bounded by 0
@@ -742,19 +971,54 @@ class Kernel {
 
 // -- the pieces' independent bases -------------------------------------------------------------
 
+// The smallest singular value of the rows (r, d) by one-sided Jacobi rotations (accurate to
+// rounding relative to the largest, as LAPACK's SVD behind numpy's matrix_rank).
+double smallest_singular_value(std::vector<double> a, int r, int d) {
+  for (int sweep = 0; sweep < 30; ++sweep) {
+    bool rotated = false;
+    for (int p = 0; p < r; ++p) {
+      for (int q = p + 1; q < r; ++q) {
+        double* x = a.data() + static_cast<size_t>(p) * d;
+        double* y = a.data() + static_cast<size_t>(q) * d;
+        double al = 0.0, be = 0.0, ga = 0.0;
+        for (int c = 0; c < d; ++c) al += x[c] * x[c], be += y[c] * y[c], ga += x[c] * y[c];
+        if (std::fabs(ga) <= 1e-15 * std::sqrt(al * be) || ga == 0.0) continue;
+        rotated = true;
+        double zeta = (be - al) / (2.0 * ga);
+        double t = (zeta >= 0 ? 1.0 : -1.0) / (std::fabs(zeta) + std::sqrt(1.0 + zeta * zeta));
+        double cs = 1.0 / std::sqrt(1.0 + t * t), sn = cs * t;
+        for (int c = 0; c < d; ++c) {
+          double u = x[c], v = y[c];
+          x[c] = cs * u - sn * v;
+          y[c] = sn * u + cs * v;
+        }
+      }
+    }
+    if (!rotated) break;
+  }
+  double smallest = INF;
+  for (int p = 0; p < r; ++p) {
+    double s2 = 0.0;
+    for (int c = 0; c < d; ++c) s2 += a[static_cast<size_t>(p) * d + c] * a[static_cast<size_t>(p) * d + c];
+    smallest = std::min(smallest, std::sqrt(s2));
+  }
+  return smallest;
+}
+
 // All maximal linearly independent subsets of the rows of ``vectors`` (k, d) of size ``rank``,
 // in lexicographic order, by depth-first search with Gram-Schmidt residuals (a row is kept when
 // its residual exceeds ``tol``); a branch stops when the rows left cannot complete a basis.
+// Of those, the sets whose smallest singular value exceeds ``strict`` are returned.
 // Returns (bases (P, rank), complete): complete False when more than ``budget`` were found.
 py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::forcecast> vectors, int rank,
-                            double tol, long budget) {
+                            double tol, double strict, long budget) {
   if (vectors.ndim() != 2) throw std::invalid_argument("independent_bases: expected a (k, d) array");
   const int k = static_cast<int>(vectors.shape(0)), d = static_cast<int>(vectors.shape(1));
   const double* v = vectors.data();
   std::vector<int> out, chosen;
   std::vector<double> q(static_cast<size_t>(rank) * d), res(static_cast<size_t>(k) * d), tmp(static_cast<size_t>(rank + 1) * d);
   bool complete = true;
-  long found = 0;
+  long found = 0, kept = 0;
 
   // Residual of row t against the first ``depth`` orthonormal rows of q, into r.
   auto residual = [&](int t, int depth, double* r) {
@@ -824,7 +1088,13 @@ py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::
     for (int c = 0; c < d; ++c) q[static_cast<size_t>(depth) * d + c] = r[c] / nr;
     chosen.push_back(t);
     if (depth + 1 == rank) {
-      out.insert(out.end(), chosen.begin(), chosen.end());
+      std::vector<double> rows(static_cast<size_t>(rank) * d);
+      for (int a = 0; a < rank; ++a)
+        std::memcpy(rows.data() + static_cast<size_t>(a) * d, v + static_cast<size_t>(chosen[a]) * d, sizeof(double) * d);
+      if (smallest_singular_value(std::move(rows), rank, d) > strict) {
+        out.insert(out.end(), chosen.begin(), chosen.end());
+        ++kept;
+      }
       chosen.pop_back();
       if (++found > budget) {
         complete = false;
@@ -836,7 +1106,7 @@ py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::
     next[depth] = t + 1;
     entering = true;
   }
-  py::array_t<int> arr(std::vector<py::ssize_t>{static_cast<py::ssize_t>(found), rank});
+  py::array_t<int> arr(std::vector<py::ssize_t>{static_cast<py::ssize_t>(kept), rank});
   std::copy(out.begin(), out.end(), arr.mutable_data());
   (void)tmp;
   return py::make_tuple(arr, complete);
@@ -848,11 +1118,14 @@ PYBIND11_MODULE(_kernel, mod) {
   mod.doc() = "The compiled kernel of stability's fast path (see stability/backends/fast.py)";
   py::class_<Kernel>(mod, "Kernel")
       .def(py::init<int, int, py::array_t<int, py::array::c_style | py::array::forcecast>,
+                    py::array_t<int, py::array::c_style | py::array::forcecast>,
+                    py::array_t<int, py::array::c_style | py::array::forcecast>,
                     py::array_t<int, py::array::c_style | py::array::forcecast>, int>(),
-           py::arg("m"), py::arg("n"), py::arg("offsets"), py::arg("columns"), py::arg("n_dir"))
+           py::arg("m"), py::arg("n"), py::arg("offsets"), py::arg("columns"), py::arg("members"),
+           py::arg("point_starts"), py::arg("n_dir"))
       .def_readwrite("max_iterations", &Kernel::max_iterations)
       .def("evaluate", &Kernel::evaluate, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
            py::arg("threshold"), py::arg("per_direction"), py::arg("fallback"), py::arg("progress"));
   mod.def("independent_bases", &independent_bases, py::arg("vectors"), py::arg("rank"), py::arg("tol"),
-          py::arg("budget"));
+          py::arg("strict"), py::arg("budget"));
 }

@@ -80,34 +80,32 @@ class TooManyPieces(GrasplessError):
         return TooManyPieces, (self.message, self.field, self.source, self.count, self.limit)
 
 
-def independent_bases(vectors: np.ndarray, limit: int | None = None) -> list[tuple[int, ...]]:
+def independent_bases(vectors: np.ndarray, limit: int | None = None) -> np.ndarray:
     """All maximal linearly independent subsets of the rows of ``vectors`` (the bases of their
-    matroid), in lexicographic order.
+    matroid), in lexicographic order, as rows of row indices (P, rank).
 
     The compiled depth-first search (:func:`stability._kernel.independent_bases`: Gram-Schmidt
     residuals, a branch cut when the rows left cannot complete a basis) explores with a looser
-    tolerance; the sets that ``matrix_rank`` accepts are kept (σ_min <= every Gram-Schmidt residual,
-    so none is missed): the exhaustive reference's criterion, also at the tolerance's edge. More
-    than ``limit`` bases raise :class:`TooManyPieces` as soon as the search finds them.
+    tolerance and keeps the sets whose smallest singular value exceeds the strict one
+    (σ_min <= every Gram-Schmidt residual, so none is missed): ``matrix_rank``'s criterion, as in
+    the exhaustive reference, also at the tolerance's edge. More than ``limit`` bases raise
+    :class:`TooManyPieces` as soon as the search finds them.
     """
     from ._kernel import independent_bases as search
 
     m = len(vectors)
     if m == 0:
-        return [()]
+        return np.zeros((1, 0), dtype=np.intp)
     strict = rank_tolerance(vectors)
     rank = int(np.linalg.matrix_rank(vectors, tol=strict))
     # The loose search may find a few sets that the strict test drops: stop only well past the cap.
-    budget = -1 if limit is None or math.comb(m, rank) <= limit else 2 * limit + 64
-    found, complete = search(np.ascontiguousarray(vectors, dtype=float), rank, strict / 10.0,
-                             budget if budget >= 0 else min(math.comb(m, rank) + 1, 2**62))
+    budget = min(math.comb(m, rank) + 1, 2**62) if limit is None or math.comb(m, rank) <= limit else 2 * limit + 64
+    found, complete = search(np.ascontiguousarray(vectors, dtype=float), rank, strict / 10.0, strict, budget)
     if not complete:
-        raise TooManyPieces.found(len(found), limit, m, rank, exact=False)
-    if rank and len(found):
-        found = found[np.linalg.matrix_rank(vectors[found], tol=strict) == rank]
+        raise TooManyPieces.found(budget, limit, m, rank, exact=False)
     if limit is not None and len(found) > limit:
         raise TooManyPieces.found(len(found), limit, m, rank, exact=True)
-    return [tuple(int(i) for i in b) for b in found]
+    return found.astype(np.intp)
 
 
 def build_pieces(points: list[ContactPoint], bases: list[tuple[int, ...]]) -> list[Piece]:

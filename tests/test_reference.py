@@ -73,7 +73,7 @@ def test_brute_force_pieces_match_the_depth_first_enumeration():
         vectors[rng.random(m) < 0.2] *= 0.0  # zero rows are never in a basis
         if rng.random() < 0.5 and m > 2:
             vectors[1] = 2.0 * vectors[0]  # a parallel pair
-        assert independent_bases(vectors) == all_bases(vectors)
+        assert [tuple(b) for b in independent_bases(vectors).tolist()] == all_bases(vectors)
 
 
 def test_cached_geometry_under_new_gravity_twist_and_friction_stays_exact():

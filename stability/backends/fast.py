@@ -42,30 +42,83 @@ PROGRESS_DELAY_S = 3.0
 class _Geometry:
     """What one contact structure keeps between evaluations: its pieces and their kernel."""
 
-    members: list[tuple[int, ...]]  # each piece's contact points
-    columns: list[np.ndarray]  # each piece's union columns
+    members: np.ndarray  # (P, w): each piece's contact points
+    offsets: np.ndarray  # (P + 1,): piece j's union columns are columns[offsets[j]:offsets[j + 1]]
+    columns: np.ndarray
+    n_env: int
     kernel: _kernel.Kernel
 
     @classmethod
     def build(cls, points: list[ContactPoint], normals: np.ndarray, m: int, slices: list[slice], n_dir: int,
               max_pieces: int) -> _Geometry:
-        env = [i for i, p in enumerate(points) if p.in_env]
-        rob = tuple(i for i, p in enumerate(points) if not p.in_env)
-        members = [tuple(env[b] for b in basis) + rob for basis in independent_bases(normals, max_pieces)]
-        ranges = [np.arange(sl.start, sl.stop, dtype=np.int32) for sl in slices]
-        columns = [np.concatenate([ranges[i] for i in mem]) if mem else np.zeros(0, np.int32) for mem in members]
-        offsets = np.concatenate([[0], np.cumsum([len(c) for c in columns])]).astype(np.int32)
-        flat = np.concatenate(columns) if columns else np.zeros(0, np.int32)
-        n = slices[-1].stop if slices else 0
-        return cls(members, columns, _kernel.Kernel(m, n, offsets, flat, n_dir))
+        env = np.array([i for i, p in enumerate(points) if p.in_env], dtype=np.intp)
+        rob = np.array([i for i, p in enumerate(points) if not p.in_env], dtype=np.intp)
+        bases = independent_bases(normals, max_pieces)
+        members = np.hstack([env[bases], np.broadcast_to(rob, (len(bases), len(rob)))])
+        starts = np.array([sl.start for sl in slices], dtype=np.intp)
+        counts = np.array([sl.stop - sl.start for sl in slices], dtype=np.intp)
+        # Each piece's columns: its members' column ranges side by side, all pieces in one pass.
+        lens = counts[members].ravel()
+        first = np.cumsum(lens) - lens
+        columns = (np.repeat(starts[members].ravel() - first, lens) + np.arange(lens.sum())).astype(np.int32)
+        offsets = np.concatenate([[0], np.cumsum(lens.reshape(members.shape).sum(axis=1))]).astype(np.int32)
+        n = int(starts[-1] + counts[-1]) if len(slices) else 0
+        point_starts = np.append(starts, n).astype(np.int32)
+        kernel = _kernel.Kernel(m, n, offsets, columns, members.astype(np.int32), point_starts, n_dir)
+        return cls(members, offsets, columns, len(env), kernel)
+
+    def piece_columns(self, j: int) -> np.ndarray:
+        return self.columns[self.offsets[j] : self.offsets[j + 1]]
 
 
-def _structure_key(points: list[ContactPoint], n_dir: int) -> bytes:
-    parts = [np.array([n_dir], float)]
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Lp:
+    """The unit-free LP data of one set of contact points and lever scale, all but the right-hand side."""
+
+    at: np.ndarray  # (n, m): the columns of R A, normalized, each contiguous
+    torque_rows: np.ndarray  # (r,): the scaling of the force fingers' torque rows
+    slices: list[slice]
+    structure: bytes  # what the pieces depend on (see _structure_key)
+
+    @classmethod
+    def build(cls, points: list[ContactPoint], lever: float) -> _Lp:
+        a, _, slices = union_matrix(points)
+        scaling = LpScaling.for_problem(points, lever, np.zeros(6))
+        at = np.ascontiguousarray(normalize_columns(scaling.rows(a)).T)
+        return cls(at, scaling.torque_rows, slices, _structure_key(points))
+
+
+def _content_key(points: list[ContactPoint], lever: float) -> bytes:
+    """Everything the LP matrix depends on: two problems with the same key share it."""
+    parts = [np.float64(lever).tobytes()]
+    for p in points:
+        parts += (b"e" if p.in_env else b"f", p.p_in_object.tobytes(), p.normal.tobytes(), p.edges.tobytes())
+        if p.jacobian is not None:
+            parts.append(p.jacobian.tobytes())
+    return b"".join(parts)
+
+
+def _directions_key(spec: object, mass_matrix: np.ndarray, lever: float) -> bytes | None:
+    if isinstance(spec, str):
+        head = spec.encode()
+    elif isinstance(spec, dict) and isinstance(spec.get("sphere"), int):
+        head = f"sphere{spec['sphere']}".encode()
+    else:
+        return None  # explicit directions: computed each time
+    return head + mass_matrix.tobytes() + np.float64(lever).tobytes()
+
+
+def _structure_key(points: list[ContactPoint]) -> bytes:
+    """What the pieces depend on: the points' kinds, edge and torque counts and normal wrenches."""
+    parts = []
     for p in points:
         parts.append(np.array([p.in_env, p.edges.shape[1], 0 if p.jacobian is None else p.jacobian.shape[1]], float))
         parts.append(p.normal_wrench)
-    return np.concatenate(parts).tobytes()
+    return np.concatenate(parts).tobytes() if parts else b""
+
+
+#: Most LP matrices and direction sets an engine keeps (a planner's live states make new ones).
+MAX_LPS = 256
 
 
 class FastEngine:
@@ -77,60 +130,87 @@ class FastEngine:
     def __init__(self, max_geometries: int = 64):
         self.max_geometries = max_geometries
         self._cache: OrderedDict[bytes, _Geometry] = OrderedDict()
-        #: LPs of the last evaluation that the kernel handed to HiGHS.
-        self.last_fallbacks = 0
-        #: Simplex iterations of the last evaluation (all its LPs).
-        self.last_iterations = 0
+        self._lps: OrderedDict[bytes, _Lp] = OrderedDict()
+        self._directions: OrderedDict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
+        #: What the kernel did in the last evaluation: ``lp_solves`` (``equilibrium_lps`` +
+        #: ``ray_lps``), ``certified_rays`` (answered by a kept basis inverse, no LP),
+        #: ``shared_certificates`` (pieces settled by another piece's basis or Farkas ray),
+        #: ``iterations`` (simplex pivots) and ``fallbacks`` (LPs handed to HiGHS).
+        self.last_stats: dict[str, int] = {}
 
     def clear(self) -> None:
         """Forget every cached geometry: the next evaluation starts cold."""
         self._cache.clear()
+        self._lps.clear()
+        self._directions.clear()
+
+    def _lp(self, points: list[ContactPoint], lever: float) -> _Lp:
+        key = _content_key(points, lever)
+        lp = self._lps.get(key)
+        if lp is None:
+            lp = self._lps[key] = _Lp.build(points, lever)
+            if len(self._lps) > MAX_LPS:
+                self._lps.popitem(last=False)
+        return lp
+
+    def _rays(self, problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The directions l_i [N, N·m] and their unit-free rays and factors c_i."""
+        key = _directions_key(problem.directions, problem.mass_matrix, problem.lever_scale)
+        out = None if key is None else self._directions.get(key)
+        if out is None:
+            directions = disturbance_directions(problem.directions, problem.mass_matrix)
+            rays, factors = LpScaling.for_problem([], problem.lever_scale, np.zeros(6)).direction(directions)
+            out = (directions, np.ascontiguousarray(rays), np.ascontiguousarray(factors, dtype=float))
+            if key is not None:
+                self._directions[key] = out
+                if len(self._directions) > MAX_LPS:
+                    self._directions.popitem(last=False)
+        return out
 
     def evaluate(
         self, problem: Problem, *, threshold: float | None = None, per_direction: bool = False,
         max_pieces: int = MAX_PIECES, progress: bool = False,
     ) -> Result:
-        memo = problem.memo
-        if "fast" not in memo:
-            points = problem.contact_points()
-            a, tau, slices = union_matrix(points)
-            directions = disturbance_directions(problem.directions, problem.mass_matrix)
-            scaling = LpScaling.for_problem(points, problem.lever_scale, problem.known_wrench)
-            rays, factors = scaling.direction(directions)
-            scaled = (
-                np.ascontiguousarray(normalize_columns(scaling.rows(a)).T),  # (n, m): columns contiguous
-                scaling.rhs(np.concatenate([-problem.known_wrench, tau])),
-                np.ascontiguousarray(rays),
-                np.ascontiguousarray(factors, dtype=float),
-            )
-            memo["fast"] = (points, scaled, slices, directions, scaling.rhs_scale, _structure_key(points, len(directions)))
-        points, (at, rhs, rays, factors), slices, directions, s, key = memo["fast"]
-        geo = self._cache.get(key)
+        points = problem.contact_points()
+        directions, rays, factors = self._rays(problem)
+        lp = self._lp(points, problem.lever_scale)
+        at = lp.at
+        # The right-hand side [−Q_known; τ], scaled as the matrix (stability.scaling), over its size s.
+        tau = [p.torque for p in points if not p.in_env]
+        rhs = np.concatenate([-problem.known_wrench, *tau]) if tau else -problem.known_wrench
+        rhs[3:6] /= problem.lever_scale
+        rhs[6:] *= lp.torque_rows
+        s = float(np.abs(rhs).max())
+        s = s if s > 0.0 else 1.0
+        rhs /= s
+        structure = lp.structure + len(directions).to_bytes(8, "little")
+        geo = self._cache.get(structure)
         if geo is None:
             normals = normal_wrenches(points, problem.lever_scale)
-            geo = _Geometry.build(points, normals, len(rhs), slices, len(directions), max_pieces)
-            self._cache[key] = geo
+            geo = _Geometry.build(points, normals, len(rhs), lp.slices, len(directions), max_pieces)
+            self._cache[structure] = geo
             if len(self._cache) > self.max_geometries:
                 self._cache.popitem(last=False)
         else:
             if len(geo.members) > max_pieces:  # built under a larger cap
-                raise TooManyPieces.found(len(geo.members), max_pieces, len(geo.members), 0, exact=True)
-            self._cache.move_to_end(key)
+                raise TooManyPieces.found(len(geo.members), max_pieces, geo.n_env, 0, exact=True)
+            self._cache.move_to_end(structure)
 
         def fallback(kind: int, j: int, i: int) -> float:
-            return _highs_fallback(at[geo.columns[j]].T, rhs, None if kind == 0 else rays[i])
+            return _highs_fallback(at[geo.piece_columns(j)].T, rhs, None if kind == 0 else rays[i])
 
         # A bar only for the rare evaluation that takes seconds (thousands of pieces).
         bar = (tqdm(total=len(geo.members) + len(directions), desc="z", unit="step", delay=PROGRESS_DELAY_S,
                     leave=False, disable=None) if progress else None)
         try:
-            admissible, values, exact, meets, solves, fallbacks, iterations = geo.kernel.evaluate(
+            admissible, values, exact, meets, stats = geo.kernel.evaluate(
                 at, rhs, rays, factors, math.nan if threshold is None else threshold / s, per_direction, fallback,
                 None if bar is None else bar.update)
         finally:
             if bar is not None:
                 bar.close()
-        self.last_fallbacks, self.last_iterations = fallbacks, iterations
+        self.last_stats = stats
+        solves = stats["lp_solves"]
         if admissible.size == 0:
             result = summarize(np.zeros(0), directions, points, [], len(geo.members), InternalForceCheck(()), "fast",
                                solves)
@@ -140,7 +220,7 @@ class FastEngine:
             values,
             directions,
             points,
-            [geo.members[j] for j in admissible],
+            [tuple(row) for row in geo.members[admissible].tolist()],
             len(geo.members),
             InternalForceCheck(tuple(points)),
             "fast",
