@@ -127,8 +127,12 @@ class FastEngine:
     Not thread-safe: use one engine per thread, or processes (``evaluate_many``) for parallelism.
     """
 
-    def __init__(self, max_geometries: int = 64):
+    def __init__(self, max_geometries: int = 64, *, max_iterations: int | None = None):
+        """``max_iterations``: simplex pivots allowed per LP (default 50 (m + n_j) + 100, n_j the
+        piece's columns); an LP that needs more is solved by HiGHS (0: every LP the kernel cannot
+        certify from a kept basis, as the fallback's tests do)."""
         self.max_geometries = max_geometries
+        self.max_iterations = max_iterations
         self._cache: OrderedDict[bytes, _Geometry] = OrderedDict()
         self._lps: OrderedDict[bytes, _Lp] = OrderedDict()
         self._directions: OrderedDict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
@@ -188,6 +192,8 @@ class FastEngine:
         if geo is None:
             normals = normal_wrenches(points, problem.lever_scale)
             geo = _Geometry.build(points, normals, len(rhs), lp.slices, len(directions), max_pieces)
+            if self.max_iterations is not None:
+                geo.kernel.max_iterations = self.max_iterations
             self._cache[structure] = geo
             if len(self._cache) > self.max_geometries:
                 self._cache.popitem(last=False)

@@ -1,0 +1,165 @@
+"""The compiled kernel of the fast path against the brute force: seeded, degenerate, and its HiGHS fallback."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import stability
+from stability import PointContact, Problem, SurfaceContact
+from stability.backends import brute_force
+from stability.backends.fast import FastEngine
+from stability.generators import random_problem
+
+G = 9.8
+BOTTOM = [[-1, -1, -0.5], [1, -1, -0.5], [1, 1, -0.5], [-1, 1, -0.5]]
+TOL = 1e-9  # max |dz| / max(1, z), the issue's agreement
+
+
+def _same(fast, ref, per_direction=False):
+    """fast gives ref's feasibility, pieces and z (and every z_i when per_direction) to TOL."""
+    assert fast.feasible == ref.feasible
+    if not ref.feasible:
+        return
+    assert fast.pieces == ref.pieces
+    if math.isinf(ref.z):
+        assert math.isinf(fast.z)
+    else:
+        assert abs(fast.z - ref.z) <= TOL * max(1.0, ref.z)
+    if per_direction:
+        assert fast.direction_exact.all()
+        finite = np.isfinite(ref.direction_values)
+        assert np.array_equal(finite, np.isfinite(fast.direction_values))
+        diff = np.abs(fast.direction_values[finite] - ref.direction_values[finite])
+        assert np.all(diff <= TOL * np.maximum(1.0, np.abs(ref.direction_values[finite])))
+
+
+def _tilted(problem, rng, angle=0.01):
+    q = problem.known_wrench.copy()
+    axis = np.cross(q[:3], rng.normal(size=3))
+    axis /= np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    q[:3] = (np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k) @ q[:3]
+    return dataclasses.replace(problem, known_wrench=q)
+
+
+@pytest.mark.parametrize("seed", range(40, 70))
+def test_cold_and_warm_match_brute_force(seed):
+    """A fresh engine, then the same engine along a walk of gravity (its kept bases and inverses)."""
+    problem = random_problem(seed, directions={"sphere": 20})
+    engine = FastEngine()
+    _same(engine.evaluate(problem), brute_force.evaluate(problem))
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        problem = _tilted(problem, rng, 0.05)
+        _same(engine.evaluate(problem), brute_force.evaluate(problem))
+    _same(engine.evaluate(problem, per_direction=True), brute_force.evaluate(problem), per_direction=True)
+
+
+def _box(contacts=(), surfaces=(), gravity=(0, 0, -G, 0, 0, 0), directions="paper76", twist=None):
+    inertia = np.diag([5 / 12, 5 / 12, 2 / 3])
+    kwargs = {} if twist is None else {"twist": twist}
+    return Problem.from_inertia(1.0, inertia, list(gravity), contacts=list(contacts), surfaces=list(surfaces),
+                                directions=directions, **kwargs)
+
+
+def _corners(mu=0.3, edges=8):
+    return [PointContact("environment", p, [0, 0, 1], mu, edges) for p in BOTTOM]
+
+
+def test_coplanar_normals():
+    """Eight contacts on the table, all normals +z: rank 3, C(8, 3) candidate pieces, many degenerate."""
+    ring = [[math.cos(a), math.sin(a), -0.5] for a in np.linspace(0, 2 * math.pi, 8, endpoint=False)]
+    problem = _box(contacts=[PointContact("environment", p, [0, 0, 1], 0.3, 8) for p in ring])
+    ref = brute_force.evaluate(problem)
+    assert ref.feasible and ref.candidate_pieces == 56
+    _same(FastEngine().evaluate(problem, per_direction=True), ref, per_direction=True)
+    _same(FastEngine().evaluate(problem), ref)
+
+
+@pytest.mark.parametrize("offset", [0.0, 1e-12, -1e-12])
+def test_symmetric_support_at_its_tipping_point(offset):
+    """Two contacts at x = ±1 (a knife edge along y would be the limit): gravity through x = 0 with a
+    sideways moment that puts the centre of pressure exactly on the contact x = 1: z = 0 there,
+    and the same decision as the reference just inside and outside."""
+    contacts = [PointContact("environment", [x, y, -0.5], [0, 0, 1], 0.5, 8) for x in (-1, 1) for y in (-1, 1)]
+    # Moment about y moving the centre of pressure to x = 1 (+ offset): M_y = -m g (1 + offset).
+    problem = _box(contacts=contacts, gravity=(0, 0, -G, 0, -G * (1.0 + offset), 0))
+    ref = brute_force.evaluate(problem)
+    fast = FastEngine().evaluate(problem, per_direction=True)
+    _same(fast, ref, per_direction=True)
+    if ref.feasible:
+        assert ref.z == pytest.approx(0.0, abs=1e-9)
+
+
+def test_unbounded_directions():
+    """Pressing into the table is resisted at any magnitude: those z_i are inf, the rest finite."""
+    table = SurfaceContact("environment", BOTTOM, [0, 0, 1], 0.5, 12)
+    problem = _box(surfaces=[table], directions={"sphere": 30})
+    ref = brute_force.evaluate(problem)
+    assert np.isinf(ref.direction_values).any() and np.isfinite(ref.direction_values).any()
+    _same(FastEngine().evaluate(problem, per_direction=True), ref, per_direction=True)
+
+
+def test_force_closure_every_direction_unbounded():
+    tet = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1]]) / math.sqrt(3)
+    fingers = [PointContact("position_finger", p, -p, 0.5, 12) for p in tet]
+    problem = Problem(np.eye(6), [0, 0, -G, 0, 0, 0], contacts=fingers)
+    fast = FastEngine().evaluate(problem)
+    assert fast.feasible and math.isinf(fast.z)
+    _same(fast, brute_force.evaluate(problem))
+
+
+def test_force_finger_with_a_singular_jacobian():
+    """J with two equal rows (a redundant joint): the torque rows are dependent, so every basis of
+    the LP keeps an artificial variable at zero; the values must still be the reference's."""
+    jac = np.array([[1.0, 0.3, 0.0], [1.0, 0.3, 0.0], [0.0, 0.4, 1.2]])
+    f0 = np.array([-2.0, 0.1, 0.3])
+    finger = PointContact("force_finger", [1, 0.2, 0.1], [-1, 0, 0], 0.5, 12, jacobian=jac, torque=jac.T @ f0)
+    pusher = PointContact("position_finger", [-1, 0, 0], [1, 0, 0], 0.3, 12)
+    table = SurfaceContact("environment", BOTTOM, [0, 0, 1], 0.4, 12)
+    problem = _box(contacts=[pusher, finger], surfaces=[table], directions={"sphere": 24})
+    ref = brute_force.evaluate(problem)
+    assert ref.feasible and ref.z > 0.0
+    _same(FastEngine().evaluate(problem, per_direction=True), ref, per_direction=True)
+    _same(FastEngine().evaluate(problem), ref)
+
+
+@pytest.mark.parametrize("name", ["stationary", "two_point_push", "rotation_cor_vertices_boundary"])
+def test_highs_fallback_gives_the_same_values(name):
+    """With no simplex pivots allowed every LP the kernel cannot certify goes to HiGHS."""
+    problem = stability.load_problem(f"examples/paper/{name}.json")
+    engine = FastEngine(max_iterations=0)
+    fast = engine.evaluate(problem)
+    assert engine.last_stats["fallbacks"] > 0
+    _same(fast, brute_force.evaluate(problem))
+
+
+@pytest.mark.parametrize("seed", [1, 3, 7, 11])
+def test_highs_fallback_on_random_problems(seed):
+    problem = random_problem(seed, directions={"sphere": 16})
+    engine = FastEngine(max_iterations=0)
+    _same(engine.evaluate(problem, per_direction=True), brute_force.evaluate(problem), per_direction=True)
+
+
+def test_kept_bases_answer_a_repeated_evaluation_without_lps():
+    """The same problem again: every direction is answered by a kept basis inverse."""
+    problem = stability.load_problem("examples/paper/two_point_push.json")
+    engine = FastEngine()
+    first = engine.evaluate(problem)
+    again = engine.evaluate(dataclasses.replace(problem))
+    assert again.z == first.z
+    assert engine.last_stats["certified_rays"] >= len(first.directions) - 2
+    assert engine.last_stats["ray_lps"] <= 2
+
+
+def test_a_many_contact_support_matches_the_reference_on_a_sample():
+    """A polygon of 12 vertices (220 pieces): the duals of one direction bound its other pieces."""
+    d = np.linspace(0, 2 * math.pi, 12, endpoint=False)
+    table = SurfaceContact("environment", [[math.cos(a), math.sin(a), -0.5] for a in d], [0, 0, 1], 0.5, 8)
+    problem = _box(surfaces=[table], directions={"sphere": 16})
+    engine = FastEngine()
+    fast = engine.evaluate(problem)
+    assert engine.last_stats["bounded_by_duals"] > 0
+    _same(fast, brute_force.evaluate(problem))
