@@ -158,47 +158,44 @@ class Finger:
         target = check_vector(point, "point", 3)
         return self._ik(target, None if q0 is None else self.check_configuration(q0, "q0"), seed, tolerance)
 
-    def _start(self, q0: np.ndarray | None) -> np.ndarray:
-        """The first IK start: ``q0``, or the middle of the limits (±π for unlimited joints)."""
-        if q0 is not None:
-            return q0
-        lower = np.where(np.isfinite(self.lower), self.lower, -np.pi)
-        upper = np.where(np.isfinite(self.upper), self.upper, np.pi)
-        return (lower + upper) / 2
-
     def _ik(self, target: np.ndarray, q0: np.ndarray | None = None, seed: int = 0,
             tolerance: float = IK_TOLERANCE) -> np.ndarray:
         """:meth:`ik` of a checked target (3,) and start (n,) or ``None``."""
         if self.dof == 3:
-            q = self._newton(target, np.clip(self._start(q0), self.lower, self.upper))
-            if q is not None and float(np.linalg.norm(self._forward(q) - target)) <= tolerance:
+            q = self._newton(target, q0, tolerance)
+            if q is not None:
                 return q
         return self._ik_least_squares(target, q0, seed, tolerance)
 
-    def _newton(self, target: np.ndarray, start: np.ndarray, iterations: int = 40) -> np.ndarray | None:
-        """Newton's method on the tip position from ``start`` (3 joints), to rounding.
+    def _newton(self, target: np.ndarray, q0: np.ndarray | None, tolerance: float,
+                iterations: int = 40) -> np.ndarray | None:
+        """Newton's method on the tip position (3 joints) from the first start of least squares
+        (``q0``, else the middle of the limits, clipped to the limits), to rounding.
 
-        ``None`` when an iterate leaves the joint limits, the Jacobian is singular or the steps do
-        not shrink to 1e-9 rad within ``iterations`` (the caller then falls back to least squares).
-        Plain floats: a 3 x 3 solve through numpy costs more than the kinematics here.
+        ``None`` when an iterate leaves the joint limits, the Jacobian is singular, or the steps
+        do not shrink to 1e-9 rad within ``iterations`` at a tip error within ``tolerance`` (the
+        caller then falls back to least squares). Plain floats, in the base frame: a 3 x 3 solve
+        through numpy costs more than the kinematics here.
         """
-        (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = np.asarray(self.base.rotation).tolist()
-        bx, by, bz = np.asarray(self.base.translation).tolist()
-        tx, ty, tz = target.tolist()
         lower, upper = self.lower.tolist(), self.upper.tolist()
+        if q0 is None:
+            mid = (np.where(np.isfinite(self.lower), self.lower, -np.pi)
+                   + np.where(np.isfinite(self.upper), self.upper, np.pi)) / 2
+            q = mid.tolist()
+        else:
+            q = q0.tolist()
+        q = [min(max(v, lo), hi) for v, lo, hi in zip(q, lower, upper)]  # np.clip
+        # the target in the base frame: R_baseᵀ (target − t_base)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(self.base.rotation).tolist()
+        dx, dy, dz = (target - np.asarray(self.base.translation)).tolist()
+        tx, ty, tz = r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz
         model, data, tip, frame = self.model, self.data, self.tip_id, pin.LOCAL_WORLD_ALIGNED
-        q = start.tolist()
+        placement = data.oMf[tip]  # a reference: computeFrameJacobian updates it
         for _ in range(iterations):
-            (a0, a1, a2), (c0, c1, c2), (d0, d1, d2) = pin.computeFrameJacobian(model, data, np.array(q), tip,
-                                                                                frame)[:3].tolist()
-            px, py, pz = data.oMf[tip].translation.tolist()  # computeFrameJacobian placed the tip frame
-            # the error in the world, R_base p + t_base - target, and J_world = R_base J
-            ex = b00 * px + b01 * py + b02 * pz + bx - tx
-            ey = b10 * px + b11 * py + b12 * pz + by - ty
-            ez = b20 * px + b21 * py + b22 * pz + bz - tz
-            j00, j01, j02 = b00 * a0 + b01 * c0 + b02 * d0, b00 * a1 + b01 * c1 + b02 * d1, b00 * a2 + b01 * c2 + b02 * d2
-            j10, j11, j12 = b10 * a0 + b11 * c0 + b12 * d0, b10 * a1 + b11 * c1 + b12 * d1, b10 * a2 + b11 * c2 + b12 * d2
-            j20, j21, j22 = b20 * a0 + b21 * c0 + b22 * d0, b20 * a1 + b21 * c1 + b22 * d1, b20 * a2 + b21 * c2 + b22 * d2
+            (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = pin.computeFrameJacobian(
+                model, data, np.array(q), tip, frame)[:3].tolist()
+            px, py, pz = placement.translation.tolist()
+            ex, ey, ez = px - tx, py - ty, pz - tz
             # J dq = e by the adjugate (Cramer's rule)
             m00, m01, m02 = j11 * j22 - j12 * j21, j02 * j21 - j01 * j22, j01 * j12 - j02 * j11
             m10, m11, m12 = j12 * j20 - j10 * j22, j00 * j22 - j02 * j20, j02 * j10 - j00 * j12
@@ -207,13 +204,18 @@ class Finger:
             scale = max(abs(j00), abs(j01), abs(j02), abs(j10), abs(j11), abs(j12), abs(j20), abs(j21), abs(j22))
             if not abs(det) > 1e-9 * scale**3:  # singular (or not finite)
                 return None
-            dq = ((m00 * ex + m01 * ey + m02 * ez) / det, (m10 * ex + m11 * ey + m12 * ez) / det,
-                  (m20 * ex + m21 * ey + m22 * ez) / det)
-            q = [q[0] - dq[0], q[1] - dq[1], q[2] - dq[2]]
-            if not all(lo <= v <= hi for lo, v, hi in zip(lower, q, upper)):
+            d0 = (m00 * ex + m01 * ey + m02 * ez) / det
+            d1 = (m10 * ex + m11 * ey + m12 * ez) / det
+            d2 = (m20 * ex + m21 * ey + m22 * ez) / det
+            q = [q[0] - d0, q[1] - d1, q[2] - d2]
+            if not (lower[0] <= q[0] <= upper[0] and lower[1] <= q[1] <= upper[1] and lower[2] <= q[2] <= upper[2]):
                 return None
-            if max(abs(dq[0]), abs(dq[1]), abs(dq[2])) <= 1e-9:  # quadratic convergence: q is the root to rounding
-                return np.array(q)
+            if max(abs(d0), abs(d1), abs(d2)) <= 1e-9:
+                # Quadratic convergence: q is the root to rounding, nearer than the iterate before,
+                # whose error (a rotation does not change it) was within the tolerance.
+                if math.sqrt(ex * ex + ey * ey + ez * ez) <= tolerance:
+                    return np.array(q)
+                return None
         return None
 
     def _ik_least_squares(self, target: np.ndarray, q0: np.ndarray | None, seed: int,

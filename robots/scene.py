@@ -8,6 +8,7 @@ object frame at the COM, with gravity in the object frame and the object's mass 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -336,7 +337,8 @@ class Scene:
             snapped.clear()
             facet = None
             for c in contacts:
-                normal = np.asarray(c.normal, dtype=float) / np.linalg.norm(c.normal)
+                normal = np.asarray(c.normal, dtype=float)
+                normal = normal / math.sqrt(normal @ normal)  # np.linalg.norm is sqrt(x.dot(x))
                 best = int(np.argmax(faces @ normal))
                 if faces[best] @ normal > live.cos_snap:
                     normal = faces[best]
@@ -349,7 +351,7 @@ class Scene:
                 world = np.array([patch.getPoint(i) for i in range(patch.size())])
                 points = (world - translation) @ rotation
                 normal = rotation.T @ np.asarray(patch.getNormal(), dtype=float)
-                normal /= np.linalg.norm(normal)
+                normal /= math.sqrt(normal @ normal)
                 if facet is not None:  # the object's own face: put the points exactly on its plane
                     f, d = live.facet_normals[facet], live.facet_offsets[facet]
                     points = points - np.outer(points @ f + d, f)
@@ -452,7 +454,7 @@ class Scene:
                 contact = live.support_contact(s, self.edges, self.surface, self.half_lines)
             except GrasplessError as exc:  # a degenerate patch
                 raise GrasplessError(f"{exc.message} (support on {s.body!r})", "pose") from None
-            if isinstance(contact, PointContact):
+            if len(s.points_in_object) == 1:  # a vertex: a point contact
                 contacts.append(contact)
                 labels_contacts.append(s.body)
             else:
@@ -586,8 +588,10 @@ class _Live:
 
 def _polygon(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
     """:meth:`Scene._polygon` with its tolerance [m]."""
+    if len(points) == 2:
+        return _segment(points, normal, tol)
     centre = points.mean(axis=0)
-    t1, t2 = tangent_basis(normal)
+    t1, t2 = _tangent_basis(normal)
     uv = np.column_stack([(points - centre) @ t1, (points - centre) @ t2])
     if len(uv) == 1 or np.abs(uv).max() <= tol:
         return centre[None]
@@ -598,6 +602,44 @@ def _polygon(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
         along = uv @ vt[0]
         uv = uv[[np.argmin(along), np.argmax(along)]]
     return centre + uv[:, :1] * t1 + uv[:, 1:] * t2
+
+
+def _tangent_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`stability.friction.tangent_basis`, bit for bit, in a tenth of its time here.
+
+    ``axis @ normal`` of a unit axis is that entry of the normal exactly, and the cross product is
+    elementwise, so both are plain floats; only the norm's dot product goes through numpy (BLAS
+    may round a dot product differently from a sum of products).
+    """
+    n0, n1, n2 = normal.tolist()
+    if abs(n0) > 0.9:  # axis ŷ: axis - (axis @ n) n
+        t = [0.0 - n1 * n0, 1.0 - n1 * n1, 0.0 - n1 * n2]
+    else:  # axis x̂
+        t = [1.0 - n0 * n0, 0.0 - n0 * n1, 0.0 - n0 * n2]
+    t1 = np.array(t)
+    t1 /= math.sqrt(t1 @ t1)
+    a0, a1, a2 = t1.tolist()
+    return t1, np.array([n1 * a2 - n2 * a1, n2 * a0 - n0 * a2, n0 * a1 - n1 * a0])
+
+
+def _segment(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
+    """:func:`_polygon` of 2 patch points (an edge on the table), bit for bit: the elementwise steps in
+    plain floats, the products (``@``, which BLAS may round differently) and the SVD through numpy."""
+    (a0, a1, a2), (b0, b1, b2) = points.tolist()
+    c0, c1, c2 = (a0 + b0) / 2, (a1 + b1) / 2, (a2 + b2) / 2  # points.mean(axis=0)
+    t1, t2 = _tangent_basis(normal)
+    rel = np.array([[a0 - c0, a1 - c1, a2 - c2], [b0 - c0, b1 - c1, b2 - c2]])
+    (u0, u1), (v0, v1) = (rel @ t1).tolist(), (rel @ t2).tolist()
+    if max(abs(u0), abs(u1), abs(v0), abs(v1)) <= tol:
+        return np.array([[c0, c1, c2]])
+    mu, mv = (u0 + u1) / 2, (v0 + v1) / 2
+    _, _, vt = np.linalg.svd(np.array([[u0 - mu, v0 - mv], [u1 - mu, v1 - mv]]))
+    w0, w1 = vt[0].tolist()
+    # argmin and argmax of uv @ vt[0]: the two ends are at least tol apart along it, so rounding cannot swap them
+    first = 0 if u0 * w0 + v0 * w1 <= u1 * w0 + v1 * w1 else 1
+    (p0, p1, p2), (q0, q1, q2) = t1.tolist(), t2.tolist()
+    ends = ((u0, v0), (u1, v1)) if first == 0 else ((u1, v1), (u0, v0))
+    return np.array([[c0 + u * p0 + v * q0, c1 + u * p1 + v * q1, c2 + u * p2 + v * q2] for u, v in ends])
 
 
 def _simplify(polygon: np.ndarray, tol: float) -> np.ndarray:
