@@ -14,11 +14,13 @@ new twist, as a controller or a planner asks:
   tilted box held by two graspless_finger robots (IK of both at every call, the front one
   force-controlled with the phase's constant torques); new turn angle and turn rate.
 
-Columns (medians over the calls, in ms): ``contacts`` (scene.contacts alone), ``problem``
-(rebuilding the same ``stability.Problem`` from its contacts: the part of ``contacts`` spent in
-stability/), ``contact_points`` (``problem.contact_points()`` on a new problem), ``evaluate``
-(alone, on the problems of the ``contacts`` calls) and ``contacts+evaluate`` (the chain end to
-end). A cProfile of ``scene.contacts`` (top 15 by tottime) follows for each case.
+Columns (medians over the calls, in ms): ``contacts`` (scene.contacts alone), split into
+``robots side`` and ``stability ctors`` (the time it spends in the constructors of stability's
+``Problem``, ``PointContact`` and ``SurfaceContact``, measured in a second pass); ``problem``
+(rebuilding the same ``stability.Problem`` from its contacts), ``contact_points``
+(``problem.contact_points()`` on a new problem), ``evaluate`` (alone, on the problems of the
+``contacts`` calls) and ``contacts+evaluate`` (the chain end to end). A cProfile of
+``scene.contacts`` (top 15 by tottime) follows for each case.
 """
 
 from __future__ import annotations
@@ -95,44 +97,79 @@ def _median_ms(times: list[float]) -> float:
     return 1e3 * statistics.median(times)
 
 
+class ConstructorTimer:
+    """Times the constructors of stability's ``Problem``, ``PointContact`` and ``SurfaceContact``
+    that robots/scene.py calls, by wrapping the names it calls them by (``with``: restored after)."""
+
+    NAMES = ("Problem", "PointContact", "SurfaceContact")
+
+    def __init__(self) -> None:
+        import robots.scene as scene_module
+
+        self.module = scene_module
+        self.originals = {name: getattr(scene_module, name) for name in self.NAMES}
+        self.spent = 0.0
+
+    def _timed(self, cls):
+        def build(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return cls(*args, **kwargs)
+            finally:
+                self.spent += time.perf_counter() - start
+
+        return build
+
+    def __enter__(self) -> ConstructorTimer:
+        self.spent = 0.0
+        for name in self.NAMES:
+            setattr(self.module, name, self._timed(self.originals[name]))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for name in self.NAMES:
+            setattr(self.module, name, self.originals[name])
+
+
 def measure(case: Case) -> dict:
-    """Median times [ms] of the chain's parts over the case's calls."""
+    """Median times [ms] of the chain's parts over the case's calls. The parts are measured call by
+    call, interleaved, so that a change of the machine's speed during the run affects them alike."""
     scene, fingers = case.scene, case.fingers
     for pose, twist in case.calls[:5]:  # warm up (imports, caches, first IK)
         stability.evaluate(scene.contacts(pose, fingers, twist))
-    t_contacts, problems = [], []
+    timer = ConstructorTimer()
+    keys = ("contacts", "robots", "constructors", "problem", "points", "evaluate", "chain")
+    times: dict[str, list[float]] = {k: [] for k in keys}
+    feasible = 0
     for pose, twist in case.calls:
         start = time.perf_counter()
-        problem = scene.contacts(pose, fingers, twist)
-        t_contacts.append(time.perf_counter() - start)
-        problems.append(problem)
-    t_problem, t_points, t_evaluate = [], [], []
-    for p in problems:
+        p = scene.contacts(pose, fingers, twist)
+        times["contacts"].append(time.perf_counter() - start)
+        with timer:
+            start = time.perf_counter()
+            scene.contacts(pose, fingers, twist)
+            total = time.perf_counter() - start
+        times["constructors"].append(timer.spent)
+        times["robots"].append(total - timer.spent)
         start = time.perf_counter()
         again = stability.Problem(p.mass_matrix, p.known_wrench, p.contacts, p.surfaces, p.twist, p.directions)
-        t_problem.append(time.perf_counter() - start)
+        times["problem"].append(time.perf_counter() - start)
         start = time.perf_counter()
         again.contact_points()
-        t_points.append(time.perf_counter() - start)
+        times["points"].append(time.perf_counter() - start)
         start = time.perf_counter()
         stability.evaluate(p)
-        t_evaluate.append(time.perf_counter() - start)
-    t_chain, feasible = [], 0
-    for pose, twist in case.calls:
+        times["evaluate"].append(time.perf_counter() - start)
         start = time.perf_counter()
         result = stability.evaluate(scene.contacts(pose, fingers, twist))
-        t_chain.append(time.perf_counter() - start)
+        times["chain"].append(time.perf_counter() - start)
         feasible += bool(result.feasible)
-    return {
-        "case": case.name,
-        "calls": len(case.calls),
-        "feasible": feasible,
-        "contacts_ms": _median_ms(t_contacts),
-        "problem_ms": _median_ms(t_problem),
-        "contact_points_ms": _median_ms(t_points),
-        "evaluate_ms": _median_ms(t_evaluate),
-        "contacts_evaluate_ms": _median_ms(t_chain),
-    }
+    row = {"case": case.name, "calls": len(case.calls), "feasible": feasible}
+    names = {"contacts": "contacts_ms", "robots": "robots_ms", "constructors": "constructors_ms",
+             "problem": "problem_ms", "points": "contact_points_ms", "evaluate": "evaluate_ms",
+             "chain": "contacts_evaluate_ms"}
+    row.update({names[k]: _median_ms(v) for k, v in times.items()})
+    return row
 
 
 def cases(quick: bool) -> list[Case]:
@@ -159,13 +196,13 @@ def profile(case: Case, top: int = 15) -> str:
 
 
 def table(rows: list[dict]) -> str:
-    columns = [("contacts_ms", "contacts"), ("problem_ms", "problem"), ("contact_points_ms", "contact_points"),
-               ("evaluate_ms", "evaluate"), ("contacts_evaluate_ms", "contacts+evaluate")]
-    head = f"{'case':<8}{'calls':>7}{'feasible':>10}" + "".join(f"{label:>19}" for _, label in columns)
-    lines = [head, "-" * len(head)]
+    columns = [("contacts_ms", "contacts"), ("robots_ms", "robots side"), ("constructors_ms", "stability ctors"),
+               ("problem_ms", "problem"), ("contact_points_ms", "contact_points"), ("evaluate_ms", "evaluate"),
+               ("contacts_evaluate_ms", "contacts+evaluate")]
+    head = f"{'case':<7}{'calls':>6}{'feasible':>9}" + "".join(f"{label:>18}" for _, label in columns)
+    lines = ["median times per call [ms]", head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['case']:<8}{r['calls']:>7}{r['feasible']:>10}"
-                     + "".join(f"{r[key]:>16.3f} ms" for key, _ in columns))
+        lines.append(f"{r['case']:<7}{r['calls']:>6}{r['feasible']:>9}" + "".join(f"{r[key]:>18.3f}" for key, _ in columns))
     return "\n".join(lines)
 
 
