@@ -8,12 +8,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import GrasplessError
 from .validation import check_array, check_integer, check_number, check_unit_direction, check_vector
 from .vec import cross
+
+if TYPE_CHECKING:
+    from .surfaces import PolygonFrame
 
 
 #: Bounds that keep one problem within this machine's memory and time.
@@ -155,6 +159,8 @@ class SurfaceContact:
     representation: Representation = Representation.VERTICES
     half_lines: int = 4
     relative_twist: np.ndarray | None = None
+    #: The checked polygon in its own plane (:class:`stability.surfaces.PolygonFrame`).
+    frame: PolygonFrame = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         _check_common(self)
@@ -172,10 +178,11 @@ class SurfaceContact:
         object.__setattr__(self, "polygon", poly)
         if self.relative_twist is not None:
             object.__setattr__(self, "relative_twist", check_vector(self.relative_twist, "relative_twist", 6))
-        # Geometry checks (coplanar, perpendicular to the normal, convex) live with the geometry.
+        # Geometry checks (coplanar, perpendicular to the normal, convex) live with the geometry;
+        # the checked frame is kept for the problem's representative points.
         from .surfaces import polygon_frame
 
-        polygon_frame(poly, self.normal)
+        object.__setattr__(self, "frame", polygon_frame(poly, self.normal))
 
 
 @dataclass(frozen=True, eq=False)

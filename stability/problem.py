@@ -12,7 +12,7 @@ from .directions import unit_directions
 from .errors import GrasplessError
 from .friction import contact_edges
 from .scaling import check_conditioning, lever_scale
-from .surfaces import polygon_frame, representative_points
+from .surfaces import representative_points
 from .validation import check_number, check_positive_definite, check_vector
 from .vec import cross
 
@@ -146,7 +146,7 @@ class Problem:
                 twist = self.twist
             else:
                 twist = np.zeros(6)
-            frame = polygon_frame(s.polygon, s.normal)
+            frame = s.frame
             scale = speed_scale(twist)
             for vertex in frame.vertices:
                 self._point_velocity(twist, vertex, s.normal, source, scale)

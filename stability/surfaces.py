@@ -11,10 +11,10 @@ evenly strictly between the two tangent directions from the COR to the polygon.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from .errors import GrasplessError
 from .friction import STICKING_RTOL, tangent_basis
@@ -72,13 +72,12 @@ def polygon_frame(polygon: np.ndarray, normal: np.ndarray) -> PolygonFrame:
     uv = np.column_stack([rel @ t1, rel @ t2])
     if len(uv) == 2:
         return PolygonFrame(origin, t1, t2, normal, uv, (np.zeros((0, 2)), np.zeros(0)), diameter)
-    if np.linalg.svd(uv - uv.mean(axis=0), compute_uv=False)[1] <= tol:
+    if _second_singular_value(uv) <= tol:
         raise GrasplessError(
             f"Expected a polygon with area (or 2 vertices for a line contact), got {len(uv)} collinear vertices",
             "polygon",
         )
-    hull = ConvexHull(uv)
-    a, b = hull.equations[:, :2], -hull.equations[:, 2]
+    a, b = _hull_halfplanes(uv)
     depth = np.min(b[None, :] - uv @ a.T, axis=1)  # distance inside the nearest hull edge
     inner = np.flatnonzero(depth > tol)
     if inner.size:
@@ -88,6 +87,36 @@ def polygon_frame(polygon: np.ndarray, normal: np.ndarray) -> PolygonFrame:
     centre = uv.mean(axis=0)
     order = np.argsort(np.arctan2(uv[:, 1] - centre[1], uv[:, 0] - centre[0]))
     return PolygonFrame(origin, t1, t2, normal, uv[order], (a, b), diameter)
+
+
+def _second_singular_value(uv: np.ndarray) -> float:
+    """The smaller singular value of the centred points (m, 2): their width across the best line."""
+    c = uv - uv.mean(axis=0)
+    sxx, syy, sxy = float(c[:, 0] @ c[:, 0]), float(c[:, 1] @ c[:, 1]), float(c[:, 0] @ c[:, 1])
+    mean, half = 0.5 * (sxx + syy), math.hypot(0.5 * (sxx - syy), sxy)
+    return math.sqrt(max(mean - half, 0.0))
+
+
+def _hull_halfplanes(uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The convex hull of the points (m, 2) as unit outward normals A and offsets b (A x <= b),
+    by Andrew's monotone chain (points on an edge dropped)."""
+    pts = sorted(map(tuple, uv.tolist()))
+
+    def turn(o, p, q):
+        return (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0])
+
+    chain: list[tuple[float, float]] = []
+    for sweep in (pts, pts[::-1]):
+        start = len(chain)
+        for q in sweep:
+            while len(chain) >= start + 2 and turn(chain[-2], chain[-1], q) <= 0.0:
+                chain.pop()
+            chain.append(q)
+        chain.pop()  # the last point of one half is the first of the other
+    hull = np.array(chain)  # counter-clockwise
+    edge = np.roll(hull, -1, axis=0) - hull
+    normal = np.column_stack([edge[:, 1], -edge[:, 0]]) / np.linalg.norm(edge, axis=1)[:, None]
+    return normal, np.einsum("ij,ij->i", normal, hull)
 
 
 @dataclass(frozen=True)
