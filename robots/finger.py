@@ -120,11 +120,12 @@ class Finger:
         rotation = np.asarray(self.base.rotation)
         j = rotation @ j6[:3]
         if offset is not None:
-            w = rotation @ j6[3:]
-            # r × (each column of w), the same products and differences as np.cross(r, w.T).T, without its
-            # axis handling (tens of µs here).
-            j = j - np.array([offset[1] * w[2] - offset[2] * w[1], offset[2] * w[0] - offset[0] * w[2],
-                              offset[0] * w[1] - offset[1] * w[0]])
+            # j - np.cross(r, w.T).T with w = R_base J_ω: r × each column of w, the same products and
+            # differences in plain floats (np.cross costs tens of µs here)
+            r0, r1, r2 = offset.tolist()
+            w0, w1, w2 = (rotation @ j6[3:]).tolist()
+            j = j - np.array([[r1 * c - r2 * b for b, c in zip(w1, w2)], [r2 * a - r0 * c for a, c in zip(w0, w2)],
+                              [r0 * b - r1 * a for a, b in zip(w0, w1)]])
         if object_rotation is not None:
             j = object_rotation.T @ j
         return j

@@ -172,7 +172,11 @@ class FingerContact:
 
     def _tip_centre(self, pose: pin.SE3, normal: np.ndarray) -> np.ndarray:
         radius = self.finger.tip_radius if self.finger is not None else 0.0
-        return np.asarray(pose.act(self.p_in_object - radius * normal))
+        key = (normal.tobytes(), radius)
+        memo = self.__dict__.get("_centre")  # the tip centre in the object frame, for the last normal and radius
+        if memo is None or memo[0] != key:
+            memo = self.__dict__["_centre"] = (key, self.p_in_object - radius * normal)
+        return np.asarray(pose.act(memo[1]))
 
     def configuration(self, object_pose: Any, normal: np.ndarray) -> np.ndarray | None:
         """The finger's joint configuration (IK) with its tip touching the contact point from outside
@@ -318,7 +322,7 @@ class Scene:
         result, snapped, patches = live.result, live.snapped, live.patches
         inward = None
         out = []
-        for name, body, body_tf, friction, body_normals in live.bodies:
+        for name, body, body_tf, friction, faces in live.bodies:
             result.clear()
             coal.collide(body, body_tf, shape, tf, live.request, result)
             if not result.isCollision():
@@ -333,13 +337,13 @@ class Scene:
             # along it: snap it to a face normal of either body first, then ask for the patch.
             if inward is None:
                 inward = live.outward_negated @ rotation.T
-            faces = np.vstack([inward, body_normals])
+            faces[: live.facets] = inward  # faces: [the object's inward normals; the body's], a buffer of _Live
             snapped.clear()
             facet = None
             for c in contacts:
                 normal = np.asarray(c.normal, dtype=float)
                 normal = normal / math.sqrt(normal @ normal)  # np.linalg.norm is sqrt(x.dot(x))
-                best = int(np.argmax(faces @ normal))
+                best = int((faces @ normal).argmax())
                 if faces[best] @ normal > live.cos_snap:
                     normal = faces[best]
                     facet = best if best < live.facets else None
@@ -354,7 +358,10 @@ class Scene:
                 normal /= math.sqrt(normal @ normal)
                 if facet is not None:  # the object's own face: put the points exactly on its plane
                     f, d = live.facet_normals[facet], live.facet_offsets[facet]
-                    points = points - np.outer(points @ f + d, f)
+                    # points - np.outer(points @ f + d, f), elementwise in floats (the same roundings)
+                    f0, f1, f2 = f.tolist()
+                    points = np.array([[x - s * f0, y - s * f1, z - s * f2]
+                                       for (x, y, z), s in zip(points.tolist(), (points @ f + d).tolist())])
                 out.append(Support(name, live.polygon(self, points, normal), normal, friction))
         return out
 
@@ -437,7 +444,7 @@ class Scene:
         support polygons seen before bit for bit) is reused from earlier calls.
         """
         pose = check_pose(object_pose, "pose")
-        twist = np.zeros(6) if twist is None else check_vector(twist, "twist", 6)
+        twist = np.zeros(6) if twist is None else _check_twist(twist)
         fingers = list(fingers)
         live = self._live()
         labels_contacts: list[str] = []
@@ -516,6 +523,16 @@ class Scene:
         return self._finger_point(f, pose, np.asarray(pose.rotation), self._live())
 
 
+def _check_twist(twist: Any) -> np.ndarray:
+    """``check_vector(twist, "twist", 6)``, a float64 array of 6 finite numbers of magnitude at most
+    MAX_MAGNITUDE copied without its general path; anything else goes through it (and its errors)."""
+    if type(twist) is np.ndarray and twist.dtype == np.float64 and twist.shape == (6,):
+        values = twist.tolist()
+        if all(abs(v) <= MAX_MAGNITUDE for v in values):  # False for nan; inf exceeds the bound
+            return np.array(values)
+    return check_vector(twist, "twist", 6)
+
+
 class _Token:
     """Identifies one :class:`_Live` in the memos kept on finger contacts (picklable, unlike coal objects)."""
 
@@ -543,7 +560,8 @@ class _Live:
         self.facets = len(shape.facet_normals)
         self.polygon_tol = max(scene.contact_tolerance, POLYGON_RTOL * shape.size)
         env = scene.environment
-        self.bodies = [(name, body, tf, friction, env.face_normals(i))
+        # each body's last entry: a buffer for the object's inward normals (set per pose) above the body's
+        self.bodies = [(name, body, tf, friction, np.vstack([np.zeros((self.facets, 3)), env.face_normals(i)]))
                        for i, (name, body, tf, friction) in enumerate(env.bodies())]
         self.cos_snap = np.cos(NORMAL_SNAP)
         self.request = coal.CollisionRequest()
