@@ -410,3 +410,153 @@ def test_inputs_are_not_modified():
     assert pose == pose_before and np.array_equal(twist, twist_before)
     twist[0] = 5.0  # the problem keeps its own copy
     assert problem.twist[0] != 5.0
+
+
+# --- the exact fast paths against plain references ------------------------------------------------------
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.shape == b.shape and np.array_equal(a, b) and np.array_equal(np.signbit(a), np.signbit(b))
+
+
+def _plain_polygon(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
+    """Scene._polygon as it was (commit bd24e37), with stability's tangent basis."""
+    from scipy.spatial import ConvexHull
+
+    from robots.scene import _simplify
+    from stability.friction import tangent_basis
+
+    centre = points.mean(axis=0)
+    t1, t2 = tangent_basis(normal)
+    uv = np.column_stack([(points - centre) @ t1, (points - centre) @ t2])
+    if len(uv) == 1 or np.abs(uv).max() <= tol:
+        return centre[None]
+    _, s, vt = np.linalg.svd(uv - uv.mean(axis=0))
+    if len(uv) > 2 and s[1] > tol:
+        uv = _simplify(uv[ConvexHull(uv).vertices], tol)
+    if len(uv) == 2 or s[1] <= tol:
+        along = uv @ vt[0]
+        uv = uv[[np.argmin(along), np.argmax(along)]]
+    return centre + uv[:, :1] * t1 + uv[:, 1:] * t2
+
+
+def _random_normal(rng: np.random.Generator, k: int) -> np.ndarray:
+    n = rng.normal(size=3)
+    if k % 3 == 0:
+        n[rng.integers(3)] = 0.0
+    if k % 5 == 0:
+        n[rng.integers(3)] = -0.0
+    if k % 7 == 0:  # near an axis
+        n = np.eye(3)[rng.integers(3)] * rng.choice([-1.0, 1.0]) + rng.normal(size=3) * rng.choice([0.0, 1e-12, 1e-3])
+    if k % 11 == 0:  # at the switch of the reference axis
+        n[0] = 0.9 * rng.choice([-1.0, 1.0])
+    return n / np.linalg.norm(n)
+
+
+def test_tangent_basis_has_the_bits_of_stability_s():
+    from robots.scene import _tangent_basis
+    from stability.friction import tangent_basis
+
+    rng = np.random.default_rng(21)
+    for k in range(20000):
+        n = _random_normal(rng, k)
+        for got, want in zip(_tangent_basis(n), tangent_basis(n)):
+            assert _same_bits(got, want), n.tolist()
+
+
+def test_support_polygons_have_the_bits_of_the_plain_path():
+    from robots.scene import _polygon
+
+    rng = np.random.default_rng(22)
+    for k in range(3000):
+        n = _random_normal(rng, k)
+        t1, t2 = np.linalg.svd(np.eye(3) - np.outer(n, n))[0][:, :2].T
+        count = (1, 2, 2, 2, 3, 4, 4, 5, 8)[k % 9]
+        scale = rng.choice([1e-7, 1e-3, 1.0, 10.0])
+        uv = rng.normal(size=(count, 2)) * scale
+        if count > 2 and k % 4 == 0:  # a convex polygon with a sliver corner
+            angles = np.sort(rng.uniform(0, 2 * np.pi, count))
+            uv = np.column_stack([np.cos(angles), np.sin(angles)]) * scale
+        points = rng.normal(size=3) * rng.choice([0.0, 1.0, 100.0]) + uv[:, :1] * t1 + uv[:, 1:] * t2
+        points = points + rng.normal(size=points.shape) * 1e-12
+        tol = float(rng.choice([1e-6, 1e-5]))
+        try:
+            want = _plain_polygon(points, n, tol)
+        except Exception as exc:  # qhull on a degenerate sample: the fast path must fail alike
+            with pytest.raises(type(exc)):
+                _polygon(points, n, tol)
+            continue
+        assert _same_bits(_polygon(points, n, tol), want), (points.tolist(), n.tolist(), tol)
+
+
+def test_jacobian_has_the_bits_of_the_np_cross_path():
+    finger = robots.load_finger("graspless_finger", base={"position": [0.1, -0.05, 0.02], "rpy": [0.1, -0.2, 0.3]})
+    rng = np.random.default_rng(23)
+    for _ in range(200):
+        q = rng.uniform(finger.lower, finger.upper)
+        offset = rng.normal(size=3) * 0.01
+        rotation = pin.rpy.rpyToMatrix(rng.uniform(-np.pi, np.pi, 3))
+        j6 = pin.computeFrameJacobian(finger.model, finger.data, q, finger.tip_id, pin.LOCAL_WORLD_ALIGNED)
+        base = np.asarray(finger.base.rotation)
+        want = rotation.T @ (base @ j6[:3] - np.cross(offset, (base @ j6[3:]).T).T)
+        assert _same_bits(finger.jacobian(q, pin.SE3(rotation, np.zeros(3)), offset), want)
+
+
+@pytest.mark.parametrize("name, base", [("graspless_finger", {"position": [0.1, 0, 0]}),
+                                        ("finger_edu", {"position": [0.12, 0, 0]})])
+def test_newton_ik_lands_where_least_squares_does(name, base):
+    """From the same start, on reachable targets: the same configuration (least squares stops at a tip
+    error of up to ~1e-12 m, Newton at rounding), or Newton gives up and least squares decides."""
+    finger = robots.load_finger(name, base=base)
+    rng = np.random.default_rng(24)
+    converged = 0
+    for k in range(60):
+        q_true = rng.uniform(finger.lower, finger.upper)
+        target = finger.forward(q_true) + rng.normal(scale=0.002, size=3)
+        q0 = None if k % 3 == 0 else np.clip(q_true + rng.normal(scale=0.3, size=3), finger.lower, finger.upper)
+        newton = finger._newton(target, q0, 1e-6)
+        if newton is None:
+            continue
+        converged += 1
+        reference = finger._ik_least_squares(target, q0, 0, 1e-6)
+        assert np.abs(newton - reference).max() < 1e-9
+        assert np.linalg.norm(finger.forward(newton) - target) < 1e-15
+        assert finger.within_limits(newton, 0.0)
+        np.testing.assert_array_equal(finger.ik(target, q0), newton)
+    assert converged >= 20
+
+
+@pytest.mark.parametrize("twist", [np.array([1.0, -0.0, 0, 0, 0, 2.5]), np.array([np.nan, 0, 0, 0, 0, 0]),
+                                   np.array([np.inf, 0, 0, 0, 0, 0]), np.array([2e12, 0, 0, 0, 0, 0]),
+                                   np.arange(6), np.zeros(5), [1, 0, 0, 0, 0, 0], np.zeros((6, 1))])
+def test_twist_check_is_check_vector(twist):
+    from robots.scene import _check_twist
+    from stability.validation import check_vector
+
+    try:
+        want = check_vector(twist, "twist", 6)
+    except GrasplessError as exc:
+        with pytest.raises(GrasplessError) as info:
+            _check_twist(twist)
+        assert (info.value.field, info.value.message) == (exc.field, exc.message)
+        return
+    got = _check_twist(twist)
+    assert _same_bits(got, want) and got.dtype == want.dtype
+    assert got is not twist
+
+
+def test_scene_cache_follows_the_scene():
+    """Replacing a tolerance or copying / pickling a scene rebuilds its cached coal objects."""
+    import copy
+    import pickle
+
+    scene, samples = push_samples(2)
+    pose, fingers, twist = samples[0]
+    first = summary(scene.contacts(pose, fingers, twist))
+    assert summary(pickle.loads(pickle.dumps(scene)).contacts(pose, fingers, twist)) == first
+    assert summary(copy.deepcopy(scene).contacts(pose, fingers, twist)) == first
+    assert summary(scene.contacts(pose, pickle.loads(pickle.dumps(fingers)), twist)) == first  # memos included
+    looser = dataclasses.replace(scene, contact_tolerance=1e-3)
+    scene.contact_tolerance = 1e-3  # a mutable dataclass: changed in place
+    assert scene._live().contact_tolerance == 1e-3
+    assert summary(scene.contacts(pose, fingers, twist)) == summary(looser.contacts(pose, fingers, twist))
