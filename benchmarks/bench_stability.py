@@ -7,9 +7,11 @@ Run from the repo root::
 
 Prints tables and writes ``benchmarks/results/stability.json`` and ``stability_time_vs_size.png``.
 All times are measured in this process, brute force and fast path alike. "cold" is a first
-evaluation (fresh engine, fresh problem); "warm" evaluates the same contact geometry along a
-random walk of the gravity direction in 0.01 rad steps (what a plan's consecutive states look
-like): every step is a new problem whose values are recomputed and re-certified, never looked up.
+evaluation: a fresh engine and a problem object just built (building it is not counted);
+"warm" evaluates the same contact geometry along a random walk of the gravity direction in
+0.01 rad steps (what a plan's consecutive states look like): every step is a new problem whose
+values are recomputed and re-certified, never looked up; "live" is ``scene.contacts`` with a new
+pose and a new twist every call, then the evaluation (``benchmarks/bench_live.py``).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import stability  # noqa: E402
+import bench_live  # noqa: E402
 from stability.backends import brute_force  # noqa: E402
 from stability.backends.fast import FastEngine  # noqa: E402
 from stability.generators import random_problem  # noqa: E402
@@ -119,6 +122,19 @@ def cold_eval(problem: stability.Problem) -> stability.Result:
     return FastEngine().evaluate(fresh(problem))
 
 
+def cold_time(problem: stability.Problem, repeat: int) -> tuple[float, stability.Result, dict]:
+    """Median time [s] of a fresh engine's evaluation of a problem built just before (not timed),
+    the last result and the kernel's counts."""
+    times, out, stats = [], None, {}
+    for _ in range(repeat):
+        p, engine = fresh(problem), FastEngine()
+        start = time.perf_counter()
+        out = engine.evaluate(p)
+        times.append(time.perf_counter() - start)
+        stats = engine.last_stats
+    return statistics.median(times), out, stats
+
+
 def brute_estimate(problem: stability.Problem, sample: int, rng: np.random.Generator) -> tuple[float, int]:
     """Brute-force time extrapolated from ``sample`` random (direction, piece) LPs: (seconds, LPs)."""
     from stability.backends.brute_force import all_bases, holds_equilibrium, ray_value
@@ -151,10 +167,10 @@ def section_6(quick: bool, rng: np.random.Generator) -> list[dict]:
         problem = stability.load_problem(PAPER / f"{name}.json")
         big = name == "rotation_cor_vertices_boundary"
         t_brute, ref = timed(lambda: brute_force.evaluate(fresh(problem)), 1 if (big or quick) else 3)
-        t_cold, cold = timed(lambda: cold_eval(problem), 3 if quick else 7)
+        t_cold, cold, stats = cold_time(problem, 5 if quick else 31)
         engine = FastEngine()
         engine.evaluate(problem)
-        steps = walk(problem, rng, 5 if quick else 40)
+        steps = walk(problem, rng, 5 if quick else 200)
         t_warm, warm = warm_times(engine, steps)
         checks = [0, len(steps) - 1] if quick or big else list(range(0, len(steps), 8))
         warm_diff = max(rel_diff(warm[k].z, brute_force.evaluate(steps[k]).z) for k in checks)
@@ -171,11 +187,12 @@ def section_6(quick: bool, rng: np.random.Generator) -> list[dict]:
                 "ratio_warm": t_brute / t_warm,
                 "max_rel_dz": max(rel_diff(cold.z, ref.z), warm_diff),
                 "cold_lps": cold.lp_solves,
+                "cold_kernel": stats,
             }
         )
-        print(f"  {name:32s} z={ref.z:.4f}  brute {t_brute * 1e3:9.1f} ms  cold {t_cold * 1e3:7.2f} ms "
+        print(f"  {name:32s} z={ref.z:.4f}  brute {t_brute * 1e3:9.1f} ms  cold {t_cold * 1e3:7.3f} ms "
               f"warm {t_warm * 1e3:6.3f} ms  x{t_brute / t_cold:7.0f} / x{t_brute / t_warm:7.0f}  "
-              f"|dz| {rows[-1]['max_rel_dz']:.1e}", flush=True)
+              f"|dz| {rows[-1]['max_rel_dz']:.1e}  cold LPs {stats['equilibrium_lps']}+{stats['ray_lps']}", flush=True)
     return rows
 
 
@@ -225,7 +242,7 @@ def growth(quick: bool, rng: np.random.Generator) -> list[dict]:
             # Fingers pushing on one face of a box at rest on the table: z stays finite at every size.
             problem = random_problem(1000 + seed, fingers=fingers, edges=edges, pusher_face=True, motion="rest",
                                      force_fingers=False)
-            t_cold, cold = timed(lambda: cold_eval(problem), 1 if quick or fingers >= 8 else 3)
+            t_cold, cold, _ = cold_time(problem, 1 if quick or fingers >= 12 else 5)
             pairs = cold.candidate_pieces * len(cold.directions)
             if pairs <= BRUTE_FULL_LIMIT:
                 t_brute, ref = timed(lambda: brute_force.evaluate(fresh(problem)), 1)
@@ -261,6 +278,74 @@ def growth(quick: bool, rng: np.random.Generator) -> list[dict]:
     return rows
 
 
+def _support_polygon(vertices: int) -> stability.Problem:
+    """The stationary cuboid of Section 6 standing on a regular polygon of ``vertices`` vertices (a
+    cylinder's bottom), as a surface contact: C(k, 3) candidate pieces."""
+    d = json.loads((PAPER / "stationary.json").read_text())
+    angles = 2 * np.pi * np.arange(vertices) / vertices
+    d["surfaces"][0]["polygon"] = [[math.cos(a), math.sin(a), -0.5] for a in angles]
+    return stability.problem_from_dict(d)
+
+
+def _point_contacts(count: int) -> stability.Problem:
+    """The stationary cuboid on ``count`` point contacts of the table (two rings): C(count, 3) pieces."""
+    d = json.loads((PAPER / "stationary.json").read_text())
+    table = d.pop("surfaces")[0]
+    d["contacts"] = [
+        {"type": "environment", "position": [r * math.cos(a), r * math.sin(a), -0.5], "normal": [0, 0, 1],
+         "friction": table["friction"], "edges": table.get("edges", 12)}
+        for i in range(count)
+        for a, r in [(2 * math.pi * i / count, 0.5 + 0.4 * ((i * 7) % 5) / 4)]
+    ]
+    return stability.problem_from_dict(d)
+
+
+def many_contacts(quick: bool, rng: np.random.Generator) -> list[dict]:
+    rows = []
+    cases = [("polygon", 16), ("polygon", 24)] if quick else [("polygon", 16), ("polygon", 24), ("polygon", 32),
+                                                              ("points", 40)]
+    for kind, k in cases:
+        problem = _support_polygon(k) if kind == "polygon" else _point_contacts(k)
+        t_cold, cold, stats = cold_time(problem, 1 if quick else 3)
+        engine = FastEngine()
+        engine.evaluate(problem)
+        t_warm, _ = warm_times(engine, walk(problem, rng, 3 if quick else 10))
+        t_brute, lps = brute_estimate(problem, 100 if quick else 600, rng)
+        rows.append({"support": f"{k} {'vertices' if kind == 'polygon' else 'point contacts'}", "pieces": cold.candidate_pieces,
+                     "admissible": len(cold.pieces), "z": cold.z, "cold_s": t_cold, "warm_s": t_warm,
+                     "brute_s_estimated": t_brute, "brute_lps": lps, "ratio_cold": t_brute / t_cold, "cold_kernel": stats})
+        r = rows[-1]
+        print(f"  {r['support']:20s} pieces {r['pieces']:5d} ({r['admissible']} admissible) z={r['z']:.4f}  cold "
+              f"{t_cold * 1e3:7.1f} ms  warm {t_warm * 1e3:6.2f} ms  brute {t_brute:7.1f} s (est.)  x{t_brute / t_cold:6.0f}  "
+              f"LPs {stats['equilibrium_lps']}+{stats['ray_lps']}, {stats['bounded_by_duals']} bounded by duals", flush=True)
+    return rows
+
+
+def live(quick: bool) -> list[dict]:
+    rows = bench_live.live_rows(quick)
+    for r in rows:
+        print(f"  {r['case']:6s} scene.contacts {r['contacts_ms']:6.3f} ms (robots {r['robots_ms']:.3f}, stability "
+              f"constructors {r['constructors_ms']:.3f})  evaluate {r['evaluate_ms']:6.3f} ms  end to end "
+              f"{r['contacts_evaluate_ms']:6.3f} ms", flush=True)
+    return rows
+
+
+def startup(repeat: int) -> dict:
+    """Wall time [s] of ``graspless z examples/paper/stationary.json`` in a fresh process (median)."""
+    import subprocess
+
+    exe = Path(sys.executable).with_name("graspless")
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        subprocess.run([str(exe), "z", str(PAPER / "stationary.json")], check=True, capture_output=True)
+        times.append(time.perf_counter() - start)
+    out = {"graspless_z_stationary_s": statistics.median(times), "runs": repeat}
+    print(f"  graspless z examples/paper/stationary.json: {out['graspless_z_stationary_s']:.2f} s in a fresh process "
+          f"(median of {repeat})", flush=True)
+    return out
+
+
 def agreement(n: int) -> dict:
     problems = [random_problem(seed) for seed in range(n)]
     start = time.perf_counter()
@@ -290,7 +375,7 @@ def agreement(n: int) -> dict:
 def profile() -> dict:
     problem = stability.load_problem(PAPER / "rotation_cor_vertices_boundary.json")
     out = {}
-    for label, run in (("cold", lambda: cold_eval(problem)), ("warm", None)):
+    for label, run in (("cold", lambda: [cold_eval(problem) for _ in range(20)]), ("warm", None)):
         if run is None:
             engine = FastEngine()
             engine.evaluate(problem)
@@ -308,7 +393,7 @@ def profile() -> dict:
     return out
 
 
-def plot(rows6: list[dict], rows_g: list[dict], path: Path) -> None:
+def plot(rows6: list[dict], rows_g: list[dict], rows_m: list[dict], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -320,6 +405,12 @@ def plot(rows6: list[dict], rows_g: list[dict], path: Path) -> None:
         ax.scatter(x, [r["brute_s"] for r in rows], marker=marker, color="tab:red", label=f"brute force ({label})")
         ax.scatter(x, [r["cold_s"] for r in rows], marker=marker, color="tab:blue", label=f"fast, cold ({label})")
         ax.scatter(x, [r["warm_s"] for r in rows], marker=marker, color="tab:green", label=f"fast, warm ({label})")
+    if rows_m:
+        x = [r["brute_lps"] for r in rows_m]
+        ax.scatter(x, [r["brute_s_estimated"] for r in rows_m], marker="^", facecolors="none", edgecolors="tab:red",
+                   s=70, label="brute force, many contacts (extrapolated)")
+        ax.scatter(x, [r["cold_s"] for r in rows_m], marker="^", color="tab:blue", label="fast, cold (many contacts)")
+        ax.scatter(x, [r["warm_s"] for r in rows_m], marker="^", color="tab:green", label="fast, warm (many contacts)")
     est = [r for r in rows_g if r["brute_estimated"]]
     if est:
         ax.scatter([r["lp_pairs"] for r in est], [r["brute_s"] for r in est], marker="s", facecolors="none",
@@ -353,6 +444,12 @@ def main() -> int:
     rows_t = threshold(args.quick, rng)
     print("Random problems of growing size:")
     rows_g = growth(args.quick, rng)
+    print("Many contacts (brute force extrapolated from sampled LPs):")
+    rows_m = many_contacts(args.quick, rng)
+    print("Live chain (a new pose and twist every call):")
+    rows_l = live(args.quick)
+    print("Start-up:")
+    start_up = startup(1 if args.quick else 5)
     print("Agreement with brute force:")
     agree = agreement(n_random)
     prof = {} if args.quick else profile()
@@ -367,11 +464,14 @@ def main() -> int:
         "section_6": rows6,
         "threshold": rows_t,
         "growth": rows_g,
+        "many_contacts": rows_m,
+        "live": rows_l,
+        "startup": start_up,
         "agreement": agree,
         "profile": prof,
     }
     (args.out / "stability.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
-    plot(rows6, rows_g, args.out / "stability_time_vs_size.png")
+    plot(rows6, rows_g, rows_m, args.out / "stability_time_vs_size.png")
     print(f"wrote {args.out / 'stability.json'} and {args.out / 'stability_time_vs_size.png'}")
     return 0
 

@@ -445,23 +445,28 @@ struct Farkas {
 
 class Kernel {
  public:
-  // Pieces as union columns (CSR: offsets, columns) and as contact points (members (P, w), each
-  // point's columns point_starts[p] .. point_starts[p + 1]).
-  Kernel(int m, int n, py::array_t<int, py::array::c_style | py::array::forcecast> offsets,
-         py::array_t<int, py::array::c_style | py::array::forcecast> columns,
-         py::array_t<int, py::array::c_style | py::array::forcecast> members,
+  // Pieces as contact points (members (P, w)); point p owns the union columns point_starts[p] ..
+  // point_starts[p + 1] - 1, so a piece's columns are its members' ranges side by side.
+  Kernel(int m, py::array_t<int, py::array::c_style | py::array::forcecast> members,
          py::array_t<int, py::array::c_style | py::array::forcecast> point_starts, int n_dir)
-      : m_(m), n_(n), n_dir_(n_dir) {
-    auto o = offsets.unchecked<1>();
-    auto c = columns.unchecked<1>();
-    if (members.ndim() != 2 || members.shape(0) != o.shape(0) - 1 || point_starts.ndim() != 1)
-      throw std::invalid_argument("kernel: members of the wrong shape");
+      : m_(m), n_dir_(n_dir) {
+    if (members.ndim() != 2 || point_starts.ndim() != 1 || point_starts.size() < 1)
+      throw std::invalid_argument("kernel: members or point_starts of the wrong shape");
     width_ = static_cast<int>(members.shape(1));
+    n_pieces_ = static_cast<int>(members.shape(0));
     members_.assign(members.data(), members.data() + members.size());
     point_starts_.assign(point_starts.data(), point_starts.data() + point_starts.size());
-    n_pieces_ = static_cast<int>(o.shape(0)) - 1;
-    offsets_.assign(o.data(0), o.data(0) + o.shape(0));
-    cols_.assign(c.data(0), c.data(0) + c.shape(0));
+    n_ = point_starts_.back();
+    const int n_points = static_cast<int>(point_starts_.size()) - 1;
+    offsets_.assign(1, 0);
+    for (int j = 0; j < n_pieces_; ++j) {
+      for (int t = 0; t < width_; ++t) {
+        int q = members_[static_cast<size_t>(j) * width_ + t];
+        if (q < 0 || q >= n_points) throw std::invalid_argument("kernel: a member out of range");
+        for (int k = point_starts_[q]; k < point_starts_[q + 1]; ++k) cols_.push_back(k);
+      }
+      offsets_.push_back(static_cast<int>(cols_.size()));
+    }
     pieces_.resize(n_pieces_);
     winner_.assign(n_dir_, -1);
     winners_.resize(n_dir_);
@@ -473,6 +478,13 @@ class Kernel {
   }
 
   int max_iterations = -1;  // < 0: 50 (m + nj); 0 forces every LP to the fallback (tests)
+
+  py::array_t<int> piece_columns(int j) const {
+    if (j < 0 || j >= n_pieces_) throw std::out_of_range("kernel: no such piece");
+    py::array_t<int> out(offsets_[j + 1] - offsets_[j]);
+    std::copy(cols_.begin() + offsets_[j], cols_.begin() + offsets_[j + 1], out.mutable_data());
+    return out;
+  }
 
   py::tuple evaluate(py::array_t<double, py::array::c_style | py::array::forcecast> at,
                      py::array_t<double, py::array::c_style | py::array::forcecast> rhs,
@@ -973,7 +985,34 @@ class Kernel {
 
 // The smallest singular value of the rows (r, d) by one-sided Jacobi rotations (accurate to
 // rounding relative to the largest, as LAPACK's SVD behind numpy's matrix_rank).
+void jacobi_rows(std::vector<double>& a, int r, int d);
+
+// How many singular values of the rows (r, d) exceed tol.
+int count_singular_values_above(std::vector<double> a, int r, int d, double tol) {
+  jacobi_rows(a, r, d);
+  int count = 0;
+  for (int p = 0; p < r; ++p) {
+    double s2 = 0.0;
+    for (int c = 0; c < d; ++c) s2 += a[static_cast<size_t>(p) * d + c] * a[static_cast<size_t>(p) * d + c];
+    count += std::sqrt(s2) > tol;
+  }
+  return count;
+}
+
 double smallest_singular_value(std::vector<double> a, int r, int d) {
+  jacobi_rows(a, r, d);
+  double smallest = INF;
+  for (int p = 0; p < r; ++p) {
+    double s2 = 0.0;
+    for (int c = 0; c < d; ++c) s2 += a[static_cast<size_t>(p) * d + c] * a[static_cast<size_t>(p) * d + c];
+    smallest = std::min(smallest, std::sqrt(s2));
+  }
+  return smallest;
+}
+
+// One-sided Jacobi: rotate pairs of rows until they are orthogonal; the row norms are then the
+// singular values.
+void jacobi_rows(std::vector<double>& a, int r, int d) {
   for (int sweep = 0; sweep < 30; ++sweep) {
     bool rotated = false;
     for (int p = 0; p < r; ++p) {
@@ -996,13 +1035,6 @@ double smallest_singular_value(std::vector<double> a, int r, int d) {
     }
     if (!rotated) break;
   }
-  double smallest = INF;
-  for (int p = 0; p < r; ++p) {
-    double s2 = 0.0;
-    for (int c = 0; c < d; ++c) s2 += a[static_cast<size_t>(p) * d + c] * a[static_cast<size_t>(p) * d + c];
-    smallest = std::min(smallest, std::sqrt(s2));
-  }
-  return smallest;
 }
 
 // All maximal linearly independent subsets of the rows of ``vectors`` (k, d) of size ``rank``,
@@ -1010,11 +1042,19 @@ double smallest_singular_value(std::vector<double> a, int r, int d) {
 // its residual exceeds ``tol``); a branch stops when the rows left cannot complete a basis.
 // Of those, the sets whose smallest singular value exceeds ``strict`` are returned.
 // Returns (bases (P, rank), complete): complete False when more than ``budget`` were found.
+int count_singular_values_above(std::vector<double> a, int r, int d, double tol);
+
 py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::forcecast> vectors, int rank,
                             double tol, double strict, long budget) {
   if (vectors.ndim() != 2) throw std::invalid_argument("independent_bases: expected a (k, d) array");
   const int k = static_cast<int>(vectors.shape(0)), d = static_cast<int>(vectors.shape(1));
   const double* v = vectors.data();
+  if (rank < 0) {  // the rank: singular values above ``strict`` (those of the d columns)
+    std::vector<double> cols(static_cast<size_t>(d) * k);
+    for (int r = 0; r < k; ++r)
+      for (int c = 0; c < d; ++c) cols[static_cast<size_t>(c) * k + r] = v[static_cast<size_t>(r) * d + c];
+    rank = count_singular_values_above(std::move(cols), d, k, strict);
+  }
   std::vector<int> out, chosen;
   std::vector<double> q(static_cast<size_t>(rank) * d), res(static_cast<size_t>(k) * d), tmp(static_cast<size_t>(rank + 1) * d);
   bool complete = true;
@@ -1061,7 +1101,7 @@ py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::
   std::vector<int> next(rank + 1, 0);
   int depth = 0;
   if (rank == 0) {
-    return py::make_tuple(py::array_t<int>(std::vector<py::ssize_t>{1, 0}), true);
+    return py::make_tuple(py::array_t<int>(std::vector<py::ssize_t>{1, 0}), true, 0);
   }
   next[0] = 0;
   bool entering = true;
@@ -1109,7 +1149,7 @@ py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::
   py::array_t<int> arr(std::vector<py::ssize_t>{static_cast<py::ssize_t>(kept), rank});
   std::copy(out.begin(), out.end(), arr.mutable_data());
   (void)tmp;
-  return py::make_tuple(arr, complete);
+  return py::make_tuple(arr, complete, rank);
 }
 
 }  // namespace
@@ -1117,12 +1157,10 @@ py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::
 PYBIND11_MODULE(_kernel, mod) {
   mod.doc() = "The compiled kernel of stability's fast path (see stability/backends/fast.py)";
   py::class_<Kernel>(mod, "Kernel")
-      .def(py::init<int, int, py::array_t<int, py::array::c_style | py::array::forcecast>,
-                    py::array_t<int, py::array::c_style | py::array::forcecast>,
-                    py::array_t<int, py::array::c_style | py::array::forcecast>,
+      .def(py::init<int, py::array_t<int, py::array::c_style | py::array::forcecast>,
                     py::array_t<int, py::array::c_style | py::array::forcecast>, int>(),
-           py::arg("m"), py::arg("n"), py::arg("offsets"), py::arg("columns"), py::arg("members"),
-           py::arg("point_starts"), py::arg("n_dir"))
+           py::arg("m"), py::arg("members"), py::arg("point_starts"), py::arg("n_dir"))
+      .def("piece_columns", [](const Kernel& k, int j) { return k.piece_columns(j); }, py::arg("piece"))
       .def_readwrite("max_iterations", &Kernel::max_iterations)
       .def("evaluate", &Kernel::evaluate, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
            py::arg("threshold"), py::arg("per_direction"), py::arg("fallback"), py::arg("progress"));

@@ -97,10 +97,9 @@ def independent_bases(vectors: np.ndarray, limit: int | None = None) -> np.ndarr
     if m == 0:
         return np.zeros((1, 0), dtype=np.intp)
     strict = rank_tolerance(vectors)
-    rank = int(np.linalg.matrix_rank(vectors, tol=strict))
     # The loose search may find a few sets that the strict test drops: stop only well past the cap.
-    budget = min(math.comb(m, rank) + 1, 2**62) if limit is None or math.comb(m, rank) <= limit else 2 * limit + 64
-    found, complete = search(np.ascontiguousarray(vectors, dtype=float), rank, strict / 10.0, strict, budget)
+    budget = 2**62 if limit is None else 2 * limit + 64
+    found, complete, rank = search(np.ascontiguousarray(vectors, dtype=float), -1, strict / 10.0, strict, budget)
     if not complete:
         raise TooManyPieces.found(budget, limit, m, rank, exact=False)
     if limit is not None and len(found) > limit:

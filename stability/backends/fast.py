@@ -43,8 +43,6 @@ class _Geometry:
     """What one contact structure keeps between evaluations: its pieces and their kernel."""
 
     members: np.ndarray  # (P, w): each piece's contact points
-    offsets: np.ndarray  # (P + 1,): piece j's union columns are columns[offsets[j]:offsets[j + 1]]
-    columns: np.ndarray
     n_env: int
     kernel: _kernel.Kernel
 
@@ -55,20 +53,12 @@ class _Geometry:
         rob = np.array([i for i, p in enumerate(points) if not p.in_env], dtype=np.intp)
         bases = independent_bases(normals, max_pieces)
         members = np.hstack([env[bases], np.broadcast_to(rob, (len(bases), len(rob)))])
-        starts = np.array([sl.start for sl in slices], dtype=np.intp)
-        counts = np.array([sl.stop - sl.start for sl in slices], dtype=np.intp)
-        # Each piece's columns: its members' column ranges side by side, all pieces in one pass.
-        lens = counts[members].ravel()
-        first = np.cumsum(lens) - lens
-        columns = (np.repeat(starts[members].ravel() - first, lens) + np.arange(lens.sum())).astype(np.int32)
-        offsets = np.concatenate([[0], np.cumsum(lens.reshape(members.shape).sum(axis=1))]).astype(np.int32)
-        n = int(starts[-1] + counts[-1]) if len(slices) else 0
-        point_starts = np.append(starts, n).astype(np.int32)
-        kernel = _kernel.Kernel(m, n, offsets, columns, members.astype(np.int32), point_starts, n_dir)
-        return cls(members, offsets, columns, len(env), kernel)
+        point_starts = np.array([sl.start for sl in slices] + [slices[-1].stop if slices else 0], dtype=np.int32)
+        kernel = _kernel.Kernel(m, members.astype(np.int32), point_starts, n_dir)
+        return cls(members, len(env), kernel)
 
     def piece_columns(self, j: int) -> np.ndarray:
-        return self.columns[self.offsets[j] : self.offsets[j + 1]]
+        return self.kernel.piece_columns(j)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -163,8 +153,12 @@ class FastEngine:
         out = None if key is None else self._directions.get(key)
         if out is None:
             directions = disturbance_directions(problem.directions, problem.mass_matrix)
-            rays, factors = LpScaling.for_problem([], problem.lever_scale, np.zeros(6)).direction(directions)
-            out = (directions, np.ascontiguousarray(rays), np.ascontiguousarray(factors, dtype=float))
+            rays = directions.copy()
+            rays[:, 3:] /= problem.lever_scale  # R l_i (stability.scaling), then scaled to a largest entry 1
+            largest = np.abs(rays).max(axis=1)
+            factors = 1.0 / np.where(largest > 0.0, largest, 1.0)
+            rays *= factors[:, None]
+            out = (directions, rays, factors)
             if key is not None:
                 self._directions[key] = out
                 if len(self._directions) > MAX_LPS:
