@@ -2,8 +2,8 @@
 
 Run from the repo root::
 
-    .venv/bin/python benchmarks/bench_live.py            # 300 calls per case
-    .venv/bin/python benchmarks/bench_live.py --quick    # 60 calls per case
+    .venv/bin/python benchmarks/bench_live.py            # 300 rounds per case
+    .venv/bin/python benchmarks/bench_live.py --quick    # 60 rounds per case
 
 Two cases, every call with a new pose (a seeded random move along the sliding direction) and a
 new twist, as a controller or a planner asks:
@@ -14,13 +14,15 @@ new twist, as a controller or a planner asks:
   tilted box held by two graspless_finger robots (IK of both at every call, the front one
   force-controlled with the phase's constant torques); new turn angle and turn rate.
 
-Columns (medians over the calls, in ms): ``contacts`` (scene.contacts alone), split into
-``robots side`` and ``stability ctors`` (the time it spends in the constructors of stability's
-``Problem``, ``PointContact`` and ``SurfaceContact``, measured in a second pass); ``problem``
-(rebuilding the same ``stability.Problem`` from its contacts), ``contact_points``
-(``problem.contact_points()`` on a new problem), ``evaluate`` (alone, on the problems of the
-``contacts`` calls) and ``contacts+evaluate`` (the chain end to end). A cProfile of
-``scene.contacts`` (top 15 by tottime) follows for each case.
+Each round makes three calls, each with a pose and a twist of its own, and times the parts in
+turn, so that the machine's drifting speed affects them alike. Columns (medians over the rounds,
+in ms): ``contacts`` (scene.contacts alone, first call), split into ``robots side`` and
+``stability ctors`` (the time the second call spends in the constructors of stability's
+``Problem``, ``PointContact`` and ``SurfaceContact``); ``problem`` (rebuilding the first call's
+``stability.Problem`` from its contacts), ``contact_points`` (``problem.contact_points()`` of
+that new problem), ``evaluate`` (alone, of the first call's problem) and ``contacts+evaluate``
+(the chain end to end, third call). A cProfile of ``scene.contacts`` (top 15 by tottime) follows
+for each case.
 """
 
 from __future__ import annotations
@@ -54,7 +56,8 @@ class Case:
     name: str
     scene: robots.Scene
     fingers: tuple
-    calls: list[tuple[pin.SE3, np.ndarray]]
+    calls: list[tuple[pin.SE3, np.ndarray]]  # three per measured round (see measure)
+    warmup: list[tuple[pin.SE3, np.ndarray]]
 
 
 def push_case(count: int, rng: np.random.Generator) -> Case:
@@ -66,7 +69,7 @@ def push_case(count: int, rng: np.random.Generator) -> Case:
         pose = pin.SE3(rotation, np.asarray(setup.pose.translation) + rng.uniform(-0.05, 0.05) * slide)
         twist = np.array([-rng.uniform(0.5, 1.5), rng.uniform(-0.05, 0.05), 0.0, 0.0, 0.0, rng.uniform(-0.05, 0.05)])
         calls.append((pose, twist))
-    return Case("push", setup.scene, tuple(setup.fingers), calls)
+    return Case("push", setup.scene, tuple(setup.fingers), calls[5:], calls[:5])
 
 
 def pivot_case(count: int, rng: np.random.Generator) -> Case:
@@ -90,7 +93,7 @@ def pivot_case(count: int, rng: np.random.Generator) -> Case:
     for _ in range(count):
         pose = model.pose(kind, rng.uniform(0.0, model.max_turn))
         calls.append((pose, model.twist(kind, pose) * rng.uniform(0.5, 2.0)))
-    return Case("pivot", scene, fingers, calls)
+    return Case("pivot", scene, fingers, calls[5:], calls[:5])
 
 
 def _median_ms(times: list[float]) -> float:
@@ -132,22 +135,25 @@ class ConstructorTimer:
 
 
 def measure(case: Case) -> dict:
-    """Median times [ms] of the chain's parts over the case's calls. The parts are measured call by
-    call, interleaved, so that a change of the machine's speed during the run affects them alike."""
+    """Median times [ms] of the chain's parts over the case's rounds (see the module's docstring)."""
     scene, fingers = case.scene, case.fingers
-    for pose, twist in case.calls[:5]:  # warm up (imports, caches, first IK)
+    for pose, twist in case.warmup:  # imports, caches, the scene's first call
         stability.evaluate(scene.contacts(pose, fingers, twist))
     timer = ConstructorTimer()
     keys = ("contacts", "robots", "constructors", "problem", "points", "evaluate", "chain")
     times: dict[str, list[float]] = {k: [] for k in keys}
     feasible = 0
-    for pose, twist in case.calls:
+    # Each timed call has a pose and a twist of its own (three per round): a repeated pose would find
+    # the finger's IK and the support polygon in their memos.
+    rounds = len(case.calls) // 3
+    for k in range(rounds):
+        (pose, twist), (pose_split, twist_split), (pose_chain, twist_chain) = case.calls[3 * k: 3 * k + 3]
         start = time.perf_counter()
         p = scene.contacts(pose, fingers, twist)
         times["contacts"].append(time.perf_counter() - start)
         with timer:
             start = time.perf_counter()
-            scene.contacts(pose, fingers, twist)
+            scene.contacts(pose_split, fingers, twist_split)
             total = time.perf_counter() - start
         times["constructors"].append(timer.spent)
         times["robots"].append(total - timer.spent)
@@ -161,10 +167,10 @@ def measure(case: Case) -> dict:
         stability.evaluate(p)
         times["evaluate"].append(time.perf_counter() - start)
         start = time.perf_counter()
-        result = stability.evaluate(scene.contacts(pose, fingers, twist))
+        result = stability.evaluate(scene.contacts(pose_chain, fingers, twist_chain))
         times["chain"].append(time.perf_counter() - start)
         feasible += bool(result.feasible)
-    row = {"case": case.name, "calls": len(case.calls), "feasible": feasible}
+    row = {"case": case.name, "calls": rounds, "feasible": feasible}
     names = {"contacts": "contacts_ms", "robots": "robots_ms", "constructors": "constructors_ms",
              "problem": "problem_ms", "points": "contact_points_ms", "evaluate": "evaluate_ms",
              "chain": "contacts_evaluate_ms"}
@@ -173,7 +179,7 @@ def measure(case: Case) -> dict:
 
 
 def cases(quick: bool) -> list[Case]:
-    count = 60 if quick else 300
+    count = 3 * (60 if quick else 300) + 5
     rng = np.random.default_rng(SEED)
     return [push_case(count, rng), pivot_case(count, rng)]
 
@@ -199,16 +205,16 @@ def table(rows: list[dict]) -> str:
     columns = [("contacts_ms", "contacts"), ("robots_ms", "robots side"), ("constructors_ms", "stability ctors"),
                ("problem_ms", "problem"), ("contact_points_ms", "contact_points"), ("evaluate_ms", "evaluate"),
                ("contacts_evaluate_ms", "contacts+evaluate")]
-    head = f"{'case':<7}{'calls':>6}{'feasible':>9}" + "".join(f"{label:>18}" for _, label in columns)
+    head = f"{'case':<7}{'rounds':>7}{'feasible':>9}" + "".join(f"{label:>18}" for _, label in columns)
     lines = ["median times per call [ms]", head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['case']:<7}{r['calls']:>6}{r['feasible']:>9}" + "".join(f"{r[key]:>18.3f}" for key, _ in columns))
+        lines.append(f"{r['case']:<7}{r['calls']:>7}{r['feasible']:>9}" + "".join(f"{r[key]:>18.3f}" for key, _ in columns))
     return "\n".join(lines)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="60 calls per case instead of 300")
+    parser.add_argument("--quick", action="store_true", help="60 rounds per case instead of 300")
     parser.add_argument("--no-profile", action="store_true", help="skip the cProfile tables")
     args = parser.parse_args()
     built = cases(args.quick)
