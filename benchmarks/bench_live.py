@@ -5,7 +5,7 @@ Run from the repo root::
     .venv/bin/python benchmarks/bench_live.py            # 300 rounds per case
     .venv/bin/python benchmarks/bench_live.py --quick    # 60 rounds per case
 
-Two cases, every call with a new pose (a seeded random move along the sliding direction) and a
+Two cases (and a third for comparison), every call with a new pose (a seeded random move along the sliding direction) and a
 new twist, as a controller or a planner asks:
 
 - ``push``: the paper's two-point push (``examples/scenes/paper_two_point_push.toml``): the
@@ -13,6 +13,9 @@ new twist, as a controller or a planner asks:
 - ``pivot``: a turn about end A of the pivot walk (``examples/scenarios/pivot_walk.toml``), the
   tilted box held by two graspless_finger robots (IK of both at every call, the front one
   force-controlled with the phase's constant torques); new turn angle and turn rate.
+- ``push_yaw`` (for comparison): the same push with the pose also yawed at random by up to 0.3 rad,
+  so that the support polygon in the object frame changes bit for bit at every call (in ``push``
+  it does not: moved along x, the box's patch has the same bits, and its memos hit).
 
 Each round makes three calls, each with a pose and a twist of its own, and times the parts in
 turn, so that the machine's drifting speed affects them alike. Columns (medians over the rounds,
@@ -60,16 +63,19 @@ class Case:
     warmup: list[tuple[pin.SE3, np.ndarray]]
 
 
-def push_case(count: int, rng: np.random.Generator) -> Case:
+def push_case(count: int, rng: np.random.Generator, yaw: float = 0.0) -> Case:
+    """``yaw`` > 0: each pose also turned about the vertical by up to ``yaw`` [rad] (the ``push_yaw``
+    row: the support polygon's bits then change at every call, so its memos never hit)."""
     setup = robots.load_scene(ROOT / "examples" / "scenes" / "paper_two_point_push.toml")
     rotation = np.asarray(setup.pose.rotation)
     slide = rotation @ (setup.twist[:3] / np.linalg.norm(setup.twist[:3]))  # world
     calls = []
     for _ in range(count):
-        pose = pin.SE3(rotation, np.asarray(setup.pose.translation) + rng.uniform(-0.05, 0.05) * slide)
+        turn = pin.rpy.rpyToMatrix(0.0, 0.0, rng.uniform(-yaw, yaw)) if yaw else np.eye(3)
+        pose = pin.SE3(turn @ rotation, np.asarray(setup.pose.translation) + rng.uniform(-0.05, 0.05) * slide)
         twist = np.array([-rng.uniform(0.5, 1.5), rng.uniform(-0.05, 0.05), 0.0, 0.0, 0.0, rng.uniform(-0.05, 0.05)])
         calls.append((pose, twist))
-    return Case("push", setup.scene, tuple(setup.fingers), calls[5:], calls[:5])
+    return Case("push_yaw" if yaw else "push", setup.scene, tuple(setup.fingers), calls[5:], calls[:5])
 
 
 def pivot_case(count: int, rng: np.random.Generator) -> Case:
@@ -181,7 +187,7 @@ def measure(case: Case) -> dict:
 def cases(quick: bool) -> list[Case]:
     count = 3 * (60 if quick else 300) + 5
     rng = np.random.default_rng(SEED)
-    return [push_case(count, rng), pivot_case(count, rng)]
+    return [push_case(count, rng), pivot_case(count, rng), push_case(count, rng, yaw=0.3)]
 
 
 def live_rows(quick: bool) -> list[dict]:
