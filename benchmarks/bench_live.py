@@ -5,8 +5,8 @@ Run from the repo root::
     .venv/bin/python benchmarks/bench_live.py            # 300 rounds per case
     .venv/bin/python benchmarks/bench_live.py --quick    # 60 rounds per case
 
-Two cases (and a third for comparison), every call with a new pose (a seeded random move along the sliding direction) and a
-new twist, as a controller or a planner asks:
+Two cases (and a third for comparison), every call with a new pose (a seeded random move along
+the sliding direction) and a new twist, as a controller or a planner asks:
 
 - ``push``: the paper's two-point push (``examples/scenes/paper_two_point_push.toml``): the
   cuboid slid along -x on the table by two pusher points; new speed, sideways drift and yaw rate.
@@ -214,7 +214,8 @@ def table(rows: list[dict]) -> str:
     head = f"{'case':<7}{'rounds':>7}{'feasible':>9}" + "".join(f"{label:>18}" for _, label in columns)
     lines = ["median times per call [ms]", head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['case']:<7}{r['calls']:>7}{r['feasible']:>9}" + "".join(f"{r[key]:>18.3f}" for key, _ in columns))
+        values = "".join(f"{r[key]:>18.3f}" for key, _ in columns)
+        lines.append(f"{r['case']:<7}{r['calls']:>7}{r['feasible']:>9}{values}")
     return "\n".join(lines)
 
 

@@ -21,7 +21,6 @@ from stability import ContactKind, PointContact, Problem, Representation, Surfac
 from stability.contacts import MAX_EDGES, MAX_HALF_LINES
 from stability.directions import unit_directions
 from stability.errors import GrasplessError
-from stability.friction import tangent_basis
 from stability.validation import MAX_MAGNITUDE, check_integer, check_number, check_unit_direction, check_vector
 
 from .finger import Finger

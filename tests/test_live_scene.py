@@ -154,7 +154,8 @@ def summary(problem: stability.Problem) -> tuple:
     digests = " ".join([_digest(*[x for c in contacts for x in c]), _digest(*[x for s in surfaces for x in s]),
                         _digest(problem.known_wrench), _digest(problem.twist), _digest(problem.mass_matrix),
                         _digest(problem.directions)])
-    forces = [(i, c.jacobian.tolist(), c.torque.tolist()) for i, c in enumerate(problem.contacts) if c.jacobian is not None]
+    forces = [(i, c.jacobian.tolist(), c.torque.tolist())
+              for i, c in enumerate(problem.contacts) if c.jacobian is not None]
     return digests, stability.evaluate(problem).z, forces
 
 
