@@ -612,6 +612,9 @@ def _polygon(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
     uv = np.column_stack([(points - centre) @ t1, (points - centre) @ t2])
     if len(uv) == 1 or np.abs(uv).max() <= tol:
         return centre[None]
+    if _clearly_wide(uv, tol):  # the SVD's s[1] > tol for sure, and its vectors are not needed
+        uv = _simplify(uv[ConvexHull(uv).vertices], tol)
+        return centre + uv[:, :1] * t1 + uv[:, 1:] * t2
     _, s, vt = np.linalg.svd(uv - uv.mean(axis=0))
     if len(uv) > 2 and s[1] > tol:
         uv = _simplify(uv[ConvexHull(uv).vertices], tol)
@@ -619,6 +622,25 @@ def _polygon(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
         along = uv @ vt[0]
         uv = uv[[np.argmin(along), np.argmax(along)]]
     return centre + uv[:, :1] * t1 + uv[:, 1:] * t2
+
+
+def _clearly_wide(uv: np.ndarray, tol: float) -> bool:
+    """True when the second singular value of the centred points (m x 2, m >= 3) is at least about
+    twice ``tol``, far beyond the rounding of either way of computing it; False means: ask the SVD.
+
+    The smaller eigenvalue of the 2 x 2 Gram matrix [[a, b], [b, c]] has an absolute error of a
+    few ε (a + c); it is trusted only when above 4 tol² and well above that error.
+    """
+    rows = uv.tolist()
+    count = len(rows)
+    mu = sum(r[0] for r in rows) / count
+    mv = sum(r[1] for r in rows) / count
+    a = b = c = 0.0
+    for u, v in rows:
+        du, dv = u - mu, v - mv
+        a, b, c = a + du * du, b + du * dv, c + dv * dv
+    smallest = ((a + c) - math.sqrt((a - c) ** 2 + 4.0 * b * b)) / 2.0
+    return smallest > 4.0 * tol * tol and smallest > 1e-10 * (a + c)
 
 
 def _tangent_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -660,18 +682,29 @@ def _segment(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
 
 
 def _simplify(polygon: np.ndarray, tol: float) -> np.ndarray:
-    """Drop corners closer than ``tol`` to the chord of their neighbours (until none is), keeping 3."""
-    poly = polygon
+    """Drop corners closer than ``tol`` to the chord of their neighbours (until none is), keeping 3.
+
+    In plain floats, bit for bit what the numpy form (np.roll, np.linalg.norm(chord, axis=1), ...)
+    gives: every step is elementwise, and a norm over 2 entries is ``sqrt(x² + y²)`` either way.
+    """
+    poly = polygon.tolist()
+    if len(poly) <= 3:
+        return polygon
+    dropped = False
     while len(poly) > 3:
-        prev, nxt = np.roll(poly, 1, axis=0), np.roll(poly, -1, axis=0)
-        chord = nxt - prev
-        length = np.maximum(np.linalg.norm(chord, axis=1), 1e-300)
-        offset = np.abs(chord[:, 0] * (poly - prev)[:, 1] - chord[:, 1] * (poly - prev)[:, 0]) / length
-        k = int(np.argmin(offset))
-        if offset[k] > tol:
+        best, k = math.inf, -1
+        count = len(poly)
+        for i in range(count):
+            (ax, ay), (px, py), (bx, by) = poly[i - 1], poly[i], poly[(i + 1) % count]
+            cx, cy = bx - ax, by - ay
+            offset = abs(cx * (py - ay) - cy * (px - ax)) / max(math.sqrt(cx * cx + cy * cy), 1e-300)
+            if k < 0 or offset < best:  # the first smallest, as np.argmin
+                best, k = offset, i
+        if best > tol:
             break
-        poly = np.delete(poly, k, axis=0)
-    return poly
+        del poly[k]
+        dropped = True
+    return np.array(poly) if dropped else polygon
 
 
 def _relabel(exc: GrasplessError, labels: dict[str, list[str]]) -> GrasplessError:

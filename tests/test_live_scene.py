@@ -424,8 +424,20 @@ def _plain_polygon(points: np.ndarray, normal: np.ndarray, tol: float) -> np.nda
     """Scene._polygon as it was (commit bd24e37), with stability's tangent basis."""
     from scipy.spatial import ConvexHull
 
-    from robots.scene import _simplify
     from stability.friction import tangent_basis
+
+    def _simplify(polygon: np.ndarray, tol: float) -> np.ndarray:
+        poly = polygon
+        while len(poly) > 3:
+            prev, nxt = np.roll(poly, 1, axis=0), np.roll(poly, -1, axis=0)
+            chord = nxt - prev
+            length = np.maximum(np.linalg.norm(chord, axis=1), 1e-300)
+            offset = np.abs(chord[:, 0] * (poly - prev)[:, 1] - chord[:, 1] * (poly - prev)[:, 0]) / length
+            k = int(np.argmin(offset))
+            if offset[k] > tol:
+                break
+            poly = np.delete(poly, k, axis=0)
+        return poly
 
     centre = points.mean(axis=0)
     t1, t2 = tangent_basis(normal)
@@ -465,22 +477,48 @@ def test_tangent_basis_has_the_bits_of_stability_s():
             assert _same_bits(got, want), n.tolist()
 
 
+def _patch_points(rng: np.random.Generator, k: int, tol: float) -> np.ndarray:
+    """Planar points (uv) of every kind _polygon meets: 1 or 2 points, convex polygons, corners within
+    a few tol of their neighbours' chord (slivers), nearly collinear sets (second singular value near
+    tol or 2 tol), and tiny patches."""
+    family = k % 6
+    if family == 0:
+        return rng.normal(size=(int(rng.integers(1, 3)), 2)) * rng.choice([1e-7, 1e-3, 1.0])
+    if family in (1, 2):  # convex polygon, with points inserted near its edges
+        count = int(rng.integers(3, 9))
+        angles = np.sort(rng.uniform(0, 2 * np.pi, count))
+        uv = np.column_stack([np.cos(angles), np.sin(angles) * rng.uniform(0.2, 1.0)]) * rng.uniform(0.01, 10)
+        if family == 2:
+            out = []
+            for p, q in zip(uv, np.roll(uv, -1, axis=0)):
+                out.append(p)
+                edge = q - p
+                side = np.array([edge[1], -edge[0]]) / np.linalg.norm(edge)
+                out.append(p + rng.uniform(0.2, 0.8) * edge + side * rng.uniform(0.0, 3.0) * tol)
+            uv = np.array(out)
+        return uv
+    if family in (3, 4):  # nearly collinear: the width across the line about tol .. 4 tol
+        count = int(rng.integers(3, 7))
+        along = rng.uniform(-1, 1, count) * rng.uniform(0.01, 5)
+        across = rng.uniform(-1, 1, count) * rng.uniform(0.5, 4.0) * tol * (1 if family == 3 else 2)
+        turn = rng.uniform(0, 2 * np.pi)
+        c, s = np.cos(turn), np.sin(turn)
+        return np.column_stack([c * along - s * across, s * along + c * across])
+    return rng.normal(size=(int(rng.integers(3, 9)), 2)) * rng.choice([1e-7, 1e-3, 1.0, 10.0])
+
+
 def test_support_polygons_have_the_bits_of_the_plain_path():
     from robots.scene import _polygon
 
     rng = np.random.default_rng(22)
+    sizes = set()
     for k in range(3000):
         n = _random_normal(rng, k)
         t1, t2 = np.linalg.svd(np.eye(3) - np.outer(n, n))[0][:, :2].T
-        count = (1, 2, 2, 2, 3, 4, 4, 5, 8)[k % 9]
-        scale = rng.choice([1e-7, 1e-3, 1.0, 10.0])
-        uv = rng.normal(size=(count, 2)) * scale
-        if count > 2 and k % 4 == 0:  # a convex polygon with a sliver corner
-            angles = np.sort(rng.uniform(0, 2 * np.pi, count))
-            uv = np.column_stack([np.cos(angles), np.sin(angles)]) * scale
+        tol = float(rng.choice([1e-6, 1e-5]))
+        uv = _patch_points(rng, k, tol)
         points = rng.normal(size=3) * rng.choice([0.0, 1.0, 100.0]) + uv[:, :1] * t1 + uv[:, 1:] * t2
         points = points + rng.normal(size=points.shape) * 1e-12
-        tol = float(rng.choice([1e-6, 1e-5]))
         try:
             want = _plain_polygon(points, n, tol)
         except Exception as exc:  # qhull on a degenerate sample: the fast path must fail alike
@@ -488,6 +526,10 @@ def test_support_polygons_have_the_bits_of_the_plain_path():
                 _polygon(points, n, tol)
             continue
         assert _same_bits(_polygon(points, n, tol), want), (points.tolist(), n.tolist(), tol)
+        sizes.add((len(points), len(want)))
+    assert any(m > w > 2 for m, w in sizes)  # slivers dropped
+    assert any(m > 2 and w == 2 for m, w in sizes)  # nearly collinear: a segment
+    assert any(w == 1 for m, w in sizes)  # tiny: a point
 
 
 def test_jacobian_has_the_bits_of_the_np_cross_path():
