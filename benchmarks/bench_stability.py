@@ -209,13 +209,14 @@ def threshold(quick: bool, rng: np.random.Generator) -> list[dict]:
             for p in steps:
                 z = engine.evaluate(dataclasses.replace(p)).z
                 for bucket, opts in ((full, {}), (thr, {"threshold": pick(z)})):
+                    again = dataclasses.replace(p)  # a new problem object, built before the clock starts
                     start = time.perf_counter()
-                    r = engine.evaluate(dataclasses.replace(p), **opts)
+                    r = engine.evaluate(again, **opts)
                     bucket.append(time.perf_counter() - start)
                 answers.append(r.meets_threshold == (z >= pick(z)))
             z0 = stability.evaluate(problem).z
-            t_cold_full, _ = timed(lambda: cold_eval(problem), 3)
-            t_cold_thr, r0 = timed(lambda: FastEngine().evaluate(fresh(problem), threshold=pick(z0)), 3)
+            t_cold_full, _, _ = cold_time(problem, 5)
+            t_cold_thr, r0 = cold_threshold_time(problem, pick(z0), 5)
             rows.append(
                 {
                     "example": name,
@@ -298,6 +299,16 @@ def _point_contacts(count: int) -> stability.Problem:
         for a, r in [(2 * math.pi * i / count, 0.5 + 0.4 * ((i * 7) % 5) / 4)]
     ]
     return stability.problem_from_dict(d)
+
+
+def cold_threshold_time(problem: stability.Problem, t: float, repeat: int) -> tuple[float, stability.Result]:
+    times, out = [], None
+    for _ in range(repeat):
+        p, engine = fresh(problem), FastEngine()
+        start = time.perf_counter()
+        out = engine.evaluate(p, threshold=t)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), out
 
 
 def many_contacts(quick: bool, rng: np.random.Generator) -> list[dict]:
