@@ -429,7 +429,13 @@ class Scene:
         return self._known_wrench(np.asarray(check_pose(object_pose, "pose").rotation))
 
     def _known_wrench(self, rotation: np.ndarray) -> np.ndarray:
-        return np.concatenate([self.object.mass * rotation.T @ self.environment.gravity, np.zeros(3)])
+        """:meth:`known_wrench` of a rotation matrix; the last one's kept (a push along a line keeps it)."""
+        key = (rotation.tobytes(), self.object.mass, self.environment.gravity.tobytes())
+        memo = self.__dict__.get("_wrench")
+        if memo is None or memo[0] != key:
+            wrench = np.concatenate([self.object.mass * rotation.T @ self.environment.gravity, np.zeros(3)])
+            memo = self.__dict__["_wrench"] = (key, wrench)
+        return memo[1].copy()
 
     def contacts(self, object_pose: Any, fingers: Any = (), twist: Any = None) -> Problem:
         """The complete stability problem of the object at ``object_pose`` (``world_T_object``).
