@@ -361,17 +361,8 @@ class Scene:
                     f0, f1, f2 = f.tolist()
                     points = np.array([[x - s * f0, y - s * f1, z - s * f2]
                                        for (x, y, z), s in zip(points.tolist(), (points @ f + d).tolist())])
-                out.append(Support(name, live.polygon(self, points, normal), normal, friction))
+                out.append(Support(name, live.polygon(points, normal), normal, friction))
         return out
-
-    def _polygon(self, points: np.ndarray, normal: np.ndarray) -> np.ndarray:
-        """Patch points as a vertex, a segment or a convex polygon in order, in the plane of the patch.
-
-        Corners within ``POLYGON_RTOL`` of the object's size of their neighbours' chord are
-        dropped: coal cuts near-aligned faces into polygons with slivers that make the LPs
-        degenerate, and such a corner changes the support by less than that.
-        """
-        return _polygon(points, normal, max(self.contact_tolerance, POLYGON_RTOL * self.object.shape.size))
 
     def object_collisions(self, object_pose: Any) -> list[Collision]:
         """Environment bodies the object overlaps (by more than the contact tolerance)."""
@@ -524,9 +515,6 @@ class Scene:
         return PointContact(ContactKind.FORCE_FINGER, f.p_in_object, normal, f.friction, edges,
                             jacobian=jacobian, torque=torque)
 
-    def _finger_contact(self, f: FingerContact, pose: pin.SE3) -> PointContact:
-        return self._finger_point(f, pose, np.asarray(pose.rotation), self._live())
-
 
 def _check_twist(twist: Any) -> np.ndarray:
     """``check_vector(twist, "twist", 6)``, a float64 array of 6 finite numbers of magnitude at most
@@ -579,8 +567,8 @@ class _Live:
         self._polygons: dict[tuple, np.ndarray] = {}
         self._contacts: dict[tuple, PointContact | SurfaceContact] = {}
 
-    def polygon(self, scene: Scene, points: np.ndarray, normal: np.ndarray) -> np.ndarray:
-        """:meth:`Scene._polygon` of these patch points, memoized on their bits."""
+    def polygon(self, points: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """:func:`_polygon` of these patch points, memoized on their bits."""
         key = (points.shape[0], points.tobytes(), normal.tobytes())
         hit = self._polygons.get(key)
         if hit is None:
@@ -610,7 +598,13 @@ class _Live:
 
 
 def _polygon(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
-    """:meth:`Scene._polygon` with its tolerance [m]."""
+    """Patch points as a vertex, a segment or a convex polygon in order, in the plane of the patch.
+
+    Corners within ``POLYGON_RTOL`` of the object's size of their neighbours' chord are
+    dropped: coal cuts near-aligned faces into polygons with slivers that make the LPs
+    degenerate, and such a corner changes the support by less than that (``tol`` [m]: the larger
+    of it and the contact tolerance).
+    """
     if len(points) == 2:
         return _segment(points, normal, tol)
     centre = points.mean(axis=0)
