@@ -25,9 +25,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-import robots
 import stability
-from robots.scene_file import is_scene
+from robots.scene_keys import is_scene
 from stability import GrasplessError
 from stability.problem_file import problem_from_dict, read_document
 
@@ -91,7 +90,9 @@ def load(path: str) -> stability.Problem:
     """The problem of a problem file, or of a scene file built through its geometry."""
     data = read_document(path)
     if is_scene(data):
-        return robots.load_scene(data, name=path).problem()
+        from robots.scene_file import load_scene  # coal and Pinocchio: only for scenes
+
+        return load_scene(data, name=path).problem()
     try:
         return problem_from_dict(data)
     except GrasplessError as exc:

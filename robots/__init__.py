@@ -9,30 +9,43 @@
     q = finger.ik([0.05, 0.0, 0.05]); finger.jacobian(q)
 """
 
-from .finger import Finger
-from .loaders import ROBOTS, load_finger
-from .poses import check_pose, pose_vector
-from .scene import Collision, Environment, FingerContact, Obstacle, Scene, Support, Table
-from .scene_file import SceneSetup, load_scene
-from .shapes import RigidObject, Shape, box, convex
+from __future__ import annotations
 
-__all__ = [
-    "ROBOTS",
-    "Collision",
-    "Environment",
-    "Finger",
-    "FingerContact",
-    "Obstacle",
-    "RigidObject",
-    "Scene",
-    "SceneSetup",
-    "Shape",
-    "Support",
-    "Table",
-    "box",
-    "check_pose",
-    "convex",
-    "load_finger",
-    "load_scene",
-    "pose_vector",
-]
+import importlib
+
+# The names are imported on first use: coal, Pinocchio and scipy take about a second, which a
+# command that reads a problem file (no geometry) should not pay.
+_EXPORTS = {
+    "Finger": "finger",
+    "ROBOTS": "loaders",
+    "load_finger": "loaders",
+    "check_pose": "poses",
+    "pose_vector": "poses",
+    "Collision": "scene",
+    "Environment": "scene",
+    "FingerContact": "scene",
+    "Obstacle": "scene",
+    "Scene": "scene",
+    "Support": "scene",
+    "Table": "scene",
+    "SceneSetup": "scene_file",
+    "load_scene": "scene_file",
+    "RigidObject": "shapes",
+    "Shape": "shapes",
+    "box": "shapes",
+    "convex": "shapes",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'robots' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])

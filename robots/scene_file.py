@@ -38,9 +38,9 @@ from stability.validation import check_vector, shown
 from .loaders import load_finger
 from .poses import check_pose
 from .scene import Collision, Environment, FingerContact, Obstacle, Scene, Table
+from .scene_keys import TOP_KEYS, is_scene  # noqa: F401 (is_scene: part of this module's API)
 from .shapes import RigidObject, Shape, box, convex
 
-TOP_KEYS = {"description", "object", "pose", "motion", "environment", "fingers", "measure"}
 OBJECT_KEYS = {"shape", "size", "vertices", "faces", "mass", "density", "inertia"}
 SHAPE_KEYS = {"shape", "size", "vertices", "faces"}
 OBSTACLE_KEYS = SHAPE_KEYS | {"name", "pose", "friction"}
@@ -103,11 +103,6 @@ def load_document(source: str | PathLike | dict, build, name: str | None = None)
         return build(data, name)
     except GrasplessError as exc:
         raise exc.within(source=name) from None
-
-
-def is_scene(data: dict) -> bool:
-    """True for a scene document (a key only scenes have, such as ``object``), False for a problem file."""
-    return bool(set(data) & (TOP_KEYS - {"description"}))
 
 
 def document_header(data: dict, keys: set[str], required: tuple[str, ...]) -> str:

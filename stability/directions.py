@@ -12,7 +12,6 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from .errors import GrasplessError
 from .validation import check_array, check_integer
@@ -26,6 +25,8 @@ DirectionSpec = str | dict | np.ndarray
 
 def circumscribe(points: np.ndarray) -> np.ndarray:
     """Scale ``points`` so that their convex hull circumscribes the unit sphere (inradius 1)."""
+    from scipy.spatial import ConvexHull  # here: scipy.spatial takes 0.5 s to import
+
     hull = ConvexHull(points)
     inradius = float(np.min(-hull.equations[:, -1]))
     if inradius <= 1e-9:
@@ -33,11 +34,21 @@ def circumscribe(points: np.ndarray) -> np.ndarray:
     return points / inradius
 
 
-@lru_cache(maxsize=None)
-def _paper76() -> np.ndarray:
+#: The inradius of the hull of the 76 unit vectors below (its 3935 facets, computed by qhull:
+#: ``circumscribe`` gives the same; a test checks it), so that paper76 needs no qhull at run time.
+PAPER76_INRADIUS = 0.6738873386790492
+
+
+def paper76_vertices() -> np.ndarray:
+    """The 12 cross-polytope and 64 hypercube vertices of R⁶, all of unit length. Shape (76, 6)."""
     cross = np.vstack([np.eye(6), -np.eye(6)])
     cube = np.array(list(itertools.product((1.0, -1.0), repeat=6))) / np.sqrt(6.0)
-    return circumscribe(np.vstack([cross, cube]))
+    return np.vstack([cross, cube])
+
+
+@lru_cache(maxsize=None)
+def _paper76() -> np.ndarray:
+    return paper76_vertices() / PAPER76_INRADIUS
 
 
 def paper76() -> np.ndarray:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from .vec import cross
@@ -56,10 +58,18 @@ def contact_edges(
 
     Sticking (no velocity, or a tangential speed of at most :data:`STICKING_RTOL` times
     ``speed_scale`` [m/s], the speed scale of the motion) gives the full cone, sliding gives the
-    single edge opposing the motion.
+    single edge opposing the motion. A full cone is remembered by its normal's bits, μ and the
+    edge count (every problem of a planner has the same table and fingers): read-only, shared.
     """
     if velocity is not None:
         vt = tangential(velocity, normal)
         if np.linalg.norm(vt) > STICKING_RTOL * speed_scale:
             return sliding_edge(normal, friction, vt)
-    return cone_edges(normal, friction, edges)
+    return _full_cone(normal.tobytes(), float(friction), int(edges))
+
+
+@lru_cache(maxsize=256)
+def _full_cone(normal: bytes, friction: float, edges: int) -> np.ndarray:
+    out = cone_edges(np.frombuffer(normal, dtype=float), friction, edges)
+    out.setflags(write=False)
+    return out

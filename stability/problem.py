@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,6 +19,38 @@ from .vec import cross
 
 #: Relative tolerance (of the motion's speed scale) on the normal velocity of a maintained contact.
 NORMAL_SPEED_RTOL = 1e-6
+
+#: Mass matrices checked before, by their bytes: a planner builds one problem per state, all with
+#: the same M, and the check (symmetry, Cholesky) and the conditioning test are pure functions of
+#: the values. The checked copies are read-only, as they are shared.
+_CHECKED: OrderedDict[bytes, np.ndarray] = OrderedDict()
+_CONDITIONED: OrderedDict[bytes, None] = OrderedDict()
+_MEMO_SIZE = 64
+
+
+def _remember(memo: OrderedDict, key: bytes, value: Any) -> None:
+    memo[key] = value
+    if len(memo) > _MEMO_SIZE:
+        memo.popitem(last=False)
+
+
+def _checked_mass_matrix(value: Any) -> np.ndarray:
+    if not (isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == (6, 6)):
+        return check_positive_definite(value, "mass_matrix", 6)
+    key = value.tobytes()
+    checked = _CHECKED.get(key)
+    if checked is None:
+        checked = check_positive_definite(value, "mass_matrix", 6)
+        checked.setflags(write=False)
+        _remember(_CHECKED, key, checked)
+    return checked
+
+
+def _check_conditioning(lever: float, mass_matrix: np.ndarray) -> None:
+    key = mass_matrix.tobytes() + np.float64(lever).tobytes()
+    if key not in _CONDITIONED:
+        check_conditioning(lever, mass_matrix)  # raises: nothing remembered
+        _remember(_CONDITIONED, key, None)
 
 
 def mass_matrix(mass: float, inertia: Any) -> np.ndarray:
@@ -59,7 +92,7 @@ class Problem:
     directions: Any = "paper76"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mass_matrix", check_positive_definite(self.mass_matrix, "mass_matrix", 6))
+        object.__setattr__(self, "mass_matrix", _checked_mass_matrix(self.mass_matrix))
         object.__setattr__(self, "known_wrench", check_vector(self.known_wrench, "known_wrench", 6))
         object.__setattr__(self, "twist", check_vector(self.twist, "twist", 6))
         object.__setattr__(self, "contacts", tuple(self.contacts))
@@ -81,7 +114,7 @@ class Problem:
         points, skipped = self._resolve_points(reach)
         points, merged = _merge_duplicates(points)
         lever = lever_scale(reach, self.mass_matrix)
-        check_conditioning(lever, self.mass_matrix)
+        _check_conditioning(lever, self.mass_matrix)
         object.__setattr__(self, "_points", tuple(points))
         #: [m] The farthest contact point from the COM: the length the LPs are made unit-free with.
         object.__setattr__(self, "lever_scale", lever)

@@ -163,3 +163,10 @@ def test_a_many_contact_support_matches_the_reference_on_a_sample():
     fast = engine.evaluate(problem)
     assert engine.last_stats["bounded_by_duals"] > 0
     _same(fast, brute_force.evaluate(problem))
+
+
+def test_paper76_inradius_is_qhulls():
+    """paper76 is scaled by a stored inradius (no qhull import at run time): the hull's own."""
+    from stability.directions import circumscribe, paper76, paper76_vertices
+
+    np.testing.assert_allclose(paper76(), circumscribe(paper76_vertices()), rtol=1e-14, atol=0)
