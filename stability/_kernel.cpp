@@ -303,9 +303,9 @@ struct Simplex {
     }
     return leave;
   }
-  void pivot(int r, int q) {
+  // Basis change: q enters at row r with step theta (alpha = B^-1 a_q).
+  void pivot(int r, int q, double theta) {
     double a = alpha[r];
-    double theta = (phase2_fixed_leave_ ? 0.0 : std::max(xb[r], 0.0) / a);
     for (int i = 0; i < m; ++i) xb[i] -= theta * alpha[i];
     xb[r] = theta;
     double* pr = binv.data() + r * m;
@@ -321,8 +321,6 @@ struct Simplex {
     basic[q] = 1;
     basis[r] = q;
   }
-  bool phase2_fixed_leave_ = false;
-
   double zvalue() const {
     for (int r = 0; r < m; ++r)
       if (basis[r] == nj) return std::max(xb[r], 0.0);
@@ -352,12 +350,11 @@ struct Simplex {
       }
       int r = ratio(q, phase, bland);
       if (r < 0) return phase == 2 ? UNBOUNDED : FAILED;
-      phase2_fixed_leave_ = phase == 2 && is_art(basis[r]);
-      double theta = phase2_fixed_leave_ ? 0.0 : std::max(xb[r], 0.0) / alpha[r];
+      // A fixed artificial leaves at zero (its row blocks any move); others at the ratio.
+      double theta = phase == 2 && is_art(basis[r]) ? 0.0 : std::max(xb[r], 0.0) / alpha[r];
       degenerate = theta <= 1e-12 ? degenerate + 1 : 0;
       if (degenerate > 2 * m) bland = true;  // anti-cycling
-      pivot(r, q);
-      phase2_fixed_leave_ = false;
+      pivot(r, q, theta);
       ++since;
       ++iterations;
       if (phase == 2 && stop < INF && zvalue() >= stop) {
@@ -440,7 +437,6 @@ struct Farkas {
   std::vector<double> y;  // (m)
   std::vector<double> g;  // y^T A over the union columns (n)
   double yr = 0.0;        // y^T rhs of this evaluation
-  double size = 1.0;
 };
 
 class Kernel {
@@ -617,8 +613,8 @@ class Kernel {
   }
 
   bool refuted_by(const Farkas& f, int j) const {
-    if (!(f.yr < -FARKAS_TOL * f.size)) return false;
-    double tol = -DUAL_TOL * f.size;
+    if (!(f.yr < -FARKAS_TOL)) return false;  // rays are scaled to a largest entry 1
+    double tol = -DUAL_TOL;
     const int* c = cols(j);
     for (int v = 0; v < nj(j); ++v)
       if (f.g[c[v]] < tol) return false;
@@ -952,7 +948,6 @@ class Kernel {
         }
       }
     }
-    int done = 0;
     for (int i : order) {
       if (progress_ && !progress_.is_none()) progress_(1);
       auto [v, ex] = direction_value(i, admissible, per_direction ? INF : U);
@@ -962,9 +957,7 @@ class Kernel {
         U = v;
         if (thr && U < threshold) return finish(values, exact, 0);
       }
-      ++done;
     }
-    (void)done;
     if (!thr) return finish(values, exact, -1);
     double zmin = INF;
     for (int i = 0; i < n_dir_; ++i) zmin = std::min(zmin, values[i]);
@@ -1056,7 +1049,7 @@ py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::
     rank = count_singular_values_above(std::move(cols), d, k, strict);
   }
   std::vector<int> out, chosen;
-  std::vector<double> q(static_cast<size_t>(rank) * d), res(static_cast<size_t>(k) * d), tmp(static_cast<size_t>(rank + 1) * d);
+  std::vector<double> q(static_cast<size_t>(rank) * d);
   bool complete = true;
   long found = 0, kept = 0;
 
@@ -1148,7 +1141,6 @@ py::tuple independent_bases(py::array_t<double, py::array::c_style | py::array::
   }
   py::array_t<int> arr(std::vector<py::ssize_t>{static_cast<py::ssize_t>(kept), rank});
   std::copy(out.begin(), out.end(), arr.mutable_data());
-  (void)tmp;
   return py::make_tuple(arr, complete, rank);
 }
 
