@@ -552,7 +552,7 @@ class Kernel {
   std::vector<std::pair<double, int>> rest_;
   int latest_ = -1;
   std::vector<int> local_, stamp_;
-  int stamp_id_ = 0;
+  int stamp_id_ = 0, marked_ = -1;
   Simplex lp_;
   py::object fallback_, progress_;
   long solves_ = 0, fallbacks_ = 0, iterations_ = 0, certified_ = 0, eq_lps_ = 0, shared_certificates_ = 0;
@@ -573,6 +573,8 @@ class Kernel {
 
   // Map union columns of piece j to local indices (stamp_ marks membership).
   void mark(int j) {
+    if (marked_ == j) return;  // still the marked piece: the map holds
+    marked_ = j;
     ++stamp_id_;
     const int* c = cols(j);
     for (int v = 0; v < nj(j); ++v) stamp_[c[v]] = stamp_id_, local_[c[v]] = v;
@@ -761,10 +763,15 @@ class Kernel {
         }
       }
     }
-    // Warm starts: this pair's basis last time; the piece's latest optimal basis with z's column
-    // moved to this ray (a rank-one update of its kept inverse); its equilibrium basis.
-    bool started = slot[0] != EMPTY && to_local(j, slot, vars) && lp_.load(vars) && lp_.primal_feasible(true);
-    if (!started && !p.last.empty() && to_local(j, p.last, vars)) {
+    // Warm starts: the piece's latest optimal basis when it was this direction's (its inverse
+    // kept); this pair's basis last time; the piece's latest optimal basis with z's column moved
+    // to this ray (a rank-one update of its kept inverse); its equilibrium basis.
+    const bool own_last = p.last_dir == i && p.last_version == version_ && !p.last.empty();
+    bool started = own_last && to_local(j, p.last, vars) && lp_.load(vars, false) &&
+                   (lp_.set_inverse(p.last_inv.data()), lp_.primal_feasible(true));
+    if (!started)
+      started = slot[0] != EMPTY && to_local(j, slot, vars) && lp_.load(vars) && lp_.primal_feasible(true);
+    if (!started && !own_last && !p.last.empty() && to_local(j, p.last, vars)) {
       if (p.last_version == version_ && lp_.load(vars, false)) {
         lp_.set_inverse(p.last_inv.data());
         started = lp_.move_z(rays_.data() + 6 * p.last_dir) && lp_.primal_feasible(true);
