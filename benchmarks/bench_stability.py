@@ -323,6 +323,7 @@ def many_contacts(quick: bool, rng: np.random.Generator) -> list[dict]:
         t_warm, _ = warm_times(engine, walk(problem, rng, 3 if quick else 10))
         t_brute, lps = brute_estimate(problem, 100 if quick else 600, rng)
         rows.append({"support": f"{k} {'vertices' if kind == 'polygon' else 'point contacts'}", "pieces": cold.candidate_pieces,
+                     "lp_pairs": cold.candidate_pieces * len(cold.directions),
                      "admissible": len(cold.pieces), "z": cold.z, "cold_s": t_cold, "warm_s": t_warm,
                      "brute_s_estimated": t_brute, "brute_lps": lps, "ratio_cold": t_brute / t_cold, "cold_kernel": stats})
         r = rows[-1]
@@ -417,7 +418,7 @@ def plot(rows6: list[dict], rows_g: list[dict], rows_m: list[dict], path: Path) 
         ax.scatter(x, [r["cold_s"] for r in rows], marker=marker, color="tab:blue", label=f"fast, cold ({label})")
         ax.scatter(x, [r["warm_s"] for r in rows], marker=marker, color="tab:green", label=f"fast, warm ({label})")
     if rows_m:
-        x = [r["brute_lps"] for r in rows_m]
+        x = [r["lp_pairs"] for r in rows_m]
         ax.scatter(x, [r["brute_s_estimated"] for r in rows_m], marker="^", facecolors="none", edgecolors="tab:red",
                    s=70, label="brute force, many contacts (extrapolated)")
         ax.scatter(x, [r["cold_s"] for r in rows_m], marker="^", color="tab:blue", label="fast, cold (many contacts)")
