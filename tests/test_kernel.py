@@ -170,3 +170,22 @@ def test_paper76_inradius_is_qhulls():
     from stability.directions import circumscribe, paper76, paper76_vertices
 
     np.testing.assert_allclose(paper76(), circumscribe(paper76_vertices()), rtol=1e-14, atol=0)
+
+
+@pytest.mark.parametrize("seed", [1, 3, 5, 7, 11, 13, 14, 17])
+def test_threshold_answers_against_the_exact_value(seed):
+    """evaluate(threshold=t): the right yes/no on a cold and on a warm engine; a 'no' carries an
+    upper bound below t, a 'yes' a proven lower bound at least t (both bound the exact z)."""
+    problem = random_problem(seed, directions={"sphere": 20})
+    z = brute_force.evaluate(problem).z
+    assert math.isfinite(z)  # the seeds are chosen feasible and bounded
+    warm = FastEngine()
+    warm.evaluate(problem)
+    for t in (0.5 * z, 0.999 * z, 1.001 * z + 1e-6, 2.0 * z + 0.1):
+        for engine in (FastEngine(), warm):
+            r = engine.evaluate(dataclasses.replace(problem), threshold=t)
+            assert r.meets_threshold == (z >= t)
+            if r.meets_threshold:
+                assert t <= r.z <= z + TOL * max(1.0, z)
+            else:
+                assert z - TOL * max(1.0, z) <= r.z < t
