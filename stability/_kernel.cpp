@@ -40,7 +40,7 @@ inline int art_code(int r) { return -2 - r; }
 inline bool is_art_code(int c) { return c <= -2 && c != EMPTY; }
 inline int art_row(int c) { return -2 - c; }
 
-// Relative tolerances, as the numpy certificates and HiGHS (1e-9) of the other paths.
+// Tolerances of the unit-free LPs, HiGHS's (1e-9) in the other paths.
 constexpr double PRIMAL_TOL = 1e-9;
 constexpr double DUAL_TOL = 1e-9;
 constexpr double PIVOT_TOL = 1e-9;
@@ -48,6 +48,10 @@ constexpr double SINGULAR_TOL = 1e-11;
 constexpr double FEASIBLE_TOL = 1e-9;  // largest sum of artificials of a feasible equilibrium LP
 constexpr double FARKAS_TOL = 1e-7;    // y^T rhs below -this (relative) refutes
 constexpr int REFACTOR_EVERY = 24;
+// Largest contact weight of a basis the kernel answers for. The LPs are unit-free (rhs <= 1,
+// unit columns and rays), so weights beyond this mean nearly parallel columns (a shallow wedge):
+// there a tolerance of 1e-9 on x_B moves z by 1e-5, and HiGHS (with its own scaling) decides.
+constexpr double MAX_WEIGHT = 1e3;
 constexpr int FACETS = 16;       // valid inequalities kept per piece
 constexpr int SHARED_RAYS = 32;  // Farkas rays kept for all pieces
 constexpr int SHARED_BASES = 8;  // feasible equilibrium bases kept for all pieces
@@ -229,14 +233,12 @@ struct Simplex {
     return verify(0);
   }
 
-  double xscale() const {
-    double s = 1.0;
-    for (int r = 0; r < m; ++r) s = std::max(s, std::fabs(xb[r]));
-    return s;
-  }
   // Primal feasibility of the current basis: x_B >= 0; artificials fixed at 0 when phase 2.
+  // Absolute, as HiGHS's: the LP is unit-free (columns and rays of norm about 1, rhs at most 1),
+  // and a tolerance scaled by large x_B (a wedge's contact forces) would accept an artificial
+  // well off zero.
   bool primal_feasible(bool fixed_art) const {
-    double tol = PRIMAL_TOL * xscale();
+    const double tol = PRIMAL_TOL;
     for (int r = 0; r < m; ++r) {
       if (xb[r] < -tol) return false;
       if (fixed_art && is_art(basis[r]) && xb[r] > tol) return false;
@@ -259,9 +261,13 @@ struct Simplex {
   // Entering variable (largest reduced cost, or the first one under Bland's rule); -1: optimal.
   int price(int phase, bool bland) {
     duals(phase);
-    double ys = 1.0;
-    for (int k = 0; k < m; ++k) ys = std::max(ys, std::fabs(y[k]));
-    double tol = DUAL_TOL * ys, best = tol;
+    // Absolute, as HiGHS's, and tighter where x_B is large: a reduced cost d moves the objective
+    // by d times the step, and a wedge's contact forces (x_B ~ 1e4) made 1e-9 cost 3e-6 of z
+    // (scaled by the duals instead, reduced costs of 1e-5 passed and an unbounded ray came back
+    // finite). Noise then ends in the iteration cap, and HiGHS answers.
+    double xs = 1.0;
+    for (int r = 0; r < m; ++r) xs = std::max(xs, std::fabs(xb[r]));
+    double best = DUAL_TOL / xs;
     int q = -1;
     int last = (phase == 2 && with_z) ? nj : nj - 1;
     for (int v = 0; v <= last; ++v) {
@@ -272,8 +278,10 @@ struct Simplex {
         if (bland) break;
       }
     }
+    entering_cost = best;
     return q;
   }
+  double entering_cost = 0.0;  // the reduced cost of the last priced entering variable
   // Leaving row for entering q (alpha = B^-1 a_q); -1: unbounded.
   int ratio(int q, int phase, bool bland) {
     column(q, work.data());
@@ -321,6 +329,13 @@ struct Simplex {
     basic[q] = 1;
     basis[r] = q;
   }
+  double max_weight() const {
+    double w = 0.0;
+    for (int r = 0; r < m; ++r)
+      if (basis[r] != nj) w = std::max(w, std::fabs(xb[r]));
+    return w;
+  }
+
   double zvalue() const {
     for (int r = 0; r < m; ++r)
       if (basis[r] == nj) return std::max(xb[r], 0.0);
@@ -349,7 +364,12 @@ struct Simplex {
         return OPTIMAL;
       }
       int r = ratio(q, phase, bland);
-      if (r < 0) return phase == 2 ? UNBOUNDED : FAILED;
+      if (r < 0) {
+        // Unbounded only along a real improvement; a reduced cost below HiGHS's tolerance
+        // (admitted by the tighter one above) with no blocking row is rounding: optimal.
+        if (entering_cost <= DUAL_TOL) return since > 0 && !verify(phase) ? FAILED : OPTIMAL;
+        return phase == 2 ? UNBOUNDED : FAILED;
+      }
       // A fixed artificial leaves at zero (its row blocks any move); others at the ratio.
       double theta = phase == 2 && is_art(basis[r]) ? 0.0 : std::max(xb[r], 0.0) / alpha[r];
       degenerate = theta <= 1e-12 ? degenerate + 1 : 0;
@@ -636,7 +656,7 @@ class Kernel {
     } else if (!lp_.load(vars)) {
       return false;
     }
-    if (!lp_.primal_feasible(true)) return false;
+    if (!lp_.primal_feasible(true) || lp_.max_weight() > MAX_WEIGHT) return false;
     keep_eq(p, codes);
     return true;
   }
@@ -696,6 +716,7 @@ class Kernel {
     ++solves_, ++eq_lps_;
     Status s = lp_.phase1(iter_cap(j));
     iterations_ += lp_.iterations;
+    if (s == OPTIMAL && lp_.max_weight() > MAX_WEIGHT) s = FAILED;
     if (s == OPTIMAL) {
       p.eq.resize(m_);
       to_codes(j, p.eq.data());
@@ -749,7 +770,7 @@ class Kernel {
     Winner& w = winners_[i];
     if (w.piece == j && w.version == version_ && to_local(j, w.codes, vars) && lp_.load(vars, false)) {
       lp_.set_inverse(w.binv.data());
-      if (lp_.primal_feasible(true)) {
+      if (lp_.primal_feasible(true) && lp_.max_weight() <= MAX_WEIGHT) {
         double z = lp_.zvalue() * c;
         if (w.optimal || z >= stop) {
           ++certified_;
@@ -796,6 +817,7 @@ class Kernel {
       s = lp_.run(2, lp_stop, iter_cap(j));
     }
     iterations_ += lp_.iterations;
+    if ((s == OPTIMAL || s == REACHED) && lp_.max_weight() > MAX_WEIGHT) s = FAILED;
     if (s == OPTIMAL || s == REACHED) {
       to_codes(j, slot);
       double z = lp_.zvalue() * c;

@@ -189,3 +189,59 @@ def test_threshold_answers_against_the_exact_value(seed):
                 assert t <= r.z <= z + TOL * max(1.0, z)
             else:
                 assert z - TOL * max(1.0, z) <= r.z < t
+
+
+def _wedge(seed: int) -> Problem:
+    """The object held in a shallow wedge: four position fingers whose normals are 1e-4 to 0.3 rad
+    from opposing each other, friction about the wedge angle, sometimes a table contact and a force
+    finger. Large contact forces (x_B up to ~1e4) and nearly parallel columns: a review found the
+    kernel's tolerances, scaled by the duals, accepting a suboptimal basis and a finite ray of an
+    unbounded LP here."""
+    rng = np.random.default_rng(seed)
+    th = float(10 ** rng.uniform(-4, -0.5))
+    mu = float(rng.choice([0.0, th * rng.uniform(0, 0.95), th * rng.uniform(0.9, 1.1)]))
+    e = int(rng.choice([4, 8, 12]))
+    y0 = float(rng.uniform(-0.5, 0.5))
+    z0 = float(rng.uniform(-0.3, 0.3)) if rng.random() < 0.3 else 0.0
+    contacts = []
+    for zz in (z0 - 0.3, z0 + 0.3):
+        for xs in (1, -1):
+            yy = y0 + float(rng.uniform(-0.3, 0.3)) * (rng.random() < 0.5)
+            t2 = th * (1 + float(rng.normal(0, 0.2)) * (rng.random() < 0.3))
+            contacts.append(PointContact("position_finger", [xs, yy, zz], [-xs * math.cos(t2), math.sin(t2), 0], mu, e))
+    if rng.random() < 0.5:
+        contacts.append(PointContact("environment", [float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)), -0.5],
+                                     [0, 0, 1], float(rng.uniform(0, 0.6)), e))
+    if rng.random() < 0.5:
+        jac = np.eye(3) + rng.normal(0, 0.5, (3, 3))
+        normal = np.array([0, -math.cos(th), math.sin(th)])
+        f = normal * rng.uniform(0.5, 5)
+        contacts.append(PointContact("force_finger", [0, 1, float(rng.uniform(-.3, .3))], normal, mu, e, jacobian=jac,
+                                     torque=jac.T @ f))
+    g = np.zeros(6)
+    g[:3] = np.array([0, -G, 0]) + rng.normal(0, 0.2, 3) * G * rng.uniform(0.0, 1)
+    g[3:] = rng.normal(0, 0.5, 3) * (rng.random() < 0.15)
+    directions = "paper76" if rng.random() < 0.5 else {"sphere": int(rng.integers(12, 30))}
+    return Problem.from_inertia(float(rng.uniform(0.2, 3)), np.diag(rng.uniform(0.1, 1, 3)), g, contacts=contacts,
+                                directions=directions)
+
+
+@pytest.mark.parametrize("seed", [11, 53, 659, 680, 724])
+def test_wedge_grasps_match_brute_force(seed):
+    """Seed 11: three unbounded directions came back finite (z 2.81 instead of 7.64), then one
+    bounded one infinite; seed 53: a ray 3e-6 too low; 659, 680, 724: z off by up to 5e-5."""
+    problem = _wedge(seed)
+    ref = brute_force.evaluate(problem)
+    _same(FastEngine().evaluate(problem, per_direction=True), ref, per_direction=True)
+    _same(FastEngine().evaluate(problem), ref)
+
+
+def test_results_do_not_share_writable_directions():
+    """The engine keeps the directions for later problems: a caller's result must not be able to change them."""
+    problem = random_problem(3)
+    engine = FastEngine()
+    first = engine.evaluate(problem)
+    with pytest.raises(ValueError):
+        first.directions[:] *= 2.0
+    again = engine.evaluate(problem)
+    np.testing.assert_allclose(again.limiting_disturbance, brute_force.evaluate(problem).limiting_disturbance, rtol=1e-9)

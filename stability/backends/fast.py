@@ -158,6 +158,8 @@ class FastEngine:
             largest = np.abs(rays).max(axis=1)
             factors = 1.0 / np.where(largest > 0.0, largest, 1.0)
             rays *= factors[:, None]
+            for array in (directions, rays, factors):  # shared by every later result: read-only
+                array.setflags(write=False)
             out = (directions, rays, factors)
             if key is not None:
                 self._directions[key] = out
