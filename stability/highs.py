@@ -81,6 +81,22 @@ def pass_lp(
         raise SolverError("HiGHS refused the LP model", None)
 
 
+def solve_fresh(cost: np.ndarray, a: np.ndarray, rhs: np.ndarray, z_upper: float) -> tuple[Status, float]:
+    """``max costᵀx s.t. A x = rhs, 0 <= x``, the last variable (z) at most ``z_upper``, in a fresh
+    model with presolve (then without, when presolve cannot tell unbounded from infeasible):
+    (status, objective)."""
+    n = a.shape[1]
+    for presolve in (True, False):
+        h = new_solver(presolve=presolve)
+        upper = np.full(n, INF)
+        upper[-1] = z_upper
+        pass_lp(h, cost, a, rhs, rhs, np.zeros(n), upper, maximize=True)
+        status = solve(h)
+        if status != Status.kUnboundedOrInfeasible:
+            break
+    return status, objective(h)
+
+
 _FINAL = {Status.kOptimal, Status.kInfeasible, Status.kUnbounded, Status.kUnboundedOrInfeasible}
 
 

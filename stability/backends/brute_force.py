@@ -40,22 +40,9 @@ def all_bases(normal_wrenches: np.ndarray, limit: int | None = None) -> list[tup
     ]
 
 
-def _solve_fresh(cost, a, rhs, z_upper: float) -> tuple[highs.Status, float]:
-    n = a.shape[1]
-    for presolve in (True, False):
-        h = highs.new_solver(presolve=presolve)
-        upper = np.full(n, highs.INF)
-        upper[-1] = z_upper
-        highs.pass_lp(h, cost, a, rhs, rhs, np.zeros(n), upper, maximize=True)
-        status = highs.solve(h)
-        if status != highs.Status.kUnboundedOrInfeasible:
-            break  # presolve could not tell unbounded from infeasible: ask the simplex
-    return status, highs.objective(h)
-
-
 def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, scaling: LpScaling) -> float:
     """``z_ij`` from a fresh LP of an admissible piece; inf when unbounded."""
-    status, value = _solve_fresh(*ray_lp(piece, known_wrench, direction, scaling), z_upper=highs.INF)
+    status, value = highs.solve_fresh(*ray_lp(piece, known_wrench, direction, scaling), z_upper=highs.INF)
     if status == highs.Status.kOptimal:
         return max(0.0, value) * scaling.rhs_scale * scaling.direction(direction)[1]
     if status == highs.Status.kUnbounded:
@@ -66,7 +53,7 @@ def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, sca
 
 
 def holds_equilibrium(piece: Piece, known_wrench: np.ndarray, scaling: LpScaling) -> bool:
-    status, _ = _solve_fresh(*ray_lp(piece, known_wrench, np.zeros(6), scaling), z_upper=0.0)
+    status, _ = highs.solve_fresh(*ray_lp(piece, known_wrench, np.zeros(6), scaling), z_upper=0.0)
     if status not in (highs.Status.kOptimal, highs.Status.kInfeasible):
         raise SolverError("the equilibrium LP", status)
     return status == highs.Status.kOptimal

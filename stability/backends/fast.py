@@ -153,11 +153,7 @@ class FastEngine:
         out = None if key is None else self._directions.get(key)
         if out is None:
             directions = disturbance_directions(problem.directions, problem.mass_matrix)
-            rays = directions.copy()
-            rays[:, 3:] /= problem.lever_scale  # R l_i (stability.scaling), then scaled to a largest entry 1
-            largest = np.abs(rays).max(axis=1)
-            factors = 1.0 / np.where(largest > 0.0, largest, 1.0)
-            rays *= factors[:, None]
+            rays, factors = LpScaling.for_problem([], problem.lever_scale, np.zeros(6)).direction(directions)
             for array in (directions, rays, factors):  # shared by every later result: read-only
                 array.setflags(write=False)
             out = (directions, rays, factors)
@@ -247,21 +243,13 @@ def _highs_fallback(a: np.ndarray, rhs: np.ndarray, ray: np.ndarray | None) -> f
         full[:6, n] = -ray
     cost = np.zeros(n + 1)
     cost[n] = 1.0
-    upper = np.full(n + 1, highs.INF)
-    upper[n] = 0.0 if ray is None else highs.INF
-    status = highs.Status.kUnboundedOrInfeasible
-    for presolve in (True, False):
-        h = highs.new_solver(presolve=presolve)
-        highs.pass_lp(h, cost, full, rhs, rhs, np.zeros(n + 1), upper, maximize=True)
-        status = highs.solve(h)
-        if status != highs.Status.kUnboundedOrInfeasible:
-            break
+    status, value = highs.solve_fresh(cost, full, rhs, z_upper=0.0 if ray is None else highs.INF)
     if ray is None:
         if status not in (highs.Status.kOptimal, highs.Status.kInfeasible):
             raise SolverError("the equilibrium LP", status)
         return 1.0 if status == highs.Status.kOptimal else 0.0
     if status == highs.Status.kOptimal:
-        return max(0.0, highs.objective(h))
+        return max(0.0, value)
     if status == highs.Status.kUnbounded:
         return math.inf
     if status == highs.Status.kInfeasible:  # admissible only within HiGHS's tolerance
