@@ -54,6 +54,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", help="OMPL planner (default: the scenario's), e.g. RRTstar, BITstar, RRTConnect")
     p.add_argument("--time", type=float, help="planning time [s] (default: the scenario's)")
     p.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+    p.add_argument("--strategy", help="bottleneck (default), lexicographic or length (default: the scenario's)")
     p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--plot", metavar="PLAN.png", help="write a picture of the plan")
     b = sub.add_parser("bench", help="benchmark OMPL planners on scenarios (OMPL logs, Planner Arena database, plots)")
@@ -276,7 +277,7 @@ def command_plan(args: argparse.Namespace) -> int:
             print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
         model = PushModel(scenario)
         result = plan(scenario, planner=args.planner, time_limit=args.time, seed=args.seed, model=model,
-                      progress=True)
+                      progress=True, strategy=args.strategy)
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()
@@ -285,9 +286,18 @@ def command_plan(args: argparse.Namespace) -> int:
     first = data["first_solution_s"]
     print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
           f"(first solution {'-' if first is None else f'{first:.3f}'} s), "
-          f"min z = {_format_z(result.min_z)}, {len(result.segments)} segments, "
+          f"min z = {_format_z(result.min_z)}{_summary(data)}, {len(result.segments)} segments, "
           f"{result.motion_checks} motion checks")
     return 0 if result.solved else 1
+
+
+def _summary(data: dict) -> str:
+    """`` (bottleneck certified), 10.0 m pushed, 0.0 rad turned`` for the result line."""
+    b, c = data["bottleneck"], data["cost"]
+    if not data["solved"] or b is None:
+        return ""
+    return (f" ({'certified best' if b['certified'] else 'best found'} bottleneck), {c['length_m']:.3g} m moved, "
+            f"{c['turning_rad']:.3g} rad turned, {c['replacements']} re-placements")
 
 
 def _check_run(args: argparse.Namespace) -> None:
@@ -311,7 +321,8 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
         if sys.stderr.isatty():
             print(f"building the z tables of modes {', '.join(ms.modes)} on every face ...", file=sys.stderr)
         model = ModeModel(ms, progress=True)
-        result = plan_modes(ms, planner=args.planner, time_limit=args.time, seed=args.seed, model=model, progress=True)
+        result = plan_modes(ms, planner=args.planner, time_limit=args.time, seed=args.seed, model=model, progress=True,
+                            strategy=args.strategy)
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()
@@ -322,7 +333,7 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
     status = "solved" if result.solved else "NOT solved"
     counts = {m: result.modes().count(m) for m in ("push", "tumble", "pivot")}
     print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s, "
-          f"min z = {_format_z(result.min_z)}, modes " + ", ".join(f"{m} x{n}" for m, n in counts.items()))
+          f"min z = {_format_z(result.min_z)}{_summary(data)}, modes " + ", ".join(f"{m} x{n}" for m, n in counts.items()))
     return 0 if result.solved else 1
 
 

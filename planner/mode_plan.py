@@ -14,8 +14,12 @@ from robots.poses import pose_vector
 
 from .modes import ModeModel, ModeScenario, Part
 from .pivot import edge_ends
-from .planning import POSES_PER_STEP, _number, fill_problem, planning_space, run_fields, solve, start_run
+from .cost import MotionCost
+from .objective import OPTIMIZING
+from .planning import POSES_PER_STEP, Endpoints, _number, fill_problem, objective_of, plan_summary, planning_space, run_fields, \
+    start_run
 from .push import KINDS
+from .search import SearchResult, search
 
 
 @dataclass
@@ -31,6 +35,8 @@ class ModePlan:
     seed: int
     first_solution_s: float = math.nan
     parts: list[Part] = field(default_factory=list)
+    search: SearchResult | None = None  # how the path was found (bottleneck, thresholds, costs)
+    terms: MotionCost = MotionCost()  # the motion-cost terms of the plan
 
     @property
     def min_z(self) -> float:
@@ -56,8 +62,8 @@ class ModePlan:
         sc = self.ms.base
         return {
             **run_fields(self.ms.source, self.solved, self.planner, self.optimizing, self.seed, self.planning_time_s,
-                         self.first_solution_s, self.min_z, sc.min_margin, self.parts[-1].end if self.parts else None,
-                         sc.goal),
+                         self.first_solution_s, self.min_z, sc.min_margin, self._last_planar(segments, rests), sc.goal),
+            **plan_summary(self.search, self.terms, sc.objective),
             "modes": list(self.ms.modes),
             "start_face": self.ms.start_face.label,
             "goal_face": self.ms.goal_face.label,
@@ -65,6 +71,18 @@ class ModePlan:
             "rests": rests,
             "segments": segments,
         }
+
+    def _last_planar(self, segments: list[dict], rests: list[dict]) -> np.ndarray | None:
+        """(x, y, yaw) of the goal face's frame at the last written pose (None without a plan)."""
+        if not self.parts:
+            return None
+        last = self.parts[-1]
+        written = segments[-1]["poses"][-1] if last.kind != "rest" or not rests else rests[-1]["pose"]
+        x, y, z, qx, qy, qz, qw = written
+        world_t_object = pin.SE3(pin.Quaternion(qw, qx, qy, qz).toRotationMatrix(), np.array([x, y, z]))
+        frame = world_t_object * pin.SE3(self.model.faces[last.face].face.rotation, np.zeros(3)).inverse()
+        r = np.asarray(frame.rotation)
+        return np.array([x, y, math.atan2(r[1, 0], r[0, 0])])
 
     def _push(self, part: Part) -> list[dict]:
         m = self.model
@@ -104,8 +122,9 @@ class ModePlan:
             "z": _number(part.z),
             "fingers": [{"type": "point", "control": "position", "p_in_object": (r @ f.p_in_object).round(9).tolist(),
                          "friction": f.friction} for f in choice.fingers],
-            "angles_rad": choice.profile.angles.round(9).tolist(),
-            "z_along": [_number(float(z)) for z in choice.profile.z],
+            "angles_rad": m.tumble_angles(part).round(9).tolist(),  # of the poses
+            "z_profile": {"angles_rad": choice.profile.angles.round(9).tolist(),
+                          "z": [_number(float(z)) for z in choice.profile.z]},
             "poses": [_pose7(p) for p in poses],
         }
 
@@ -120,7 +139,7 @@ class ModePlan:
                     "q": [], "torque_per_phase": []}
                    for f, (p, _), mf in zip(model.fingers, model.contacts, model.fingers_models)]
         for phase in part.pivot.phases:
-            samples = model.phase_poses(phase, model.samples)
+            samples = model.phase_poses(phase, m.phase_count(part, phase))
             values = np.array([v for _, v in samples])
             qs = model.phase_configurations(phase, values)
             start = pin.SE3(pin.rpy.rpyToMatrix(0, 0, phase.start[2]), np.array([*phase.start[:2], 0.0]))
@@ -158,26 +177,32 @@ def _pose7(pose: pin.SE3) -> list[float]:
 
 
 def plan_modes(ms: ModeScenario, *, planner: str | None = None, time_limit: float | None = None,
-               seed: int | None = None, model: ModeModel | None = None, progress: bool = False) -> ModePlan:
-    """Plan with every mode of ``ms``, maximizing the minimum z over the whole plan."""
+               seed: int | None = None, model: ModeModel | None = None, progress: bool = False,
+               strategy: str | None = None) -> ModePlan:
+    """Plan with every mode of ``ms``: the best bottleneck z over the whole plan, then the cheapest
+    motion keeping it (:mod:`planner.search`)."""
     sc = ms.base
     name = sc.planner if planner is None else planner
     limit = sc.time if time_limit is None else float(time_limit)
     seed = sc.seed if seed is None else int(seed)
-    start_run(limit, seed)
+    settings = objective_of(sc.objective, strategy)
+    start_run(limit, seed, name)
     model = ModeModel(ms, progress) if model is None else model
     space, si = mode_space(ms, model)
     pdef = ob.ProblemDefinition(si)
     keep: list = []  # OMPL states must outlive the problem definition
-    mode_problem(pdef, space, si, ms, model, keep)
-    ompl_planner, optimizing, exact, elapsed, first = solve(si, pdef, name, limit, sc.range, progress)
-    result = ModePlan(ms, model, exact, name, optimizing, elapsed, seed, first)
-    if exact:
-        path = pdef.getSolutionPath()
-        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
-        for a, b in zip(states, states[1:]):
-            result.parts += list(model.motion(a, b).parts)
-    ompl_planner.clear()
+    ends = mode_problem(pdef, space, si, ms, model, keep)
+    found = search(si, space, pdef, ends, model, settings, name, limit, sc.range, progress)
+    solved = found.states is not None
+    result = ModePlan(ms, model, solved, name, name in OPTIMIZING, found.elapsed_s, seed, found.first_solution_s,
+                      search=found)
+    try:
+        if solved:
+            for a, b in zip(found.states, found.states[1:]):
+                result.parts += list(model.motion(a, b).parts)
+            result.terms = found.terms
+    finally:
+        model.threshold = 0.0
     return result
 
 
@@ -186,12 +211,12 @@ def mode_space(ms: ModeScenario, model: ModeModel) -> tuple:
     return planning_space(ob.SE2StateSpace(), ms.base, len(model.holds), model)
 
 
-def mode_problem(pdef, space, si, ms: ModeScenario, model: ModeModel, keep: list) -> None:
+def mode_problem(pdef, space, si, ms: ModeScenario, model: ModeModel, keep: list) -> Endpoints:
     """Fill ``pdef``: the valid start and goal states on their faces, and the stability objective."""
     sc = ms.base
     # OMPL's SE2 distance is |dxy| + 0.5 |dyaw|: this threshold bounds both tolerances.
-    fill_problem(pdef, space, si, model, keep,
-                 start=(sc.start, _entries(model, sc.start, ms.start_face),
+    return fill_problem(pdef, space, si, model, keep,
+                        start=(sc.start, _entries(model, sc.start, ms.start_face),
                         f"Expected a start pose on face {ms.start_face.label!r} where the object is free and some "
                         f"hold is usable, got none ({_notes(model, ms.start_face.index)})"),
                  goal=(sc.goal, _entries(model, sc.goal, ms.goal_face),

@@ -34,8 +34,9 @@ from stability.errors import GrasplessError
 from stability.validation import check_integer, check_number, shown
 
 from . import faces as fc
+from .cost import MotionCost, path_cost
 from .pivot import PivotFinger, PivotModel, PivotMotion, check_pivot_finger, edge_frame, pivot_models, signature
-from .push import Motion, PushModel, z_text
+from .push import Motion, PushModel, distinct_levels, z_text
 from .scenario import Scenario, _check_prism, _scenario, pusher_placements
 from .tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
 
@@ -169,11 +170,13 @@ class Part:
 @dataclass(frozen=True)
 class ModeMotion:
     """The motion a plan executes between two states: ``margin`` its minimum z, ``valid`` whether
-    it keeps ``margin >= min_margin``, ``margin > 0`` and is free of collisions and in bounds."""
+    it keeps ``margin >= min_margin``, ``margin > 0``, ``margin >=`` the model's threshold and is
+    free of collisions and in bounds; ``terms`` its motion-cost terms."""
 
     parts: tuple[Part, ...]
     margin: float
     valid: bool
+    terms: MotionCost = MotionCost(math.inf)
 
 
 class ModeModel:
@@ -241,6 +244,9 @@ class ModeModel:
         self._cache: dict[tuple, ModeMotion] = {}
         self.checks = 0
         self.evaluations = 0
+        #: Motions are valid only with a margin at least this (and min_margin): the bottleneck search
+        #: sets it. Above 0, a motion between two states is the cheapest option that keeps it.
+        self.threshold = 0.0
 
     def _push_model(self, fobj: robots.RigidObject) -> PushModel:
         sc = self.ms.base
@@ -285,11 +291,35 @@ class ModeModel:
             off = pm.scenario.placements[hold.index].heading_offset
             m = pm.motion((s1[0], s1[1], s1[2] + off, hold.index), (s2[0], s2[1], s2[2] + off, hold.index))
             return Part("push", hold.face, m.margin, s1, s2, hold, push=m)
-        m = fm.pivots[hold.index].steer(s1, s2)
+        objective = self.ms.base.objective
+        floor = self._floor() if self.threshold > 0 else None
+        m = fm.pivots[hold.index].steer(s1, s2, floor, lambda walked, turning, phases: objective.total(
+            MotionCost(walked, turning, pivot_phases=phases)))
         return Part("pivot", hold.face, m.margin, s1, s2, hold, pivot=m)
 
+    def _floor(self) -> float:
+        return max(self.min_margin, self.threshold)
+
+    def margin_ok(self, margin: float) -> bool:
+        """Whether a motion of this margin may be used: z >= min_margin, > 0 and >= the threshold."""
+        return margin >= self._floor() and margin > 0
+
+    @staticmethod
+    def part_terms(part: Part) -> MotionCost:
+        """The motion-cost terms of one part (a rest costs nothing: the motion counts re-placements)."""
+        if part.kind == "push":
+            return part.push.terms
+        if part.kind == "pivot":
+            return MotionCost(part.pivot.length, part.pivot.turning, pivot_phases=len(part.pivot.phases))
+        return MotionCost(tumbles=1) if part.kind == "tumble" else MotionCost()
+
     def motion(self, a: tuple, b: tuple) -> ModeMotion:
-        key = (*a, *b)
+        """The motion from state ``a`` to ``b`` ((x, y, yaw, hold) each), cached.
+
+        Of the options (a tumble first or last), the one chosen is: with the threshold at 0, the
+        valid one with the largest margin, then the fewest parts; above 0, the cheapest valid one.
+        """
+        key = (*a, *b, self.threshold)
         hit = self._cache.get(key)
         if hit is not None:
             return hit
@@ -297,8 +327,10 @@ class ModeModel:
         h1, h2 = self.hold(a[3]), self.hold(b[3])
         s1, s2 = np.array(a[:3]), np.array(b[:3])
         options: list[list[Part]] = []
+        replaced = MotionCost()
         if h1.face == h2.face:
             parts = [] if h1 == h2 else [Part("rest", h1.face, self.faces[h1.face].z_rest, s1, s1)]
+            replaced = MotionCost(replacements=int(h1 != h2))
             options.append(parts + [self.continuous(h2, s1, s2)])
         else:
             f = self.faces[h1.face]
@@ -309,15 +341,19 @@ class ModeModel:
                 options.append(first + [self.continuous(h2, first[-1].end, s2)])
                 pre = fc.compose(s2, fc.inverse(t.transform))
                 options.append([self.continuous(h1, s1, pre)] + self._tumble_at(pre, h1.face, h2.face, t, choice))
-        # The best valid option, by margin then fewer parts: judging only the best margin would
-        # refuse a motion whose other option (tumble first instead of last) stays in the bounds.
-        motion = ModeMotion((), -math.inf, False)
-        for parts in sorted(options, key=lambda parts: (min(p.z for p in parts), -len(parts)), reverse=True):
+        # The best valid option: judging only the best margin would refuse a motion whose other
+        # option (tumble first instead of last) stays in the bounds.
+        objective = self.ms.base.objective
+        scored = []
+        for parts in options:
+            terms = path_cost(map(self.part_terms, parts)) + replaced
             margin = float(min(p.z for p in parts))
-            if not (margin >= self.ms.base.min_margin and margin > 0):
-                break
-            if all(self.part_free(p) for p in parts):
-                motion = ModeMotion(tuple(parts), margin, True)
+            order = (-objective.total(terms), margin) if self.threshold > 0 else (margin, -len(parts))
+            scored.append((order, parts, margin, terms))
+        motion = ModeMotion((), -math.inf, False)
+        for _, parts, margin, terms in sorted(scored, key=lambda item: item[0], reverse=True):
+            if self.margin_ok(margin) and all(self.part_free(p) for p in parts):
+                motion = ModeMotion(tuple(parts), margin, True, terms)
                 break
         if len(self._cache) > 200_000:
             self._cache.clear()
@@ -343,6 +379,43 @@ class ModeModel:
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
             return False
         return self.motion(a, b).valid
+
+    # --- the bottleneck search and the motion cost ---------------------------------------------
+
+    def levels(self) -> list[float]:
+        """The distinct z a motion can have (sorted): z at rest, of pushes, tumbles and pivot phases
+        on every face, those at least min_margin and positive. A path's min z is one of them."""
+        moving: list[float] = []
+        for fm in self.faces:
+            if fm.push is not None:
+                moving += [float(z) for p in np.flatnonzero(fm.push.usable) for z in fm.push.z_push[p]]
+            for model in fm.pivots:
+                moving += [float(z) for profile in model.profiles.values() for z in profile]
+            moving += [float(choice.profile.min_z) for _, choice in fm.tumbles]
+        return distinct_levels(moving, [fm.z_rest for fm in self.faces], self.min_margin)
+
+    def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
+        """(valid, margin, cost terms) of the motion between two (x, y, yaw, hold) tuples."""
+        if self.hold(a[3]) is None or self.hold(b[3]) is None:
+            return False, -math.inf, MotionCost(math.inf)
+        motion = self.motion(a, b)
+        return motion.valid, motion.margin, motion.terms
+
+    @property
+    def min_margin(self) -> float:
+        return self.ms.base.min_margin
+
+    def motion_terms(self, s1, s2) -> MotionCost:
+        a, b = self.values(s1), self.values(s2)
+        if self.hold(a[3]) is None or self.hold(b[3]) is None:
+            return MotionCost(math.inf)
+        return self.motion(a, b).terms
+
+    @staticmethod
+    def cost_bound(s1, s2) -> float:
+        """A lower bound of a motion's cost: 0 (a tumble or a turn about an edge's end moves the
+        object further than it costs, whatever the weights)."""
+        return 0.0
 
     def part_free(self, part: Part) -> bool:
         fm = self.faces[part.face]
@@ -405,11 +478,47 @@ class ModeModel:
         return [self.world_pose(part.face, None, pose) for pose in self._face_poses(part)]
 
     def _face_poses(self, part: Part) -> list[pin.SE3]:
-        """``world_T_faceframe`` along a tumble or a pivot motion."""
+        """``world_T_faceframe`` along a tumble or a pivot motion, dense enough that no point of
+        the object (or of a tumble's pusher spheres) moves more than ``collision_step`` between two."""
         fm = self.faces[part.face]
         if part.kind == "tumble":
             t, choice = part.tumble
             frame = fc.pose3(fm.object, part.start, self.table_height)
-            return [tumble_pose(frame, t.edge, float(angle)) for angle in choice.profile.angles]
+            return [tumble_pose(frame, t.edge, float(angle)) for angle in self.tumble_angles(part)]
         model = fm.pivots[part.hold.index]
-        return [pose for phase in part.pivot.phases for pose, _ in model.phase_poses(phase, model.samples)]
+        return [pose for phase in part.pivot.phases for pose, _ in model.phase_poses(phase, self.phase_count(part, phase))]
+
+    def tumble_angles(self, part: Part) -> np.ndarray:
+        """The tilt angles [rad] a tumble is written and checked at: the z profile's, and between
+        them at most ``collision_step / r`` apart, r [m] the farthest point of the object or a pusher
+        sphere from the edge's axis (it moves r·Δθ)."""
+        fm = self.faces[part.face]
+        t, choice = part.tumble
+        radius = self.ms.base.pusher_radius
+        points = [fm.object.shape.vertices] + [
+            (f.p_in_object - radius * fm.scene.contact_normal(f))[None, :] for f in choice.fingers]
+        r = _axis_distance(np.vstack(points), t.edge.point_in_object, t.edge.axis_in_object) + radius
+        profile = choice.profile.angles
+        n = max(1, math.ceil((profile[-1] - profile[0]) * r / self.ms.base.collision_step))
+        return np.unique(np.concatenate([profile, np.linspace(profile[0], profile[-1], n + 1)]))
+
+    def phase_count(self, part: Part, phase) -> int:
+        """Poses along a pivot phase: the model's samples, or more, so that no point of the object
+        moves more than ``collision_step`` between two (a turn about an end moves a point at r from
+        it by r·Δψ; a tilt about the edge likewise)."""
+        fm = self.faces[part.face]
+        model = fm.pivots[part.hold.index]
+        vertices = fm.object.shape.vertices
+        if phase.kind.startswith("tilt"):
+            e = model.edge
+            r, angle = _axis_distance(vertices, e.point_in_object, e.axis_in_object), model.tilt
+        else:
+            end = model.ends_in_object[phase.kind]
+            r, angle = _axis_distance(vertices, end, np.array([0.0, 0.0, 1.0])), abs(phase.angle)
+        return max(model.samples, math.ceil(angle * r / self.ms.base.collision_step) + 1)
+
+
+def _axis_distance(points: np.ndarray, point: np.ndarray, axis: np.ndarray) -> float:
+    """The largest distance [m] of ``points`` (k x 3) from the line through ``point`` along ``axis``."""
+    d = points - point
+    return float(np.linalg.norm(d - np.outer(d @ axis, axis) / (axis @ axis), axis=1).max())

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import coal
 import numpy as np
@@ -80,7 +80,12 @@ class Phase:
 class PivotMotion:
     phases: tuple[Phase, ...]
     margin: float
-    length: float  # [m] walked, plus the arcs the far end of the edge sweeps in the two turns
+    length: float  # [m] walked along the tilt direction
+
+    @property
+    def turning(self) -> float:
+        """[rad] the turns about the ends, summed (the walk's included)."""
+        return sum(abs(p.angle) for p in self.phases if not p.kind.startswith("tilt"))
 
 
 @dataclass(eq=False)
@@ -312,9 +317,18 @@ class PivotModel:
             s = self.turn(s, end, angle)
         return phases
 
-    def steer(self, s1: np.ndarray, s2: np.ndarray) -> PivotMotion:
-        """The best *turn, walk, turn* motion from ``s1`` to ``s2`` (planar face-frame poses): the
-        largest margin, then the shortest; turns longer than ``max_turn`` are split."""
+    def steer(self, s1: np.ndarray, s2: np.ndarray, floor: float | None = None,
+              cost: Callable[[float, float, int], float] | None = None) -> PivotMotion:
+        """The best *turn, walk, turn* motion from ``s1`` to ``s2`` (planar face-frame poses); turns
+        longer than ``max_turn`` are split.
+
+        Without ``floor``: the largest margin, then the cheapest. With ``floor``: the cheapest whose
+        margin is at least ``floor`` (else the largest margin). ``cost(walked [m], turning [rad],
+        phases)`` prices a candidate (default: walked + turning × the edge's length).
+        """
+        if cost is None:
+            def cost(walked: float, turning: float, phases: int) -> float:
+                return walked + 2 * self.half_length * turning
         d = compose(inverse(s1), s2)
         delta = d[2]
         best = None
@@ -333,31 +347,36 @@ class PivotModel:
                     for psi1 in (base1, base1 - 2 * math.pi * math.copysign(1.0, base1)):
                         base2 = wrap(delta - psi1)
                         for psi2 in (base2, base2 - 2 * math.pi * math.copysign(1.0, base2)):
-                            best = self._candidate(best, s1, e1, psi1, length, e2, psi2)
+                            best = self._candidate(best, floor, cost, s1, e1, psi1, length, e2, psi2)
         if best is None:  # cannot happen: e1 == e2 always has a solution
             raise GrasplessError("No pivot motion between the two poses", "pivot")
         return self._build(*best[1])
 
-    def _candidate(self, best, s1, e1: str, psi1: float, length: float, e2: str, psi2: float):
+    def _candidate(self, best, floor, cost, s1, e1: str, psi1: float, length: float, e2: str, psi2: float):
         """Keep the better of ``best`` and *turn psi1 about e1, walk length, turn psi2 about e2*
         (margins from the tables; the phases are built only for the winner)."""
         margin = min(self.phase_margin("tilt_up"), self.phase_margin("tilt_down"), self._turn_margin(e1, psi1),
                      self._walk_margin(length), self._turn_margin(e2, psi2))
-        cost = abs(length) + 2 * self.half_length * (abs(psi1) + abs(psi2))
-        key = (margin, -cost)
+        n1, n2 = (max(1, math.ceil(abs(a) / self.max_turn - 1e-9)) if abs(a) > 1e-12 else 0 for a in (psi1, psi2))
+        turning, phases = abs(psi1) + abs(psi2), 2 + n1 + n2
+        if abs(length) >= 1e-12:
+            steps, rot = self._walk_turns(length)
+            turning += 2 * steps * abs(rot)
+            phases += steps + 1
+        price = cost(abs(length), turning, phases)
+        key = (margin, -price) if floor is None else ((1, -price) if margin >= floor else (0, margin))
         if best is None or key > best[0]:
-            return key, (s1, e1, psi1, length, e2, psi2, margin, cost)
+            return key, (s1, e1, psi1, length, e2, psi2, margin)
         return best
 
-    def _build(self, s1, e1: str, psi1: float, length: float, e2: str, psi2: float, margin: float,
-               cost: float) -> PivotMotion:
+    def _build(self, s1, e1: str, psi1: float, length: float, e2: str, psi2: float, margin: float) -> PivotMotion:
         phases = [Phase("tilt_up", self.tilt, s1)] + self._turns(s1, e1, psi1)
         s = self.turn(s1, e1, psi1)
         phases += self.walk_phases(s, length)
         s = compose(s, (length * self.h[0], length * self.h[1], 0.0))
         phases += self._turns(s, e2, psi2)
         phases.append(Phase("tilt_down", self.tilt, self.turn(s, e2, psi2)))
-        return PivotMotion(tuple(phases), margin, cost)
+        return PivotMotion(tuple(phases), margin, abs(length))
 
     def _turn_margin(self, end: str, angle: float) -> float:
         n = max(1, math.ceil(abs(angle) / self.max_turn - 1e-9))

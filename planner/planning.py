@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import contextlib
+import dataclasses
 import math
-import signal
-import threading
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -14,15 +11,16 @@ import numpy as np
 import pinocchio as pin
 from ompl import base as ob
 from ompl import util as ou
-from tqdm import tqdm
 
 from robots.poses import pose_vector
 from stability.errors import GrasplessError
 
 from .faces import wrap
-from .objective import StabilityMotionValidator, StabilityObjective, StabilityValidityChecker, make_planner
+from .cost import MotionCost, ObjectiveSettings
+from .objective import OPTIMIZING, StabilityMotionValidator, check_planner, StabilityObjective, StabilityValidityChecker
 from .push import KINDS, PushModel
 from .scenario import Scenario, check_seed
+from .search import SearchResult, search
 
 #: Distance of one placement index in the planner's metric, times the object's size.
 PLACEMENT_WEIGHT = 10.0
@@ -60,6 +58,7 @@ class Plan:
     first_solution_s: float = math.nan  # [s] when the first exact solution existed
     motion_checks: int = 0
     motion_evaluations: int = 0
+    search: SearchResult | None = None  # how the path was found (bottleneck, thresholds, costs)
 
     @property
     def min_z(self) -> float:
@@ -68,7 +67,15 @@ class Plan:
         return min(values) if values else math.nan
 
     def final_pose(self) -> np.ndarray | None:
+        """The last written pose (x, y, yaw)."""
         return self.segments[-1].poses[-1] if self.segments else None
+
+    @property
+    def terms(self) -> MotionCost:
+        """The motion-cost terms of the written plan."""
+        length = sum(s.length for s in self.segments)
+        turning = sum(s.length * abs(s.twist[5]) for s in self.segments)
+        return MotionCost(length, turning, sum(s.replaced for s in self.segments))
 
     def to_dict(self) -> dict[str, Any]:
         sc = self.scenario
@@ -95,6 +102,7 @@ class Plan:
         return {
             **run_fields(sc.source, self.solved, self.planner, self.optimizing, self.seed, self.planning_time_s,
                          self.first_solution_s, self.min_z, sc.min_margin, self.final_pose(), sc.goal),
+            **plan_summary(self.search, self.terms, sc.objective),
             "exact": self.exact,
             "turning_radius_m": self.model.radius,
             "rest_z": _number(self.model.z_rest),
@@ -112,34 +120,56 @@ def _number(z: float) -> float | str | None:
 
 
 def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | None = None,
-         seed: int | None = None, model: PushModel | None = None, progress: bool = False) -> Plan:
-    """Plan the push of ``scenario``, maximizing the minimum z (optimizing planners).
+         seed: int | None = None, model: PushModel | None = None, progress: bool = False,
+         strategy: str | None = None) -> Plan:
+    """Plan the push of ``scenario``: the best bottleneck z, then the cheapest motion keeping it
+    (:mod:`planner.search`).
 
-    ``planner``, ``time_limit`` [s] and ``seed`` override the scenario's. OMPL's random generator
-    is seeded before any planner exists. ``model`` reuses a :class:`PushModel` of the same
-    scenario (its z table takes seconds to build).
+    ``planner``, ``time_limit`` [s], ``seed`` and ``strategy`` (``[objective] strategy``) override
+    the scenario's. OMPL's random generator is seeded before any planner exists. ``model`` reuses
+    a :class:`PushModel` of the same scenario (its z table takes seconds to build).
     """
     name = scenario.planner if planner is None else planner
     limit = scenario.time if time_limit is None else float(time_limit)
     seed = scenario.seed if seed is None else int(seed)
-    start_run(limit, seed)
+    settings = objective_of(scenario.objective, strategy)
+    start_run(limit, seed, name)
     model = PushModel(scenario) if model is None else model
     space, si = push_space(scenario, model)
     pdef = ob.ProblemDefinition(si)
     keep: list = []  # OMPL states must outlive the problem definition
-    push_problem(pdef, space, si, scenario, model, keep)
+    ends = push_problem(pdef, space, si, scenario, model, keep)
     checks0, evals0 = model.checks, model.evaluations
-    ompl_planner, optimizing, exact, elapsed, first = solve(si, pdef, name, limit, scenario.range, progress)
-    solved = exact
-    result = Plan(scenario, model, solved, exact, name, optimizing, elapsed, seed,
-                  first_solution_s=first,
-                  motion_checks=model.checks - checks0, motion_evaluations=model.evaluations - evals0)
-    if solved:
-        path = pdef.getSolutionPath()
-        states = [model.values(path.getState(i)) for i in range(path.getStateCount())]
-        _fill_plan(result, model, states)
-    ompl_planner.clear()
+    found = search(si, space, pdef, ends, model, settings, name, limit, scenario.range, progress)
+    solved = found.states is not None
+    result = Plan(scenario, model, solved, solved, name, name in OPTIMIZING, found.elapsed_s, seed,
+                  first_solution_s=found.first_solution_s,
+                  motion_checks=model.checks - checks0, motion_evaluations=model.evaluations - evals0, search=found)
+    try:
+        if solved:
+            _fill_plan(result, model, found.states)
+    finally:
+        model.threshold = 0.0
     return result
+
+
+def objective_of(settings: ObjectiveSettings, strategy: str | None) -> ObjectiveSettings:
+    """The scenario's objective settings with ``strategy`` (if given) in place of its own."""
+    if strategy is None:
+        return settings
+    from .cost import objective_settings
+
+    checked = objective_settings({"strategy": strategy}, 1.0).strategy
+    return dataclasses.replace(settings, strategy=checked)
+
+
+def plan_summary(found: SearchResult | None, terms: MotionCost, settings: ObjectiveSettings) -> dict[str, Any]:
+    """The plan file's fields about the objective: the bottleneck search and the cost terms."""
+    return {
+        "objective": settings.to_dict() | ({"strategy": found.strategy} if found is not None else {}),
+        "bottleneck": None if found is None else found.bottleneck_dict(),
+        "cost": terms.to_dict(settings),
+    }
 
 
 def push_space(scenario: Scenario, model: PushModel) -> tuple:
@@ -151,14 +181,14 @@ def push_space(scenario: Scenario, model: PushModel) -> tuple:
     return planning_space(ob.DubinsStateSpace(model.radius), scenario, len(scenario.placements), model)
 
 
-def push_problem(pdef, space, si, scenario: Scenario, model: PushModel, keep: list) -> None:
+def push_problem(pdef, space, si, scenario: Scenario, model: PushModel, keep: list) -> Endpoints:
     """Fill ``pdef``: every valid start state (one per pusher placement), the goal states within
     the scenario's tolerances, and the stability objective. ``keep`` holds the OMPL states."""
     places = range(len(scenario.placements))
     # A Dubins distance d from a state to a goal state bounds the position error by d and the
     # heading error by d / ρ, so this threshold enforces both tolerances.
-    fill_problem(pdef, space, si, model, keep,
-                 start=(scenario.start, [(p, model.heading(scenario.start[2], p)) for p in places],
+    return fill_problem(pdef, space, si, model, keep,
+                        start=(scenario.start, [(p, model.heading(scenario.start[2], p)) for p in places],
                         "Expected a start pose where the object is collision-free and stable with some pusher "
                         "placement, got none"),
                  goal=(scenario.goal, [(p, model.heading(scenario.goal[2], p)) for p in places],
@@ -167,7 +197,18 @@ def push_problem(pdef, space, si, scenario: Scenario, model: PushModel, keep: li
                  threshold=min(scenario.position_tolerance, model.radius * scenario.yaw_tolerance))
 
 
-def fill_problem(pdef, space, si, model, keep: list, *, start: tuple, goal: tuple, threshold: float) -> None:
+@dataclass(frozen=True)
+class Endpoints:
+    """The start and goal states put into a problem definition, as values (x, y, angle, discrete),
+    and the goal region. Read them here: wrappers that ``pdef.getGoal()`` or ``getStartState`` return
+    later own their C++ objects, and freeing one crashed the next solve() (measured)."""
+
+    starts: list[tuple]
+    goals: list[tuple]
+    region: Any  # ob.GoalStates
+
+
+def fill_problem(pdef, space, si, model, keep: list, *, start: tuple, goal: tuple, threshold: float) -> Endpoints:
     """Fill ``pdef`` with the valid states of ``start`` and ``goal`` (each ``(pose, [(discrete value,
     angle [rad])], the error when none is valid)``), the goal threshold and the stability objective
     of the margin model ``model``."""
@@ -178,14 +219,19 @@ def fill_problem(pdef, space, si, model, keep: list, *, start: tuple, goal: tupl
             raise GrasplessError(error, name)
         return found
 
-    for s in states(start, "start"):
+    starts = states(start, "start")
+    for s in starts:
         pdef.addStartState(s)
     region = ob.GoalStates(si)
-    for g in states(goal, "goal"):
+    goals = states(goal, "goal")
+    for g in goals:
         region.addState(g)
     region.setThreshold(threshold)
     pdef.setGoal(region)
-    pdef.setOptimizationObjective(StabilityObjective(si, model))
+    objective = StabilityObjective(si, model)
+    pdef.setOptimizationObjective(objective)
+    keep += [region, objective]
+    return Endpoints([model.values(s) for s in starts], [model.values(g) for g in goals], region)
 
 def path_min_z(model, path) -> float:
     """The minimum z along an OMPL geometric path: the least motion margin of its motions."""
@@ -193,7 +239,7 @@ def path_min_z(model, path) -> float:
     return min((model.motion_margin(a, b) for a, b in zip(states, states[1:])), default=math.nan)
 
 
-def start_run(limit: float, seed: int) -> None:
+def start_run(limit: float, seed: int, planner: str | None = None) -> None:
     """Check the time limit [s] and seed OMPL's generator before any planner exists (OMPL
     ignores seed 0, hence + 1).
 
@@ -204,80 +250,11 @@ def start_run(limit: float, seed: int) -> None:
     if not (limit > 0 and math.isfinite(limit)):
         raise GrasplessError(f"Expected a positive, finite time limit [s], got {limit:g}", "time")
     seed = check_seed(seed, "seed")
+    if planner is not None:
+        check_planner(planner)  # unknown or refused: say so before any work
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(seed + 1)
     ou.setLogLevel(ou.LOG_WARN)
-
-
-def solve(si, pdef, name: str, limit: float, reach: float | None, progress: bool):
-    """Run planner ``name`` for ``limit`` [s] with a progress bar.
-
-    Returns (planner, optimizing, exact, elapsed [s], time to the first solution [s] or nan).
-    The caller reads the path from ``pdef`` and then calls ``planner.clear()``.
-    """
-    ompl_planner, optimizing = make_planner(si, name)
-    if reach is not None and hasattr(ompl_planner, "setRange"):
-        ompl_planner.setRange(reach)
-    ompl_planner.setProblemDefinition(pdef)
-    ompl_planner.setup()
-    started = time.perf_counter()
-    bar = tqdm(total=round(limit, 1), desc=f"plan {name}", unit="s", disable=None if progress else True, leave=False)
-    best_cost = getattr(ompl_planner, "bestCost", None)  # optimizing planners: -inf until a first path
-    shown = [-1]
-    first = [math.nan]
-
-    def done() -> bool:  # polled by the planner between iterations (main thread)
-        if interrupted[0]:
-            return True
-        elapsed = time.perf_counter() - started
-        if math.isnan(first[0]) and best_cost is not None and best_cost().value() > -math.inf:
-            first[0] = elapsed
-        if progress and int(elapsed * 10) != shown[0]:
-            shown[0] = int(elapsed * 10)
-            bar.n = round(min(elapsed, limit), 1)
-            bar.refresh()
-        return elapsed >= limit
-
-    try:
-        with _stop_on_sigint() as interrupted:  # Ctrl-C: the planner stops, then KeyboardInterrupt
-            status = ompl_planner.solve(ob.PlannerTerminationCondition(done))
-    finally:
-        bar.close()
-    elapsed = time.perf_counter() - started
-    exact = "Exact" in str(status) or pdef.hasExactSolution()
-    first_s = first[0] if best_cost is not None else (elapsed if exact else math.nan)
-    return ompl_planner, optimizing, exact, elapsed, first_s
-
-
-@contextlib.contextmanager
-def _stop_on_sigint():
-    """A flag ``[bool]`` set by SIGINT (Ctrl-C) for the block, which raises KeyboardInterrupt
-    after the block has ended normally.
-
-    Python runs signal handlers in the main thread between bytecodes, and OMPL's solve() calls
-    Python (the termination condition each iteration, the checkers and the objective), so the
-    handler runs within milliseconds of the signal (measured: well under 0.1 s). Without this,
-    KeyboardInterrupt would be raised inside whichever callback runs and unwind through OMPL's C++
-    stack; with it, the termination condition reports "stop", solve() returns normally, and the
-    interrupt is raised afterwards. Only the default handler in the main thread is replaced (a
-    program's own handler, or planning in a thread, is left alone).
-    """
-    flag = [False]
-    if threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        yield flag
-        return
-
-    def handler(signum, frame) -> None:
-        flag[0] = True
-
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield flag
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if flag[0]:
-        raise KeyboardInterrupt
 
 
 def planning_space(se2, scenario: Scenario, n_discrete: int, model) -> tuple:

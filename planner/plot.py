@@ -1,8 +1,15 @@
-"""Pictures of push plans: a top view with the object's footprints coloured by z, and z along the path."""
+"""Pictures of plans: a top view with the object's footprints coloured by z, where the pusher is
+re-placed and where the object tumbles, and z along the plan.
+
+The pictures stay readable for long plans: at most :data:`FOOTPRINT_BUDGET` footprints spread
+over the path by arc length (plus one at each re-placement and tumble), thin lines, and segment
+indices as ticks every few segments instead of one label per segment.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -10,13 +17,35 @@ import matplotlib
 matplotlib.use("Agg")  # files only: no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.collections import PolyCollection  # noqa: E402
+from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
 from .planning import Plan  # noqa: E402
 
-#: Footprints drawn per segment, at most (the path itself is drawn in full).
-FOOTPRINTS_PER_SEGMENT = 6
+#: Footprints spread over the whole path by arc length, besides those at re-placements and tumbles.
+FOOTPRINT_BUDGET = 60
+#: ... and at least this far apart along the path [times the width of the object's footprint].
+FOOTPRINT_SPACING = 0.75
+#: Up to this many segments the stability chart labels each one; beyond, index ticks every k.
+TICK_LABELS_UP_TO = 20
+#: Rests this close to a tumble's first or last pose [times the object's size] belong to it.
+REST_TOLERANCE = 0.02
+#: Marker styles (also the ``gid`` of the top view's marker and number artists, for tests).
+REPLACEMENT = {"marker": "D", "color": "tab:orange", "ms": 7}
+TUMBLE = {"marker": "*", "color": "red", "ms": 14}
+MODE_COLOURS = {"push": "tab:blue", "tumble": "tab:red", "pivot": "tab:green"}
+DPI = 110
+
+
+@dataclass(frozen=True)
+class PlotMarks:
+    """What a picture marks: re-placements of the pusher (or hold), tumbles, footprints drawn."""
+
+    replacements: int
+    tumbles: int
+    footprints: int
 
 
 def _footprint(vertices: np.ndarray) -> np.ndarray:
@@ -25,18 +54,140 @@ def _footprint(vertices: np.ndarray) -> np.ndarray:
     return xy[ConvexHull(xy).vertices]
 
 
-def plot_plan(plan: Plan, path: str | Path, format: str = "png") -> None:
-    """Write the plan as a picture (``format``: png, pdf, svg): top view and z along the path."""
+def _outline(points: np.ndarray) -> np.ndarray:
+    """The convex outline of 2D points."""
+    return points[ConvexHull(points).vertices]
+
+
+def _spread(points: np.ndarray, budget: int, spacing: float, extra=()) -> np.ndarray:
+    """Indices of ``points`` (n x d, a path) evenly spaced by arc length, at most ``budget`` and
+    at least ``spacing`` apart, the first and the last, and every index of ``extra``; sorted,
+    without repeats."""
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, dtype=int)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    if arc[-1] > 0:
+        count = min(budget, 1 + math.ceil(arc[-1] / spacing)) if spacing > 0 else budget
+        picks = np.searchsorted(arc, np.linspace(0.0, arc[-1], max(count, 2)))
+    else:
+        picks = np.linspace(0, n - 1, min(max(budget, 2), n)).round()
+    picks = np.concatenate([np.clip(picks, 0, n - 1), [0, n - 1], np.asarray(list(extra), dtype=float)])
+    return np.unique(picks.astype(int))
+
+
+def _number_text(value, digits: int = 3) -> str:
+    if isinstance(value, bool):
+        return str(value)
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return f"{value:.{digits}g}" if math.isfinite(value) else str(value)
+    return "-" if value is None else str(value)
+
+
+def _summary(data: dict | None) -> str | None:
+    """One line from the plan file's ``bottleneck`` and ``cost`` (None when it has neither)."""
+    if not data:
+        return None
+    parts = []
+    bottleneck = data.get("bottleneck")
+    if isinstance(bottleneck, dict) and "z" in bottleneck:
+        certified = bottleneck.get("certified")
+        note = "" if certified is None else (" (certified)" if certified else " (not certified)")
+        parts.append(f"min z {_number_text(bottleneck['z'])}{note}")
+    cost = data.get("cost")
+    if isinstance(cost, dict):
+        for key, label, unit in (("length_m", "length", " m"), ("turning_rad", "turning", " rad"),
+                                 ("replacements", "re-placements", ""), ("tumbles", "tumbles", ""),
+                                 ("pivot_phases", "pivot phases", ""), ("total", "cost", "")):
+            if key in cost and not (key == "pivot_phases" and not cost[key]):
+                parts.append(f"{label} {_number_text(cost[key])}{unit}")
+    return ", ".join(parts) or None
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def _z_value(z, top: float) -> float:
+    """A plan file's z (number, "inf", "-inf" or None) as a number, inf drawn at ``top``."""
+    if isinstance(z, (int, float)) and not isinstance(z, bool):
+        return min(float(z), top) if math.isfinite(z) else (top if z > 0 else 0.0)
+    return top if z == "inf" else 0.0
+
+
+def _mark(ax, xy: np.ndarray, style: dict, label: str, gid: str, zorder: float = 6) -> None:
+    """Markers of one kind at ``xy`` (k x 2), a legend entry with their count, and their running
+    numbers 1..k beside them."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    line, = ax.plot(xy[:, 0], xy[:, 1], ls="none", marker=style["marker"], ms=style["ms"], mfc=style["color"],
+                    mec="k", mew=0.6, zorder=zorder, label=f"{label}: {len(xy)}")
+    line.set_gid(gid)
+    for k, (x, y) in enumerate(xy, start=1):
+        text = ax.annotate(str(k), (x, y), xytext=(5, 5), textcoords="offset points", fontsize=7,
+                           color=style["color"], fontweight="bold", zorder=zorder + 1,
+                           bbox={"boxstyle": "round,pad=0.1", "fc": "w", "ec": "none", "alpha": 0.7})
+        text.set_gid(f"{gid}-number")
+
+
+def _index_ticks(ax, n: int, positions=None) -> None:
+    """Segment index ticks every k (1, 2, 5, 10, ...) so that at most about 12 show."""
+    if n <= 0:
+        return
+    k = next(step for step in (1, 2, 5, 10, 20, 50, 100, 200, 500, 10**9) if n / step <= 12)
+    idx = list(range(0, n, k))
+    pos = idx if positions is None else [positions[i] for i in idx]
+    ax.set_xticks(pos, [str(i) for i in idx], fontsize=7)
+
+
+def _titles(fig: Figure, title: str, data: dict | None) -> None:
+    summary = _summary(data)
+    fig.suptitle(title if summary is None else f"{title}\n{summary}", fontsize=11)
+    fig.tight_layout()
+
+
+def _save(fig: Figure, path: str | Path, format: str) -> None:
+    try:
+        fig.savefig(path, dpi=DPI, format=format)
+    finally:
+        plt.close(fig)
+
+
+# --- push plans -----------------------------------------------------------------------------------
+
+
+def plot_plan(plan: Plan, path: str | Path, format: str = "png", data: dict | None = None) -> PlotMarks:
+    """Write the push plan as a picture (``format``: png, pdf, svg): top view and z along the path.
+
+    ``data``: its plan file (default ``plan.to_dict()``), for the summary of ``cost`` and
+    ``bottleneck`` when it has them.
+    """
+    fig, marks = plan_figure(plan, data)
+    _save(fig, path, format)
+    return marks
+
+
+def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks]:
+    """The picture of :func:`plot_plan`, not yet written (the caller closes it)."""
     sc = plan.scenario
-    fig, (top, curve) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [1.25, 1]})
-    z_values = [s.z for s in plan.segments if math.isfinite(s.z)]
+    data = plan.to_dict() if data is None else data
+    fig, (top, curve) = plt.subplots(1, 2, figsize=(14, 6.2), dpi=DPI, gridspec_kw={"width_ratios": [1.3, 1]})
+    segs = plan.segments
+    z_values = [s.z for s in segs if math.isfinite(s.z)]
     norm = matplotlib.colors.Normalize(vmin=0.0, vmax=max(z_values, default=1.0))
     cmap = plt.get_cmap("viridis")
     local = _footprint(sc.object.shape.vertices)
 
+    def rotation(yaw):
+        c, s = math.cos(yaw), math.sin(yaw)
+        return np.array([[c, s], [-s, c]])  # row vectors: p @ R
+
     def placed(pose):
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        return local @ np.array([[c, s], [-s, c]]) + pose[:2]
+        return local @ rotation(pose[2]) + pose[:2]
+
+    def colour(z):
+        return cmap(norm(min(z, norm.vmax)) if not math.isnan(z) else 0.0)
 
     b = sc.bounds
     top.add_patch(plt.Rectangle((b[0, 0], b[1, 0]), b[0, 1] - b[0, 0], b[1, 1] - b[1, 0], fill=False, ls=":",
@@ -45,107 +196,280 @@ def plot_plan(plan: Plan, path: str | Path, format: str = "png") -> None:
         world = o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
         top.add_patch(plt.Polygon(_footprint(world), color="0.35", alpha=0.8))
         top.annotate(o.name, world[:, :2].mean(axis=0), color="w", ha="center", va="center", fontsize=8)
-    polygons, colours = [], []
-    for seg in plan.segments:
-        picks = np.unique(np.linspace(0, len(seg.poses) - 1, min(FOOTPRINTS_PER_SEGMENT, len(seg.poses))).astype(int))
-        for k in picks:
-            polygons.append(placed(seg.poses[k]))
-            colours.append(cmap(norm(seg.z)))
-        top.plot(seg.poses[:, 0], seg.poses[:, 1], color=cmap(norm(seg.z)), lw=2)
-        start = seg.poses[0]
-        c, s = math.cos(start[2]), math.sin(start[2])
-        pusher = sc.placements[seg.placement].points_in_object[:, :2] @ np.array([[c, s], [-s, c]]) + start[:2]
-        top.plot(pusher[:, 0], pusher[:, 1], "o", color="tab:red", ms=3)
-    top.add_collection(PolyCollection(polygons, facecolors=colours, edgecolors="k", linewidths=0.3, alpha=0.45))
+
+    # Every pose along the plan, the segment it belongs to, and where the pusher is re-placed.
+    poses = np.vstack([s.poses for s in segs]) if segs else np.zeros((0, 3))
+    owner = np.concatenate([np.full(len(s.poses), i) for i, s in enumerate(segs)]) if segs else np.zeros(0, int)
+    firsts = np.cumsum([0] + [len(s.poses) for s in segs])[:-1]
+    replaced = [i for i, s in enumerate(segs) if s.replaced]
+    width = float(np.ptp(sc.object.shape.vertices[:, :2], axis=0).min())
+    picks = _spread(poses[:, :2], FOOTPRINT_BUDGET, FOOTPRINT_SPACING * width, [firsts[i] for i in replaced])
+    top.add_collection(PolyCollection([placed(poses[k]) for k in picks],
+                                      facecolors=[colour(segs[owner[k]].z) for k in picks],
+                                      edgecolors="k", linewidths=0.25, alpha=0.3, zorder=2))
+    lines = [s.poses[:, :2] for s in segs]
+    top.add_collection(LineCollection(lines, colors=[colour(s.z) for s in segs], linewidths=1.3, zorder=3))
     for pose, style, label in ((sc.start, "-", "start"), (sc.goal, "--", "goal")):
         outline = placed(pose)
-        top.plot(*np.vstack([outline, outline[:1]]).T, style, color="k", lw=1.2, label=label)
-    top.plot([], [], "o", color="tab:red", ms=3, label="pusher at segment start")
+        top.plot(*np.vstack([outline, outline[:1]]).T, style, color="k", lw=1.0, label=label, zorder=4)
+    # The pusher where it is placed: at the start and at every re-placement.
+    contacts = [sc.placements[segs[i].placement].points_in_object[:, :2] @ rotation(segs[i].poses[0][2])
+                + segs[i].poses[0][:2] for i in sorted({0, *replaced}) if segs]
+    if contacts:
+        contacts = np.vstack(contacts)
+        top.plot(contacts[:, 0], contacts[:, 1], "o", color="tab:red", ms=2.5, zorder=5,
+                 label="pusher contacts (start, re-placements)")
+    _mark(top, [segs[i].poses[0][:2] for i in replaced], REPLACEMENT, "re-placements", "replacement")
     top.set_aspect("equal")
     top.set_xlim(b[0, 0] - 0.05 * np.ptp(b[0]), b[0, 1] + 0.05 * np.ptp(b[0]))
     top.set_ylim(b[1, 0] - 0.05 * np.ptp(b[1]), b[1, 1] + 0.05 * np.ptp(b[1]))
     top.set_xlabel("x [m]")
     top.set_ylabel("y [m]")
-    status = "solved" if plan.solved else "NOT solved"
-    top.set_title(f"{Path(sc.source or 'scenario').stem}: {plan.planner}, {status}, min z = {plan.min_z:.3f}")
-    top.legend(loc="upper left", fontsize=7)
-    fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top, label="z of the segment")
+    top.set_title(f"top view: {_count(len(segs), 'segment')}, {_count(len(picks), 'footprint')}", fontsize=9)
+    top.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=7, frameon=False)
+    fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top, label="z of the segment", shrink=0.8)
 
-    s0 = 0.0
-    for seg in plan.segments:
-        curve.plot([s0, s0 + seg.length], [seg.z, seg.z], color=cmap(norm(seg.z)), lw=3)
-        s0 += seg.length
-    for k, (_, z) in enumerate(plan.rests):
-        curve.axhline(z, color="tab:orange", lw=0.8, ls="-.", label="z at rest (pusher re-placed)" if k == 0 else None)
-    curve.axhline(sc.min_margin, color="tab:red", ls="--", label=f"min margin {sc.min_margin:g}")
-    if plan.segments:
+    starts = np.concatenate([[0.0], np.cumsum([s.length for s in segs])])
+    curve.add_collection(LineCollection([[(starts[i], s.z), (starts[i + 1], s.z)] for i, s in enumerate(segs)
+                                         if math.isfinite(s.z)],
+                                        colors=[colour(s.z) for s in segs if math.isfinite(s.z)], linewidths=2.5))
+    rest_z = [z for _, z in plan.rests]
+    for i in replaced:
+        curve.axvline(starts[i], color=REPLACEMENT["color"], lw=0.6, ls=":", zorder=1)
+    # At their z at rest, or at the top when that is above every push (it is, usually).
+    ceiling = 1.12 * max(norm.vmax, sc.min_margin)
+    z_at = [min(rest_z[k], 1.05 * norm.vmax) if k < len(rest_z) and not math.isnan(rest_z[k]) else 1.05 * norm.vmax
+            for k in range(len(replaced))]
+    distinct = sorted({round(z, 3) for z in rest_z if math.isfinite(z)})
+    shown = ", ".join(map(str, distinct[:3])) + (", ..." if len(distinct) > 3 else "")
+    note = f" (z at rest {shown})" if distinct else ""
+    _mark(curve, np.column_stack([[starts[i] for i in replaced], z_at]) if replaced else np.zeros((0, 2)),
+          REPLACEMENT, "re-placements" + note, "replacement-curve")
+    curve.axhline(sc.min_margin, color="tab:red", ls="--", lw=1, label=f"min margin {sc.min_margin:g}")
+    if segs:
         curve.axhline(plan.min_z, color="k", lw=0.8, ls=":", label=f"min z {plan.min_z:.3f}")
+    curve.set_xlim(0.0, max(starts[-1], 1e-9) * 1.02)
+    curve.set_ylim(0.0, ceiling)
     curve.set_xlabel("distance pushed [m]")
     curve.set_ylabel("z (M⁻¹-weighted disturbance radius)")
-    curve.set_ylim(bottom=0.0)
-    curve.set_title("stability along the plan")
-    curve.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110, format=format)
-    plt.close(fig)
+    if segs:  # segment indices along the top, every k
+        index_axis = curve.secondary_xaxis("top")
+        _index_ticks(index_axis, len(segs), positions=list(starts[:-1]))
+        index_axis.set_xlabel("segment", fontsize=8)
+    curve.set_title("stability along the plan", fontsize=9)
+    curve.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7, frameon=False)
+    status = "solved" if plan.solved else "NOT solved"
+    _titles(fig, f"{Path(sc.source or 'scenario').stem}: {plan.planner}, {status}, min z = {plan.min_z:.3f}", data)
+    return fig, PlotMarks(len(replaced), 0, len(picks))
+
+
+# --- multi-mode plans ---------------------------------------------------------------------------------
+
+
+def _rotation(q) -> np.ndarray:
+    """The rotation matrix of a unit quaternion (qx, qy, qz, qw)."""
+    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _world(points: np.ndarray, pose) -> np.ndarray:
+    """Object-frame points (n x 3) in the world for a 7-vector pose (x, y, z, qx, qy, qz, qw)."""
+    return np.asarray(points, dtype=float) @ _rotation(pose[3:7]).T + np.asarray(pose[:3], dtype=float)
+
+
+def classify_rests(data: dict, size: float) -> list[tuple[str, int]]:
+    """For each rest of a multi-mode plan file: ``("tumble", i)`` when it is directly before or
+    after tumble segment ``i``, else ``("replacement", i)``: the pusher (or hold) changes at rest
+    before segment ``i`` (``len(segments)`` at the end).
+
+    Rests are in the plan's order: walking the segments, the rests at a segment's first pose
+    belong before it (of those before a tumble, the last is the tumble's), and the next rest
+    near a tumble's last pose follows it. ``size`` [m]: the object's, for the tolerance.
+    """
+    segs, rests = data.get("segments", []), data.get("rests", [])
+    tol = REST_TOLERANCE * max(size, 1e-9)
+
+    def near(rest, pose) -> bool:
+        return float(np.linalg.norm(np.subtract(rest["pose"][:3], pose[:3]))) <= tol
+
+    out: list[tuple[str, int] | None] = [None] * len(rests)
+    r = 0
+    for i, seg in enumerate(segs):
+        if not seg.get("poses"):
+            continue
+        run = []
+        while r < len(rests) and near(rests[r], seg["poses"][0]):
+            run.append(r)
+            r += 1
+        for j in run:
+            out[j] = ("replacement", i)
+        if seg["mode"] == "tumble":
+            if run:
+                out[run[-1]] = ("tumble", i)
+            if r < len(rests) and near(rests[r], seg["poses"][-1]):
+                out[r] = ("tumble", i)
+                r += 1
+    # Rests the walk did not place (an unusual file): by the nearest tumble end or segment start.
+    for j in range(len(rests)):
+        if out[j] is not None:
+            continue
+        ends = [(i, p) for i, s in enumerate(segs) if s["mode"] == "tumble" and s.get("poses")
+                for p in (s["poses"][0], s["poses"][-1])]
+        owners = [i for i, p in ends if near(rests[j], p) and sum(o == ("tumble", i) for o in out) < 2]
+        if owners:
+            out[j] = ("tumble", owners[0])
+            continue
+        starts = [(i, s["poses"][0]) for i, s in enumerate(segs) if s.get("poses")]
+        nearest = min(starts, key=lambda ip: np.linalg.norm(np.subtract(rests[j]["pose"][:3], ip[1][:3])),
+                      default=(len(segs), None))
+        out[j] = ("replacement", nearest[0])
+    return out
 
 
 def plot_mode_plan(data: dict, vertices: np.ndarray, path: str | Path, format: str = "png",
-                   obstacles: list[np.ndarray] = ()) -> None:
-    """Write a multi-mode plan (its plan-file dict) as a top view and a side view (x-z) of the
-    object's poses coloured by the z of their segment, and z per segment.
+                   obstacles: list[np.ndarray] = ()) -> PlotMarks:
+    """Write a multi-mode plan (its plan-file dict) as a top view with the re-placements and
+    tumbles marked, a side view (x-z) of the object's poses coloured by the z of their segment,
+    and z per segment.
 
     ``vertices``: the object's corners [m], object frame; ``obstacles``: their corners, world.
     """
-    import pinocchio as pin
+    fig, marks = mode_plan_figure(data, vertices, obstacles)
+    _save(fig, path, format)
+    return marks
 
-    fig, (top, side, curve) = plt.subplots(1, 3, figsize=(17, 5.2), gridspec_kw={"width_ratios": [1.2, 1.2, 1]})
+
+def mode_plan_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarray] = ()) -> tuple[Figure, PlotMarks]:
+    """The picture of :func:`plot_mode_plan`, not yet written (the caller closes it)."""
+    vertices = np.asarray(vertices, dtype=float)
     segs = data["segments"]
-    finite = [float(s["z"]) for s in segs if isinstance(s["z"], (int, float))]
+    size = float(np.ptp(vertices, axis=0).max())
+    # The side view spans the width at equal scales: as tall as the plan's x-z extent needs.
+    centres = np.array([p[:3] for s in segs for p in s["poses"]], dtype=float).reshape(-1, 3)
+    width, height = (np.ptp(centres[:, 0]) + 1.5 * size, centres[:, 2].max() + size) if len(centres) else (1, 1)
+    side_in = float(np.clip(13.5 * height / width, 1.0, 3.5)) + 1.0  # + title and labels [in]
+    fig = plt.figure(figsize=(15, 6.6 + side_in), dpi=DPI)
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.35, 1], height_ratios=[6.6, side_in])
+    top, curve, side = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, :])
+    finite = [float(s["z"]) for s in segs if isinstance(s["z"], (int, float)) and math.isfinite(s["z"])]
     norm = matplotlib.colors.Normalize(vmin=0.0, vmax=max(finite, default=1.0))
     cmap = plt.get_cmap("viridis")
-    colours = {"push": "tab:blue", "tumble": "tab:red", "pivot": "tab:green"}
+    kinds = classify_rests(data, size)
+    rests = data.get("rests", [])
+    replacements = [(j, i) for j, (kind, i) in enumerate(kinds) if kind == "replacement"]
+    tumbles = [i for i, s in enumerate(segs) if s["mode"] == "tumble" and s.get("poses")]
+
     for world in obstacles:
+        world = np.asarray(world, dtype=float)
         top.add_patch(plt.Polygon(_footprint(world), color="0.35", alpha=0.8))
-        side.add_patch(plt.Polygon(world[ConvexHull(world[:, [0, 2]]).vertices][:, [0, 2]], color="0.35", alpha=0.8))
+        side.add_patch(plt.Polygon(_outline(world[:, [0, 2]]), color="0.35", alpha=0.8))
+
+    # Every pose along the plan and its segment; footprints by arc length of the COM path, and at
+    # every re-placement and at the start and end of every tumble.
+    poses = [p for s in segs for p in s["poses"]]
+    owner = [i for i, s in enumerate(segs) for _ in s["poses"]]
+    firsts = np.cumsum([0] + [len(s["poses"]) for s in segs])
+    events = [firsts[i] for _, i in replacements if i < len(segs) and segs[i]["poses"]]
+    events += [k for i in tumbles for k in (firsts[i], firsts[i + 1] - 1)]
+    # (the object's middle extent: its footprint's smaller width on its two larger faces)
+    picks = _spread(centres, FOOTPRINT_BUDGET, FOOTPRINT_SPACING * float(np.median(np.ptp(vertices, axis=0))), events)
+    z_of = [_z_value(s["z"], norm.vmax) for s in segs]
+    tops, sides, colours = [], [], []
+    for k in picks:
+        world = _world(vertices, poses[k])
+        tops.append(_footprint(world))
+        sides.append(_outline(world[:, [0, 2]]))
+        colours.append(cmap(norm(z_of[owner[k]])))
+    for ax, polygons in ((top, tops), (side, sides)):
+        ax.add_collection(PolyCollection(polygons, facecolors=colours, edgecolors="k", linewidths=0.25, alpha=0.3,
+                                         zorder=2))
     for seg in segs:
-        z = float(seg["z"]) if isinstance(seg["z"], (int, float)) else (math.inf if seg["z"] == "inf" else 0.0)
-        colour = cmap(norm(min(z, norm.vmax)))
-        poses = seg["poses"]
-        picks = np.unique(np.linspace(0, len(poses) - 1, min(3 * FOOTPRINTS_PER_SEGMENT, len(poses))).astype(int))
-        centres = np.array([p[:3] for p in poses])
-        for k in picks:
-            x, y, zc, qx, qy, qz, qw = poses[k]
-            world = vertices @ pin.Quaternion(qw, qx, qy, qz).toRotationMatrix().T + np.array([x, y, zc])
-            top.add_patch(plt.Polygon(_footprint(world), facecolor=colour, edgecolor="k", lw=0.3, alpha=0.35))
-            hull = world[:, [0, 2]]
-            side.add_patch(plt.Polygon(hull[ConvexHull(hull).vertices], facecolor=colour, edgecolor="k", lw=0.3,
-                                       alpha=0.35))
-        top.plot(centres[:, 0], centres[:, 1], color=colours[seg["mode"]], lw=1.2)
-        side.plot(centres[:, 0], centres[:, 2], color=colours[seg["mode"]], lw=1.2)
-    for name, colour in colours.items():
-        top.plot([], [], color=colour, label=f"COM path, {name}")
+        c = np.array([p[:3] for p in seg["poses"]], dtype=float).reshape(-1, 3)
+        top.plot(c[:, 0], c[:, 1], color=MODE_COLOURS.get(seg["mode"], "k"), lw=1.0, zorder=3)
+        side.plot(c[:, 0], c[:, 2], color=MODE_COLOURS.get(seg["mode"], "k"), lw=1.0, zorder=3)
+
+    for pose, style, label in ((poses[0], "-", "start"), (poses[-1], "--", "end")) if poses else ():
+        outline = _footprint(_world(vertices, pose))
+        top.plot(*np.vstack([outline, outline[:1]]).T, style, color="k", lw=1.0, label=label, zorder=4)
+    # The pusher where a push starts with a new placement: the first push, after a re-placement or a tumble.
+    changes = {i for _, i in replacements}
+    contacts = []
+    for i, seg in enumerate(segs):
+        if seg["mode"] != "push" or not seg["poses"] or "pusher" not in seg:
+            continue
+        before = segs[i - 1] if i else None
+        new = (before is None or before["mode"] != "push" or i in changes
+               or before.get("pusher", {}).get("placement") != seg["pusher"].get("placement"))
+        if new:
+            contacts.append(_world(np.asarray(seg["pusher"]["points_in_object"], dtype=float).reshape(-1, 3),
+                                   seg["poses"][0])[:, :2])
+    if contacts:
+        contacts = np.vstack(contacts)
+        top.plot(contacts[:, 0], contacts[:, 1], "o", color="tab:red", ms=2.5, zorder=5,
+                 label="pusher contacts (new placement)")
+    # Tumbles: the edge tumbled about (red) and a star at the COM where the tumble starts.
+    for i in tumbles:
+        edge = segs[i].get("support", {}).get("edge_in_object")
+        if edge is not None:
+            e = _world(np.asarray(edge, dtype=float).reshape(-1, 3), segs[i]["poses"][0])
+            top.plot(e[:, 0], e[:, 1], color=TUMBLE["color"], lw=2.2, solid_capstyle="round", zorder=5)
+    _mark(top, [np.asarray(rests[j]["pose"][:2], dtype=float) for j, _ in replacements], REPLACEMENT,
+          "re-placements", "replacement")
+    _mark(top, [np.asarray(segs[i]["poses"][0][:2], dtype=float) for i in tumbles], TUMBLE, "tumbles", "tumble",
+          zorder=7)
+    _mark(side, [np.asarray(segs[i]["poses"][0], dtype=float)[[0, 2]] for i in tumbles], TUMBLE, "tumbles",
+          "tumble-side", zorder=7)
+    for mode, colour in MODE_COLOURS.items():
+        count = sum(s["mode"] == mode for s in segs)
+        if count:
+            top.plot([], [], color=colour, lw=1.0, label=f"COM path, {mode} ({_count(count, 'segment')})")
     for ax, ylabel in ((top, "y [m]"), (side, "z [m]")):
         ax.autoscale_view()
-        ax.set_aspect("equal")
+        ax.set_aspect("equal", adjustable="datalim" if ax is top else "box")
         ax.set_xlabel("x [m]")
         ax.set_ylabel(ylabel)
     side.axhline(0.0, color="0.3", lw=1)
-    top.legend(loc="best", fontsize=7)
-    status = "solved" if data["solved"] else "NOT solved"
-    top.set_title(f"{Path(data['scenario'] or 'scenario').stem}: {data['planner']}, {status}, min z = "
-                  f"{data['min_z'] if isinstance(data['min_z'], str) else round(data['min_z'] or 0, 3)}")
-    side.set_title(f"side view, face {data['start_face']} -> {data['goal_face']}")
-    fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=side, label="z of the segment")
-    labels = [f"{k}:{s['mode']}" for k, s in enumerate(segs)]
-    values = [min(float(s["z"]) if isinstance(s["z"], (int, float)) else (norm.vmax if s["z"] == "inf" else 0), norm.vmax)
-              for s in segs]
-    curve.bar(range(len(segs)), values, color=[colours[s["mode"]] for s in segs])
-    curve.set_xticks(range(len(segs)), labels, rotation=70, fontsize=7)
-    curve.axhline(data["min_margin"], color="tab:red", ls="--", label=f"min margin {data['min_margin']:g}")
+    top.legend(loc="best", fontsize=7, framealpha=0.85)
+    top.set_title(f"top view: {_count(len(segs), 'segment')}, {_count(len(picks), 'footprint')}", fontsize=9)
+    side.set_title(f"side view, face {data.get('start_face')} -> {data.get('goal_face')}", fontsize=9)
+    fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top, label="z of the segment", shrink=0.8)
+
+    # z per segment: bars coloured by mode, re-placements between bars, tumbles starred.
+    n = len(segs)
+    curve.bar(range(n), z_of, color=[MODE_COLOURS.get(s["mode"], "k") for s in segs], width=0.85)
+    if n <= TICK_LABELS_UP_TO:
+        curve.set_xticks(range(n), [f"{k}:{s['mode']}" for k, s in enumerate(segs)], rotation=70, fontsize=7)
+    else:
+        _index_ticks(curve, n)
+        curve.set_xlabel("segment")
+    ceiling = 1.17 * max(norm.vmax, data.get("min_margin") or 0.0)
+    for _, i in replacements:
+        curve.axvline(i - 0.5, color=REPLACEMENT["color"], lw=0.8, ls=":", zorder=1)
+    _mark(curve, [(i - 0.5, 1.04 * norm.vmax) for _, i in replacements], REPLACEMENT, "re-placements",
+          "replacement-curve")
+    _mark(curve, [(i, 1.11 * norm.vmax) for i in tumbles], TUMBLE, "tumbles", "tumble-curve", zorder=7)
+    if data.get("min_margin") is not None:
+        curve.axhline(data["min_margin"], color="tab:red", ls="--", lw=1, label=f"min margin {data['min_margin']:g}")
+    handles, labels = curve.get_legend_handles_labels()
+    for mode, colour in MODE_COLOURS.items():
+        count = sum(s["mode"] == mode for s in segs)
+        if count:
+            handles.append(Patch(color=colour))
+            labels.append(f"{mode}: {count}")
+    curve.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=7, frameon=False)
+    curve.set_xlim(-1, max(n, 1))
+    curve.set_ylim(0.0, ceiling)
     curve.set_ylabel("z of the segment (inf drawn at the top)")
-    curve.set_title("stability per segment")
-    curve.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110, format=format)
-    plt.close(fig)
+    curve.set_title("stability per segment", fontsize=9)
+
+    status = "solved" if data.get("solved") else "NOT solved"
+    min_z = data.get("min_z")
+    min_text = min_z if isinstance(min_z, str) else round(min_z or 0, 3)
+    name = Path(data.get("scenario") or "scenario").stem
+    _titles(fig, f"{name}: {data.get('planner')}, {status}, min z = {min_text}", data)
+    return fig, PlotMarks(len(replacements), len(tumbles), len(picks))
+
+
+__all__ = ["PlotMarks", "classify_rests", "mode_plan_figure", "plan_figure", "plot_mode_plan", "plot_plan"]

@@ -26,6 +26,7 @@ from stability import ContactKind, PointContact, Problem, Representation, Surfac
 from stability.errors import GrasplessError
 
 from . import dubins
+from .cost import MotionCost
 from .scenario import Placement, Scenario
 
 KINDS = ("S", "L", "R")
@@ -45,6 +46,7 @@ class Motion:
     segments: tuple[dubins.Segment, ...]
     replaced: bool  # the pusher moved to this placement at rest before pushing
     margin: float  # min z along it (and at rest if replaced)
+    terms: MotionCost  # its motion-cost terms
 
 
 @dataclass(eq=False)
@@ -62,6 +64,8 @@ class PushModel:
     z_push: np.ndarray = field(init=False)  # (P, 3) per placement and kind S, L, R
     evaluations: int = 0  # Dubins solves for motions not seen before (cache misses)
     checks: int = 0  # motion validity requests
+    #: Motions are valid only with a margin at least this (and min_margin): the bottleneck search sets it.
+    threshold: float = 0.0
 
     def __post_init__(self) -> None:
         sc = self.scenario
@@ -173,7 +177,9 @@ class PushModel:
         replaced = p != q
         if replaced:
             margin = min(margin, self.z_rest)
-        motion = Motion(np.array(start), q, segments, replaced, float(margin))
+        turning = sum(seg.length for seg in segments if seg.kind != "S") / self.radius
+        terms = MotionCost(sum(seg.length for seg in segments), turning, int(replaced))
+        motion = Motion(np.array(start), q, segments, replaced, float(margin), terms)
         if len(self._cache) > 500_000:
             self._cache.clear()
         self._cache[key] = motion
@@ -249,9 +255,63 @@ class PushModel:
         if max(a[3], b[3]) >= len(self.scenario.placements):
             return False
         motion = self.motion(a, b)
-        if not motion.margin >= self.scenario.min_margin or not motion.margin > 0:
+        if not self.margin_ok(motion.margin):
             return False
         return self.motion_is_free(motion)
+
+    def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
+        """(valid, margin, cost terms) of the motion between two (x, y, heading, placement) tuples."""
+        if max(a[3], b[3]) >= len(self.scenario.placements):
+            return False, -math.inf, MotionCost(math.inf)
+        motion = self.motion(a, b)
+        return self.margin_ok(motion.margin) and self.motion_is_free(motion), motion.margin, motion.terms
+
+    @property
+    def min_margin(self) -> float:
+        return self.scenario.min_margin
+
+    def margin_ok(self, margin: float) -> bool:
+        """Whether a motion of this margin may be used: z >= min_margin, > 0 and >= the threshold."""
+        return margin >= self.scenario.min_margin and margin > 0 and margin >= self.threshold
+
+    # --- the bottleneck search and the motion cost ---------------------------------------------------
+
+    def levels(self) -> list[float]:
+        """The distinct z a motion can have (sorted): the usable placements' push z and z at rest,
+        those at least min_margin and positive. A path's min z is one of them."""
+        return distinct_levels([float(z) for p in np.flatnonzero(self.usable) for z in self.z_push[p]],
+                               [self.z_rest], self.scenario.min_margin)
+
+    def motion_terms(self, s1, s2) -> MotionCost:
+        """The motion-cost terms of the motion from ``s1`` to ``s2`` (OMPL states)."""
+        a, b = self.values(s1), self.values(s2)
+        if max(a[3], b[3]) >= len(self._offsets):
+            return MotionCost(math.inf)
+        return self.motion(a, b).terms
+
+    def cost_bound(self, s1, s2) -> float:
+        """A lower bound [m] of a motion's length: the COM's straight-line distance."""
+        return math.hypot(s2[0].getX() - s1[0].getX(), s2[0].getY() - s1[0].getY())
+
+
+#: Levels closer than this (relative) are one: the left and right arcs of a symmetric placement
+#: differ in their last digits.
+LEVEL_RTOL = 1e-9
+
+
+def distinct_levels(moving: list[float], resting: list[float], min_margin: float) -> list[float]:
+    """The sorted distinct values a path's min z can take: those of the moving parts (pushes,
+    tumbles, pivots) and of the rests at most the largest moving one (a path moves), all at least
+    ``min_margin``, positive and finite; values within :data:`LEVEL_RTOL` merged to the smallest (a
+    threshold at a level then admits every motion of it)."""
+    floor = max(min_margin, 1e-12)
+    moving = [z for z in moving if z < math.inf]  # z = inf (every disturbance resisted) is left to the paths
+    top = max((z for z in moving if z >= floor), default=-math.inf)
+    out: list[float] = []
+    for z in sorted(z for z in [*moving, *resting] if floor <= z <= top):
+        if not out or z > out[-1] * (1 + LEVEL_RTOL):
+            out.append(z)
+    return out
 
 
 def _z(result: stability.Result) -> float:

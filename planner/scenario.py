@@ -21,8 +21,10 @@ from stability.errors import GrasplessError
 from stability.problem_file import check_keys
 from stability.validation import check_integer, check_number, check_vector, shown
 
+from .cost import ObjectiveSettings, objective_settings
+
 TOP_KEYS = {"description", "planner", "time", "seed", "min_margin", "object", "environment", "pusher", "start",
-            "goal", "planning", "measure"}
+            "goal", "planning", "measure", "objective"}
 PUSHER_KEYS = {"type", "friction", "spacing", "height", "radius", "placements", "edges"}
 PUSHER_TYPES = ("one_point", "two_point", "line")
 POSE_KEYS = {"x", "y", "yaw"}
@@ -87,6 +89,7 @@ class Scenario:
     collision_step: float  # [m] along a motion between collision checks
     range: float | None = None  # [m] longest motion a tree planner adds; None: OMPL's default
     source: str | None = None
+    objective: ObjectiveSettings = ObjectiveSettings()  # the [objective] table
 
     @property
     def object(self) -> RigidObject:
@@ -161,6 +164,8 @@ def _scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset(
     reach = planning.get("range")
     if reach is not None:
         reach = check_number(reach, "planning.range", minimum=0.0, strict=True)
+    objective = nested(lambda t: objective_settings(t, size), expect_table(data.get("objective", {}), "objective"),
+                       "objective")
     planner = data.get("planner", "RRTstar")
     if not isinstance(planner, str):
         raise GrasplessError(f"Expected a planner name, got {type(planner).__name__}", "planner")
@@ -185,6 +190,7 @@ def _scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset(
         collision_step=step,
         range=reach,
         source=source,
+        objective=objective,
     )
 
 

@@ -289,11 +289,13 @@ def test_plan_arguments_are_checked_before_planning(tmp_path, capsys, args, word
     assert not (tmp_path / "plan.json").exists()
 
 
-def test_same_seed_same_plan(wall):
-    """OMPL is re-seeded for every plan: a feasibility planner (stops at its first path) replays."""
+def test_same_seed_same_first_path(wall):
+    """OMPL is re-seeded for every plan: the search's first run (RRTConnect, stopping at its first
+    path) replays; what follows stops on time."""
     scenario, model = wall
-    runs = [plan(scenario, planner="RRTConnect", seed=s, model=model, time_limit=5.0) for s in (4, 4)]
-    assert [seg.length for seg in runs[0].segments] == [seg.length for seg in runs[1].segments]
+    runs = [plan(scenario, seed=s, model=model, time_limit=1.0).search.trials[0] for s in (4, 4, 5)]
+    assert runs[0].found and runs[0].path_min_z == runs[1].path_min_z
+    assert (runs[0].threshold, runs[0].found) == (runs[2].threshold, runs[2].found)
 
 
 def test_line_pusher_equals_two_points_at_its_ends():

@@ -1,0 +1,414 @@
+"""The plan search: the best bottleneck z first, then the cheapest motion that keeps it.
+
+z of a scenario takes finitely many values (its tables: :meth:`levels` of the margin model), so
+the largest minimum z at which a path exists is found by bisection over the sorted distinct
+values, each tried with a feasibility planner (RRTConnect) whose motion validator refuses
+motions below the value. A path found at a value may have a larger minimum: the search jumps
+to it. The bottleneck is *certified* when a path exists at the largest value the model has.
+
+Then, with motions restricted to ``z >= (1 - z_tolerance) · bottleneck``, the scenario's planner
+minimizes the motion cost (:class:`planner.objective.MotionCostObjective`), and OMPL's
+``PathSimplifier`` removes vertices of its path and of the bottleneck path (each accepted only if
+it lowers the cost); the cheapest is the plan.
+
+The other strategies: ``"lexicographic"`` optimizes :class:`planner.objective.LexicographicObjective`
+directly with the scenario's planner; ``"length"`` minimizes the length alone, z only at least
+``min_margin`` (the reference of the benchmarks' length ratio).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import signal
+import threading
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+from tqdm import tqdm
+
+from .cost import MotionCost, ObjectiveSettings, path_cost
+from .objective import OPTIMIZING, LexicographicObjective, MotionCostObjective, StabilityObjective, make_planner
+
+#: Fractions of the time limit: the first feasibility run's budget (doubled at each retry), the
+#: most the search for a first path may take, and the least left for the cost once the bisection
+#: stops.
+TRIAL_BUDGET, FIRST_SHARE, COST_RESERVE = 0.01, 0.3, 0.35
+#: PathSimplifier.simplify rounds on a path, and [s] each may take at most.
+SIMPLIFY_ROUNDS, SIMPLIFY_TIME = 3, 0.1
+#: The share of the cost phase that the scenario's optimizing planner gets; RRTConnect restarts,
+#: each simplified, get the rest.
+PLANNER_SHARE = 0.4
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One feasibility run of the bottleneck search."""
+
+    threshold: float  # motions below it were refused
+    found: bool
+    path_min_z: float | None  # the path's own minimum (>= threshold)
+    time_s: float  # [s]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"threshold": self.threshold, "found": self.found, "path_min_z": self.path_min_z,
+                "time_s": round(self.time_s, 6)}
+
+
+@dataclass
+class SearchResult:
+    """What :func:`search` found: the path as (x, y, angle, discrete) tuples, and how."""
+
+    strategy: str
+    states: list[tuple] | None = None
+    min_z: float = math.nan
+    terms: MotionCost | None = None
+    floor: float = math.nan  # the z every motion of the path keeps (the model's threshold for it)
+    levels: list[float] = field(default_factory=list)
+    trials: list[Trial] = field(default_factory=list)
+    bottleneck: float = math.nan  # the best min z the search found a path at
+    certified: bool = False  # a path exists at the model's largest z
+    first_solution_s: float = math.nan  # [s] from the start of the search
+    elapsed_s: float = 0.0
+    candidates: dict[str, float] = field(default_factory=dict)  # source -> cost of its simplified path
+    restarts: int = 0  # RRTConnect runs of the cost phase
+
+    def bottleneck_dict(self) -> dict[str, Any]:
+        top = self.levels[-1] if self.levels else None
+        return {"strategy": self.strategy, "z": _plain(self.bottleneck), "certified": self.certified,
+                "largest_model_z": _plain(top), "levels": len(self.levels), "floor": _plain(self.floor),
+                "thresholds_tried": [t.to_dict() for t in self.trials],
+                "candidate_costs": {k: round(v, 9) for k, v in self.candidates.items()},
+                "restarts": self.restarts}
+
+
+def _plain(z: float | None):
+    if z is None or (isinstance(z, float) and math.isnan(z)):
+        return None
+    return "inf" if z == math.inf else float(z)
+
+
+class Clock:
+    """The search's time limit [s], progress bar and Ctrl-C flag, shared by its planner runs."""
+
+    def __init__(self, limit: float, name: str, progress: bool):
+        self.limit = limit
+        self.started = time.perf_counter()
+        self.bar = tqdm(total=round(limit, 1), desc=f"plan {name}", unit="s", disable=None if progress else True,
+                        leave=False)
+        self.progress = progress
+        self.interrupted = [False]
+        self._shown = -1
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.started
+
+    def remaining(self) -> float:
+        return self.limit - self.elapsed()
+
+    def condition(self, budget: float, poll=None) -> ob.PlannerTerminationCondition:
+        """Stop after ``budget`` [s] of this run, at the limit, or on Ctrl-C; ``poll(elapsed)`` is
+        called at each check (the main thread: OMPL polls between iterations)."""
+        end = min(self.elapsed() + budget, self.limit)
+
+        def done() -> bool:
+            if self.interrupted[0]:
+                return True
+            elapsed = self.elapsed()
+            if poll is not None:
+                poll(elapsed)
+            if self.progress and int(elapsed * 10) != self._shown:
+                self._shown = int(elapsed * 10)
+                self.bar.n = round(min(elapsed, self.limit), 1)
+                self.bar.refresh()
+            return elapsed >= end
+
+        return ob.PlannerTerminationCondition(done)
+
+
+def search(si, space, pdef, ends, model, settings: ObjectiveSettings, name: str, limit: float, reach: float | None,
+           progress: bool = False) -> SearchResult:
+    """Search the plan of the problem in ``pdef`` (its start and goal states ``ends``, a
+    :class:`planner.planning.Endpoints`) with the margin model ``model``.
+
+    ``name`` is the planner that optimizes the cost (or the lexicographic objective); ``limit``
+    [s] the whole search's time. The model's ``threshold`` is left at the result's ``floor``
+    (the caller reads the motions of the path under it, then resets it to 0).
+    """
+    clock = Clock(limit, name, progress)
+    try:
+        with stop_on_sigint(clock.interrupted):
+            runner = _Runner(si, space, pdef, ends, model, reach, clock)
+            if settings.strategy == "bottleneck":
+                result = _bottleneck(runner, settings, name)
+            elif settings.strategy == "lexicographic":
+                result = _lexicographic(runner, settings, name)
+            else:
+                result = _length(runner, settings, name)
+    finally:
+        clock.bar.close()
+    result.elapsed_s = clock.elapsed()
+    return result
+
+
+class _Runner:
+    """Planner runs on one problem definition, and paths evaluated and simplified on the model."""
+
+    def __init__(self, si, space, pdef, ends, model, reach, clock: Clock):
+        self.si, self.space, self.pdef, self.model, self.reach, self.clock = si, space, pdef, model, reach, clock
+        self.keep: list = []  # OMPL states of the paths built here
+        # Python objectives that OMPL objects point to: C++ holds no reference to a Python object,
+        # and one freed under a simplifier or a problem definition crashed a later solve().
+        self.alive: list = []
+        self.starts, self.goals, self.goal = ends.starts, ends.goals, ends.region
+
+    def run(self, name: str, objective, budget: float, poll=None) -> list[tuple] | None:
+        """Run planner ``name`` for ``budget`` [s] with ``objective``: its exact path, or None."""
+        self.pdef.clearSolutionPaths()
+        self.alive.append(objective)
+        self.pdef.setOptimizationObjective(objective)
+        planner, _ = make_planner(self.si, name)
+        if self.reach is not None and hasattr(planner, "setRange"):
+            planner.setRange(self.reach)
+        planner.setProblemDefinition(self.pdef)
+        planner.setup()
+        planner.solve(self.clock.condition(max(budget, 0.0), poll))
+        states = None
+        if self.pdef.hasExactSolution():
+            path = self.pdef.getSolutionPath()
+            states = [self.model.values(path.getState(i)) for i in range(path.getStateCount())]
+        planner.clear()
+        self.pdef.clearSolutionPaths()
+        return states
+
+    def direct(self) -> list[list[tuple]]:
+        """The one-motion paths from a start state to a goal state that are valid (under the
+        model's threshold): checked before any planner runs, as they are often the best plan."""
+        return [[a, b] for a in self.starts for b in self.goals if self.model.check(a, b)[0]]
+
+    def evaluate(self, states: list[tuple]) -> tuple[bool, float, MotionCost]:
+        """(every motion valid under the model's threshold, min z, cost terms) of a path."""
+        margins, terms, valid = [], [], True
+        for a, b in zip(states, states[1:]):
+            ok, margin, t = self.model.check(a, b)
+            valid &= ok
+            margins.append(margin)
+            terms.append(t)
+        return valid, min(margins, default=math.inf), path_cost(terms)
+
+    def simplify(self, states: list[tuple], settings: ObjectiveSettings) -> list[tuple]:
+        """``states`` simplified by OMPL's PathSimplifier with the cost objective (vertex removal,
+        shortcuts), kept only if every motion stays valid and the cost drops."""
+        best = states
+        best_cost = settings.total(self.evaluate(states)[2])
+        objective = MotionCostObjective(self.si, self.model, settings)
+        simplifier = og.PathSimplifier(self.si, self.goal, objective)
+        self.alive += [objective, simplifier]
+        for _ in range(SIMPLIFY_ROUNDS):
+            if len(best) <= 2:
+                break
+            path = og.PathGeometric(self.si)
+            for values in best:
+                path.append(self._state(values))
+            ou.setLogLevel(ou.LOG_ERROR)  # "may slightly touch an invalid region": every motion is re-checked below
+            try:
+                simplifier.simplify(path, SIMPLIFY_TIME)
+            finally:
+                ou.setLogLevel(ou.LOG_WARN)
+            shorter = [self.model.values(path.getState(i)) for i in range(path.getStateCount())]
+            valid, _, terms = self.evaluate(shorter)
+            cost = settings.total(terms)
+            self.keep.clear()
+            if not (valid and cost < best_cost - 1e-12):
+                break
+            best, best_cost = shorter, cost
+        return best
+
+    def _state(self, values: tuple):
+        s = self.space.allocState()
+        s[0].setXY(float(values[0]), float(values[1]))
+        s[0].setYaw(float(values[2]))
+        s[1].value = int(values[3])
+        self.keep.append(s)
+        return s
+
+
+def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchResult:
+    model, clock = runner.model, runner.clock
+    levels = model.levels()
+    out = SearchResult("bottleneck", levels=levels)
+    if not levels:
+        return out
+    limit = clock.limit
+    best: list[tuple] | None = None
+
+    def trial(k: int, budget: float) -> int | None:
+        """Try levels[k]; the index of the found path's own min z, or None."""
+        nonlocal best
+        model.threshold = levels[k]
+        started = clock.elapsed()
+        direct = runner.direct()
+        states = max(direct, key=lambda path: runner.evaluate(path)[1]) if direct else \
+            runner.run("RRTConnect", StabilityObjective(runner.si, model), budget)
+        found = None
+        z = None
+        if states is not None:
+            valid, z, _ = runner.evaluate(states)
+            if valid:  # always, unless the planner returned a motion the validator never saw
+                found = max(j for j, level in enumerate(levels) if level <= z * (1 + 1e-12))
+                if math.isnan(out.first_solution_s):
+                    out.first_solution_s = clock.elapsed()
+                if best is None or z > out.bottleneck:
+                    best, out.bottleneck = states, z
+        out.trials.append(Trial(levels[k], found is not None, z if found is not None else None,
+                                clock.elapsed() - started))
+        return found
+
+    # RRTConnect's time to a path is heavy-tailed: short runs, restarted with doubled budgets,
+    # find paths sooner than one long run (and a failure proves nothing, so levels are retried).
+    budget = TRIAL_BUDGET * limit
+    lo = None
+    while lo is None and clock.elapsed() < FIRST_SHARE * limit and not clock.interrupted[0]:
+        lo = trial(0, min(budget, FIRST_SHARE * limit - clock.elapsed()))
+        budget *= 2
+    if lo is None:
+        model.threshold = 0.0
+        return out
+    top = len(levels) - 1
+    # A trial gets at least a few times what the first path took (mode motions cost more to check).
+    budget, hi = max(TRIAL_BUDGET * limit, 4 * out.trials[-1].time_s), top
+    while lo < top and clock.remaining() > COST_RESERVE * limit and not clock.interrupted[0]:
+        if lo >= hi:  # every level above lo failed at this budget: a new round, from the top
+            budget, hi = 2 * budget, top
+        k = hi if hi == top else (lo + hi + 1) // 2
+        found = trial(k, min(budget, clock.remaining() - COST_RESERVE * limit))
+        if found is not None:
+            lo = max(found, k)
+        else:
+            hi = k - 1
+    out.certified = out.bottleneck >= levels[-1]
+    out.floor = settings.floor(out.bottleneck, model.min_margin)
+    return _optimize(runner, settings, name, out, {"bottleneck path": best})
+
+
+def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: SearchResult,
+              candidates: dict[str, list[tuple] | None]) -> SearchResult:
+    """Minimize the motion cost with every motion at ``out.floor`` or above, until the time is up:
+    the scenario's planner with the cost objective (optimizing planners), then RRTConnect restarts;
+    their paths and ``candidates``, each simplified; the cheapest is ``out``'s path.
+
+    Restarts, because under a high floor valid motions are sparse (arcs only, say): RRT* and BIT*
+    then often find no path at all where RRTConnect's two trees meet within a few milliseconds.
+    """
+    model, clock = runner.model, runner.clock
+    model.threshold = out.floor
+    found: list[tuple[float, float, list[tuple], MotionCost]] = []  # (min z, cost, states, terms)
+
+    def consider(source: str, states: list[tuple] | None) -> None:
+        if states is None:
+            return
+        states = runner.simplify(states, settings)
+        valid, z, terms = runner.evaluate(states)
+        if not valid:
+            return
+        cost = settings.total(terms)
+        out.candidates[source] = min(cost, out.candidates.get(source, math.inf))
+        found.append((z, cost, states, terms))
+        if out.strategy == "bottleneck" and z > out.bottleneck:  # a better bottleneck than the bisection's
+            out.bottleneck = z
+            out.certified = z >= out.levels[-1]
+            out.floor = model.threshold = settings.floor(z, model.min_margin)
+
+    for source, states in candidates.items():
+        consider(source, states)
+    for states in runner.direct():
+        consider("direct motion", states)
+
+    def poll(elapsed: float) -> None:
+        if math.isnan(out.first_solution_s) and runner.pdef.hasExactSolution():
+            out.first_solution_s = elapsed
+
+    if name in OPTIMIZING and not clock.interrupted[0] and clock.remaining() > 0:
+        budget = clock.remaining() * (PLANNER_SHARE if candidates else 1.0)
+        consider(name, runner.run(name, MotionCostObjective(runner.si, model, settings), budget, poll))
+    restarts = 0
+    while not clock.interrupted[0] and clock.remaining() > 0:
+        restarts += 1
+        consider("RRTConnect restarts", runner.run("RRTConnect", StabilityObjective(runner.si, model),
+                                                   clock.remaining(), poll))
+    out.restarts = restarts
+    kept = [item for item in found if item[0] >= out.floor]
+    if kept:
+        out.min_z, _, out.states, out.terms = min(kept, key=lambda item: item[1])
+        model.threshold = out.floor
+    if math.isnan(out.bottleneck) and out.states is not None:
+        out.bottleneck = out.min_z
+    return out
+
+
+def _lexicographic(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchResult:
+    model = runner.model
+    out = SearchResult("lexicographic", levels=model.levels())
+    model.threshold = 0.0
+    objective = LexicographicObjective(runner.si, model, settings)
+
+    def poll(elapsed: float) -> None:
+        if math.isnan(out.first_solution_s) and runner.pdef.hasExactSolution():
+            out.first_solution_s = elapsed
+
+    states = runner.run(name, objective, runner.clock.remaining(), poll)
+    if states is None:
+        return out
+    _, z, _ = runner.evaluate(states)
+    out.bottleneck = z
+    out.certified = bool(out.levels) and z >= out.levels[-1]
+    out.floor = settings.floor(z, model.min_margin)
+    model.threshold = out.floor  # simplified as the other strategies' paths
+    states = runner.simplify(states, settings)
+    valid, z, terms = runner.evaluate(states)
+    if valid:
+        out.states, out.min_z, out.terms = states, z, terms
+        out.candidates["planner path"] = settings.total(terms)
+    return out
+
+
+def _length(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchResult:
+    """The shortest path with z >= min_margin: the cost is the length alone."""
+    length_only = replace(settings, rotation_weight=0.0, replacement_cost=0.0, tumble_cost=0.0, pivot_phase_cost=0.0)
+    out = SearchResult("length", levels=runner.model.levels())
+    out.floor = runner.model.min_margin
+    return _optimize(runner, length_only, name, out, {})
+
+
+@contextlib.contextmanager
+def stop_on_sigint(flag: list[bool]):
+    """Set ``flag[0]`` on SIGINT (Ctrl-C) during the block, and raise KeyboardInterrupt after the
+    block has ended normally.
+
+    Python runs signal handlers in the main thread between bytecodes, and OMPL's solve() calls
+    Python (the termination condition each iteration, the checkers and the objective), so the
+    handler runs within milliseconds of the signal (measured: well under 0.1 s). Without this,
+    KeyboardInterrupt would be raised inside whichever callback runs and unwind through OMPL's C++
+    stack; with it, the termination condition reports "stop", solve() returns normally, and the
+    interrupt is raised afterwards. Only the default handler in the main thread is replaced (a
+    program's own handler, or planning in a thread, is left alone).
+    """
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield flag
+        return
+
+    def handler(signum, frame) -> None:
+        flag[0] = True
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if flag[0]:
+        raise KeyboardInterrupt

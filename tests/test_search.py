@@ -1,0 +1,181 @@
+"""The plan search: levels, the lexicographic cost, the bottleneck search and the motion cost."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from ompl import base as ob
+
+from planner import load_scenario, plan
+from planner.cost import MotionCost, ObjectiveSettings, objective_settings
+from planner.mode_plan import plan_modes
+from planner.modes import ModeModel, load_mode_scenario
+from planner.objective import LexicographicObjective
+from planner.push import LEVEL_RTOL, PushModel, distinct_levels
+from stability.errors import GrasplessError
+
+from conftest import ROOT
+
+SCENARIOS = ROOT / "examples" / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def paper():
+    sc = load_scenario(SCENARIOS / "paper_push.toml")
+    return sc, PushModel(sc)
+
+
+@pytest.fixture(scope="module")
+def flip():
+    ms = load_mode_scenario(SCENARIOS / "flip_then_push.toml")
+    return ms, ModeModel(ms)
+
+
+def with_objective(sc, **changes):
+    return dataclasses.replace(sc, objective=dataclasses.replace(sc.objective, **changes))
+
+
+# --- levels and costs ---------------------------------------------------------------------------------
+
+def test_levels_merge_rounding_twins_to_the_smaller_and_drop_unreachable_rests():
+    z = 0.3462428151737415
+    levels = distinct_levels([0.2642, z, z * (1 + 0.5 * LEVEL_RTOL), math.inf, 0.05], [1.32, 0.2], 0.1)
+    assert levels == [0.2, 0.2642, z]  # 0.05 < min_margin, rest 1.32 above every motion, inf left out
+
+
+def test_paper_push_levels_are_the_straight_push_and_the_arcs(paper):
+    _, model = paper
+    assert model.levels() == pytest.approx([0.2642, 0.3462], abs=1e-4)
+
+
+def test_motion_cost_adds_up_and_prices_each_term():
+    s = ObjectiveSettings(rotation_weight=2.0, replacement_cost=3.0, tumble_cost=5.0, pivot_phase_cost=0.5)
+    c = MotionCost(1.0, 0.5, 1) + MotionCost(2.0, 0.0, 0, 2, 3)
+    assert c == MotionCost(3.0, 0.5, 1, 2, 3)
+    assert s.total(c) == pytest.approx(3.0 + 2.0 * 0.5 + 3.0 + 2 * 5.0 + 3 * 0.5)
+    assert s.floor(0.4, 0.1) == pytest.approx(0.4 * (1 - 1e-6))
+    assert ObjectiveSettings(z_tolerance=0.25).floor(0.3462, 0.1) == pytest.approx(0.3462 * 0.75)
+    assert ObjectiveSettings(z_tolerance=0.9).floor(0.3462, 0.1) == 0.1  # never below min_margin
+
+
+def test_objective_defaults_scale_with_the_object():
+    s = objective_settings({}, 0.5)
+    assert (s.strategy, s.z_tolerance, s.rotation_weight, s.replacement_cost) == ("bottleneck", 1e-6, 0.5, 1.0)
+
+
+@pytest.mark.parametrize("table, field, text", [
+    ({"strategy": "fastest"}, "objective.strategy", "'bottleneck'"),
+    ({"z_tolerance": 1.0}, "objective.z_tolerance", "[0, 1)"),
+    ({"z_tolerance": -0.1}, "objective.z_tolerance", ">= 0"),
+    ({"rotation_weight": float("nan")}, "objective.rotation_weight", "nan"),
+    ({"tumble_cost": -1}, "objective.tumble_cost", ">= 0"),
+    ({"turning": 1}, "objective.turning", "nknown"),
+])
+def test_bad_objective_tables_name_the_field(table, field, text):
+    data = load_document_dict(SCENARIOS / "paper_push.toml")
+    data["objective"] = table
+    with pytest.raises(GrasplessError) as info:
+        load_scenario(data, name="paper_push.toml")
+    assert info.value.field == field and text in str(info.value)
+
+
+def load_document_dict(path):
+    import tomllib
+
+    return tomllib.loads(path.read_text())
+
+
+class _Levels:
+    """A stand-in margin model for the lexicographic cost."""
+
+    threshold = 0.0
+
+    def levels(self):
+        return [0.2, 0.26, 0.3, 0.35]
+
+    def margin_ok(self, z):
+        return z >= 0.1
+
+
+def test_lexicographic_cost_orders_by_z_class_then_cost():
+    si = ob.SpaceInformation(ob.RealVectorStateSpace(1))
+    lex = LexicographicObjective(si, _Levels(), ObjectiveSettings(z_tolerance=0.25))
+    assert lex.tops == [0.35, 0.26]  # 0.3 is within 25 % of 0.35; 0.26 starts a class holding 0.2
+    a = lex.rank(0.35) * lex.SCALE + 50.0  # best class, long
+    b = lex.rank(0.3) * lex.SCALE + 10.0  # best class, shorter
+    c = lex.rank(0.2) * lex.SCALE + 1.0  # lower class, shortest
+    assert lex.isCostBetterThan(ob.Cost(b), ob.Cost(a)) and lex.isCostBetterThan(ob.Cost(a), ob.Cost(c))
+    both = lex.combineCosts(ob.Cost(a), ob.Cost(c)).value()
+    assert lex.split(both) == (0.26, pytest.approx(51.0))  # the worse class, the costs summed
+    assert lex.combineCosts(lex.identityCost(), ob.Cost(b)).value() == b
+    assert math.isinf(lex.rank(0.05))
+
+
+# --- plans ------------------------------------------------------------------------------------------
+
+def test_paper_push_with_a_quarter_tolerance_pushes_straight(paper):
+    """z_tolerance = 0.25: the straight push (z 0.2642) is within 25 % of the arcs' 0.3462."""
+    sc, model = paper
+    result = plan(with_objective(sc, z_tolerance=0.25), model=model, time_limit=2.0, seed=1)
+    assert result.solved
+    assert [s.kind for s in result.segments] == ["S"]
+    assert result.segments[0].length == pytest.approx(10.0, abs=1e-9)
+    assert result.min_z == pytest.approx(0.26416, abs=1e-4)
+    data = result.to_dict()
+    assert data["bottleneck"]["floor"] == pytest.approx(data["bottleneck"]["z"] * 0.75)
+    assert data["cost"] == {"length_m": pytest.approx(10.0), "turning_rad": 0.0, "replacements": 0, "tumbles": 0,
+                            "pivot_phases": 0, "total": pytest.approx(10.0)}
+
+
+def test_paper_push_bottleneck_is_certified_at_the_arcs(paper):
+    sc, model = paper
+    result = plan(sc, model=model, time_limit=3.0, seed=1)
+    data = result.to_dict()
+    b = data["bottleneck"]
+    assert result.solved and b["certified"] and b["z"] == pytest.approx(0.346243, abs=1e-6)
+    assert result.min_z == pytest.approx(0.346243, abs=1e-6)
+    assert {s.kind for s in result.segments} <= {"L", "R"}  # the straight push is below the bottleneck
+    tried = b["thresholds_tried"]
+    assert tried[0]["found"] and tried[-1]["found"] and tried[-1]["threshold"] == pytest.approx(b["z"])
+    # the cost terms are those of the written segments
+    assert data["cost"]["length_m"] == pytest.approx(sum(s["length_m"] for s in data["segments"]), abs=1e-6)
+    assert data["cost"]["total"] == pytest.approx(data["cost"]["length_m"]
+                                                  + sc.objective.rotation_weight * data["cost"]["turning_rad"])
+    assert model.threshold == 0.0  # left as found
+
+
+def test_length_strategy_ignores_the_bottleneck(paper):
+    sc, model = paper
+    result = plan(sc, model=model, time_limit=1.0, seed=1, strategy="length")
+    assert [s.kind for s in result.segments] == ["S"] and result.min_z == pytest.approx(0.26416, abs=1e-4)
+    with pytest.raises(GrasplessError, match="'bottleneck'"):
+        plan(sc, model=model, time_limit=1.0, strategy="quick")
+
+
+def test_flip_then_push_tumbles_once_then_pushes_straight(flip):
+    ms, model = flip
+    result = plan_modes(ms, model=model, time_limit=3.0, seed=1)
+    data = result.to_dict()
+    assert result.solved and result.modes() == ["tumble", "push"]
+    assert result.min_z == pytest.approx(0.98792, abs=1e-4) and data["bottleneck"]["certified"]
+    assert data["cost"]["tumbles"] == 1 and data["cost"]["length_m"] == pytest.approx(0.72, abs=1e-6)
+    assert data["final_pose_error"]["position_m"] <= ms.base.position_tolerance
+    assert data["final_pose_error"]["yaw_rad"] <= ms.base.yaw_tolerance
+
+
+def test_tumble_poses_move_no_point_more_than_the_collision_step(flip):
+    ms, model = flip
+    result = plan_modes(ms, model=model, time_limit=2.0, seed=1)
+    tumble = next(s for s in result.to_dict()["segments"] if s["mode"] == "tumble")
+    assert len(tumble["poses"]) == len(tumble["angles_rad"]) > len(tumble["z_profile"]["angles_rad"])
+    corners = ms.base.object.shape.vertices
+    worst = 0.0
+    for a, b in zip(tumble["poses"], tumble["poses"][1:]):
+        pa, pb = (pin.XYZQUATToSE3(np.array(p)) for p in (a, b))
+        worst = max(worst, float(np.linalg.norm((corners @ np.asarray(pa.rotation).T + pa.translation)
+                                                - (corners @ np.asarray(pb.rotation).T + pb.translation), axis=1).max()))
+    assert 0.5 * ms.base.collision_step < worst <= ms.base.collision_step * (1 + 1e-9)
