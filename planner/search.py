@@ -34,9 +34,8 @@ from tqdm import tqdm
 from .cost import MotionCost, ObjectiveSettings, path_cost
 from .objective import OPTIMIZING, LexicographicObjective, MotionCostObjective, StabilityObjective, make_planner
 
-#: Fractions of the time limit: the first feasibility run's budget (doubled at each retry), the
-#: most the search for a first path may take, and the least left for the cost once the bisection
-#: stops.
+#: Fractions of the time limit: a bisection run's first budget (doubled each round), the most
+#: the first path may take, and the least left for the cost once the bisection stops.
 TRIAL_BUDGET, FIRST_SHARE, COST_RESERVE = 0.01, 0.3, 0.35
 #: PathSimplifier.simplify rounds on a path, and [s] each may take at most.
 SIMPLIFY_ROUNDS, SIMPLIFY_TIME = 3, 0.1
@@ -176,9 +175,18 @@ class _Runner:
             planner.setRange(self.reach)
         planner.setProblemDefinition(self.pdef)
         planner.setup()
-        planner.solve(self.clock.condition(max(budget, 0.0), poll))
+        best = getattr(planner, "bestCost", None)  # optimizing planners: infinite until a first path
+        infinite = objective.infiniteCost().value()
+        check = None
+        if poll is not None and best is not None:
+            def check(elapsed: float) -> None:
+                if best().value() != infinite:
+                    poll(elapsed)
+        planner.solve(self.clock.condition(max(budget, 0.0), check))
         states = None
         if self.pdef.hasExactSolution():
+            if poll is not None:
+                poll(self.clock.elapsed())  # feasibility planners: their path is their first
             path = self.pdef.getSolutionPath()
             states = [self.model.values(path.getState(i)) for i in range(path.getStateCount())]
         planner.clear()
@@ -268,13 +276,10 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
                                 clock.elapsed() - started))
         return found
 
-    # RRTConnect's time to a path is heavy-tailed: short runs, restarted with doubled budgets,
-    # find paths sooner than one long run (and a failure proves nothing, so levels are retried).
-    budget = TRIAL_BUDGET * limit
-    lo = None
-    while lo is None and clock.elapsed() < FIRST_SHARE * limit and not clock.interrupted[0]:
-        lo = trial(0, min(budget, FIRST_SHARE * limit - clock.elapsed()))
-        budget *= 2
+    # The first run goes on to its first path (within FIRST_SHARE of the time): the same seed
+    # replays it. Later runs are short and restarted with doubled budgets: RRTConnect's time to a
+    # path is heavy-tailed, and a failure proves nothing, so levels are retried.
+    lo = trial(0, FIRST_SHARE * limit)
     if lo is None:
         model.threshold = 0.0
         return out
@@ -316,6 +321,8 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
         if not valid:
             return
         cost = settings.total(terms)
+        if math.isnan(out.first_solution_s):
+            out.first_solution_s = clock.elapsed()
         out.candidates[source] = min(cost, out.candidates.get(source, math.inf))
         found.append((z, cost, states, terms))
         if out.strategy == "bottleneck" and z > out.bottleneck:  # a better bottleneck than the bisection's
@@ -329,7 +336,7 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
         consider("direct motion", states)
 
     def poll(elapsed: float) -> None:
-        if math.isnan(out.first_solution_s) and runner.pdef.hasExactSolution():
+        if math.isnan(out.first_solution_s):
             out.first_solution_s = elapsed
 
     if name in OPTIMIZING and not clock.interrupted[0] and clock.remaining() > 0:
@@ -357,7 +364,7 @@ def _lexicographic(runner: _Runner, settings: ObjectiveSettings, name: str) -> S
     objective = LexicographicObjective(runner.si, model, settings)
 
     def poll(elapsed: float) -> None:
-        if math.isnan(out.first_solution_s) and runner.pdef.hasExactSolution():
+        if math.isnan(out.first_solution_s):
             out.first_solution_s = elapsed
 
     states = runner.run(name, objective, runner.clock.remaining(), poll)

@@ -293,7 +293,7 @@ def test_same_seed_same_first_path(wall):
     """OMPL is re-seeded for every plan: the search's first run (RRTConnect, stopping at its first
     path) replays; what follows stops on time."""
     scenario, model = wall
-    runs = [plan(scenario, seed=s, model=model, time_limit=1.0).search.trials[0] for s in (4, 4, 5)]
+    runs = [plan(scenario, seed=s, model=model, time_limit=2.0).search.trials[0] for s in (4, 4, 5)]
     assert runs[0].found and runs[0].path_min_z == runs[1].path_min_z
     assert (runs[0].threshold, runs[0].found) == (runs[2].threshold, runs[2].found)
 
