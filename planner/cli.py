@@ -301,10 +301,13 @@ def _summary(data: dict) -> str:
 
 
 def _check_run(args: argparse.Namespace) -> None:
+    from .cost import check_strategy
     from .scenario import check_seed
 
     if args.seed is not None:
         check_seed(args.seed, "--seed")
+    if args.strategy is not None:
+        check_strategy(args.strategy, "--strategy")
     if args.time is not None and not (args.time > 0 and math.isfinite(args.time)):
         raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
 

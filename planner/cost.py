@@ -84,12 +84,17 @@ class ObjectiveSettings:
                 "pivot_phase_cost_m": self.pivot_phase_cost}
 
 
+def check_strategy(value: Any, field: str) -> str:
+    """One of :data:`STRATEGIES`, else an error on ``field``."""
+    if value not in STRATEGIES:
+        raise GrasplessError(f"Expected one of {', '.join(map(repr, STRATEGIES))}, got {shown(value)}", field)
+    return value
+
+
 def objective_settings(table: dict, size: float) -> ObjectiveSettings:
     """The checked ``[objective]`` table; weights default to :data:`DEFAULT_WEIGHTS` × ``size`` [m]."""
     check_keys(table, OBJECTIVE_KEYS)
-    strategy = table.get("strategy", "bottleneck")
-    if strategy not in STRATEGIES:
-        raise GrasplessError(f"Expected one of {', '.join(map(repr, STRATEGIES))}, got {shown(strategy)}", "strategy")
+    strategy = check_strategy(table.get("strategy", "bottleneck"), "strategy")
     tolerance = check_number(table.get("z_tolerance", 1e-6), "z_tolerance", minimum=0.0)
     if not tolerance < 1:
         raise GrasplessError(f"Expected a relative tolerance in [0, 1), got {tolerance:g}", "z_tolerance")

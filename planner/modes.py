@@ -375,10 +375,7 @@ class ModeModel:
 
     def motion_valid(self, s1, s2) -> bool:
         self.checks += 1
-        a, b = self.values(s1), self.values(s2)
-        if self.hold(a[3]) is None or self.hold(b[3]) is None:
-            return False
-        return self.motion(a, b).valid
+        return self.check(self.values(s1), self.values(s2))[0]
 
     # --- the bottleneck search and the motion cost ---------------------------------------------
 

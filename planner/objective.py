@@ -126,7 +126,7 @@ class MotionCostObjective(ob.OptimizationObjective):
         return ob.Cost(math.inf)
 
 
-class LexicographicObjective(ob.OptimizationObjective):
+class LexicographicObjective(MotionCostObjective):
     """Maximize the minimum z, then minimize the motion cost, in one OMPL cost.
 
     z takes the model's finitely many ``levels``; they are grouped from the top into classes whose
@@ -135,15 +135,14 @@ class LexicographicObjective(ob.OptimizationObjective):
         (classes − class of the path's min z) · SCALE + motion cost [m]
 
     so that the order of OMPL's doubles is the lexicographic order (class first, then cost) and
-    ``isCostBetterThan`` stays a plain comparison. Motion costs must stay below ``SCALE``.
+    ``isCostBetterThan`` stays the plain comparison of :class:`MotionCostObjective` (as do its
+    identity, infinite cost, heuristic and asymmetry). Motion costs must stay below ``SCALE``.
     """
 
     SCALE = 1e9
 
     def __init__(self, si: ob.SpaceInformation, model: CostModel, settings: ObjectiveSettings):
-        super().__init__(si)
-        self.model = model
-        self.total = settings.total
+        super().__init__(si, model, settings)
         levels = sorted(model.levels(), reverse=True)
         self.tops: list[float] = []  # each class's largest z, descending
         for z in levels:
@@ -161,17 +160,11 @@ class LexicographicObjective(ob.OptimizationObjective):
                 return float(k + 1)
         return 1.0
 
-    def stateCost(self, s):  # noqa: N802
-        return ob.Cost(0.0)
-
     def motionCost(self, s1, s2):  # noqa: N802
         high = self.rank(self.model.motion_margin(s1, s2))
         if math.isinf(high):
             return ob.Cost(math.inf)
         return ob.Cost(high * self.SCALE + self.total(self.model.motion_terms(s1, s2)))
-
-    def motionCostHeuristic(self, s1, s2):  # noqa: N802
-        return ob.Cost(self.model.cost_bound(s1, s2))
 
     def combineCosts(self, c1, c2):  # noqa: N802
         a, b = c1.value(), c2.value()
@@ -179,18 +172,6 @@ class LexicographicObjective(ob.OptimizationObjective):
             return ob.Cost(math.inf)
         ha, hb = a // self.SCALE, b // self.SCALE
         return ob.Cost(max(ha, hb) * self.SCALE + (a - ha * self.SCALE) + (b - hb * self.SCALE))
-
-    def isCostBetterThan(self, c1, c2):  # noqa: N802
-        return c1.value() < c2.value()
-
-    def isSymmetric(self):  # noqa: N802 (see StabilityObjective)
-        return False
-
-    def identityCost(self):  # noqa: N802
-        return ob.Cost(0.0)
-
-    def infiniteCost(self):  # noqa: N802
-        return ob.Cost(math.inf)
 
     def split(self, cost: float) -> tuple[float, float]:
         """(the class's top z, the motion cost [m]) of a cost (top inf: no motion at all)."""

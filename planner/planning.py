@@ -16,11 +16,11 @@ from robots.poses import pose_vector
 from stability.errors import GrasplessError
 
 from .faces import wrap
-from .cost import MotionCost, ObjectiveSettings
+from .cost import MotionCost, ObjectiveSettings, check_strategy
 from .objective import OPTIMIZING, StabilityMotionValidator, check_planner, StabilityObjective, StabilityValidityChecker
 from .push import KINDS, PushModel
 from .scenario import Scenario, check_seed
-from .search import SearchResult, search
+from .search import SearchResult, ompl_state, search
 
 #: Distance of one placement index in the planner's metric, times the object's size.
 PLACEMENT_WEIGHT = 10.0
@@ -157,10 +157,7 @@ def objective_of(settings: ObjectiveSettings, strategy: str | None) -> Objective
     """The scenario's objective settings with ``strategy`` (if given) in place of its own."""
     if strategy is None:
         return settings
-    from .cost import objective_settings
-
-    checked = objective_settings({"strategy": strategy}, 1.0).strategy
-    return dataclasses.replace(settings, strategy=checked)
+    return dataclasses.replace(settings, strategy=check_strategy(strategy, "strategy"))
 
 
 def plan_summary(found: SearchResult | None, terms: MotionCost, settings: ObjectiveSettings) -> dict[str, Any]:
@@ -281,16 +278,8 @@ def planning_space(se2, scenario: Scenario, n_discrete: int, model) -> tuple:
 
 def valid_states(space, si, pose: np.ndarray, entries: list[tuple[int, float]], keep: list) -> list:
     """The valid OMPL states at the position of ``pose`` for each (discrete value, angle [rad])."""
-    out = []
-    for value, angle in entries:
-        s = space.allocState()
-        s[0].setXY(float(pose[0]), float(pose[1]))
-        s[0].setYaw(math.remainder(angle, 2 * math.pi))  # OMPL refuses angles beyond ±π
-        s[1].value = value
-        keep.append(s)  # OMPL states must outlive the problem definition
-        if si.isValid(s):
-            out.append(s)
-    return out
+    states = [ompl_state(space, (pose[0], pose[1], angle, value), keep) for value, angle in entries]
+    return [s for s in states if si.isValid(s)]
 
 
 def run_fields(source: str | None, solved: bool, planner: str, optimizing: bool, seed: int, planning_time_s: float,

@@ -251,19 +251,13 @@ class PushModel:
 
     def motion_valid(self, s1, s2) -> bool:
         self.checks += 1
-        a, b = self.values(s1), self.values(s2)
-        if max(a[3], b[3]) >= len(self.scenario.placements):
-            return False
-        motion = self.motion(a, b)
-        if not self.margin_ok(motion.margin):
-            return False
-        return self.motion_is_free(motion)
+        return self.check(self.values(s1), self.values(s2))[0]
 
     def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
         """(valid, margin, cost terms) of the motion between two (x, y, heading, placement) tuples."""
         if max(a[3], b[3]) >= len(self.scenario.placements):
             return False, -math.inf, MotionCost(math.inf)
-        motion = self.motion(a, b)
+        motion = self.motion(a, b)  # collisions are checked only for a margin that may be used
         return self.margin_ok(motion.margin) and self.motion_is_free(motion), motion.margin, motion.terms
 
     @property

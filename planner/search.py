@@ -193,10 +193,12 @@ class _Runner:
         self.pdef.clearSolutionPaths()
         return states
 
-    def direct(self) -> list[list[tuple]]:
+    def direct(self) -> list[tuple[list[tuple], float]]:
         """The one-motion paths from a start state to a goal state that are valid (under the
-        model's threshold): checked before any planner runs, as they are often the best plan."""
-        return [[a, b] for a in self.starts for b in self.goals if self.model.check(a, b)[0]]
+        model's threshold), with their margins: checked before any planner runs, as they are
+        often the best plan."""
+        checked = [([a, b], self.model.check(a, b)) for a in self.starts for b in self.goals]
+        return [(path, margin) for path, (valid, margin, _) in checked if valid]
 
     def evaluate(self, states: list[tuple]) -> tuple[bool, float, MotionCost]:
         """(every motion valid under the model's threshold, min z, cost terms) of a path."""
@@ -208,11 +210,12 @@ class _Runner:
             terms.append(t)
         return valid, min(margins, default=math.inf), path_cost(terms)
 
-    def simplify(self, states: list[tuple], settings: ObjectiveSettings) -> list[tuple]:
+    def simplify(self, states: list[tuple], settings: ObjectiveSettings) -> tuple[list[tuple], tuple]:
         """``states`` simplified by OMPL's PathSimplifier with the cost objective (vertex removal,
-        shortcuts), kept only if every motion stays valid and the cost drops."""
-        best = states
-        best_cost = settings.total(self.evaluate(states)[2])
+        shortcuts), kept only if every motion stays valid and the cost drops; with its
+        :meth:`evaluate` (collision checks are not cached: each path is checked once)."""
+        best, evaluation = states, self.evaluate(states)
+        best_cost = settings.total(evaluation[2])
         objective = MotionCostObjective(self.si, self.model, settings)
         simplifier = og.PathSimplifier(self.si, self.goal, objective)
         self.alive += [objective, simplifier]
@@ -228,21 +231,27 @@ class _Runner:
             finally:
                 ou.setLogLevel(ou.LOG_WARN)
             shorter = [self.model.values(path.getState(i)) for i in range(path.getStateCount())]
-            valid, _, terms = self.evaluate(shorter)
-            cost = settings.total(terms)
+            found = self.evaluate(shorter)
+            cost = settings.total(found[2])
             self.keep.clear()
-            if not (valid and cost < best_cost - 1e-12):
+            if not (found[0] and cost < best_cost - 1e-12):
                 break
-            best, best_cost = shorter, cost
-        return best
+            best, best_cost, evaluation = shorter, cost, found
+        return best, evaluation
 
     def _state(self, values: tuple):
-        s = self.space.allocState()
-        s[0].setXY(float(values[0]), float(values[1]))
-        s[0].setYaw(float(values[2]))
-        s[1].value = int(values[3])
-        self.keep.append(s)
-        return s
+        return ompl_state(self.space, values, self.keep)
+
+
+def ompl_state(space, values: tuple, keep: list):
+    """A new state of ``compound(SE2 or Dubins, Discrete)`` at ``(x, y, angle [rad], discrete)``,
+    appended to ``keep`` (OMPL states must outlive what uses them)."""
+    s = space.allocState()
+    s[0].setXY(float(values[0]), float(values[1]))
+    s[0].setYaw(math.remainder(float(values[2]), 2 * math.pi))  # OMPL refuses angles beyond ±π
+    s[1].value = int(values[3])
+    keep.append(s)
+    return s
 
 
 def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchResult:
@@ -260,7 +269,7 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
         model.threshold = levels[k]
         started = clock.elapsed()
         direct = runner.direct()
-        states = max(direct, key=lambda path: runner.evaluate(path)[1]) if direct else \
+        states = max(direct, key=lambda item: item[1])[0] if direct else \
             runner.run("RRTConnect", StabilityObjective(runner.si, model), budget)
         found = None
         z = None
@@ -316,8 +325,7 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
     def consider(source: str, states: list[tuple] | None) -> None:
         if states is None:
             return
-        states = runner.simplify(states, settings)
-        valid, z, terms = runner.evaluate(states)
+        states, (valid, z, terms) = runner.simplify(states, settings)
         if not valid:
             return
         cost = settings.total(terms)
@@ -332,7 +340,7 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
 
     for source, states in candidates.items():
         consider(source, states)
-    for states in runner.direct():
+    for states, _ in runner.direct():
         consider("direct motion", states)
 
     def poll(elapsed: float) -> None:
@@ -375,8 +383,7 @@ def _lexicographic(runner: _Runner, settings: ObjectiveSettings, name: str) -> S
     out.certified = bool(out.levels) and z >= out.levels[-1]
     out.floor = settings.floor(z, model.min_margin)
     model.threshold = out.floor  # simplified as the other strategies' paths
-    states = runner.simplify(states, settings)
-    valid, z, terms = runner.evaluate(states)
+    states, (valid, z, terms) = runner.simplify(states, settings)
     if valid:
         out.states, out.min_z, out.terms = states, z, terms
         out.candidates["planner path"] = settings.total(terms)

@@ -207,14 +207,15 @@ def test_push_around_wall_rrtstar_solves_and_rechecks(wall, wall_plans, k):
     assert result.min_z >= scenario.min_margin
 
 
-def test_rrtstar_beats_feasibility_only_rrtconnect(wall, wall_plans):
+@pytest.mark.parametrize("name", ["RRTstar", "RRTConnect"])
+def test_the_bottleneck_does_not_depend_on_the_cost_planner(wall, wall_plans, name):
+    """The bottleneck search runs RRTConnect under z thresholds whatever the scenario's planner
+    (which then only optimizes the cost): with either, every plan keeps at least the widest
+    pusher's straight-push z, 1.3222, which RRTConnect alone never reached (1.0332: its first path)."""
     scenario, _ = wall
-    connect = wall_plans["RRTConnect"]
-    assert all(r.solved for r in connect)
-    for r in connect:
-        assert _recheck(scenario, r) == pytest.approx(r.min_z, rel=1e-9)
-    star = np.mean([r.min_z for r in wall_plans["RRTstar"]])
-    assert star > np.mean([r.min_z for r in connect])
+    for r in wall_plans[name]:
+        assert r.solved and _recheck(scenario, r) == pytest.approx(r.min_z, rel=1e-9)
+        assert r.min_z >= 1.3221669584 and r.search.bottleneck == pytest.approx(r.min_z, rel=1e-6)
 
 
 # --- the command line and bad scenarios ----------------------------------------------------------------

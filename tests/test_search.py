@@ -179,3 +179,19 @@ def test_tumble_poses_move_no_point_more_than_the_collision_step(flip):
         worst = max(worst, float(np.linalg.norm((corners @ np.asarray(pa.rotation).T + pa.translation)
                                                 - (corners @ np.asarray(pb.rotation).T + pb.translation), axis=1).max()))
     assert 0.5 * ms.base.collision_step < worst <= ms.base.collision_step * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("scenario", ["paper_push.toml", "flip_then_push.toml"])
+def test_cli_refuses_a_bad_objective_in_one_line(tmp_path, capsys, scenario):
+    from planner.cli import main
+
+    source = SCENARIOS / scenario
+    bad = tmp_path / scenario
+    bad.write_text(source.read_text().replace("[measure]", "[objective]\nz_tolerance = 2\n\n[measure]"))
+    out = tmp_path / "plan.json"
+    for argv, prefix in (([bad], f"{bad}: objective.z_tolerance: "), ([source, "--strategy", "quickest"], "--strategy: ")):
+        assert main(["plan", *map(str, argv), "-o", str(out)]) == 2
+        stdout, err = capsys.readouterr()
+        assert stdout == "" and err.count("\n") == 1 and "Traceback" not in err
+        assert err.startswith(f"graspless: error: {prefix}Expected"), err
+        assert not out.exists()
