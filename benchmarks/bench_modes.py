@@ -1,5 +1,6 @@
 """Tumble and pivot planning on the shipped scenarios: z-table build time, and per seed success,
-time to the first solution, final min z and the modes used.
+time to the first solution, final min z (and whether the bottleneck is certified), the modes used
+and the motion cost's terms (length, turning, re-placements, tumbles, pivot phases).
 
 Run from the repo root::
 
@@ -45,10 +46,11 @@ def run(name: str, seeds: list[int], limit: float, out: Path) -> dict:
     for seed in seeds:
         result = plan_modes(ms, model=model, seed=seed, time_limit=limit)
         modes = result.modes()
+        data = result.to_dict()
         runs.append({"seed": seed, "solved": result.solved, "first_solution_s": result.first_solution_s,
-                     "min_z": result.min_z, "modes": {m: modes.count(m) for m in ("push", "tumble", "pivot")}})
+                     "min_z": result.min_z, "certified": bool(data["bottleneck"]["certified"]), "cost": data["cost"],
+                     "modes": {m: modes.count(m) for m in ("push", "tumble", "pivot")}})
         if seed == seeds[0] and result.solved:
-            data = result.to_dict()
             plot_mode_plan(data, ms.base.object.shape.vertices, out / f"{name}_plan.png")
     return {"scenario": name, "build_s": build, "holds": len(model.holds), "runs": runs}
 
@@ -70,16 +72,23 @@ def main() -> int:
     except GrasplessError as exc:
         push_only = exc.message.split(" (")[0]
     print(f"pivot_walk with modes = ['push']: {push_only}")
-    print("| scenario | z tables | holds | solved | median first solution | min z per seed | modes (seed 1) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| scenario | z tables | holds | solved | certified | median first solution | min z per seed | "
+          "median length [m] | median turning [rad] | re-placements | tumbles | pivot phases | modes (seed 1) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
         runs = row["runs"]
         solved = [r for r in runs if r["solved"]]
+
+        def median(key: str, digits: int = 3) -> str:
+            return f"{statistics.median(r['cost'][key] for r in solved):.{digits}g}" if solved else "-"
+
         first = statistics.median(r["first_solution_s"] for r in solved) if solved else float("nan")
-        zs = ", ".join(f"{r['min_z']:.3f}" if r["solved"] else "-" for r in runs)
+        zs = ", ".join(f"{r['min_z']:.4f}" if r["solved"] else "-" for r in runs)
         modes = ", ".join(f"{m} x{n}" for m, n in runs[0]["modes"].items() if n)
         print(f"| {row['scenario']} | {row['build_s']:.1f} s | {row['holds']} | {len(solved)}/{len(runs)} | "
-              f"{first:.3f} s | {zs} | {modes} |")
+              f"{sum(r['certified'] for r in solved)}/{len(solved)} | {first:.3f} s | {zs} | {median('length_m')} | "
+              f"{median('turning_rad')} | {median('replacements')} | {median('tumbles')} | {median('pivot_phases')} | "
+              f"{modes} |")
     result = {"machine": {"arch": platform.machine(), "cpu": cpu_name(), "python": platform.python_version(),
                           "cores": os.cpu_count()},
               "time_limit_s": limit, "push_only_pivot_walk": push_only, "scenarios": rows}

@@ -1,4 +1,4 @@
-"""Push planning per OMPL planner: success, time to first solution, final min z, motion checks per second.
+"""Push planning per OMPL planner: success, time to first solution, final min z, length and turning, motion checks per second.
 
 Run from the repo root::
 
@@ -98,6 +98,10 @@ def run_planners(names: list[str], seeds: list[int], limit: float) -> list[dict]
             "first_solution_s_median": statistics.median(r.first_solution_s for r in solved) if solved else None,
             "min_z": [r.min_z if r.solved else None for r in runs],
             "min_z_mean": statistics.mean(r.min_z for r in solved) if solved else None,
+            "certified": sum(bool(r.search.certified) for r in solved),
+            "length_m_median": statistics.median(r.terms.length for r in solved) if solved else None,
+            "turning_rad_median": statistics.median(r.terms.turning for r in solved) if solved else None,
+            "replacements_median": statistics.median(r.terms.replacements for r in solved) if solved else None,
             "planning_time_s_mean": statistics.mean(r.planning_time_s for r in runs),
             "motion_checks_per_s": sum(r.motion_checks for r in runs) / sum(r.planning_time_s for r in runs),
             "motion_evaluations_per_s": sum(r.motion_evaluations for r in runs) / sum(r.planning_time_s for r in runs),
@@ -106,7 +110,9 @@ def run_planners(names: list[str], seeds: list[int], limit: float) -> list[dict]
         first = row["first_solution_s_median"]
         print(f"  {name:<16} {'opt' if row['optimizing'] else 'feas':>4}  solved {len(solved)}/{len(runs)}  "
               f"first {first if first is None else round(first, 3)} s  "
-              f"min z mean {row['min_z_mean'] if row['min_z_mean'] is None else round(row['min_z_mean'], 4)}  "
+              f"min z mean {row['min_z_mean'] if row['min_z_mean'] is None else round(row['min_z_mean'], 4)} "
+              f"(certified {row['certified']})  length {row['length_m_median']} m  "
+              f"turning {row['turning_rad_median']} rad  re-placements {row['replacements_median']}  "
               f"checks/s {row['motion_checks_per_s']:.0f}  motion costs/s {row['motion_evaluations_per_s']:.0f}")
     return rows, model, build_s
 

@@ -69,3 +69,12 @@ def test_bench_ompl_quick(tmp_path):
     assert "paper_push  RRTstar     2/2" in summary and "paper_push  RRTConnect  2/2" in summary
     assert sorted(p.name for p in tmp_path.iterdir()) == ["benchmark.db", "paper_push.log", "paper_push_min_z.png",
                                                           "summary.txt"]
+
+
+def test_bench_plans_quick(tmp_path):
+    _run_quick("bench_plans.py", tmp_path)
+    data = json.loads((tmp_path / "plans_quick.json").read_text())
+    rows = {(r["scenario"], r["strategy"]): r for r in data["rows"]}
+    assert set(rows) == {(s, k) for s in ("paper_push", "push_around_wall") for k in ("bottleneck", "lexicographic", "length")}
+    assert rows["paper_push", "length"]["length_ratio"] == 1.0  # the reference: the straight 10 m push
+    assert rows["paper_push", "bottleneck"]["median"]["min_z"] > rows["paper_push", "length"]["median"]["min_z"]

@@ -195,3 +195,27 @@ def test_cli_refuses_a_bad_objective_in_one_line(tmp_path, capsys, scenario):
         assert stdout == "" and err.count("\n") == 1 and "Traceback" not in err
         assert err.startswith(f"graspless: error: {prefix}Expected"), err
         assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def gap():
+    sc = load_scenario(SCENARIOS / "narrow_gap.toml")
+    return sc, PushModel(sc)
+
+
+def test_narrow_gap_takes_the_stable_detour_at_a_small_tolerance(gap):
+    """z_tolerance = 0.05: the side-on placements (arcs 1.2833) cannot pass the slit, and the
+    end-on one (0.8814) is below the floor: the plan goes round the wall."""
+    sc, model = gap
+    result = plan(sc, model=model, time_limit=6.0, seed=1)
+    assert result.min_z == pytest.approx(1.28333, abs=1e-4)
+    assert {s.placement for s in result.segments} <= {1, 2}  # side-on only
+    assert result.terms.length > 3.0  # round an end of the wall (the slit route is 1.2 m)
+
+
+def test_narrow_gap_pushes_through_the_slit_at_a_large_tolerance(gap):
+    sc, model = gap
+    result = plan(with_objective(sc, z_tolerance=0.5), model=model, time_limit=2.0, seed=1)
+    assert [(s.kind, s.placement) for s in result.segments] == [("S", 0)]
+    assert result.segments[0].length == pytest.approx(1.2, abs=1e-9)
+    assert result.min_z == pytest.approx(0.88139, abs=1e-4)
