@@ -385,7 +385,7 @@ class ModeModel:
         moving: list[float] = []
         for fm in self.faces:
             if fm.push is not None:
-                moving += [float(z) for p in np.flatnonzero(fm.push.usable) for z in fm.push.z_push[p]]
+                moving += fm.push.push_values()
             for model in fm.pivots:
                 moving += [float(z) for profile in model.profiles.values() for z in profile]
             moving += [float(choice.profile.min_z) for _, choice in fm.tumbles]

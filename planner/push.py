@@ -273,8 +273,11 @@ class PushModel:
     def levels(self) -> list[float]:
         """The distinct z a motion can have (sorted): the usable placements' push z and z at rest,
         those at least min_margin and positive. A path's min z is one of them."""
-        return distinct_levels([float(z) for p in np.flatnonzero(self.usable) for z in self.z_push[p]],
-                               [self.z_rest], self.scenario.min_margin)
+        return distinct_levels(self.push_values(), [self.z_rest], self.scenario.min_margin)
+
+    def push_values(self) -> list[float]:
+        """z of every push (placement and kind) of the usable placements."""
+        return [float(z) for p in np.flatnonzero(self.usable) for z in self.z_push[p]]
 
     def motion_terms(self, s1, s2) -> MotionCost:
         """The motion-cost terms of the motion from ``s1`` to ``s2`` (OMPL states)."""
