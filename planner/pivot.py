@@ -357,7 +357,7 @@ class PivotModel:
         (margins from the tables; the phases are built only for the winner)."""
         margin = min(self.phase_margin("tilt_up"), self.phase_margin("tilt_down"), self._turn_margin(e1, psi1),
                      self._walk_margin(length), self._turn_margin(e2, psi2))
-        n1, n2 = (max(1, math.ceil(abs(a) / self.max_turn - 1e-9)) if abs(a) > 1e-12 else 0 for a in (psi1, psi2))
+        n1, n2 = (self._turn_count(a) if abs(a) > 1e-12 else 0 for a in (psi1, psi2))
         turning, phases = abs(psi1) + abs(psi2), 2 + n1 + n2
         if abs(length) >= 1e-12:
             steps, rot = self._walk_turns(length)
@@ -378,9 +378,12 @@ class PivotModel:
         phases.append(Phase("tilt_down", self.tilt, self.turn(s, e2, psi2)))
         return PivotMotion(tuple(phases), margin, abs(length))
 
+    def _turn_count(self, angle: float) -> int:
+        """Phases a turn by ``angle`` [rad] is split into (each at most ``max_turn``)."""
+        return max(1, math.ceil(abs(angle) / self.max_turn - 1e-9))
+
     def _turn_margin(self, end: str, angle: float) -> float:
-        n = max(1, math.ceil(abs(angle) / self.max_turn - 1e-9))
-        return self.phase_margin(end, angle / n)
+        return self.phase_margin(end, angle / self._turn_count(angle))
 
     def _walk_margin(self, length: float) -> float:
         if abs(length) < 1e-12:
@@ -390,7 +393,7 @@ class PivotModel:
                    self.phase_margin("A", 2 * rot) if steps > 2 else math.inf)
 
     def _turns(self, s: np.ndarray, end: str, angle: float) -> list[Phase]:
-        n = max(1, math.ceil(abs(angle) / self.max_turn - 1e-9))
+        n = self._turn_count(angle)
         out = []
         for _ in range(n if abs(angle) > 1e-12 else 0):
             out.append(Phase(end, angle / n, s))
