@@ -306,7 +306,7 @@ def _check_run(args: argparse.Namespace) -> None:
 
     if args.seed is not None:
         check_seed(args.seed, "--seed")
-    if args.strategy is not None:
+    if getattr(args, "strategy", None) is not None:  # plan has --strategy, bench does not
         check_strategy(args.strategy, "--strategy")
     if args.time is not None and not (args.time > 0 and math.isfinite(args.time)):
         raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
