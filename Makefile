@@ -14,9 +14,10 @@ $(STAMP): pyproject.toml setup.py stability/_kernel.cpp
 
 demo: $(STAMP)
 	$(VENV)/bin/graspless z examples/paper/*.json examples/scenes/*.toml
-	$(VENV)/bin/graspless plan examples/scenarios/push_around_wall.toml --time 3
 	mkdir -p out
-	$(VENV)/bin/graspless plan examples/scenarios/pivot_walk.toml --time 30 -o out/pivot_walk_plan.json --plot out/pivot_walk_plan.png
+	$(VENV)/bin/graspless plan examples/scenarios/push_around_wall.toml --time 5 -o out/push_around_wall_plan.json --plot out/push_around_wall_plan.png
+	$(VENV)/bin/graspless plan examples/scenarios/flip_then_push.toml --time 5 -o out/flip_then_push_plan.json --plot out/flip_then_push_plan.png
+	$(VENV)/bin/graspless plan examples/scenarios/pivot_walk.toml --time 10 -o out/pivot_walk_plan.json --plot out/pivot_walk_plan.png
 	$(VENV)/bin/graspless sweep examples/sweeps/one_vs_two_point_push.toml -o out/one_vs_two_point_push.csv --plot out/one_vs_two_point_push.png
 
 test: $(STAMP)

@@ -247,6 +247,8 @@ class ModeModel:
         #: Motions are valid only with a margin at least this (and min_margin): the bottleneck search
         #: sets it. Above 0, a motion between two states is the cheapest option that keeps it.
         self.threshold = 0.0
+        #: [s, perf_counter] after which the motion validator refuses every motion (set per planner run).
+        self.deadline: float | None = None
 
     def _push_model(self, fobj: robots.RigidObject) -> PushModel:
         sc = self.ms.base

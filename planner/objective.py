@@ -19,6 +19,7 @@ For the motion-cost objectives and the bottleneck search (:mod:`planner.search`)
 from __future__ import annotations
 
 import math
+import time
 from typing import Protocol
 
 from ompl import base as ob
@@ -203,6 +204,12 @@ class StabilityMotionValidator(ob.MotionValidator):
         self.margin = margin
 
     def checkMotion(self, s1, s2):  # noqa: N802
+        # RRTConnect's connect loop on a Dubins space can advance without end and polls no
+        # termination condition in it (measured: a 2 s plan ran 16 min): past the run's deadline
+        # every motion is refused, which ends the loop.
+        deadline = getattr(self.margin, "deadline", None)
+        if deadline is not None and time.perf_counter() > deadline:
+            return False
         return self.margin.motion_valid(s1, s2)
 
 

@@ -66,6 +66,8 @@ class PushModel:
     checks: int = 0  # motion validity requests
     #: Motions are valid only with a margin at least this (and min_margin): the bottleneck search sets it.
     threshold: float = 0.0
+    #: [s, perf_counter] after which the motion validator refuses every motion (set per planner run).
+    deadline: float | None = None
 
     def __post_init__(self) -> None:
         sc = self.scenario

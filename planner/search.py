@@ -39,6 +39,8 @@ from .objective import OPTIMIZING, LexicographicObjective, MotionCostObjective, 
 TRIAL_BUDGET, FIRST_SHARE, COST_RESERVE = 0.01, 0.3, 0.35
 #: PathSimplifier.simplify rounds on a path, and [s] each may take at most.
 SIMPLIFY_ROUNDS, SIMPLIFY_TIME = 3, 0.1
+#: [s] after a run's end at which its motion checks start refusing (see StabilityMotionValidator).
+DEADLINE_GRACE = 0.05
 #: The share of the cost phase that the scenario's optimizing planner gets; RRTConnect restarts,
 #: each simplified, get the rest.
 PLANNER_SHARE = 0.4
@@ -109,10 +111,14 @@ class Clock:
     def remaining(self) -> float:
         return self.limit - self.elapsed()
 
+    def deadline_of(self, budget: float) -> float:
+        """[s] since the start at which a run of ``budget`` [s] starting now ends."""
+        return min(self.elapsed() + max(budget, 0.0), self.limit)
+
     def condition(self, budget: float, poll=None) -> ob.PlannerTerminationCondition:
         """Stop after ``budget`` [s] of this run, at the limit, or on Ctrl-C; ``poll(elapsed)`` is
         called at each check (the main thread: OMPL polls between iterations)."""
-        end = min(self.elapsed() + budget, self.limit)
+        end = self.deadline_of(budget)
 
         def done() -> bool:
             if self.interrupted[0]:
@@ -182,7 +188,12 @@ class _Runner:
             def check(elapsed: float) -> None:
                 if best().value() != infinite:
                     poll(elapsed)
-        planner.solve(self.clock.condition(max(budget, 0.0), check))
+        condition = self.clock.condition(max(budget, 0.0), check)
+        self.model.deadline = self.clock.started + self.clock.deadline_of(budget) + DEADLINE_GRACE
+        try:
+            planner.solve(condition)
+        finally:
+            self.model.deadline = None
         states = None
         if self.pdef.hasExactSolution():
             if poll is not None:
