@@ -93,7 +93,9 @@ class MotionCostObjective(ob.OptimizationObjective):
 
     Used under a z floor (the model's ``threshold``, enforced by the motion validator): what the
     bottleneck search optimizes once the best bottleneck is known. ``motionCostHeuristic`` is the
-    model's lower bound, which the informed planners use.
+    model's lower bound of a motion's cost (OMPL's default is 0); the informed samplers want a
+    cost-to-go heuristic instead, which Python cannot set (``setCostToGoHeuristic``), so informed
+    sampling does nothing here, as OMPL warns.
     """
 
     def __init__(self, si: ob.SpaceInformation, model: CostModel, settings: ObjectiveSettings):
