@@ -12,6 +12,11 @@ Two run properties are added to OMPL's own (they are in the logs and the databas
   ``best cost``; feasibility planners have no cost of their own.
 - ``time to first solution``: [s] the first progress sample with a path (optimizing planners,
   sampled every ``update`` seconds), or the run's time (feasibility planners stop at their path).
+- ``length`` [m], ``turning`` [rad], ``replacements``, ``tumbles``, ``pivot phases``: the motion
+  cost's terms (:mod:`planner.cost`) of the exact path, empty without one.
+
+The planners run as OMPL's Benchmark runs them, on the max-min objective alone: this measures the
+planners, not graspless's bottleneck search (``benchmarks/bench_plans.py`` measures that).
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ import sqlite3
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 import numpy as np
 from ompl import geometric as og
@@ -35,14 +40,15 @@ from tqdm import tqdm
 from stability.errors import GrasplessError
 
 from .objective import OPTIMIZING, make_planner
-from .planning import path_min_z, push_problem, push_space, start_run
+from .planning import path_min_z, path_terms, push_problem, push_space, start_run
 
 #: [s] between OMPL's progress samples (the resolution of the time to the first solution).
 UPDATE_S = 0.02
 #: [MB] OMPL's memory limit per run.
 MAX_MEMORY_MB = 4096.0
 #: The run properties graspless adds to OMPL's (name, type), in this order.
-EXTRA_PROPERTIES = (("min z", "REAL"), ("time to first solution", "REAL"))
+EXTRA_PROPERTIES = (("min z", "REAL"), ("time to first solution", "REAL"), ("length", "REAL"), ("turning", "REAL"),
+                    ("replacements", "REAL"), ("tumbles", "REAL"), ("pivot phases", "REAL"))
 DATABASE = "benchmark.db"
 
 
@@ -175,13 +181,19 @@ def run_experiment(task: BenchTask) -> Experiment:
             planner.setRange(scenario.range)
         planners.append(planner)
         bench.addPlanner(planner)
-    records: list[tuple[bool, float]] = []  # (exact, min z) per run, in OMPL's order
+    records: list[tuple[bool, float, list[float]]] = []  # (exact, min z, cost terms) per run, in OMPL's order
     bar = tqdm(total=len(planners) * task.runs, desc=f"bench {task.name}", unit="run", disable=not task.progress,
                leave=False)
 
     def after_run(planner, run) -> None:  # OMPL's post-run event, in the benchmark's thread
         exact = bool(ss.haveExactSolutionPath())
-        records.append((exact, path_min_z(model, ss.getSolutionPath()) if exact else math.nan))
+        if exact:
+            path = ss.getSolutionPath()
+            t = path_terms(model, path)
+            records.append((True, path_min_z(model, path), [t.length, t.turning, t.replacements, t.tumbles,
+                                                             t.pivot_phases]))
+        else:
+            records.append((False, math.nan, [math.nan] * 5))
         bar.update()
 
     bench.setPostRunEvent(after_run)
@@ -200,13 +212,13 @@ def run_experiment(task: BenchTask) -> Experiment:
     for k, (name, recorded) in enumerate(zip(task.planners, data.planners)):
         rows = []
         for j in range(task.runs):
-            exact, min_z = records[k * task.runs + j]
+            exact, min_z, terms = records[k * task.runs + j]
             first = math.nan
             if exact:
                 first = float(recorded.runs[j].to_dict()["time REAL"])
                 if name in OPTIMIZING and j < len(recorded.runsProgressData):
                     first = min(first, _first_path_s(recorded.runsProgressData[j]))
-            rows.append([min_z, first])
+            rows.append([min_z, first, *terms])
         extras.append(rows)
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / f"{task.name}.log"
@@ -292,11 +304,14 @@ class Summary:
     solved: int
     first_solution_s: list[float]
     min_z: list[float]
+    length_m: list[float] = field(default_factory=list)
+    turning_rad: list[float] = field(default_factory=list)
 
     def text(self) -> tuple[str, ...]:
         first = _median_range(self.first_solution_s, "{:.3f}")
         z = _median_range(self.min_z, "{:.4f}")
-        return self.experiment, self.planner, f"{self.solved}/{self.runs}", first, z
+        return (self.experiment, self.planner, f"{self.solved}/{self.runs}", first, z,
+                _median_range(self.length_m, "{:.3g}"), _median_range(self.turning_rad, "{:.3g}"))
 
 
 def _median_range(values: list[float], fmt: str) -> str:
@@ -317,11 +332,11 @@ def read_summary(database: Path) -> list[Summary]:
     with sqlite3.connect(database) as db:
         rows = db.execute(
             "SELECT experiments.name, plannerConfigs.name, runs.solved, runs.approximate_solution, "
-            "runs.time_to_first_solution, runs.min_z FROM runs "
+            "runs.time_to_first_solution, runs.min_z, runs.length, runs.turning FROM runs "
             "JOIN experiments ON runs.experimentid = experiments.id "
             "JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id ORDER BY runs.id").fetchall()
     table: dict[tuple[str, str], Summary] = {}
-    for experiment, planner, solved, approximate, first, min_z in rows:
+    for experiment, planner, solved, approximate, first, min_z, length, turning in rows:
         planner = display_name(planner)
         s = table.setdefault((experiment, planner), Summary(experiment, planner, 0, 0, [], []))
         s.runs += 1
@@ -329,11 +344,15 @@ def read_summary(database: Path) -> list[Summary]:
             s.solved += 1
             s.first_solution_s.append(float(first))
             s.min_z.append(math.inf if min_z is None else float(min_z))
+            if length is not None:
+                s.length_m.append(float(length))
+                s.turning_rad.append(float(turning))
     return list(table.values())
 
 
 def format_summary(rows: list[Summary]) -> str:
-    header = ("scenario", "planner", "solved", "first solution [s] median [min, max]", "final min z median [min, max]")
+    header = ("scenario", "planner", "solved", "first solution [s] median [min, max]", "final min z median [min, max]",
+              "length [m]", "turning [rad]")
     cells = [header, *(r.text() for r in rows)]
     widths = [max(len(c[k]) for c in cells) for k in range(len(header))]
     lines = ["  ".join(c[k].ljust(widths[k]) for k in range(len(header))).rstrip() for c in cells]

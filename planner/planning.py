@@ -16,7 +16,7 @@ from robots.poses import pose_vector
 from stability.errors import GrasplessError
 
 from .faces import wrap
-from .cost import MotionCost, ObjectiveSettings, check_strategy
+from .cost import MotionCost, ObjectiveSettings, check_strategy, path_cost
 from .objective import OPTIMIZING, StabilityMotionValidator, check_planner, StabilityObjective, StabilityValidityChecker
 from .push import KINDS, PushModel
 from .scenario import Scenario, check_seed
@@ -234,6 +234,12 @@ def path_min_z(model, path) -> float:
     """The minimum z along an OMPL geometric path: the least motion margin of its motions."""
     states = [path.getState(i) for i in range(path.getStateCount())]
     return min((model.motion_margin(a, b) for a, b in zip(states, states[1:])), default=math.nan)
+
+
+def path_terms(model, path) -> MotionCost:
+    """The motion-cost terms of an OMPL geometric path (the model's motions between its states)."""
+    states = [path.getState(i) for i in range(path.getStateCount())]
+    return path_cost(model.motion_terms(a, b) for a, b in zip(states, states[1:]))
 
 
 def start_run(limit: float, seed: int, planner: str | None = None) -> None:

@@ -38,7 +38,7 @@ def test_cli_writes_logs_database_and_plots(wall_bench, capsys):
                                                      "push_around_wall_min_z.png"]
     assert (out / "push_around_wall_min_z.png").read_bytes()[:4] == b"\x89PNG"
     log = (out / "push_around_wall.log").read_text()
-    assert log.startswith("OMPL version 2.") and "19 properties for each run" in log  # RRTstar's 17 + ours
+    assert log.startswith("OMPL version 2.") and "24 properties for each run" in log  # RRTstar's 17 + ours
 
 
 def test_database_is_planner_arena_shaped_and_consistent(wall_bench):
@@ -53,6 +53,7 @@ def test_database_is_planner_arena_shaped_and_consistent(wall_bench):
         rows = db.execute("SELECT plannerConfigs.name, solved, approximate_solution, best_cost, min_z, "
                           "time_to_first_solution, time FROM runs JOIN plannerConfigs ON plannerid = plannerConfigs.id"
                           ).fetchall()
+        costs = db.execute("SELECT length, turning, replacements, tumbles, pivot_phases FROM runs").fetchall()
         progress = db.execute("SELECT COUNT(*) FROM progress").fetchone()[0]
     assert [r[0] for r in rows] == ["geometric_RRTstar"] * 2 + ["geometric_RRTConnect"] * 2
     assert progress > 10  # RRT*'s best cost sampled every 0.02 s
@@ -66,6 +67,8 @@ def test_database_is_planner_arena_shaped_and_consistent(wall_bench):
             assert min_z == pytest.approx(best, abs=1e-6)
         else:
             assert first == seconds  # a feasibility planner stops at its path
+    for length, turning, replacements, tumbles, pivot_phases in costs:  # round the wall: at least 1 m
+        assert length >= 1.0 and turning >= 0.0 and replacements >= 0 and tumbles == 0 and pivot_phases == 0
 
 
 def test_summary_reads_the_database(wall_bench, capsys):
@@ -120,21 +123,23 @@ def test_unsolved_runs_get_empty_values_that_become_null(tmp_path):
         "approximate solution BOOLEAN", "solved BOOLEAN", "time REAL", "2 runs", "0; 1; 0.5; ", "0; 0; 1.0; ",
         "1 progress properties for each run",
         "time REAL", "2 runs", "0.1,;0.2,;", "0.1,;", ".", ""])
-    patched = add_run_properties(log, [[[0.75, 0.5], [math.nan, math.nan]]])
-    with_inf = add_run_properties(log, [[[math.inf, 0.25], [math.nan, math.nan]]])
-    assert "5 properties for each run" in patched and "0; 1; 0.5; 0.75; 0.5; " in patched
-    assert "0; 0; 1.0; ; ; " in patched
+    unsolved = [math.nan] * 7
+    patched = add_run_properties(log, [[[0.75, 0.5, 2.5, 0.25, 1, 0, 0], unsolved]])
+    with_inf = add_run_properties(log, [[[math.inf, 0.25, 2.5, 0.25, 1, 0, 0], unsolved]])
+    assert "10 properties for each run" in patched and "0; 1; 0.5; 0.75; 0.5; 2.5; 0.25; 1.0; 0.0; 0.0; " in patched
+    assert "0; 0; 1.0; ; ; ; ; ; ; ; " in patched
     path = tmp_path / "x.log"
     path.write_text(patched)
     write_database([path], tmp_path / "x.db")
     with sqlite3.connect(tmp_path / "x.db") as db:
-        assert db.execute("SELECT solved, min_z, time_to_first_solution FROM runs").fetchall() == [
-            (1, 0.75, 0.5), (0, None, None)]
+        assert db.execute("SELECT solved, min_z, time_to_first_solution, length, replacements FROM runs").fetchall() \
+            == [(1, 0.75, 0.5, 2.5, 1.0), (0, None, None, None, None)]
         assert db.execute("SELECT COUNT(*) FROM progress").fetchone() == (3,)
     path.write_text(with_inf)
     write_database([path], tmp_path / "inf.db")
     (row,) = read_summary(tmp_path / "inf.db")
     assert (row.planner, row.runs, row.solved, row.min_z, row.first_solution_s) == ("RRT", 2, 1, [math.inf], [0.25])
+    assert (row.length_m, row.turning_rad) == ([2.5], [0.25])
 
 
 BAD = [
