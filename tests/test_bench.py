@@ -17,14 +17,15 @@ PAPER_PUSH = SCENARIOS / "paper_push.toml"
 
 @pytest.fixture(scope="module")
 def wall_bench(tmp_path_factory):
-    """push_around_wall, RRTstar and RRTConnect, 2 runs of 0.6 s, through the CLI, from an empty
-    working folder that must stay empty (OMPL can write console files there)."""
+    """push_around_wall, RRTstar and RRTConnect, 2 runs of 2 s (RRT*'s first path takes 0.2-0.5 s
+    here: 0.6 s left a run unsolved twice in fresh clones), through the CLI, from an empty working
+    folder that must stay empty (OMPL can write console files there)."""
     out, cwd = tmp_path_factory.mktemp("bench"), tmp_path_factory.mktemp("cwd")
     here = os.getcwd()
     os.chdir(cwd)
     try:
         status = main(["bench", str(SCENARIOS / "push_around_wall.toml"), "--planners", "RRTstar,RRTConnect",
-                       "--runs", "2", "--time", "0.6", "--out", str(out)])
+                       "--runs", "2", "--time", "2.0", "--out", str(out)])
     finally:
         os.chdir(here)
     assert list(cwd.iterdir()) == []
@@ -48,7 +49,7 @@ def test_database_is_planner_arena_shaped_and_consistent(wall_bench):
         assert {"experiments", "plannerConfigs", "runs", "progress", "enums", "bestPlannerConfigs"} <= names
         (experiment, limit, runcount, scenario, seed), = db.execute(
             "SELECT name, timelimit, runcount, scenario, graspless_seed FROM experiments")
-        assert (experiment, limit, runcount, seed) == ("push_around_wall", 0.6, 2, 1)
+        assert (experiment, limit, runcount, seed) == ("push_around_wall", 2.0, 2, 1)
         assert scenario.endswith("push_around_wall.toml")
         rows = db.execute("SELECT plannerConfigs.name, solved, approximate_solution, best_cost, min_z, "
                           "time_to_first_solution, time FROM runs JOIN plannerConfigs ON plannerid = plannerConfigs.id"
