@@ -18,14 +18,12 @@ from stability.errors import GrasplessError
 from .faces import wrap
 from .cost import MotionCost, ObjectiveSettings, check_strategy, path_cost
 from .objective import OPTIMIZING, StabilityMotionValidator, check_planner, StabilityObjective, StabilityValidityChecker
-from .push import KINDS, PushModel
+from .push import KINDS, POSES_PER_STEP, PushModel
 from .scenario import Scenario, check_seed
 from .search import SearchResult, ompl_state, search
 
 #: Distance of one placement index in the planner's metric, times the object's size.
 PLACEMENT_WEIGHT = 10.0
-#: Pose samples per metre of the plan's segments, at least (dense enough to replay).
-POSES_PER_STEP = 2
 
 
 @dataclass

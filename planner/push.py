@@ -32,6 +32,8 @@ from .scenario import Placement, Scenario
 KINDS = ("S", "L", "R")
 #: Collision checks one motion may need at most (longer motions are refused, not sampled).
 MAX_SAMPLES = 100_000
+#: Pose samples per collision_step in plan files, at least (dense enough to replay).
+POSES_PER_STEP = 2
 #: Turning radii tried by the "auto" choice, times the object's size.
 AUTO_RADII = (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
 
@@ -197,19 +199,83 @@ class PushModel:
         samples = dubins.sample(motion.start, list(motion.segments), self.radius, step, arc_step)
         return [poses - [0, 0, offset] for poses in samples]
 
-    def motion_is_free(self, motion: Motion) -> bool:
-        """Collision-free (object and pusher vs obstacles) and inside the bounds, densely along it.
+    def motion_is_free(self, motion: Motion, step: float | None = None) -> bool:
+        """Collision-free (object and pusher vs obstacles) and inside the bounds, densely along it
+        (no point moving more than ``step`` [m], default ``collision_step``, between two checks).
 
         A motion that would need more than :data:`MAX_SAMPLES` collision checks is refused.
         """
         placement = self.scenario.placements[motion.placement]
+        step = self.scenario.collision_step if step is None else step
         length = sum(s.length for s in motion.segments)
-        if length / (self.scenario.collision_step / (1.0 + self._reach / self.radius)) > MAX_SAMPLES:
+        if length / (step / (1.0 + self._reach / self.radius)) > MAX_SAMPLES:
             return False
-        poses = self.poses(motion)
+        poses = self.poses(motion, step)
         if not poses:
             return True
         return self._collision.free(np.vstack(poses), placement)
+
+    def lift(self, states: list[tuple]) -> list[tuple] | None:
+        """``states`` with every straight push below the threshold replaced by a *weave* of arcs.
+
+        Where straight pushes are less stable than arcs (the paper's push: 0.2642 against 0.3462),
+        the Dubins motions at the arcs' z contain no straight segment and a planner needs many
+        random states to chain arcs. A straight of length d [m] from heading h is replaced by
+        arcs of the radius ρ through states on it: φ to one side, then n (odd) times 2φ
+        alternating, then φ to the first side, with 2ρ·sin φ·(n + 1) = d, so the weave ends on the straight's end at heading
+        h. Its length is d·φ/sin φ (n is the fewest with φ at most :data:`WEAVE_ANGLE`), its
+        turning d·φ/(ρ·sin φ), its lateral swing ρ(1 − cos φ). Each piece, a single arc of at most
+        2φ < π between two states, is their shortest Dubins path, so the weave's states are a path
+        of the model's own motions. The side of each weave is the first (left, right) whose arcs
+        are collision-free. None where a motion is below the threshold for another reason (an
+        arc or a re-placement too weak) or no weave of a straight is free.
+        """
+        out = [states[0]]
+        for a, b in zip(states, states[1:]):
+            motion = self.motion(a, b)
+            if self.margin_ok(motion.margin):
+                out.append(b)
+                continue
+            q = motion.placement
+            z = self._z_by_kind[q]
+            if (motion.replaced and not self.margin_ok(self.z_rest)) or \
+                    not (self.margin_ok(z["L"]) and self.margin_ok(z["R"])):
+                return None
+            pose = motion.start
+            for seg in motion.segments:
+                if seg.kind != "S":
+                    pose = dubins.advance(pose, seg.kind, seg.length, self.radius)
+                    out.append((float(pose[0]), float(pose[1]), float(pose[2]), q))
+                    continue
+                for side in (1, -1):
+                    weave, end = [], pose
+                    for kind, length in _weave(seg.length, self.radius, side):
+                        end = dubins.advance(end, kind, length, self.radius)
+                        weave.append((float(end[0]), float(end[1]), float(end[2]), q))
+                    if all(self.motion_is_free(self.motion(u, v)) for u, v in zip([out[-1], *weave], weave)):
+                        break
+                else:
+                    return None
+                out += weave
+                pose = end
+            out[-1] = b  # the last segment's end, exactly
+        return out
+
+    def lift_level(self, floor: float) -> float | None:
+        """The least threshold whose paths :meth:`lift` may raise to ``floor``: the straight push z
+        of the placements whose arcs keep ``floor`` (None if no straight is below it)."""
+        if not self.z_rest >= floor:
+            return None
+        straights = [float(z[0]) for z in self.z_push[self.usable] if min(z[1:]) >= floor and z[0] < floor]
+        level = max(min(straights, default=math.inf), self.scenario.min_margin, 1e-12)
+        return level if level < floor else None
+
+    def written_free(self, states: list[tuple]) -> bool:
+        """Whether the path is collision-free at the poses a plan file gets (:data:`POSES_PER_STEP`
+        times denser than the planner's checks): a motion grazing an obstacle can overlap it
+        between two checks."""
+        step = self.scenario.collision_step / POSES_PER_STEP
+        return all(self.motion_is_free(self.motion(a, b), step) for a, b in zip(states, states[1:]))
 
     # --- the margin-model protocol (OMPL states) -------------------------------------------------------
 
@@ -311,6 +377,27 @@ def distinct_levels(moving: list[float], resting: list[float], min_margin: float
         if not out or z > out[-1] * (1 + LEVEL_RTOL):
             out.append(z)
     return out
+
+
+#: [rad] the largest half-turn φ of a weave (:meth:`PushModel.lift`): φ / sin φ = 1.0201, a weave is
+#: at most 2 % longer than the straight it replaces.
+WEAVE_ANGLE = 0.345
+
+
+def _weave(length: float, radius: float, side: int) -> list[tuple[str, float]]:
+    """The arcs (kind, length [m]) of a weave along a straight of ``length`` (see :meth:`PushModel.lift`).
+
+    φ to one side, an odd number of 2φ arcs alternating, φ to the first side again: the two half
+    arcs' lateral swings cancel only when the heading before the last is mirrored from the first,
+    so the count n + 1 of chords 2ρ·sin φ is even.
+    """
+    halves = max(1, math.ceil(length / (4 * radius * math.sin(WEAVE_ANGLE)))) * 2  # n + 1, even
+    phi = math.asin(min(1.0, length / (2 * radius * halves)))
+    first, other = ("L", "R") if side > 0 else ("R", "L")
+    arcs = [(first, radius * phi)]
+    arcs += [(other if k % 2 == 0 else first, 2 * radius * phi) for k in range(halves - 1)]
+    arcs.append((first, radius * phi))
+    return arcs
 
 
 def _z(result: stability.Result) -> float:

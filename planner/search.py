@@ -44,6 +44,10 @@ DEADLINE_GRACE = 0.05
 #: The share of the cost phase that the scenario's optimizing planner gets; RRTConnect restarts,
 #: each simplified, get the rest.
 PLANNER_SHARE = 0.4
+#: The most time one RRTConnect restart of the cost phase may take, as a fraction of the time
+#: limit (at least a few times the search's first path): its connect loop on a Dubins space can
+#: spin until the run's deadline without a path (see StabilityMotionValidator).
+RESTART_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -170,6 +174,7 @@ class _Runner:
         # and one freed under a simplifier or a problem definition crashed a later solve().
         self.alive: list = []
         self.starts, self.goals, self.goal = ends.starts, ends.goals, ends.region
+        self.pairs = [[a, b] for a in self.starts for b in self.goals]  # the one-motion paths
 
     def run(self, name: str, objective, budget: float, poll=None) -> list[tuple] | None:
         """Run planner ``name`` for ``budget`` [s] with ``objective``: its exact path, or None."""
@@ -210,6 +215,20 @@ class _Runner:
         often the best plan."""
         checked = [([a, b], self.model.check(a, b)) for a in self.starts for b in self.goals]
         return [(path, margin) for path, (valid, margin, _) in checked if valid]
+
+    def lifted(self, paths: list[list[tuple] | None]) -> list[tuple[list[tuple], float]]:
+        """The paths lifted to the model's threshold by its ``lift`` (push models: straights below
+        it replaced by weaves of arcs), those valid, with their margins; nothing
+        for a model without ``lift``."""
+        lift = getattr(self.model, "lift", None)
+        out = []
+        for states in paths if lift is not None else ():
+            lifted = lift(states) if states is not None else None
+            if lifted is not None:
+                valid, z, _ = self.evaluate(lifted)
+                if valid:
+                    out.append((lifted, z))
+        return out
 
     def evaluate(self, states: list[tuple]) -> tuple[bool, float, MotionCost]:
         """(every motion valid under the model's threshold, min z, cost terms) of a path."""
@@ -279,7 +298,7 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
         nonlocal best
         model.threshold = levels[k]
         started = clock.elapsed()
-        direct = runner.direct()
+        direct = runner.direct() or runner.lifted([best, *runner.pairs])
         states = max(direct, key=lambda item: item[1])[0] if direct else \
             runner.run("RRTConnect", StabilityObjective(runner.si, model), budget)
         found = None
@@ -353,23 +372,48 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
         consider(source, states)
     for states, _ in runner.direct():
         consider("direct motion", states)
+    for states, _ in runner.lifted(runner.pairs):
+        consider("lifted direct motion", states)
 
     def poll(elapsed: float) -> None:
         if math.isnan(out.first_solution_s):
             out.first_solution_s = elapsed
 
+    def run(planner: str, source: str, budget: float, relaxed: bool) -> None:
+        """One run under the floor, or (``relaxed``) under the model's lift level, its path
+        simplified there and then lifted to the floor."""
+        level = lift_level(out.floor) if relaxed else None
+        if level is None:
+            objective = MotionCostObjective(runner.si, model, settings) if planner in OPTIMIZING else \
+                StabilityObjective(runner.si, model)
+            consider(source, runner.run(planner, objective, budget, poll))
+            return
+        model.threshold = level
+        objective = MotionCostObjective(runner.si, model, settings) if planner in OPTIMIZING else \
+            StabilityObjective(runner.si, model)
+        states = runner.run(planner, objective, budget, poll)
+        if states is not None:
+            states = runner.simplify(states, settings)[0]
+        model.threshold = out.floor
+        for lifted, _ in runner.lifted([states]):
+            consider(f"{source}, lifted", lifted)
+
+    lift_level = getattr(model, "lift_level", lambda floor: None)
+    relax = lift_level(out.floor) is not None
     if name in OPTIMIZING and not clock.interrupted[0] and clock.remaining() > 0:
-        budget = clock.remaining() * (PLANNER_SHARE if candidates else 1.0)
-        consider(name, runner.run(name, MotionCostObjective(runner.si, model, settings), budget, poll))
+        run(name, name, clock.remaining() * (PLANNER_SHARE if candidates else 1.0), relax)
     restarts = 0
     while not clock.interrupted[0] and clock.remaining() > 0:
         restarts += 1
-        consider("RRTConnect restarts", runner.run("RRTConnect", StabilityObjective(runner.si, model),
-                                                   clock.remaining(), poll))
+        budget = max(RESTART_SHARE * clock.limit, 4 * out.first_solution_s if out.first_solution_s > 0 else 0.0)
+        run("RRTConnect", "RRTConnect restarts", min(budget, clock.remaining()), relax)
     out.restarts = restarts
-    kept = [item for item in found if item[0] >= out.floor]
-    if kept:
-        out.min_z, _, out.states, out.terms = min(kept, key=lambda item: item[1])
+    # The cheapest path also free at the plan file's denser poses (where the model can tell).
+    written_free = getattr(model, "written_free", lambda states: True)
+    kept = sorted((item for item in found if item[0] >= out.floor), key=lambda item: item[1])
+    chosen = next((item for item in kept if written_free(item[2])), None)
+    if chosen is not None:
+        out.min_z, _, out.states, out.terms = chosen
         model.threshold = out.floor
     if math.isnan(out.bottleneck) and out.states is not None:
         out.bottleneck = out.min_z

@@ -210,12 +210,15 @@ def test_push_around_wall_rrtstar_solves_and_rechecks(wall, wall_plans, k):
 @pytest.mark.parametrize("name", ["RRTstar", "RRTConnect"])
 def test_the_bottleneck_does_not_depend_on_the_cost_planner(wall, wall_plans, name):
     """The bottleneck search runs RRTConnect under z thresholds whatever the scenario's planner
-    (which then only optimizes the cost): with either, every plan keeps at least the widest
-    pusher's straight-push z, 1.3222, which RRTConnect alone never reached (1.0332: its first path)."""
+    (which then only optimizes the cost): with either, every plan reaches the widest pusher's
+    arcs, z 1.3959, the model's largest (certified), which RRTConnect alone never reached (1.0332:
+    its first path): the path found with straights at 1.3222 is lifted to arcs (weaves)."""
     scenario, _ = wall
     for r in wall_plans[name]:
         assert r.solved and _recheck(scenario, r) == pytest.approx(r.min_z, rel=1e-9)
-        assert r.min_z >= 1.3221669584 and r.search.bottleneck == pytest.approx(r.min_z, rel=1e-6)
+        assert r.search.certified and r.min_z == pytest.approx(1.3958934515, rel=1e-9)
+        assert {s.kind for s in r.segments} <= {"L", "R"}
+        assert r.terms.length < 3.0  # the length-only plans: 2.0 to 2.2 m
 
 
 # --- the command line and bad scenarios ----------------------------------------------------------------

@@ -15,7 +15,8 @@ from planner.cost import MotionCost, ObjectiveSettings, objective_settings
 from planner.mode_plan import plan_modes
 from planner.modes import ModeModel, load_mode_scenario
 from planner.objective import LexicographicObjective
-from planner.push import LEVEL_RTOL, PushModel, distinct_levels
+from planner import dubins
+from planner.push import LEVEL_RTOL, WEAVE_ANGLE, PushModel, distinct_levels
 from stability.errors import GrasplessError
 
 from conftest import ROOT
@@ -146,6 +147,57 @@ def test_paper_push_bottleneck_is_certified_at_the_arcs(paper):
     assert data["cost"]["total"] == pytest.approx(data["cost"]["length_m"]
                                                   + sc.objective.rotation_weight * data["cost"]["turning_rad"])
     assert model.threshold == 0.0  # left as found
+
+
+def test_a_weave_replaces_the_straight_push_by_arcs_of_the_model(paper):
+    """The 10 m straight (z 0.2642) lifted to the arcs' z 0.3462: every motion one arc between
+    two states, the last state the straight's end, at most 2 % longer, turning length / ρ."""
+    sc, model = paper
+    model.threshold = model.levels()[-1]
+    try:
+        a, b = (0.0, 0.0, math.pi, 0), (-10.0, 0.0, math.pi, 0)
+        assert not model.check(a, b)[0]
+        states = model.lift([a, b])
+        checked = [model.check(u, v) for u, v in zip(states, states[1:])]
+        words = [dubins.shortest_path(u[:3], v[:3], model.radius) for u, v in zip(states, states[1:])]
+    finally:
+        model.threshold = 0.0
+    assert states[0] == a and states[-1] == b
+    assert len(states) % 2 == 0  # an even number of chords: the two half arcs' swings cancel
+    assert all(len(w) == 1 and w[0].kind in "LR" for w in words)
+    assert all(valid and z == pytest.approx(0.346243, abs=1e-6) for valid, z, _ in checked)
+    length = sum(t.length for _, _, t in checked)
+    assert 10.0 < length <= 10.0 * WEAVE_ANGLE / math.sin(WEAVE_ANGLE) + 1e-9
+    assert sum(t.turning for _, _, t in checked) == pytest.approx(length / model.radius, rel=1e-12)
+    swing = model.radius * (1 - math.cos(WEAVE_ANGLE))
+    assert max(abs(s[1]) for s in states) <= swing + 1e-12
+    # the last chord ends on the straight's end (the state before b is one arc from it)
+    end = dubins.advance(np.array(states[-2][:3]), words[-1][0].kind, words[-1][0].length, model.radius)
+    assert end == pytest.approx([-10.0, 0.0, math.pi], abs=1e-9)
+
+
+def test_lift_level_is_the_straight_below_the_arcs(paper):
+    _, model = paper
+    z_straight, z_arc = model.levels()
+    assert model.lift_level(z_arc) == pytest.approx(z_straight)
+    assert model.lift_level(z_straight) is None  # nothing below it to lift
+    assert model.lift_level(z_arc * 1.01) is None  # arcs too weak
+    model.threshold = z_arc * 1.01
+    try:
+        assert model.lift([(0.0, 0.0, math.pi, 0), (-10.0, 0.0, math.pi, 0)]) is None
+    finally:
+        model.threshold = 0.0
+
+
+def test_paper_push_bottleneck_plan_weaves_along_the_straight(paper):
+    """At the certified bottleneck (arcs only) the plan is the weave of the direct push: 10.2 m,
+    not the 19 to 52 m of planners chaining random arcs."""
+    sc, model = paper
+    result = plan(sc, model=model, time_limit=2.0, seed=2)
+    assert result.solved and result.search.certified
+    assert result.min_z == pytest.approx(0.346243, abs=1e-6)
+    assert 10.0 < result.terms.length <= 10.0 * WEAVE_ANGLE / math.sin(WEAVE_ANGLE) + 1e-6
+    assert result.terms.turning == pytest.approx(result.terms.length / model.radius, rel=1e-9)
 
 
 def test_length_strategy_ignores_the_bottleneck(paper):
