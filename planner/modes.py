@@ -209,7 +209,7 @@ class ModeModel:
                     fm.notes.append(f"push: {exc.message}")
             if "pivot" in ms.modes:
                 models = pivot_models(scene, self.table_height, ms.pivot_fingers, ms.pivot_tilt, ms.pivot_max_turn,
-                                      ms.pivot_samples)
+                                      ms.pivot_samples, ms.base.collision_step)
                 fm.pivots = [m for m in models if m.usable]
                 if not fm.pivots:
                     why = "; ".join(sorted({r.split(";")[0][:90] for m in models for r in m.reasons.values() if r}))
@@ -444,8 +444,9 @@ class ModeModel:
         return True
 
     def _fingers_free(self, part: Part) -> bool:
-        """The pivot fingers' links clear of the obstacles at the table's samples every phase passes
-        through (a phase whose bounding sphere is beyond some face plane of every obstacle is skipped)."""
+        """The pivot fingers' links clear of the obstacles along every phase, no link point moving more
+        than ``collision_step`` between two checks (:meth:`planner.pivot.PivotModel.link_grid`; a phase
+        whose bounding sphere is beyond some face plane of every obstacle is skipped)."""
         model = self.faces[part.face].pivots[part.hold.index]
         scene = self.ms.base.scene
         for phase in part.pivot.phases:
@@ -504,7 +505,8 @@ class ModeModel:
     def phase_count(self, part: Part, phase) -> int:
         """Poses along a pivot phase: the model's samples, or more, so that no point of the object
         moves more than ``collision_step`` between two (a turn about an end moves a point at r from
-        it by r·Δψ; a tilt about the edge likewise)."""
+        it by r·Δψ; a tilt about the edge likewise), nor any finger link (as dense as the phase's
+        link grid, :meth:`planner.pivot.PivotModel.link_grid`)."""
         fm = self.faces[part.face]
         model = fm.pivots[part.hold.index]
         vertices = fm.object.shape.vertices
@@ -514,7 +516,10 @@ class ModeModel:
         else:
             end = model.ends_in_object[phase.kind]
             r, angle = _axis_distance(vertices, end, np.array([0.0, 0.0, 1.0])), abs(phase.angle)
-        return max(model.samples, math.ceil(angle * r / self.ms.base.collision_step) + 1)
+        grid = model.link_grid(phase.key)[0]
+        links = len(grid) if phase.kind.startswith("tilt") or len(grid) < 2 else \
+            math.ceil(angle / abs(grid[1] - grid[0]) - 1e-9) + 1
+        return max(model.samples, links, math.ceil(angle * r / self.ms.base.collision_step) + 1)
 
 
 def _axis_distance(points: np.ndarray, point: np.ndarray, axis: np.ndarray) -> float:

@@ -38,6 +38,8 @@ from .faces import compose, inverse, wrap
 from .tumble import FACE_CLEARANCE, TumbleEdge, bottom_edges, tumble_pose, tumble_twist
 
 PHASE_KINDS = ("tilt_up", "tilt_down", "A+", "A-", "B+", "B-")
+#: Refinements of a phase's link grid at most (each sets the count from the largest link motion).
+LINK_REFINEMENTS = 4
 
 
 @dataclass(frozen=True)
@@ -104,6 +106,8 @@ class PivotModel:
     tilt: float
     max_turn: float
     samples: int = 9
+    #: [m] the most any point of a finger link may move between two collision checks.
+    link_step: float = math.inf
     profiles: dict[str, np.ndarray] = field(init=False)  # kind -> z at each sample (cumulative min)
     configurations: dict[str, list[list[np.ndarray]]] = field(init=False)  # kind -> per finger, per sample
     torques: dict[str, list[np.ndarray | None]] = field(init=False)  # kind -> τ₀ per finger (None: position)
@@ -133,12 +137,13 @@ class PivotModel:
             t = self._twin
             self.profiles, self.configurations, self.torques, self.reasons = t.profiles, t.configurations, t.torques, t.reasons
             self._twin = None
-            self._links = {}
+            self._links, self._grids = {}, {}
             return
         self.profiles, self.configurations, self.torques, self.reasons = {}, {}, {}, {}
         for kind in PHASE_KINDS:
             self._profile(kind)
         self._links: dict[tuple[str, int], list[tuple[str, coal.ShapeBase, pin.SE3]]] = {}
+        self._grids: dict[str, tuple[np.ndarray, list[list[np.ndarray]]]] = {}
 
     # --- geometry -----------------------------------------------------------------------------------
 
@@ -234,15 +239,43 @@ class PivotModel:
         self.reasons[kind] = reason
 
     def links(self, key: str, sample: int) -> list[tuple[str, coal.ShapeBase, pin.SE3]]:
-        """(name, coal shape, ``world_T_geometry``) of every finger link at a sample of phase
-        ``key`` ("tilt_up", "A+", ...), the phase starting at the canonical pose."""
+        """(name, coal shape, ``world_T_geometry``) of every finger link at a sample of the link grid
+        of phase ``key`` ("tilt_up", "A+", ...; :meth:`link_grid`), the phase starting at the
+        canonical pose."""
         hit = self._links.get((key, sample))
         if hit is None:
-            hit = [(f"{finger.name}:{g.name}", g.geometry, placement)
-                   for finger, qs in zip(self.fingers_models, self.configurations[key])
-                   for g, placement in finger.geometry_placements(qs[sample])]
+            hit = self._placements([qs[sample] for qs in self.link_grid(key)[1]])
             self._links[(key, sample)] = hit
         return hit
+
+    def _placements(self, qs: list[np.ndarray]) -> list[tuple[str, coal.ShapeBase, pin.SE3]]:
+        return [(f"{finger.name}:{g.name}", g.geometry, placement)
+                for finger, q in zip(self.fingers_models, qs) for g, placement in finger.geometry_placements(q)]
+
+    def link_grid(self, kind: str) -> tuple[np.ndarray, list[list[np.ndarray]]]:
+        """(values, per finger the IK configuration at each) along phase ``kind``: the z table's
+        samples (as far as the fingers reach), refined uniformly until no point of any link moves
+        more than :attr:`link_step` between two (bounded per geometry by |Δt| + r·|Δθ|, r the
+        radius of its bounding box about the link frame; IK runs again at the new values).
+
+        A turn's links are checked at the values up to the first at or beyond its angle, as its z.
+        """
+        grid = self._grids.get(kind)
+        if grid is not None:
+            return grid
+        configs = self.configurations[kind]
+        n = min((len(qs) for qs in configs), default=0)
+        values = self.values(kind)[:n]
+        for _ in range(LINK_REFINEMENTS):
+            moved = max((_link_motion(self._placements(list(a)), self._placements(list(b)))
+                         for a, b in zip(zip(*configs), list(zip(*configs))[1:])), default=0.0)
+            if moved <= self.link_step or n < 2:
+                break
+            values = np.linspace(values[0], values[-1], (len(values) - 1) * math.ceil(moved / self.link_step) + 1)
+            fingers = self.finger_contacts(self.pose(kind, float(values[0])), None)
+            configs = [[self.scene.finger_configuration(self.pose(kind, float(v)), f) for v in values] for f in fingers]
+        self._grids[kind] = values, configs
+        return self._grids[kind]
 
     @property
     def reach(self) -> float:
@@ -251,8 +284,8 @@ class PivotModel:
         if "_reach" not in self.__dict__:
             origin = np.asarray(self.hold.translation)
             radii = [0.0]
-            for key, per_finger in self.configurations.items():
-                for k in range(min((len(qs) for qs in per_finger), default=0)):
+            for key in self.configurations:
+                for k in range(len(self.link_grid(key)[0])):
                     for _, geometry, placement in self.links(key, k):
                         geometry.computeLocalAABB()
                         radii.append(float(np.linalg.norm(placement.translation - origin)) + geometry.aabb_radius)
@@ -260,8 +293,12 @@ class PivotModel:
         return self._reach
 
     def samples_of(self, phase: Phase) -> range:
-        """The table's samples a phase passes through (a turn: up to the first at or beyond its angle)."""
-        return range(self.samples if phase.kind.startswith("tilt") else self._last_sample(phase.angle) + 1)
+        """The link grid's samples a phase passes through (a turn: up to the first at or beyond its angle)."""
+        values = self.link_grid(phase.key)[0]
+        if phase.kind.startswith("tilt") or len(values) < 2:
+            return range(len(values))
+        step = abs(values[1] - values[0])
+        return range(min(math.ceil(abs(phase.angle) / step - 1e-9), len(values) - 1) + 1)
 
     def _last_sample(self, angle: float) -> int:
         """The first sample of a turn's table at or beyond ``|angle|``."""
@@ -418,14 +455,27 @@ class PivotModel:
         return out
 
 
+def _link_motion(before: list, after: list) -> float:
+    """A bound [m] of how far any point of the link geometries moves between two placements (the
+    same geometries, in order): |Δt| + r·|Δθ| each, r the extent of its bounding box from its frame."""
+    out = 0.0
+    for (_, geometry, a), (_, _, b) in zip(before, after):
+        geometry.computeLocalAABB()
+        r = float(np.linalg.norm(geometry.aabb_center)) + geometry.aabb_radius
+        angle = float(np.linalg.norm(pin.log3(a.rotation.T @ b.rotation)))
+        out = max(out, float(np.linalg.norm(b.translation - a.translation)) + r * angle)
+    return out
+
+
 def pivot_models(scene: Scene, table_height: float, fingers: tuple[PivotFinger, ...], tilt: float,
-                 max_turn: float, samples: int = 9) -> list[PivotModel]:
+                 max_turn: float, samples: int = 9, link_step: float = math.inf) -> list[PivotModel]:
     """A :class:`PivotModel` per bottom edge of the face frame's rest pose."""
     shape = scene.object.shape
     rest = pin.SE3(np.eye(3), np.array([0.0, 0.0, table_height - shape.vertices[:, 2].min()]))
     out: list[PivotModel] = []
     for e in bottom_edges(scene, rest):
-        model = PivotModel(scene, e, fingers, table_height, tilt, max_turn, samples, _twin=_twin(out, scene, e))
+        model = PivotModel(scene, e, fingers, table_height, tilt, max_turn, samples, link_step,
+                           _twin=_twin(out, scene, e))
         out.append(model)
     return out
 

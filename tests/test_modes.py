@@ -16,7 +16,7 @@ import stability
 from planner import faces as fc
 from planner.mode_plan import plan_modes
 from planner.modes import ModeModel, load_mode_scenario
-from planner.pivot import PivotFinger, pivot_models
+from planner.pivot import PHASE_KINDS, PivotFinger, _link_motion, pivot_models
 from planner.tumble import tumble_twist
 from robots import Environment, FingerContact, RigidObject, Scene, Table, box, load_finger
 from stability.errors import GrasplessError
@@ -271,6 +271,27 @@ def test_pivot_fingers_are_checked_against_obstacles():
         assert model._free(part.face, model._face_poses(part))  # the box alone never touches the block
         assert model._fingers_free(part) is free
         assert model.motion((*start, hold), (start[0] + 0.05, start[1], 0.0, hold)).valid is free
+
+
+def test_pivot_link_grid_moves_no_link_point_more_than_the_collision_step():
+    """With collision_step 2 mm the z table's 9 samples (links moving up to 5.4 mm between two) are
+    refined for the finger links' checks, IK solved again at each new value."""
+    import tomllib
+
+    data = tomllib.loads(PIVOT.read_text())
+    set_field(data, ["planning", "collision_step"], 0.002)
+    model = ModeModel(load_mode_scenario(data, name="fine.toml"))
+    pm = next(p for fm in model.faces for p in fm.pivots)
+    refined = 0
+    for kind in PHASE_KINDS:
+        values, configs = pm.link_grid(kind)
+        table = pm.values(kind)[:len(values) and min(len(qs) for qs in pm.configurations[kind])]
+        placements = [pm._placements(list(qs)) for qs in zip(*configs)]
+        assert all(_link_motion(a, b) <= 0.002 + 1e-12 for a, b in zip(placements, placements[1:]))
+        if len(values) > 1:
+            assert values[0] == pytest.approx(table[0]) and values[-1] == pytest.approx(table[-1])
+        refined += len(values) > len(table)
+    assert refined >= 4  # the tilts and the turns the fingers can drive
 
 
 def test_tumble_pushers_are_checked_against_obstacles():
