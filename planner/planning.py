@@ -72,7 +72,7 @@ class Plan:
     def terms(self) -> MotionCost:
         """The motion-cost terms of the written plan."""
         length = sum(s.length for s in self.segments)
-        turning = sum(s.length * abs(s.twist[5]) for s in self.segments)
+        turning = sum(s.length * abs(float(s.twist[5])) for s in self.segments)
         return MotionCost(length, turning, sum(s.replaced for s in self.segments))
 
     def to_dict(self) -> dict[str, Any]:
