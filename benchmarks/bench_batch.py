@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_stability import cpu_name  # noqa: E402
-from planner.figures import plot_sweep  # noqa: E402
+from planner.outputs.figures import plot_sweep
 from robots.sweep import load_sweep, run_sweep  # noqa: E402
 
 SWEEPS = ["push_offset_direction", "tilt_finger_height", "friction"]

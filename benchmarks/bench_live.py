@@ -80,10 +80,10 @@ def push_case(count: int, rng: np.random.Generator, yaw: float = 0.0) -> Case:
 
 def pivot_case(count: int, rng: np.random.Generator) -> Case:
     """The hold of the pivot walk on the start face's first bottom edge, built as the planner does."""
-    from planner import faces as fc
-    from planner.modes import load_mode_scenario
-    from planner.pivot import PivotModel
-    from planner.tumble import bottom_edges
+    from planner.geometry import faces as fc
+    from planner.scenarios.modes import load_mode_scenario
+    from planner.models.pivot import PivotModel
+    from planner.models.tumble import bottom_edges
 
     ms = load_mode_scenario(ROOT / "examples" / "scenarios" / "pivot_walk.toml")
     base = ms.base

@@ -29,9 +29,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_stability import cpu_name  # noqa: E402
-from planner.mode_plan import plan_modes  # noqa: E402
-from planner.modes import ModeModel, load_mode_scenario  # noqa: E402
-from planner.plot import plot_mode_plan  # noqa: E402
+from planner.plans.modes import plan_modes
+from planner.models.modes import ModeModel
+from planner.scenarios.modes import load_mode_scenario
+from planner.plans.plot import plot_mode_plan
 from stability import GrasplessError  # noqa: E402
 
 SCENARIOS = ROOT / "examples" / "scenarios"

@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_stability import cpu_name  # noqa: E402
-from planner.cli import main as cli  # noqa: E402
+from planner.cli import main as cli
 
 SCENARIOS = ROOT / "examples" / "scenarios"
 

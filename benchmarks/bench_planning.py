@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import stability  # noqa: E402
 from bench_stability import cpu_name  # noqa: E402
 from planner import load_scenario, plan  # noqa: E402
-from planner.push import KINDS, PushModel  # noqa: E402
+from planner.models.push import KINDS, PushModel
 
 PLANNERS = ["RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "RRTConnect", "RRT"]
 SCENARIO = ROOT / "examples" / "scenarios" / "push_around_wall.toml"

@@ -30,9 +30,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_stability import cpu_name  # noqa: E402
 from planner import load_scenario, plan  # noqa: E402
-from planner.mode_plan import plan_modes  # noqa: E402
-from planner.modes import ModeModel, is_mode_scenario, load_mode_scenario  # noqa: E402
-from planner.push import PushModel  # noqa: E402
+from planner.plans.modes import plan_modes
+from planner.models.modes import ModeModel
+from planner.scenarios.modes import is_mode_scenario, load_mode_scenario
+from planner.models.push import push_model
 from robots.scene_file import load_document  # noqa: E402
 
 SCENARIOS = ["paper_push", "push_around_wall", "flip_then_push", "pivot_walk", "narrow_gap"]
@@ -48,7 +49,7 @@ def runner(name: str):
         model = ModeModel(ms)
         return (lambda **kw: plan_modes(ms, model=model, **kw)), model
     sc = load_scenario(path)
-    model = PushModel(sc)
+    model = push_model(sc)
     return (lambda **kw: plan(sc, model=model, **kw)), model
 
 

@@ -1,10 +1,21 @@
 """graspless.planner: OMPL planning that maximizes the minimum stability z along the path.
 
-The plugin for a user's own OMPL set-up (:mod:`planner.objective`)::
+Its rooms:
+
+- :mod:`planner.plugin`: the OMPL plugin: the margin-model protocol, objectives, checkers,
+  planner choice, spaces and problem definitions, the bottleneck search;
+- :mod:`planner.models`: motion models (push, tumble, pivot, multi-mode), margin models each;
+- :mod:`planner.geometry`: planar poses, Dubins paths, faces of the object;
+- :mod:`planner.scenarios`: scenario files (push, multi-mode);
+- :mod:`planner.plans`: planning a scenario, plan files and plan pictures;
+- :mod:`planner.outputs`: benchmark experiments and figures of sweeps and benchmarks;
+- :mod:`planner.cli`: the ``graspless`` command, one module per command.
+
+The plugin for a user's own OMPL set-up::
 
     from planner import StabilityObjective, StabilityValidityChecker, StabilityMotionValidator, make_planner
 
-and push planning from scenario files::
+and planning from scenario files::
 
     from planner import load_scenario, plan
     result = plan(load_scenario("examples/scenarios/paper_push.toml"))
@@ -21,19 +32,25 @@ import os
 import sys
 
 _EXPORTS = {
-    "FEASIBILITY": "objective",
-    "OPTIMIZING": "objective",
-    "REFUSED": "objective",
-    "StabilityMotionValidator": "objective",
-    "StabilityObjective": "objective",
-    "StabilityValidityChecker": "objective",
-    "make_planner": "objective",
-    "Plan": "planning",
-    "plan": "planning",
-    "PushModel": "push",
-    "Placement": "scenario",
-    "Scenario": "scenario",
-    "load_scenario": "scenario",
+    "FEASIBILITY": "plugin.planners",
+    "OPTIMIZING": "plugin.planners",
+    "REFUSED": "plugin.planners",
+    "make_planner": "plugin.planners",
+    "StabilityMotionValidator": "plugin.checkers",
+    "StabilityValidityChecker": "plugin.checkers",
+    "StabilityObjective": "plugin.objective",
+    "MotionCostObjective": "plugin.objective",
+    "Plan": "plans.push",
+    "plan": "plans.push",
+    "ModePlan": "plans.modes",
+    "plan_modes": "plans.modes",
+    "PushModel": "models.push",
+    "ModeModel": "models.modes",
+    "Placement": "scenarios.push",
+    "Scenario": "scenarios.push",
+    "load_scenario": "scenarios.push",
+    "ModeScenario": "scenarios.modes",
+    "load_mode_scenario": "scenarios.modes",
 }
 
 __all__ = sorted(_EXPORTS)
@@ -55,7 +72,7 @@ def entry() -> None:
     """The ``graspless`` console script: :func:`planner.cli.entry`, with Ctrl-C during its imports
     answered like Ctrl-C during its work (one line, exit 130)."""
     try:
-        from .cli import entry as run
+        from planner.cli import entry as run
     except KeyboardInterrupt:
         print("graspless: interrupted", file=sys.stderr)
         os._exit(130)

@@ -21,6 +21,7 @@ from stability import ContactKind, PointContact, Problem, Representation, Surfac
 from stability.contacts import MAX_EDGES, MAX_HALF_LINES
 from stability.directions import unit_directions
 from stability.errors import GrasplessError
+from stability.problem import NORMAL_SPEED_RTOL
 from stability.validation import MAX_MAGNITUDE, check_integer, check_number, check_unit_direction, check_vector
 
 from .finger import Finger
@@ -428,12 +429,19 @@ class Scene:
             memo = self.__dict__["_wrench"] = (key, wrench)
         return memo[1].copy()
 
-    def contacts(self, object_pose: Any, fingers: Any = (), twist: Any = None) -> Problem:
+    def contacts(self, object_pose: Any, fingers: Any = (), twist: Any = None, *, leaving: str = "refuse",
+                 extra: tuple = ()) -> Problem:
         """The complete stability problem of the object at ``object_pose`` (``world_T_object``).
 
         ``fingers``: :class:`FingerContact` s; ``twist``: the object's velocity [v (m/s), ω (rad/s)]
         relative to the fixed environment, object frame at the COM (zero: at rest). Fingers stick
-        to the object; the environment contacts slide according to the twist.
+        to the object; the environment contacts slide according to the twist. A support whose
+        every point the twist moves away from its body (a box pushed off a wall it touches) is
+        refused (``leaving="refuse"``, the default: the twist is probably wrong) or left out
+        (``"drop"``: the contact breaks at once, as in a planner's motion); one the twist moves
+        into is refused either way. ``extra``: contacts the caller built (stability
+        :class:`PointContact` and :class:`SurfaceContact`, object frame: a pusher's points or
+        line), added as they are.
 
         The pose and the twist are checked here, once; what depends only on the scene (coal
         requests, facets, the point contacts of pusher points and position fingers, the contacts of
@@ -448,7 +456,11 @@ class Scene:
         contacts: list[PointContact] = []
         surfaces: list[SurfaceContact] = []
         supports = self._supports(pose, live)
-        if not supports and not fingers:
+        if leaving not in ("refuse", "drop"):
+            raise GrasplessError(f"Expected 'refuse' or 'drop', got {leaving!r}", "leaving")
+        if leaving == "drop" and twist.any():
+            supports = [s for s in supports if not self._leaves(s, twist)]
+        if not supports and not fingers and not extra:
             nearest = min(self.distances(pose).items(), key=lambda kv: kv[1], default=None)
             where = f": the nearest body is {nearest[0]!r}, {nearest[1]:.3g} m away" if nearest else ""
             raise GrasplessError(f"Expected the object to touch something at this pose, got no contact{where}", "pose")
@@ -472,11 +484,22 @@ class Scene:
             except GrasplessError as exc:
                 raise exc.within(f"fingers[{i}]") from None
             labels_contacts.append(f"fingers[{i}]")
+        for i, c in enumerate(extra):
+            (surfaces if isinstance(c, SurfaceContact) else contacts).append(c)
+            (labels_surfaces if isinstance(c, SurfaceContact) else labels_contacts).append(f"extra[{i}]")
         try:
             return Problem(self._mass_matrix, self._known_wrench(rotation), tuple(contacts), tuple(surfaces), twist,
                            self.directions)
         except GrasplessError as exc:
             raise _relabel(exc, {"contacts": labels_contacts, "surfaces": labels_surfaces}) from None
+
+    def _leaves(self, s: Support, twist: np.ndarray) -> bool:
+        """Whether ``twist`` moves every point of support ``s`` away from its body (normal speeds
+        above stability's NORMAL_SPEED_RTOL of the fastest an object point moves)."""
+        reach = float(np.linalg.norm(self.object.shape.vertices, axis=1).max())
+        scale = float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
+        speeds = (twist[:3] + np.cross(twist[3:], s.points_in_object)) @ s.normal_in_object
+        return bool(np.all(speeds > NORMAL_SPEED_RTOL * scale))
 
     def finger_configuration(self, object_pose: Any, f: FingerContact) -> np.ndarray | None:
         """The joint configuration of a finger contact at this object pose (``None``: a pusher point)."""

@@ -7,7 +7,7 @@ import sqlite3
 import pytest
 
 from conftest import ROOT
-from planner.bench import BenchTask, add_run_properties, bench_experiment, read_summary, write_database
+from planner.outputs.bench import BenchTask, add_run_properties, bench_experiment, read_summary, write_database
 from planner.cli import main
 from stability.problem_file import read_document
 

@@ -93,3 +93,11 @@ def test_stability_imports_neither_ompl_nor_coal():
            "print(sorted(m for m in ('ompl', 'coal', 'pinocchio') if m in sys.modules))"
     done = subprocess.run([sys.executable, "-c", code, FILES[0]], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "[]"
+
+
+def test_graspless_z_on_problem_files_loads_neither_ompl_coal_nor_pinocchio():
+    """Each command's module is imported when it runs: ``z`` on problem files needs only the measure."""
+    code = "import sys; from planner.cli import main; status = main(['z', sys.argv[1]]); " \
+           "print(status, sorted(m for m in ('ompl', 'coal', 'pinocchio', 'matplotlib') if m in sys.modules))"
+    done = subprocess.run([sys.executable, "-c", code, FILES[0]], capture_output=True, text=True, check=True)
+    assert done.stdout.strip().splitlines()[-1] == "0 []"

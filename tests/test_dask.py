@@ -14,7 +14,7 @@ from distributed import Client, LocalCluster
 
 import stability
 from conftest import ROOT
-from planner.bench import BenchTask, bench_experiment
+from planner.outputs.bench import BenchTask, bench_experiment
 from planner.cli import main
 from robots.scene_file import load_scene
 from robots.sweep import load_sweep, run_sweep

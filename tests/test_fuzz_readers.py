@@ -19,9 +19,9 @@ from hypothesis import strategies as st
 import robots
 import stability
 from conftest import ROOT
-from planner import cli
-from planner.modes import is_mode_scenario, load_mode_scenario
-from planner.scenario import load_scenario
+from planner.cli import z as cli_z
+from planner.scenarios.modes import is_mode_scenario, load_mode_scenario
+from planner.scenarios.push import load_scenario
 from robots.sweep import load_sweep
 from stability.problem_file import read_document
 
@@ -42,7 +42,7 @@ def _scenario(path: Path) -> Any:
 
 
 def _z(path: Path) -> Any:
-    return cli.load(str(path))  # what `graspless z` reads (scenes: through their geometry)
+    return cli_z.load(str(path))  # what `graspless z` reads (scenes: through their geometry)
 
 
 def _scene(path: Path) -> Any:

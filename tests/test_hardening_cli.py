@@ -18,7 +18,8 @@ from pathlib import Path
 
 import pytest
 
-import planner.cli as cli
+import planner.cli.files as cli_files
+import stability
 from conftest import ROOT
 from planner.cli import main
 from stability import GrasplessError
@@ -33,16 +34,16 @@ LONG = "a" * 300  # bytes of one name: more than any Linux filesystem takes (255
 @pytest.fixture
 def no_work(monkeypatch):
     """Planning, sweeping and benchmarking fail the test if they start: checks come first."""
-    import planner.modes
-    import planner.planning
-    import planner.push
+    import planner.models.modes
+    import planner.plans.push
+    import planner.models.push
     import robots.sweep
     import stability.batch
 
     def started(*args, **kwargs):
         raise AssertionError("the work started before the outputs were checked")
 
-    for module, name in [(planner.push, "PushModel"), (planner.planning, "plan"), (planner.modes, "ModeModel"),
+    for module, name in [(planner.models.push, "PushModel"), (planner.plans.push, "plan"), (planner.models.modes, "ModeModel"),
                          (robots.sweep, "run_sweep"), (stability.batch, "run_tasks")]:
         monkeypatch.setattr(module, name, started)
 
@@ -121,7 +122,7 @@ def test_staging_cleans_up_when_the_folder_cannot_be_made(tmp_path):
     (tmp_path / "file").write_text("")
     out = tmp_path / "file" / "out"
     with pytest.raises(GrasplessError) as caught:
-        with cli._staging(out, ["benchmark.db"]):
+        with cli_files.staging(out, ["benchmark.db"]):
             pass
     assert caught.value.field == "--out" and caught.value.source == str(out)
     assert os.listdir(tmp_path) == ["file"]
@@ -130,11 +131,11 @@ def test_staging_cleans_up_when_the_folder_cannot_be_made(tmp_path):
 def test_staging_errors_name_the_results_not_the_staging_folder(tmp_path):
     out = tmp_path / "out"
     with pytest.raises(GrasplessError) as caught:
-        with cli._staging(out, ["benchmark.db"]) as stage:
+        with cli_files.staging(out, ["benchmark.db"]) as stage:
             raise OSError(errno.ENOSPC, "No space left on device", str(stage / "benchmark.db"))
     assert str(caught.value) == f"{out / 'benchmark.db'}: --out: cannot write the results: No space left on device"
     with pytest.raises(GrasplessError) as caught:
-        with cli._staging(out, ["benchmark.db"]) as stage:
+        with cli_files.staging(out, ["benchmark.db"]) as stage:
             raise GrasplessError("ompl_benchmark_statistics failed: x", source=str(stage / "benchmark.db"))
     assert str(caught.value) == f"{out / 'benchmark.db'}: --out: ompl_benchmark_statistics failed: x"
     assert os.listdir(tmp_path) == []  # the folder made for the run is removed again
@@ -249,24 +250,24 @@ def test_unwritable_folders_are_refused_before_any_work(tmp_path, capsys, no_wor
 
 def test_a_later_write_error_names_the_users_path(tmp_path):
     """After the checks (a full disk, say), the error names the user's file, not its temporary."""
-    good, bad = cli.Output(tmp_path / "plan.json", "--output"), cli.Output(tmp_path / "plan.png", "--plot")
+    good, bad = cli_files.Output(tmp_path / "plan.json", "--output"), cli_files.Output(tmp_path / "plan.png", "--plot")
 
     def full(tmp):
         tmp.write_text("half")
         raise OSError(errno.ENOSPC, "No space left on device", str(tmp))
 
     with pytest.raises(GrasplessError) as caught:
-        cli._write_files([(good, lambda tmp: tmp.write_text("{}")), (bad, full)])
+        cli_files.write_files([(good, lambda tmp: tmp.write_text("{}")), (bad, full)])
     assert str(caught.value) == f"{tmp_path / 'plan.png'}: --plot: cannot write the file: No space left on device"
     assert os.listdir(tmp_path) == []  # neither file, no temporary
 
 
 def test_long_names_get_short_distinct_temporaries(tmp_path):
     """A 250-byte name is valid, and its temporary must be too (it used to be 'name' + 14 bytes)."""
-    outputs = [cli.Output(tmp_path / f"{'p' * 245}{k}.json", "--output") for k in range(2)]
+    outputs = [cli_files.Output(tmp_path / f"{'p' * 245}{k}.json", "--output") for k in range(2)]
     temporaries = {o.temporary for o in outputs}
     assert len(temporaries) == 2 and all(len(t.name) <= 255 and t.parent == tmp_path for t in temporaries)
-    cli._write_files([(o, lambda tmp: tmp.write_text("{}")) for o in outputs])
+    cli_files.write_files([(o, lambda tmp: tmp.write_text("{}")) for o in outputs])
     assert sorted(os.listdir(tmp_path)) == sorted(o.path.name for o in outputs)
 
 
@@ -303,7 +304,7 @@ def test_interrupt_in_any_command_is_one_line_and_130(tmp_path, capsys, monkeypa
     monkeypatch.setattr(robots.sweep, "run_sweep", interrupted)
     assert status(["sweep", str(SWEEP), "-o", str(tmp_path / "t.csv"), "--plot", str(tmp_path / "t.png")]) == 130
     assert capsys.readouterr() == ("", "graspless: interrupted\n")
-    monkeypatch.setattr(cli.stability, "evaluate", interrupted)
+    monkeypatch.setattr(stability, "evaluate", interrupted)
     assert status(["z", str(ROOT / "examples" / "paper" / "stationary.json")]) == 130
     assert capsys.readouterr() == ("", "graspless: interrupted\n")
     assert os.listdir(tmp_path) == []
@@ -316,8 +317,8 @@ def test_interrupt_while_writing_leaves_no_temporary(tmp_path):
         raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        cli._write_files([(cli.Output(tmp_path / "plan.json", "--output"), lambda tmp: tmp.write_text("{}")),
-                          (cli.Output(tmp_path / "plan.png", "--plot"), drawing)])
+        cli_files.write_files([(cli_files.Output(tmp_path / "plan.json", "--output"), lambda tmp: tmp.write_text("{}")),
+                          (cli_files.Output(tmp_path / "plan.png", "--plot"), drawing)])
     assert os.listdir(tmp_path) == []
 
 

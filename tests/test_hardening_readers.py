@@ -9,7 +9,7 @@ import pytest
 import stability
 from conftest import PAPER, ROOT
 from planner.cli import main
-from planner.scenario import MAX_SEED, check_seed, load_scenario
+from planner.scenarios.push import MAX_SEED, check_seed, load_scenario
 from stability.problem_file import DEEP, MAX_DEPTH
 from stability.validation import check_array
 

@@ -48,10 +48,10 @@ def push_samples(count: int = 8, seed: int = 11):
 def pivot_model(samples: int = 2):
     """The pivot walk's hold on its first bottom edge (two graspless_finger robots, the front one
     force-controlled), built the way the planner builds it."""
-    from planner import faces as fc
-    from planner.modes import load_mode_scenario
-    from planner.pivot import PivotModel
-    from planner.tumble import bottom_edges
+    from planner.geometry import faces as fc
+    from planner.scenarios.modes import load_mode_scenario
+    from planner.models.pivot import PivotModel
+    from planner.models.tumble import bottom_edges
 
     ms = load_mode_scenario(ROOT / "examples" / "scenarios" / "pivot_walk.toml")
     base = ms.base
@@ -66,7 +66,7 @@ def pivot_model(samples: int = 2):
 def pivot_samples(model, torques: dict[str, list], count: int = 6, seed: int = 12):
     """Turns about end A (``"A+"``) and tilts up, with the phase's constant torques ``torques[kind]``
     (recorded: they come from an IK too), a new pose and a rescaled twist each time."""
-    from planner.tumble import FACE_CLEARANCE
+    from planner.models.tumble import FACE_CLEARANCE
 
     rng = np.random.default_rng(seed)
     samples = []

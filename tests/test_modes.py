@@ -13,11 +13,13 @@ import pytest
 from conftest import ROOT, set_field
 
 import stability
-from planner import faces as fc
-from planner.mode_plan import plan_modes
-from planner.modes import ModeModel, load_mode_scenario
-from planner.pivot import PHASE_KINDS, PivotFinger, _link_motion, pivot_models
-from planner.tumble import tumble_twist
+from planner.geometry import faces as fc
+from planner.geometry import planar
+from planner.plans.modes import plan_modes
+from planner.models.modes import ModeModel
+from planner.scenarios.modes import load_mode_scenario
+from planner.models.pivot import PHASE_KINDS, PivotFinger, _link_motion, pivot_models
+from planner.models.tumble import tumble_twist
 from robots import Environment, FingerContact, RigidObject, Scene, Table, box, load_finger
 from stability.errors import GrasplessError
 
@@ -83,7 +85,7 @@ def test_pivot_walk_and_steering_are_exact():
     for p in m.walk_phases(s, 0.25):
         assert abs(p.angle) <= m.max_turn + 1e-12
         x = m.turn(x, p.kind, p.angle)
-    np.testing.assert_allclose(x, fc.compose(s, (0.25 * m.h[0], 0.25 * m.h[1], 0)), atol=1e-12)
+    np.testing.assert_allclose(x, planar.compose(s, (0.25 * m.h[0], 0.25 * m.h[1], 0)), atol=1e-12)
     for goal in ([0.5, 0.4, 1.0], [-0.3, 0.1, -2.5], [0.0, 0.0, 0.1]):
         motion = m.steer(s, np.array(goal))
         x = s

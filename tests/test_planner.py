@@ -13,9 +13,10 @@ from ompl import base as ob
 import robots
 import stability
 from conftest import ROOT
-from planner import StabilityObjective, dubins, load_scenario, make_planner, plan
+from planner import StabilityObjective, load_scenario, make_planner, plan
+from planner.geometry import dubins
 from planner.cli import main
-from planner.push import PushModel
+from planner.models.push import PushModel
 from stability import GrasplessError
 
 SCENARIOS = ROOT / "examples" / "scenarios"

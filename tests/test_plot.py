@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from planner import dubins, load_scenario
-from planner.planning import Plan, Segment
-from planner.plot import (FOOTPRINT_BUDGET, FOOTPRINT_SPACING, TICK_LABELS_UP_TO, PlotMarks, classify_rests,
-                          mode_plan_figure, plan_figure, plot_mode_plan, plot_plan)
-from planner.push import KINDS, PushModel
+from planner import load_scenario
+from planner.geometry import dubins
+from planner.plans.push import Plan, PlanSegment
+from planner.plans.plot import (FOOTPRINT_BUDGET, FOOTPRINT_SPACING, TICK_LABELS_UP_TO, PlotMarks, classify_rests, mode_plan_figure, plan_figure, plot_mode_plan, plot_plan)
+from planner.models.push import KINDS, PushModel
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_PUSH = ROOT / "examples" / "scenarios" / "paper_push.toml"
@@ -68,7 +68,7 @@ def push_plan(model: PushModel, n_segments: int = 50, replace_every: int = 4) ->
             if len(result.segments) == n_segments:
                 break
             offset = sc.placements[placement].heading_offset
-            result.segments.append(Segment(
+            result.segments.append(PlanSegment(
                 seg.kind, placement, float(model.z_push[placement, KINDS.index(seg.kind)]), seg.length,
                 model.twist(sc.placements[placement], seg.kind), poses - [0, 0, offset], replaced and k == 0))
         pose = samples[-1][-1] if samples else pose
@@ -89,7 +89,7 @@ def _rz(yaw: float) -> np.ndarray:
 
 
 class ModePlanWriter:
-    """Builds a plan-file dict as :meth:`planner.mode_plan.ModePlan.to_dict` writes it: push
+    """Builds a plan-file dict as :meth:`planner.plans.modes.ModePlan.to_dict` writes it: push
     segments (straight or arcs, with a pusher placement), tumbles about the edge ahead, and the
     rests before and after each tumble and at each change of placement."""
 

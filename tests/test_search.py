@@ -11,12 +11,13 @@ import pytest
 from ompl import base as ob
 
 from planner import load_scenario, plan
-from planner.cost import MotionCost, ObjectiveSettings, objective_settings
-from planner.mode_plan import plan_modes
-from planner.modes import ModeModel, load_mode_scenario
-from planner.objective import LexicographicObjective
-from planner import dubins
-from planner.push import LEVEL_RTOL, WEAVE_ANGLE, PushModel, distinct_levels
+from planner.plugin.cost import MotionCost, ObjectiveSettings, objective_settings
+from planner.plans.modes import plan_modes
+from planner.models.modes import ModeModel
+from planner.scenarios.modes import load_mode_scenario
+from planner.plugin.objective import LexicographicObjective
+from planner.geometry import dubins
+from planner.models.push import LEVEL_RTOL, WEAVE_ANGLE, PushModel, distinct_levels
 from stability.errors import GrasplessError
 
 from conftest import ROOT

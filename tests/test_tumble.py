@@ -7,8 +7,7 @@ import pytest
 
 import robots
 import stability
-from planner.tumble import (bottom_edges, candidate_fingers, choose_fingers, tipping_angle, tumble_pose, tumble_profile,
-                            tumble_twist)
+from planner.models.tumble import (bottom_edges, candidate_fingers, choose_fingers, tipping_angle, tumble_pose, tumble_profile, tumble_twist)
 
 REST = {"position": [0.3, -0.2, 0.5], "rpy": [0, 0, 0.4]}
 

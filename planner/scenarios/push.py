@@ -21,7 +21,7 @@ from stability.errors import GrasplessError
 from stability.problem_file import check_keys
 from stability.validation import check_integer, check_number, check_vector, shown
 
-from .cost import ObjectiveSettings, objective_settings
+from planner.plugin.cost import ObjectiveSettings, objective_settings
 
 TOP_KEYS = {"description", "planner", "time", "seed", "min_margin", "object", "environment", "pusher", "start",
             "goal", "planning", "measure", "objective"}
@@ -29,7 +29,9 @@ PUSHER_KEYS = {"type", "friction", "spacing", "height", "radius", "placements", 
 PUSHER_TYPES = ("one_point", "two_point", "line")
 POSE_KEYS = {"x", "y", "yaw"}
 GOAL_KEYS = POSE_KEYS | {"position_tolerance", "yaw_tolerance"}
-PLANNING_KEYS = {"bounds", "turning_radius", "collision_step", "range"}
+PLANNING_KEYS = {"bounds", "turning_radius", "collision_step", "range", "stability"}
+#: How z is found while planning: the z table (exact on one flat table) or live at each sampled pose.
+STABILITY_MODELS = ("table", "live")
 MEASURE_KEYS = {"half_lines", "edges", "directions"}
 #: Horizontal side faces: |n_z| below this.
 VERTICAL_TOL = 1e-9
@@ -90,6 +92,7 @@ class Scenario:
     range: float | None = None  # [m] longest motion a tree planner adds; None: OMPL's default
     source: str | None = None
     objective: ObjectiveSettings = ObjectiveSettings()  # the [objective] table
+    stability: str = "table"  # "table" (PushModel) or "live" (LiveStabilityModel)
 
     @property
     def object(self) -> RigidObject:
@@ -108,14 +111,14 @@ class Scenario:
 
 def load_scenario(source: str | PathLike | dict, *, name: str | None = None) -> Scenario:
     """Read a scenario file (``.toml``, or JSON) or a dict with the same keys."""
-    return load_document(source, _scenario, name)
+    return load_document(source, read_scenario, name)
 
 
-def _scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset()) -> Scenario:
+def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset()) -> Scenario:
     """``extra``: further top-level keys a caller reads itself (the mode scenarios' tables)."""
     description = document_header(data, TOP_KEYS | extra, ("object", "environment", "pusher", "start", "goal"))
     obj = nested(object_from_dict, expect_table(data["object"], "object"), "object")
-    nested(_check_prism, obj, "object")
+    nested(check_prism, obj, "object")
     environment = nested(environment_from_dict, expect_table(data["environment"], "environment"), "environment")
     if environment.table is None:
         raise GrasplessError("Expected a table to push on, got none", "environment.table")
@@ -161,6 +164,10 @@ def _scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset(
             f"got {step:g}",
             "planning.collision_step",
         )
+    stability = planning.get("stability", "table")
+    if stability not in STABILITY_MODELS:
+        raise GrasplessError(f"Expected one of {', '.join(map(repr, STABILITY_MODELS))}, got {shown(stability)}",
+                             "planning.stability")
     reach = planning.get("range")
     if reach is not None:
         reach = check_number(reach, "planning.range", minimum=0.0, strict=True)
@@ -191,10 +198,11 @@ def _scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset(
         range=reach,
         source=source,
         objective=objective,
+        stability=stability,
     )
 
 
-def _check_prism(obj: RigidObject) -> None:
+def check_prism(obj: RigidObject) -> None:
     """The object must slide on a flat bottom face and be pushed on vertical side faces."""
     normals = obj.shape.facet_normals
     vertical = np.abs(normals[:, 2]) < VERTICAL_TOL

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Callable
 
 import coal
 import numpy as np
@@ -32,10 +32,10 @@ import robots
 import stability
 from robots import FingerContact, Scene
 from stability.errors import GrasplessError
-from stability.validation import shown
 
-from .faces import compose, inverse, wrap
-from .tumble import FACE_CLEARANCE, TumbleEdge, bottom_edges, tumble_pose, tumble_twist
+from planner.geometry.planar import compose, inverse, se3, wrap
+from planner.plugin.model import margin_of
+from planner.models.tumble import FACE_CLEARANCE, TumbleEdge, bottom_edges, tumble_pose, tumble_twist
 
 PHASE_KINDS = ("tilt_up", "tilt_down", "A+", "A-", "B+", "B-")
 #: Refinements of a phase's link grid at most (each sets the count from the largest link motion).
@@ -229,7 +229,7 @@ class PivotModel:
                 break
             for i, q in enumerate(qs):
                 configs[i].append(q)
-            z[k] = result.z if result.feasible else -math.inf
+            z[k] = margin_of(result)
             if not result.feasible:
                 reason = f"the fingers cannot hold the object at {value:.3g} rad"
                 break
@@ -439,7 +439,7 @@ class PivotModel:
 
     def phase_poses(self, phase: Phase, count: int) -> list[tuple[pin.SE3, float]]:
         """(world_T_faceframe, value) at ``count`` values along a phase (the planar start applied)."""
-        start = pin.SE3(pin.rpy.rpyToMatrix(0, 0, phase.start[2]), np.array([phase.start[0], phase.start[1], 0.0]))
+        start = se3(phase.start)
         if phase.kind in ("tilt_up", "tilt_down"):
             tilt = self.values(phase.kind)
             values = np.linspace(tilt[0], tilt[-1], count)
@@ -520,32 +520,3 @@ def _rot(angle: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def check_pivot_finger(data: dict[str, Any], field: str) -> PivotFinger:
-    """A [[pivot.fingers]] table."""
-    from stability.problem_file import check_keys
-    from stability.validation import check_number, check_vector
-
-    check_keys(data, {"robot", "face", "height", "base", "control", "force", "friction", "q0"})
-    for key in ("robot", "face", "base"):
-        if key not in data:
-            raise GrasplessError("Missing required field", f"{field}.{key}")
-    robot = data["robot"]
-    if not isinstance(robot, str) or robot not in robots.ROBOTS:
-        raise GrasplessError(f"Unknown robot {shown(robot)}; known: {', '.join(robots.ROBOTS)}", f"{field}.robot")
-    face = data["face"]
-    if face not in ("back", "front"):
-        raise GrasplessError(f"Expected 'back' or 'front', got {face!r}", f"{field}.face")
-    control = data.get("control", "position")
-    if control not in ("position", "force"):
-        raise GrasplessError(f"Expected 'position' or 'force', got {control!r}", f"{field}.control")
-    height = check_number(data.get("height", 0.8), f"{field}.height", minimum=0.0, strict=True)
-    if not height < 1:
-        raise GrasplessError(f"Expected a height fraction in (0, 1), got {height:g}", f"{field}.height")
-    force = check_number(data.get("force", 0.0), f"{field}.force", minimum=0.0)
-    if control == "force" and force == 0:
-        raise GrasplessError("Expected a positive pressing force [N] for a force-controlled finger", f"{field}.force")
-    q0 = data.get("q0")
-    if q0 is not None:
-        q0 = robots.load_finger(robot).check_configuration(q0, f"{field}.q0")
-    return PivotFinger(robot, face, height, check_vector(data["base"], f"{field}.base", 3), control, force,
-                       check_number(data.get("friction", 0.5), f"{field}.friction", minimum=0.0), q0)

@@ -1,53 +1,14 @@
-"""The OMPL plugin: a max-min stability objective, validity and motion checkers, planner choice.
-
-Usable with a user's own OMPL set-up: give them a *margin model*, any object with
-
-- ``state_margin(state) -> float``: z of a state (its clearance),
-- ``motion_margin(s1, s2) -> float``: the minimum z along the motion from ``s1`` to ``s2``,
-- ``state_valid(state) -> bool`` and ``motion_valid(s1, s2) -> bool`` (for the checkers).
-
-For the motion-cost objectives and the bottleneck search (:mod:`planner.search`) it also has
-
-- ``motion_terms(s1, s2) -> MotionCost``: the motion's length, turning, re-placements, ...,
-- ``cost_bound(s1, s2) -> float``: a lower bound of any motion's cost between the two states,
-- ``levels() -> list[float]``: the distinct z a motion can have, sorted,
-- ``threshold``: a float attribute; motions with a smaller margin are not valid.
-
-``planner.PushModel`` and ``planner.modes.ModeModel`` are the margin models of push and mode planning.
-"""
+"""The OMPL objectives over a margin model (:mod:`planner.plugin.model`): the max-min stability
+objective, the additive motion cost, and both in one lexicographic cost."""
 
 from __future__ import annotations
 
 import math
-import time
-from typing import Protocol
 
 from ompl import base as ob
-from ompl import geometric as og
 
-from stability.errors import GrasplessError
-
-from .cost import MotionCost, ObjectiveSettings
-
-
-class MarginModel(Protocol):
-    def state_margin(self, state) -> float: ...
-
-    def motion_margin(self, s1, s2) -> float: ...
-
-    def state_valid(self, state) -> bool: ...
-
-    def motion_valid(self, s1, s2) -> bool: ...
-
-
-class CostModel(MarginModel, Protocol):
-    threshold: float
-
-    def motion_terms(self, s1, s2) -> MotionCost: ...
-
-    def cost_bound(self, s1, s2) -> float: ...
-
-    def levels(self) -> list[float]: ...
+from planner.plugin.cost import ObjectiveSettings
+from planner.plugin.model import MarginModel
 
 
 class StabilityObjective(ob.OptimizationObjective):
@@ -89,7 +50,7 @@ class StabilityObjective(ob.OptimizationObjective):
 
 
 class MotionCostObjective(ob.OptimizationObjective):
-    """Minimize the motion cost [m] (:mod:`planner.cost`): additive along the path.
+    """Minimize the motion cost [m] (:mod:`planner.plugin.cost`): additive along the path.
 
     Used under a z floor (the model's ``threshold``, enforced by the motion validator): what the
     bottleneck search optimizes once the best bottleneck is known. ``motionCostHeuristic`` is the
@@ -98,7 +59,7 @@ class MotionCostObjective(ob.OptimizationObjective):
     sampling does nothing here, as OMPL warns.
     """
 
-    def __init__(self, si: ob.SpaceInformation, model: CostModel, settings: ObjectiveSettings):
+    def __init__(self, si: ob.SpaceInformation, model: MarginModel, settings: ObjectiveSettings):
         super().__init__(si)
         self.model = model
         self.total = settings.total
@@ -144,7 +105,7 @@ class LexicographicObjective(MotionCostObjective):
 
     SCALE = 1e9
 
-    def __init__(self, si: ob.SpaceInformation, model: CostModel, settings: ObjectiveSettings):
+    def __init__(self, si: ob.SpaceInformation, model: MarginModel, settings: ObjectiveSettings):
         super().__init__(si, model, settings)
         levels = sorted(model.levels(), reverse=True)
         self.tops: list[float] = []  # each class's largest z, descending
@@ -184,74 +145,3 @@ class LexicographicObjective(MotionCostObjective):
         return (math.inf if high == 0 else self.tops[int(high) - 1]), cost - high * self.SCALE
 
 
-class StabilityValidityChecker(ob.StateValidityChecker):
-    """A state is valid when it is collision-free and quasi-statically feasible; clearance = z."""
-
-    def __init__(self, si: ob.SpaceInformation, margin: MarginModel):
-        super().__init__(si)
-        self.margin = margin
-
-    def isValid(self, s):  # noqa: N802
-        return self.margin.state_valid(s)
-
-    def clearance(self, s):
-        return self.margin.state_margin(s)
-
-
-class StabilityMotionValidator(ob.MotionValidator):
-    """A motion is valid when it is collision-free along it and z >= the minimum margin along it."""
-
-    def __init__(self, si: ob.SpaceInformation, margin: MarginModel):
-        super().__init__(si)
-        self.margin = margin
-
-    def checkMotion(self, s1, s2):  # noqa: N802
-        # RRTConnect's connect loop on a Dubins space can advance without end and polls no
-        # termination condition in it (measured: a 2 s plan ran 16 min): past the run's deadline
-        # every motion is refused, which ends the loop.
-        deadline = getattr(self.margin, "deadline", None)
-        if deadline is not None and time.perf_counter() > deadline:
-            return False
-        return self.margin.motion_valid(s1, s2)
-
-
-#: Geometric planners measured to honour a Python bottleneck objective (../shared/notes).
-OPTIMIZING = {"RRTstar": og.RRTstar, "InformedRRTstar": og.InformedRRTstar, "SORRTstar": og.SORRTstar,
-              "BITstar": og.BITstar}
-#: Planners that only look for a feasible path (the objective is reported, not optimized).
-FEASIBILITY = {"RRTConnect": og.RRTConnect, "RRT": og.RRT}
-#: Planners refused, with the reason.
-REFUSED = {
-    "PRM": "deadlocks with a Python objective (a worker thread calls Python while solve() holds the GIL)",
-    "PRMstar": "deadlocks with a Python objective (a worker thread calls Python while solve() holds the GIL)",
-    "LazyPRM": "deadlocks with a Python objective (roadmap planners call it from a worker thread)",
-    "LazyPRMstar": "deadlocks with a Python objective (roadmap planners call it from a worker thread)",
-    "SPARS": "deadlocks with a Python objective (roadmap planners call it from a worker thread)",
-    "SPARStwo": "deadlocks with a Python objective (roadmap planners call it from a worker thread)",
-    "FMT": "uses the motion cost as a distance, so a max-min objective makes it plan badly or fail",
-    "BFMT": "uses the motion cost as a distance, so a max-min objective makes it plan badly or fail",
-    "AORRTC": "optimizes path length only and ignores the objective",
-}
-
-
-def check_planner(name: str) -> bool:
-    """Whether planner ``name`` optimizes the objective.
-
-    Raises a :class:`GrasplessError` naming the reason for planners that deadlock with or ignore
-    a Python objective, and listing the choices for unknown names.
-    """
-    if name in REFUSED:
-        raise GrasplessError(f"Planner {name!r} cannot be used with the stability objective: it {REFUSED[name]}",
-                             "planner")
-    if name in OPTIMIZING:
-        return True
-    if name in FEASIBILITY:
-        return False
-    choices = ", ".join(sorted([*OPTIMIZING, *FEASIBILITY]))
-    raise GrasplessError(f"Unknown planner {name!r}; expected one of {choices}", "planner")
-
-
-def make_planner(si: ob.SpaceInformation, name: str) -> tuple[ob.Planner, bool]:
-    """The planner called ``name`` and whether it optimizes the objective (see :func:`check_planner`)."""
-    optimizing = check_planner(name)
-    return (OPTIMIZING if optimizing else FEASIBILITY)[name](si), optimizing

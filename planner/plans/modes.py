@@ -12,14 +12,16 @@ from ompl import base as ob
 
 from robots.poses import pose_vector
 
-from .modes import ModeModel, ModeScenario, Part
-from .pivot import edge_ends
-from .cost import MotionCost
-from .objective import OPTIMIZING
-from .planning import POSES_PER_STEP, Endpoints, _number, fill_problem, objective_of, plan_summary, planning_space, run_fields, \
-    start_run
-from .push import KINDS
-from .search import SearchResult, search
+from planner.models.modes import ModeModel, Part
+from planner.scenarios.modes import ModeScenario
+from planner.models.pivot import edge_ends
+from planner.plugin.cost import MotionCost
+from planner.plugin.planners import OPTIMIZING
+from planner.plans.push import POSES_PER_STEP, z_field, objective_of, plan_summary, run_fields
+from planner.plugin.problem import Endpoints, fill_problem, planning_space, start_run
+from planner.geometry.planar import se3
+from planner.models.push import KINDS
+from planner.plugin.search import SearchResult, search
 
 
 @dataclass
@@ -52,7 +54,7 @@ class ModePlan:
             face = m.faces[part.face].face
             if part.kind == "rest":
                 rests.append({"face": face.label, "pose": _pose7(m.world_pose(part.face, part.start)),
-                              "z": _number(part.z)})
+                              "z": z_field(part.z)})
             elif part.kind == "push":
                 segments += self._push(part)
             elif part.kind == "tumble":
@@ -67,7 +69,7 @@ class ModePlan:
             "modes": list(self.ms.modes),
             "start_face": self.ms.start_face.label,
             "goal_face": self.ms.goal_face.label,
-            "faces": {fm.face.label: {"rest_z": _number(fm.z_rest), "notes": fm.notes} for fm in m.faces},
+            "faces": {fm.face.label: {"rest_z": z_field(fm.z_rest), "notes": fm.notes} for fm in m.faces},
             "rests": rests,
             "segments": segments,
         }
@@ -98,7 +100,7 @@ class ModePlan:
                 "mode": "push",
                 "support": {"face": fm.face.label},
                 "kind": {"S": "straight", "L": "left", "R": "right"}[segment.kind],
-                "z": _number(float(pm.z_push[part.hold.index, kind])),
+                "z": z_field(float(pm.z_push[part.hold.index, kind])),
                 "length_m": round(segment.length, 9),
                 "pusher": {"placement": placement.name, "type": placement.kind,
                            "points_in_object": (placement.points_in_object @ r.T).round(9).tolist(),
@@ -119,12 +121,12 @@ class ModePlan:
             "mode": "tumble",
             "support": {"edge_in_object": (edge_ends(fm.object.shape, t.edge) @ r.T).round(9).tolist(),
                         "from_face": fm.face.label, "to_face": target.label},
-            "z": _number(part.z),
+            "z": z_field(part.z),
             "fingers": [{"type": "point", "control": "position", "p_in_object": (r @ f.p_in_object).round(9).tolist(),
                          "friction": f.friction} for f in choice.fingers],
             "angles_rad": m.tumble_angles(part).round(9).tolist(),  # of the poses
             "z_profile": {"angles_rad": choice.profile.angles.round(9).tolist(),
-                          "z": [_number(float(z)) for z in choice.profile.z]},
+                          "z": [z_field(float(z)) for z in choice.profile.z]},
             "poses": [_pose7(p) for p in poses],
         }
 
@@ -142,14 +144,14 @@ class ModePlan:
             samples = model.phase_poses(phase, m.phase_count(part, phase))
             values = np.array([v for _, v in samples])
             qs = model.phase_configurations(phase, values)
-            start = pin.SE3(pin.rpy.rpyToMatrix(0, 0, phase.start[2]), np.array([*phase.start[:2], 0.0]))
+            start = se3(phase.start)
             phases.append({
                 "kind": phase.kind if phase.kind.startswith("tilt") else "turn",
                 "end": None if phase.kind.startswith("tilt") else phase.kind,
                 "end_in_object": None if phase.kind.startswith("tilt") else
                 (r @ model.ends_in_object[phase.kind]).round(9).tolist(),
                 "angle_rad": round(float(phase.angle), 9),
-                "z": _number(model.phase_margin(phase.kind, phase.angle)),
+                "z": z_field(model.phase_margin(phase.kind, phase.angle)),
                 "first_pose": len(poses),
                 "finger_bases": [_pose7(start * mf.base) for mf in model.fingers_models],
             })
@@ -163,7 +165,7 @@ class ModePlan:
             "support": {"face": fm.face.label,
                         "edge_in_object": (np.array([model.ends_in_object["A"], model.ends_in_object["B"]]) @ r.T)
                         .round(9).tolist()},
-            "z": _number(part.z),
+            "z": z_field(part.z),
             "length_m": round(part.pivot.length, 9),
             "tilt_rad": model.tilt,
             "phases": phases,
@@ -180,7 +182,7 @@ def plan_modes(ms: ModeScenario, *, planner: str | None = None, time_limit: floa
                seed: int | None = None, model: ModeModel | None = None, progress: bool = False,
                strategy: str | None = None) -> ModePlan:
     """Plan with every mode of ``ms``: the best bottleneck z over the whole plan, then the cheapest
-    motion keeping it (:mod:`planner.search`)."""
+    motion keeping it (:mod:`planner.plugin.search`)."""
     sc = ms.base
     name = sc.planner if planner is None else planner
     limit = sc.time if time_limit is None else float(time_limit)

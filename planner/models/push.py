@@ -25,9 +25,10 @@ import stability
 from stability import ContactKind, PointContact, Problem, Representation, SurfaceContact
 from stability.errors import GrasplessError
 
-from . import dubins
-from .cost import MotionCost
-from .scenario import Placement, Scenario
+from planner.geometry import dubins
+from planner.plugin.cost import MotionCost
+from planner.plugin.model import MarginModel, margin_of
+from planner.scenarios.push import Placement, Scenario
 
 KINDS = ("S", "L", "R")
 #: Collision checks one motion may need at most (longer motions are refused, not sampled).
@@ -52,10 +53,10 @@ class Motion:
 
 
 @dataclass(eq=False)
-class PushModel:
+class PushModel(MarginModel):
     """z of every push segment kind per placement, collision checks, and the motion semantics.
 
-    Implements the margin-model protocol of :mod:`planner.objective` for OMPL states of
+    A margin model (:mod:`planner.plugin.model`) for OMPL states of
     ``compound(Dubins(ρ), Discrete(placements))``.
     """
 
@@ -66,9 +67,7 @@ class PushModel:
     z_push: np.ndarray = field(init=False)  # (P, 3) per placement and kind S, L, R
     evaluations: int = 0  # Dubins solves for motions not seen before (cache misses)
     checks: int = 0  # motion validity requests
-    #: Motions are valid only with a margin at least this (and min_margin): the bottleneck search sets it.
-    threshold: float = 0.0
-    #: [s, perf_counter] after which the motion validator refuses every motion (set per planner run).
+    threshold: float = 0.0  # see MarginModel
     deadline: float | None = None
 
     def __post_init__(self) -> None:
@@ -78,17 +77,17 @@ class PushModel:
         table_only = robots.Environment(sc.environment.table, (), sc.environment.gravity)
         self._table_scene = dataclasses.replace(sc.scene, environment=table_only)
         self._support = self._table_scene.contacts(self._pose0)  # the bottom face: no pusher, at rest
-        self.z_rest = _z(stability.evaluate(self._support))
+        self.z_rest = margin_of(stability.evaluate(self._support))
         if not self.z_rest > 0:
             raise GrasplessError(
                 f"Expected an object stable at rest on the table (z > 0), got {z_text(self.z_rest)}: pushing it "
                 f"cannot start",
                 "start",
             )
-        self.z_hold = np.array([_z(stability.evaluate(self.problem(p, np.zeros(6)))) for p in sc.placements])
+        self.z_hold = np.array([margin_of(stability.evaluate(self.problem(p, np.zeros(6)))) for p in sc.placements])
         self.z_push = np.full((len(sc.placements), 3), -math.inf)
         for p, placement in enumerate(sc.placements):  # straight pushes do not depend on the radius
-            self.z_push[p, 0] = _z(stability.evaluate(self.problem(placement, self.twist(placement, "S", 1.0))))
+            self.z_push[p, 0] = margin_of(stability.evaluate(self.problem(placement, self.twist(placement, "S", 1.0))))
         if sc.turning_radius is not None:
             self.radius = sc.turning_radius
             self._fill_turns(self.radius, range(len(sc.placements)))
@@ -115,8 +114,10 @@ class PushModel:
         v /= np.linalg.norm(v)
         return np.concatenate([v, [0.0, 0.0, dubins.TURN[kind] / radius]])
 
-    def problem(self, placement: Placement, twist: np.ndarray) -> Problem:
-        """The stability problem of pushing with ``placement`` at ``twist`` (pusher sticking)."""
+    def problem(self, placement: Placement, twist: np.ndarray, pose: pin.SE3 | None = None) -> Problem:
+        """The stability problem of pushing with ``placement`` at ``twist`` (pusher sticking): on
+        the table alone at the model's rest pose, or (``pose``: ``world_T_object``) in the whole
+        scene there, every body the object touches a sliding contact."""
         sc = self.scenario
         contacts: tuple = ()
         surfaces: tuple = ()
@@ -127,15 +128,16 @@ class PushModel:
         else:
             contacts = tuple(PointContact(ContactKind.POSITION_FINGER, p, placement.normal_in_object,
                                           sc.pusher_friction, sc.pusher_edges) for p in placement.points_in_object)
-        table = self._table_scene.contacts(self._pose0, twist=twist)
-        return dataclasses.replace(table, contacts=table.contacts + contacts, surfaces=table.surfaces + surfaces)
+        if pose is None:
+            return self._table_scene.contacts(self._pose0, twist=twist, extra=contacts + surfaces)
+        return sc.scene.contacts(pose, twist=twist, leaving="drop", extra=contacts + surfaces)
 
     def _fill_turns(self, radius: float, placements) -> None:
         sc = self.scenario
         for p in placements:
             for k, kind in ((1, "L"), (2, "R")):
                 twist = self.twist(sc.placements[p], kind, radius)
-                self.z_push[p, k] = _z(stability.evaluate(self.problem(sc.placements[p], twist)))
+                self.z_push[p, k] = margin_of(stability.evaluate(self.problem(sc.placements[p], twist)))
 
     def _auto_radius(self) -> float:
         """The smallest radius (of :data:`AUTO_RADII` times the size) at which some placement pushes
@@ -172,22 +174,38 @@ class PushModel:
         hit = self._cache.get(key)
         if hit is not None:
             return hit
+        motion = self._motion(a, b)
+        if len(self._cache) > 500_000:
+            self._cache.clear()
+        self._cache[key] = motion
+        return motion
+
+    def _motion(self, a: tuple, b: tuple) -> Motion:
+        """:meth:`motion`, not cached: the Dubins segments and their margin (:meth:`_margin`)."""
         self.evaluations += 1
         x, y, h, p = a
         q = b[3]
         start = (x, y, h - self._offsets[p] + self._offsets[q])
         segments = tuple(dubins.shortest_path(start, b, self.radius))
-        margin = min((self.z_push[q, KINDS.index(s.kind)] for s in segments), default=math.inf)
         replaced = p != q
-        if replaced:
-            margin = min(margin, self.z_rest)
         turning = sum(seg.length for seg in segments if seg.kind != "S") / self.radius
         terms = MotionCost(sum(seg.length for seg in segments), turning, int(replaced))
-        motion = Motion(np.array(start), q, segments, replaced, float(margin), terms)
-        if len(self._cache) > 500_000:
-            self._cache.clear()
-        self._cache[key] = motion
-        return motion
+        motion = Motion(np.array(start), q, segments, replaced, 0.0, terms)
+        return dataclasses.replace(motion, margin=float(self._margin(motion)))
+
+    def segment_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[float]:
+        """z of each segment of ``motion`` as a plan file gives it (``poses``: the written (x, y, yaw)
+        per segment): the table's value of its kind."""
+        return [float(self.z_push[motion.placement, KINDS.index(s.kind)]) for s in motion.segments]
+
+    def replacement_margin(self, motion: Motion) -> float:
+        """z at rest where the pusher is re-placed before ``motion``."""
+        return self.z_rest
+
+    def _margin(self, motion: Motion) -> float:
+        """min z along a motion: its segment kinds' z from the table (and z at rest if re-placed)."""
+        margin = min((self.z_push[motion.placement, KINDS.index(s.kind)] for s in motion.segments), default=math.inf)
+        return min(margin, self.z_rest) if motion.replaced else margin
 
     def poses(self, motion: Motion, step: float | None = None) -> list[np.ndarray]:
         """(x, y, yaw) of the object along each segment, no point of the object or the pusher
@@ -279,18 +297,16 @@ class PushModel:
 
     # --- the margin-model protocol (OMPL states) -------------------------------------------------------
 
-    @staticmethod
-    def values(state) -> tuple[float, float, float, int]:
-        """(x, y, heading, placement) copied out of an OMPL state (states are temporary views)."""
-        se2 = state[0]
-        return se2.getX(), se2.getY(), se2.getYaw(), int(state[1].value)
-
     def state_valid(self, state) -> bool:
         x, y, h, p = self.values(state)
         if p >= len(self.scenario.placements):  # the padding index of a one-placement space
             return False
-        pose = np.array([[x, y, self.yaw(h, p)]])
-        return bool(self.usable[p] and self.z_hold[p] > 0 and self._collision.free(pose, self.scenario.placements[p]))
+        return bool(self.usable[p] and self.z_hold[p] > 0 and self.pose_free(x, y, self.yaw(h, p), p))
+
+    def pose_free(self, x: float, y: float, yaw: float, placement: int) -> bool:
+        """The object at (x [m], y [m], yaw [rad]) and the pusher of ``placement`` collision-free and
+        inside the bounds."""
+        return self._collision.free(np.array([[x, y, yaw]]), self.scenario.placements[placement])
 
     def state_margin(self, state) -> float:
         p = int(state[1].value)
@@ -317,10 +333,6 @@ class PushModel:
             self._margins[key] = hit
         return hit
 
-    def motion_valid(self, s1, s2) -> bool:
-        self.checks += 1
-        return self.check(self.values(s1), self.values(s2))[0]
-
     def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
         """(valid, margin, cost terms) of the motion between two (x, y, heading, placement) tuples."""
         if max(a[3], b[3]) >= len(self.scenario.placements):
@@ -331,10 +343,6 @@ class PushModel:
     @property
     def min_margin(self) -> float:
         return self.scenario.min_margin
-
-    def margin_ok(self, margin: float) -> bool:
-        """Whether a motion of this margin may be used: z >= min_margin, > 0 and >= the threshold."""
-        return margin >= self.scenario.min_margin and margin > 0 and margin >= self.threshold
 
     # --- the bottleneck search and the motion cost ---------------------------------------------------
 
@@ -400,11 +408,6 @@ def _weave(length: float, radius: float, side: int) -> list[tuple[str, float]]:
     return arcs
 
 
-def _z(result: stability.Result) -> float:
-    """z as a number for comparisons: an infeasible motion is -inf (never chosen, never valid)."""
-    return result.z if result.feasible else -math.inf
-
-
 def z_text(z: float) -> str:
     """``"z = 0.2642"`` for messages, ``"infeasible (no equilibrium)"`` for -inf."""
     return "infeasible (no equilibrium)" if z == -math.inf else f"z = {z:.4g}"
@@ -461,3 +464,13 @@ class _CollisionChecker:
         if not result.isCollision():
             return False
         return -min(result.getContact(k).penetration_depth for k in range(result.numContacts())) > self.tolerance
+
+
+def push_model(scenario: Scenario) -> PushModel:
+    """The scenario's margin model: the z table (``[planning] stability = "table"``) or live z
+    (``"live"``, :class:`planner.models.live.LiveStabilityModel`)."""
+    if scenario.stability == "live":
+        from planner.models.live import LiveStabilityModel
+
+        return LiveStabilityModel(scenario)
+    return PushModel(scenario)

@@ -8,26 +8,21 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from ompl import base as ob
-from ompl import util as ou
 
 from robots.poses import pose_vector
-from stability.errors import GrasplessError
 
-from .faces import wrap
-from .cost import MotionCost, ObjectiveSettings, check_strategy, path_cost
-from .objective import OPTIMIZING, StabilityMotionValidator, check_planner, StabilityObjective, StabilityValidityChecker
-from .push import KINDS, POSES_PER_STEP, PushModel
-from .scenario import Scenario, check_seed
-from .search import SearchResult, ompl_state, search
-
-#: Distance of one placement index in the planner's metric, times the object's size.
-PLACEMENT_WEIGHT = 10.0
+from planner.geometry.planar import se3, wrap
+from planner.models.push import POSES_PER_STEP, PushModel, push_model
+from planner.plugin.cost import MotionCost, ObjectiveSettings, check_strategy
+from planner.plugin.planners import OPTIMIZING
+from planner.plugin.problem import Endpoints, fill_problem, planning_space, start_run
+from planner.plugin.search import SearchResult, search
+from planner.scenarios.push import Scenario
 
 
 @dataclass
-class Segment:
+class PlanSegment:
     """One constant-twist push of the plan."""
 
     kind: str  # "S", "L" or "R"
@@ -51,7 +46,7 @@ class Plan:
     optimizing: bool
     planning_time_s: float
     seed: int
-    segments: list[Segment] = field(default_factory=list)
+    segments: list[PlanSegment] = field(default_factory=list)
     rests: list[tuple[np.ndarray, float]] = field(default_factory=list)  # (pose, z) where the pusher moved
     first_solution_s: float = math.nan  # [s] when the first exact solution existed
     motion_checks: int = 0
@@ -80,7 +75,7 @@ class Plan:
         height = sc.rest_height
 
         def pose7(p):
-            return [round(v, 9) for v in pose_vector(pin.SE3(pin.rpy.rpyToMatrix(0, 0, p[2]), np.array([p[0], p[1], height])))]
+            return [round(v, 9) for v in pose_vector(se3(p, height))]
 
         segments = []
         for s in self.segments:
@@ -88,7 +83,7 @@ class Plan:
             segments.append({
                 "mode": "push",
                 "kind": {"S": "straight", "L": "left", "R": "right"}[s.kind],
-                "z": _number(s.z),
+                "z": z_field(s.z),
                 "length_m": round(s.length, 9),
                 "pusher": {"placement": placement.name, "type": placement.kind,
                            "points_in_object": placement.points_in_object.round(9).tolist(),
@@ -103,15 +98,16 @@ class Plan:
             **plan_summary(self.search, self.terms, sc.objective),
             "exact": self.exact,
             "turning_radius_m": self.model.radius,
-            "rest_z": _number(self.model.z_rest),
-            "rests": [{"pose": pose7(p), "z": _number(z)} for p, z in self.rests],
+            "rest_z": z_field(self.model.z_rest),
+            "rests": [{"pose": pose7(p), "z": z_field(z)} for p, z in self.rests],
             "motion_checks": self.motion_checks,
             "motion_evaluations": self.motion_evaluations,
             "segments": segments,
         }
 
 
-def _number(z: float) -> float | str | None:
+def z_field(z: float) -> float | str | None:
+    """A z for JSON: a number, ``"inf"`` / ``"-inf"``, or None (NaN: not evaluated)."""
     if math.isnan(z):
         return None
     return "inf" if math.isinf(z) and z > 0 else ("-inf" if math.isinf(z) else float(z))
@@ -121,7 +117,7 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
          seed: int | None = None, model: PushModel | None = None, progress: bool = False,
          strategy: str | None = None) -> Plan:
     """Plan the push of ``scenario``: the best bottleneck z, then the cheapest motion keeping it
-    (:mod:`planner.search`).
+    (:mod:`planner.plugin.search`).
 
     ``planner``, ``time_limit`` [s], ``seed`` and ``strategy`` (``[objective] strategy``) override
     the scenario's. OMPL's random generator is seeded before any planner exists. ``model`` reuses
@@ -132,7 +128,7 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     seed = scenario.seed if seed is None else int(seed)
     settings = objective_of(scenario.objective, strategy)
     start_run(limit, seed, name)
-    model = PushModel(scenario) if model is None else model
+    model = push_model(scenario) if model is None else model
     space, si = push_space(scenario, model)
     pdef = ob.ProblemDefinition(si)
     keep: list = []  # OMPL states must outlive the problem definition
@@ -192,100 +188,6 @@ def push_problem(pdef, space, si, scenario: Scenario, model: PushModel, keep: li
                  threshold=min(scenario.position_tolerance, model.radius * scenario.yaw_tolerance))
 
 
-@dataclass(frozen=True)
-class Endpoints:
-    """The start and goal states put into a problem definition, as values (x, y, angle, discrete),
-    and the goal region. Read them here: wrappers that ``pdef.getGoal()`` or ``getStartState`` return
-    later own their C++ objects, and freeing one crashed the next solve() (measured)."""
-
-    starts: list[tuple]
-    goals: list[tuple]
-    region: Any  # ob.GoalStates
-
-
-def fill_problem(pdef, space, si, model, keep: list, *, start: tuple, goal: tuple, threshold: float) -> Endpoints:
-    """Fill ``pdef`` with the valid states of ``start`` and ``goal`` (each ``(pose, [(discrete value,
-    angle [rad])], the error when none is valid)``), the goal threshold and the stability objective
-    of the margin model ``model``."""
-    def states(which: tuple, name: str) -> list:
-        pose, entries, error = which
-        found = valid_states(space, si, pose, entries, keep)
-        if not found:
-            raise GrasplessError(error, name)
-        return found
-
-    starts = states(start, "start")
-    for s in starts:
-        pdef.addStartState(s)
-    region = ob.GoalStates(si)
-    goals = states(goal, "goal")
-    for g in goals:
-        region.addState(g)
-    region.setThreshold(threshold)
-    pdef.setGoal(region)
-    objective = StabilityObjective(si, model)
-    pdef.setOptimizationObjective(objective)
-    keep += [region, objective]
-    return Endpoints([model.values(s) for s in starts], [model.values(g) for g in goals], region)
-
-def path_min_z(model, path) -> float:
-    """The minimum z along an OMPL geometric path: the least motion margin of its motions."""
-    states = [path.getState(i) for i in range(path.getStateCount())]
-    return min((model.motion_margin(a, b) for a, b in zip(states, states[1:])), default=math.nan)
-
-
-def path_terms(model, path) -> MotionCost:
-    """The motion-cost terms of an OMPL geometric path (the model's motions between its states)."""
-    states = [path.getState(i) for i in range(path.getStateCount())]
-    return path_cost(model.motion_terms(a, b) for a, b in zip(states, states[1:]))
-
-
-def start_run(limit: float, seed: int, planner: str | None = None) -> None:
-    """Check the time limit [s] and seed OMPL's generator before any planner exists (OMPL
-    ignores seed 0, hence + 1).
-
-    OMPL warns that re-seeding after the first planner "will not lead to deterministic
-    sampling", but the same seed replays the same RRTConnect path in one process (measured):
-    the warning is silenced, not the seed.
-    """
-    if not (limit > 0 and math.isfinite(limit)):
-        raise GrasplessError(f"Expected a positive, finite time limit [s], got {limit:g}", "time")
-    seed = check_seed(seed, "seed")
-    if planner is not None:
-        check_planner(planner)  # unknown or refused: say so before any work
-    ou.setLogLevel(ou.LOG_NONE)
-    ou.RNG.setSeed(seed + 1)
-    ou.setLogLevel(ou.LOG_WARN)
-
-
-def planning_space(se2, scenario: Scenario, n_discrete: int, model) -> tuple:
-    """``compound(se2 within the scenario's bounds, Discrete(n_discrete))`` and its space
-    information with the stability checkers of ``model`` (a margin model), set up.
-
-    One discrete step weighs :data:`PLACEMENT_WEIGHT` times the object's size. OMPL needs a
-    discrete range of positive extent: with one value, index 1 exists but is never valid.
-    """
-    bounds = ob.RealVectorBounds(2)
-    for axis in range(2):
-        bounds.setLow(axis, float(scenario.bounds[axis, 0]))
-        bounds.setHigh(axis, float(scenario.bounds[axis, 1]))
-    se2.setBounds(bounds)
-    space = ob.CompoundStateSpace()
-    space.addSubspace(se2, 1.0)
-    space.addSubspace(ob.DiscreteStateSpace(0, max(n_discrete - 1, 1)), PLACEMENT_WEIGHT * scenario.object.shape.size)
-    si = ob.SpaceInformation(space)
-    si.setStateValidityChecker(StabilityValidityChecker(si, model))
-    si.setMotionValidator(StabilityMotionValidator(si, model))
-    si.setup()
-    return space, si
-
-
-def valid_states(space, si, pose: np.ndarray, entries: list[tuple[int, float]], keep: list) -> list:
-    """The valid OMPL states at the position of ``pose`` for each (discrete value, angle [rad])."""
-    states = [ompl_state(space, (pose[0], pose[1], angle, value), keep) for value, angle in entries]
-    return [s for s in states if si.isValid(s)]
-
-
 def run_fields(source: str | None, solved: bool, planner: str, optimizing: bool, seed: int, planning_time_s: float,
                first_solution_s: float, min_z: float, min_margin: float, end, goal: np.ndarray) -> dict[str, Any]:
     """The plan file's fields about the run, and the final pose's error ``end`` (x, y, yaw) vs the goal."""
@@ -297,7 +199,7 @@ def run_fields(source: str | None, solved: bool, planner: str, optimizing: bool,
         "seed": seed,
         "planning_time_s": round(planning_time_s, 6),
         "first_solution_s": None if math.isnan(first_solution_s) else round(first_solution_s, 6),
-        "min_z": _number(min_z),
+        "min_z": z_field(min_z),
         "min_margin": min_margin,
         "final_pose_error": None if end is None else {
             "position_m": float(np.hypot(*(end[:2] - goal[:2]))),
@@ -313,10 +215,8 @@ def _fill_plan(result: Plan, model: PushModel, states: list[tuple]) -> None:
         placement = model.scenario.placements[motion.placement]
         if motion.replaced:
             x, y, h, p = a
-            result.rests.append((np.array([x, y, model.yaw(h, p)]), model.z_rest))
+            result.rests.append((np.array([x, y, model.yaw(h, p)]), model.replacement_margin(motion)))
         poses = model.poses(motion, step)
-        for k, (segment, samples) in enumerate(zip(motion.segments, poses)):
-            kind = KINDS.index(segment.kind)
-            result.segments.append(Segment(segment.kind, motion.placement, float(model.z_push[motion.placement, kind]),
-                                           segment.length, model.twist(placement, segment.kind), samples,
-                                           motion.replaced and k == 0))
+        for k, (segment, samples, z) in enumerate(zip(motion.segments, poses, model.segment_margins(motion, poses))):
+            result.segments.append(PlanSegment(segment.kind, motion.placement, z, segment.length,
+                                               model.twist(placement, segment.kind), samples, motion.replaced and k == 0))

@@ -20,7 +20,8 @@ from robots import RigidObject, box, convex
 from robots.shapes import Shape
 from stability.errors import GrasplessError
 
-from .tumble import TumbleEdge, bottom_edges, tumble_pose
+from planner.geometry.planar import se3
+from planner.models.tumble import TumbleEdge, bottom_edges, tumble_pose
 
 #: |n · m| above this: two face normals are the same direction.
 SAME = 1 - 1e-9
@@ -97,20 +98,7 @@ def face_object(obj: RigidObject, face: Face) -> RigidObject:
 
 def pose3(face_obj: RigidObject, planar, table_height: float) -> pin.SE3:
     """``world_T_faceframe`` of a planar pose (x, y, yaw) with the face on the table."""
-    x, y, yaw = (float(v) for v in planar)
-    height = table_height - float(face_obj.shape.vertices[:, 2].min())
-    return pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, yaw), np.array([x, y, height]))
-
-
-def compose(a, b) -> np.ndarray:
-    """Planar composition ``a ∘ b`` of (x, y, yaw) poses."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], wrap(a[2] + b[2])])
-
-
-def inverse(a) -> np.ndarray:
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], wrap(-a[2])])
+    return se3(planar, table_height - float(face_obj.shape.vertices[:, 2].min()))
 
 
 @dataclass(frozen=True)
@@ -151,6 +139,3 @@ def _clean(r: np.ndarray) -> np.ndarray:
     return r
 
 
-def wrap(angle: float) -> float:
-    """``angle`` [rad] in [-π, π)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi

@@ -7,11 +7,11 @@ motions below the value. A path found at a value may have a larger minimum: the 
 to it. The bottleneck is *certified* when a path exists at the largest value the model has.
 
 Then, with motions restricted to ``z >= (1 - z_tolerance) · bottleneck``, the scenario's planner
-minimizes the motion cost (:class:`planner.objective.MotionCostObjective`), and OMPL's
+minimizes the motion cost (:class:`planner.plugin.objective.MotionCostObjective`), and OMPL's
 ``PathSimplifier`` removes vertices of its path and of the bottleneck path (each accepted only if
 it lowers the cost); the cheapest is the plan.
 
-The other strategies: ``"lexicographic"`` optimizes :class:`planner.objective.LexicographicObjective`
+The other strategies: ``"lexicographic"`` optimizes :class:`planner.plugin.objective.LexicographicObjective`
 directly with the scenario's planner; ``"length"`` minimizes the length alone, z only at least
 ``min_margin`` (the reference of the benchmarks' length ratio).
 """
@@ -31,8 +31,10 @@ from ompl import geometric as og
 from ompl import util as ou
 from tqdm import tqdm
 
-from .cost import MotionCost, ObjectiveSettings, path_cost
-from .objective import OPTIMIZING, LexicographicObjective, MotionCostObjective, StabilityObjective, make_planner
+from planner.plugin.cost import MotionCost, ObjectiveSettings, path_cost
+from planner.plugin.problem import ompl_state
+from planner.plugin.planners import OPTIMIZING, make_planner
+from planner.plugin.objective import LexicographicObjective, MotionCostObjective, StabilityObjective
 
 #: Fractions of the time limit: a bisection run's first budget (doubled each round), the most
 #: the first path may take, and the least left for the cost once the bisection stops.
@@ -142,7 +144,7 @@ class Clock:
 def search(si, space, pdef, ends, model, settings: ObjectiveSettings, name: str, limit: float, reach: float | None,
            progress: bool = False) -> SearchResult:
     """Search the plan of the problem in ``pdef`` (its start and goal states ``ends``, a
-    :class:`planner.planning.Endpoints`) with the margin model ``model``.
+    :class:`planner.plugin.problem.Endpoints`) with the margin model ``model``.
 
     ``name`` is the planner that optimizes the cost (or the lexicographic objective); ``limit``
     [s] the whole search's time. The model's ``threshold`` is left at the result's ``floor``
@@ -273,17 +275,6 @@ class _Runner:
         return ompl_state(self.space, values, self.keep)
 
 
-def ompl_state(space, values: tuple, keep: list):
-    """A new state of ``compound(SE2 or Dubins, Discrete)`` at ``(x, y, angle [rad], discrete)``,
-    appended to ``keep`` (OMPL states must outlive what uses them)."""
-    s = space.allocState()
-    s[0].setXY(float(values[0]), float(values[1]))
-    s[0].setYaw(math.remainder(float(values[2]), 2 * math.pi))  # OMPL refuses angles beyond ±π
-    s[1].value = int(values[3])
-    keep.append(s)
-    return s
-
-
 def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchResult:
     model, clock = runner.model, runner.clock
     levels = model.levels()
@@ -334,9 +325,15 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
             lo = max(found, k)
         else:
             hi = k - 1
-    out.certified = out.bottleneck >= levels[-1]
+    out.certified = _certified(model, out.bottleneck, levels)
     out.floor = settings.floor(out.bottleneck, model.min_margin)
     return _optimize(runner, settings, name, out, {"bottleneck path": best})
+
+
+def _certified(model, z: float, levels: list[float]) -> bool:
+    """A path at the model's largest level, where its levels are every z a motion can have (a live
+    model's z can take others: it certifies nothing)."""
+    return bool(levels) and getattr(model, "exact_levels", True) and z >= levels[-1]
 
 
 def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: SearchResult,
@@ -365,7 +362,7 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
         found.append((z, cost, states, terms))
         if out.strategy == "bottleneck" and z > out.bottleneck:  # a better bottleneck than the bisection's
             out.bottleneck = z
-            out.certified = z >= out.levels[-1]
+            out.certified = _certified(model, z, out.levels)
             out.floor = model.threshold = settings.floor(z, model.min_margin)
 
     for source, states in candidates.items():
@@ -435,7 +432,7 @@ def _lexicographic(runner: _Runner, settings: ObjectiveSettings, name: str) -> S
         return out
     _, z, _ = runner.evaluate(states)
     out.bottleneck = z
-    out.certified = bool(out.levels) and z >= out.levels[-1]
+    out.certified = _certified(model, z, out.levels)
     out.floor = settings.floor(z, model.min_margin)
     model.threshold = out.floor  # simplified as the other strategies' paths
     states, (valid, z, terms) = runner.simplify(states, settings)

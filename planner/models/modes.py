@@ -1,11 +1,11 @@
 """Multi-mode planning: push, tumble and pivot, with the mode sequence searched by OMPL.
 
-A state is a planar pose ``(x, y, yaw)`` of a face frame (see :mod:`planner.faces`) and a *hold*:
+A state is a planar pose ``(x, y, yaw)`` of a face frame (see :mod:`planner.geometry.faces`) and a *hold*:
 a (face, push placement) or a (face, pivot edge). OMPL plans over
 ``compound(SE2, Discrete(holds))``; the motion between two states is
 
 - the same face: a re-placement at rest if the hold changes, then a push (Dubins, as in
-  :mod:`planner.push`) or a pivot motion (turn, walk, turn, as in :mod:`planner.pivot`);
+  :mod:`planner.models.push`) or a pivot motion (turn, walk, turn, as in :mod:`planner.models.pivot`);
 - adjacent faces: a tumble about the shared edge, either at the first state and then the
   continuous motion on the new face, or the continuous motion on the old face to the pose that
   tumbles onto the second state (of those collision-free and in bounds, the larger minimum z);
@@ -16,11 +16,9 @@ hold. The sequence of modes is whatever the tree finds; nothing is fixed per sce
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from os import PathLike
 
 import coal
 import numpy as np
@@ -29,104 +27,18 @@ from tqdm import tqdm
 
 import robots
 import stability
-from robots.scene_file import expect_table, load_document, nested
+from robots.scene_file import nested
 from stability.errors import GrasplessError
-from stability.validation import check_integer, check_number, shown
 
-from . import faces as fc
-from .cost import MotionCost, path_cost
-from .pivot import PivotFinger, PivotModel, PivotMotion, check_pivot_finger, edge_frame, pivot_models, signature
-from .push import Motion, PushModel, distinct_levels, z_text
-from .scenario import Scenario, _check_prism, _scenario, pusher_placements
-from .tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
-
-MODES = ("push", "tumble", "pivot")
-MODE_KEYS = frozenset({"modes", "tumble", "pivot"})
-
-
-@dataclass(frozen=True, eq=False)
-class ModeScenario:
-    """A multi-mode scenario: the push scenario of the start face plus the faces and the modes."""
-
-    base: Scenario
-    pusher: dict  # the [pusher] table, to place pushers on every face
-    modes: tuple[str, ...]
-    start_face: fc.Face
-    goal_face: fc.Face
-    tumble_friction: float
-    tumble_samples: int
-    pivot_fingers: tuple[PivotFinger, ...]
-    pivot_tilt: float  # [rad]
-    pivot_max_turn: float  # [rad]
-    pivot_samples: int
-
-    @property
-    def source(self) -> str | None:
-        return self.base.source
-
-
-def is_mode_scenario(data: dict) -> bool:
-    return isinstance(data, dict) and "modes" in data
-
-
-def load_mode_scenario(source: str | PathLike | dict, *, name: str | None = None) -> ModeScenario:
-    """Read a multi-mode scenario (a push scenario with ``modes``, optional ``[tumble]`` and
-    ``[pivot]`` tables, and ``face`` in ``[start]`` and ``[goal]``)."""
-    return load_document(source, _mode_scenario, name)
-
-
-def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
-    data = copy.deepcopy(data)
-    faces_wanted = {}
-    for key in ("start", "goal"):
-        table = expect_table(data.get(key, {}), key)
-        faces_wanted[key] = table.pop("face", "-z")
-    base = _scenario(data, source, MODE_KEYS)
-    shape = base.object.shape
-    start_face = fc.find_face(shape, faces_wanted["start"], "start.face")
-    goal_face = fc.find_face(shape, faces_wanted["goal"], "goal.face")
-    modes = data["modes"]
-    if not isinstance(modes, list) or not modes or any(m not in MODES for m in modes) or len(set(modes)) != len(modes):
-        raise GrasplessError(
-            f"Expected a list of distinct modes out of {', '.join(map(repr, MODES))}, got {shown(modes)}", "modes")
-    tumble = expect_table(data.get("tumble", {}), "tumble")
-    nested(lambda t: _keys(t, {"friction", "samples"}), tumble, "tumble")
-    pivot = expect_table(data.get("pivot", {}), "pivot")
-    nested(lambda t: _keys(t, {"tilt", "max_turn", "samples", "fingers"}), pivot, "pivot")
-    fingers: tuple[PivotFinger, ...] = ()
-    if "pivot" in modes:
-        items = pivot.get("fingers")
-        if not isinstance(items, list) or len(items) != 2:
-            raise GrasplessError("Expected two [[pivot.fingers]] tables (the fingers that hold a pivot)",
-                                 "pivot.fingers")
-        fingers = tuple(check_pivot_finger(expect_table(f, f"pivot.fingers[{i}]"), f"pivot.fingers[{i}]")
-                        for i, f in enumerate(items))
-    tilt = check_number(pivot.get("tilt", 0.15), "pivot.tilt", minimum=0.0, strict=True)
-    if not tilt < math.pi / 2:
-        raise GrasplessError(f"Expected a tilt below pi/2 rad, got {tilt:g}", "pivot.tilt")
-    max_turn = check_number(pivot.get("max_turn", 0.4), "pivot.max_turn", minimum=0.0, strict=True)
-    if not max_turn <= math.pi / 2:
-        raise GrasplessError(f"Expected a largest turn of at most pi/2 rad, got {max_turn:g}", "pivot.max_turn")
-    return ModeScenario(
-        base=dataclasses.replace(base, source=source),
-        pusher=dict(data["pusher"]),
-        modes=tuple(modes),
-        start_face=start_face,
-        goal_face=goal_face,
-        tumble_friction=check_number(tumble.get("friction", data["pusher"].get("friction", 0.5)), "tumble.friction",
-                                     minimum=0.0),
-        tumble_samples=check_integer(tumble.get("samples", 13), "tumble.samples", minimum=3, maximum=1000),
-        pivot_fingers=fingers,
-        pivot_tilt=tilt,
-        pivot_max_turn=max_turn,
-        pivot_samples=check_integer(pivot.get("samples", 9), "pivot.samples", minimum=2, maximum=1000),
-    )
-
-
-def _keys(table: dict, keys: set[str]) -> None:
-    from stability.problem_file import check_keys
-
-    check_keys(table, keys)
+from planner.geometry import faces as fc
+from planner.geometry.planar import compose, inverse, se3
+from planner.models.pivot import PivotModel, PivotMotion, edge_frame, pivot_models, signature
+from planner.models.push import Motion, PushModel, distinct_levels, z_text
+from planner.models.tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
+from planner.plugin.cost import MotionCost, path_cost
+from planner.plugin.model import MarginModel, margin_of
+from planner.scenarios.modes import ModeScenario
+from planner.scenarios.push import check_prism, pusher_placements
 
 
 @dataclass(frozen=True)
@@ -179,7 +91,7 @@ class ModeMotion:
     terms: MotionCost = MotionCost(math.inf)
 
 
-class ModeModel:
+class ModeModel(MarginModel):
     """z of every mode on every face, collision checks, and the motion semantics (margin model)."""
 
     def __init__(self, ms: ModeScenario, progress: bool = False):
@@ -197,7 +109,7 @@ class ModeModel:
             scene = dataclasses.replace(sc.scene, object=fobj, environment=table_only)
             rest = fc.pose3(fobj, (0, 0, 0), self.table_height)
             result = stability.evaluate(scene.contacts(rest))
-            fm = FaceModes(face, fobj, scene, result.z if result.feasible else -math.inf)
+            fm = FaceModes(face, fobj, scene, margin_of(result))
             self.faces.append(fm)
             if not fm.z_rest > 0:
                 fm.notes.append(f"the object alone is not stable at rest on it ({z_text(fm.z_rest)})")
@@ -244,22 +156,19 @@ class ModeModel:
         self._cache: dict[tuple, ModeMotion] = {}
         self.checks = 0
         self.evaluations = 0
-        #: Motions are valid only with a margin at least this (and min_margin): the bottleneck search
-        #: sets it. Above 0, a motion between two states is the cheapest option that keeps it.
+        # The threshold (MarginModel): above 0, a motion between two states is the cheapest option that keeps it.
         self.threshold = 0.0
-        #: [s, perf_counter] after which the motion validator refuses every motion (set per planner run).
         self.deadline: float | None = None
 
     def _push_model(self, fobj: robots.RigidObject) -> PushModel:
         sc = self.ms.base
-        nested(_check_prism, fobj, "object")
+        nested(check_prism, fobj, "object")
         _, _, _, _, placements = nested(lambda p: pusher_placements(p, fobj), self.ms.pusher, "pusher")
         scene = dataclasses.replace(sc.scene, object=fobj)
         return PushModel(dataclasses.replace(sc, scene=scene, placements=placements))
 
     # --- states ---------------------------------------------------------------------------------
 
-    values = staticmethod(PushModel.values)  # (x, y, yaw, hold index) of an OMPL state
 
     def hold(self, index: int) -> Hold | None:
         return self.holds[index] if 0 <= index < len(self.holds) else None
@@ -271,7 +180,7 @@ class ModeModel:
             return False
         pm = self.faces[hold.face].push
         if hold.mode == "push":  # the object and the pusher's spheres
-            return bool(pm._collision.free(np.array([[x, y, yaw]]), pm.scenario.placements[hold.index]))
+            return pm.pose_free(x, y, yaw, hold.index)
         return self._free(hold.face, [fc.pose3(self.faces[hold.face].object, (x, y, yaw), self.table_height)])
 
     def state_margin(self, state) -> float:
@@ -301,10 +210,6 @@ class ModeModel:
 
     def _floor(self) -> float:
         return max(self.min_margin, self.threshold)
-
-    def margin_ok(self, margin: float) -> bool:
-        """Whether a motion of this margin may be used: z >= min_margin, > 0 and >= the threshold."""
-        return margin >= self._floor() and margin > 0
 
     @staticmethod
     def part_terms(part: Part) -> MotionCost:
@@ -341,7 +246,7 @@ class ModeModel:
                     continue
                 first = self._tumble_at(s1, h1.face, h2.face, t, choice)
                 options.append(first + [self.continuous(h2, first[-1].end, s2)])
-                pre = fc.compose(s2, fc.inverse(t.transform))
+                pre = compose(s2, inverse(t.transform))
                 options.append([self.continuous(h1, s1, pre)] + self._tumble_at(pre, h1.face, h2.face, t, choice))
         # The best valid option: judging only the best margin would refuse a motion whose other
         # option (tumble first instead of last) stays in the bounds.
@@ -364,7 +269,7 @@ class ModeModel:
 
     def _tumble_at(self, at: np.ndarray, face: int, target: int, t: fc.Tumble, choice: TumbleChoice) -> list[Part]:
         """Rest, tumble from the planar pose ``at`` on ``face``, rest on ``target``."""
-        land = fc.compose(at, t.transform)
+        land = compose(at, t.transform)
         return [Part("rest", face, self.faces[face].z_rest, at, at),
                 Part("tumble", face, choice.profile.min_z, at, land, tumble=(t, choice)),
                 Part("rest", target, self.faces[target].z_rest, land, land)]
@@ -374,10 +279,6 @@ class ModeModel:
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
             return -math.inf
         return self.motion(a, b).margin
-
-    def motion_valid(self, s1, s2) -> bool:
-        self.checks += 1
-        return self.check(self.values(s1), self.values(s2))[0]
 
     # --- the bottleneck search and the motion cost ---------------------------------------------
 
@@ -445,12 +346,12 @@ class ModeModel:
 
     def _fingers_free(self, part: Part) -> bool:
         """The pivot fingers' links clear of the obstacles along every phase, no link point moving more
-        than ``collision_step`` between two checks (:meth:`planner.pivot.PivotModel.link_grid`; a phase
+        than ``collision_step`` between two checks (:meth:`planner.models.pivot.PivotModel.link_grid`; a phase
         whose bounding sphere is beyond some face plane of every obstacle is skipped)."""
         model = self.faces[part.face].pivots[part.hold.index]
         scene = self.ms.base.scene
         for phase in part.pivot.phases:
-            start = pin.SE3(pin.rpy.rpyToMatrix(0, 0, phase.start[2]), np.array([*phase.start[:2], 0.0]))
+            start = se3(phase.start)
             centre = start.act(np.asarray(model.hold.translation))
             if all((normals @ centre + offsets).max() > model.reach for normals, offsets in self._planes):
                 continue
@@ -506,7 +407,7 @@ class ModeModel:
         """Poses along a pivot phase: the model's samples, or more, so that no point of the object
         moves more than ``collision_step`` between two (a turn about an end moves a point at r from
         it by r·Δψ; a tilt about the edge likewise), nor any finger link (as dense as the phase's
-        link grid, :meth:`planner.pivot.PivotModel.link_grid`)."""
+        link grid, :meth:`planner.models.pivot.PivotModel.link_grid`)."""
         fm = self.faces[part.face]
         model = fm.pivots[part.hold.index]
         vertices = fm.object.shape.vertices

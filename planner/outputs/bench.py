@@ -13,7 +13,7 @@ Two run properties are added to OMPL's own (they are in the logs and the databas
 - ``time to first solution``: [s] the first progress sample with a path (optimizing planners,
   sampled every ``update`` seconds), or the run's time (feasibility planners stop at their path).
 - ``length`` [m], ``turning`` [rad], ``replacements``, ``tumbles``, ``pivot phases``: the motion
-  cost's terms (:mod:`planner.cost`) of the exact path, empty without one.
+  cost's terms (:mod:`planner.plugin.cost`) of the exact path, empty without one.
 
 The planners run as OMPL's Benchmark runs them, on the max-min objective alone: this measures the
 planners, not graspless's bottleneck search (``benchmarks/bench_plans.py`` measures that).
@@ -39,8 +39,9 @@ from tqdm import tqdm
 
 from stability.errors import GrasplessError
 
-from .objective import OPTIMIZING, make_planner
-from .planning import path_min_z, path_terms, push_problem, push_space, start_run
+from planner.plugin.planners import OPTIMIZING, make_planner
+from planner.plugin.problem import path_min_z, path_terms, start_run
+from planner.plans.push import push_problem, push_space
 
 #: [s] between OMPL's progress samples (the resolution of the time to the first solution).
 UPDATE_S = 0.02
@@ -104,10 +105,11 @@ def check_planners(names: list[str]) -> tuple[str, ...]:
 
 def _model(task: BenchTask):
     """The scenario's margin model with its OMPL space and the problem filled into a SimpleSetup."""
-    from .modes import ModeModel, is_mode_scenario, load_mode_scenario
-    from .mode_plan import mode_problem, mode_space
-    from .push import PushModel
-    from .scenario import load_scenario
+    from planner.models.modes import ModeModel
+    from planner.scenarios.modes import is_mode_scenario, load_mode_scenario
+    from planner.plans.modes import mode_problem, mode_space
+    from planner.models.push import push_model
+    from planner.scenarios.push import load_scenario
 
     keep: list = []
     if is_mode_scenario(task.document):
@@ -118,7 +120,7 @@ def _model(task: BenchTask):
         mode_problem(ss.getProblemDefinition(), space, si, ms, model, keep)
         return ss, model, ms.base, keep
     scenario = load_scenario(task.document, name=task.source)
-    model = PushModel(scenario)
+    model = push_model(scenario)
     space, si = push_space(scenario, model)
     ss = og.SimpleSetup(si)
     push_problem(ss.getProblemDefinition(), space, si, scenario, model, keep)
@@ -139,7 +141,7 @@ def bench_experiment(task: BenchTask) -> Experiment:
         # The child ignores SIGINT: Ctrl-C reaches the whole process group, and the parent, which
         # gets KeyboardInterrupt, kills the child (subprocess.run) without a second traceback.
         code = ("import signal; signal.signal(signal.SIGINT, signal.SIG_IGN); import sys; "
-                "from planner.bench import child; child(*sys.argv[1:])")
+                "from planner.outputs.bench import child; child(*sys.argv[1:])")
         done = subprocess.run([sys.executable, "-c", code, str(inbox), str(outbox)], stdout=subprocess.DEVNULL)
         if not outbox.exists():
             how = f"signal {-done.returncode}" if done.returncode < 0 else f"status {done.returncode}"

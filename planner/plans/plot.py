@@ -22,7 +22,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
-from .planning import Plan  # noqa: E402
+from planner.plans.push import Plan
 
 #: Footprints spread over the whole path by arc length, besides those at re-placements and tumbles.
 FOOTPRINT_BUDGET = 60

@@ -1,0 +1,91 @@
+"""The ``graspless`` command line, one module per command: :mod:`.z`, :mod:`.plan`, :mod:`.sweep`,
+:mod:`.bench` (imported when their command runs: ``graspless z`` on problem files loads neither
+OMPL, coal nor Pinocchio); output files in :mod:`.files`, shared options in :mod:`.options`.
+
+Invalid input exits with status 2 and one line on stderr naming the file and the field; nothing
+is written, since every input and output is checked before any work.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from collections.abc import Sequence
+
+import stability
+from stability import GrasplessError
+
+from planner.cli.options import batch_options
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line and exit 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise GrasplessError(f"{message} (see '{self.prog} --help')")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="graspless", description="Stability measure and planning for graspless manipulation.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    z = sub.add_parser("z", help="evaluate the stability measure z of problem or scene files (JSON or TOML)")
+    z.add_argument("files", nargs="+", metavar="FILE", help="problem or scene files (.json or .toml)")
+    z.add_argument("--json", action="store_true", help="print one JSON object per file instead of a table")
+    z.add_argument("--max-pieces", type=int, default=stability.MAX_PIECES, metavar="N",
+                   help=f"refuse a problem with more candidate pieces of A (default: {stability.MAX_PIECES})")
+    z.add_argument(
+        "--method", choices=sorted(stability.METHODS), default="fast", help="LP backend (default: fast)"
+    )
+    p = sub.add_parser("plan", help="plan a push that maximizes the minimum z (scenario file, TOML)")
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml or .json)")
+    p.add_argument("--planner", help="OMPL planner (default: the scenario's), e.g. RRTstar, BITstar, RRTConnect")
+    p.add_argument("--time", type=float, help="planning time [s] (default: the scenario's)")
+    p.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+    p.add_argument("--strategy", help="bottleneck (default), lexicographic or length (default: the scenario's)")
+    p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan as JSON")
+    p.add_argument("--plot", metavar="PLAN.png", help="write a picture of the plan")
+    b = sub.add_parser("bench", help="benchmark OMPL planners on scenarios (OMPL logs, Planner Arena database, plots)")
+    b.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files (.toml or .json)")
+    b.add_argument("--planners", required=True, help="comma-separated OMPL planners, e.g. RRTstar,BITstar,RRTConnect")
+    b.add_argument("--runs", type=int, default=10, help="runs per planner and scenario (default: 10)")
+    b.add_argument("--time", type=float, default=5.0, help="time per run [s] (default: 5)")
+    b.add_argument("--seed", type=int, help="random seed (default: each scenario's)")
+    b.add_argument("--out", required=True, metavar="DIR", help="folder for the .log files, benchmark.db and plots")
+    batch_options(b, workers=1)
+    w = sub.add_parser("sweep", help="z over a grid of parameters of a scene (sweep file, TOML)")
+    w.add_argument("sweep", metavar="SWEEP", help="sweep file (.toml or .json)")
+    w.add_argument("-o", "--output", metavar="TABLE.csv", help="write the table (.csv or .parquet)")
+    w.add_argument("--plot", metavar="SWEEP.png", help="write a heatmap of z")
+    batch_options(w, workers=0)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (0 success, 1 no plan found, 2 invalid input, 130
+    interrupted by Ctrl-C)."""
+    try:
+        args = _parser().parse_args(argv)
+        return importlib.import_module(f"planner.cli.{args.command}").run(args)
+    except GrasplessError as exc:
+        print(f"graspless: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # Ctrl-C: temporaries are removed on the way out, no output is left half written
+        clear = "\r\x1b[K" if sys.stderr.isatty() else ""  # a progress bar of a killed child process
+        print(f"{clear}graspless: interrupted", file=sys.stderr)
+        return 130
+
+
+def entry() -> None:
+    """The console script: like :func:`main`, but ends the process without the interpreter's
+    teardown, where nanobind reports the OMPL objects that Python subclasses keep alive (harmless
+    noise on stderr after the one-line result)."""
+    status = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
+if __name__ == "__main__":
+    entry()

@@ -1,0 +1,46 @@
+"""Options shared by several commands: the run options of plan and bench, and the batch
+options (local workers or a Dask cluster) of sweep and bench."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+
+from stability import GrasplessError
+
+
+def batch_options(parser: argparse.ArgumentParser, workers: int) -> None:
+    default = "one per CPU" if workers == 0 else str(workers)
+    parser.add_argument("--workers", type=int, default=workers,
+                        help=f"local processes (default: {default}; 0: one per CPU)")
+    parser.add_argument("--dask", metavar="ADDRESS",
+                        help="run on an existing Dask cluster instead, e.g. tcp://127.0.0.1:8786")
+
+
+def check_run(args: argparse.Namespace) -> None:
+    from planner.plugin.cost import check_strategy
+    from planner.scenarios.push import check_seed
+
+    if args.seed is not None:
+        check_seed(args.seed, "--seed")
+    if getattr(args, "strategy", None) is not None:  # plan has --strategy, bench does not
+        check_strategy(args.strategy, "--strategy")
+    if args.time is not None and not (args.time > 0 and math.isfinite(args.time)):
+        raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
+
+
+@contextlib.contextmanager
+def dask_field():
+    """Errors about the Dask cluster name the option they came from."""
+    try:
+        yield
+    except GrasplessError as exc:
+        if exc.field == "dask":
+            raise GrasplessError(exc.message, "--dask") from None
+        raise
+
+
+def check_workers(args: argparse.Namespace) -> None:
+    if args.workers < 0:
+        raise GrasplessError(f"Expected 0 (one per CPU) or more processes, got {args.workers}", "--workers")

@@ -1,0 +1,102 @@
+"""``graspless plan SCENARIO [-o PLAN.json] [--plot PLAN.png]``: plan a push or a multi-mode
+scenario and write the plan file and its picture."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from stability import GrasplessError
+from stability.problem_file import read_document
+
+from planner.cli.files import PLOT_FORMATS, Output, check_distinct, check_output, write_files
+from planner.cli.options import check_run
+from planner.cli.z import format_z
+
+
+def run(args: argparse.Namespace) -> int:
+    from planner.scenarios.modes import is_mode_scenario
+    from planner.plans.push import plan
+    from planner.plans.plot import plot_plan
+    from planner.models.push import push_model
+    from planner.scenarios.push import load_scenario
+
+    document = read_document(args.scenario)
+    if is_mode_scenario(document):
+        return _plan_modes(args, document)
+    scenario = load_scenario(document, name=args.scenario)
+    check_run(args)
+    output, picture = _plan_outputs(args)
+    try:
+        if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
+            print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
+        model = push_model(scenario)
+        result = plan(scenario, planner=args.planner, time_limit=args.time, seed=args.seed, model=model,
+                      progress=True, strategy=args.strategy)
+    except GrasplessError as exc:
+        raise exc.within(source=args.scenario) from None
+    data = result.to_dict()
+    write_plan(data, output, picture, lambda tmp, fmt: plot_plan(result, tmp, fmt))
+    status = "solved" if result.solved else "NOT solved"
+    first = data["first_solution_s"]
+    print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
+          f"(first solution {'-' if first is None else f'{first:.3f}'} s), "
+          f"min z = {format_z(result.min_z)}{_summary(data)}, {len(result.segments)} segments, "
+          f"{result.motion_checks} motion checks")
+    return 0 if result.solved else 1
+
+
+def _summary(data: dict) -> str:
+    """`` (bottleneck certified), 10.0 m pushed, 0.0 rad turned`` for the result line."""
+    b, c = data["bottleneck"], data["cost"]
+    if not data["solved"] or b is None:
+        return ""
+    return (f" ({'certified best' if b['certified'] else 'best found'} bottleneck), {c['length_m']:.3g} m moved, "
+            f"{c['turning_rad']:.3g} rad turned, {c['replacements']} re-placements")
+
+
+def _plan_modes(args: argparse.Namespace, document: dict) -> int:
+    from planner.plans.modes import plan_modes
+    from planner.models.modes import ModeModel
+    from planner.scenarios.modes import load_mode_scenario
+    from planner.plans.plot import plot_mode_plan
+
+    ms = load_mode_scenario(document, name=args.scenario)
+    check_run(args)
+    output, picture = _plan_outputs(args)
+    try:
+        if sys.stderr.isatty():
+            print(f"building the z tables of modes {', '.join(ms.modes)} on every face ...", file=sys.stderr)
+        model = ModeModel(ms, progress=True)
+        result = plan_modes(ms, planner=args.planner, time_limit=args.time, seed=args.seed, model=model, progress=True,
+                            strategy=args.strategy)
+    except GrasplessError as exc:
+        raise exc.within(source=args.scenario) from None
+    data = result.to_dict()
+    obstacles = [o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
+                 for o in ms.base.environment.obstacles]
+    write_plan(data, output, picture,
+           lambda tmp, fmt: plot_mode_plan(data, ms.base.object.shape.vertices, tmp, fmt, obstacles))
+    status = "solved" if result.solved else "NOT solved"
+    counts = {m: result.modes().count(m) for m in ("push", "tumble", "pivot")}
+    print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s, "
+          f"min z = {format_z(result.min_z)}{_summary(data)}, modes " + ", ".join(f"{m} x{n}" for m, n in counts.items()))
+    return 0 if result.solved else 1
+
+
+def _plan_outputs(args: argparse.Namespace) -> tuple[Output | None, Output | None]:
+    """``--output`` and ``--plot`` of ``plan``, checked before any work (also against each other
+    and the scenario file)."""
+    output = check_output(args.output, "--output")
+    picture = check_output(args.plot, "--plot", PLOT_FORMATS)
+    check_distinct([output, picture], [("scenario file", args.scenario)])
+    return output, picture
+
+
+def write_plan(data: dict, output: Output | None, picture: Output | None, draw) -> None:
+    """The plan file and its picture, renamed into place only when both exist."""
+    write_files([(output, lambda tmp: tmp.write_text(json.dumps(data, indent=1) + "\n")),
+                  (picture, lambda tmp: draw(tmp, picture.path.suffix.lower()[1:]))])

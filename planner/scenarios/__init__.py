@@ -1,0 +1,1 @@
+"""Scenario files: push scenarios (:mod:`.push`) and multi-mode scenarios (:mod:`.modes`)."""
