@@ -78,3 +78,11 @@ def test_bench_plans_quick(tmp_path):
     assert set(rows) == {(s, k) for s in ("paper_push", "push_around_wall") for k in ("bottleneck", "lexicographic", "length")}
     assert rows["paper_push", "length"]["length_ratio"] == 1.0  # the reference: the straight 10 m push
     assert rows["paper_push", "bottleneck"]["median"]["min_z"] > rows["paper_push", "length"]["median"]["min_z"]
+
+
+def test_bench_live_model_quick(tmp_path):
+    _run_quick("bench_live_model.py", tmp_path)
+    data = json.loads((tmp_path / "live_model_quick.json").read_text())
+    assert data["poses_per_s_along_wall"] > 0 and data["motion_checks_per_s_live"] > 0
+    (only,) = data["plans"]
+    assert only["solved"] and abs(only["min_z"] - 1.3221669585) < 1e-8  # along the wall, live
