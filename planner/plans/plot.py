@@ -221,8 +221,11 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
                  label="pusher contacts (start, re-placements)")
     _mark(top, [segs[i].poses[0][:2] for i in replaced], REPLACEMENT, "re-placements", "replacement")
     top.set_aspect("equal")
-    top.set_xlim(b[0, 0] - 0.05 * np.ptp(b[0]), b[0, 1] + 0.05 * np.ptp(b[0]))
-    top.set_ylim(b[1, 0] - 0.05 * np.ptp(b[1]), b[1, 1] + 0.05 * np.ptp(b[1]))
+    # The COM's bounds widened by the object's reach: footprints at the bounds, and the obstacles
+    # it can touch there, stay in view.
+    reach = float(np.linalg.norm(sc.object.shape.vertices[:, :2], axis=1).max())
+    top.set_xlim(b[0, 0] - reach - 0.05 * np.ptp(b[0]), b[0, 1] + reach + 0.05 * np.ptp(b[0]))
+    top.set_ylim(b[1, 0] - reach - 0.05 * np.ptp(b[1]), b[1, 1] + reach + 0.05 * np.ptp(b[1]))
     top.set_xlabel("x [m]")
     top.set_ylabel("y [m]")
     top.set_title(f"top view: {_count(len(segs), 'segment')}, {_count(len(picks), 'footprint')}", fontsize=9)
