@@ -45,7 +45,6 @@ class LiveStabilityModel(PushModel):
         self._z: dict[tuple, float] = {}  # (x, y, yaw, placement, kind) -> z
         self._partial: set[tuple] = set()  # motion keys whose margin stopped below a bound
         self.live_evaluations = 0  # z evaluated (cache misses)
-        self._stopped = False  # the last _margin stopped below its bound
         # The table's levels are every z only where no obstacle can touch the object.
         self.exact_levels = not self.scenario.environment.obstacles
 
@@ -104,7 +103,7 @@ class LiveStabilityModel(PushModel):
             return hit
         self._partial.discard(key)
         motion = self._motion(a, b)
-        if motion.margin < self._bound() and self._stopped:
+        if motion.margin < self._bound():  # _margin stopped at its first pose below the bound
             self._partial.add(key)
         if len(self._cache) > 500_000:
             self._cache.clear()
@@ -116,14 +115,12 @@ class LiveStabilityModel(PushModel):
         """The least live z over the motion's sampled poses (and at rest at its start if the
         pusher is re-placed there), stopping at the first pose below :meth:`_bound`."""
         bound = self._bound()
-        self._stopped = False
         margin = math.inf
         if motion.replaced:
             margin = self.replacement_margin(motion)
         for segment, poses in zip(motion.segments, self.poses(motion)):
             for x, y, yaw in poses.tolist():
                 if margin < bound:
-                    self._stopped = True
                     return margin
                 margin = min(margin, self.pose_z(x, y, yaw, motion.placement, segment.kind))
         return margin

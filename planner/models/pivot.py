@@ -267,8 +267,8 @@ class PivotModel:
         n = min((len(qs) for qs in configs), default=0)
         values = self.values(kind)[:n]
         for _ in range(LINK_REFINEMENTS):
-            moved = max((_link_motion(self._placements(list(a)), self._placements(list(b)))
-                         for a, b in zip(zip(*configs), list(zip(*configs))[1:])), default=0.0)
+            placements = [self._placements(list(qs)) for qs in zip(*configs)]
+            moved = max(map(_link_motion, placements, placements[1:]), default=0.0)
             if moved <= self.link_step or n < 2:
                 break
             values = np.linspace(values[0], values[-1], (len(values) - 1) * math.ceil(moved / self.link_step) + 1)

@@ -380,15 +380,14 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
         """One run under the floor, or (``relaxed``) under the model's lift level, its path
         simplified there and then lifted to the floor."""
         level = lift_level(out.floor) if relaxed else None
-        if level is None:
-            objective = MotionCostObjective(runner.si, model, settings) if planner in OPTIMIZING else \
-                StabilityObjective(runner.si, model)
-            consider(source, runner.run(planner, objective, budget, poll))
-            return
-        model.threshold = level
+        if level is not None:
+            model.threshold = level
         objective = MotionCostObjective(runner.si, model, settings) if planner in OPTIMIZING else \
             StabilityObjective(runner.si, model)
         states = runner.run(planner, objective, budget, poll)
+        if level is None:
+            consider(source, states)
+            return
         if states is not None:
             states = runner.simplify(states, settings)[0]
         model.threshold = out.floor
