@@ -9,6 +9,7 @@ object frame at the COM, with gravity in the object frame and the object's mass 
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull
 
-from stability import ContactKind, PointContact, Problem, Representation, SurfaceContact, mass_matrix
+from stability import ContactKind, PointContact, Problem, Representation, SurfaceContact, evaluate, mass_matrix
 from stability.contacts import MAX_EDGES, MAX_HALF_LINES
 from stability.directions import unit_directions
 from stability.errors import GrasplessError
@@ -27,6 +28,8 @@ from stability.validation import MAX_MAGNITUDE, check_integer, check_number, che
 from .finger import Finger
 from .poses import check_pose, to_coal
 from .shapes import RigidObject, Shape
+from .terrain import MAX_SUPPORT_TILT, FrictionPatch, Rest, RestPose, Settler, face_rotation, polygons_overlap, \
+    settle, split_by_patches, support_planes
 
 #: Default gap up to which two bodies count as touching (and overlap beyond which is a collision),
 #: times the object's size: 1e-6 m for a 1 m object, in any unit of length.
@@ -40,16 +43,36 @@ NORMAL_SNAP = 1e-3
 POLYGON_RTOL = 1e-5
 
 
+#: [m] Friction patches may share an edge but not overlap by more than this.
+PATCH_OVERLAP_TOL = 1e-9
+
+
 @dataclass(frozen=True)
 class Table:
-    """The table: the half-space below the plane z = ``height`` [m] of the world."""
+    """The table: the half-space below the plane z = ``height`` [m] of the world, Coulomb
+    coefficient ``friction`` except on its friction ``patches`` (convex, not overlapping)."""
 
     friction: float
     height: float = 0.0
+    patches: tuple[FrictionPatch, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "friction", check_number(self.friction, "friction", minimum=0.0))
         object.__setattr__(self, "height", check_number(self.height, "height"))
+        patches = tuple(self.patches)
+        for j, patch in enumerate(patches):
+            if not isinstance(patch, FrictionPatch):
+                raise GrasplessError(f"Expected a FrictionPatch, got {type(patch).__name__}", f"patches[{j}]")
+            for i, other in enumerate(patches[:j]):
+                if other.name == patch.name:
+                    raise GrasplessError(f"Expected distinct patch names, got {patch.name!r} twice", f"patches[{j}].name")
+                if polygons_overlap(other.polygon_in_world, patch.polygon_in_world, PATCH_OVERLAP_TOL):
+                    raise GrasplessError(
+                        f"Expected friction patches that do not overlap (a support on both would have two "
+                        f"coefficients), got {patch.name!r} overlapping {other.name!r} (patches[{i}])",
+                        f"patches[{j}].polygon",
+                    )
+        object.__setattr__(self, "patches", patches)
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +87,11 @@ class Obstacle:
     def __post_init__(self) -> None:
         object.__setattr__(self, "pose", check_pose(self.pose, "pose"))
         object.__setattr__(self, "friction", check_number(self.friction, "friction", minimum=0.0))
+
+    def bounding_box(self) -> np.ndarray:
+        """[[x, y, z]_min, [x, y, z]_max] [m] of the obstacle in the world."""
+        world = self.shape.vertices @ np.asarray(self.pose.rotation).T + np.asarray(self.pose.translation)
+        return np.array([world.min(axis=0), world.max(axis=0)])
 
     def planes(self) -> tuple[np.ndarray, np.ndarray]:
         """The obstacle as ``{x : normals @ x + offsets <= 0}`` in the world (outward unit normals)."""
@@ -317,6 +345,15 @@ class Scene:
         """:meth:`supports` at a checked pose; the polygons may be the memo's own arrays (do not modify them)."""
         rotation = np.asarray(pose.rotation)
         translation = np.asarray(pose.translation)
+        flat = live.flat_on_table(rotation, translation)
+        if flat is not None:
+            support = Support("table", *live.face_polygons[live.bottom], self.environment.table.friction)
+            if not flat:
+                return []
+            if live.friction_patches:
+                return self._patch_supports(support.points_in_object, support.normal_in_object, rotation, translation,
+                                            support.friction, live)
+            return [support]
         tf = coal.Transform3s(rotation, translation)
         shape = live.geometry
         result, snapped, patches = live.result, live.snapped, live.patches
@@ -362,8 +399,68 @@ class Scene:
                     f0, f1, f2 = f.tolist()
                     points = np.array([[x - s * f0, y - s * f1, z - s * f2]
                                        for (x, y, z), s in zip(points.tolist(), (points @ f + d).tolist())])
-                out.append(Support(name, live.polygon(points, normal), normal, friction))
+                polygon = live.polygon(points, normal)
+                if facet is not None:  # the object's whole face: its exact corners (the same bits at every pose)
+                    polygon, normal = live.canonical(facet, polygon, normal)
+                if name == "table" and live.friction_patches:
+                    out += self._patch_supports(polygon, normal, rotation, translation, friction, live)
+                else:
+                    out.append(Support(name, polygon, normal, friction))
         return out
+
+    def _patch_supports(self, polygon: np.ndarray, normal: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
+                        friction: float, live: _Live) -> list[Support]:
+        """A support on the table cut by its friction patches, each piece with its own μ (body
+        ``"table:<patch>"`` inside a patch)."""
+        xy = (polygon @ rotation.T + translation)[:, :2]
+        low, high = xy.min(axis=0), xy.max(axis=0)
+        if not any(np.all(low <= b[1]) and np.all(b[0] <= high) for b in live.friction_patches):
+            return [Support("table", polygon, normal, friction)]
+        table = self.environment.table
+        out = []
+        for piece, mu, patch in split_by_patches(xy, table.patches, friction, live.polygon_tol):
+            world = np.column_stack([piece, np.full(len(piece), table.height)])
+            out.append(Support("table" if patch is None else f"table:{patch}", (world - translation) @ rotation,
+                               normal, mu))
+        return out
+
+    # --- resting on the terrain -------------------------------------------------------------------
+
+    def rest_pose(self, x: float, y: float, yaw: float, face: int | None = None) -> RestPose:
+        """Where the object settles with its COM above (x, y) [m] at ``yaw`` [rad], face ``face``
+        (an index of the object's facets; default: the one facing down in the object frame) flat on
+        the table or on an upward face of an obstacle, or tilted across a crease between two
+        (:func:`robots.terrain.settle`). ``pose`` is None where no pose rests there without
+        overlapping a body."""
+        for value, name in ((x, "x"), (y, "y"), (yaw, "yaw")):
+            check_number(value, name)
+        if face is not None:
+            face = check_integer(face, "face", minimum=0, maximum=len(self.object.shape.facet_normals) - 1)
+        live = self._live()
+        found = settle(live.settler(self, face), float(x), float(y), float(yaw))
+        if found.sole_body is None:
+            return found
+        name, _, _, friction = live.bodies[found.sole_body][:4]
+        k = live.bottom if face is None else face
+        rotation, translation = np.asarray(found.pose.rotation), np.asarray(found.pose.translation)
+        corners, inward = live.face_polygons[k]
+        if name == "table" and live.friction_patches:
+            supports = self._patch_supports(corners, inward, rotation, translation, friction, live)
+        else:
+            supports = [Support(name, corners, inward, friction)]
+        return dataclasses.replace(found, supports=tuple(supports))
+
+    def rest(self, x: float, y: float, yaw: float, face: int | None = None) -> Rest:
+        """:meth:`rest_pose` and z of the object alone there: ``stable`` is the answer to "does the
+        object rest here", with the reason when it does not (no pose, or it tips: z <= 0)."""
+        found = self.rest_pose(x, y, yaw, face)
+        if found.pose is None:
+            return Rest(None, -math.inf, (), found.reason)
+        result = evaluate(self.contacts(found.pose))
+        z = float(result.z) if result.feasible else -math.inf
+        reason = "" if z > 0 else (f"the object does not hold on {' and '.join(map(repr, found.bodies))} there "
+                                   f"({'no equilibrium' if z == -math.inf else f'z = {z:.3g}'})")
+        return Rest(found.pose, z, found.bodies, reason)
 
     def object_collisions(self, object_pose: Any) -> list[Collision]:
         """Environment bodies the object overlaps (by more than the contact tolerance)."""
@@ -380,6 +477,17 @@ class Scene:
             depth = self._overlap(geometry, tf, body, body_tf)
             if depth > self.contact_tolerance:
                 out.append(Collision(name, body_name, depth))
+        return out
+
+    def obstacle_collisions(self) -> list[Collision]:
+        """Pairs of obstacles overlapping by more than the contact tolerance (the later one first)."""
+        out = []
+        bodies = [(o.name, o.shape.geometry, to_coal(o.pose)) for o in self.environment.obstacles]
+        for j, (name, geometry, tf) in enumerate(bodies):
+            for other, other_geometry, other_tf in bodies[:j]:
+                depth = self._overlap(geometry, tf, other_geometry, other_tf)
+                if depth > self.contact_tolerance:
+                    out.append(Collision(name, other, depth))
         return out
 
     def finger_collisions(self, object_pose: Any, finger: Finger, q: Any) -> list[Collision]:
@@ -430,7 +538,7 @@ class Scene:
         return memo[1].copy()
 
     def contacts(self, object_pose: Any, fingers: Any = (), twist: Any = None, *, leaving: str = "refuse",
-                 extra: tuple = ()) -> Problem:
+                 extra: tuple = (), follow: bool = False, supports: list[Support] | None = None) -> Problem:
         """The complete stability problem of the object at ``object_pose`` (``world_T_object``).
 
         ``fingers``: :class:`FingerContact` s; ``twist``: the object's velocity [v (m/s), ω (rad/s)]
@@ -441,7 +549,10 @@ class Scene:
         (``"drop"``: the contact breaks at once, as in a planner's motion); one the twist moves
         into is refused either way. ``extra``: contacts the caller built (stability
         :class:`PointContact` and :class:`SurfaceContact`, object frame: a pusher's points or
-        line), added as they are.
+        line), added as they are. ``follow``: the twist is the least change of ``twist`` that keeps every
+        support from below (normal within MAX_SUPPORT_TILT of up) sliding on it, as a pushed object
+        follows the terrain (it pitches across the foot of a ramp); walls keep the rules above.
+        ``supports``: :meth:`supports` at this pose, if the caller has them (not computed again).
 
         The pose and the twist are checked here, once; what depends only on the scene (coal
         requests, facets, the point contacts of pusher points and position fingers, the contacts of
@@ -455,9 +566,11 @@ class Scene:
         labels_surfaces: list[str] = []
         contacts: list[PointContact] = []
         surfaces: list[SurfaceContact] = []
-        supports = self._supports(pose, live)
+        supports = self._supports(pose, live) if supports is None else list(supports)
         if leaving not in ("refuse", "drop"):
             raise GrasplessError(f"Expected 'refuse' or 'drop', got {leaving!r}", "leaving")
+        if follow and twist.any():
+            twist = self._follow(supports, twist, np.asarray(pose.rotation))
         if leaving == "drop" and twist.any():
             supports = [s for s in supports if not self._leaves(s, twist)]
         if not supports and not fingers and not extra:
@@ -492,6 +605,30 @@ class Scene:
                            self.directions)
         except GrasplessError as exc:
             raise _relabel(exc, {"contacts": labels_contacts, "surfaces": labels_surfaces}) from None
+
+    def _follow(self, supports: list[Support], twist: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """``twist`` changed least (ω weighted by the object's reach) so that no point of a support from
+        below moves along its normal (rows [n, p × n] · twist = 0), where it moves some point into
+        one (across a ramp's foot); unchanged otherwise (sliding, or leaving a support: it is
+        dropped), so a flat table gives the same problem bit for bit."""
+        up = math.cos(MAX_SUPPORT_TILT)
+        rows = [np.concatenate([s.normal_in_object, np.cross(p, s.normal_in_object)])
+                for s in supports if (rotation @ s.normal_in_object)[2] >= up for p in s.points_in_object]
+        if not rows:
+            return twist
+        a = np.array(rows)
+        reach = float(np.linalg.norm(self.object.shape.vertices, axis=1).max())
+        scale = float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
+        speeds = a @ twist
+        if speeds.min() >= -NORMAL_SPEED_RTOL * scale:  # into no support: nothing to follow (leaving is dropped)
+            return twist
+        weights = np.array([1.0, 1.0, 1.0, reach, reach, reach])
+        change = np.linalg.lstsq(a / weights, speeds, rcond=None)[0] / weights
+        followed = twist - change
+        if float(np.linalg.norm(followed[:3]) + np.linalg.norm(followed[3:]) * reach) < 1e-6 * scale:
+            raise GrasplessError("Expected a motion the supports allow, got one they block (the object is jammed)",
+                                 "twist")
+        return followed
 
     def _leaves(self, s: Support, twist: np.ndarray) -> bool:
         """Whether ``twist`` moves every point of support ``s`` away from its body (normal speeds
@@ -589,6 +726,80 @@ class _Live:
         self.patches = coal.ContactPatchResult(self.patch_request)
         self._polygons: dict[tuple, np.ndarray] = {}
         self._contacts: dict[tuple, PointContact | SurfaceContact] = {}
+        # Each facet's support polygon when the whole face touches: (corners, inward normal), object frame.
+        self.face_polygons = []
+        for n, d in zip(shape.facet_normals, shape.facet_offsets):
+            corners = shape.vertices[np.abs(shape.vertices @ n + d) <= 1e-9 * shape.size]
+            self.face_polygons.append((_polygon(corners, -n, self.polygon_tol), -n))
+        self.bottom = int(np.argmin(shape.facet_normals[:, 2]))
+        self.bottom_depth = float(-shape.facet_offsets[self.bottom])  # [m] from the COM to the bottom face
+        self.radius = float(np.linalg.norm(shape.vertices, axis=1).max())
+        self.obstacle_planes = [o.planes() for o in env.obstacles]
+        table = env.table
+        self.friction_patches = [] if table is None else [
+            (p.polygon_in_world.min(axis=0), p.polygon_in_world.max(axis=0)) for p in table.patches]
+        self._settlers: dict[int | None, Settler] = {}
+
+    def canonical(self, facet: int, polygon: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A support on the object's face ``facet``: the face's own corners and normal when the polygon
+        is the whole face (every corner within the polygon tolerance of one of the face's), else as given."""
+        corners, inward = self.face_polygons[facet]
+        if len(polygon) != len(corners):
+            return polygon, normal
+        gaps = np.linalg.norm(polygon[:, None, :] - corners[None, :, :], axis=2)
+        if gaps.min(axis=1).max() <= self.polygon_tol and gaps.min(axis=0).max() <= self.polygon_tol:
+            return corners, inward
+        return polygon, normal
+
+    def flat_on_table(self, rotation: np.ndarray, translation: np.ndarray) -> bool | None:
+        """Whether the object stands on its bottom face on the table (True: touching; False: above it,
+        not touching) with no obstacle within its reach, so that the table supports it by that whole
+        face and coal need not be asked; None where it cannot tell so quickly (ask coal)."""
+        table = self.environment.table
+        if table is None or rotation[2, 2] < 1.0 - 1e-15 or self.facet_normals[self.bottom, 2] > -1.0 + 1e-15:
+            return None
+        for normals, offsets in self.obstacle_planes:
+            if (normals @ translation + offsets).max() <= self.radius + self.contact_tolerance:
+                return None  # a face plane of the obstacle does not keep the object's sphere out
+        gap = translation[2] - self.bottom_depth - table.height
+        if gap < -self.contact_tolerance:
+            return None  # overlapping: coal says by how much
+        return gap <= self.contact_tolerance
+
+    def _support_points(self, scene: Scene, rotation: np.ndarray, centre: np.ndarray) -> np.ndarray:
+        """World x, y [m] of every support point of the object at (rotation, centre)."""
+        supports = scene._supports(pin.SE3(rotation, centre), self)
+        if not supports:
+            return np.zeros((0, 2))
+        return (np.vstack([s.points_in_object for s in supports]) @ rotation.T + centre)[:, :2]
+
+    def settler(self, scene: Scene, face: int | None) -> Settler:
+        """The data of :func:`robots.terrain.settle` for face ``face`` down (built once per face)."""
+        hit = self._settlers.get(face)
+        if hit is None:
+            env, shape = self.environment, self.object.shape
+            k = int(np.argmin(shape.facet_normals[:, 2])) if face is None else face
+            bodies = env.bodies()
+            table = env.table
+
+            def overlap(rotation: np.ndarray, centre: np.ndarray, body: int) -> float:
+                _, geometry, tf, _ = bodies[body]
+                return scene._overlap(self.geometry, coal.Transform3s(rotation, centre), geometry, tf)
+
+            hit = self._settlers[face] = Settler(
+                planes=support_planes(bodies, list(env.obstacles), None if table is None else table.height),
+                vertices=shape.vertices,
+                face_rotation=face_rotation(shape.facet_normals[k]),
+                face_distance=float(-shape.facet_offsets[k]),
+                body_planes=([None] if table is not None else []) + [o.planes() for o in env.obstacles],
+                table_height=None if table is None else table.height,
+                tolerance=self.contact_tolerance,
+                overlap=overlap,
+                names=[b[0] for b in bodies],
+                supports_xy=lambda rotation, centre: self._support_points(scene, rotation, centre),
+                body_boxes=([None] if table is not None else []) + [o.bounding_box() for o in env.obstacles],
+            )
+        return hit
 
     def polygon(self, points: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """:func:`_polygon` of these patch points, memoized on their bits."""

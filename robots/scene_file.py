@@ -40,11 +40,13 @@ from .poses import check_pose
 from .scene import Collision, Environment, FingerContact, Obstacle, Scene, Table
 from .scene_keys import TOP_KEYS, is_scene  # noqa: F401 (is_scene: part of this module's API)
 from .shapes import RigidObject, Shape, box, convex
+from .terrain import FrictionPatch
 
 OBJECT_KEYS = {"shape", "size", "vertices", "faces", "mass", "density", "inertia"}
 SHAPE_KEYS = {"shape", "size", "vertices", "faces"}
 OBSTACLE_KEYS = SHAPE_KEYS | {"name", "pose", "friction"}
 FINGER_KEYS = {"robot", "tip", "base", "contact", "control", "friction", "normal", "force", "torque", "q0", "edges"}
+PATCH_KEYS = {"name", "polygon", "friction"}
 MEASURE_KEYS = {"edges", "surface", "half_lines", "directions", "contact_tolerance", "patch_tolerance"}
 
 
@@ -176,10 +178,16 @@ def environment_from_dict(data: dict) -> Environment:
     table = None
     if "table" in data:
         t = expect_table(data["table"], "table")
-        nested(lambda x: check_keys(x, {"height", "friction"}), t, "table")
+        nested(lambda x: check_keys(x, {"height", "friction", "patches"}), t, "table")
         if "friction" not in t:
             raise GrasplessError("Missing required field", "table.friction")
-        table = nested(lambda x: Table(x["friction"], x.get("height", 0.0)), t, "table")
+        patches = t.get("patches", [])
+        if not isinstance(patches, list):
+            raise GrasplessError(f"Expected a list of tables ([[environment.table.patches]]), got "
+                                 f"{type(patches).__name__}", "table.patches")
+        built = tuple(nested(_patch, expect_table(p, f"table.patches[{i}]"), f"table.patches[{i}]")
+                      for i, p in enumerate(patches))
+        table = nested(lambda x: Table(x["friction"], x.get("height", 0.0), built), t, "table")
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, list):
         raise GrasplessError(f"Expected a list of tables ([[environment.obstacles]]), got {type(obstacles).__name__}",
@@ -187,6 +195,14 @@ def environment_from_dict(data: dict) -> Environment:
     built = tuple(nested(lambda o, i=i: _obstacle(o, i), expect_table(o, f"obstacles[{i}]"), f"obstacles[{i}]")
                   for i, o in enumerate(obstacles))
     return Environment(table, built, data.get("gravity", (0.0, 0.0, -9.81)))
+
+
+def _patch(data: dict) -> FrictionPatch:
+    check_keys(data, PATCH_KEYS)
+    for key in ("name", "polygon", "friction"):
+        if key not in data:
+            raise GrasplessError("Missing required field", key)
+    return FrictionPatch(data["name"], data["polygon"], data["friction"])
 
 
 def _obstacle(data: dict, index: int) -> Obstacle:

@@ -3,7 +3,11 @@
 ``RECORDED`` holds, for seeded poses and twists, digests of the exact problem contents (contact
 positions, normals, friction, cone edges, support polygons, gravity, twist) and z, written by the
 code before the speed-up (commit bd24e37). Geometry must match bit for bit (-0.0 counted as
-0.0). The Jacobians of force fingers come from an IK solved to rounding: they must agree to
+0.0), with one deliberate change: a support that is a whole face of the object is that face's
+exact corners since the terrain work (the same bits at every pose, so the live model can reuse
+the z of a bit-identical problem); the 9 samples whose surfaces that changed were recorded again
+(their coal polygons were within the polygon tolerance of the corners), and their z still match
+the original recording to 1e-12 (worst 2.7e-13). The Jacobians of force fingers come from an IK solved to rounding: they must agree to
 1e-12, and z to 1e-12.
 """
 
@@ -205,13 +209,13 @@ RECORDED_TORQUES: dict[str, list] = {'A+': [None, [0.0, -0.027797346179645622, 0
 RECORDED: dict[str, list[tuple]] = {
     'push': [
         ('cbc22aa09826 f512444f2ccf 9a8281297c7e 0f472b3cefab ae31b2f99144 39ea093e1254', 0.24304585972239126, []),
-        ('cbc22aa09826 ae0b53751cd8 9a8281297c7e e22f1fad126a ae31b2f99144 39ea093e1254', nan, []),
+        ('cbc22aa09826 f512444f2ccf 9a8281297c7e e22f1fad126a ae31b2f99144 39ea093e1254', nan, []),
         ('cbc22aa09826 f512444f2ccf 9a8281297c7e 98ea515e4c84 ae31b2f99144 39ea093e1254', 0.26940590315286383, []),
-        ('cbc22aa09826 0c0c0fec3cce 9a8281297c7e 7e625167d4a9 ae31b2f99144 39ea093e1254', 0.1948182539462239, []),
+        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 7e625167d4a9 ae31b2f99144 39ea093e1254', 0.1948182539462239, []),
         ('cbc22aa09826 f512444f2ccf 9a8281297c7e 3b6b70014bd8 ae31b2f99144 39ea093e1254', 0.030244400751754115, []),
-        ('cbc22aa09826 86ef2200595a 9a8281297c7e c65611646765 ae31b2f99144 39ea093e1254', 0.21970448988438718, []),
+        ('cbc22aa09826 f512444f2ccf 9a8281297c7e c65611646765 ae31b2f99144 39ea093e1254', 0.21970448988438718, []),
         ('cbc22aa09826 f512444f2ccf 9a8281297c7e 1c1d7b6398a5 ae31b2f99144 39ea093e1254', 0.12217134249943547, []),
-        ('cbc22aa09826 c252af7b8154 9a8281297c7e 9b2499a1c7f8 ae31b2f99144 39ea093e1254', 0.2820228126059996, []),
+        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 9b2499a1c7f8 ae31b2f99144 39ea093e1254', 0.2820228126059996, []),
     ],
     'pivot': [
         ('bebff63f07ea adc28971bcaf 54628fd18521 4f511a38eb3d 377ad261fd06 39ea093e1254', 0.13770220390758342, [
@@ -288,25 +292,25 @@ RECORDED: dict[str, list[tuple]] = {
         ]),
     ],
     'finger_edu': [
-        ('99720d6eeb6a 2347f21a5aca 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412934, [
+        ('99720d6eeb6a c7506863589a 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412934, [
             (0, [[-0.00922733205331829, -0.24632847049260292, -0.10163324244008902],
                  [-0.25283167590944017, -0.008006777875929053, -0.0301749137916405],
                  [-0.004311770600020526, 0.06500849045647514, 0.12959846435996525]],
              [0.00922733205331829, 0.24632847049260292, 0.10163324244008902]),
         ]),
-        ('99720d6eeb6a 3f9a66295818 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412929, [
+        ('99720d6eeb6a c7506863589a 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412929, [
             (0, [[0.006034834635834409, -0.24548475099596265, -0.0977442366413144],
                  [-0.2529280149981754, -0.023714766454246184, -0.03531916723078423],
                  [-0.002379071177197646, 0.07119238404505768, 0.13150886853181684]],
              [-0.006034834635834409, 0.24548475099596265, 0.0977442366413144]),
         ]),
-        ('99720d6eeb6a 78251e1aee21 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412989, [
+        ('99720d6eeb6a c7506863589a 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412989, [
             (0, [[-0.0028788676539551867, -0.2461155372197322, -0.09868899809469746],
                  [-0.2529836202623207, -0.015706096355674406, -0.032825986613165485],
                  [-0.00385220360119729, 0.07163034983257871, 0.13139927921219918]],
              [0.0028788676539551867, 0.2461155372197322, 0.09868899809469746]),
         ]),
-        ('99720d6eeb6a 1c2da039f6fb 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478415593, [
+        ('99720d6eeb6a c7506863589a 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478415593, [
             (0, [[-0.012260723786256969, -0.24645755459354904, -0.1004985627709117],
                  [-0.25270273970069246, -0.006406955634886888, -0.02970384419968556],
                  [-0.004932356926259298, 0.06938465521742401, 0.13064824709154305]],
@@ -314,7 +318,7 @@ RECORDED: dict[str, list[tuple]] = {
         ]),
     ],
     'geometry0': [
-        ('e3b0c44298fc fddab10b1580 9a8281297c7e c6df02934b67 ae31b2f99144 39ea093e1254', 1.3208191838109336, []),
+        ('e3b0c44298fc 0ce6ddd1bd64 9a8281297c7e c6df02934b67 ae31b2f99144 39ea093e1254', 1.3208191838109336, []),
         ('e3b0c44298fc ab75a7fe4dbe 077d324feb7b c6df02934b67 ae31b2f99144 39ea093e1254', nan, []),
         ('928968a605d4 e3b0c44298fc 561aa1296f1d c6df02934b67 ae31b2f99144 39ea093e1254', nan, []),
     ],
