@@ -83,6 +83,8 @@ def test_bench_plans_quick(tmp_path):
 def test_bench_live_model_quick(tmp_path):
     _run_quick("bench_live_model.py", tmp_path)
     data = json.loads((tmp_path / "live_model_quick.json").read_text())
-    assert data["poses_per_s_along_wall"] > 0 and data["motion_checks_per_s_live"] > 0
-    (only,) = data["plans"]
+    wall, ramp = data["push_along_wall"], data["push_up_ramp"]
+    assert wall["states_per_s"] > 0 and ramp["motion_checks_per_s_live"] > 0
+    (only,) = wall["plans"]
     assert only["solved"] and abs(only["min_z"] - 1.3221669585) < 1e-8  # along the wall, live
+    assert ramp["plans"][0]["solved"]

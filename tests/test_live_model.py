@@ -45,7 +45,9 @@ def test_live_z_equals_the_table_on_a_flat_table(paper):
         expected = table.motion(a, b).margin
         assert live.motion(a, b).margin == pytest.approx(expected, rel=1e-12)
         compared += 1
-    assert compared == 15 and live.live_evaluations > 15 * 10  # every sampled pose evaluated
+    assert compared == 15 and live.pose_evaluations > 15 * 10  # every sampled pose looked at
+    # On open flat ground every pose's problem is the same, bit for bit: the measure ran once per kind.
+    assert live.live_evaluations <= 3
     assert live.pose_z(1.0, -2.0, 0.3, 0, None) == pytest.approx(table.z_hold[0], rel=1e-12)
     assert live.exact_levels  # no obstacle: the table's levels are every z
 

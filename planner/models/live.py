@@ -9,8 +9,16 @@ checks use), each evaluated at that pose from the scene's own contacts (coal): t
 every obstacle the object touches there, sliding by the segment's twist. A wall the object is
 pushed along is then a contact of the measure, not ignored.
 
+The object rests on whatever supports it at each pose (:meth:`robots.Scene.rest_pose`): the table,
+ramps, platforms, tilted across the crease at a ramp's foot; the push twist follows the supports
+(``Scene.contacts(follow=True)``). A pose with no rest is invalid, and so is a motion whose COM
+height jumps between two sampled poses by more than the steepest support allows (a step: the object
+cannot be pushed up or dropped down it).
+
 Caching is exact only: a z is reused for the same pose (the same floats), placement and segment
-kind, never across poses. Under a threshold (the bottleneck search's, or ``min_margin``) a
+kind, or for a bit-identical problem (the same supports in the object frame, gravity in the object
+frame, placement and kind: on open flat ground every pose's problem is the same), never for a
+merely similar one. Under a threshold (the bottleneck search's, or ``min_margin``) a
 motion's poses are evaluated in order and stop at the first below it: that motion is invalid
 whatever the rest, and its partial margin (an upper bound) is kept only to answer the same
 question again; a lower threshold evaluates it again.
@@ -24,8 +32,11 @@ import numpy as np
 
 import stability
 from stability.errors import GrasplessError
-from planner.geometry.planar import se3
-from planner.models.push import Motion, PushModel
+import coal
+import pinocchio as pin
+
+from robots.terrain import MAX_SUPPORT_TILT, RestPose
+from planner.models.push import MAX_SAMPLES, Motion, PushModel
 from planner.plugin.model import margin_of
 
 #: Pose z values kept (an exact cache: cleared when full).
@@ -43,10 +54,43 @@ class LiveStabilityModel(PushModel):
     def __post_init__(self) -> None:
         super().__post_init__()
         self._z: dict[tuple, float] = {}  # (x, y, yaw, placement, kind) -> z
+        self._by_content: dict[tuple, float] = {}  # (placement, kind, gravity, supports), bit for bit -> z
         self._partial: set[tuple] = set()  # motion keys whose margin stopped below a bound
-        self.live_evaluations = 0  # z evaluated (cache misses)
+        self.live_evaluations = 0  # z evaluated (misses of both caches)
+        self.pose_evaluations = 0  # poses whose problem was looked at (misses of the pose cache)
         # The table's levels are every z only where no obstacle can touch the object.
-        self.exact_levels = not self.scenario.environment.obstacles
+        self.exact_levels = not self.scenario.environment.obstacles and not self.scenario.environment.table.patches
+        self._rests: dict[tuple, RestPose] = {}
+        sc = self.scenario
+        self._sphere = coal.Sphere(max(sc.pusher_radius, 1e-9))
+        self._bodies = sc.environment.bodies()
+        table = [None] if sc.environment.table is not None else []
+        self._boxes = table + [o.bounding_box() for o in sc.environment.obstacles]
+        self._pusher = [p.points_in_object - sc.pusher_radius * p.normal_in_object for p in sc.placements]
+        self._slope = math.tan(MAX_SUPPORT_TILT)
+
+    def levels(self) -> list[float]:
+        """The table's levels and, below them, the least admissible z (min_margin, or just above 0):
+        live z can lie below every value of the flat table (a push downhill), and the bottleneck
+        search must be able to find such a path first."""
+        floor = max(self.scenario.min_margin, 1e-12)
+        return [floor, *(z for z in super().levels() if z > floor * (1 + 1e-9))]
+
+    # --- rest poses -----------------------------------------------------------------------------
+
+    def rest(self, x: float, y: float, yaw: float) -> RestPose:
+        """Where the object settles at (x, y, yaw) (:meth:`robots.Scene.rest_pose`), cached exactly."""
+        key = (x, y, yaw)
+        hit = self._rests.get(key)
+        if hit is None:
+            if len(self._rests) >= POSE_CACHE:
+                self._rests.clear()
+            hit = self._rests[key] = self.scenario.scene.rest_pose(x, y, yaw)
+        return hit
+
+    def pose3(self, x: float, y: float, yaw: float) -> pin.SE3 | None:
+        """The settled pose at (x, y, yaw); None where nothing supports the object there."""
+        return self.rest(x, y, yaw).pose
 
     # --- z at a pose ----------------------------------------------------------------------------
 
@@ -54,28 +98,54 @@ class LiveStabilityModel(PushModel):
         """z of the object at (x [m], y [m], yaw [rad]) on the table, pushed with ``placement``
         along a segment of ``kind`` ("S", "L", "R"), or held at rest by it (``kind`` None), in the
         whole scene; -inf where infeasible."""
+        return self._z_at(x, y, yaw, placement, kind)
+
+    def rest_z(self, x: float, y: float, yaw: float) -> float:
+        """z of the object alone at rest at (x, y, yaw) in the whole scene (a re-placement)."""
+        return self._z_at(x, y, yaw, -1, None)
+
+    def _z_at(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> float:
+        """:meth:`pose_z` (``placement`` -1: no pusher), cached on the pose and on the problem's content."""
         key = (x, y, yaw, placement, kind)
         hit = self._z.get(key)
         if hit is not None:
             return hit
-        self.live_evaluations += 1
-        p = self.scenario.placements[placement]
-        twist = np.zeros(6) if kind is None else self.twist(p, kind)
-        z = self._evaluate(lambda: self.problem(p, twist, se3((x, y, yaw), self.scenario.rest_height)))
+        self.pose_evaluations += 1
+        pose = self.pose3(x, y, yaw)
+        if pose is None:
+            z = -math.inf
+        else:
+            scene = self.scenario.scene
+            supports = self.rest(x, y, yaw).supports
+            if supports is None:
+                try:
+                    supports = scene.supports(pose)
+                except GrasplessError:  # overlapping a body: the collision check refuses the pose too
+                    supports = None
+            if supports is None:
+                z = -math.inf
+            else:
+                # The problem is a function of these: the same bits give the same problem, so the same z.
+                gravity = np.asarray(pose.rotation).T @ self.scenario.environment.gravity
+                content = (placement, kind, gravity.tobytes(),
+                           tuple((s.points_in_object.tobytes(), s.normal_in_object.tobytes(), s.friction)
+                                 for s in supports))
+                z = self._by_content.get(content)
+                if z is None:
+                    self.live_evaluations += 1
+                    if placement < 0:
+                        z = self._evaluate(lambda: scene.contacts(pose, supports=supports))
+                    else:
+                        p = self.scenario.placements[placement]
+                        twist = np.zeros(6) if kind is None else self.twist(p, kind)
+                        z = self._evaluate(lambda: self.problem(p, twist, pose, supports))
+                    if len(self._by_content) >= POSE_CACHE:
+                        self._by_content.clear()
+                    self._by_content[content] = z
         if len(self._z) >= POSE_CACHE:
             self._z.clear()
         self._z[key] = z
         return z
-
-    def rest_z(self, x: float, y: float, yaw: float) -> float:
-        """z of the object alone at rest at (x, y, yaw) in the whole scene (a re-placement)."""
-        key = (x, y, yaw, -1, None)
-        hit = self._z.get(key)
-        if hit is None:
-            self.live_evaluations += 1
-            hit = self._evaluate(lambda: self.scenario.scene.contacts(se3((x, y, yaw), self.scenario.rest_height)))
-            self._z[key] = hit
-        return hit
 
     @staticmethod
     def _evaluate(problem) -> float:
@@ -125,10 +195,14 @@ class LiveStabilityModel(PushModel):
                 margin = min(margin, self.pose_z(x, y, yaw, motion.placement, segment.kind))
         return margin
 
-    def segment_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[float]:
-        """The least live z over each segment's written poses (denser than the checked ones)."""
-        return [min((self.pose_z(x, y, yaw, motion.placement, s.kind) for x, y, yaw in p.tolist()), default=math.inf)
+    def pose_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[np.ndarray]:
+        """Live z at each written pose (x, y, yaw) of each segment (denser than the checked ones)."""
+        return [np.array([self.pose_z(x, y, yaw, motion.placement, s.kind) for x, y, yaw in p.tolist()])
                 for s, p in zip(motion.segments, poses)]
+
+    def segment_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[float]:
+        """The least live z over each segment's written poses."""
+        return [float(z.min()) if len(z) else math.inf for z in self.pose_margins(motion, poses)]
 
     def replacement_margin(self, motion: Motion) -> float:
         x, y, h = motion.start
@@ -140,6 +214,57 @@ class LiveStabilityModel(PushModel):
         if max(a[3], b[3]) >= len(self._offsets):
             return -math.inf
         return self.motion(a, b).margin
+
+    # --- collisions -----------------------------------------------------------------------------
+
+    def pose_free(self, x: float, y: float, yaw: float, placement: int) -> bool:
+        """Inside the bounds, the object at rest there (its rest overlaps no body) and the pusher's
+        spheres clear of every body."""
+        b = self.scenario.bounds
+        if not (b[0, 0] <= x <= b[0, 1] and b[1, 0] <= y <= b[1, 1]):
+            return False
+        pose = self.pose3(x, y, yaw)
+        return pose is not None and self._pusher_free(pose, placement)
+
+    def _pusher_free(self, pose: pin.SE3, placement: int) -> bool:
+        tolerance = self.scenario.scene.contact_tolerance
+        request, eye = coal.CollisionRequest(), np.eye(3)
+        reach = self.scenario.pusher_radius + 2 * tolerance
+        for p in self._pusher[placement]:
+            centre = np.asarray(pose.act(p))
+            tf = coal.Transform3s(eye, centre)
+            for (_, body, body_tf, _), box in zip(self._bodies, self._boxes):
+                if box is not None and (np.any(centre < box[0] - reach) or np.any(centre > box[1] + reach)):
+                    continue
+                result = coal.CollisionResult()
+                coal.collide(self._sphere, tf, body, body_tf, request, result)
+                if result.isCollision() and -min(result.getContact(k).penetration_depth
+                                                 for k in range(result.numContacts())) > tolerance:
+                    return False
+        return True
+
+    def motion_is_free(self, motion: Motion, step: float | None = None) -> bool:
+        """Every sampled pose free (:meth:`pose_free`), and between two the COM's height changing by at
+        most tan(MAX_SUPPORT_TILT) times how far any object point moved (else the rest jumped: a step)."""
+        step = self.scenario.collision_step if step is None else step
+        length = sum(s.length for s in motion.segments)
+        if length / (step / (1.0 + self._reach / self.radius)) > MAX_SAMPLES:
+            return False
+        poses = self.poses(motion, step)
+        if not poses:
+            return True
+        tolerance = 10 * self.scenario.scene.contact_tolerance
+        previous = None
+        for x, y, yaw in np.vstack(poses).tolist():
+            if not self.pose_free(x, y, yaw, motion.placement):
+                return False
+            height = float(self.pose3(x, y, yaw).translation[2])
+            if previous is not None:
+                moved = math.hypot(x - previous[0], y - previous[1]) + self._reach * abs(yaw - previous[2])
+                if abs(height - previous[3]) > self._slope * moved + tolerance:
+                    return False
+            previous = (x, y, yaw, height)
+        return True
 
     # --- states ---------------------------------------------------------------------------------
 

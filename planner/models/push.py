@@ -26,6 +26,7 @@ from stability import ContactKind, PointContact, Problem, Representation, Surfac
 from stability.errors import GrasplessError
 
 from planner.geometry import dubins
+from planner.geometry.planar import se3
 from planner.plugin.cost import MotionCost
 from planner.plugin.model import MarginModel, margin_of
 from planner.scenarios.push import Placement, Scenario
@@ -74,7 +75,8 @@ class PushModel(MarginModel):
         sc = self.scenario
         self._pose0 = pin.SE3(np.eye(3), np.array([0.0, 0.0, sc.rest_height]))
         # z is evaluated on the table alone: obstacles are for collisions, wherever they stand.
-        table_only = robots.Environment(sc.environment.table, (), sc.environment.gravity)
+        table = sc.environment.table
+        table_only = robots.Environment(robots.Table(table.friction, table.height), (), sc.environment.gravity)
         self._table_scene = dataclasses.replace(sc.scene, environment=table_only)
         self._support = self._table_scene.contacts(self._pose0)  # the bottom face: no pusher, at rest
         self.z_rest = margin_of(stability.evaluate(self._support))
@@ -114,10 +116,12 @@ class PushModel(MarginModel):
         v /= np.linalg.norm(v)
         return np.concatenate([v, [0.0, 0.0, dubins.TURN[kind] / radius]])
 
-    def problem(self, placement: Placement, twist: np.ndarray, pose: pin.SE3 | None = None) -> Problem:
+    def problem(self, placement: Placement, twist: np.ndarray, pose: pin.SE3 | None = None,
+                supports: list | None = None) -> Problem:
         """The stability problem of pushing with ``placement`` at ``twist`` (pusher sticking): on
         the table alone at the model's rest pose, or (``pose``: ``world_T_object``) in the whole
-        scene there, every body the object touches a sliding contact."""
+        scene there, every body the object touches a sliding contact (``supports``: the scene's
+        supports at that pose, if known)."""
         sc = self.scenario
         contacts: tuple = ()
         surfaces: tuple = ()
@@ -130,7 +134,8 @@ class PushModel(MarginModel):
                                           sc.pusher_friction, sc.pusher_edges) for p in placement.points_in_object)
         if pose is None:
             return self._table_scene.contacts(self._pose0, twist=twist, extra=contacts + surfaces)
-        return sc.scene.contacts(pose, twist=twist, leaving="drop", extra=contacts + surfaces)
+        return sc.scene.contacts(pose, twist=twist, leaving="drop", extra=contacts + surfaces, follow=True,
+                                 supports=supports)
 
     def _fill_turns(self, radius: float, placements) -> None:
         sc = self.scenario
@@ -160,6 +165,10 @@ class PushModel(MarginModel):
         return radius  # even the largest radius turns no placement: only straight pushes are valid
 
     # --- states and motions ---------------------------------------------------------------------------
+
+    def pose3(self, x: float, y: float, yaw: float) -> pin.SE3 | None:
+        """``world_T_object`` of the object at (x [m], y [m], yaw [rad]): on its bottom face on the table."""
+        return se3((x, y, yaw), self.scenario.rest_height)
 
     def yaw(self, heading: float, placement: int) -> float:
         """The object's yaw [rad] for a push heading with this placement."""
@@ -192,6 +201,10 @@ class PushModel(MarginModel):
         terms = MotionCost(sum(seg.length for seg in segments), turning, int(replaced))
         motion = Motion(np.array(start), q, segments, replaced, 0.0, terms)
         return dataclasses.replace(motion, margin=float(self._margin(motion)))
+
+    def pose_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[np.ndarray] | None:
+        """z at each written pose: None, each segment's z is its kind's, whatever the pose."""
+        return None
 
     def segment_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[float]:
         """z of each segment of ``motion`` as a plan file gives it (``poses``: the written (x, y, yaw)

@@ -192,10 +192,18 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
     b = sc.bounds
     top.add_patch(plt.Rectangle((b[0, 0], b[1, 0]), b[0, 1] - b[0, 0], b[1, 1] - b[1, 0], fill=False, ls=":",
                                 color="0.5", label="bounds"))
+    for k, patch in enumerate(sc.environment.table.patches):
+        polygon = patch.polygon_in_world
+        top.add_patch(plt.Polygon(polygon, facecolor="lightblue", edgecolor="tab:blue", hatch="..", alpha=0.5,
+                                  zorder=1, label="friction patches" if k == 0 else None))
+        top.annotate(f"{patch.name}, μ {patch.friction:g}", (polygon[:, 0].mean(), polygon[:, 1].max()),
+                     color="tab:blue", ha="center", va="bottom", fontsize=8, zorder=6)
     for o in sc.environment.obstacles:
         world = o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
+        height = float(world[:, 2].max() - sc.environment.table.height)
         top.add_patch(plt.Polygon(_footprint(world), color="0.35", alpha=0.8))
-        top.annotate(o.name, world[:, :2].mean(axis=0), color="w", ha="center", va="center", fontsize=8)
+        top.annotate(f"{o.name}\n{height:.3g} m high", world[:, :2].mean(axis=0), color="w", ha="center",
+                     va="center", fontsize=7)
 
     # Every pose along the plan, the segment it belongs to, and where the pusher is re-placed.
     poses = np.vstack([s.poses for s in segs]) if segs else np.zeros((0, 3))
@@ -236,11 +244,17 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
     curve.add_collection(LineCollection([[(starts[i], s.z), (starts[i + 1], s.z)] for i, s in enumerate(segs)
                                          if math.isfinite(s.z)],
                                         colors=[colour(s.z) for s in segs if math.isfinite(s.z)], linewidths=2.5))
+    profiles = [(starts[i] + np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(s.poses[:, :2], axis=0).T))])
+                 * (s.length / max(float(np.hypot(*np.diff(s.poses[:, :2], axis=0).T).sum()), 1e-12)), s.pose_z)
+                for i, s in enumerate(segs) if s.pose_z is not None and len(s.poses) > 1]
+    for k, (along, z) in enumerate(profiles):  # live models: z at every written pose
+        curve.plot(along, np.where(np.isfinite(z), z, 0.0), color="0.3", lw=0.7, zorder=3,
+                   label="z at each pose" if k == 0 else None)
     rest_z = [z for _, z in plan.rests]
     for i in replaced:
         curve.axvline(starts[i], color=REPLACEMENT["color"], lw=0.6, ls=":", zorder=1)
     # At their z at rest, or at the top when that is above every push (it is, usually).
-    ceiling = 1.12 * max(norm.vmax, sc.min_margin)
+    ceiling = 1.12 * max([norm.vmax, sc.min_margin, *(float(z[np.isfinite(z)].max(initial=0.0)) for _, z in profiles)])
     z_at = [min(rest_z[k], 1.05 * norm.vmax) if k < len(rest_z) and not math.isnan(rest_z[k]) else 1.05 * norm.vmax
             for k in range(len(replaced))]
     distinct = sorted({round(z, 3) for z in rest_z if math.isfinite(z)})

@@ -12,7 +12,7 @@ from ompl import base as ob
 
 from robots.poses import pose_vector
 
-from planner.geometry.planar import se3, wrap
+from planner.geometry.planar import wrap
 from planner.models.push import POSES_PER_STEP, PushModel, push_model
 from planner.plugin.cost import MotionCost, ObjectiveSettings, check_strategy
 from planner.plugin.planners import OPTIMIZING
@@ -32,6 +32,7 @@ class PlanSegment:
     twist: np.ndarray  # object frame at the COM, unit push speed
     poses: np.ndarray  # (k, 3) x, y, yaw
     replaced: bool  # the pusher was moved to this placement at rest first
+    pose_z: np.ndarray | None = None  # (k,) z at each pose (live models; None: z is the segment's everywhere)
 
 
 @dataclass
@@ -72,10 +73,9 @@ class Plan:
 
     def to_dict(self) -> dict[str, Any]:
         sc = self.scenario
-        height = sc.rest_height
 
         def pose7(p):
-            return [round(v, 9) for v in pose_vector(se3(p, height))]
+            return [round(v, 9) for v in pose_vector(self.model.pose3(*map(float, p)))]
 
         segments = []
         for s in self.segments:
@@ -91,6 +91,7 @@ class Plan:
                            "replaced_at_rest_before": s.replaced},
                 "twist_in_object": s.twist.round(12).tolist(),
                 "poses": [pose7(p) for p in s.poses],
+                **({} if s.pose_z is None else {"pose_z": [z_field(float(z)) for z in s.pose_z]}),
             })
         return {
             **run_fields(sc.source, self.solved, self.planner, self.optimizing, self.seed, self.planning_time_s,
@@ -217,6 +218,9 @@ def _fill_plan(result: Plan, model: PushModel, states: list[tuple]) -> None:
             x, y, h, p = a
             result.rests.append((np.array([x, y, model.yaw(h, p)]), model.replacement_margin(motion)))
         poses = model.poses(motion, step)
-        for k, (segment, samples, z) in enumerate(zip(motion.segments, poses, model.segment_margins(motion, poses))):
+        profiles = model.pose_margins(motion, poses) or [None] * len(poses)
+        for k, (segment, samples, z, profile) in enumerate(zip(motion.segments, poses,
+                                                                model.segment_margins(motion, poses), profiles)):
             result.segments.append(PlanSegment(segment.kind, motion.placement, z, segment.length,
-                                               model.twist(placement, segment.kind), samples, motion.replaced and k == 0))
+                                               model.twist(placement, segment.kind), samples, motion.replaced and k == 0,
+                                               profile))

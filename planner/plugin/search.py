@@ -319,7 +319,9 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
     while lo < top and clock.remaining() > COST_RESERVE * limit and not clock.interrupted[0]:
         if lo >= hi:  # every level above lo failed at this budget: a new round, from the top
             budget, hi = 2 * budget, top
-        k = hi if hi == top else (lo + hi + 1) // 2
+        # The top first where it certifies the bottleneck; a live model's levels are only the flat
+        # table's (its z takes others), so plain bisection there: the top is rarely reached.
+        k = hi if hi == top and getattr(model, "exact_levels", True) else (lo + hi + 1) // 2
         found = trial(k, min(budget, clock.remaining() - COST_RESERVE * limit))
         if found is not None:
             lo = max(found, k)

@@ -176,7 +176,7 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
     planner = data.get("planner", "RRTstar")
     if not isinstance(planner, str):
         raise GrasplessError(f"Expected a planner name, got {type(planner).__name__}", "planner")
-    return Scenario(
+    scenario = Scenario(
         description=description,
         scene=scene,
         pusher_kind=kind,
@@ -200,6 +200,38 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
         objective=objective,
         stability=stability,
     )
+    check_terrain(scenario)
+    return scenario
+
+
+def check_terrain(sc: Scenario) -> None:
+    """What the live model needs of the terrain: friction patches inside the bounds (a z table knows
+    one μ: patches need ``stability = "live"``), obstacles that do not overlap (which surface
+    supports the object would be ambiguous), and a stable rest at the start and the goal."""
+    patches = sc.environment.table.patches
+    if patches and sc.stability != "live":
+        raise GrasplessError('Expected [planning] stability = "live" with friction patches (a z table assumes the '
+                             "table's one coefficient everywhere)", "environment.table.patches")
+    low, high = sc.bounds[:, 0], sc.bounds[:, 1]
+    for i, patch in enumerate(patches):
+        poly = patch.polygon_in_world
+        if np.any(poly < low - 1e-9) or np.any(poly > high + 1e-9):
+            raise GrasplessError(
+                f"Expected a friction patch on the table inside the planning bounds x {low[0]:g} .. {high[0]:g}, "
+                f"y {low[1]:g} .. {high[1]:g} [m], got corners out to {np.round(poly.min(axis=0), 6).tolist()} .. "
+                f"{np.round(poly.max(axis=0), 6).tolist()}", f"environment.table.patches[{i}].polygon")
+    if sc.stability != "live":
+        return
+    scene = sc.scene
+    names = [o.name for o in sc.environment.obstacles]
+    for c in scene.obstacle_collisions():
+        raise GrasplessError(
+            f"Expected obstacles that do not overlap (which one supports the object there would be ambiguous), got "
+            f"{c.first!r} {c.depth:.3g} m inside {c.second!r}", f"environment.obstacles[{names.index(c.first)}]")
+    for field, pose in (("start", sc.start), ("goal", sc.goal)):
+        rest = scene.rest(*map(float, pose))
+        if not rest.stable:
+            raise GrasplessError(f"Expected the object to rest stably here, got no stable rest: {rest.reason}", field)
 
 
 def check_prism(obj: RigidObject) -> None:
