@@ -417,8 +417,12 @@ class Scene:
         if not any(np.all(low <= b[1]) and np.all(b[0] <= high) for b in live.friction_patches):
             return [Support("table", polygon, normal, friction)]
         table = self.environment.table
+        pieces = split_by_patches(xy, table.patches, friction, live.polygon_tol)
+        if len(pieces) == 1:  # wholly on one patch (or on none): the polygon as it was, bit for bit
+            _, mu, patch = pieces[0]
+            return [Support("table" if patch is None else f"table:{patch}", polygon, normal, mu)]
         out = []
-        for piece, mu, patch in split_by_patches(xy, table.patches, friction, live.polygon_tol):
+        for piece, mu, patch in pieces:
             world = np.column_stack([piece, np.full(len(piece), table.height)])
             out.append(Support("table" if patch is None else f"table:{patch}", (world - translation) @ rotation,
                                normal, mu))
@@ -533,7 +537,8 @@ class Scene:
         key = (rotation.tobytes(), self.object.mass, self.environment.gravity.tobytes())
         memo = self.__dict__.get("_wrench")
         if memo is None or memo[0] != key:
-            wrench = np.concatenate([self.object.mass * rotation.T @ self.environment.gravity, np.zeros(3)])
+            # + 0.0: no -0.0 (yaws in different quadrants give the same wrench, bit for bit)
+            wrench = np.concatenate([self.object.mass * rotation.T @ self.environment.gravity + 0.0, np.zeros(3)])
             memo = self.__dict__["_wrench"] = (key, wrench)
         return memo[1].copy()
 
@@ -546,8 +551,9 @@ class Scene:
         to the object; the environment contacts slide according to the twist. A support whose
         every point the twist moves away from its body (a box pushed off a wall it touches) is
         refused (``leaving="refuse"``, the default: the twist is probably wrong) or left out
-        (``"drop"``: the contact breaks at once, as in a planner's motion); one the twist moves
-        into is refused either way. ``extra``: contacts the caller built (stability
+        (``"drop"``: the contact breaks at once, as in a planner's motion, and so is an edge or a
+        vertex the twist moves into: a contact being made, it carries no force yet); a face the
+        twist moves into is refused either way. ``extra``: contacts the caller built (stability
         :class:`PointContact` and :class:`SurfaceContact`, object frame: a pusher's points or
         line), added as they are. ``follow``: the twist is the least change of ``twist`` that keeps every
         support from below (normal within MAX_SUPPORT_TILT of up) sliding on it, as a pushed object
@@ -572,7 +578,7 @@ class Scene:
         if follow and twist.any():
             twist = self._follow(supports, twist, np.asarray(pose.rotation))
         if leaving == "drop" and twist.any():
-            supports = [s for s in supports if not self._leaves(s, twist)]
+            supports = [s for s in supports if not self._leaves(s, twist) and not self._made(s, twist)]
         if not supports and not fingers and not extra:
             nearest = min(self.distances(pose).items(), key=lambda kv: kv[1], default=None)
             where = f": the nearest body is {nearest[0]!r}, {nearest[1]:.3g} m away" if nearest else ""
@@ -623,12 +629,26 @@ class Scene:
         if speeds.min() >= -NORMAL_SPEED_RTOL * scale:  # into no support: nothing to follow (leaving is dropped)
             return twist
         weights = np.array([1.0, 1.0, 1.0, reach, reach, reach])
-        change = np.linalg.lstsq(a / weights, speeds, rcond=None)[0] / weights
-        followed = twist - change
-        if float(np.linalg.norm(followed[:3]) + np.linalg.norm(followed[3:]) * reach) < 1e-6 * scale:
-            raise GrasplessError("Expected a motion the supports allow, got one they block (the object is jammed)",
-                                 "twist")
-        return followed
+        # Every support kept first; if that blocks the motion, the supports it enters alone: the
+        # others then lift off where the motion leaves them (within coal's patch tolerance a face
+        # tilted across a ramp's foot is still reported whole, though only its edge stays down).
+        for keep in (slice(None), speeds < -NORMAL_SPEED_RTOL * scale):
+            change = np.linalg.lstsq(a[keep] / weights, speeds[keep], rcond=None)[0] / weights
+            followed = twist - change
+            if float(np.linalg.norm(followed[:3]) + np.linalg.norm(followed[3:]) * reach) >= 1e-6 * scale:
+                return followed
+        raise GrasplessError("Expected a motion the supports allow, got one they block (the object is jammed)", "twist")
+
+    def _made(self, s: Support, twist: np.ndarray) -> bool:
+        """Whether support ``s`` is an edge or a vertex that ``twist`` moves into its body: a contact
+        being made at this instant (the cube's front edge meeting a ramp's foot), which carries no
+        force yet; a face the twist drives into is refused instead (an arc into a wall)."""
+        if len(s.points_in_object) > 2:
+            return False
+        reach = float(np.linalg.norm(self.object.shape.vertices, axis=1).max())
+        scale = float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
+        speeds = (twist[:3] + np.cross(twist[3:], s.points_in_object)) @ s.normal_in_object
+        return bool(np.any(speeds < -NORMAL_SPEED_RTOL * scale))
 
     def _leaves(self, s: Support, twist: np.ndarray) -> bool:
         """Whether ``twist`` moves every point of support ``s`` away from its body (normal speeds
@@ -766,13 +786,6 @@ class _Live:
             return None  # overlapping: coal says by how much
         return gap <= self.contact_tolerance
 
-    def _support_points(self, scene: Scene, rotation: np.ndarray, centre: np.ndarray) -> np.ndarray:
-        """World x, y [m] of every support point of the object at (rotation, centre)."""
-        supports = scene._supports(pin.SE3(rotation, centre), self)
-        if not supports:
-            return np.zeros((0, 2))
-        return (np.vstack([s.points_in_object for s in supports]) @ rotation.T + centre)[:, :2]
-
     def settler(self, scene: Scene, face: int | None) -> Settler:
         """The data of :func:`robots.terrain.settle` for face ``face`` down (built once per face)."""
         hit = self._settlers.get(face)
@@ -796,7 +809,6 @@ class _Live:
                 tolerance=self.contact_tolerance,
                 overlap=overlap,
                 names=[b[0] for b in bodies],
-                supports_xy=lambda rotation, centre: self._support_points(scene, rotation, centre),
                 body_boxes=([None] if table is not None else []) + [o.bounding_box() for o in env.obstacles],
             )
         return hit

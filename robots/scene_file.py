@@ -8,9 +8,11 @@ Example (``examples/scenes/paper_two_point_push.toml``)::
     mass = 1.0                   # [kg], or density [kg/m^3]; inertia optional (else from the shape)
     [pose]                       # world_T_object, the object frame at its COM
     position = [0, 0, 0.5]
-    rpy = [0, 0, 0]              # or quaternion = [qx, qy, qz, qw]
+    rpy = [0, 0, 0]              # or quaternion = [qx, qy, qz, qw]; or rest = [x, y, yaw]: settled
+                                 # on the terrain there (optional face = its outward normal)
     [motion]
     twist = [-1, 0, 0, 0, 0, 0]  # [m/s, rad/s], object frame at the COM
+    follow = false               # true: the twist corrected to slide on the supports from below
     [environment]
     gravity = [0, 0, -9.8]
     table = { height = 0.0, friction = 0.2 }
@@ -60,6 +62,7 @@ class SceneSetup:
     fingers: tuple[FingerContact, ...]
     description: str = ""
     source: str | None = None
+    follow: bool = False  # the twist follows the supports from below (Scene.contacts(follow=True))
 
     def problem(self) -> Problem:
         """The stability problem of this set-up (coal supports, IK of every finger).
@@ -68,7 +71,7 @@ class SceneSetup:
         the robot cannot be in means nothing.
         """
         try:
-            problem = self.scene.contacts(self.pose, self.fingers, self.twist)
+            problem = self.scene.contacts(self.pose, self.fingers, self.twist, follow=self.follow)
             collisions = self.collisions()
             if collisions:
                 c = collisions[0]
@@ -122,15 +125,43 @@ def _setup(data: dict, source: str | None) -> SceneSetup:
     environment = nested(environment_from_dict, expect_table(data["environment"], "environment"), "environment")
     measure = nested(_measure, expect_table(data.get("measure", {}), "measure"), "measure")
     scene = nested(lambda m: Scene(obj, environment, **m), measure, "measure")
-    pose = check_pose(data["pose"], "pose")
+    pose = data["pose"]
+    if isinstance(pose, dict) and "rest" in pose:
+        pose = nested(lambda p: _rest_pose(p, scene), pose, "pose")
+    else:
+        pose = check_pose(pose, "pose")
     motion = expect_table(data.get("motion", {}), "motion")
-    nested(lambda m: check_keys(m, {"twist"}), motion, "motion")
+    nested(lambda m: check_keys(m, {"twist", "follow"}), motion, "motion")
     twist = check_vector(motion.get("twist", np.zeros(6)), "motion.twist", 6)
+    follow = motion.get("follow", False)
+    if not isinstance(follow, bool):
+        raise GrasplessError(f"Expected true or false, got {shown(follow)}", "motion.follow")
     fingers = data.get("fingers", [])
     if not isinstance(fingers, list):
         raise GrasplessError(f"Expected a list of tables ([[fingers]]), got {type(fingers).__name__}", "fingers")
     contacts = tuple(nested(_finger, expect_table(f, f"fingers[{i}]"), f"fingers[{i}]") for i, f in enumerate(fingers))
-    return SceneSetup(scene, pose, twist, contacts, description, source)
+    return SceneSetup(scene, pose, twist, contacts, description, source, follow)
+
+
+def _rest_pose(value: dict, scene: Scene) -> pin.SE3:
+    """``rest = [x, y, yaw]`` (optional ``face``: an outward normal in the object frame, default the
+    face down): the object settled on the terrain there (:meth:`Scene.rest_pose`)."""
+    check_keys(value, {"rest", "face"})
+    x, y, yaw = check_vector(value["rest"], "rest", 3)
+    face = None
+    if "face" in value:
+        normal = check_vector(value["face"], "face", 3)
+        norm = float(np.linalg.norm(normal))
+        normals = scene.object.shape.facet_normals
+        best = int(np.argmax(normals @ normal)) if norm > 0 else -1
+        if best < 0 or normals[best] @ normal < (1 - 1e-6) * norm:
+            raise GrasplessError(f"Expected the outward normal of one of the object's faces, got {normal.tolist()}",
+                                 "face")
+        face = best
+    rest = scene.rest_pose(x, y, yaw, face)
+    if rest.pose is None:
+        raise GrasplessError(f"Expected a place where the object rests, got {rest.reason}", "rest")
+    return rest.pose
 
 
 def nested(build, value: Any, prefix: str):

@@ -283,13 +283,15 @@ class Settler:
     tolerance: float
     overlap: object
     names: list[str]
-    supports_xy: object  # (rotation, centre) -> the support points' world x, y [m] (k x 2), from coal
     body_boxes: list = None  # per body its world bounding box [[min xyz], [max xyz]]; None: the table
 
     def __post_init__(self) -> None:
         self.radius = float(np.linalg.norm(self.vertices, axis=1).max())
         down = (self.vertices @ self.face_rotation.T)[:, 2]  # heights with the face turned down
         self.face_in_object = self.vertices[down <= down.min() + 1e-9 * (1 + self.radius)]
+        # The face down as a polygon in order (its corners by angle about their centre, face-down frame).
+        flat = (self.face_in_object - self.face_in_object.mean(axis=0)) @ self.face_rotation.T
+        self.face_polygon = self.face_in_object[np.argsort(np.arctan2(flat[:, 1], flat[:, 0]))]
         self.overlapped: set[str] = set()  # the bodies the candidates of the last settle overlapped
         if self.body_boxes is None:
             self.body_boxes = [None] * len(self.body_planes)
@@ -332,27 +334,23 @@ class Settler:
         face = self.face_in_object @ rotation[:2].T + centre[:2]
         return bool(np.all(face @ plane.hull_xy[:, :2].T + plane.hull_xy[:, 2] <= self.tolerance))
 
-    def holds(self, rotation: np.ndarray, centre: np.ndarray) -> bool:
-        """Whether gravity's line through the COM meets the hull of coal's supports at this pose (a
-        box flat on a platform with its COM beyond the edge tips over it instead)."""
-        return _inside(centre[None, :2], self.supports_xy(rotation, centre), self.tolerance)
-
-
-def _inside(points: np.ndarray, hull_points: np.ndarray, tol: float) -> bool:
-    """Whether every point (k x 2) lies in the convex hull of ``hull_points`` (within ``tol`` [m])."""
-    if len(hull_points) == 0:
-        return False
-    if len(hull_points) < 3 or np.linalg.matrix_rank(hull_points - hull_points.mean(axis=0), tol=tol) < 2:
-        a, b = hull_points[np.argmin(hull_points @ [1.0, 0.3])], hull_points[np.argmax(hull_points @ [1.0, 0.3])]
-        d = b - a
-        length = float(np.linalg.norm(d))
-        if length <= tol:
-            return bool(np.all(np.linalg.norm(points - a, axis=1) <= tol))
-        t = (points - a) @ d / length**2
-        off = np.abs((points - a) @ np.array([-d[1], d[0]])) / length
-        return bool(np.all((t >= -tol / length) & (t <= 1 + tol / length) & (off <= tol)))
-    hull = ConvexHull(hull_points)
-    return bool(np.all(points @ hull.equations[:, :2].T + hull.equations[:, 2] <= tol))
+    def holds(self, rotation: np.ndarray, centre: np.ndarray, plane: SupportPlane) -> bool:
+        """Whether gravity's line through the COM meets the support region at this pose, the face
+        down cut to the plane's face (x, y; both convex): a box flat on a platform with its COM
+        beyond the edge tips over it instead. Coplanar neighbours are not added: their pose is the
+        same, and the measure sees all of them there."""
+        region = self.face_polygon @ rotation[:2].T + centre[:2]
+        for a, b, c in plane.hull_xy:  # a x + b y + c <= 0 inside
+            region = _clip(region, np.array([a, b]), -c + self.tolerance)
+            if len(region) == 0:
+                return False
+        if len(region) < 3:
+            return False
+        edges = np.roll(region, -1, axis=0) - region
+        rel = centre[:2] - region
+        cross = edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0]
+        lengths = np.linalg.norm(edges, axis=1)
+        return bool(np.all(cross >= -self.tolerance * lengths) or np.all(cross <= self.tolerance * lengths))
 
 
 def settle(s: Settler, x: float, y: float, yaw: float) -> RestPose:
@@ -377,7 +375,7 @@ def settle(s: Settler, x: float, y: float, yaw: float) -> RestPose:
             continue
         whole = s.whole_face_on(rotation, centre, p)
         found = (height, rotation, centre, (p.name,), p.body if whole and touching <= {p.body} else None)
-        if whole or s.holds(rotation, centre):
+        if whole or s.holds(rotation, centre, p):
             best = found
             break
         fallback = fallback or found
@@ -407,14 +405,14 @@ def _crease(s: Settler, p: SupportPlane, q: SupportPlane, x: float, y: float, tu
     u /= np.linalg.norm(u)
     angle = math.atan2(sine, float(n1 @ n2))
     xy0 = np.array([x, y, 0.0])
+    turned = s.face_in_object @ turn.T  # the face's corners turned by yaw (and face down), before the tilt
+    base1, base2 = p.offset - n1 @ xy0, q.offset - n2 @ xy0
 
     def heights(alpha: float) -> tuple[float, float, np.ndarray]:
-        m = math.cos(alpha) * n1 + math.sin(alpha) * u
-        rotation = up_to(m / np.linalg.norm(m)) @ turn
-        offsets = s.face_in_object @ rotation.T
-        h1 = float(((p.offset - n1 @ xy0 - offsets @ n1) / n1[2]).max())
-        h2 = float(((q.offset - n2 @ xy0 - offsets @ n2) / n2[2]).max())
-        return h1, h2, rotation
+        tilt = up_to(math.cos(alpha) * n1 + math.sin(alpha) * u)
+        h1 = float((base1 - turned @ (tilt.T @ n1)).max()) / n1[2]
+        h2 = float((base2 - turned @ (tilt.T @ n2)).max()) / n2[2]
+        return h1, h2, tilt
 
     def gap(alpha: float) -> float:
         h1, h2, _ = heights(alpha)
@@ -423,7 +421,8 @@ def _crease(s: Settler, p: SupportPlane, q: SupportPlane, x: float, y: float, tu
     if not gap(0.0) < 0 < gap(angle):
         return None
     alpha = brentq(gap, 0.0, angle, xtol=CREASE_XTOL)
-    h1, h2, rotation = heights(alpha)
+    h1, h2, tilt = heights(alpha)
+    rotation = tilt @ turn
     centre = np.array([x, y, max(h1, h2)])
     if s.free(rotation, centre) is None:
         return None

@@ -14,6 +14,7 @@ from conftest import ROOT
 from planner import load_scenario, plan
 from planner.cli import main
 from planner.models.live import LiveStabilityModel
+from planner.models.push import PushModel
 
 SCENARIOS = ROOT / "examples" / "scenarios"
 Z_FLAT, Z_FLAT_ARC, Z_UPHILL, Z_DOWNHILL = 1.0642566782, 0.9291984394, 1.5101030679, 0.0901028775
@@ -39,10 +40,17 @@ def test_z_up_the_ramp_over_the_platform_and_down(ramp):
     assert heights == pytest.approx([0.1, 0.1 + 0.3 * math.tan(math.radians(10)) + 0.1 * (1 / math.cos(math.radians(10)) - 1),
                                      0.205796, 0.105796 - 0.15 * math.tan(math.radians(20)) + 0.1 / math.cos(math.radians(20)),
                                      0.1], abs=1e-6)
-    # The straight route over the ramps: its bottleneck is the way down.
+    # The straight route over the ramps: at its samples the least z is the way down's, but where the
+    # support changes the poses are refined: pushed over the top of the ramp the cube tips forward
+    # (no equilibrium), and over the far edge of the platform z falls to 0 (its COM over the ridge).
     model.threshold = 0.0
     over = model.motion((-0.073, 0.0, 0.0, 0), (2.5, 0.0, 0.0, 0))
-    assert over.margin == pytest.approx(Z_DOWNHILL, rel=1e-6) and model.motion_is_free(over)
+    sampled = PushModel.poses(model, over)[0]
+    assert min(model.pose_z(x, y, yaw, 0, "S") for x, y, yaw in sampled.tolist()) == pytest.approx(Z_DOWNHILL, rel=1e-6)
+    refined = model.poses(over)[0]
+    zs = {round(x, 4): model.pose_z(x, y, yaw, 0, "S") for x, y, yaw in refined.tolist()}
+    assert over.margin == -math.inf and zs[1.1996] == -math.inf and 0 < zs[1.7996] < 0.05
+    assert not model.motion_is_free(over)  # and the rest drops there: a step, not a push
     # Down the 20° ramp only a push straight down holds: turned by 0.2 rad the cube runs off.
     assert model.pose_z(1.95, 0.0, 0.2, 0, "S") == -math.inf
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -252,3 +254,41 @@ friction = 0.05
     with pytest.raises(GrasplessError) as info:
         load_scene(path)
     assert str(info.value).startswith(f"{path}: environment.table.patches[0].frction")
+
+
+SCENES = Path(__file__).resolve().parent.parent / "examples" / "scenes"
+
+
+def test_the_shipped_terrain_scenes():
+    """A scene's ``[pose] rest = [x, y, yaw]`` settles the object on the terrain; ``follow = true``
+    makes the given twist slide on the supports from below."""
+    foot = load_scene(SCENES / "box_on_a_ramp_foot.toml")
+    assert sorted(s.body for s in foot.scene.supports(foot.pose)) == ["ramp", "table"]
+    problem = foot.problem()
+    assert abs(problem.twist[4]) > 0.1 and stability.evaluate(problem).z == pytest.approx(1.70324, rel=1e-5)
+    ice = load_scene(SCENES / "box_across_an_icy_patch.toml")
+    assert sorted(s.friction for s in ice.scene.supports(ice.pose)) == [0.05, 0.4]
+    assert stability.evaluate(ice.problem()).z == pytest.approx(0.59520, rel=1e-4)
+
+
+@pytest.mark.parametrize("edit, field, words", [
+    (lambda t: t.replace("rest = [0.55, 0.0, 0.0]", "rest = [0.9, 0.0, 0.0, 1.0]"), "pose.rest", "shape (3,)"),
+    (lambda t: t.replace("rest = [0.55, 0.0, 0.0]", "rest = [0.55, 0.0, 0.0]\nface = [0, 1, 1]"), "pose.face",
+     "outward normal of one of the object's faces"),
+    (lambda t: t.replace("rest = [0.55, 0.0, 0.0]", "rest = [0.55, 0.0, 0.0]\nrpy = [0, 0, 0]"), "pose.rpy",
+     "Unknown field"),
+    (lambda t: t.replace("follow = true ", "follow = 1 "), "motion.follow", "Expected true or false"),
+    (lambda t: t.replace("friction = 0.4\n\n[[fingers]]", "friction = 0.4\n\n[[environment.obstacles]]\nname = \"spire\"\n"
+                         "shape = \"convex\"\nvertices = [[0.45, -0.1, 0], [0.65, -0.1, 0], [0.65, 0.1, 0], "
+                         "[0.45, 0.1, 0], [0.55, 0, 1]]\nfriction = 0.4\n\n[[fingers]]"), "pose.rest",
+     "'spire'"),
+])
+def test_bad_terrain_scene_fields(tmp_path, edit, field, words):
+    text = (SCENES / "box_on_a_ramp_foot.toml").read_text()
+    changed = edit(text)
+    assert changed != text
+    path = tmp_path / "scene.toml"
+    path.write_text(changed)
+    with pytest.raises(GrasplessError, match=re.escape(words)) as info:
+        load_scene(path)
+    assert info.value.field == field and info.value.source == str(path)

@@ -36,11 +36,31 @@ import coal
 import pinocchio as pin
 
 from robots.terrain import MAX_SUPPORT_TILT, RestPose
-from planner.models.push import MAX_SAMPLES, Motion, PushModel
+from planner.geometry import dubins
+from planner.models.push import MAX_SAMPLES, POSES_PER_STEP, Motion, PushModel
 from planner.plugin.model import margin_of
 
 #: Pose z values kept (an exact cache: cleared when full).
 POSE_CACHE = 200_000
+#: [m] How close to a change of support (a ridge, a ramp's foot) a motion's samples are refined,
+#: and how far from it the two added poses lie.
+TRANSITION_TOL, TRANSITION_GAP = 1e-5, 4e-4
+
+
+def climbable(obstacle, table_height: float, height: float) -> bool:
+    """Whether some upward face of ``obstacle`` (a support, see robots.terrain) comes down to at most
+    ``height`` [m] above the table."""
+    rotation = np.asarray(obstacle.pose.rotation)
+    world = obstacle.shape.vertices @ rotation.T + np.asarray(obstacle.pose.translation)
+    normals = obstacle.shape.facet_normals @ rotation.T
+    offsets = obstacle.shape.facet_offsets - normals @ np.asarray(obstacle.pose.translation)
+    tol = 1e-7 * obstacle.shape.size
+    for n, d in zip(normals, offsets):
+        if n[2] >= math.cos(MAX_SUPPORT_TILT):
+            face = world[np.abs(world @ n + d) <= tol]
+            if face[:, 2].min() - table_height <= height:
+                return True
+    return False
 
 
 class LiveStabilityModel(PushModel):
@@ -62,12 +82,28 @@ class LiveStabilityModel(PushModel):
         self.exact_levels = not self.scenario.environment.obstacles and not self.scenario.environment.table.patches
         self._rests: dict[tuple, RestPose] = {}
         sc = self.scenario
+        #: Whether the object can be pushed onto an obstacle (an upward face reaching down to at most its
+        #: own height above the table): the z table's plan is then a warm start (planner.plans.push).
+        self.terrain = any(climbable(o, sc.environment.table.height, float(np.ptp(sc.object.shape.vertices[:, 2])))
+                           for o in sc.environment.obstacles)
+        self._supports: dict[tuple, tuple | None] = {}  # (x, y, yaw) -> the supports there (coal)
+        sc = self.scenario
         self._sphere = coal.Sphere(max(sc.pusher_radius, 1e-9))
         self._bodies = sc.environment.bodies()
         table = [None] if sc.environment.table is not None else []
         self._boxes = table + [o.bounding_box() for o in sc.environment.obstacles]
         self._pusher = [p.points_in_object - sc.pusher_radius * p.normal_in_object for p in sc.placements]
         self._slope = math.tan(MAX_SUPPORT_TILT)
+        # x, y boxes of what makes ground not open: obstacles and friction patches.
+        self._open_boxes = [(box[0, :2], box[1, :2]) for box in self._boxes if box is not None]
+        if sc.environment.table is not None:
+            self._open_boxes += [(p.polygon_in_world.min(axis=0), p.polygon_in_world.max(axis=0))
+                                 for p in sc.environment.table.patches]
+        # Whether each placement's pusher spheres clear the table with the object resting on it.
+        if sc.environment.table is not None:
+            floor = sc.environment.table.height - sc.scene.contact_tolerance
+            self._pusher_clear = [bool((sc.rest_height + points[:, 2]).min() - sc.pusher_radius >= floor)
+                                  for points in self._pusher]
 
     def levels(self) -> list[float]:
         """The table's levels and, below them, the least admissible z (min_margin, or just above 0):
@@ -88,6 +124,24 @@ class LiveStabilityModel(PushModel):
             hit = self._rests[key] = self.scenario.scene.rest_pose(x, y, yaw)
         return hit
 
+    def _supports_at(self, x: float, y: float, yaw: float) -> tuple | None:
+        """The scene's supports at the settled pose (from the rest where it knows them, else coal),
+        cached exactly; None where there is no rest or the object overlaps a body."""
+        rest = self.rest(x, y, yaw)
+        if rest.pose is None or rest.supports is not None:
+            return rest.supports
+        key = (x, y, yaw)
+        hit = self._supports.get(key, False)
+        if hit is False:
+            try:
+                hit = tuple(self.scenario.scene.supports(rest.pose))
+            except GrasplessError:  # overlapping a body: the collision check refuses the pose too
+                hit = None
+            if len(self._supports) >= POSE_CACHE:
+                self._supports.clear()
+            self._supports[key] = hit
+        return hit
+
     def pose3(self, x: float, y: float, yaw: float) -> pin.SE3 | None:
         """The settled pose at (x, y, yaw); None where nothing supports the object there."""
         return self.rest(x, y, yaw).pose
@@ -104,34 +158,33 @@ class LiveStabilityModel(PushModel):
         """z of the object alone at rest at (x, y, yaw) in the whole scene (a re-placement)."""
         return self._z_at(x, y, yaw, -1, None)
 
-    def _z_at(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> float:
-        """:meth:`pose_z` (``placement`` -1: no pusher), cached on the pose and on the problem's content."""
+    def _z_at(self, x: float, y: float, yaw: float, placement: int, kind: str | None, *,
+              known_only: bool = False) -> float | None:
+        """:meth:`pose_z` (``placement`` -1: no pusher), cached on the pose and on the problem's
+        content; ``known_only``: None instead of running the measure on a problem not seen before."""
         key = (x, y, yaw, placement, kind)
         hit = self._z.get(key)
         if hit is not None:
             return hit
-        self.pose_evaluations += 1
         pose = self.pose3(x, y, yaw)
+        content = supports = None
         if pose is None:
             z = -math.inf
         else:
             scene = self.scenario.scene
-            supports = self.rest(x, y, yaw).supports
-            if supports is None:
-                try:
-                    supports = scene.supports(pose)
-                except GrasplessError:  # overlapping a body: the collision check refuses the pose too
-                    supports = None
+            supports = self._supports_at(x, y, yaw)
             if supports is None:
                 z = -math.inf
             else:
                 # The problem is a function of these: the same bits give the same problem, so the same z.
-                gravity = np.asarray(pose.rotation).T @ self.scenario.environment.gravity
+                gravity = np.asarray(pose.rotation).T @ self.scenario.environment.gravity + 0.0  # no -0.0
                 content = (placement, kind, gravity.tobytes(),
                            tuple((s.points_in_object.tobytes(), s.normal_in_object.tobytes(), s.friction)
                                  for s in supports))
                 z = self._by_content.get(content)
                 if z is None:
+                    if known_only:
+                        return None
                     self.live_evaluations += 1
                     if placement < 0:
                         z = self._evaluate(lambda: scene.contacts(pose, supports=supports))
@@ -142,6 +195,7 @@ class LiveStabilityModel(PushModel):
                     if len(self._by_content) >= POSE_CACHE:
                         self._by_content.clear()
                     self._by_content[content] = z
+        self.pose_evaluations += 1
         if len(self._z) >= POSE_CACHE:
             self._z.clear()
         self._z[key] = z
@@ -181,18 +235,88 @@ class LiveStabilityModel(PushModel):
         self._cache[key] = motion
         return motion
 
+    def poses(self, motion: Motion, step: float | None = None) -> list[np.ndarray]:
+        """:meth:`PushModel.poses`, and where the support changes between two of them (onto a ramp,
+        over a ridge) the last pose before the change and the first after it, found by bisection
+        along the segment (:data:`TRANSITION_TOL`, :data:`TRANSITION_GAP`): a box tipping over a
+        ridge has z -> 0 there, between any two samples."""
+        samples = super().poses(motion, step)
+        if not samples or self.open_ground(np.vstack(samples)):
+            return samples
+        offset = self.scenario.placements[motion.placement].heading_offset
+        out = []
+        for segment, poses in zip(motion.segments, samples):
+            lengths = np.linspace(0.0, segment.length, len(poses))
+            start = poses[0] + [0.0, 0.0, offset]  # the segment's start as (x, y, heading)
+            bodies = [self.rest(x, y, yaw).bodies for x, y, yaw in poses.tolist()]
+            extra = []
+            for k in np.flatnonzero([a != b for a, b in zip(bodies, bodies[1:])]):
+                lo, hi = float(lengths[k]), float(lengths[k + 1])
+                while hi - lo > TRANSITION_TOL:
+                    mid = 0.5 * (lo + hi)
+                    x, y, h = dubins.advance(start, segment.kind, mid, self.radius).tolist()
+                    if self.rest(x, y, h - offset).bodies == bodies[k]:
+                        lo = mid
+                    else:
+                        hi = mid
+                # Just off the change, where coal's supports are those of either side (at it, a face
+                # tilted by less than the patch tolerance still counts as a face).
+                extra += [max(lo - TRANSITION_GAP, float(lengths[k])), min(hi + TRANSITION_GAP, float(lengths[k + 1]))]
+            if extra:
+                at = np.sort(np.concatenate([lengths, extra]))
+                poses = dubins.advance(start, segment.kind, at, self.radius) - [0.0, 0.0, offset]
+            out.append(poses)
+        return out
+
+    def open_ground(self, poses: np.ndarray) -> bool:
+        """Whether every pose (k x 3: x, y, yaw) is on open flat table: no obstacle and no friction
+        patch within the object's (and the pusher's) reach of it. There the object rests on its
+        bottom face at the table's height and every pose of one placement and segment kind has the
+        same stability problem, bit for bit (the table's whole face, gravity (0, 0, -g) in the object
+        frame, the same twist): one z covers them, and only the bounds can refuse them."""
+        if not len(poses) or self.scenario.environment.table is None:
+            return False
+        reach = self._reach + 2 * self.scenario.scene.contact_tolerance
+        xy = poses[:, :2]
+        for low, high in self._open_boxes:
+            if np.any(np.all((xy > low - reach) & (xy < high + reach), axis=1)):
+                return False
+        return True
+
     def _margin(self, motion: Motion) -> float:
         """The least live z over the motion's sampled poses (and at rest at its start if the
-        pusher is re-placed there), stopping at the first pose below :meth:`_bound`."""
+        pusher is re-placed there), stopping at the first pose below :meth:`_bound`; on open ground
+        (:meth:`open_ground`) one pose per segment is all it takes."""
         bound = self._bound()
         margin = math.inf
         if motion.replaced:
             margin = self.replacement_margin(motion)
-        for segment, poses in zip(motion.segments, self.poses(motion)):
+        samples = PushModel.poses(self, motion)
+        if samples and self.open_ground(np.vstack(samples)):
+            samples = [poses[:1] for poses in samples]
+        margin = self._least_z(motion, samples, margin, bound)
+        if margin >= bound and samples:  # valid at the samples: the poses at changes of support too
+            margin = self._least_z(motion, self.poses(motion), margin, bound)
+        return margin
+
+    def _least_z(self, motion: Motion, samples: list[np.ndarray], margin: float, bound: float) -> float:
+        """min(margin, z over the poses of ``samples``), stopping below ``bound``. The poses whose z
+        is known come first (a problem seen before): a motion across ground seen below the bound
+        fails without running the measure on the poses that lead there."""
+        unknown = []
+        for segment, poses in zip(motion.segments, samples):
             for x, y, yaw in poses.tolist():
                 if margin < bound:
                     return margin
-                margin = min(margin, self.pose_z(x, y, yaw, motion.placement, segment.kind))
+                z = self._z_at(x, y, yaw, motion.placement, segment.kind, known_only=True)
+                if z is None:
+                    unknown.append((x, y, yaw, segment.kind))
+                else:
+                    margin = min(margin, z)
+        for x, y, yaw, kind in unknown:
+            if margin < bound:
+                return margin
+            margin = min(margin, self.pose_z(x, y, yaw, motion.placement, kind))
         return margin
 
     def pose_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[np.ndarray]:
@@ -253,6 +377,11 @@ class LiveStabilityModel(PushModel):
         poses = self.poses(motion, step)
         if not poses:
             return True
+        every = np.vstack(poses)
+        if self.open_ground(every):  # resting on the table, nothing in reach: the bounds and the pusher alone
+            b = self.scenario.bounds
+            return bool(self._pusher_clear[motion.placement] and np.all((every[:, 0] >= b[0, 0]) & (every[:, 0] <= b[0, 1])
+                                                                         & (every[:, 1] >= b[1, 0]) & (every[:, 1] <= b[1, 1])))
         tolerance = 10 * self.scenario.scene.contact_tolerance
         previous = None
         for x, y, yaw in np.vstack(poses).tolist():
@@ -264,6 +393,29 @@ class LiveStabilityModel(PushModel):
                 if abs(height - previous[3]) > self._slope * moved + tolerance:
                     return False
             previous = (x, y, yaw, height)
+        return True
+
+    def lift(self, states: list[tuple]) -> list[tuple] | None:
+        """Weaves (:meth:`PushModel.lift`) are the flat table's answer to straights weaker than arcs;
+        with obstacles or patches a live z is not its kind's table value, so there is nothing to lift by."""
+        return super().lift(states) if self.exact_levels else None
+
+    def lift_level(self, floor: float) -> float | None:
+        return super().lift_level(floor) if self.exact_levels else None
+
+    def written_free(self, states: list[tuple]) -> bool:
+        """Collision-free at the poses a plan file gets (see :meth:`PushModel.written_free`), and
+        every written pose's live z at least the threshold: the plan holds where it is written,
+        not only where it was checked (a pose between two checks can be a tipping point)."""
+        if not super().written_free(states):
+            return False
+        step = self.scenario.collision_step / POSES_PER_STEP
+        bound = self._bound()
+        for a, b in zip(states, states[1:]):
+            motion = self.motion(a, b)
+            if motion.margin < bound or any(z.min(initial=math.inf) < bound
+                                            for z in self.pose_margins(motion, self.poses(motion, step))):
+                return False
         return True
 
     # --- states ---------------------------------------------------------------------------------

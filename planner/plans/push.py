@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -130,15 +131,20 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     settings = objective_of(scenario.objective, strategy)
     start_run(limit, seed, name)
     model = push_model(scenario) if model is None else model
+    seeds, started = [], time.perf_counter()
+    if getattr(model, "terrain", False):
+        seeds = _warm_start(scenario, name, WARM_SHARE * limit, seed)
+    warm_s = time.perf_counter() - started
     space, si = push_space(scenario, model)
     pdef = ob.ProblemDefinition(si)
     keep: list = []  # OMPL states must outlive the problem definition
     ends = push_problem(pdef, space, si, scenario, model, keep)
     checks0, evals0 = model.checks, model.evaluations
-    found = search(si, space, pdef, ends, model, settings, name, limit, scenario.range, progress)
+    found = search(si, space, pdef, ends, model, settings, name, limit - (time.perf_counter() - started),
+                   scenario.range, progress, seeds)
     solved = found.states is not None
-    result = Plan(scenario, model, solved, solved, name, name in OPTIMIZING, found.elapsed_s, seed,
-                  first_solution_s=found.first_solution_s,
+    result = Plan(scenario, model, solved, solved, name, name in OPTIMIZING, time.perf_counter() - started, seed,
+                  first_solution_s=warm_s + found.first_solution_s,
                   motion_checks=model.checks - checks0, motion_evaluations=model.evaluations - evals0, search=found)
     try:
         if solved:
@@ -146,6 +152,20 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
     finally:
         model.threshold = 0.0
     return result
+
+
+#: The share of a live plan's time that plans the same scenario on the z table first (:func:`_warm_start`).
+WARM_SHARE = 0.25
+
+
+def _warm_start(scenario: Scenario, name: str, budget: float, seed: int) -> list[list[tuple]]:
+    """The z table's plan of the scenario (its obstacles, terrain included, only collisions; a
+    fraction of a millisecond per motion check against tens live), as a first candidate path for
+    a live model on terrain: it keeps clear of every obstacle, so the live model checks it
+    quickly, on open ground. The live search evaluates it like its own paths; nothing of its z
+    is reused."""
+    warm = plan(dataclasses.replace(scenario, stability="table"), planner=name, time_limit=budget, seed=seed)
+    return [warm.search.states] if warm.solved else []
 
 
 def objective_of(settings: ObjectiveSettings, strategy: str | None) -> ObjectiveSettings:

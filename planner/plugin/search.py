@@ -142,18 +142,20 @@ class Clock:
 
 
 def search(si, space, pdef, ends, model, settings: ObjectiveSettings, name: str, limit: float, reach: float | None,
-           progress: bool = False) -> SearchResult:
+           progress: bool = False, seeds: list[list[tuple]] = ()) -> SearchResult:
     """Search the plan of the problem in ``pdef`` (its start and goal states ``ends``, a
     :class:`planner.plugin.problem.Endpoints`) with the margin model ``model``.
 
     ``name`` is the planner that optimizes the cost (or the lexicographic objective); ``limit``
     [s] the whole search's time. The model's ``threshold`` is left at the result's ``floor``
-    (the caller reads the motions of the path under it, then resets it to 0).
+    (the caller reads the motions of the path under it, then resets it to 0). ``seeds``: paths
+    (state tuples) tried like the direct motions before any planner runs (a warm start).
     """
     clock = Clock(limit, name, progress)
     try:
         with stop_on_sigint(clock.interrupted):
             runner = _Runner(si, space, pdef, ends, model, reach, clock)
+            runner.seeds = [list(states) for states in seeds]
             if settings.strategy == "bottleneck":
                 result = _bottleneck(runner, settings, name)
             elif settings.strategy == "lexicographic":
@@ -177,6 +179,7 @@ class _Runner:
         self.alive: list = []
         self.starts, self.goals, self.goal = ends.starts, ends.goals, ends.region
         self.pairs = [[a, b] for a in self.starts for b in self.goals]  # the one-motion paths
+        self.seeds: list[list[tuple]] = []  # warm-start paths, tried with the direct motions
 
     def run(self, name: str, objective, budget: float, poll=None) -> list[tuple] | None:
         """Run planner ``name`` for ``budget`` [s] with ``objective``: its exact path, or None."""
@@ -212,11 +215,16 @@ class _Runner:
         return states
 
     def direct(self) -> list[tuple[list[tuple], float]]:
-        """The one-motion paths from a start state to a goal state that are valid (under the
-        model's threshold), with their margins: checked before any planner runs, as they are
-        often the best plan."""
+        """The one-motion paths from a start state to a goal state, and the seed paths, that are
+        valid (under the model's threshold), with their margins: checked before any planner runs,
+        as they are often the best plan."""
         checked = [([a, b], self.model.check(a, b)) for a in self.starts for b in self.goals]
-        return [(path, margin) for path, (valid, margin, _) in checked if valid]
+        out = [(path, margin) for path, (valid, margin, _) in checked if valid]
+        for states in self.seeds:
+            valid, margin, _ = self.evaluate(states)
+            if valid:
+                out.append((states, margin))
+        return out
 
     def lifted(self, paths: list[list[tuple] | None]) -> list[tuple[list[tuple], float]]:
         """The paths lifted to the model's threshold by its ``lift`` (push models: straights below

@@ -66,6 +66,11 @@ def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
         table = expect_table(data.get(key, {}), key)
         faces_wanted[key] = table.pop("face", "-z")
     base = read_scenario(data, source, MODE_KEYS)
+    if base.stability != "table":
+        raise GrasplessError(
+            'Expected stability = "table" for tumble and pivot planning (its phase tables are exact on one flat '
+            "table, where a phase's z does not depend on the planar pose; live phases on terrain are not built)",
+            "planning.stability")
     shape = base.object.shape
     start_face = fc.find_face(shape, faces_wanted["start"], "start.face")
     goal_face = fc.find_face(shape, faces_wanted["goal"], "goal.face")
