@@ -219,33 +219,45 @@ class RestPose:
     supports: tuple | None = None
 
 
+def upward_faces(obstacle) -> list[tuple[np.ndarray, float, np.ndarray]]:
+    """The faces of a :class:`robots.Obstacle` that support (outward normal within
+    :data:`MAX_SUPPORT_TILT` of the vertical), as (unit normal, offset, corners [m]) in the world:
+    the face is ``normal · w = offset``."""
+    rotation = np.asarray(obstacle.pose.rotation)
+    translation = np.asarray(obstacle.pose.translation)
+    world = obstacle.shape.vertices @ rotation.T + translation
+    normals = obstacle.shape.facet_normals @ rotation.T
+    offsets = obstacle.shape.facet_offsets - normals @ translation  # n · w + offset <= 0 inside
+    tol = 1e-7 * obstacle.shape.size
+    cos_tilt = math.cos(MAX_SUPPORT_TILT)
+    return [(n / np.linalg.norm(n), float(-d), world[np.abs(world @ n + d) <= tol])
+            for n, d in zip(normals, offsets) if n[2] >= cos_tilt]
+
+
+def climbable(obstacle, table_height: float, height: float) -> bool:
+    """Whether an upward face of ``obstacle`` comes down to at most ``height`` [m] above the table
+    (an object that tall can be pushed onto it: a ramp, a low platform)."""
+    return any(face[:, 2].min() - table_height <= height for _, _, face in upward_faces(obstacle))
+
+
 def support_planes(bodies: list[tuple[str, object, object, float]], obstacles: list, table_height: float | None
                    ) -> list[SupportPlane]:
-    """The table's plane and every upward face of the obstacles (:data:`MAX_SUPPORT_TILT`).
+    """The table's plane and every upward face of the obstacles (:func:`upward_faces`).
 
     ``bodies``: the scene's (name, coal shape, placement, μ), the table first if there is one;
     ``obstacles``: the :class:`robots.Obstacle` s in the same order.
     """
     out = []
-    cos_tilt = math.cos(MAX_SUPPORT_TILT)
     first = 0
     if table_height is not None:
         out.append(SupportPlane(0, "table", np.array([0.0, 0.0, 1.0]), table_height,
                                 np.array([[-math.inf, -math.inf], [math.inf, math.inf]])))
         first = 1
     for i, o in enumerate(obstacles):
-        rotation = np.asarray(o.pose.rotation)
-        translation = np.asarray(o.pose.translation)
-        world = o.shape.vertices @ rotation.T + translation
-        normals = o.shape.facet_normals @ rotation.T
-        offsets = o.shape.facet_offsets - normals @ translation  # n · w + offset <= 0 inside
-        tol = 1e-7 * o.shape.size
-        for n, d in zip(normals, offsets):
-            if n[2] < cos_tilt:
-                continue
-            face = world[np.abs(world @ n + d) <= tol][:, :2]
-            out.append(SupportPlane(first + i, o.name, n / np.linalg.norm(n), float(-d),
-                                    np.array([face.min(axis=0), face.max(axis=0)]), ConvexHull(face).equations))
+        for n, offset, face in upward_faces(o):
+            xy = face[:, :2]
+            out.append(SupportPlane(first + i, o.name, n, offset, np.array([xy.min(axis=0), xy.max(axis=0)]),
+                                    ConvexHull(xy).equations))
     return out
 
 

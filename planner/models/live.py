@@ -28,14 +28,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-import stability
-from stability.errors import GrasplessError
 import coal
+import numpy as np
 import pinocchio as pin
 
-from robots.terrain import MAX_SUPPORT_TILT, RestPose
+import stability
+from robots.terrain import MAX_SUPPORT_TILT, RestPose, climbable
+from stability.errors import GrasplessError
 from planner.geometry import dubins
 from planner.models.push import MAX_SAMPLES, POSES_PER_STEP, Motion, PushModel
 from planner.plugin.model import margin_of
@@ -45,22 +44,6 @@ POSE_CACHE = 200_000
 #: [m] How close to a change of support (a ridge, a ramp's foot) a motion's samples are refined,
 #: and how far from it the two added poses lie.
 TRANSITION_TOL, TRANSITION_GAP = 1e-5, 4e-4
-
-
-def climbable(obstacle, table_height: float, height: float) -> bool:
-    """Whether some upward face of ``obstacle`` (a support, see robots.terrain) comes down to at most
-    ``height`` [m] above the table."""
-    rotation = np.asarray(obstacle.pose.rotation)
-    world = obstacle.shape.vertices @ rotation.T + np.asarray(obstacle.pose.translation)
-    normals = obstacle.shape.facet_normals @ rotation.T
-    offsets = obstacle.shape.facet_offsets - normals @ np.asarray(obstacle.pose.translation)
-    tol = 1e-7 * obstacle.shape.size
-    for n, d in zip(normals, offsets):
-        if n[2] >= math.cos(MAX_SUPPORT_TILT):
-            face = world[np.abs(world @ n + d) <= tol]
-            if face[:, 2].min() - table_height <= height:
-                return True
-    return False
 
 
 class LiveStabilityModel(PushModel):
