@@ -202,8 +202,8 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
         world = o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
         height = float(world[:, 2].max() - sc.environment.table.height)
         top.add_patch(plt.Polygon(_footprint(world), color="0.35", alpha=0.8))
-        top.annotate(f"{o.name}\n{height:.3g} m high", world[:, :2].mean(axis=0), color="w", ha="center",
-                     va="center", fontsize=7)
+        top.annotate(f"{o.name}\n{height:.3g} m", world[:, :2].mean(axis=0), color="w", ha="center",
+                     va="center", fontsize=6.5)
 
     # Every pose along the plan, the segment it belongs to, and where the pusher is re-placed.
     poses = np.vstack([s.poses for s in segs]) if segs else np.zeros((0, 3))
