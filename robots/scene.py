@@ -750,7 +750,10 @@ class _Live:
         self.face_polygons = []
         for n, d in zip(shape.facet_normals, shape.facet_offsets):
             corners = shape.vertices[np.abs(shape.vertices @ n + d) <= 1e-9 * shape.size]
-            self.face_polygons.append((_polygon(corners, -n, self.polygon_tol), -n))
+            polygon, inward = _polygon(corners, -n, self.polygon_tol), -n
+            polygon.setflags(write=False)  # shared by every pose's supports (and RestPose.supports)
+            inward.setflags(write=False)
+            self.face_polygons.append((polygon, inward))
         self.bottom = int(np.argmin(shape.facet_normals[:, 2]))
         self.bottom_depth = float(-shape.facet_offsets[self.bottom])  # [m] from the COM to the bottom face
         self.radius = float(np.linalg.norm(shape.vertices, axis=1).max())
