@@ -41,6 +41,8 @@ from planner.plugin.model import margin_of
 
 #: Pose z values kept (an exact cache: cleared when full).
 POSE_CACHE = 200_000
+#: The share of a plan's time kept for checking the chosen path at its written poses.
+WRITTEN_RESERVE = 0.1
 #: [m] How close to a change of support (a ridge, a ramp's foot) a motion's samples are refined,
 #: and how far from it the two added poses lie.
 TRANSITION_TOL, TRANSITION_GAP = 1e-5, 4e-4
@@ -63,6 +65,8 @@ class LiveStabilityModel(PushModel):
         self.pose_evaluations = 0  # poses whose problem was looked at (misses of the pose cache)
         # The table's levels are every z only where no obstacle can touch the object.
         self.exact_levels = not self.scenario.environment.obstacles and not self.scenario.environment.table.patches
+        #: The share of the time the search keeps for :meth:`written_free` (z at the plan file's poses).
+        self.written_reserve = 0.0 if self.exact_levels else WRITTEN_RESERVE
         self._rests: dict[tuple, RestPose] = {}
         sc = self.scenario
         #: Whether the object can be pushed onto an obstacle (an upward face reaching down to at most its

@@ -406,13 +406,15 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
 
     lift_level = getattr(model, "lift_level", lambda floor: None)
     relax = lift_level(out.floor) is not None
-    if name in OPTIMIZING and not clock.interrupted[0] and clock.remaining() > 0:
-        run(name, name, clock.remaining() * (PLANNER_SHARE if candidates else 1.0), relax)
+    # Time kept for checking the cheapest paths at the plan file's poses (live models evaluate z there).
+    reserve = getattr(model, "written_reserve", 0.0) * clock.limit
+    if name in OPTIMIZING and not clock.interrupted[0] and clock.remaining() > reserve:
+        run(name, name, (clock.remaining() - reserve) * (PLANNER_SHARE if candidates else 1.0), relax)
     restarts = 0
-    while not clock.interrupted[0] and clock.remaining() > 0:
+    while not clock.interrupted[0] and clock.remaining() > reserve:
         restarts += 1
         budget = max(RESTART_SHARE * clock.limit, 4 * out.first_solution_s if out.first_solution_s > 0 else 0.0)
-        run("RRTConnect", "RRTConnect restarts", min(budget, clock.remaining()), relax)
+        run("RRTConnect", "RRTConnect restarts", min(budget, clock.remaining() - reserve), relax)
     out.restarts = restarts
     # The cheapest path also free at the plan file's denser poses (where the model can tell).
     written_free = getattr(model, "written_free", lambda states: True)
