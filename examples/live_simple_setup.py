@@ -18,8 +18,8 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from planner import StabilityMotionValidator, StabilityObjective, StabilityValidityChecker, load_scenario
-from planner.models.live import LiveStabilityModel
+from planner import (LiveStabilityModel, StabilityMotionValidator, StabilityObjective, StabilityValidityChecker,
+                     load_scenario)
 
 SCENARIO = "examples/scenarios/push_along_wall.toml"
 

@@ -45,6 +45,7 @@ _EXPORTS = {
     "ModePlan": "plans.modes",
     "plan_modes": "plans.modes",
     "PushModel": "models.push",
+    "LiveStabilityModel": "models.live",
     "ModeModel": "models.modes",
     "Placement": "scenarios.push",
     "Scenario": "scenarios.push",

@@ -160,8 +160,7 @@ def _size(piece: np.ndarray) -> float:
         return 0.0
     if len(piece) == 2:
         return float(np.linalg.norm(piece[1] - piece[0]))
-    centred = piece - piece.mean(axis=0)
-    return float(np.linalg.svd(centred, compute_uv=False)[-1]) if len(piece) > 2 else 0.0
+    return float(np.linalg.svd(piece - piece.mean(axis=0), compute_uv=False)[-1])
 
 
 # --- resting poses ---------------------------------------------------------------------------------

@@ -107,6 +107,12 @@ def test_a_hand_written_simple_setup_plans_with_the_live_model():
     assert states[0][:2] == pytest.approx((0.0, 0.0)) and states[-1][0] == pytest.approx(1.0, abs=0.01)
 
 
+def test_the_live_model_is_a_public_name():
+    import planner
+
+    assert planner.LiveStabilityModel is LiveStabilityModel and "LiveStabilityModel" in planner.__all__
+
+
 def test_a_bad_stability_model_names_the_field():
     import tomllib
 
