@@ -189,6 +189,22 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
     def colour(z):
         return cmap(norm(min(z, norm.vmax)) if not math.isnan(z) else 0.0)
 
+    replaced = [i for i, s in enumerate(segs) if s.replaced]
+    picks = _plan_top_view(top, plan, norm, cmap, colour, placed, rotation, replaced)
+    _plan_z_curve(curve, plan, norm, colour, replaced)
+
+    status = "solved" if plan.solved else "NOT solved"
+    _titles(fig, f"{Path(sc.source or 'scenario').stem}: {plan.planner}, {status}, min z = {plan.min_z:.3f}", data)
+    return fig, PlotMarks(len(replaced), 0, len(picks))
+
+
+
+
+def _plan_top_view(top, plan: Plan, norm, cmap, colour, placed, rotation, replaced: list[int]) -> list[int]:
+    """The top view of a push plan: bounds, friction patches, obstacles, footprints coloured by z,
+    the path, start and goal, the pusher where it is placed; the footprints' pose indices."""
+    sc = plan.scenario
+    segs = plan.segments
     b = sc.bounds
     top.add_patch(plt.Rectangle((b[0, 0], b[1, 0]), b[0, 1] - b[0, 0], b[1, 1] - b[1, 0], fill=False, ls=":",
                                 color="0.5", label="bounds"))
@@ -209,7 +225,6 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
     poses = np.vstack([s.poses for s in segs]) if segs else np.zeros((0, 3))
     owner = np.concatenate([np.full(len(s.poses), i) for i, s in enumerate(segs)]) if segs else np.zeros(0, int)
     firsts = np.cumsum([0] + [len(s.poses) for s in segs])[:-1]
-    replaced = [i for i, s in enumerate(segs) if s.replaced]
     width = float(np.ptp(sc.object.shape.vertices[:, :2], axis=0).min())
     picks = _spread(poses[:, :2], FOOTPRINT_BUDGET, FOOTPRINT_SPACING * width, [firsts[i] for i in replaced])
     top.add_collection(PolyCollection([placed(poses[k]) for k in picks],
@@ -238,8 +253,16 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
     top.set_ylabel("y [m]")
     top.set_title(f"top view: {_count(len(segs), 'segment')}, {_count(len(picks), 'footprint')}", fontsize=9)
     top.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=7, frameon=False)
-    fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top, label="z of the segment", shrink=0.8)
+    top.figure.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top, label="z of the segment",
+                        shrink=0.8)
+    return picks
 
+
+def _plan_z_curve(curve, plan: Plan, norm, colour, replaced: list[int]) -> None:
+    """z along a push plan: each segment's z, z at each written pose (live models), the
+    re-placements, the min margin and the plan's minimum."""
+    sc = plan.scenario
+    segs = plan.segments
     starts = np.concatenate([[0.0], np.cumsum([s.length for s in segs])])
     curve.add_collection(LineCollection([[(starts[i], s.z), (starts[i + 1], s.z)] for i, s in enumerate(segs)
                                          if math.isfinite(s.z)],
@@ -275,9 +298,6 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
         index_axis.set_xlabel("segment", fontsize=8)
     curve.set_title("stability along the plan", fontsize=9)
     curve.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=7, frameon=False)
-    status = "solved" if plan.solved else "NOT solved"
-    _titles(fig, f"{Path(sc.source or 'scenario').stem}: {plan.planner}, {status}, min z = {plan.min_z:.3f}", data)
-    return fig, PlotMarks(len(replaced), 0, len(picks))
 
 
 # --- multi-mode plans ---------------------------------------------------------------------------------
