@@ -473,7 +473,23 @@ def mode_plan_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarra
     side.set_title(f"side view, face {data.get('start_face')} -> {data.get('goal_face')}", fontsize=9)
     fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top, label="z of the segment", shrink=0.8)
 
-    # z per segment: bars coloured by mode, re-placements between bars, tumbles starred.
+    _mode_z_bars(curve, data, z_of, norm, replacements, tumbles)
+
+    status = "solved" if data.get("solved") else "NOT solved"
+    min_z = data.get("min_z")
+    min_text = min_z if isinstance(min_z, str) else round(min_z or 0, 3)
+    name = Path(data.get("scenario") or "scenario").stem
+    _titles(fig, f"{name}: {data.get('planner')}, {status}, min z = {min_text}", data)
+    return fig, PlotMarks(len(replacements), len(tumbles), len(picks))
+
+
+__all__ = ["PlotMarks", "classify_rests", "mode_plan_figure", "plan_figure", "plot_mode_plan", "plot_plan"]
+
+
+def _mode_z_bars(curve, data: dict, z_of: list[float], norm, replacements: list[tuple[int, int]],
+                 tumbles: list[int]) -> None:
+    """z per segment of a mode plan: bars coloured by mode, re-placements between bars, tumbles starred."""
+    segs = data["segments"]
     n = len(segs)
     curve.bar(range(n), z_of, color=[MODE_COLOURS.get(s["mode"], "k") for s in segs], width=0.85)
     if n <= TICK_LABELS_UP_TO:
@@ -500,13 +516,3 @@ def mode_plan_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarra
     curve.set_ylim(0.0, ceiling)
     curve.set_ylabel("z of the segment (inf drawn at the top)")
     curve.set_title("stability per segment", fontsize=9)
-
-    status = "solved" if data.get("solved") else "NOT solved"
-    min_z = data.get("min_z")
-    min_text = min_z if isinstance(min_z, str) else round(min_z or 0, 3)
-    name = Path(data.get("scenario") or "scenario").stem
-    _titles(fig, f"{name}: {data.get('planner')}, {status}, min z = {min_text}", data)
-    return fig, PlotMarks(len(replacements), len(tumbles), len(picks))
-
-
-__all__ = ["PlotMarks", "classify_rests", "mode_plan_figure", "plan_figure", "plot_mode_plan", "plot_plan"]
