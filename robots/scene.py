@@ -623,8 +623,8 @@ class Scene:
         if not rows:
             return twist
         a = np.array(rows)
-        reach = float(np.linalg.norm(self.object.shape.vertices, axis=1).max())
-        scale = float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
+        reach = self._live().radius
+        scale = self._speed_scale(twist)
         speeds = a @ twist
         if speeds.min() >= -NORMAL_SPEED_RTOL * scale:  # into no support: nothing to follow (leaving is dropped)
             return twist
@@ -645,18 +645,24 @@ class Scene:
         force yet; a face the twist drives into is refused instead (an arc into a wall)."""
         if len(s.points_in_object) > 2:
             return False
-        reach = float(np.linalg.norm(self.object.shape.vertices, axis=1).max())
-        scale = float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
-        speeds = (twist[:3] + np.cross(twist[3:], s.points_in_object)) @ s.normal_in_object
+        speeds, scale = self._normal_speeds(s, twist)
         return bool(np.any(speeds < -NORMAL_SPEED_RTOL * scale))
 
     def _leaves(self, s: Support, twist: np.ndarray) -> bool:
         """Whether ``twist`` moves every point of support ``s`` away from its body (normal speeds
         above stability's NORMAL_SPEED_RTOL of the fastest an object point moves)."""
-        reach = float(np.linalg.norm(self.object.shape.vertices, axis=1).max())
-        scale = float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
-        speeds = (twist[:3] + np.cross(twist[3:], s.points_in_object)) @ s.normal_in_object
+        speeds, scale = self._normal_speeds(s, twist)
         return bool(np.all(speeds > NORMAL_SPEED_RTOL * scale))
+
+    def _normal_speeds(self, s: Support, twist: np.ndarray) -> tuple[np.ndarray, float]:
+        """The speeds [m/s] of support ``s``'s points along its normal (positive: away from the body),
+        and the fastest an object point moves under ``twist`` (:meth:`_speed_scale`)."""
+        speeds = (twist[:3] + np.cross(twist[3:], s.points_in_object)) @ s.normal_in_object
+        return speeds, self._speed_scale(twist)
+
+    def _speed_scale(self, twist: np.ndarray) -> float:
+        """[m/s] |v| + |ω| times the object's reach: the fastest an object point moves under ``twist``."""
+        return float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * self._live().radius)
 
     def finger_configuration(self, object_pose: Any, f: FingerContact) -> np.ndarray | None:
         """The joint configuration of a finger contact at this object pose (``None``: a pusher point)."""

@@ -36,7 +36,7 @@ import stability
 from robots.terrain import MAX_SUPPORT_TILT, RestPose, climbable
 from stability.errors import GrasplessError
 from planner.geometry import dubins
-from planner.models.push import MAX_SAMPLES, POSES_PER_STEP, Motion, PushModel
+from planner.models.push import POSES_PER_STEP, Motion, PushModel, inside_bounds
 from planner.plugin.model import margin_of
 
 #: Pose z values kept (an exact cache: cleared when full).
@@ -77,20 +77,17 @@ class LiveStabilityModel(PushModel):
         sc = self.scenario
         self._sphere = coal.Sphere(max(sc.pusher_radius, 1e-9))
         self._bodies = sc.environment.bodies()
-        table = [None] if sc.environment.table is not None else []
-        self._boxes = table + [o.bounding_box() for o in sc.environment.obstacles]
+        self._boxes = [None] + [o.bounding_box() for o in sc.environment.obstacles]  # the table first, unbounded
         self._pusher = [p.points_in_object - sc.pusher_radius * p.normal_in_object for p in sc.placements]
         self._slope = math.tan(MAX_SUPPORT_TILT)
         # x, y boxes of what makes ground not open: obstacles and friction patches.
-        self._open_boxes = [(box[0, :2], box[1, :2]) for box in self._boxes if box is not None]
-        if sc.environment.table is not None:
-            self._open_boxes += [(p.polygon_in_world.min(axis=0), p.polygon_in_world.max(axis=0))
-                                 for p in sc.environment.table.patches]
+        self._open_boxes = [(box[0, :2], box[1, :2]) for box in self._boxes[1:]]
+        self._open_boxes += [(p.polygon_in_world.min(axis=0), p.polygon_in_world.max(axis=0))
+                             for p in sc.environment.table.patches]
         # Whether each placement's pusher spheres clear the table with the object resting on it.
-        if sc.environment.table is not None:
-            floor = sc.environment.table.height - sc.scene.contact_tolerance
-            self._pusher_clear = [bool((sc.rest_height + points[:, 2]).min() - sc.pusher_radius >= floor)
-                                  for points in self._pusher]
+        floor = sc.environment.table.height - sc.scene.contact_tolerance
+        self._pusher_clear = [bool((sc.rest_height + points[:, 2]).min() - sc.pusher_radius >= floor)
+                              for points in self._pusher]
 
     def levels(self) -> list[float]:
         """The table's levels and, below them, the least admissible z (min_margin, or just above 0):
@@ -261,7 +258,7 @@ class LiveStabilityModel(PushModel):
         bottom face at the table's height and every pose of one placement and segment kind has the
         same stability problem, bit for bit (the table's whole face, gravity (0, 0, -g) in the object
         frame, the same twist): one z covers them, and only the bounds can refuse them."""
-        if not len(poses) or self.scenario.environment.table is None:
+        if not len(poses):
             return False
         reach = self._reach + 2 * self.scenario.scene.contact_tolerance
         xy = poses[:, :2]
@@ -331,8 +328,7 @@ class LiveStabilityModel(PushModel):
     def pose_free(self, x: float, y: float, yaw: float, placement: int) -> bool:
         """Inside the bounds, the object at rest there (its rest overlaps no body) and the pusher's
         spheres clear of every body."""
-        b = self.scenario.bounds
-        if not (b[0, 0] <= x <= b[0, 1] and b[1, 0] <= y <= b[1, 1]):
+        if not inside_bounds(self.scenario.bounds, np.array([[x, y, yaw]])):
             return False
         pose = self.pose3(x, y, yaw)
         return pose is not None and self._pusher_free(pose, placement)
@@ -354,24 +350,15 @@ class LiveStabilityModel(PushModel):
                     return False
         return True
 
-    def motion_is_free(self, motion: Motion, step: float | None = None) -> bool:
+    def _poses_free(self, motion: Motion, poses: list[np.ndarray]) -> bool:
         """Every sampled pose free (:meth:`pose_free`), and between two the COM's height changing by at
         most tan(MAX_SUPPORT_TILT) times how far any object point moved (else the rest jumped: a step)."""
-        step = self.scenario.collision_step if step is None else step
-        length = sum(s.length for s in motion.segments)
-        if length / (step / (1.0 + self._reach / self.radius)) > MAX_SAMPLES:
-            return False
-        poses = self.poses(motion, step)
-        if not poses:
-            return True
         every = np.vstack(poses)
         if self.open_ground(every):  # resting on the table, nothing in reach: the bounds and the pusher alone
-            b = self.scenario.bounds
-            return bool(self._pusher_clear[motion.placement] and np.all((every[:, 0] >= b[0, 0]) & (every[:, 0] <= b[0, 1])
-                                                                         & (every[:, 1] >= b[1, 0]) & (every[:, 1] <= b[1, 1])))
+            return self._pusher_clear[motion.placement] and inside_bounds(self.scenario.bounds, every)
         tolerance = 10 * self.scenario.scene.contact_tolerance
         previous = None
-        for x, y, yaw in np.vstack(poses).tolist():
+        for x, y, yaw in every.tolist():
             if not self.pose_free(x, y, yaw, motion.placement):
                 return False
             height = float(self.pose3(x, y, yaw).translation[2])

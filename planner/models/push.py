@@ -236,15 +236,16 @@ class PushModel(MarginModel):
 
         A motion that would need more than :data:`MAX_SAMPLES` collision checks is refused.
         """
-        placement = self.scenario.placements[motion.placement]
         step = self.scenario.collision_step if step is None else step
         length = sum(s.length for s in motion.segments)
         if length / (step / (1.0 + self._reach / self.radius)) > MAX_SAMPLES:
             return False
         poses = self.poses(motion, step)
-        if not poses:
-            return True
-        return self._collision.free(np.vstack(poses), placement)
+        return not poses or self._poses_free(motion, poses)
+
+    def _poses_free(self, motion: Motion, poses: list[np.ndarray]) -> bool:
+        """:meth:`motion_is_free` of the sampled poses (one (k, 3) array per segment)."""
+        return self._collision.free(np.vstack(poses), self.scenario.placements[motion.placement])
 
     def lift(self, states: list[tuple]) -> list[tuple] | None:
         """``states`` with every straight push below the threshold replaced by a *weave* of arcs.
@@ -426,6 +427,12 @@ def z_text(z: float) -> str:
     return "infeasible (no equilibrium)" if z == -math.inf else f"z = {z:.4g}"
 
 
+def inside_bounds(bounds: np.ndarray, poses: np.ndarray) -> bool:
+    """Whether every pose (k x 3: x, y, yaw) has its COM inside ``bounds`` [[x_min, x_max], [y_min, y_max]]."""
+    xy = poses[:, :2]
+    return bool(np.all((xy >= bounds[:, 0]) & (xy <= bounds[:, 1])))
+
+
 class _CollisionChecker:
     """The object and the pusher's spheres against the obstacles, and the bounds of the COM.
 
@@ -449,9 +456,7 @@ class _CollisionChecker:
 
     def free(self, poses: np.ndarray, placement: Placement) -> bool:
         """True if no pose (k x 3: x, y, yaw) collides or leaves the bounds."""
-        b = self.sc.bounds
-        if np.any(poses[:, 0] < b[0, 0]) or np.any(poses[:, 0] > b[0, 1]) or np.any(poses[:, 1] < b[1, 0]) \
-                or np.any(poses[:, 1] > b[1, 1]):
+        if not inside_bounds(self.sc.bounds, poses):
             return False
         if not self.obstacles:
             return True
