@@ -12,8 +12,10 @@ variant), each with a fresh model:
   pose on the terrain, the scene's contacts (coal, or the whole face where nothing else is near)
   and z (the cache hits of bit-identical problems included: a planner's states are such states);
 - motion checks per second on seeded random motions (0 to 0.3 m), the live model against the
-  z table of ``PushModel`` in the same process;
-- plans (5 seeds x 10 s): min z, length, turning, re-placements, time to the first solution.
+  z table of ``PushModel`` in the same process (uncached: the worst case);
+- plans (5 seeds x 10 s): min z, length, turning, re-placements, time to the first solution, and
+  the motion checks per second during planning (the planner's own checks over its planning time:
+  the issue's target).
 
 Prints a table and writes ``benchmarks/results/live_model.json``.
 """
@@ -88,7 +90,10 @@ def measure(name: str, n_states: int, n_motions: int, seeds: list[int], time_lim
         terms = result.terms
         plans.append({"seed": seed, "solved": result.solved, "min_z": result.min_z, "length_m": terms.length,
                       "turning_rad": terms.turning, "replacements": terms.replacements,
-                      "first_solution_s": result.first_solution_s})
+                      "first_solution_s": result.first_solution_s, "motion_checks": result.motion_checks,
+                      "planning_time_s": result.planning_time_s})
+    row["motion_checks_per_s_planning"] = (sum(p["motion_checks"] for p in plans)
+                                           / sum(p["planning_time_s"] for p in plans))
     row["plans"] = plans
     return row
 
@@ -106,13 +111,14 @@ def main() -> int:
     n_states, n_motions, seeds, limit = (60, 10, [1], 2.0) if args.quick else (400, 100, [1, 2, 3, 4, 5], 10.0)
     rows = {}
     print(f"machine: {cpu_name()}, python {sys.version.split()[0]}; plans: {len(seeds)} seeds x {limit:g} s, medians")
-    print("| scenario | live states/s (target 2,000) | motion checks/s live (target 200) | z table | solved | min z "
-          "| length | turning | re-placements | first solution |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| scenario | live states/s (target 2,000) | motion checks/s in planning (target 200) | random motions: "
+          "live | z table | solved | min z | length | turning | re-placements | first solution |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in (SCENARIOS[:2] if args.quick else SCENARIOS):
         row = rows[name] = measure(name, n_states, n_motions, seeds, limit)
         plans = row["plans"]
-        print(f"| {name} | {row['states_per_s']:.0f} | {row['motion_checks_per_s_live']:.1f} | "
+        print(f"| {name} | {row['states_per_s']:.0f} | {row['motion_checks_per_s_planning']:.0f} | "
+              f"{row['motion_checks_per_s_live']:.1f} | "
               f"{row['motion_checks_per_s_table']:.0f} | {sum(p['solved'] for p in plans)}/{len(plans)} | "
               f"{_median(plans, 'min_z'):.4f} | {_median(plans, 'length_m'):.2f} m | {_median(plans, 'turning_rad'):.2f} rad "
               f"| {_median(plans, 'replacements'):.0f} | {_median(plans, 'first_solution_s'):.3f} s |", flush=True)

@@ -9,7 +9,9 @@ Prints a table and writes ``benchmarks/results/planning.json`` and ``planning.pn
 check throughput is measured directly on uncached random motions of ``push_around_wall`` (the
 stability of each push segment from the model's z table, the collisions densely along it), and
 against evaluating z with the fast engine for every segment of every motion (what a planner
-would pay without the table), in the same process.
+would pay without the table), in the same process. Last, the live model's targets on
+``push_up_ramp`` (live states and motion checks in planning per second,
+:func:`bench_live_model.measure`; all four live scenarios: ``bench_live_model.py``).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import stability  # noqa: E402
+from bench_live_model import measure as measure_live  # noqa: E402
 from bench_stability import cpu_name  # noqa: E402
 from planner import load_scenario, plan  # noqa: E402
 from planner.models.push import KINDS, PushModel
@@ -160,6 +163,11 @@ def main() -> int:
     print(f"  with the z table: {speed['checks_per_s']:.0f} checks/s; evaluating z per segment: "
           f"{speed['direct_checks_per_s']:.1f} checks/s ({speed['speedup']:.0f}x); {speed['valid']} of "
           f"{speed['motions']} valid")
+    print("Live stability on push_up_ramp (targets: 2,000 states/s, 200 motion checks/s in planning):")
+    live = measure_live("push_up_ramp", *((60, 10, [1], 2.0) if args.quick else (400, 100, [1, 2, 3, 4, 5], 10.0)))
+    print(f"  {live['states_per_s']:.0f} live states/s; {live['motion_checks_per_s_planning']:.0f} motion checks/s in "
+          f"planning ({live['motion_checks_per_s_live']:.1f}/s on uncached random motions); solved "
+          f"{sum(p['solved'] for p in live['plans'])}/{len(live['plans'])}")
     args.out.mkdir(parents=True, exist_ok=True)
     result = {
         "machine": {"arch": platform.machine(), "cpu": cpu_name(), "python": platform.python_version(),
@@ -170,6 +178,7 @@ def main() -> int:
         "turning_radius_m": model.radius,
         "planners": rows,
         "motion_checks": speed,
+        "live_push_up_ramp": live,
     }
     (args.out / "planning.json").write_text(json.dumps(result, indent=2) + "\n")
     plot(rows, args.out / "planning.png")

@@ -48,9 +48,10 @@ def test_live_z_equals_the_table_on_a_flat_table(paper):
         for segment, z in zip(motion.segments, live.pose_margins(motion, live.poses(motion))):  # at every pose
             assert z == pytest.approx(table.z_push[0, "SLR".index(segment.kind)], rel=1e-12)
         compared += 1
-    assert compared == 15 and live.pose_evaluations > 15 * 10
-    # On open flat ground every pose's problem is the same, bit for bit: the measure ran once per kind.
-    assert live.live_evaluations <= 3
+    assert compared == 15
+    # On open flat ground every pose's problem is the same, bit for bit: one problem per kind was built
+    # and measured (LiveStabilityModel.open_mask), the other poses took its z.
+    assert live.live_evaluations <= 3 and live.pose_evaluations <= 3
     assert live.open_ground(np.array([[0.0, 0.0, 0.0], [5.0, -3.0, 2.0]]))
     assert live.pose_z(1.0, -2.0, 0.3, 0, None) == pytest.approx(table.z_hold[0], rel=1e-12)
     assert live.exact_levels  # no obstacle: the table's levels are every z

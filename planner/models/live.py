@@ -46,6 +46,8 @@ WRITTEN_RESERVE = 0.1
 #: [m] How close to a change of support (a ridge, a ramp's foot) a motion's samples are refined,
 #: and how far from it the two added poses lie.
 TRANSITION_TOL, TRANSITION_GAP = 1e-5, 4e-4
+#: What supports the object on open ground (:meth:`LiveStabilityModel.open_mask`): the table's plane.
+OPEN_BODIES = ("table",)
 
 
 class LiveStabilityModel(PushModel):
@@ -80,14 +82,12 @@ class LiveStabilityModel(PushModel):
         self._boxes = [None] + [o.bounding_box() for o in sc.environment.obstacles]  # the table first, unbounded
         self._pusher = [p.points_in_object - sc.pusher_radius * p.normal_in_object for p in sc.placements]
         self._slope = math.tan(MAX_SUPPORT_TILT)
-        # x, y boxes of what makes ground not open: obstacles and friction patches.
-        self._open_boxes = [(box[0, :2], box[1, :2]) for box in self._boxes[1:]]
-        self._open_boxes += [(p.polygon_in_world.min(axis=0), p.polygon_in_world.max(axis=0))
-                             for p in sc.environment.table.patches]
+        self._open_boxes = open_boxes(sc.environment)
         # Whether each placement's pusher spheres clear the table with the object resting on it.
         floor = sc.environment.table.height - sc.scene.contact_tolerance
         self._pusher_clear = [bool((sc.rest_height + points[:, 2]).min() - sc.pusher_radius >= floor)
                               for points in self._pusher]
+        self._open_z: dict[tuple, float] = {}  # (placement, kind) -> z on open ground (one problem each)
 
     def levels(self) -> list[float]:
         """The table's levels and, below them, the least admissible z (min_margin, or just above 0):
@@ -150,6 +150,11 @@ class LiveStabilityModel(PushModel):
         hit = self._z.get(key)
         if hit is not None:
             return hit
+        is_open = self.is_open(x, y)
+        if is_open:  # one problem per (placement, kind) on open ground: no rest, no contacts to find
+            hit = self._open_z.get((placement, kind))
+            if hit is not None:
+                return hit
         pose = self.pose3(x, y, yaw)
         content = supports = None
         if pose is None:
@@ -179,6 +184,8 @@ class LiveStabilityModel(PushModel):
                     if len(self._by_content) >= POSE_CACHE:
                         self._by_content.clear()
                     self._by_content[content] = z
+        if is_open:
+            self._open_z[placement, kind] = z
         self.pose_evaluations += 1
         if len(self._z) >= POSE_CACHE:
             self._z.clear()
@@ -232,7 +239,8 @@ class LiveStabilityModel(PushModel):
         for segment, poses in zip(motion.segments, samples):
             lengths = np.linspace(0.0, segment.length, len(poses))
             start = poses[0] + [0.0, 0.0, offset]  # the segment's start as (x, y, heading)
-            bodies = [self.rest(x, y, yaw).bodies for x, y, yaw in poses.tolist()]
+            bodies = [OPEN_BODIES if is_open else self.rest(x, y, yaw).bodies
+                      for (x, y, yaw), is_open in zip(poses.tolist(), self.open_mask(poses).tolist())]
             extra = []
             for k in np.flatnonzero([a != b for a, b in zip(bodies, bodies[1:])]):
                 lo, hi = float(lengths[k]), float(lengths[k + 1])
@@ -252,20 +260,23 @@ class LiveStabilityModel(PushModel):
             out.append(poses)
         return out
 
+    def open_mask(self, poses: np.ndarray) -> np.ndarray:
+        """Which poses (k x 3: x, y, yaw) are on open flat table: no obstacle and no friction patch
+        within the object's (and the pusher's) reach. There the object rests on its bottom face at
+        the table's height and every pose of one placement and segment kind has the same stability
+        problem, bit for bit (the table's whole face, gravity (0, 0, -g) in the object frame, the
+        same twist): one z covers them, and only the bounds can refuse them."""
+        return open_mask(self._open_boxes, poses[:, :2], self._reach + 2 * self.scenario.scene.contact_tolerance)
+
     def open_ground(self, poses: np.ndarray) -> bool:
-        """Whether every pose (k x 3: x, y, yaw) is on open flat table: no obstacle and no friction
-        patch within the object's (and the pusher's) reach of it. There the object rests on its
-        bottom face at the table's height and every pose of one placement and segment kind has the
-        same stability problem, bit for bit (the table's whole face, gravity (0, 0, -g) in the object
-        frame, the same twist): one z covers them, and only the bounds can refuse them."""
-        if not len(poses):
-            return False
+        """Whether every pose (k x 3) is on open flat table (:meth:`open_mask`; False for none)."""
+        return bool(len(poses)) and bool(self.open_mask(poses).all())
+
+    def is_open(self, x: float, y: float) -> bool:
+        """:meth:`open_mask` of one pose."""
         reach = self._reach + 2 * self.scenario.scene.contact_tolerance
-        xy = poses[:, :2]
-        for low, high in self._open_boxes:
-            if np.any(np.all((xy > low - reach) & (xy < high + reach), axis=1)):
-                return False
-        return True
+        return not any(low[0] - reach < x < high[0] + reach and low[1] - reach < y < high[1] + reach
+                       for low, high in self._open_boxes)
 
     def _margin(self, motion: Motion) -> float:
         """The least live z over the motion's sampled poses (and at rest at its start if the
@@ -276,12 +287,18 @@ class LiveStabilityModel(PushModel):
         if motion.replaced:
             margin = self.replacement_margin(motion)
         samples = PushModel.poses(self, motion)
-        if samples and self.open_ground(np.vstack(samples)):
-            samples = [poses[:1] for poses in samples]
-        margin = self._least_z(motion, samples, margin, bound)
-        if margin >= bound and samples:  # valid at the samples: the poses at changes of support too
-            margin = self._least_z(motion, self.poses(motion), margin, bound)
+        margin = self._least_z(motion, [self._one_open(poses) for poses in samples], margin, bound)
+        if margin >= bound and samples and not self.open_ground(np.vstack(samples)):
+            # valid at the samples: the poses at changes of support too
+            margin = self._least_z(motion, [self._one_open(poses) for poses in self.poses(motion)], margin, bound)
         return margin
+
+    def _one_open(self, poses: np.ndarray) -> np.ndarray:
+        """A segment's poses with only the first of those on open ground (:meth:`open_mask`): they
+        all have its z."""
+        drop = self.open_mask(poses)
+        drop[np.argmax(drop)] = False
+        return poses[~drop]
 
     def _least_z(self, motion: Motion, samples: list[np.ndarray], margin: float, bound: float) -> float:
         """min(margin, z over the poses of ``samples``), stopping below ``bound``. The poses whose z
@@ -330,6 +347,8 @@ class LiveStabilityModel(PushModel):
         spheres clear of every body."""
         if not inside_bounds(self.scenario.bounds, np.array([[x, y, yaw]])):
             return False
+        if self.is_open(x, y):  # on the table, nothing in reach
+            return self._pusher_clear[placement]
         pose = self.pose3(x, y, yaw)
         return pose is not None and self._pusher_free(pose, placement)
 
@@ -354,14 +373,23 @@ class LiveStabilityModel(PushModel):
         """Every sampled pose free (:meth:`pose_free`), and between two the COM's height changing by at
         most tan(MAX_SUPPORT_TILT) times how far any object point moved (else the rest jumped: a step)."""
         every = np.vstack(poses)
-        if self.open_ground(every):  # resting on the table, nothing in reach: the bounds and the pusher alone
-            return self._pusher_clear[motion.placement] and inside_bounds(self.scenario.bounds, every)
+        if not inside_bounds(self.scenario.bounds, every):
+            return False
+        mask = self.open_mask(every)
+        if mask.any() and not self._pusher_clear[motion.placement]:
+            return False
+        if mask.all():  # resting on the table, nothing in reach: the bounds and the pusher alone
+            return True
         tolerance = 10 * self.scenario.scene.contact_tolerance
         previous = None
-        for x, y, yaw in every.tolist():
-            if not self.pose_free(x, y, yaw, motion.placement):
-                return False
-            height = float(self.pose3(x, y, yaw).translation[2])
+        for (x, y, yaw), is_open in zip(every.tolist(), mask.tolist()):
+            if is_open:
+                height = self.scenario.rest_height
+            else:
+                pose = self.pose3(x, y, yaw)
+                if pose is None or not self._pusher_free(pose, motion.placement):
+                    return False
+                height = float(pose.translation[2])
             if previous is not None:
                 moved = math.hypot(x - previous[0], y - previous[1]) + self._reach * abs(yaw - previous[2])
                 if abs(height - previous[3]) > self._slope * moved + tolerance:
@@ -406,3 +434,18 @@ class LiveStabilityModel(PushModel):
         if p >= len(self.scenario.placements):
             return -math.inf
         return self.pose_z(x, y, self.yaw(h, p), p, None)
+
+
+def open_boxes(environment) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The x, y bounding boxes [m] of what makes ground not open: obstacles and friction patches."""
+    boxes = [o.bounding_box() for o in environment.obstacles]
+    return [(box[0, :2], box[1, :2]) for box in boxes] + [
+        (p.polygon_in_world.min(axis=0), p.polygon_in_world.max(axis=0)) for p in environment.table.patches]
+
+
+def open_mask(boxes: list[tuple[np.ndarray, np.ndarray]], xy: np.ndarray, reach: float) -> np.ndarray:
+    """Which points (k x 2) [m] are farther than ``reach`` [m] from every box (:func:`open_boxes`)."""
+    mask = np.ones(len(xy), dtype=bool)
+    for low, high in boxes:
+        mask &= ~np.all((xy > low - reach) & (xy < high + reach), axis=1)
+    return mask
