@@ -21,6 +21,7 @@ demo: $(STAMP)
 	$(VENV)/bin/graspless plan examples/scenarios/push_along_wall.toml --time 3 -o out/push_along_wall_plan.json --plot out/push_along_wall_plan.png
 	$(VENV)/bin/graspless plan examples/scenarios/push_up_ramp.toml --time 10 -o out/push_up_ramp_plan.json --plot out/push_up_ramp_plan.png
 	$(VENV)/bin/graspless plan examples/scenarios/icy_patch.toml --time 10 -o out/icy_patch_plan.json --plot out/icy_patch_plan.png
+	$(VENV)/bin/graspless plan examples/scenarios/stand_up_the_ramp.toml --time 5 -o out/stand_up_the_ramp_plan.json --plot out/stand_up_the_ramp_plan.png
 	$(VENV)/bin/graspless sweep examples/sweeps/one_vs_two_point_push.toml -o out/one_vs_two_point_push.csv --plot out/one_vs_two_point_push.png
 
 test: $(STAMP)

@@ -4,7 +4,7 @@ and the motion cost's terms (length, turning, re-placements, tumbles, pivot phas
 
 Run from the repo root::
 
-    .venv/bin/python benchmarks/bench_modes.py            # 2 scenarios x 5 seeds x 10 s (about 3 minutes)
+    .venv/bin/python benchmarks/bench_modes.py            # 3 scenarios x 5 seeds x 10 s (about 4 minutes)
     .venv/bin/python benchmarks/bench_modes.py --quick    # pivot_walk, 1 seed x 10 s
 
 Prints a table and writes ``benchmarks/results/modes.json`` and a picture of each scenario's
@@ -63,8 +63,8 @@ def main() -> int:
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     print(f"machine: {cpu_name()} ({platform.machine()}, {os.cpu_count()} cores), python {platform.python_version()}")
-    names, seeds, limit = (["pivot_walk"], [1], 10.0) if args.quick else (["pivot_walk", "flip_then_push"],
-                                                                         [1, 2, 3, 4, 5], 10.0)
+    names, seeds, limit = (["pivot_walk"], [1], 10.0) if args.quick else (
+        ["pivot_walk", "flip_then_push", "stand_up_the_ramp"], [1, 2, 3, 4, 5], 10.0)
     rows = [run(name, seeds, limit, args.out) for name in names]
     ms = load_mode_scenario(SCENARIOS / "pivot_walk.toml")
     try:

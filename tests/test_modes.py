@@ -57,7 +57,6 @@ def test_face_frames_put_each_face_down_and_tumbles_land_on_the_side():
     (PIVOT, ("pivot", "fingers", 0, "q0"), [0.0, -0.3], "pivot.fingers[0].q0", "shape (3,)"),
     (PIVOT, ("pivot", "fingers", 0, "height"), 1.5, "pivot.fingers[0].height", "fraction"),
     (PIVOT, ("pivot", "fingers"), [], "pivot.fingers", "two [[pivot.fingers]]"),
-    (FLIP, ("planning", "stability"), "live", "planning.stability", 'Expected stability = "table" for tumble'),
 ])
 def test_bad_mode_scenarios_name_the_field(source, path, value, field, message):
     import tomllib

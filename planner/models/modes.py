@@ -12,6 +12,13 @@ a (face, push placement) or a (face, pivot edge). OMPL plans over
 
 with a rest (the object alone, z > 0) before and after every tumble and at every change of
 hold. The sequence of modes is whatever the tree finds; nothing is fixed per scenario.
+
+With ``stability = "live"`` (terrain: ramps, platforms, walls, friction patches), pushes are
+:class:`planner.models.live.LiveStabilityModel` s (z at every sampled pose on whatever supports
+the object) and a rest's z is evaluated at its pose in the whole scene; tumbles and pivots keep
+their tables, which are exact on open flat table (the problem in the face frame is the same at
+every planar pose there: the same supports, gravity, twist and finger kinematics), and are
+refused where an obstacle or a friction patch is within the object's reach (z -inf there).
 """
 
 from __future__ import annotations
@@ -32,8 +39,9 @@ from stability.errors import GrasplessError
 
 from planner.geometry import faces as fc
 from planner.geometry.planar import compose, inverse, se3
+from planner.models.live import WRITTEN_RESERVE, LiveStabilityModel, open_boxes, open_mask
 from planner.models.pivot import PivotModel, PivotMotion, edge_frame, pivot_models, signature
-from planner.models.push import Motion, PushModel, distinct_levels, z_text
+from planner.models.push import POSES_PER_STEP, Motion, PushModel, distinct_levels, z_text
 from planner.models.tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
 from planner.plugin.cost import MotionCost, path_cost
 from planner.plugin.model import MarginModel, margin_of
@@ -153,6 +161,15 @@ class ModeModel(MarginModel):
             raise GrasplessError(f"Expected some way to move the object, got none ({notes})", "modes")
         self.face_of = {f.index: k for k, f in enumerate(self.all_faces)}
         self._planes = [o.planes() for o in sc.environment.obstacles]
+        #: Live stability (terrain; see the module): then the tables' levels are not every z.
+        self.live = sc.stability == "live"
+        self.exact_levels = not self.live
+        self.written_reserve = WRITTEN_RESERVE if self.live else 0.0
+        self._open_boxes = open_boxes(sc.environment)
+        # [m] The object's reach from its COM in any orientation (a tumble turns it), and the tolerance.
+        self._open_reach = float(np.linalg.norm(sc.object.shape.vertices, axis=1).max()) + 2 * sc.scene.contact_tolerance
+        self._rest_scenes = [dataclasses.replace(sc.scene, object=fm.object) for fm in self.faces]
+        self._rests: dict[tuple, float] = {}  # (face, x, y, yaw) -> live z at rest
         self._cache: dict[tuple, ModeMotion] = {}
         self.checks = 0
         self.evaluations = 0
@@ -165,7 +182,40 @@ class ModeModel(MarginModel):
         nested(check_prism, fobj, "object")
         _, _, _, _, placements = nested(lambda p: pusher_placements(p, fobj), self.ms.pusher, "pusher")
         scene = dataclasses.replace(sc.scene, object=fobj)
-        return PushModel(dataclasses.replace(sc, scene=scene, placements=placements))
+        model = LiveStabilityModel if sc.stability == "live" else PushModel
+        return model(dataclasses.replace(sc, scene=scene, placements=placements))
+
+    # --- live stability: rests, and where the tables hold ---------------------------------------
+
+    def on_open_ground(self, poses: list[pin.SE3]) -> bool:
+        """Whether no obstacle and no friction patch is within the object's reach of any pose (the
+        frames' origins, the COM): there the tables are exact (see the module)."""
+        xy = np.array([np.asarray(p.translation)[:2] for p in poses]).reshape(-1, 2)
+        return bool(open_mask(self._open_boxes, xy, self._open_reach).all())
+
+    def rest_z(self, face: int, s) -> float:
+        """z of the object alone at rest on ``face`` at the planar pose ``s``: the face's table value,
+        or with live stability off open ground, evaluated where it settles in the whole scene (cached
+        exactly; -inf where it does not rest there)."""
+        fm = self.faces[face]
+        x, y, yaw = map(float, s)
+        if not self.live or self.on_open_ground([se3((x, y, yaw))]):
+            return fm.z_rest
+        key = (face, x, y, yaw)
+        z = self._rests.get(key)
+        if z is None:
+            if fm.push is not None:  # the push model's cache: its rests are the same problems
+                z = fm.push.rest_z(x, y, yaw)
+            else:
+                z = self._rest_scenes[face].rest(x, y, yaw).z
+            if len(self._rests) > 200_000:
+                self._rests.clear()
+            self._rests[key] = z
+        return z
+
+    def _table_z(self, z: float, poses) -> float:
+        """A tumble's or a pivot's table z, or -inf with live stability where the ground is not open."""
+        return z if not self.live or self.on_open_ground(poses) else -math.inf
 
     # --- states ---------------------------------------------------------------------------------
 
@@ -181,17 +231,31 @@ class ModeModel(MarginModel):
         pm = self.faces[hold.face].push
         if hold.mode == "push":  # the object and the pusher's spheres
             return pm.pose_free(x, y, yaw, hold.index)
-        return self._free(hold.face, [fc.pose3(self.faces[hold.face].object, (x, y, yaw), self.table_height)])
+        pose = fc.pose3(self.faces[hold.face].object, (x, y, yaw), self.table_height)
+        return self._free(hold.face, [pose]) and (not self.live or self.on_open_ground([pose]))
 
     def state_margin(self, state) -> float:
-        hold = self.hold(int(state[1].value))
-        return self.faces[hold.face].z_rest if hold is not None else -math.inf
+        x, y, yaw, h = self.values(state)
+        hold = self.hold(h)
+        return self.rest_z(hold.face, (x, y, yaw)) if hold is not None else -math.inf
 
     def world_pose(self, face: int, s, tilted: pin.SE3 | None = None) -> pin.SE3:
         """``world_T_object`` (the object's own frame) for a planar pose of a face frame."""
         fm = self.faces[face]
-        frame = fc.pose3(fm.object, s, self.table_height) if tilted is None else tilted
+        frame = self.frame_pose(face, s) if tilted is None else tilted
         return frame * pin.SE3(fm.face.rotation, np.zeros(3))
+
+    def frame_pose(self, face: int, s) -> pin.SE3:
+        """``world_T_faceframe`` of a planar pose with the face down: on the table, or with live
+        stability off open ground where the object settles on the terrain (on the table where it
+        does not rest: such a pose is refused, never written)."""
+        flat = fc.pose3(self.faces[face].object, s, self.table_height)
+        if not self.live or self.on_open_ground([flat]):
+            return flat
+        x, y, yaw = map(float, s)
+        fm = self.faces[face]
+        rest = fm.push.rest(x, y, yaw) if fm.push is not None else self._rest_scenes[face].rest_pose(x, y, yaw)
+        return flat if rest.pose is None else rest.pose
 
     # --- motions --------------------------------------------------------------------------------
 
@@ -206,7 +270,8 @@ class ModeModel(MarginModel):
         floor = self._floor() if self.threshold > 0 else None
         m = fm.pivots[hold.index].steer(s1, s2, floor, lambda walked, turning, phases: objective.total(
             MotionCost(walked, turning, pivot_phases=phases)))
-        return Part("pivot", hold.face, m.margin, s1, s2, hold, pivot=m)
+        part = Part("pivot", hold.face, m.margin, s1, s2, hold, pivot=m)
+        return part if not self.live else dataclasses.replace(part, z=self._table_z(m.margin, self._face_poses(part)))
 
     def _floor(self) -> float:
         return max(self.min_margin, self.threshold)
@@ -236,7 +301,7 @@ class ModeModel(MarginModel):
         options: list[list[Part]] = []
         replaced = MotionCost()
         if h1.face == h2.face:
-            parts = [] if h1 == h2 else [Part("rest", h1.face, self.faces[h1.face].z_rest, s1, s1)]
+            parts = [] if h1 == h2 else [Part("rest", h1.face, self.rest_z(h1.face, s1), s1, s1)]
             replaced = MotionCost(replacements=int(h1 != h2))
             options.append(parts + [self.continuous(h2, s1, s2)])
         else:
@@ -270,9 +335,11 @@ class ModeModel(MarginModel):
     def _tumble_at(self, at: np.ndarray, face: int, target: int, t: fc.Tumble, choice: TumbleChoice) -> list[Part]:
         """Rest, tumble from the planar pose ``at`` on ``face``, rest on ``target``."""
         land = compose(at, t.transform)
-        return [Part("rest", face, self.faces[face].z_rest, at, at),
-                Part("tumble", face, choice.profile.min_z, at, land, tumble=(t, choice)),
-                Part("rest", target, self.faces[target].z_rest, land, land)]
+        tumble = Part("tumble", face, choice.profile.min_z, at, land, tumble=(t, choice))
+        if self.live:
+            tumble = dataclasses.replace(tumble, z=self._table_z(tumble.z, self._face_poses(tumble)))
+        return [Part("rest", face, self.rest_z(face, at), at, at), tumble,
+                Part("rest", target, self.rest_z(target, land), land, land)]
 
     def motion_margin(self, s1, s2) -> float:
         a, b = self.values(s1), self.values(s2)
@@ -292,7 +359,27 @@ class ModeModel(MarginModel):
             for model in fm.pivots:
                 moving += [float(z) for profile in model.profiles.values() for z in profile]
             moving += [float(choice.profile.min_z) for _, choice in fm.tumbles]
-        return distinct_levels(moving, [fm.z_rest for fm in self.faces], self.min_margin)
+        levels = distinct_levels(moving, [fm.z_rest for fm in self.faces], self.min_margin)
+        if not self.live:
+            return levels
+        # Live z can lie below every table value (a push downhill): the search must reach such paths.
+        floor = max(self.min_margin, 1e-12)
+        return [floor, *(z for z in levels if z > floor * (1 + 1e-9))]
+
+    def written_free(self, states: list[tuple]) -> bool:
+        """With live stability, every push's written poses (denser than the checked ones) keep z at
+        least the threshold (:meth:`planner.models.live.LiveStabilityModel.written_free`)."""
+        if not self.live:
+            return True
+        bound = max(self.threshold, self.min_margin, 0.0)
+        for a, b in zip(states, states[1:]):
+            for part in self.motion(a, b).parts:
+                if part.kind == "push":
+                    pm = self.faces[part.face].push
+                    step = self.ms.base.collision_step / POSES_PER_STEP
+                    if any(z.min(initial=math.inf) < bound for z in pm.pose_margins(part.push, pm.poses(part.push, step))):
+                        return False
+        return True
 
     def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
         """(valid, margin, cost terms) of the motion between two (x, y, yaw, hold) tuples."""

@@ -20,7 +20,6 @@ from planner.plugin.planners import OPTIMIZING
 from planner.plans.push import POSES_PER_STEP, z_field, objective_of, plan_summary, run_fields
 from planner.plugin.problem import Endpoints, fill_problem, planning_space, start_run
 from planner.geometry.planar import se3
-from planner.models.push import KINDS
 from planner.plugin.search import SearchResult, search
 
 
@@ -93,14 +92,17 @@ class ModePlan:
         placement = pm.scenario.placements[part.hold.index]
         r = fm.face.rotation.T  # face frame -> object frame
         out = []
-        for segment, poses in zip(part.push.segments, pm.poses(part.push, pm.scenario.collision_step / POSES_PER_STEP)):
-            kind = KINDS.index(segment.kind)
+        written = pm.poses(part.push, pm.scenario.collision_step / POSES_PER_STEP)
+        profiles = pm.pose_margins(part.push, written) or [None] * len(written)  # live: z at every pose
+        for segment, poses, z, profile in zip(part.push.segments, written, pm.segment_margins(part.push, written),
+                                              profiles):
             twist = pm.twist(placement, segment.kind)
             out.append({
                 "mode": "push",
                 "support": {"face": fm.face.label},
                 "kind": {"S": "straight", "L": "left", "R": "right"}[segment.kind],
-                "z": z_field(float(pm.z_push[part.hold.index, kind])),
+                "z": z_field(z),
+                **({} if profile is None else {"pose_z": [z_field(float(v)) for v in profile]}),
                 "length_m": round(segment.length, 9),
                 "pusher": {"placement": placement.name, "type": placement.kind,
                            "points_in_object": (placement.points_in_object @ r.T).round(9).tolist(),

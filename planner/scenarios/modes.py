@@ -19,7 +19,7 @@ from stability.validation import check_integer, check_number, check_vector, show
 
 from planner.geometry import faces as fc
 from planner.models.pivot import PivotFinger
-from planner.scenarios.push import Scenario, read_scenario
+from planner.scenarios.push import Scenario, check_rests, read_scenario
 
 
 MODES = ("push", "tumble", "pivot")
@@ -65,15 +65,13 @@ def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
     for key in ("start", "goal"):
         table = expect_table(data.get(key, {}), key)
         faces_wanted[key] = table.pop("face", "-z")
-    base = read_scenario(data, source, MODE_KEYS)
-    if base.stability != "table":
-        raise GrasplessError(
-            'Expected stability = "table" for tumble and pivot planning (its phase tables are exact on one flat '
-            "table, where a phase's z does not depend on the planar pose; live phases on terrain are not built)",
-            "planning.stability")
+    base = read_scenario(data, source, MODE_KEYS, rests=False)
     shape = base.object.shape
     start_face = fc.find_face(shape, faces_wanted["start"], "start.face")
     goal_face = fc.find_face(shape, faces_wanted["goal"], "goal.face")
+    if base.stability == "live":
+        for field, pose, face in (("start", base.start, start_face), ("goal", base.goal, goal_face)):
+            check_rests(dataclasses.replace(base.scene, object=fc.face_object(base.object, face)), {field: pose})
     modes = data["modes"]
     if not isinstance(modes, list) or not modes or any(m not in MODES for m in modes) or len(set(modes)) != len(modes):
         raise GrasplessError(

@@ -114,8 +114,10 @@ def load_scenario(source: str | PathLike | dict, *, name: str | None = None) -> 
     return load_document(source, read_scenario, name)
 
 
-def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset()) -> Scenario:
-    """``extra``: further top-level keys a caller reads itself (the mode scenarios' tables)."""
+def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset(), rests: bool = True) -> Scenario:
+    """``extra``: further top-level keys a caller reads itself (the mode scenarios' tables);
+    ``rests``: whether to check the live model's rest at the start and the goal (on the object's
+    bottom face; a mode scenario checks its own faces)."""
     description = document_header(data, TOP_KEYS | extra, ("object", "environment", "pusher", "start", "goal"))
     obj = nested(object_from_dict, expect_table(data["object"], "object"), "object")
     nested(check_prism, obj, "object")
@@ -200,14 +202,14 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
         objective=objective,
         stability=stability,
     )
-    check_terrain(scenario)
+    check_terrain(scenario, rests)
     return scenario
 
 
-def check_terrain(sc: Scenario) -> None:
+def check_terrain(sc: Scenario, rests: bool = True) -> None:
     """What the live model needs of the terrain: friction patches inside the bounds (a z table knows
     one μ: patches need ``stability = "live"``), obstacles that do not overlap (which surface
-    supports the object would be ambiguous), and a stable rest at the start and the goal."""
+    supports the object would be ambiguous), and (``rests``) a stable rest at the start and the goal."""
     patches = sc.environment.table.patches
     if patches and sc.stability != "live":
         raise GrasplessError('Expected [planning] stability = "live" with friction patches (a z table assumes the '
@@ -228,7 +230,14 @@ def check_terrain(sc: Scenario) -> None:
         raise GrasplessError(
             f"Expected obstacles that do not overlap (which one supports the object there would be ambiguous), got "
             f"{c.first!r} {c.depth:.3g} m inside {c.second!r}", f"environment.obstacles[{names.index(c.first)}]")
-    for field, pose in (("start", sc.start), ("goal", sc.goal)):
+    if rests:
+        check_rests(scene, {"start": sc.start, "goal": sc.goal})
+
+
+def check_rests(scene: Scene, poses: dict[str, np.ndarray]) -> None:
+    """A stable rest of the scene's object (its bottom face down) at each planar pose (x, y, yaw),
+    the error naming the pose's field."""
+    for field, pose in poses.items():
         rest = scene.rest(*map(float, pose))
         if not rest.stable:
             raise GrasplessError(f"Expected the object to rest stably here, got no stable rest: {rest.reason}", field)

@@ -1,0 +1,116 @@
+"""Mode planning with live stability: pushes on terrain, tumbles and pivots on open flat table only."""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from planner import load_mode_scenario
+from planner.cli import main
+from planner.models.live import LiveStabilityModel
+from planner.models.modes import ModeModel
+from planner.plans.modes import plan_modes
+from planner.plans.push import POSES_PER_STEP
+
+SCENARIOS = ROOT / "examples" / "scenarios"
+Z_FLOOR, Z_UPHILL = 0.7366131658, 1.1982122676  # the box lying flat, pushed straight on the floor / up the ramp
+PLATFORM = 0.105796  # [m] the platform's height
+RAMP = math.atan2(PLATFORM, 0.6)  # [rad] the ramp's slope: 10° to 1e-6
+
+
+def _doc(name: str) -> dict:
+    return tomllib.loads((SCENARIOS / name).read_text())
+
+
+@pytest.fixture(scope="module")
+def ramp():
+    ms = load_mode_scenario(SCENARIOS / "stand_up_the_ramp.toml")
+    return ms, ModeModel(ms)
+
+
+def test_the_box_is_tumbled_on_the_floor_and_pushed_live_up_the_ramp(ramp):
+    """Standing on its end at the start, lying flat on the platform at the goal: the plan tumbles it
+    on the open floor (z inf: two position-controlled points and the floor) and pushes it straight up
+    the ramp, z at every written pose from the live model (higher uphill), the bottleneck the floor's
+    straight push. A fresh model gives the same z at every written pose."""
+    ms, _ = ramp
+    result = plan_modes(ms, seed=1, time_limit=5.0)
+    assert result.solved and result.modes() == ["tumble", "push"]
+    assert result.min_z == pytest.approx(Z_FLOOR, rel=1e-6)
+    assert result.terms.turning == pytest.approx(0.0, abs=1e-9) and result.terms.replacements == 0
+    model = result.model
+    tumble, push = (p for p in result.parts if p.kind != "rest")
+    assert model.on_open_ground(model.part_poses(tumble))
+    doc = result.to_dict()
+    segment = next(s for s in doc["segments"] if s["mode"] == "push")
+    heights = [p[2] for p in segment["poses"]]
+    assert heights[0] == pytest.approx(0.04, abs=1e-9) and heights[-1] == pytest.approx(PLATFORM + 0.04, abs=1e-6)
+    assert max(heights) < PLATFORM + 0.04 / math.cos(RAMP)  # the COM 4 cm above the ramp, tilted
+    pitch = max(2 * math.asin(min(1.0, math.hypot(p[3], p[4]))) for p in segment["poses"])  # tilt of the written poses
+    assert pitch == pytest.approx(RAMP, abs=1e-9)  # on the ramp the box lies tilted with it
+    assert min(segment["pose_z"]) == pytest.approx(Z_FLOOR, rel=1e-6)
+    assert max(segment["pose_z"]) == pytest.approx(Z_UPHILL, rel=1e-6)
+    pm = model.faces[push.face].push
+    fresh = LiveStabilityModel(pm.scenario)
+    written = pm.poses(push.push, pm.scenario.collision_step / POSES_PER_STEP)
+    again = np.concatenate(fresh.pose_margins(push.push, written))
+    assert again == pytest.approx(np.array(segment["pose_z"], dtype=float), rel=1e-12)
+    assert again.min() >= segment["z"] * (1 - 1e-12)
+
+
+def test_a_tumble_on_the_ramp_is_refused_and_rests_there_are_live(ramp):
+    """The tumble's table is exact on open floor only: on the ramp its z is -inf. A rest on the ramp
+    is evaluated where the box settles (tilted), not taken from the face's table."""
+    ms, model = ramp
+    stand, flat = (model.face_of[f.index] for f in (ms.start_face, ms.goal_face))
+    t, choice = next((t, c) for t, c in model.faces[stand].tumbles if model.face_of[t.target] == flat)
+    on_floor = model._tumble_at(np.zeros(3), stand, flat, t, choice)
+    on_ramp = model._tumble_at(np.array([0.8, 0.0, 0.0]), stand, flat, t, choice)
+    assert on_floor[1].z == choice.profile.min_z and on_ramp[1].z == -math.inf
+    fm = model.faces[flat]
+    assert model.rest_z(flat, (0.0, 0.0, 0.0)) == fm.z_rest
+    scene = model.faces[flat].push.scenario.scene
+    z_ramp = model.rest_z(flat, (0.8, 0.0, 0.0))
+    assert z_ramp == pytest.approx(scene.rest(0.8, 0.0, 0.0).z, rel=1e-12)
+    assert abs(z_ramp - fm.z_rest) > 1e-3
+    tilt = np.asarray(model.frame_pose(flat, (0.8, 0.0, 0.0)).rotation)
+    assert math.acos(tilt[2, 2]) == pytest.approx(RAMP, abs=1e-9)
+    assert model.exact_levels is False and model.levels()[0] == pytest.approx(ms.base.min_margin)
+
+
+def test_a_pivot_keeps_its_table_on_open_ground_and_is_refused_near_a_patch():
+    """pivot_walk with live stability and a rubber mat (μ 0.3) on the floor: a pivot walk away from
+    the mat has its table's z; one that ends within the box's reach of it, -inf."""
+    doc = _doc("pivot_walk.toml")
+    doc["planning"]["stability"] = "live"
+    doc["environment"]["table"]["patches"] = [
+        {"name": "mat", "friction": 0.3, "polygon": [[0.6, -0.2], [0.8, -0.2], [0.8, 0.2], [0.6, 0.2]]}]
+    model = ModeModel(load_mode_scenario(doc))
+    hold = next(h for h in model.holds if h.mode == "pivot")
+    away = model.continuous(hold, np.zeros(3), np.array([0.3, 0.0, 0.0]))
+    near = model.continuous(hold, np.zeros(3), np.array([0.55, 0.0, 0.0]))
+    assert away.z == away.pivot.margin > 0
+    assert near.pivot.margin > 0 and near.z == -math.inf
+    state = (0.55, 0.0, 0.0, model.holds.index(hold))
+    assert model.rest_z(hold.face, state[:3]) > 0  # at rest there the whole scene's z, the mat included
+
+
+def test_a_live_mode_goal_without_a_stable_rest_is_one_line_exit_2(tmp_path, capsys):
+    """The goal's rest is checked on the goal's face: lying flat with its COM 3 cm beyond the
+    platform's far edge, the box tips off it."""
+    doc = _doc("stand_up_the_ramp.toml")
+    doc["goal"]["x"] = 1.63
+    doc["planning"]["bounds"]["x"] = [-0.3, 1.8]
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(doc))
+    out = tmp_path / "plan.json"
+    assert main(["plan", str(path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith(f"graspless: error: {path}: goal") and "no stable rest" in err, err
+    assert not out.exists()
+
