@@ -416,7 +416,13 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
         budget = max(RESTART_SHARE * clock.limit, 4 * out.first_solution_s if out.first_solution_s > 0 else 0.0)
         run("RRTConnect", "RRTConnect restarts", min(budget, clock.remaining() - reserve), relax)
     out.restarts = restarts
-    # The cheapest path also free at the plan file's denser poses (where the model can tell).
+    _keep_cheapest(model, out, found)
+    return out
+
+
+def _keep_cheapest(model, out: SearchResult, found: list[tuple[float, float, list[tuple], MotionCost]]) -> None:
+    """``out``'s path: of the ``found`` (min z, cost, states, terms) at ``out.floor`` or above, the
+    cheapest also free at the plan file's denser poses (where the model can tell: ``written_free``)."""
     written_free = getattr(model, "written_free", lambda states: True)
     kept = sorted((item for item in found if item[0] >= out.floor), key=lambda item: item[1])
     chosen = next((item for item in kept if written_free(item[2])), None)
@@ -425,7 +431,6 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
         model.threshold = out.floor
     if math.isnan(out.bottleneck) and out.states is not None:
         out.bottleneck = out.min_z
-    return out
 
 
 def _lexicographic(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchResult:

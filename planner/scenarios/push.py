@@ -144,35 +144,7 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
     yaw_tolerance = nested(
         lambda g: check_number(g.get("yaw_tolerance", 0.05), "yaw_tolerance", minimum=0.0, strict=True),
         goal_table, "goal")
-    planning = expect_table(data.get("planning", {}), "planning")
-    nested(lambda p: check_keys(p, PLANNING_KEYS), planning, "planning")
-    bounds = nested(lambda p: _bounds(p.get("bounds"), start, goal, size), planning, "planning")
-    diagonal = float(np.linalg.norm(bounds[:, 1] - bounds[:, 0]))
-    turning = planning.get("turning_radius", "auto")
-    if turning != "auto":
-        turning = check_number(turning, "planning.turning_radius", minimum=0.0, strict=True)
-        if not 1e-3 * size <= turning <= 10 * diagonal:
-            raise GrasplessError(
-                f"Expected a turning radius between 1e-3 x the object's size and 10 x the bounds' diagonal "
-                f"({1e-3 * size:.3g} .. {10 * diagonal:.3g} m), got {turning:g}",
-                "planning.turning_radius",
-            )
-    else:
-        turning = None
-    step = check_number(planning.get("collision_step", 0.05 * size), "planning.collision_step", minimum=0.0, strict=True)
-    if not 1e-3 * size <= step <= size:
-        raise GrasplessError(
-            f"Expected a collision step between 1e-3 and 1 x the object's size ({1e-3 * size:.3g} .. {size:.3g} m), "
-            f"got {step:g}",
-            "planning.collision_step",
-        )
-    stability = planning.get("stability", "table")
-    if stability not in STABILITY_MODELS:
-        raise GrasplessError(f"Expected one of {', '.join(map(repr, STABILITY_MODELS))}, got {shown(stability)}",
-                             "planning.stability")
-    reach = planning.get("range")
-    if reach is not None:
-        reach = check_number(reach, "planning.range", minimum=0.0, strict=True)
+    planning = _planning(expect_table(data.get("planning", {}), "planning"), start, goal, size)
     objective = nested(lambda t: objective_settings(t, size), expect_table(data.get("objective", {}), "objective"),
                        "objective")
     planner = data.get("planner", "RRTstar")
@@ -190,20 +162,49 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
         goal=goal,
         position_tolerance=position_tolerance,
         yaw_tolerance=yaw_tolerance,
-        bounds=bounds,
         min_margin=check_number(data.get("min_margin", 0.0), "min_margin", minimum=0.0),
         planner=planner,
         time=check_number(data.get("time", 10.0), "time", minimum=0.0, strict=True),
         seed=check_seed(data.get("seed", 0), "seed"),
-        turning_radius=turning,
-        collision_step=step,
-        range=reach,
         source=source,
         objective=objective,
-        stability=stability,
+        **planning,
     )
     check_terrain(scenario, rests)
     return scenario
+
+
+def _planning(table: dict, start: np.ndarray, goal: np.ndarray, size: float) -> dict[str, Any]:
+    """The ``[planning]`` table's Scenario fields (``size`` [m]: the object's, the scale of the checks)."""
+    nested(lambda p: check_keys(p, PLANNING_KEYS), table, "planning")
+    bounds = nested(lambda p: _bounds(p.get("bounds"), start, goal, size), table, "planning")
+    diagonal = float(np.linalg.norm(bounds[:, 1] - bounds[:, 0]))
+    turning = table.get("turning_radius", "auto")
+    if turning != "auto":
+        turning = check_number(turning, "planning.turning_radius", minimum=0.0, strict=True)
+        if not 1e-3 * size <= turning <= 10 * diagonal:
+            raise GrasplessError(
+                f"Expected a turning radius between 1e-3 x the object's size and 10 x the bounds' diagonal "
+                f"({1e-3 * size:.3g} .. {10 * diagonal:.3g} m), got {turning:g}",
+                "planning.turning_radius",
+            )
+    else:
+        turning = None
+    step = check_number(table.get("collision_step", 0.05 * size), "planning.collision_step", minimum=0.0, strict=True)
+    if not 1e-3 * size <= step <= size:
+        raise GrasplessError(
+            f"Expected a collision step between 1e-3 and 1 x the object's size ({1e-3 * size:.3g} .. {size:.3g} m), "
+            f"got {step:g}",
+            "planning.collision_step",
+        )
+    stability = table.get("stability", "table")
+    if stability not in STABILITY_MODELS:
+        raise GrasplessError(f"Expected one of {', '.join(map(repr, STABILITY_MODELS))}, got {shown(stability)}",
+                             "planning.stability")
+    reach = table.get("range")
+    if reach is not None:
+        reach = check_number(reach, "planning.range", minimum=0.0, strict=True)
+    return {"bounds": bounds, "turning_radius": turning, "collision_step": step, "stability": stability, "range": reach}
 
 
 def check_terrain(sc: Scenario, rests: bool = True) -> None:
