@@ -84,20 +84,28 @@ def test_a_tumble_on_the_ramp_is_refused_and_rests_there_are_live(ramp):
 
 
 def test_a_pivot_keeps_its_table_on_open_ground_and_is_refused_near_a_patch():
-    """pivot_walk with live stability and a rubber mat (μ 0.3) on the floor: a pivot walk away from
-    the mat has its table's z; one that ends within the box's reach of it, -inf."""
+    """pivot_walk with live stability and a slippery mat (μ 0.3) under the start: the phase tables
+    are still the table's own (built on the table alone), a pivot walk away from the mat has the
+    table's z, one that starts on it -inf, and the rest on the mat is the whole scene's (lower)."""
     doc = _doc("pivot_walk.toml")
+    table = ModeModel(load_mode_scenario(doc))
     doc["planning"]["stability"] = "live"
     doc["environment"]["table"]["patches"] = [
-        {"name": "mat", "friction": 0.3, "polygon": [[0.6, -0.2], [0.8, -0.2], [0.8, 0.2], [0.6, 0.2]]}]
+        {"name": "mat", "friction": 0.3, "polygon": [[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]]}]
     model = ModeModel(load_mode_scenario(doc))
     hold = next(h for h in model.holds if h.mode == "pivot")
-    away = model.continuous(hold, np.zeros(3), np.array([0.3, 0.0, 0.0]))
-    near = model.continuous(hold, np.zeros(3), np.array([0.55, 0.0, 0.0]))
+    live_profiles = model.faces[hold.face].pivots[hold.index].profiles
+    table_profiles = table.faces[hold.face].pivots[hold.index].profiles
+    assert live_profiles.keys() == table_profiles.keys()
+    for key, z in live_profiles.items():
+        assert np.asarray(z) == pytest.approx(np.asarray(table_profiles[key]), rel=1e-12)
+    away = model.continuous(hold, np.array([0.3, 0.0, 0.0]), np.array([0.5, 0.0, 0.0]))
+    on_mat = model.continuous(hold, np.zeros(3), np.array([0.3, 0.0, 0.0]))
     assert away.z == away.pivot.margin > 0
-    assert near.pivot.margin > 0 and near.z == -math.inf
-    state = (0.55, 0.0, 0.0, model.holds.index(hold))
-    assert model.rest_z(hold.face, state[:3]) > 0  # at rest there the whole scene's z, the mat included
+    assert on_mat.pivot.margin > 0 and on_mat.z == -math.inf
+    z_table = model.faces[hold.face].z_rest
+    assert model.rest_z(hold.face, (0.5, 0.0, 0.0)) == z_table
+    assert 0 < model.rest_z(hold.face, (0.0, 0.0, 0.0)) < z_table - 0.1  # on the mat: less friction to resist with
 
 
 def test_a_live_mode_goal_without_a_stable_rest_is_one_line_exit_2(tmp_path, capsys):

@@ -107,49 +107,15 @@ class ModeModel(MarginModel):
         sc = ms.base
         self.table_height = sc.environment.table.height
         self.all_faces = fc.faces(sc.object.shape)
-        table_only = robots.Environment(sc.environment.table, (), sc.environment.gravity)
+        # The tables' scene: the table alone, one μ (with live stability they hold on open ground only).
+        table = dataclasses.replace(sc.environment.table, patches=())
+        table_only = robots.Environment(table, (), sc.environment.gravity)
         self.faces: list[FaceModes] = []
         # signature -> (choice, its finger points in the edge's frame): shared by congruent edges of any face
         tumble_cache: dict[tuple, tuple[TumbleChoice, list[np.ndarray]]] = {}
         bar = tqdm(self.all_faces, desc="z tables", unit="face", disable=None if progress else True, leave=False)
         for face in bar:
-            fobj = fc.face_object(sc.object, face)
-            scene = dataclasses.replace(sc.scene, object=fobj, environment=table_only)
-            rest = fc.pose3(fobj, (0, 0, 0), self.table_height)
-            result = stability.evaluate(scene.contacts(rest))
-            fm = FaceModes(face, fobj, scene, margin_of(result))
-            self.faces.append(fm)
-            if not fm.z_rest > 0:
-                fm.notes.append(f"the object alone is not stable at rest on it ({z_text(fm.z_rest)})")
-                continue
-            if "push" in ms.modes:
-                try:
-                    fm.push = self._push_model(fobj)
-                except GrasplessError as exc:
-                    fm.notes.append(f"push: {exc.message}")
-            if "pivot" in ms.modes:
-                models = pivot_models(scene, self.table_height, ms.pivot_fingers, ms.pivot_tilt, ms.pivot_max_turn,
-                                      ms.pivot_samples, ms.base.collision_step)
-                fm.pivots = [m for m in models if m.usable]
-                if not fm.pivots:
-                    why = "; ".join(sorted({r.split(";")[0][:90] for m in models for r in m.reasons.values() if r}))
-                    fm.notes.append(f"pivot: no edge the fingers can pivot about ({why})")
-            if "tumble" in ms.modes:
-                for t in fc.tumbles(sc.object, self.all_faces, face, self.table_height):
-                    key = signature(scene, t.edge)
-                    frame = edge_frame(fobj.shape, t.edge)
-                    if key not in tumble_cache:
-                        candidates = candidate_fingers(scene, t.edge, ms.tumble_friction, (0.0,))
-                        choice = choose_fingers(scene, rest, t.edge, candidates, ms.tumble_samples, pairs_of=3)
-                        tumble_cache[key] = (choice, [frame.actInv(f.p_in_object) for f in choice.fingers])
-                    choice, points_in_edge = tumble_cache[key]
-                    if not choice.feasible:
-                        fm.notes.append(f"tumble about {t.edge.name}: no finger placement keeps z > 0")
-                        continue
-                    fingers = tuple(dataclasses.replace(f, p_in_object=frame.act(p))
-                                    for f, p in zip(choice.fingers, points_in_edge))
-                    fm.tumbles.append((t, TumbleChoice(fingers, dataclasses.replace(choice.profile, edge=t.edge),
-                                                       choice.tried)))
+            self.faces.append(self._face_modes(face, table_only, tumble_cache))
         self.holds: list[Hold] = []
         for k, fm in enumerate(self.faces):
             if fm.push is not None:
@@ -176,6 +142,47 @@ class ModeModel(MarginModel):
         # The threshold (MarginModel): above 0, a motion between two states is the cheapest option that keeps it.
         self.threshold = 0.0
         self.deadline: float | None = None
+
+    def _face_modes(self, face: fc.Face, table_only: robots.Environment, tumble_cache: dict) -> FaceModes:
+        """z at rest on ``face``, its push model, its pivot models and its tumbles (their finger points
+        from ``tumble_cache``, shared by congruent edges of any face)."""
+        ms, sc = self.ms, self.ms.base
+        fobj = fc.face_object(sc.object, face)
+        scene = dataclasses.replace(sc.scene, object=fobj, environment=table_only)
+        rest = fc.pose3(fobj, (0, 0, 0), self.table_height)
+        fm = FaceModes(face, fobj, scene, margin_of(stability.evaluate(scene.contacts(rest))))
+        if not fm.z_rest > 0:
+            fm.notes.append(f"the object alone is not stable at rest on it ({z_text(fm.z_rest)})")
+            return fm
+        if "push" in ms.modes:
+            try:
+                fm.push = self._push_model(fobj)
+            except GrasplessError as exc:
+                fm.notes.append(f"push: {exc.message}")
+        if "pivot" in ms.modes:
+            models = pivot_models(scene, self.table_height, ms.pivot_fingers, ms.pivot_tilt, ms.pivot_max_turn,
+                                  ms.pivot_samples, sc.collision_step)
+            fm.pivots = [m for m in models if m.usable]
+            if not fm.pivots:
+                why = "; ".join(sorted({r.split(";")[0][:90] for m in models for r in m.reasons.values() if r}))
+                fm.notes.append(f"pivot: no edge the fingers can pivot about ({why})")
+        if "tumble" in ms.modes:
+            for t in fc.tumbles(sc.object, self.all_faces, face, self.table_height):
+                key = signature(scene, t.edge)
+                frame = edge_frame(fobj.shape, t.edge)
+                if key not in tumble_cache:
+                    candidates = candidate_fingers(scene, t.edge, ms.tumble_friction, (0.0,))
+                    choice = choose_fingers(scene, rest, t.edge, candidates, ms.tumble_samples, pairs_of=3)
+                    tumble_cache[key] = (choice, [frame.actInv(f.p_in_object) for f in choice.fingers])
+                choice, points_in_edge = tumble_cache[key]
+                if not choice.feasible:
+                    fm.notes.append(f"tumble about {t.edge.name}: no finger placement keeps z > 0")
+                    continue
+                fingers = tuple(dataclasses.replace(f, p_in_object=frame.act(p))
+                                for f, p in zip(choice.fingers, points_in_edge))
+                fm.tumbles.append((t, TumbleChoice(fingers, dataclasses.replace(choice.profile, edge=t.edge),
+                                                   choice.tried)))
+        return fm
 
     def _push_model(self, fobj: robots.RigidObject) -> PushModel:
         sc = self.ms.base
