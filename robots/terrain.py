@@ -306,18 +306,24 @@ class Settler:
         self.overlapped: set[str] = set()  # the bodies the candidates of the last settle overlapped
         if self.body_boxes is None:
             self.body_boxes = [None] * len(self.body_planes)
+        # Per body its bounding box grown by the object's reach, as plain floats (x0, y0, z0, x1, y1, z1).
+        reach = self.radius + 2 * self.tolerance
+        self._reach_boxes = [None if box is None else (*(box[0] - reach).tolist(), *(box[1] + reach).tolist())
+                             for box in self.body_boxes]
 
     def free(self, rotation: np.ndarray, centre: np.ndarray) -> set[int] | None:
         """None if the object at (rotation, centre) overlaps a body by more than the tolerance; else
         the bodies it may touch (those not clear of it by more than the tolerance)."""
-        world = self.vertices @ rotation.T + centre
         tol = self.tolerance
         near: set[int] = set()
-        reach = self.radius + 2 * tol
+        x, y, z = centre.tolist()
+        world = None
         for b, planes in enumerate(self.body_planes):
-            box = self.body_boxes[b]
-            if box is not None and (np.any(centre < box[0] - reach) or np.any(centre > box[1] + reach)):
+            box = self._reach_boxes[b]
+            if box is not None and not (box[0] <= x <= box[3] and box[1] <= y <= box[4] and box[2] <= z <= box[5]):
                 continue  # the object's sphere is outside the body's bounding box
+            if world is None:
+                world = self.vertices @ rotation.T + centre
             if planes is None:
                 low = float(world[:, 2].min()) - self.table_height
                 if low < -tol:
