@@ -7,8 +7,6 @@ import argparse
 import json
 import sys
 
-import numpy as np
-
 from stability import GrasplessError
 from stability.problem_file import read_document
 
@@ -62,7 +60,7 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
     from planner.plans.modes import plan_modes
     from planner.models.modes import ModeModel
     from planner.scenarios.modes import load_mode_scenario
-    from planner.plans.plot import plot_mode_plan
+    from planner.plans.plot import obstacle_corners, plot_mode_plan
 
     ms = load_mode_scenario(document, name=args.scenario)
     check_run(args)
@@ -76,8 +74,7 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()
-    obstacles = [o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
-                 for o in ms.base.environment.obstacles]
+    obstacles = obstacle_corners(ms.base.environment)
     write_plan(data, output, picture,
            lambda tmp, fmt: plot_mode_plan(data, ms.base.object.shape.vertices, tmp, fmt, obstacles))
     status = "solved" if result.solved else "NOT solved"

@@ -214,8 +214,7 @@ def _plan_top_view(top, plan: Plan, norm, cmap, colour, placed, rotation, replac
                                   zorder=1, label="friction patches" if k == 0 else None))
         top.annotate(f"{patch.name}, μ {patch.friction:g}", (polygon[:, 0].mean(), polygon[:, 1].max()),
                      color="tab:blue", ha="center", va="bottom", fontsize=8, zorder=6)
-    for o in sc.environment.obstacles:
-        world = o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
+    for o, world in zip(sc.environment.obstacles, obstacle_corners(sc.environment)):
         height = float(world[:, 2].max() - sc.environment.table.height)
         top.add_patch(plt.Polygon(_footprint(world), color="0.35", alpha=0.8))
         top.annotate(f"{o.name}\n{height:.3g} m", world[:, :2].mean(axis=0), color="w", ha="center",
@@ -363,6 +362,12 @@ def classify_rests(data: dict, size: float) -> list[tuple[str, int]]:
                       default=(len(segs), None))
         out[j] = ("replacement", nearest[0])
     return out
+
+
+def obstacle_corners(environment) -> list[np.ndarray]:
+    """The corners [m] of each obstacle of a :class:`robots.Environment`, world frame (``obstacles=``)."""
+    return [o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
+            for o in environment.obstacles]
 
 
 def plot_mode_plan(data: dict, vertices: np.ndarray, path: str | Path, format: str = "png",
