@@ -34,14 +34,16 @@ ROBOTS: dict[str, RobotInfo] = {
 
 
 @functools.lru_cache(maxsize=None)
-def _full_models(name: str) -> tuple[pin.Model, pin.GeometryModel]:
+def _full_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """The robot's kinematic model, its collision and its visual geometry."""
     source = ROBOTS[name].source
     if source is None:
         path = importlib.resources.files("robots") / "models" / f"{name}.urdf"
         with importlib.resources.as_file(path) as urdf:
             model = pin.buildModelFromUrdf(str(urdf))
             collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION)
-        return model, collision
+            visual = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL)
+        return model, collision, visual
     try:
         import example_robot_data
     except ImportError:
@@ -50,13 +52,14 @@ def _full_models(name: str) -> tuple[pin.Model, pin.GeometryModel]:
             "robot",
         ) from None
     robot = example_robot_data.load(source)
-    return robot.model, robot.collision_model
+    return robot.model, robot.collision_model, robot.visual_model
 
 
 @functools.lru_cache(maxsize=None)
-def _chain_models(name: str, tip: str) -> tuple[pin.Model, pin.GeometryModel]:
-    """The model reduced to the joints that move ``tip`` (the others locked at neutral)."""
-    model, collision = _full_models(name)
+def _chain_models(name: str, tip: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """The model reduced to the joints that move ``tip`` (the others locked at neutral), with its
+    collision and visual geometry."""
+    model, collision, visual = _full_models(name)
     if not model.existFrame(tip):
         tips = ", ".join(f.name for f in model.frames if f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME))
         raise GrasplessError(f"Unknown frame {tip!r} of robot {name!r}; its link frames are {tips}", "tip")
@@ -65,9 +68,19 @@ def _chain_models(name: str, tip: str) -> tuple[pin.Model, pin.GeometryModel]:
         raise GrasplessError(f"Expected a frame that a joint of {name!r} moves, got {tip!r} (fixed to its base)", "tip")
     locked = [j for j in range(1, model.njoints) if j not in chain]
     if not locked:
-        return model, collision
-    reduced, (reduced_collision,) = pin.buildReducedModel(model, [collision], locked, pin.neutral(model))
-    return reduced, reduced_collision
+        return model, collision, visual
+    reduced, (reduced_collision, reduced_visual) = pin.buildReducedModel(model, [collision, visual], locked,
+                                                                         pin.neutral(model))
+    return reduced, reduced_collision, reduced_visual
+
+
+def finger_visuals(name: str, tip: str | None = None) -> tuple[pin.Model, pin.GeometryModel]:
+    """The finger's kinematic model (as :func:`load_finger` reduces it) and its visual geometry
+    (URDF ``<visual>``: primitives and meshes), shared: do not modify them."""
+    if not isinstance(name, str) or name not in ROBOTS:
+        raise GrasplessError(f"Unknown robot {name!r}; expected one of {', '.join(sorted(ROBOTS))}", "robot")
+    model, _, visual = _chain_models(name, ROBOTS[name].tip if tip is None else tip)
+    return model, visual
 
 
 def load_finger(name: str, base: Any = None, tip: str | None = None) -> Finger:
@@ -85,7 +98,7 @@ def load_finger(name: str, base: Any = None, tip: str | None = None) -> Finger:
     tip = info.tip if tip is None else tip
     if not isinstance(tip, str):
         raise GrasplessError(f"Expected a frame name, got {type(tip).__name__}", "tip")
-    model, collision = _chain_models(name, tip)
+    model, collision, _ = _chain_models(name, tip)
     return Finger(name=name, model=pin.Model(model), tip=tip, base=base, collision_model=collision.copy(),
                   tip_radius=info.tip_radius, tip_allowance=info.tip_allowance)
 
