@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 import stability
+from stability import Problem
 from robots.terrain import MAX_SUPPORT_TILT, RestPose, climbable
 from stability.errors import GrasplessError
 from planner.geometry import dubins
@@ -191,6 +192,21 @@ class LiveStabilityModel(PushModel):
             self._z.clear()
         self._z[key] = z
         return z
+
+    def pose_problem(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> Problem | None:
+        """The problem :meth:`pose_z` evaluates at that pose in the whole scene (``placement`` -1: the
+        object alone at rest; None where there is none: no rest, the object overlapping a body, or
+        the scene refusing the motion there)."""
+        pose, supports = self.pose3(x, y, yaw), self._supports_at(x, y, yaw)
+        if pose is None or supports is None:
+            return None
+        try:
+            if placement < 0:
+                return self.scenario.scene.contacts(pose, supports=supports)
+            p = self.scenario.placements[placement]
+            return self.problem(p, np.zeros(6) if kind is None else self.twist(p, kind), pose, supports)
+        except GrasplessError:
+            return None
 
     @staticmethod
     def _evaluate(problem) -> float:

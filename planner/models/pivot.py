@@ -447,6 +447,27 @@ class PivotModel:
             values = np.linspace(0.0, phase.angle, count)
         return [(start * self.pose(phase.key, v), float(v)) for v in values]
 
+    def problem_at(self, key: str, value: float):
+        """The stability problem of phase ``key`` at ``value`` as its z profile evaluates it (the
+        canonical pose, the fingers with the phase's torques), and the finger contacts; None where
+        the fingers cannot hold the object there."""
+        pose = self.pose(key, value)
+        fingers = self.finger_contacts(pose, self.torques.get(key))
+        try:
+            return self.scene.contacts(pose, fingers, self.twist(key, pose)), fingers, pose
+        except GrasplessError:
+            return None
+
+    def finger_torques(self, fingers: list, pose: pin.SE3, forces: list[np.ndarray]) -> list[list[float]]:
+        """τ = Jᵀ f [N·m] of each finger (its configuration at ``pose``) for the forces [N, object axes]
+        its tip applies to the object."""
+        out = []
+        for f, force in zip(fingers, forces):
+            q = self.scene.finger_configuration(pose, f)
+            offset = np.asarray(pose.rotation) @ (f.finger.tip_radius * self.scene.contact_normal(f))
+            out.append(np.round(f.finger.torques(q, force, pose, offset), 9).tolist())
+        return out
+
     def phase_configurations(self, phase: Phase, values: np.ndarray) -> list[list[np.ndarray]]:
         """Per finger, the joint configuration (IK, within limits) at each value along the phase."""
         out = []

@@ -137,6 +137,21 @@ class PushModel(MarginModel):
         return sc.scene.contacts(pose, twist=twist, leaving="drop", extra=contacts + surfaces, follow=True,
                                  supports=supports)
 
+    def pose_problem(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> Problem | None:
+        """The stability problem at a written pose (x [m], y [m], yaw [rad]) of a push with
+        ``placement`` along a segment of ``kind`` (None: held at rest): on the flat table the same
+        problem everywhere (the object frame's), built once per (placement, kind). ``placement`` -1:
+        the object alone at rest (a re-placement)."""
+        key = (placement, kind)
+        memo = self.__dict__.setdefault("_problems", {})
+        if key not in memo:
+            if placement < 0:
+                memo[key] = self._table_scene.contacts(self._pose0)
+            else:
+                p = self.scenario.placements[placement]
+                memo[key] = self.problem(p, np.zeros(6) if kind is None else self.twist(p, kind))
+        return memo[key]
+
     def _fill_turns(self, radius: float, placements) -> None:
         sc = self.scenario
         for p in placements:

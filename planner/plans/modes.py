@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,7 +20,11 @@ from planner.plugin.cost import MotionCost
 from planner.plugin.planners import OPTIMIZING
 from planner.plans.push import POSES_PER_STEP, z_field, objective_of, plan_summary, run_fields
 from planner.plugin.problem import Endpoints, fill_problem, planning_space, start_run
+from planner.geometry import faces as fc
 from planner.geometry.planar import se3
+from planner.models.tumble import tumble_pose, tumble_twist
+from planner.plans.forces import forces_field, limiting_field, memoized
+from stability.errors import GrasplessError
 from planner.plugin.search import SearchResult, search
 
 
@@ -47,13 +52,20 @@ class ModePlan:
         return [p.kind for p in self.parts if p.kind != "rest"]
 
     def to_dict(self) -> dict[str, Any]:
+        """The plan file (built once per plan: the forces at every pose take a while; a copy each call)."""
+        if "_dict" not in self.__dict__:
+            self.__dict__["_dict"] = self._to_dict()
+        return copy.deepcopy(self.__dict__["_dict"])
+
+    def _to_dict(self) -> dict[str, Any]:
         m = self.model
+        self._forces, self._limiting = memoized(forces_field), memoized(limiting_field)
         segments, rests = [], []
         for part in self.parts:
             face = m.faces[part.face].face
             if part.kind == "rest":
                 rests.append({"face": face.label, "pose": _pose7(m.world_pose(part.face, part.start)),
-                              "z": z_field(part.z)})
+                              "z": z_field(part.z), "forces": self._forces(self._rest_problem(part), face.rotation.T)})
             elif part.kind == "push":
                 segments += self._push(part)
             elif part.kind == "tumble":
@@ -97,6 +109,8 @@ class ModePlan:
         for segment, poses, z, profile in zip(part.push.segments, written, pm.segment_margins(part.push, written),
                                               profiles):
             twist = pm.twist(placement, segment.kind)
+            problems = [pm.pose_problem(x, y, yaw, part.hold.index, segment.kind) for x, y, yaw in poses.tolist()]
+            weakest = int(np.argmin(profile)) if profile is not None and len(profile) else 0
             out.append({
                 "mode": "push",
                 "support": {"face": fm.face.label},
@@ -109,8 +123,26 @@ class ModePlan:
                            "normal_in_object": (r @ placement.normal_in_object).round(9).tolist()},
                 "twist_in_object": np.concatenate([r @ twist[:3], r @ twist[3:]]).round(12).tolist(),
                 "poses": [_pose7(m.world_pose(part.face, p)) for p in poses],
+                "forces": [self._forces(problem, r) for problem in problems],
+                "weakest": self._weakest(weakest, float(profile[weakest]) if profile is not None else z,
+                                         problems[weakest] if problems else None, r),
             })
         return out
+
+    def _rest_problem(self, part: Part):
+        """The problem of the object alone at rest (a rest part), in the face frame."""
+        m = self.model
+        fm = m.faces[part.face]
+        if m.live and fm.push is not None:
+            return fm.push.pose_problem(*map(float, part.start), -1, None)
+        return fm.scene.contacts(fc.pose3(fm.object, (0, 0, 0), m.table_height))
+
+    def _weakest(self, pose: int, z: float, problem, r: np.ndarray) -> dict:
+        """The plan file's ``weakest``: the pose index, its z and the limiting disturbance there
+        (object frame at the COM: the face frame's turned by ``r``)."""
+        d = self._limiting(problem)
+        return {"pose": pose, "z": z_field(z), "limiting_disturbance_in_object":
+                None if d is None else np.round(np.concatenate([r @ d[:3], r @ d[3:]]), 9).tolist()}
 
     def _tumble(self, part: Part) -> dict:
         m = self.model
@@ -119,6 +151,12 @@ class ModePlan:
         r = fm.face.rotation.T
         poses = m.part_poses(part)
         target = m.faces[m.face_of[t.target]].face
+        angles = m.tumble_angles(part)
+        rest = fc.pose3(fm.object, (0, 0, 0), m.table_height)
+        problems = [self._tumble_problem(fm, rest, t, choice, float(a)) for a in angles]
+        profile = choice.profile
+        low = float(profile.angles[int(np.nanargmin(profile.z))]) if np.isfinite(profile.z).any() else float(angles[0])
+        weakest = int(np.argmin(np.abs(angles - low)))
         return {
             "mode": "tumble",
             "support": {"edge_in_object": (edge_ends(fm.object.shape, t.edge) @ r.T).round(9).tolist(),
@@ -130,7 +168,17 @@ class ModePlan:
             "z_profile": {"angles_rad": choice.profile.angles.round(9).tolist(),
                           "z": [z_field(float(z)) for z in choice.profile.z]},
             "poses": [_pose7(p) for p in poses],
+            "forces": [self._forces(problem, r) for problem in problems],
+            "weakest": self._weakest(weakest, part.z, problems[weakest], r),
         }
+
+    @staticmethod
+    def _tumble_problem(fm, rest: pin.SE3, t, choice, angle: float):
+        """The tumble's problem at ``angle`` [rad] in the face frame (as its z profile evaluates it)."""
+        try:
+            return fm.scene.contacts(tumble_pose(rest, t.edge, angle), list(choice.fingers), tumble_twist(t.edge))
+        except GrasplessError:
+            return None
 
     def _pivot(self, part: Part) -> dict:
         m = self.model
@@ -142,10 +190,22 @@ class ModePlan:
                     "p_in_object": (r @ p).round(9).tolist(), "joint_names": list(mf.model.names[1:]),
                     "q": [], "torque_per_phase": []}
                    for f, (p, _), mf in zip(model.fingers, model.contacts, model.fingers_models)]
+        forces, torques = [], []
+        least = (math.inf, 0, None)  # (z, pose index, problem) of the weakest phase's first pose
         for phase in part.pivot.phases:
             samples = model.phase_poses(phase, m.phase_count(part, phase))
             values = np.array([v for _, v in samples])
             qs = model.phase_configurations(phase, values)
+            z_phase = model.phase_margin(phase.kind, phase.angle)
+            for _, value in samples:
+                found = model.problem_at(phase.key, value)
+                field = self._forces(found[0], r) if found is not None else None
+                forces.append(field)
+                torques.append(None if field is None else
+                               model.finger_torques(found[1], found[2], _finger_forces(field, len(found[1]), r)))
+            if z_phase < least[0] and samples:
+                found = model.problem_at(phase.key, samples[0][1])
+                least = (z_phase, len(poses), None if found is None else found[0])
             start = se3(phase.start)
             phases.append({
                 "kind": phase.kind if phase.kind.startswith("tilt") else "turn",
@@ -173,7 +233,17 @@ class ModePlan:
             "phases": phases,
             "fingers": fingers,
             "poses": poses,
+            "forces": forces,
+            "finger_torques": torques,  # per pose, per finger: τ = Jᵀ f of its nominal force [N·m]
+            "weakest": self._weakest(least[1], least[0], least[2], r),
         }
+
+
+def _finger_forces(field: dict, count: int, r: np.ndarray) -> list[np.ndarray]:
+    """The nominal force [N] each of the first ``count`` point contacts (the fingers) applies, from a
+    plan file's ``forces`` (object frame), turned back by ``r`` into the face frame."""
+    by_contact = {c["contact"]: np.sum(c["forces_in_object"], axis=0) for c in field["contacts"]}
+    return [r.T @ by_contact.get(f"contacts[{i}]", np.zeros(3)) for i in range(count)]
 
 
 def _pose7(pose: pin.SE3) -> list[float]:

@@ -17,6 +17,7 @@ from planner.geometry.planar import wrap
 from planner.models.push import POSES_PER_STEP, PushModel, push_model
 from planner.plugin.cost import MotionCost, ObjectiveSettings, check_strategy
 from planner.plugin.planners import OPTIMIZING
+from planner.plans.forces import forces_field, limiting_field, memoized
 from planner.plugin.problem import Endpoints, fill_problem, planning_space, start_run
 from planner.plugin.search import SearchResult, search
 from planner.scenarios.push import Scenario
@@ -78,8 +79,9 @@ class Plan:
         def pose7(p):
             return [round(v, 9) for v in pose_vector(self.model.pose3(*map(float, p)))]
 
+        forces, rest_forces, weakest = self._forces()
         segments = []
-        for s in self.segments:
+        for s, f, w in zip(self.segments, forces, weakest):
             placement = sc.placements[s.placement]
             segments.append({
                 "mode": "push",
@@ -93,6 +95,8 @@ class Plan:
                 "twist_in_object": s.twist.round(12).tolist(),
                 "poses": [pose7(p) for p in s.poses],
                 **({} if s.pose_z is None else {"pose_z": [z_field(float(z)) for z in s.pose_z]}),
+                "forces": f,
+                "weakest": w,
             })
         return {
             **run_fields(sc.source, self.solved, self.planner, self.optimizing, self.seed, self.planning_time_s,
@@ -101,11 +105,29 @@ class Plan:
             "exact": self.exact,
             "turning_radius_m": self.model.radius,
             "rest_z": z_field(self.model.z_rest),
-            "rests": [{"pose": pose7(p), "z": z_field(z)} for p, z in self.rests],
+            "rests": [{"pose": pose7(p), "z": z_field(z), "forces": f} for (p, z), f in zip(self.rests, rest_forces)],
             "motion_checks": self.motion_checks,
             "motion_evaluations": self.motion_evaluations,
             "segments": segments,
         }
+
+
+    def _forces(self) -> tuple[list[list], list, list[dict]]:
+        """Per segment the nominal forces at each written pose and its weakest pose (index, z and the
+        limiting disturbance there); the forces at each rest. Computed once per plan."""
+        if "_forces_memo" not in self.__dict__:
+            model = self.model
+            forces, limiting = memoized(forces_field), memoized(limiting_field)
+            per_segment, weakest = [], []
+            for s in self.segments:
+                problems = [model.pose_problem(x, y, yaw, s.placement, s.kind) for x, y, yaw in s.poses.tolist()]
+                k = int(np.argmin(s.pose_z)) if s.pose_z is not None and len(s.pose_z) else 0
+                per_segment.append([forces(p) for p in problems])
+                weakest.append({"pose": k, "z": z_field(float(s.pose_z[k]) if s.pose_z is not None else s.z),
+                                "limiting_disturbance_in_object": limiting(problems[k]) if problems else None})
+            rests = [forces(model.pose_problem(*map(float, p), -1, None)) for p, _ in self.rests]
+            self.__dict__["_forces_memo"] = per_segment, rests, weakest
+        return self.__dict__["_forces_memo"]
 
 
 def z_field(z: float) -> float | str | None:
