@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test clean
+.PHONY: demo test clean viewer-bundle
 
 $(STAMP): pyproject.toml setup.py stability/_kernel.cpp
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
@@ -15,9 +15,9 @@ $(STAMP): pyproject.toml setup.py stability/_kernel.cpp
 demo: $(STAMP)
 	$(VENV)/bin/graspless z examples/paper/*.json examples/scenes/*.toml
 	mkdir -p out
-	$(VENV)/bin/graspless plan examples/scenarios/push_around_wall.toml --time 5 -o out/push_around_wall_plan.json --plot out/push_around_wall_plan.png
+	$(VENV)/bin/graspless plan examples/scenarios/push_around_wall.toml --time 5 -o out/push_around_wall_plan.json --plot out/push_around_wall_plan.png --html out/push_around_wall.html
 	$(VENV)/bin/graspless plan examples/scenarios/flip_then_push.toml --time 5 -o out/flip_then_push_plan.json --plot out/flip_then_push_plan.png
-	$(VENV)/bin/graspless plan examples/scenarios/pivot_walk.toml --time 10 -o out/pivot_walk_plan.json --plot out/pivot_walk_plan.png
+	$(VENV)/bin/graspless plan examples/scenarios/pivot_walk.toml --time 10 -o out/pivot_walk_plan.json --plot out/pivot_walk_plan.png --html out/pivot_walk.html
 	$(VENV)/bin/graspless plan examples/scenarios/push_along_wall.toml --time 3 -o out/push_along_wall_plan.json --plot out/push_along_wall_plan.png
 	$(VENV)/bin/graspless plan examples/scenarios/push_up_ramp.toml --time 10 -o out/push_up_ramp_plan.json --plot out/push_up_ramp_plan.png
 	$(VENV)/bin/graspless plan examples/scenarios/icy_patch.toml --time 10 -o out/icy_patch_plan.json --plot out/icy_patch_plan.png
@@ -26,6 +26,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest
+
+# The viewer's three.js bundle (committed; rebuild after changing entry.js or the versions in package.json).
+viewer-bundle:
+	cd planner/outputs/viewer_assets && npm ci --silent && npm run --silent build && rm -rf node_modules
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -88,3 +88,10 @@ def test_bench_live_model_quick(tmp_path):
     (only,) = wall["plans"]
     assert only["solved"] and abs(only["min_z"] - 1.3221669585) < 1e-8  # along the wall, live
     assert len(ramp["plans"]) == 1  # 2 s: too short to count on a plan around the ramps (10 s in the benchmark)
+
+
+def test_bench_viewer_quick(tmp_path):
+    _run_quick("bench_viewer.py", tmp_path)
+    data = json.loads((tmp_path / "viewer_quick.json").read_text())
+    big = data["5 pivot segments, two fingers"]
+    assert big["segments"] == 5 and big["poses"] == 5 * data["pivot_walk"]["poses"] and big["html_mb"] > 0

@@ -1,5 +1,5 @@
 """The ``graspless`` command line, one module per command: :mod:`.z`, :mod:`.plan`, :mod:`.sweep`,
-:mod:`.bench` (imported when their command runs: ``graspless z`` on problem files loads neither
+:mod:`.bench`, :mod:`.view` (imported when their command runs: ``graspless z`` on problem files loads neither
 OMPL, coal nor Pinocchio); output files in :mod:`.files`, shared options in :mod:`.options`.
 
 Invalid input exits with status 2 and one line on stderr naming the file and the field; nothing
@@ -46,6 +46,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--strategy", help="bottleneck (default), lexicographic or length (default: the scenario's)")
     p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan as JSON")
     p.add_argument("--plot", metavar="PLAN.png", help="write a picture of the plan")
+    p.add_argument("--html", metavar="PLAN.html", help="write the plan in 3D: a self-contained HTML page")
+    v = sub.add_parser("view", help="a plan in 3D: one self-contained HTML page (works offline, opened from disk)")
+    v.add_argument("plan", metavar="PLAN.json", help="plan file written by graspless plan -o")
+    v.add_argument("-o", "--output", required=True, metavar="PLAN.html", help="the HTML page to write")
+    v.add_argument("--scenario", metavar="FILE", help="the plan's scenario file (default: the one the plan names)")
     b = sub.add_parser("bench", help="benchmark OMPL planners on scenarios (OMPL logs, Planner Arena database, plots)")
     b.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files (.toml or .json)")
     b.add_argument("--planners", required=True, help="comma-separated OMPL planners, e.g. RRTstar,BITstar,RRTConnect")

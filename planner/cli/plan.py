@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from stability import GrasplessError
 from stability.problem_file import read_document
@@ -27,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
         return _plan_modes(args, document)
     scenario = load_scenario(document, name=args.scenario)
     check_run(args)
-    output, picture = _plan_outputs(args)
+    output, picture, html = _plan_outputs(args)
     try:
         if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
             print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
@@ -37,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()
-    write_plan(data, output, picture, lambda tmp, fmt: plot_plan(result, tmp, fmt))
+    write_plan(data, output, picture, lambda tmp, fmt: plot_plan(result, tmp, fmt), html, scenario, args.scenario)
     status = "solved" if result.solved else "NOT solved"
     first = data["first_solution_s"]
     print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
@@ -64,7 +65,7 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
 
     ms = load_mode_scenario(document, name=args.scenario)
     check_run(args)
-    output, picture = _plan_outputs(args)
+    output, picture, html = _plan_outputs(args)
     try:
         if sys.stderr.isatty():
             print(f"building the z tables of modes {', '.join(ms.modes)} on every face ...", file=sys.stderr)
@@ -76,7 +77,8 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
     data = result.to_dict()
     obstacles = obstacle_corners(ms.base.environment)
     write_plan(data, output, picture,
-           lambda tmp, fmt: plot_mode_plan(data, ms.base.object.shape.vertices, tmp, fmt, obstacles))
+               lambda tmp, fmt: plot_mode_plan(data, ms.base.object.shape.vertices, tmp, fmt, obstacles),
+               html, ms.base, args.scenario)
     status = "solved" if result.solved else "NOT solved"
     counts = {m: result.modes().count(m) for m in ("push", "tumble", "pivot")}
     print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s, "
@@ -84,16 +86,22 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
     return 0 if result.solved else 1
 
 
-def _plan_outputs(args: argparse.Namespace) -> tuple[Output | None, Output | None]:
-    """``--output`` and ``--plot`` of ``plan``, checked before any work (also against each other
-    and the scenario file)."""
+def _plan_outputs(args: argparse.Namespace) -> tuple[Output | None, Output | None, Output | None]:
+    """``--output``, ``--plot`` and ``--html`` of ``plan``, checked before any work (also against
+    each other and the scenario file)."""
     output = check_output(args.output, "--output")
     picture = check_output(args.plot, "--plot", PLOT_FORMATS)
-    check_distinct([output, picture], [("scenario file", args.scenario)])
-    return output, picture
+    html = check_output(args.html, "--html", (".html",), "an HTML")
+    check_distinct([output, picture, html], [("scenario file", args.scenario)])
+    return output, picture, html
 
 
-def write_plan(data: dict, output: Output | None, picture: Output | None, draw) -> None:
-    """The plan file and its picture, renamed into place only when both exist."""
+def write_plan(data: dict, output: Output | None, picture: Output | None, draw, html: Output | None = None,
+               scenario=None, source: str | None = None) -> None:
+    """The plan file, its picture and its 3D page (:mod:`planner.outputs.viewer`), renamed into place
+    only when all exist."""
+    from planner.cli.view import page
+
     write_files([(output, lambda tmp: tmp.write_text(json.dumps(data, indent=1) + "\n")),
-                  (picture, lambda tmp: draw(tmp, picture.path.suffix.lower()[1:]))])
+                  (picture, lambda tmp: draw(tmp, picture.path.suffix.lower()[1:])),
+                  (html, lambda tmp: tmp.write_text(page(data, scenario, Path(source).stem), encoding="utf-8"))])

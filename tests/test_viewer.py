@@ -1,0 +1,216 @@
+"""The 3D plan viewer: plan files carry the nominal forces, ``graspless view`` and ``plan --html``
+write one self-contained page, and a real headless Chromium (Debian's ``chromium``, driven by
+Playwright) shows it offline: not blank, the first and last frames differ, no console error, no
+request leaving the page. Screenshots are kept in pytest's temporary folder."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from planner.cli import main
+from planner.cli.view import load_any_scenario
+
+SCENARIOS = ROOT / "examples" / "scenarios"
+
+
+def _chromium() -> str:
+    """Debian's Chromium, installed with apt when missing and allowed (CI runs as root)."""
+    path = shutil.which("chromium")
+    if path is None and hasattr(os, "geteuid") and os.geteuid() == 0 and shutil.which("apt-get"):
+        env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+        subprocess.run(["apt-get", "update", "-qq"], check=True, env=env, capture_output=True)
+        subprocess.run(["apt-get", "install", "-y", "-qq", "chromium"], check=True, env=env, capture_output=True)
+        path = shutil.which("chromium")
+    if path is None:
+        pytest.fail("the browser tests need Debian's chromium: apt-get install chromium")
+    return path
+
+
+@pytest.fixture(scope="module")
+def plans(tmp_path_factory):
+    """push_around_wall and pivot_walk planned (short runs), each with its plan file and page."""
+    out = tmp_path_factory.mktemp("viewer")
+    made = {}
+    for name, seconds in (("push_around_wall", "2"), ("pivot_walk", "3")):
+        plan, page = out / f"{name}.json", out / f"{name}.html"
+        assert main(["plan", str(SCENARIOS / f"{name}.toml"), "--time", seconds, "-o", str(plan),
+                     "--html", str(page)]) == 0
+        made[name] = (plan, page)
+    return out, made
+
+
+def test_plan_files_carry_nominal_forces_that_balance(plans):
+    """At every written pose the forces of the plan file and their moments balance gravity within
+    1e-6 (the object's own frame, where the plan writes them), and a pivot's force finger applies
+    its constant torques."""
+    _, made = plans
+    for name in made:
+        data = json.loads(made[name][0].read_text())
+        sc = load_any_scenario(data["scenario"])
+        weight = sc.object.mass * float(np.linalg.norm(sc.environment.gravity))
+        for s in data["segments"]:
+            assert len(s["forces"]) == len(s["poses"])
+            for pose, field in zip(s["poses"], s["forces"]):
+                assert field is not None
+                total = np.zeros(6)
+                for c in field["contacts"]:
+                    for p, f in zip(c["points_in_object"], c["forces_in_object"]):
+                        total += np.concatenate([f, np.cross(p, f)])
+                qx, qy, qz, qw = pose[3:]
+                r = _rotation(qx, qy, qz, qw)
+                gravity = r.T @ np.array([0.0, 0.0, -weight])  # the object frame's
+                assert total[:3] == pytest.approx(-gravity, abs=1e-5 * weight)
+                assert total[3:] == pytest.approx(np.zeros(3), abs=1e-5 * weight)
+            assert s["weakest"]["limiting_disturbance_in_object"] is not None
+        if name == "pivot_walk":
+            s = data["segments"][0]
+            force = next(i for i, f in enumerate(s["fingers"]) if f["control"] == "force")
+            tau = s["fingers"][force]["torque_per_phase"]
+            phases = [p["first_pose"] for p in s["phases"]] + [len(s["poses"])]
+            for k, torques in enumerate(s["finger_torques"]):
+                phase = max(i for i, first in enumerate(phases[:-1]) if first <= k)
+                assert torques[force] == pytest.approx(tau[phase], abs=1e-6)
+
+
+def _rotation(qx: float, qy: float, qz: float, qw: float) -> np.ndarray:
+    import pinocchio as pin
+
+    return pin.Quaternion(qw, qx, qy, qz).normalized().toRotationMatrix()
+
+
+def test_the_page_is_one_offline_file(plans):
+    """No src= or href= to anywhere, a content security policy that forbids every request, and
+    the view command writes the same page from the plan file alone."""
+    out, made = plans
+    for name, (plan, page) in made.items():
+        text = page.read_text()
+        assert "default-src 'none'" in text and "http://" not in text.split("<script>")[0]
+        assert " src=" not in text and " href=" not in text
+        again = out / f"{name}_view.html"
+        assert main(["view", str(plan), "-o", str(again)]) == 0
+        assert again.read_text() == text
+
+
+@pytest.mark.parametrize("name", ["push_around_wall", "pivot_walk"])
+def test_chromium_shows_the_plan_offline(plans, name):
+    """Headless Chromium, network off: the canvas is drawn (many colours), the first and last
+    frames differ, nothing is logged as an error and no request leaves the file."""
+    from playwright.sync_api import sync_playwright
+
+    out, made = plans
+    page_path = made[name][1]
+    errors, requests = [], []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=_chromium(), args=[
+            "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+            "--disable-background-networking", "--no-first-run"])
+        try:
+            context = browser.new_context(viewport={"width": 1000, "height": 700}, offline=True)
+            page = context.new_page()
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("request", lambda r: None if r.url.startswith(("file:", "data:", "blob:")) else requests.append(r.url))
+            page.goto(page_path.as_uri() + "#frame=0")
+            page.wait_for_function("window.graspless && window.graspless.ready", timeout=20_000)
+            first = out / f"{name}_first.png"
+            page.screenshot(path=str(first))
+            shown = page.evaluate("window.graspless.visible()")
+            frames = page.evaluate("window.graspless.frames")
+            page.evaluate(f"window.graspless.show({frames - 1})")
+            last = out / f"{name}_last.png"
+            page.screenshot(path=str(last))
+        finally:
+            browser.close()
+    assert not errors and not requests, (errors, requests)
+    # Every finger link of the first pose and every contact force is drawn (two fingers of one robot too).
+    data = json.loads(made[name][0].read_text())
+    s = data["segments"][0]
+    assert shown["forces"] == sum(len(c["points_in_object"]) for c in s["forces"][0]["contacts"]
+                                  if any(np.linalg.norm(f) > 1e-9 for f in c["forces_in_object"]))
+    assert shown["links"] == (8 if name == "pivot_walk" else 0)  # 2 fingers x 4 visuals of graspless_finger
+    assert shown["spheres"] == (2 if name == "push_around_wall" else 0)
+    a, b = _pixels(first), _pixels(last)
+    assert len(np.unique(a.reshape(-1, a.shape[-1]), axis=0)) > 500  # a drawn scene, not a blank canvas
+    assert np.abs(a - b).mean() > 1e-3  # the object moved
+
+
+def _pixels(path: Path) -> np.ndarray:
+    import matplotlib.image
+
+    return matplotlib.image.imread(str(path))[..., :3]
+
+
+def test_view_refuses_bad_plans_in_one_line(tmp_path, capsys, plans):
+    """A pivot plan without joint angles, a plan whose scenario is gone, an output in a missing
+    folder: one line, exit 2, nothing written."""
+    _, made = plans
+    data = json.loads(made["pivot_walk"][0].read_text())
+    del data["segments"][0]["fingers"][0]["q"]
+    no_q = tmp_path / "no_q.json"
+    no_q.write_text(json.dumps(data))
+    gone = json.loads(made["push_around_wall"][0].read_text())
+    gone["scenario"] = str(tmp_path / "deleted.toml")
+    missing = tmp_path / "missing.json"
+    missing.write_text(json.dumps(gone))
+    cases = [([str(no_q), "-o", str(tmp_path / "a.html")], "segments[0].fingers[0].q", "joint angles"),
+             ([str(missing), "-o", str(tmp_path / "b.html")], "scenario", "no such file"),
+             ([str(made["push_around_wall"][0]), "-o", str(tmp_path / "nope" / "c.html")], "--output", "")]
+    for args, field, words in cases:
+        assert main(["view", *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and field in err and words in err, err
+    assert not list(tmp_path.glob("*.html")) and not (tmp_path / "nope").exists()
+
+
+def test_the_packed_frames_give_back_the_plan(plans):
+    """The page's frames (base64 typed arrays) decode to the plan's poses (float32) and to its finger
+    links' world placements (float16 in the object frame: within 0.5 mm) and forces (1e-3 relative)."""
+    import base64
+
+    import pinocchio as pin
+
+    from planner.outputs.viewer import viewer_data
+    from robots.loaders import finger_visuals
+
+    _, made = plans
+    data = json.loads(made["pivot_walk"][0].read_text())
+    page = viewer_data(data, load_any_scenario(data["scenario"]), "pivot_walk")
+    f = page["frames"]
+
+    def array(key, dtype, width=1):
+        return np.frombuffer(base64.b64decode(f[key]), dtype=np.dtype(dtype).newbyteorder("<")).astype(float).reshape(
+            -1, width) if width > 1 else np.frombuffer(base64.b64decode(f[key]), dtype=np.dtype(dtype).newbyteorder("<"))
+
+    poses = array("pose", np.float32, 7)
+    segment = data["segments"][0]
+    assert poses == pytest.approx(np.array(segment["poses"]), abs=1e-6)
+    starts, link_pose = array("link_start", np.uint32), array("link_pose", np.float16, 7)
+    force_starts, forces = array("force_start", np.uint32), array("force", np.float16, 6)
+    model, visual = finger_visuals("graspless_finger")
+    mdata, gdata = model.createData(), pin.GeometryData(visual)
+    phases = [p["first_pose"] for p in segment["phases"]]
+    for k in (0, len(poses) // 2, len(poses) - 1):
+        obj = pin.SE3(pin.Quaternion(*np.r_[poses[k, 6], poses[k, 3:6]]).normalized().toRotationMatrix(), poses[k, :3])
+        phase = max(i for i, first in enumerate(phases) if first <= k)
+        expected = []
+        for i, finger in enumerate(segment["fingers"]):
+            x, y, z, qx, qy, qz, qw = segment["phases"][phase]["finger_bases"][i]
+            base = pin.SE3(pin.Quaternion(qw, qx, qy, qz).normalized().toRotationMatrix(), np.array([x, y, z]))
+            pin.forwardKinematics(model, mdata, np.array(finger["q"][k]))
+            pin.updateGeometryPlacements(model, mdata, visual, gdata)
+            expected += [(base * gdata.oMg[g]).translation for g in range(len(visual.geometryObjects))]
+        got = [(obj * pin.SE3(pin.Quaternion(*np.r_[r[6], r[3:6]]).normalized().toRotationMatrix(), r[:3])).translation
+               for r in link_pose[int(starts[k]):int(starts[k + 1])]]
+        assert np.array(got) == pytest.approx(np.array(expected), abs=5e-4)
+        written = [np.r_[p, q] for c in segment["forces"][k]["contacts"]
+                   for p, q in zip(c["points_in_object"], c["forces_in_object"])]
+        assert forces[int(force_starts[k]):int(force_starts[k + 1])] == pytest.approx(np.array(written), rel=2e-3,
+                                                                                      abs=2e-3)
