@@ -13,10 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from conftest import ROOT
 from planner.cli import main
 from planner.cli.view import load_any_scenario
+from stability import GrasplessError
 
 SCENARIOS = ROOT / "examples" / "scenarios"
 
@@ -214,3 +217,119 @@ def test_the_packed_frames_give_back_the_plan(plans):
                    for p, q in zip(c["points_in_object"], c["forces_in_object"])]
         assert forces[int(force_starts[k]):int(force_starts[k + 1])] == pytest.approx(np.array(written), rel=2e-3,
                                                                                       abs=2e-3)
+
+
+@pytest.fixture(scope="module")
+def flip(tmp_path_factory):
+    """A flip_then_push plan (a tumble, then a push) and its scenario."""
+    out = tmp_path_factory.mktemp("flip")
+    plan = out / "flip.json"
+    assert main(["plan", str(SCENARIOS / "flip_then_push.toml"), "--time", "1", "-o", str(plan)]) == 0
+    return plan
+
+
+def test_a_tumble_shows_its_pusher_points_outside_the_faces_they_drive(flip, tmp_path):
+    """A tumble's pusher spheres sit one radius out from the face each point lies on; --scenario
+    names the scenario when the plan's path is not where it was (here: the same file)."""
+    from planner.outputs.viewer import viewer_data
+
+    data = json.loads(flip.read_text())
+    sc = load_any_scenario(data["scenario"])
+    page = viewer_data(data, sc, "flip")
+    shape = sc.object.shape
+    tumble = next(s for s in page["segments"] if s["mode"] == "tumble")
+    assert tumble["spheres"]
+    for centre in tumble["spheres"]:
+        distance = shape.facet_normals @ np.array(centre) + shape.facet_offsets  # > 0 outside a face's plane
+        assert distance.max() == pytest.approx(sc.pusher_radius, abs=1e-6)
+    html = tmp_path / "flip.html"
+    assert main(["view", str(flip), "-o", str(html), "--scenario", str(SCENARIOS / "flip_then_push.toml")]) == 0
+    assert html.stat().st_size > 500_000
+
+
+def test_robot_meshes_become_triangles():
+    """finger_edu's URDF visuals are meshes (example-robot-data): each becomes vertices and faces
+    indexing them; graspless_finger's are its primitives."""
+    from planner.outputs.viewer import _geometry
+    from robots.loaders import finger_visuals
+
+    _, visual = finger_visuals("finger_edu")
+    meshes = [_geometry(g) for g in visual.geometryObjects]
+    assert meshes and all(m["kind"] == "mesh" for m in meshes)
+    for m in meshes:
+        faces = np.array(m["faces"])
+        assert faces.min() >= 0 and faces.max() < len(m["vertices"])
+    _, visual = finger_visuals("graspless_finger")
+    assert sorted(_geometry(g)["kind"] for g in visual.geometryObjects) == ["cylinder", "cylinder", "cylinder", "sphere"]
+
+
+_PLANS: dict = {}
+
+
+def _small_plans() -> dict:
+    """A push and a pivot plan as dicts (planned once: a second each), with their scenarios."""
+    if not _PLANS:
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, seconds in (("push_around_wall", "0.5"), ("pivot_walk", "1")):
+                path = Path(tmp) / f"{name}.json"
+                assert main(["plan", str(SCENARIOS / f"{name}.toml"), "--time", seconds, "-o", str(path)]) == 0
+                data = json.loads(path.read_text())
+                _PLANS[name] = (data, load_any_scenario(data["scenario"]))
+    return _PLANS
+
+
+def _nodes(value, path=()):
+    """The path of every node of a plan dict but the root (lists sampled: the first, one inside, the last)."""
+    out = []
+    children = value.items() if isinstance(value, dict) else (
+        [(i, value[i]) for i in sorted({0, len(value) // 2, len(value) - 1})] if isinstance(value, list) and value
+        else [])
+    for key, child in children:
+        out.append((*path, key))
+        out += _nodes(child, (*path, key))
+    return out
+
+
+def _set(value, path, new):
+    for key in path[:-1]:
+        value = value[key]
+    if new is _DELETE:
+        del value[path[-1]]
+    else:
+        value[path[-1]] = new
+
+
+_DELETE = object()
+
+
+@given(st.sampled_from(["push_around_wall", "pivot_walk"]), st.data())
+@settings(max_examples=150, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
+def test_hostile_plan_files_give_a_page_or_one_error(name, draw):
+    """A plan file with one to three fields replaced by hostile values (wrong types, sizes, NaN,
+    huge numbers, nested junk) or deleted: the view command's checks refuse it with a
+    GrasplessError naming the field, or the page is made; never another exception."""
+    import copy
+
+    from planner.cli.view import check_plan, page
+
+    plan, scenario = _small_plans()[name]
+    data = copy.deepcopy(plan)
+    leaves = st.one_of(st.none(), st.booleans(), st.integers(-3, 10**6), st.floats(allow_nan=True),
+                       st.text(max_size=5), st.sampled_from(["inf", "-inf", "push", "pivot", "tumble", "graspless_finger"]))
+    values = st.recursive(leaves, lambda inner: st.lists(inner, max_size=8) | st.dictionaries(
+        st.text(max_size=4), inner, max_size=3), max_leaves=12)
+    for _ in range(draw.draw(st.integers(1, 3))):
+        nodes = _nodes(data)
+        if not nodes:
+            break
+        path = draw.draw(st.sampled_from(nodes))
+        _set(data, path, draw.draw(st.one_of(values, st.just(_DELETE))))
+    try:
+        check_plan(data, "plan.json")
+    except GrasplessError as exc:
+        assert exc.source == "plan.json" and "\n" not in str(exc)
+        return
+    page(data, scenario, name, "plan.json")

@@ -76,39 +76,139 @@ def _read_plan(path: str) -> dict[str, Any]:
 
 
 def check_plan(plan: Any, source: str | None = None) -> None:
-    """What the viewer needs of a plan file (the error names the field and the file)."""
+    """Every field of a plan file the viewer reads (the error names the field and the file): the
+    segments with their poses, z, pusher or fingers, forces and weakest pose; a pivot's phases,
+    finger bases and joint angles at every pose; the rests."""
 
-    def fail(message: str, field: str) -> None:
+    def fail(message: str, field: str | None) -> None:
         raise GrasplessError(message, field, source)
 
-    if not isinstance(plan, dict):
-        fail(f"Expected a plan (a JSON object), got {type(plan).__name__}", None)
-    segments = plan.get("segments")
-    if not isinstance(segments, list) or not segments:
+    def table(value: Any, field: str) -> dict:
+        if not isinstance(value, dict):
+            fail(f"Expected a table, got {_kind(value)}", field)
+        return value
+
+    def items(value: Any, field: str, count: int | None = None) -> list:
+        if not isinstance(value, list) or (count is not None and len(value) != count):
+            fail(f"Expected a list{'' if count is None else f' of {count}'}, got "
+                 f"{_kind(value) if not isinstance(value, list) else f'{len(value)} items'}", field)
+        return value
+
+    def vector(value: Any, field: str, size: int) -> None:
+        if not (isinstance(value, list) and len(value) == size and all(_finite(v) for v in value)):
+            fail(f"Expected {size} finite numbers", field)
+
+    def z(value: Any, field: str) -> None:
+        if not (value is None or value in ("inf", "-inf") or _finite(value)):
+            fail('Expected a z: a number, "inf", "-inf" or null', field)
+
+    def text(value: Any, field: str) -> None:
+        if not isinstance(value, str):
+            fail(f"Expected a string, got {_kind(value)}", field)
+
+    def forces(value: Any, field: str) -> None:
+        if value is None:
+            return
+        for j, c in enumerate(items(table(value, field).get("contacts"), f"{field}.contacts")):
+            c = table(c, f"{field}.contacts[{j}]")
+            points = items(c.get("points_in_object"), f"{field}.contacts[{j}].points_in_object")
+            pushes = items(c.get("forces_in_object"), f"{field}.contacts[{j}].forces_in_object", len(points))
+            for k, (p, f) in enumerate(zip(points, pushes)):
+                vector(p, f"{field}.contacts[{j}].points_in_object[{k}]", 3)
+                vector(f, f"{field}.contacts[{j}].forces_in_object[{k}]", 3)
+
+    plan = table(plan, None)
+    if plan.get("min_z", None) is not None:
+        z(plan["min_z"], "min_z")
+    for i, r in enumerate(items(plan.get("rests", []), "rests")):
+        r = table(r, f"rests[{i}]")
+        vector(r.get("pose"), f"rests[{i}].pose", 7)
+        z(r.get("z"), f"rests[{i}].z")
+        forces(r.get("forces"), f"rests[{i}].forces")
+    segments = items(plan.get("segments"), "segments")
+    if not segments:
         fail("Expected a non-empty list of segments (was the plan solved?)", "segments")
     for i, s in enumerate(segments):
         field = f"segments[{i}]"
-        if not isinstance(s, dict) or s.get("mode") not in MODES:
-            fail(f"Expected a segment with mode one of {', '.join(map(repr, MODES))}", f"{field}.mode")
-        poses = s.get("poses")
-        if not isinstance(poses, list) or not poses:
+        s = table(s, field)
+        if s.get("mode") not in MODES:
+            fail(f"Expected one of {', '.join(map(repr, MODES))}", f"{field}.mode")
+        poses = items(s.get("poses"), f"{field}.poses")
+        if not poses:
             fail("Expected a non-empty list of poses", f"{field}.poses")
         for k, p in enumerate(poses):
-            if not (isinstance(p, list) and len(p) == 7 and all(_finite(v) for v in p)):
-                fail("Expected a pose [x, y, z, qx, qy, qz, qw] of 7 finite numbers", f"{field}.poses[{k}]")
-        if s["mode"] == "push" and not isinstance(s.get("pusher"), dict):
-            fail("Expected the push's pusher (points_in_object, normal_in_object)", f"{field}.pusher")
-        if s["mode"] == "pivot":
-            fingers = s.get("fingers")
-            if not isinstance(fingers, list) or not fingers:
-                fail("Expected the pivot's fingers", f"{field}.fingers")
-            for j, f in enumerate(fingers):
-                q = f.get("q") if isinstance(f, dict) else None
-                if not isinstance(q, list) or len(q) != len(poses):
-                    fail(f"Expected the finger's joint angles at each of the {len(poses)} poses, got "
-                         f"{'none' if not isinstance(q, list) else len(q)}", f"{field}.fingers[{j}].q")
-            if not isinstance(s.get("phases"), list) or not s["phases"]:
-                fail("Expected the pivot's phases (finger bases)", f"{field}.phases")
+            vector(p, f"{field}.poses[{k}]", 7)
+        z(s.get("z"), f"{field}.z")
+        if "pose_z" in s:
+            for k, v in enumerate(items(s["pose_z"], f"{field}.pose_z", len(poses))):
+                z(v, f"{field}.pose_z[{k}]")
+        for k, f in enumerate(items(s.get("forces", [None] * len(poses)), f"{field}.forces", len(poses))):
+            forces(f, f"{field}.forces[{k}]")
+        if s.get("weakest") is not None:
+            w = table(s["weakest"], f"{field}.weakest")
+            if not (isinstance(w.get("pose"), int) and not isinstance(w["pose"], bool) and 0 <= w["pose"] < len(poses)):
+                fail(f"Expected a pose index in 0 .. {len(poses) - 1}", f"{field}.weakest.pose")
+            z(w.get("z"), f"{field}.weakest.z")
+            if w.get("limiting_disturbance_in_object") is not None:
+                vector(w["limiting_disturbance_in_object"], f"{field}.weakest.limiting_disturbance_in_object", 6)
+        _check_mode(s, field, len(poses), fail, table, items, vector, text)
+
+
+def _check_mode(s: dict, field: str, count: int, fail, table, items, vector, text) -> None:
+    """The fields of one segment's mode: a push's pusher, a tumble's fingers and faces, a pivot's
+    phases, finger bases and joint angles (as many as the robot's joints, at each pose)."""
+    from robots.loaders import ROBOTS, finger_visuals
+
+    if s["mode"] == "push":
+        pusher = table(s.get("pusher"), f"{field}.pusher")
+        points = items(pusher.get("points_in_object"), f"{field}.pusher.points_in_object")
+        for k, p in enumerate(points):
+            vector(p, f"{field}.pusher.points_in_object[{k}]", 3)
+        vector(pusher.get("normal_in_object"), f"{field}.pusher.normal_in_object", 3)
+        text(s.get("kind"), f"{field}.kind")
+        text(pusher.get("placement"), f"{field}.pusher.placement")
+        return
+    support = table(s.get("support"), f"{field}.support")
+    fingers = items(s.get("fingers"), f"{field}.fingers")
+    if s["mode"] == "tumble":
+        text(support.get("from_face"), f"{field}.support.from_face")
+        text(support.get("to_face"), f"{field}.support.to_face")
+        for j, f in enumerate(fingers):
+            vector(table(f, f"{field}.fingers[{j}]").get("p_in_object"), f"{field}.fingers[{j}].p_in_object", 3)
+        return
+    text(support.get("face"), f"{field}.support.face")
+    if not fingers:
+        fail("Expected the pivot's fingers", f"{field}.fingers")
+    phases = items(s.get("phases"), f"{field}.phases")
+    if not phases:
+        fail("Expected the pivot's phases (their finger bases)", f"{field}.phases")
+    first = 0
+    for k, phase in enumerate(phases):
+        phase = table(phase, f"{field}.phases[{k}]")
+        start = phase.get("first_pose")
+        if not (isinstance(start, int) and not isinstance(start, bool) and first <= start < count
+                and (k > 0 or start == 0)):
+            fail(f"Expected the index of the phase's first pose, in order, in {first} .. {count - 1}",
+                                 f"{field}.phases[{k}].first_pose")
+        first = start
+        for j, base in enumerate(items(phase.get("finger_bases"), f"{field}.phases[{k}].finger_bases", len(fingers))):
+            vector(base, f"{field}.phases[{k}].finger_bases[{j}]", 7)
+    for j, f in enumerate(fingers):
+        f = table(f, f"{field}.fingers[{j}]")
+        robot = f.get("robot")
+        if not isinstance(robot, str) or robot not in ROBOTS:
+            fail(f"Unknown robot; expected one of {', '.join(sorted(ROBOTS))}", f"{field}.fingers[{j}].robot")
+        q = f.get("q")
+        if not isinstance(q, list) or len(q) != count:
+            fail(f"Expected the finger's joint angles at each of the {count} poses, got "
+                                 f"{'none' if not isinstance(q, list) else len(q)}", f"{field}.fingers[{j}].q")
+        dof = finger_visuals(robot)[0].nq
+        for k, angles in enumerate(q):
+            vector(angles, f"{field}.fingers[{j}].q[{k}]", dof)
+
+
+def _kind(value: Any) -> str:
+    return "null" if value is None else type(value).__name__
 
 
 def _finite(value: Any) -> bool:

@@ -69,7 +69,7 @@ def _geometry(g: pin.GeometryObject) -> dict[str, Any]:
     if isinstance(shape, coal.Sphere):
         return {"kind": "sphere", "radius": float(shape.radius), "colour": colour}
     if isinstance(shape, coal.BVHModelBase):
-        vertices = np.array([shape.vertices(i) for i in range(shape.num_vertices)], dtype=float)
+        vertices = np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)
         triangles = [[int(v) for v in (t[0], t[1], t[2])] for t in (shape.tri_indices(i) for i in range(shape.num_tris))]
         scale = np.asarray(g.meshScale, dtype=float)
         return {"kind": "mesh", "vertices": np.round(vertices * scale, DIGITS).tolist(), "faces": triangles,

@@ -160,8 +160,10 @@
   const objectSize = dims.slice().sort((a, c) => a - c)[1]; // the median size: the scale of arrows
   const metresPerNewton = largest > 0 ? 0.8 * objectSize / largest : 0;
   document.getElementById("notes").textContent =
-    "Arrows: nominal contact forces (least squeeze), " + (largest > 0 ? (1 / metresPerNewton).toFixed(2) +
-    " N per metre drawn" : "none") + (data.weakest ? "; red: the limiting disturbance at the weakest pose." : ".");
+    "Blue arrows: nominal contact forces (least squeeze), " + (largest > 0 ? (1 / metresPerNewton).toFixed(2) +
+    " N per metre drawn" : "none") + (data.weakest ? "; at the weakest pose (red wireframe) the limiting " +
+    "disturbance: force (red) to the same scale, moment (purple) as the force that makes it at " +
+    (100 * objectSize).toFixed(0) + " cm." : ".");
 
   function pose(f) {
     const [x, y, z, qx, qy, qz, qw] = f.pose;
@@ -198,21 +200,22 @@
   if (data.weakest) {
     const w = data.weakest, P = pose(frames[w.frame]);
     ghost.position.copy(P.p); ghost.quaternion.copy(P.q);
+    // Drawn to the contact forces' scale: a force in N per metre, a moment as the force that makes it
+    // at the object's size (N·m / size per metre); both from the COM.
     const d = w.disturbance, force = rotate(P, d.slice(0, 3)), moment = rotate(P, d.slice(3, 6));
     const fN = force.length(), mNm = moment.length();
+    const perNewton = metresPerNewton > 0 ? metresPerNewton : objectSize / Math.max(fN, mNm / objectSize, 1e-9);
+    const arrow = (direction, length, colourHex) => new T.ArrowHelper(direction, P.p, length, colourHex,
+      Math.min(0.3 * length, 0.25 * objectSize), Math.min(0.2 * length, 0.12 * objectSize));
     if (fN > 0) {
-      const a = new T.ArrowHelper(force.clone().normalize(), P.p, 1.2 * objectSize, 0xd62728, 0.25 * objectSize,
-                                  0.12 * objectSize);
-      const s = label(fN.toFixed(3) + " N", "#d62728");
-      s.position.copy(P.p.clone().add(force.clone().normalize().multiplyScalar(1.45 * objectSize)));
-      scene.add(a, s);
+      const length = fN * perNewton, s = label(fN.toFixed(3) + " N", "#d62728");
+      s.position.copy(P.p.clone().add(force.clone().normalize().multiplyScalar(length + 0.3 * objectSize)));
+      scene.add(arrow(force.clone().normalize(), length, 0xd62728), s);
     }
     if (mNm > 0) {
-      const a = new T.ArrowHelper(moment.clone().normalize(), P.p, 1.0 * objectSize, 0x9467bd, 0.2 * objectSize,
-                                  0.12 * objectSize);
-      const s = label(mNm.toFixed(3) + " N·m", "#9467bd");
-      s.position.copy(P.p.clone().add(moment.clone().normalize().multiplyScalar(1.25 * objectSize)));
-      scene.add(a, s);
+      const length = mNm / objectSize * perNewton, s = label(mNm.toFixed(3) + " N·m", "#9467bd");
+      s.position.copy(P.p.clone().add(moment.clone().normalize().multiplyScalar(length + 0.3 * objectSize)));
+      scene.add(arrow(moment.clone().normalize(), length, 0x9467bd), s);
     }
   } else {
     ghost.visible = false;
