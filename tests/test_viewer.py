@@ -333,3 +333,13 @@ def test_hostile_plan_files_give_a_page_or_one_error(name, draw):
         assert exc.source == "plan.json" and "\n" not in str(exc)
         return
     page(data, scenario, name, "plan.json")
+
+
+def test_the_weakest_pose_is_the_first_of_equal_ones():
+    """Flat ground before and after a ramp gives the same z up to the last bit: the weakest pose is
+    the first within 1e-9 of the least, not the one the rounding happens to make smallest."""
+    from planner.plans.forces import weakest_index
+
+    assert weakest_index([0.7366131658170284] * 3 + [1.2, 0.736613165817028]) == 0
+    assert weakest_index([1.0, 0.5, -float("inf"), 0.2]) == 2
+    assert weakest_index(None) == 0 and weakest_index([float("inf")] * 2) == 0

@@ -4,6 +4,7 @@ pose, the limiting disturbance (the smallest one the contacts cannot resist, :fu
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -47,6 +48,18 @@ def limiting_field(problem: Problem | None) -> list[float] | None:
     if not result.feasible or result.limiting_disturbance is None:
         return None
     return np.round(np.asarray(result.limiting_disturbance, dtype=float), 9).tolist()
+
+
+def weakest_index(pose_z) -> int:
+    """The first pose whose z is the least to 1e-9 relative (ties are common: the same problem on
+    flat ground at either end of a ramp), 0 without per-pose z."""
+    if pose_z is None or not len(pose_z):
+        return 0
+    z = np.asarray(pose_z, dtype=float)
+    least = float(z.min())
+    if not math.isfinite(least):
+        return int(np.argmin(z))
+    return int(np.flatnonzero(z <= least + 1e-9 * abs(least))[0])
 
 
 def memoized(function):

@@ -23,7 +23,7 @@ from planner.plugin.problem import Endpoints, fill_problem, planning_space, star
 from planner.geometry import faces as fc
 from planner.geometry.planar import se3
 from planner.models.tumble import tumble_pose, tumble_twist
-from planner.plans.forces import forces_field, limiting_field, memoized
+from planner.plans.forces import forces_field, limiting_field, memoized, weakest_index
 from stability.errors import GrasplessError
 from planner.plugin.search import SearchResult, search
 
@@ -110,7 +110,7 @@ class ModePlan:
                                               profiles):
             twist = pm.twist(placement, segment.kind)
             problems = [pm.pose_problem(x, y, yaw, part.hold.index, segment.kind) for x, y, yaw in poses.tolist()]
-            weakest = int(np.argmin(profile)) if profile is not None and len(profile) else 0
+            weakest = weakest_index(profile)
             out.append({
                 "mode": "push",
                 "support": {"face": fm.face.label},

@@ -17,7 +17,7 @@ from planner.geometry.planar import wrap
 from planner.models.push import POSES_PER_STEP, PushModel, push_model
 from planner.plugin.cost import MotionCost, ObjectiveSettings, check_strategy
 from planner.plugin.planners import OPTIMIZING
-from planner.plans.forces import forces_field, limiting_field, memoized
+from planner.plans.forces import forces_field, limiting_field, memoized, weakest_index
 from planner.plugin.problem import Endpoints, fill_problem, planning_space, start_run
 from planner.plugin.search import SearchResult, search
 from planner.scenarios.push import Scenario
@@ -121,7 +121,7 @@ class Plan:
             per_segment, weakest = [], []
             for s in self.segments:
                 problems = [model.pose_problem(x, y, yaw, s.placement, s.kind) for x, y, yaw in s.poses.tolist()]
-                k = int(np.argmin(s.pose_z)) if s.pose_z is not None and len(s.pose_z) else 0
+                k = weakest_index(s.pose_z)
                 per_segment.append([forces(p) for p in problems])
                 weakest.append({"pose": k, "z": z_field(float(s.pose_z[k]) if s.pose_z is not None else s.z),
                                 "limiting_disturbance_in_object": limiting(problems[k]) if problems else None})

@@ -273,6 +273,7 @@
     const s = data.segments[f.segment];
     document.getElementById("segment").textContent = (f.segment + 1) + " / " + data.segments.length;
     document.getElementById("mode").textContent = s.label;
+    document.getElementById("segz").textContent = zText(s.z);
     document.getElementById("z").textContent = zText(f.z);
     document.getElementById("running").textContent = zText(running[current]);
     slider.value = String(current);
