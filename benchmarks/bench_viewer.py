@@ -87,7 +87,10 @@ def main() -> int:
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     copies, loads = (5, 1) if args.quick else (50, 5)
-    print(f"machine: {cpu_name()}; first frame: median of {loads} loads in headless Chromium (SwiftShader)")
+    import subprocess
+
+    browser = subprocess.run([shutil.which("chromium"), "--version"], capture_output=True, text=True).stdout.strip()
+    print(f"machine: {cpu_name()}; first frame: median of {loads} loads in headless {browser} (SwiftShader)")
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -114,7 +117,7 @@ def main() -> int:
         print(f"| {name} | {row['segments']} | {row['poses']} | {row['html_mb']:.2f} MB | {row['first_frame_s']:.2f} s |")
     args.out.mkdir(parents=True, exist_ok=True)
     out = args.out / ("viewer_quick.json" if args.quick else "viewer.json")
-    out.write_text(json.dumps({"machine": cpu_name(), "loads": loads, **rows}, indent=1) + "\n")
+    out.write_text(json.dumps({"machine": cpu_name(), "browser": browser, "loads": loads, **rows}, indent=1) + "\n")
     print(f"wrote {out}")
     return 0
 

@@ -50,28 +50,38 @@ def plans(tmp_path_factory):
     return out, made
 
 
-def test_plan_files_carry_nominal_forces_that_balance(plans):
-    """At every written pose the forces of the plan file and their moments balance gravity within
-    1e-6 (the object's own frame, where the plan writes them), and a pivot's force finger applies
-    its constant torques."""
+def _check_balance(data: dict) -> None:
+    """At every written pose the plan file's forces and their moments about the COM balance gravity
+    (in the object's own frame, where the plan writes them) to 1e-5 of the weight; each segment's
+    weakest pose has the least z of its poses."""
+    sc = load_any_scenario(data["scenario"])
+    weight = sc.object.mass * float(np.linalg.norm(sc.environment.gravity))
+    for s in data["segments"]:
+        assert len(s["forces"]) == len(s["poses"])
+        for pose, field in zip(s["poses"], s["forces"]):
+            assert field is not None
+            total = np.zeros(6)
+            for c in field["contacts"]:
+                for p, f in zip(c["points_in_object"], c["forces_in_object"]):
+                    total += np.concatenate([f, np.cross(p, f)])
+            gravity = _rotation(*pose[3:]).T @ np.array([0.0, 0.0, -weight])  # the object frame's
+            assert total[:3] == pytest.approx(-gravity, abs=1e-5 * weight)
+            assert total[3:] == pytest.approx(np.zeros(3), abs=1e-5 * weight)
+        w = s["weakest"]
+        assert w["z"] == s["z"] or (w["z"] == "inf" and s["z"] == "inf")
+        if "pose_z" in s:
+            assert s["pose_z"][w["pose"]] == w["z"] == pytest.approx(min(s["pose_z"]), rel=1e-9)
+
+
+def test_plan_files_carry_nominal_forces_that_balance(plans, flip):
+    """Push, pivot and tumble plans (flip_then_push ends on its -x face: the forces are turned from
+    the face frame into the object's); a pivot's force finger applies its constant torques."""
     _, made = plans
+    _check_balance(json.loads(flip.read_text()))
     for name in made:
         data = json.loads(made[name][0].read_text())
-        sc = load_any_scenario(data["scenario"])
-        weight = sc.object.mass * float(np.linalg.norm(sc.environment.gravity))
+        _check_balance(data)
         for s in data["segments"]:
-            assert len(s["forces"]) == len(s["poses"])
-            for pose, field in zip(s["poses"], s["forces"]):
-                assert field is not None
-                total = np.zeros(6)
-                for c in field["contacts"]:
-                    for p, f in zip(c["points_in_object"], c["forces_in_object"]):
-                        total += np.concatenate([f, np.cross(p, f)])
-                qx, qy, qz, qw = pose[3:]
-                r = _rotation(qx, qy, qz, qw)
-                gravity = r.T @ np.array([0.0, 0.0, -weight])  # the object frame's
-                assert total[:3] == pytest.approx(-gravity, abs=1e-5 * weight)
-                assert total[3:] == pytest.approx(np.zeros(3), abs=1e-5 * weight)
             assert s["weakest"]["limiting_disturbance_in_object"] is not None
         if name == "pivot_walk":
             s = data["segments"][0]
@@ -136,8 +146,8 @@ def test_chromium_shows_the_plan_offline(plans, name):
     # Every finger link of the first pose and every contact force is drawn (two fingers of one robot too).
     data = json.loads(made[name][0].read_text())
     s = data["segments"][0]
-    assert shown["forces"] == sum(len(c["points_in_object"]) for c in s["forces"][0]["contacts"]
-                                  if any(np.linalg.norm(f) > 1e-9 for f in c["forces_in_object"]))
+    assert shown["forces"] == sum(np.linalg.norm(np.float16(f)) > 0  # as the page holds them
+                                  for c in s["forces"][0]["contacts"] for f in c["forces_in_object"])
     assert shown["links"] == (8 if name == "pivot_walk" else 0)  # 2 fingers x 4 visuals of graspless_finger
     assert shown["spheres"] == (2 if name == "push_around_wall" else 0)
     a, b = _pixels(first), _pixels(last)
@@ -318,7 +328,8 @@ def test_hostile_plan_files_give_a_page_or_one_error(name, draw):
     plan, scenario = _small_plans()[name]
     data = copy.deepcopy(plan)
     leaves = st.one_of(st.none(), st.booleans(), st.integers(-3, 10**6), st.floats(allow_nan=True),
-                       st.text(max_size=5), st.sampled_from(["inf", "-inf", "push", "pivot", "tumble", "graspless_finger"]))
+                       st.sampled_from([10**400, -(10**400), 2**63, 10**300, 10**301]), st.text(max_size=5),
+                       st.sampled_from(["inf", "-inf", "push", "pivot", "tumble", "graspless_finger", "panda"]))
     values = st.recursive(leaves, lambda inner: st.lists(inner, max_size=8) | st.dictionaries(
         st.text(max_size=4), inner, max_size=3), max_leaves=12)
     for _ in range(draw.draw(st.integers(1, 3))):
@@ -343,3 +354,54 @@ def test_the_weakest_pose_is_the_first_of_equal_ones():
     assert weakest_index([0.7366131658170284] * 3 + [1.2, 0.736613165817028]) == 0
     assert weakest_index([1.0, 0.5, -float("inf"), 0.2]) == 2
     assert weakest_index(None) == 0 and weakest_index([float("inf")] * 2) == 0
+
+
+@pytest.mark.parametrize("edit, field", [
+    (lambda d: d.update(min_z="inf"), None),  # a page: inf is a z
+    (lambda d: d["segments"][0].pop("z"), None),  # a page: no z there
+    (lambda d: d["segments"][0]["weakest"].update(z=None), None),
+    (lambda d: d["segments"][0]["poses"][0].__setitem__(0, 10**400), "segments[0].poses[0]"),
+    (lambda d: d["segments"][0]["weakest"].update(pose=10**6), "segments[0].weakest.pose"),
+    (lambda d: d["segments"][0]["forces"][0]["contacts"][0].update(forces_in_object=[[1.0, 2.0]]),
+     "segments[0].forces[0].contacts[0].forces_in_object"),
+    (lambda d: d["segments"][0]["fingers"][0].update(robot="hand"), "segments[0].fingers[0].robot"),
+])
+def test_plans_that_once_crashed_the_viewer(edit, field):
+    """The reviewer's cases: each gives a page or one GrasplessError naming the field."""
+    import copy
+
+    from planner.cli.view import check_plan, page
+
+    name = "pivot_walk" if "fingers" in (field or "") else "push_around_wall"
+    plan, scenario = _small_plans()[name]
+    data = copy.deepcopy(plan)
+    edit(data)
+    if field is None:
+        check_plan(data, "plan.json")
+        assert "<canvas" in page(data, scenario, name, "plan.json")
+        return
+    with pytest.raises(GrasplessError) as info:
+        check_plan(data, "plan.json")
+    assert info.value.field.startswith(field) and info.value.source == "plan.json"
+
+
+def test_a_pivots_weakest_pose_is_where_its_z_is_reached():
+    """The pivot's weakest pose lies in its weakest phase, at the sample of the z profile where the
+    running minimum reaches the phase's z, and the problem there has exactly that z."""
+    import stability
+    from planner import load_mode_scenario
+    from planner.plans.modes import plan_modes
+
+    result = plan_modes(load_mode_scenario(SCENARIOS / "pivot_walk.toml"), seed=1, time_limit=2.0)
+    data = result.to_dict()
+    part = next(p for p in result.parts if p.kind == "pivot")
+    model = result.model.faces[part.face].pivots[part.hold.index]
+    segment = next(s for s in data["segments"] if s["mode"] == "pivot")
+    zs = [model.phase_margin(ph.kind, ph.angle) for ph in part.pivot.phases]
+    k = int(np.argmin(zs))
+    phase = part.pivot.phases[k]
+    starts = [p["first_pose"] for p in segment["phases"]] + [len(segment["poses"])]
+    assert starts[k] <= segment["weakest"]["pose"] < starts[k + 1]
+    assert segment["weakest"]["z"] == pytest.approx(zs[k], rel=1e-12)
+    problem = model.problem_at(phase.key, model.weakest_value(phase))[0]
+    assert stability.evaluate(problem).z == pytest.approx(zs[k], rel=1e-9)

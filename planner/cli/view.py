@@ -71,6 +71,9 @@ def _read_plan(path: str) -> dict[str, Any]:
     except json.JSONDecodeError as exc:
         raise GrasplessError(f"Expected a JSON plan file, got invalid JSON ({exc.msg}, line {exc.lineno})",
                              None, path) from None
+    except (ValueError, RecursionError) as exc:  # integers beyond Python's 4300 digits, nesting too deep
+        raise GrasplessError(f"Expected a JSON plan file, got one Python cannot read ({str(exc)[:80]})",
+                             None, path) from None
     check_plan(plan, path)
     return plan
 
@@ -212,4 +215,7 @@ def _kind(value: Any) -> str:
 
 
 def _finite(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    """A finite number (a JSON integer too large for a float is not)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    return abs(value) <= 1e300 if isinstance(value, int) else math.isfinite(value)

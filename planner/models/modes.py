@@ -220,6 +220,19 @@ class ModeModel(MarginModel):
             self._rests[key] = z
         return z
 
+    def rest_problem(self, face: int, s):
+        """The stability problem of the object alone at rest on ``face`` at the planar pose ``s`` (the
+        face frame's): the face's table problem, or with live stability off open ground where it
+        settles in the whole scene (a ramp tilts gravity in the object frame); None where it does
+        not rest there."""
+        fm = self.faces[face]
+        if not self.live or self.on_open_ground([fc.pose3(fm.object, s, self.table_height)]):
+            return fm.scene.contacts(fc.pose3(fm.object, (0, 0, 0), self.table_height))
+        try:
+            return self._rest_scenes[face].contacts(self.frame_pose(face, s))
+        except GrasplessError:
+            return None
+
     def _table_z(self, z: float, poses) -> float:
         """A tumble's or a pivot's table z, or -inf with live stability where the ground is not open."""
         return z if not self.live or self.on_open_ground(poses) else -math.inf

@@ -215,7 +215,7 @@ class PivotModel:
                     start = self.finger_contacts(pose, None)
                     torques = [None if f.control == "position" else
                                f.finger.torques(self.scene.finger_configuration(pose, f), f.force, pose,
-                                                np.asarray(pose.rotation) @ (f.finger.tip_radius * self.scene.contact_normal(f)))
+                                                self._tip_offset(f, pose))
                                for f in start]
                 fingers = self.finger_contacts(pose, torques)
                 qs = [self.scene.finger_configuration(pose, f) for f in fingers]
@@ -313,6 +313,13 @@ class PivotModel:
         if angle == 0.0:
             return math.inf
         return float(self.profiles[kind + ("+" if angle > 0 else "-")][self._last_sample(angle)])
+
+    def weakest_value(self, phase: Phase) -> float:
+        """The sampled value (tilt angle or turn [rad]) at which the phase's z is reached: the first
+        sample where its running minimum falls to :meth:`phase_margin`."""
+        z = self.phase_margin(phase.kind, phase.angle)
+        profile = self.profiles[phase.key]
+        return float(self.values(phase.key)[int(np.argmax(profile <= z))])
 
     @property
     def usable(self) -> bool:
@@ -458,15 +465,16 @@ class PivotModel:
         except GrasplessError:
             return None
 
-    def finger_torques(self, fingers: list, pose: pin.SE3, forces: list[np.ndarray]) -> list[list[float]]:
-        """τ = Jᵀ f [N·m] of each finger (its configuration at ``pose``) for the forces [N, object axes]
-        its tip applies to the object."""
-        out = []
-        for f, force in zip(fingers, forces):
-            q = self.scene.finger_configuration(pose, f)
-            offset = np.asarray(pose.rotation) @ (f.finger.tip_radius * self.scene.contact_normal(f))
-            out.append(np.round(f.finger.torques(q, force, pose, offset), 9).tolist())
-        return out
+    def finger_torques(self, fingers: list, pose: pin.SE3, qs: list[np.ndarray], forces: list[np.ndarray]
+                       ) -> list[list[float]]:
+        """τ = Jᵀ f [N·m] of each finger at its configuration ``qs[i]`` (the object at ``pose``) for the
+        force [N, object axes] its tip applies to the object."""
+        return [np.round(f.finger.torques(q, force, pose, self._tip_offset(f, pose)), 9).tolist()
+                for f, q, force in zip(fingers, qs, forces)]
+
+    def _tip_offset(self, f: FingerContact, pose: pin.SE3) -> np.ndarray:
+        """[m] From the tip frame to the contact point (world axes): the tip sphere's radius along the normal."""
+        return np.asarray(pose.rotation) @ (f.finger.tip_radius * self.scene.contact_normal(f))
 
     def phase_configurations(self, phase: Phase, values: np.ndarray) -> list[list[np.ndarray]]:
         """Per finger, the joint configuration (IK, within limits) at each value along the phase."""

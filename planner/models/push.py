@@ -146,7 +146,7 @@ class PushModel(MarginModel):
         memo = self.__dict__.setdefault("_problems", {})
         if key not in memo:
             if placement < 0:
-                memo[key] = self._table_scene.contacts(self._pose0)
+                memo[key] = self._support
             else:
                 p = self.scenario.placements[placement]
                 memo[key] = self.problem(p, np.zeros(6) if kind is None else self.twist(p, kind))

@@ -143,18 +143,21 @@ def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
     fingers = _Fingers()
     frames: list[dict[str, Any]] = []
     segments: list[dict[str, Any]] = []
-    rests = list(plan.get("rests", []))
+    rests = list(plan.get("rests", []))  # each shown before the segment that starts where it is
+
+    def add_rests(position: list[float]) -> None:
+        for rest in [r for r in rests if np.allclose(r["pose"][:3], position[:3], atol=1e-6)]:
+            rests.remove(rest)
+            segments.append({"mode": "rest", "z": _json_z(_z(rest.get("z"))), "label": "rest", "spheres": []})
+            frames.append({"segment": len(segments) - 1, "pose": rest["pose"], "z": _z(rest.get("z")), "links": [],
+                           "forces": _forces(rest.get("forces"))})
+
     weakest = None
     for s in plan.get("segments", []):
         poses = s["poses"]
-        if rests and poses and np.allclose(rests[0]["pose"][:3], poses[0][:3], atol=1e-6):
-            rest = rests.pop(0)
-            segments.append({"mode": "rest", "z": _json_z(_z(rest["z"])), "label": "rest (re-placement)",
-                             "spheres": []})
-            frames.append({"segment": len(segments) - 1, "pose": rest["pose"], "z": _z(rest["z"]), "links": [],
-                           "forces": _forces(rest.get("forces"))})
+        add_rests(poses[0])
         index = len(segments)
-        segments.append({"mode": s["mode"], "z": _json_z(_z(s["z"])), "label": _label(s),
+        segments.append({"mode": s["mode"], "z": _json_z(_z(s.get("z"))), "label": _label(s),
                          "spheres": _sphere_centres(s, shape, sc.pusher_radius)})
         pose_z = s.get("pose_z")
         forces = s.get("forces") or [None] * len(poses)
@@ -165,18 +168,20 @@ def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
                 phase = max(i for i, first in enumerate(phase_starts) if first <= k)
                 for i, f in enumerate(s["fingers"]):
                     links += fingers.placements(f["robot"], _se3(s["phases"][phase]["finger_bases"][i]), f["q"][k])
-            z = _z(pose_z[k]) if pose_z is not None else _z(s["z"])
+            z = _z(pose_z[k]) if pose_z is not None else _z(s.get("z"))
             frames.append({"segment": index, "pose": pose, "z": z, "links": links, "forces": _forces(forces[k])})
         w = s.get("weakest")
-        if w and w.get("limiting_disturbance_in_object") is not None and poses:
+        if w and w.get("limiting_disturbance_in_object") is not None and _z(w.get("z")) is not None:
             z = _z(w["z"])
             if weakest is None or z < weakest["z"]:
                 weakest = {"frame": len(frames) - len(poses) + int(w["pose"]), "z": z,
                            "disturbance": w["limiting_disturbance_in_object"]}
+    if plan.get("segments"):
+        add_rests(plan["segments"][-1]["poses"][-1])  # a rest at the end
     finite = [f["z"] for f in frames if f["z"] is not None and math.isfinite(f["z"]) and f["z"] > 0]
     return {
         "title": title,
-        "min_z": _z(plan.get("min_z")),
+        "min_z": _json_z(_z(plan.get("min_z"))),
         "z_max": max(finite, default=1.0) or 1.0,
         "table": {"height": table.height, "bounds": np.asarray(sc.bounds).round(DIGITS).tolist(),
                   "patches": [{"name": p.name, "friction": p.friction,

@@ -44,7 +44,10 @@ def limiting_field(problem: Problem | None) -> list[float] | None:
     there is none (no problem, infeasible, or z infinite)."""
     if problem is None:
         return None
-    result = stability.evaluate(problem)
+    try:
+        result = stability.evaluate(problem)
+    except GrasplessError:  # a degenerate LP (SolverError): the plan is still written, without the arrow
+        return None
     if not result.feasible or result.limiting_disturbance is None:
         return None
     return np.round(np.asarray(result.limiting_disturbance, dtype=float), 9).tolist()

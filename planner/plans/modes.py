@@ -24,6 +24,7 @@ from planner.geometry import faces as fc
 from planner.geometry.planar import se3
 from planner.models.tumble import tumble_pose, tumble_twist
 from planner.plans.forces import forces_field, limiting_field, memoized, weakest_index
+from stability import ContactKind
 from stability.errors import GrasplessError
 from planner.plugin.search import SearchResult, search
 
@@ -59,6 +60,7 @@ class ModePlan:
 
     def _to_dict(self) -> dict[str, Any]:
         m = self.model
+        # Per problem object, for this call only (they are let go with the memos at the end).
         self._forces, self._limiting = memoized(forces_field), memoized(limiting_field)
         segments, rests = [], []
         for part in self.parts:
@@ -72,6 +74,7 @@ class ModePlan:
                 segments.append(self._tumble(part))
             else:
                 segments.append(self._pivot(part))
+        del self._forces, self._limiting
         sc = self.ms.base
         return {
             **run_fields(self.ms.source, self.solved, self.planner, self.optimizing, self.seed, self.planning_time_s,
@@ -131,11 +134,7 @@ class ModePlan:
 
     def _rest_problem(self, part: Part):
         """The problem of the object alone at rest (a rest part), in the face frame."""
-        m = self.model
-        fm = m.faces[part.face]
-        if m.live and fm.push is not None:
-            return fm.push.pose_problem(*map(float, part.start), -1, None)
-        return fm.scene.contacts(fc.pose3(fm.object, (0, 0, 0), m.table_height))
+        return self.model.rest_problem(part.face, part.start)
 
     def _weakest(self, pose: int, z: float, problem, r: np.ndarray) -> dict:
         """The plan file's ``weakest``: the pose index, its z and the limiting disturbance there
@@ -164,7 +163,7 @@ class ModePlan:
             "z": z_field(part.z),
             "fingers": [{"type": "point", "control": "position", "p_in_object": (r @ f.p_in_object).round(9).tolist(),
                          "friction": f.friction} for f in choice.fingers],
-            "angles_rad": m.tumble_angles(part).round(9).tolist(),  # of the poses
+            "angles_rad": angles.round(9).tolist(),  # of the poses
             "z_profile": {"angles_rad": choice.profile.angles.round(9).tolist(),
                           "z": [z_field(float(z)) for z in choice.profile.z]},
             "poses": [_pose7(p) for p in poses],
@@ -191,21 +190,23 @@ class ModePlan:
                     "q": [], "torque_per_phase": []}
                    for f, (p, _), mf in zip(model.fingers, model.contacts, model.fingers_models)]
         forces, torques = [], []
-        least = (math.inf, 0, None)  # (z, pose index, problem) of the weakest phase's first pose
+        least = (math.inf, 0, None)  # (z, pose index, problem) where the weakest phase reaches its z
         for phase in part.pivot.phases:
             samples = model.phase_poses(phase, m.phase_count(part, phase))
             values = np.array([v for _, v in samples])
             qs = model.phase_configurations(phase, values)
             z_phase = model.phase_margin(phase.kind, phase.angle)
-            for _, value in samples:
+            for k, value in enumerate(values.tolist()):
                 found = model.problem_at(phase.key, value)
                 field = self._forces(found[0], r) if found is not None else None
                 forces.append(field)
-                torques.append(None if field is None else
-                               model.finger_torques(found[1], found[2], _finger_forces(field, len(found[1]), r)))
+                torques.append(None if field is None else model.finger_torques(
+                    found[1], found[2], [q[k] for q in qs], _finger_forces(found[0], field, len(found[1]), r)))
             if z_phase < least[0] and samples:
-                found = model.problem_at(phase.key, samples[0][1])
-                least = (z_phase, len(poses), None if found is None else found[0])
+                value = model.weakest_value(phase)  # a sample of the z profile: its problem has that z
+                found = model.problem_at(phase.key, value)
+                least = (z_phase, len(poses) + int(np.argmin(np.abs(values - value))),
+                         None if found is None else found[0])
             start = se3(phase.start)
             phases.append({
                 "kind": phase.kind if phase.kind.startswith("tilt") else "turn",
@@ -213,7 +214,7 @@ class ModePlan:
                 "end_in_object": None if phase.kind.startswith("tilt") else
                 (r @ model.ends_in_object[phase.kind]).round(9).tolist(),
                 "angle_rad": round(float(phase.angle), 9),
-                "z": z_field(model.phase_margin(phase.kind, phase.angle)),
+                "z": z_field(z_phase),
                 "first_pose": len(poses),
                 "finger_bases": [_pose7(start * mf.base) for mf in model.fingers_models],
             })
@@ -239,11 +240,13 @@ class ModePlan:
         }
 
 
-def _finger_forces(field: dict, count: int, r: np.ndarray) -> list[np.ndarray]:
-    """The nominal force [N] each of the first ``count`` point contacts (the fingers) applies, from a
-    plan file's ``forces`` (object frame), turned back by ``r`` into the face frame."""
+def _finger_forces(problem, field: dict, count: int, r: np.ndarray) -> list[np.ndarray]:
+    """The nominal force [N] each of the ``count`` fingers applies (the problem's finger contacts, in
+    order: vertex supports of the environment may come first), from a plan file's ``forces`` (object
+    frame), turned back by ``r`` into the face frame."""
+    fingers = [i for i, c in enumerate(problem.contacts) if c.kind is not ContactKind.ENVIRONMENT][:count]
     by_contact = {c["contact"]: np.sum(c["forces_in_object"], axis=0) for c in field["contacts"]}
-    return [r.T @ by_contact.get(f"contacts[{i}]", np.zeros(3)) for i in range(count)]
+    return [r.T @ by_contact.get(f"contacts[{i}]", np.zeros(3)) for i in fingers]
 
 
 def _pose7(pose: pin.SE3) -> list[float]:

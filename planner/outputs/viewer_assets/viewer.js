@@ -53,11 +53,12 @@
   function zNumber(z) { return z === "inf" ? Infinity : (z === "-inf" || z === null ? -Infinity : z); }
   function colour(z) {
     z = zNumber(z);
-    if (!(z >= 0)) return new T.Color(0.6, 0.6, 0.6);
+    if (!(z >= 0)) return new T.Color().setRGB(0.6, 0.6, 0.6, T.SRGBColorSpace);
     const t = Math.min(1, z / data.z_max) * (VIRIDIS.length - 1);
     const i = Math.min(VIRIDIS.length - 2, Math.floor(t)), f = t - i;
-    const a = VIRIDIS[i], b = VIRIDIS[i + 1];
-    return new T.Color(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2]));
+    const a = VIRIDIS[i], b = VIRIDIS[i + 1]; // sRGB values, as in matplotlib
+    return new T.Color().setRGB(a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2]),
+                                T.SRGBColorSpace);
   }
   function zText(z) {
     z = zNumber(z);
@@ -138,13 +139,15 @@
   const sphereMaterial = new T.MeshStandardMaterial({ color: 0xe45756 });
   const spheres = [];
   function linkMesh(g) {
-    const material = new T.MeshStandardMaterial({ color: new T.Color(...g.colour), roughness: 0.5 });
+    const material = new T.MeshStandardMaterial({ color: new T.Color().setRGB(...g.colour, T.SRGBColorSpace),
+                                                  roughness: 0.5 });
     let geometry;
     if (g.kind === "box") geometry = new T.BoxGeometry(...g.size);
     else if (g.kind === "sphere") geometry = new T.SphereGeometry(g.radius, 20, 12);
     else if (g.kind === "cylinder" || g.kind === "capsule") {
-      geometry = new T.CylinderGeometry(g.radius, g.radius, g.length, 24);
-      geometry.rotateX(Math.PI / 2); // three's cylinders run along y, URDF's along z
+      geometry = g.kind === "cylinder" ? new T.CylinderGeometry(g.radius, g.radius, g.length, 24)
+        : new T.CapsuleGeometry(g.radius, g.length, 8, 24);
+      geometry.rotateX(Math.PI / 2); // three's run along y, URDF's along z
     } else return meshOf(g, material);
     return new T.Mesh(geometry, material);
   }
@@ -232,8 +235,8 @@
   document.getElementById("title").textContent = data.title;
   document.getElementById("minz").textContent = zText(data.min_z);
   const running = [];
-  let least = Infinity;
-  for (const f of frames) { least = Math.min(least, zNumber(f.z)); running.push(least); }
+  let least = Infinity; // poses without a z (null) leave the running minimum as it was
+  for (const f of frames) { if (f.z !== null) least = Math.min(least, zNumber(f.z)); running.push(least); }
 
   // --- one frame --------------------------------------------------------------------------------
   const slider = document.getElementById("time");
@@ -262,7 +265,7 @@
       if (!arrows[i]) { arrows[i] = new T.ArrowHelper(new T.Vector3(0, 0, 1), new T.Vector3(), 0.1, 0x1f77b4); scene.add(arrows[i]); }
       const force = rotate(P, c.slice(3, 6)), n = force.length();
       const length = n * metresPerNewton;
-      if (length > 1e-6) {
+      if (n > 0) { // every force is drawn, however small
         arrows[i].position.copy(toWorld(P, c.slice(0, 3))); // from the contact point, along the force on the object
         arrows[i].setDirection(force.clone().normalize());
         arrows[i].setLength(length, Math.min(0.3 * length, 0.15 * objectSize), Math.min(0.2 * length, 0.08 * objectSize));
