@@ -89,6 +89,9 @@ def main() -> int:
     copies, loads = (5, 1) if args.quick else (50, 5)
     import subprocess
 
+    if shutil.which("chromium") is None:
+        print("bench_viewer.py needs Debian's chromium: apt-get install chromium", file=sys.stderr)
+        return 2
     browser = subprocess.run([shutil.which("chromium"), "--version"], capture_output=True, text=True).stdout.strip()
     print(f"machine: {cpu_name()}; first frame: median of {loads} loads in headless {browser} (SwiftShader)")
     rows = {}

@@ -90,7 +90,7 @@ def test_bench_live_model_quick(tmp_path):
     assert len(ramp["plans"]) == 1  # 2 s: too short to count on a plan around the ramps (10 s in the benchmark)
 
 
-def test_bench_viewer_quick(tmp_path):
+def test_bench_viewer_quick(tmp_path, chromium):
     _run_quick("bench_viewer.py", tmp_path)
     data = json.loads((tmp_path / "viewer_quick.json").read_text())
     big = data["5 pivot segments, two fingers"]

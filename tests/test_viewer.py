@@ -6,9 +6,6 @@ request leaving the page. Screenshots are kept in pytest's temporary folder."""
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -22,19 +19,6 @@ from planner.cli.view import load_any_scenario
 from stability import GrasplessError
 
 SCENARIOS = ROOT / "examples" / "scenarios"
-
-
-def _chromium() -> str:
-    """Debian's Chromium, installed with apt when missing and allowed (CI runs as root)."""
-    path = shutil.which("chromium")
-    if path is None and hasattr(os, "geteuid") and os.geteuid() == 0 and shutil.which("apt-get"):
-        env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-        subprocess.run(["apt-get", "update", "-qq"], check=True, env=env, capture_output=True)
-        subprocess.run(["apt-get", "install", "-y", "-qq", "chromium"], check=True, env=env, capture_output=True)
-        path = shutil.which("chromium")
-    if path is None:
-        pytest.fail("the browser tests need Debian's chromium: apt-get install chromium")
-    return path
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +97,7 @@ def test_the_page_is_one_offline_file(plans):
 
 
 @pytest.mark.parametrize("name", ["push_around_wall", "pivot_walk"])
-def test_chromium_shows_the_plan_offline(plans, name):
+def test_chromium_shows_the_plan_offline(plans, name, chromium):
     """Headless Chromium, network off: the canvas is drawn (many colours), the first and last
     frames differ, nothing is logged as an error and no request leaves the file."""
     from playwright.sync_api import sync_playwright
@@ -122,7 +106,7 @@ def test_chromium_shows_the_plan_offline(plans, name):
     page_path = made[name][1]
     errors, requests = [], []
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=_chromium(), args=[
+        browser = p.chromium.launch(executable_path=chromium, args=[
             "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
             "--disable-background-networking", "--no-first-run"])
         try:
