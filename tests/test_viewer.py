@@ -209,8 +209,8 @@ def test_the_packed_frames_give_back_the_plan(plans):
         assert np.array(got) == pytest.approx(np.array(expected), abs=5e-4)
         written = [np.r_[p, q] for c in segment["forces"][k]["contacts"]
                    for p, q in zip(c["points_in_object"], c["forces_in_object"])]
-        assert forces[int(force_starts[k]):int(force_starts[k + 1])] == pytest.approx(np.array(written), rel=2e-3,
-                                                                                      abs=2e-3)
+        got = forces[int(force_starts[k]):int(force_starts[k + 1])] * np.r_[np.ones(3), np.full(3, f["force_scale"])]
+        assert got == pytest.approx(np.array(written), rel=2e-3, abs=2e-3 * f["force_scale"])
 
 
 @pytest.fixture(scope="module")
@@ -298,6 +298,7 @@ def _set(value, path, new):
 _DELETE = object()
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # an overflow in the page's packing is a silent error
 @given(st.sampled_from(["push_around_wall", "pivot_walk"]), st.data())
 @settings(max_examples=150, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow])
@@ -349,7 +350,11 @@ def test_the_weakest_pose_is_the_first_of_equal_ones():
     (lambda d: d["segments"][0]["forces"][0]["contacts"][0].update(forces_in_object=[[1.0, 2.0]]),
      "segments[0].forces[0].contacts[0].forces_in_object"),
     (lambda d: d["segments"][0]["fingers"][0].update(robot="hand"), "segments[0].fingers[0].robot"),
+    (lambda d: d["segments"][0]["poses"][0].__setitem__(slice(3, 7), [0.0, 0.0, 0.0, 0.0]), "segments[0].poses[0]"),
+    (lambda d: d["segments"][0]["forces"][0]["contacts"][0]["forces_in_object"].__setitem__(0, [1e9, 0.0, 0.0]),
+     None),  # a page: forces beyond a half float are scaled down first
 ])
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_plans_that_once_crashed_the_viewer(edit, field):
     """The reviewer's cases: each gives a page or one GrasplessError naming the field."""
     import copy

@@ -97,9 +97,18 @@ def check_plan(plan: Any, source: str | None = None) -> None:
                  f"{_kind(value) if not isinstance(value, list) else f'{len(value)} items'}", field)
         return value
 
-    def vector(value: Any, field: str, size: int) -> None:
+    def vector(value: Any, field: str, size: int, limit: float = 1e12) -> None:
         if not (isinstance(value, list) and len(value) == size and all(_finite(v) for v in value)):
             fail(f"Expected {size} finite numbers", field)
+        if max(abs(v) for v in value) > limit:
+            fail(f"Expected {size} numbers of magnitude at most {limit:g}, got {max(abs(v) for v in value):.3g}", field)
+
+    def pose(value: Any, field: str) -> None:
+        """[x, y, z] within a million metres and a unit quaternion (to 1e-3)."""
+        vector(value, field, 7, 1e6)
+        norm = math.sqrt(sum(v * v for v in value[3:]))
+        if abs(norm - 1.0) > 1e-3:
+            fail(f"Expected a pose [x, y, z, qx, qy, qz, qw] with a unit quaternion, got one of norm {norm:.3g}", field)
 
     def z(value: Any, field: str) -> None:
         if not (value is None or value in ("inf", "-inf") or _finite(value)):
@@ -117,7 +126,7 @@ def check_plan(plan: Any, source: str | None = None) -> None:
             points = items(c.get("points_in_object"), f"{field}.contacts[{j}].points_in_object")
             pushes = items(c.get("forces_in_object"), f"{field}.contacts[{j}].forces_in_object", len(points))
             for k, (p, f) in enumerate(zip(points, pushes)):
-                vector(p, f"{field}.contacts[{j}].points_in_object[{k}]", 3)
+                vector(p, f"{field}.contacts[{j}].points_in_object[{k}]", 3, 1e4)  # [m] from the COM
                 vector(f, f"{field}.contacts[{j}].forces_in_object[{k}]", 3)
 
     plan = table(plan, None)
@@ -125,7 +134,7 @@ def check_plan(plan: Any, source: str | None = None) -> None:
         z(plan["min_z"], "min_z")
     for i, r in enumerate(items(plan.get("rests", []), "rests")):
         r = table(r, f"rests[{i}]")
-        vector(r.get("pose"), f"rests[{i}].pose", 7)
+        pose(r.get("pose"), f"rests[{i}].pose")
         z(r.get("z"), f"rests[{i}].z")
         forces(r.get("forces"), f"rests[{i}].forces")
     segments = items(plan.get("segments"), "segments")
@@ -140,7 +149,7 @@ def check_plan(plan: Any, source: str | None = None) -> None:
         if not poses:
             fail("Expected a non-empty list of poses", f"{field}.poses")
         for k, p in enumerate(poses):
-            vector(p, f"{field}.poses[{k}]", 7)
+            pose(p, f"{field}.poses[{k}]")
         z(s.get("z"), f"{field}.z")
         if "pose_z" in s:
             for k, v in enumerate(items(s["pose_z"], f"{field}.pose_z", len(poses))):
@@ -154,10 +163,10 @@ def check_plan(plan: Any, source: str | None = None) -> None:
             z(w.get("z"), f"{field}.weakest.z")
             if w.get("limiting_disturbance_in_object") is not None:
                 vector(w["limiting_disturbance_in_object"], f"{field}.weakest.limiting_disturbance_in_object", 6)
-        _check_mode(s, field, len(poses), fail, table, items, vector, text)
+        _check_mode(s, field, len(poses), fail, table, items, vector, pose, text)
 
 
-def _check_mode(s: dict, field: str, count: int, fail, table, items, vector, text) -> None:
+def _check_mode(s: dict, field: str, count: int, fail, table, items, vector, pose, text) -> None:
     """The fields of one segment's mode: a push's pusher, a tumble's fingers and faces, a pivot's
     phases, finger bases and joint angles (as many as the robot's joints, at each pose)."""
     from robots.loaders import ROBOTS, finger_visuals
@@ -166,7 +175,7 @@ def _check_mode(s: dict, field: str, count: int, fail, table, items, vector, tex
         pusher = table(s.get("pusher"), f"{field}.pusher")
         points = items(pusher.get("points_in_object"), f"{field}.pusher.points_in_object")
         for k, p in enumerate(points):
-            vector(p, f"{field}.pusher.points_in_object[{k}]", 3)
+            vector(p, f"{field}.pusher.points_in_object[{k}]", 3, 1e4)
         vector(pusher.get("normal_in_object"), f"{field}.pusher.normal_in_object", 3)
         text(s.get("kind"), f"{field}.kind")
         text(pusher.get("placement"), f"{field}.pusher.placement")
@@ -177,7 +186,7 @@ def _check_mode(s: dict, field: str, count: int, fail, table, items, vector, tex
         text(support.get("from_face"), f"{field}.support.from_face")
         text(support.get("to_face"), f"{field}.support.to_face")
         for j, f in enumerate(fingers):
-            vector(table(f, f"{field}.fingers[{j}]").get("p_in_object"), f"{field}.fingers[{j}].p_in_object", 3)
+            vector(table(f, f"{field}.fingers[{j}]").get("p_in_object"), f"{field}.fingers[{j}].p_in_object", 3, 1e4)
         return
     text(support.get("face"), f"{field}.support.face")
     if not fingers:
@@ -195,7 +204,7 @@ def _check_mode(s: dict, field: str, count: int, fail, table, items, vector, tex
                                  f"{field}.phases[{k}].first_pose")
         first = start
         for j, base in enumerate(items(phase.get("finger_bases"), f"{field}.phases[{k}].finger_bases", len(fingers))):
-            vector(base, f"{field}.phases[{k}].finger_bases[{j}]", 7)
+            pose(base, f"{field}.phases[{k}].finger_bases[{j}]")
     for j, f in enumerate(fingers):
         f = table(f, f"{field}.fingers[{j}]")
         robot = f.get("robot")

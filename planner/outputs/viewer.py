@@ -201,7 +201,8 @@ def _packed_frames(frames: list[dict[str, Any]]) -> dict[str, Any]:
     """The frames as little-endian typed arrays in base64 (a tenth of the size of JSON numbers): per
     frame its pose (7 float32), z (float32; NaN: none), segment (uint32), and offsets into the
     flat arrays of link placements (geometry uint16; pose 7 float16, in the object's frame: within
-    its reach, 0.3 mm at 1 m) and forces (point and force, 6 float16, object frame: 1e-3 relative)."""
+    its reach, 0.3 mm at 1 m) and forces (point and force, 6 float16, object frame: 1e-3 relative;
+    the forces over ``force_scale`` [N], the largest, so that none overflows a half float)."""
     def packed(values, dtype) -> str:
         return base64.b64encode(np.asarray(values, dtype=dtype).astype(np.dtype(dtype).newbyteorder("<")).tobytes()
                                 ).decode("ascii")
@@ -210,7 +211,9 @@ def _packed_frames(frames: list[dict[str, Any]]) -> dict[str, Any]:
     for f in frames:
         inverse = _se3(f["pose"]).inverse()
         links += [(g, _pose7(inverse * _se3(p))) for g, p in f["links"]]
-    forces = [c for f in frames for c in f["forces"]]
+    forces = np.array([c for f in frames for c in f["forces"]], dtype=float).reshape(-1, 6)
+    scale = float(np.abs(forces[:, 3:]).max(initial=0.0)) or 1.0
+    forces[:, 3:] /= scale
     return {
         "count": len(frames),
         "pose": packed([f["pose"] for f in frames], np.float32),
@@ -221,6 +224,7 @@ def _packed_frames(frames: list[dict[str, Any]]) -> dict[str, Any]:
         "link_pose": packed([p for _, p in links], np.float16),
         "force_start": packed(np.cumsum([0] + [len(f["forces"]) for f in frames]), np.uint32),
         "force": packed(forces, np.float16),
+        "force_scale": scale,
     }
 
 

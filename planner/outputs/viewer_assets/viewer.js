@@ -30,7 +30,11 @@
         const q = P.q.clone().multiply(new T.Quaternion(r[3], r[4], r[5], r[6]).normalize());
         links.push([linkGeometry[j], [p.x, p.y, p.z, q.x, q.y, q.z, q.w]]);
       }
-      for (let j = forceStart[k]; j < forceStart[k + 1]; j++) forces.push(Array.from(force.subarray(6 * j, 6 * j + 6)));
+      for (let j = forceStart[k]; j < forceStart[k + 1]; j++) {
+        const c = Array.from(force.subarray(6 * j, 6 * j + 6));
+        for (let i = 3; i < 6; i++) c[i] *= packed.force_scale; // [N]
+        forces.push(c);
+      }
       out.push({ pose: Array.from(pose.subarray(7 * k, 7 * k + 7)), z: Number.isNaN(z[k]) ? null : z[k],
                  segment: segment[k], links: links, forces: forces });
     }
