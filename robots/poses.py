@@ -60,3 +60,10 @@ def pose_vector(pose: pin.SE3) -> list[float]:
     """``[x, y, z, qx, qy, qz, qw]`` (the layout of plan files)."""
     q = pin.Quaternion(pose.rotation).coeffs()  # (x, y, z, w)
     return [*map(float, pose.translation), *map(float, q)]
+
+
+def pose_from_vector(vector) -> pin.SE3:
+    """The pose of :func:`pose_vector`'s ``[x, y, z, qx, qy, qz, qw]`` (the quaternion normalized: plan
+    files round it)."""
+    x, y, z, qx, qy, qz, qw = map(float, vector)
+    return pin.SE3(pin.Quaternion(qw, qx, qy, qz).normalized().toRotationMatrix(), np.array([x, y, z]))

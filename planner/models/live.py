@@ -77,7 +77,6 @@ class LiveStabilityModel(PushModel):
         self.terrain = any(climbable(o, sc.environment.table.height, float(np.ptp(sc.object.shape.vertices[:, 2])))
                            for o in sc.environment.obstacles)
         self._supports: dict[tuple, tuple | None] = {}  # (x, y, yaw) -> the supports there (coal)
-        sc = self.scenario
         self._sphere = coal.Sphere(max(sc.pusher_radius, 1e-9))
         self._bodies = sc.environment.bodies()
         self._boxes = [None] + [o.bounding_box() for o in sc.environment.obstacles]  # the table first, unbounded
@@ -161,7 +160,6 @@ class LiveStabilityModel(PushModel):
         if pose is None:
             z = -math.inf
         else:
-            scene = self.scenario.scene
             supports = self._supports_at(x, y, yaw)
             if supports is None:
                 z = -math.inf
@@ -176,12 +174,7 @@ class LiveStabilityModel(PushModel):
                     if known_only:
                         return None
                     self.live_evaluations += 1
-                    if placement < 0:
-                        z = self._evaluate(lambda: scene.contacts(pose, supports=supports))
-                    else:
-                        p = self.scenario.placements[placement]
-                        twist = np.zeros(6) if kind is None else self.twist(p, kind)
-                        z = self._evaluate(lambda: self.problem(p, twist, pose, supports))
+                    z = self._evaluate(lambda: self._problem(pose, supports, placement, kind))
                     if len(self._by_content) >= POSE_CACHE:
                         self._by_content.clear()
                     self._by_content[content] = z
@@ -201,12 +194,17 @@ class LiveStabilityModel(PushModel):
         if pose is None or supports is None:
             return None
         try:
-            if placement < 0:
-                return self.scenario.scene.contacts(pose, supports=supports)
-            p = self.scenario.placements[placement]
-            return self.problem(p, np.zeros(6) if kind is None else self.twist(p, kind), pose, supports)
+            return self._problem(pose, supports, placement, kind)
         except GrasplessError:
             return None
+
+    def _problem(self, pose: pin.SE3, supports: tuple, placement: int, kind: str | None) -> Problem:
+        """The problem at a settled pose with the scene's supports there: the object alone
+        (``placement`` -1) or pushed along a segment of ``kind`` (None: held at rest)."""
+        if placement < 0:
+            return self.scenario.scene.contacts(pose, supports=supports)
+        p = self.scenario.placements[placement]
+        return self.problem(p, np.zeros(6) if kind is None else self.twist(p, kind), pose, supports)
 
     @staticmethod
     def _evaluate(problem) -> float:
@@ -427,14 +425,18 @@ class LiveStabilityModel(PushModel):
         not only where it was checked (a pose between two checks can be a tipping point)."""
         if not super().written_free(states):
             return False
-        step = self.scenario.collision_step / POSES_PER_STEP
         bound = self._bound()
         for a, b in zip(states, states[1:]):
             motion = self.motion(a, b)
-            if motion.margin < bound or any(z.min(initial=math.inf) < bound
-                                            for z in self.pose_margins(motion, self.poses(motion, step))):
+            if motion.margin < bound or not self.written_poses_hold(motion, bound):
                 return False
         return True
+
+    def written_poses_hold(self, motion: Motion, bound: float) -> bool:
+        """Whether live z is at least ``bound`` at every pose a plan file writes of ``motion``
+        (:data:`POSES_PER_STEP` per ``collision_step``)."""
+        step = self.scenario.collision_step / POSES_PER_STEP
+        return all(z.min(initial=math.inf) >= bound for z in self.pose_margins(motion, self.poses(motion, step)))
 
     # --- states ---------------------------------------------------------------------------------
 

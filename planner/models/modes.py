@@ -41,7 +41,7 @@ from planner.geometry import faces as fc
 from planner.geometry.planar import compose, inverse, se3
 from planner.models.live import WRITTEN_RESERVE, LiveStabilityModel, open_boxes, open_mask
 from planner.models.pivot import PivotModel, PivotMotion, edge_frame, pivot_models, signature
-from planner.models.push import POSES_PER_STEP, Motion, PushModel, distinct_levels, z_text
+from planner.models.push import Motion, PushModel, distinct_levels, z_text
 from planner.models.tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
 from planner.plugin.cost import MotionCost, path_cost
 from planner.plugin.model import MarginModel, margin_of
@@ -392,14 +392,8 @@ class ModeModel(MarginModel):
         if not self.live:
             return True
         bound = max(self.threshold, self.min_margin, 0.0)
-        for a, b in zip(states, states[1:]):
-            for part in self.motion(a, b).parts:
-                if part.kind == "push":
-                    pm = self.faces[part.face].push
-                    step = self.ms.base.collision_step / POSES_PER_STEP
-                    if any(z.min(initial=math.inf) < bound for z in pm.pose_margins(part.push, pm.poses(part.push, step))):
-                        return False
-        return True
+        return all(self.faces[part.face].push.written_poses_hold(part.push, bound)
+                   for a, b in zip(states, states[1:]) for part in self.motion(a, b).parts if part.kind == "push")
 
     def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
         """(valid, margin, cost terms) of the motion between two (x, y, yaw, hold) tuples."""

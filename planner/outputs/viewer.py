@@ -26,6 +26,7 @@ import pinocchio as pin
 from scipy.spatial import ConvexHull
 
 from robots.loaders import finger_visuals
+from robots.poses import pose_from_vector, pose_vector
 from stability.errors import GrasplessError
 
 #: Digits kept in the page's numbers (0.1 µm, 1e-6 of a quaternion).
@@ -50,8 +51,7 @@ def _hull(vertices: np.ndarray) -> dict[str, list]:
 
 
 def _pose7(pose: pin.SE3) -> list[float]:
-    q = pin.Quaternion(pose.rotation)
-    return [round(float(v), DIGITS) for v in (*pose.translation, q.x, q.y, q.z, q.w)]
+    return [round(v, DIGITS) for v in pose_vector(pose)]
 
 
 def _geometry(g: pin.GeometryObject) -> dict[str, Any]:
@@ -102,11 +102,6 @@ class _Fingers:
         pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
         pin.updateGeometryPlacements(model, data, visual, gdata)
         return [[first + k, _pose7(base * gdata.oMg[k])] for k in range(len(visual.geometryObjects))]
-
-
-def _se3(pose7: list[float]) -> pin.SE3:
-    x, y, z, qx, qy, qz, qw = pose7
-    return pin.SE3(pin.Quaternion(qw, qx, qy, qz).normalized().toRotationMatrix(), np.array([x, y, z]))
 
 
 def _z(value) -> float | None:
@@ -167,7 +162,7 @@ def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
             if s["mode"] == "pivot":
                 phase = max(i for i, first in enumerate(phase_starts) if first <= k)
                 for i, f in enumerate(s["fingers"]):
-                    links += fingers.placements(f["robot"], _se3(s["phases"][phase]["finger_bases"][i]), f["q"][k])
+                    links += fingers.placements(f["robot"], pose_from_vector(s["phases"][phase]["finger_bases"][i]), f["q"][k])
             z = _z(pose_z[k]) if pose_z is not None else _z(s.get("z"))
             frames.append({"segment": index, "pose": pose, "z": z, "links": links, "forces": _forces(forces[k])})
         w = s.get("weakest")
@@ -209,8 +204,8 @@ def _packed_frames(frames: list[dict[str, Any]]) -> dict[str, Any]:
 
     links = []
     for f in frames:
-        inverse = _se3(f["pose"]).inverse()
-        links += [(g, _pose7(inverse * _se3(p))) for g, p in f["links"]]
+        inverse = pose_from_vector(f["pose"]).inverse()
+        links += [(g, _pose7(inverse * pose_from_vector(p))) for g, p in f["links"]]
     forces = np.array([c for f in frames for c in f["forces"]], dtype=float).reshape(-1, 6)
     scale = float(np.abs(forces[:, 3:]).max(initial=0.0)) or 1.0
     forces[:, 3:] /= scale

@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 from ompl import base as ob
 
-from robots.poses import pose_vector
+from robots.poses import pose_from_vector, pose_vector
 
 from planner.models.modes import ModeModel, Part
 from planner.scenarios.modes import ModeScenario
@@ -94,11 +94,9 @@ class ModePlan:
             return None
         last = self.parts[-1]
         written = segments[-1]["poses"][-1] if last.kind != "rest" or not rests else rests[-1]["pose"]
-        x, y, z, qx, qy, qz, qw = written
-        world_t_object = pin.SE3(pin.Quaternion(qw, qx, qy, qz).toRotationMatrix(), np.array([x, y, z]))
-        frame = world_t_object * pin.SE3(self.model.faces[last.face].face.rotation, np.zeros(3)).inverse()
+        frame = pose_from_vector(written) * pin.SE3(self.model.faces[last.face].face.rotation, np.zeros(3)).inverse()
         r = np.asarray(frame.rotation)
-        return np.array([x, y, math.atan2(r[1, 0], r[0, 0])])
+        return np.array([written[0], written[1], math.atan2(r[1, 0], r[0, 0])])
 
     def _push(self, part: Part) -> list[dict]:
         m = self.model
