@@ -198,8 +198,6 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
     return fig, PlotMarks(len(replaced), 0, len(picks))
 
 
-
-
 def _plan_top_view(top, plan: Plan, norm, cmap, colour, placed, rotation, replaced: list[int]) -> list[int]:
     """The top view of a push plan: bounds, friction patches, obstacles, footprints coloured by z,
     the path, start and goal, the pusher where it is placed; the footprints' pose indices."""
@@ -488,9 +486,6 @@ def mode_plan_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarra
     return fig, PlotMarks(len(replacements), len(tumbles), len(picks))
 
 
-__all__ = ["PlotMarks", "classify_rests", "mode_plan_figure", "plan_figure", "plot_mode_plan", "plot_plan"]
-
-
 def _mode_z_bars(curve, data: dict, z_of: list[float], norm, replacements: list[tuple[int, int]],
                  tumbles: list[int]) -> None:
     """z per segment of a mode plan: bars coloured by mode, re-placements between bars, tumbles starred."""
@@ -521,3 +516,6 @@ def _mode_z_bars(curve, data: dict, z_of: list[float], norm, replacements: list[
     curve.set_ylim(0.0, ceiling)
     curve.set_ylabel("z of the segment (inf drawn at the top)")
     curve.set_title("stability per segment", fontsize=9)
+
+
+__all__ = ["PlotMarks", "classify_rests", "mode_plan_figure", "plan_figure", "plot_mode_plan", "plot_plan"]
