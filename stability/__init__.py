@@ -17,6 +17,7 @@ from .measure import METHODS, evaluate
 from .pieces import MAX_PIECES, TooManyPieces
 from .problem import Problem, mass_matrix
 from .problem_file import load_problem, problem_from_dict
+from .radius import RadiusResult, radius
 from .result import Result
 
 __all__ = [
@@ -28,6 +29,7 @@ __all__ = [
     "GrasplessError",
     "PointContact",
     "Problem",
+    "RadiusResult",
     "Representation",
     "Result",
     "SolverError",
@@ -40,6 +42,7 @@ __all__ = [
     "mass_matrix",
     "paper76",
     "problem_from_dict",
+    "radius",
     "sphere",
     "unit_directions",
 ]

@@ -507,6 +507,54 @@ class Kernel {
                      py::array_t<double, py::array::c_style | py::array::forcecast> rays,
                      py::array_t<double, py::array::c_style | py::array::forcecast> factors, double threshold,
                      bool per_direction, py::object fallback, py::object progress) {
+    load(at, rhs, rays, factors, fallback, progress);
+    std::vector<int> admissible = admissibility();
+    py::array_t<double> values(n_dir_);
+    py::array_t<bool> exact(n_dir_);
+    int meets = -1;
+    if (!admissible.empty()) meets = search(admissible, threshold, per_direction, values.mutable_data(), exact.mutable_data());
+    py::array_t<int> adm(static_cast<py::ssize_t>(admissible.size()));
+    std::copy(admissible.begin(), admissible.end(), adm.mutable_data());
+    py::dict stats;
+    stats["lp_solves"] = solves_, stats["equilibrium_lps"] = eq_lps_, stats["ray_lps"] = solves_ - eq_lps_;
+    stats["certified_rays"] = certified_, stats["shared_certificates"] = shared_certificates_;
+    stats["iterations"] = iterations_, stats["fallbacks"] = fallbacks_, stats["bounded_by_duals"] = covered_;
+    return py::make_tuple(adm, values, exact, meets, stats);
+  }
+
+  // z_ij (in the LP's units, times c_i) of each piece in ``pieces`` for every direction, as
+  // (len(pieces), n_dir): the stability radius needs each piece's value, not only the best.
+  // ``pieces`` must be admissible for this rhs (evaluate finds them); warm starts and
+  // certificates are those of evaluate.
+  py::array_t<double> piece_rays(py::array_t<double, py::array::c_style | py::array::forcecast> at,
+                                 py::array_t<double, py::array::c_style | py::array::forcecast> rhs,
+                                 py::array_t<double, py::array::c_style | py::array::forcecast> rays,
+                                 py::array_t<double, py::array::c_style | py::array::forcecast> factors,
+                                 py::array_t<int, py::array::c_style | py::array::forcecast> pieces,
+                                 py::object fallback) {
+    load(at, rhs, rays, factors, fallback, py::none());
+    const int count = static_cast<int>(pieces.size());
+    const int* idx = pieces.data();
+    for (int t = 0; t < count; ++t)
+      if (idx[t] < 0 || idx[t] >= n_pieces_) throw std::out_of_range("kernel: no such piece");
+    py::array_t<double> out(std::vector<py::ssize_t>{count, n_dir_});
+    double* dst = out.mutable_data();
+    for (int t = 0; t < count; ++t) {
+      for (int i = 0; i < n_dir_; ++i) {
+        bool reached;
+        dst[static_cast<size_t>(t) * n_dir_ + i] = ray(i, idx[t], INF, reached);
+      }
+    }
+    return out;
+  }
+
+ private:
+  // The inputs of one call; a new A or new rays invalidate the kept inverses (version_).
+  void load(const py::array_t<double, py::array::c_style | py::array::forcecast>& at,
+            const py::array_t<double, py::array::c_style | py::array::forcecast>& rhs,
+            const py::array_t<double, py::array::c_style | py::array::forcecast>& rays,
+            const py::array_t<double, py::array::c_style | py::array::forcecast>& factors, py::object fallback,
+            py::object progress) {
     if (at.ndim() != 2 || at.shape(0) != n_ || at.shape(1) != m_ || rhs.size() != m_ || rays.ndim() != 2 ||
         rays.shape(0) != n_dir_ || rays.shape(1) != 6 || factors.size() != n_dir_)
       throw std::invalid_argument("kernel: arrays of the wrong shape");
@@ -535,22 +583,8 @@ class Kernel {
       f.yr = 0.0;
       for (int r = 0; r < m_; ++r) f.yr += f.y[r] * rhs_[r];
     }
-
-    std::vector<int> admissible = admissibility();
-    py::array_t<double> values(n_dir_);
-    py::array_t<bool> exact(n_dir_);
-    int meets = -1;
-    if (!admissible.empty()) meets = search(admissible, threshold, per_direction, values.mutable_data(), exact.mutable_data());
-    py::array_t<int> adm(static_cast<py::ssize_t>(admissible.size()));
-    std::copy(admissible.begin(), admissible.end(), adm.mutable_data());
-    py::dict stats;
-    stats["lp_solves"] = solves_, stats["equilibrium_lps"] = eq_lps_, stats["ray_lps"] = solves_ - eq_lps_;
-    stats["certified_rays"] = certified_, stats["shared_certificates"] = shared_certificates_;
-    stats["iterations"] = iterations_, stats["fallbacks"] = fallbacks_, stats["bounded_by_duals"] = covered_;
-    return py::make_tuple(adm, values, exact, meets, stats);
   }
 
- private:
   int m_, n_, n_dir_, n_pieces_, width_ = 0;
   std::vector<int> offsets_, cols_, members_, point_starts_;
   // This direction's optimal duals so far, as each point's smallest y^T a_k (K x points): one
@@ -1184,7 +1218,9 @@ PYBIND11_MODULE(_kernel, mod) {
       .def("piece_columns", [](const Kernel& k, int j) { return k.piece_columns(j); }, py::arg("piece"))
       .def_readwrite("max_iterations", &Kernel::max_iterations)
       .def("evaluate", &Kernel::evaluate, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
-           py::arg("threshold"), py::arg("per_direction"), py::arg("fallback"), py::arg("progress"));
+           py::arg("threshold"), py::arg("per_direction"), py::arg("fallback"), py::arg("progress"))
+      .def("piece_rays", &Kernel::piece_rays, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
+           py::arg("pieces"), py::arg("fallback"));
   mod.def("independent_bases", &independent_bases, py::arg("vectors"), py::arg("rank"), py::arg("tol"),
           py::arg("strict"), py::arg("budget"));
 }

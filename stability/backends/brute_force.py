@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .. import highs
-from ..directions import disturbance_directions
+from ..directions import disturbance_directions, sqrt_psd
 from ..internal_force import InternalForceCheck
 from ..pieces import MAX_PIECES, Piece, TooManyPieces, build_pieces, normal_wrenches, rank_tolerance, ray_lp
 from ..problem import Problem
@@ -78,3 +78,23 @@ def evaluate(problem: Problem, max_pieces: int = MAX_PIECES) -> Result:
         "brute_force",
         len(candidates) + table.size,
     )
+
+
+class PieceRays:
+    """``z_ij`` of every admissible piece along ``l = M^½ u``, one fresh HiGHS LP each: the
+    reference of :class:`stability.backends.fast.PieceRays`."""
+
+    def __init__(self, problem: Problem, max_pieces: int = MAX_PIECES):
+        points = problem.contact_points()
+        candidates = build_pieces(points, all_bases(normal_wrenches(points, problem.lever_scale), max_pieces))
+        self._known = problem.known_wrench
+        self._scaling = LpScaling.for_problem(points, problem.lever_scale, problem.known_wrench)
+        self._sqrt_m = sqrt_psd(problem.mass_matrix)
+        self._pieces = [p for p in candidates if holds_equilibrium(p, problem.known_wrench, self._scaling)]
+        self.candidate_pieces = len(candidates)
+        self.members = np.array([p.members for p in self._pieces], dtype=np.intp).reshape(len(self._pieces), -1)
+
+    def __call__(self, u: np.ndarray, piece: int | None = None) -> np.ndarray:
+        l = self._sqrt_m @ u
+        pieces = self._pieces if piece is None else self._pieces[piece : piece + 1]
+        return np.array([ray_value(p, self._known, l, self._scaling) for p in pieces])

@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from .. import _kernel, highs
 from ..contacts import ContactPoint
-from ..directions import disturbance_directions
+from ..directions import disturbance_directions, sqrt_psd
 from ..errors import SolverError
 from ..internal_force import InternalForceCheck
 from ..pieces import MAX_PIECES, TooManyPieces, independent_bases, normal_wrenches, union_matrix
@@ -171,14 +171,7 @@ class FastEngine:
         directions, rays, factors = self._rays(problem)
         lp = self._lp(points, problem.lever_scale)
         at = lp.at
-        # The right-hand side [−Q_known; τ], scaled as the matrix (stability.scaling), over its size s.
-        tau = [p.torque for p in points if not p.in_env]
-        rhs = np.concatenate([-problem.known_wrench, *tau]) if tau else -problem.known_wrench
-        rhs[3:6] /= problem.lever_scale
-        rhs[6:] *= lp.torque_rows
-        s = float(np.abs(rhs).max())
-        s = s if s > 0.0 else 1.0
-        rhs /= s
+        rhs, s = _scaled_rhs(problem, points, lp)
         structure = lp.structure + len(directions).to_bytes(8, "little")
         geo = self._cache.get(structure)
         if geo is None:
@@ -231,6 +224,56 @@ class FastEngine:
         if exact.all():  # per_direction: the value itself answers
             return _thresholded(result, threshold, meets, True, result.z)
         return _thresholded(result, threshold, meets, False, float(np.nanmin(values)))
+
+
+def _scaled_rhs(problem: Problem, points: list[ContactPoint], lp: _Lp) -> tuple[np.ndarray, float]:
+    """The right-hand side [−Q_known; τ], scaled as the matrix (stability.scaling), over its size s; and s."""
+    tau = [p.torque for p in points if not p.in_env]
+    rhs = np.concatenate([-problem.known_wrench, *tau]) if tau else -problem.known_wrench
+    rhs[3:6] /= problem.lever_scale
+    rhs[6:] *= lp.torque_rows
+    s = float(np.abs(rhs).max())
+    s = s if s > 0.0 else 1.0
+    return rhs / s, s
+
+
+class PieceRays:
+    """``z_ij`` of every admissible piece ``j`` along any direction ``l = M^½ u``: what the
+    stability radius needs (each piece's value, not only the best). One kernel of its own, one
+    direction per call, each LP warm-started from the piece's previous optimal basis (the radius
+    asks for nearby directions in turn) and certified as in :meth:`FastEngine.evaluate`."""
+
+    def __init__(self, problem: Problem, max_pieces: int = MAX_PIECES):
+        points = problem.contact_points()
+        lp = _Lp.build(points, problem.lever_scale)
+        self._at = lp.at
+        self._rhs, self._scale = _scaled_rhs(problem, points, lp)
+        normals = normal_wrenches(points, problem.lever_scale)
+        geo = _Geometry.build(points, normals, len(self._rhs), lp.slices, 1, max_pieces)
+        self._kernel = geo.kernel
+        self._columns = geo.piece_columns
+        self._sqrt_m = sqrt_psd(problem.mass_matrix)
+        self._scaling = LpScaling.for_problem([], problem.lever_scale, np.zeros(6))
+        self._ray = np.zeros(6)
+        self.candidate_pieces = len(geo.members)
+        admissible, *_ = self._kernel.evaluate(self._at, self._rhs, np.eye(6)[:1], np.ones(1), math.nan, True,
+                                               self._fallback, None)
+        self._pieces = np.ascontiguousarray(admissible, dtype=np.int32)
+        #: The admissible pieces' contact points (P, w), in the order of the values.
+        self.members = geo.members[admissible]
+
+    def _fallback(self, kind: int, j: int, i: int) -> float:
+        return _highs_fallback(self._at[self._columns(j)].T, self._rhs, None if kind == 0 else self._ray)
+
+    def __call__(self, u: np.ndarray, piece: int | None = None) -> np.ndarray:
+        """``z_ij`` (P,) along the unit direction ``u`` (6,) of the M⁻¹-weighted space (inf: unbounded);
+        of the one piece ``piece`` (an index into :attr:`members`), (1,), if given."""
+        ray, factor = self._scaling.direction(self._sqrt_m @ u)
+        self._ray = ray
+        pieces = self._pieces if piece is None else self._pieces[piece : piece + 1]
+        out = self._kernel.piece_rays(self._at, self._rhs, ray[None, :], np.array([factor]), pieces,
+                                      self._fallback)
+        return out[:, 0] * self._scale
 
 
 def _highs_fallback(a: np.ndarray, rhs: np.ndarray, ray: np.ndarray | None) -> float:

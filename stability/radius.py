@@ -1,0 +1,230 @@
+"""The stability radius r*: the measure over every direction, with certified bounds.
+
+The paper's z takes the worst of finitely many directions. The radius of the largest
+M⁻¹-weighted ball of disturbances that the contacts resist is, over every unit direction u of
+the weighted space (``l = M^½ u``)::
+
+    r* = inf_u f(u),   f(u) = max_j ρ_j(u),   ρ_j(u) = z_j(u) of Eq. (12).
+
+Each admissible piece ``T_j`` is convex and holds the undisturbed equilibrium (0), so the union
+is star-shaped about 0 and r* is the distance from 0 to its boundary. Two formulations, chosen
+by ``formulation`` (as hpp-centroidal-dynamics chooses its equilibrium's):
+
+- ``"facets"`` (:mod:`stability.radius_facets`): with position contacts only, every piece is a
+  translated cone; its facets (Qhull) turn r* into a least-distance problem over one facet per
+  piece, solved exactly by branch and bound (lo = hi to rounding, in milliseconds).
+- ``"cells"`` (:mod:`stability.radius_cells`): from the certified LP values alone, by branch and
+  bound over simplicial cells of the 5-sphere: force fingers, cones that hold a line.
+
+``"auto"`` takes the facets where they apply. Unit directions sampled give only upper bounds
+of r*; the paper's directions, scaled to circumscribe the unit sphere, make z a lower bound of
+r* when the union is convex (one piece), and neither bound in general.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .backends import brute_force, fast
+from .directions import sqrt_psd
+from .errors import GrasplessError
+from .pieces import MAX_PIECES
+from .problem import Problem
+from .radius_cells import CellSearch
+from .radius_facets import FacetSearch, NotPointed, PieceFacets, cone_facets
+from .validation import check_integer, check_number
+
+#: The backends of the pieces' LP values, as :data:`stability.METHODS`.
+RADIUS_METHODS = {"fast": fast.PieceRays, "brute_force": brute_force.PieceRays}
+#: The formulations of the search.
+FORMULATIONS = ("auto", "facets", "cells")
+#: [s] Default time limit of :func:`radius`; the search then reports the bounds it reached.
+DEFAULT_TIME_LIMIT_S = 60.0
+#: Relative agreement of the facets' radial distance with the LPs' at the limiting direction.
+AGREEMENT_RTOL = 1e-7
+
+
+@dataclass(frozen=True, eq=False)
+class RadiusResult:
+    """The stability radius r* of a problem, bracketed: ``lo <= r* <= hi``.
+
+    Attributes
+    ----------
+    lo:
+        A proven lower bound of r* (to the LPs' and NNLS's rounding).
+    hi:
+        The radial distance f(u) at ``direction``, from the LPs of the measure: an upper bound.
+    direction:
+        A unit vector u (6,) of the M⁻¹-weighted space where f(u) = hi (None when r* is
+        infinite or the problem infeasible); the ray of the LPs is ``l = M^½ u`` [N, N·m].
+    limiting_disturbance:
+        ``−hi · M^½ u`` [N, N·m], the disturbance at the limit (as :attr:`Result.limiting_disturbance`).
+    certified:
+        Whether ``hi − lo <= tol · max(1, hi)`` was reached (False when the time limit stopped
+        the search first, and for an infeasible problem).
+    feasible:
+        False when no piece holds the undisturbed equilibrium (``lo`` and ``hi`` are then nan).
+    pieces:
+        The admissible pieces (their number).
+    formulation:
+        ``"facets"`` or ``"cells"``: the search that ran.
+    regions:
+        Regions bounded: facet selections (``"facets"``) or cells of the 5-sphere (``"cells"``).
+    iterations:
+        Regions refined (branched or bisected).
+    time_s:
+        [s] Wall time.
+    tol:
+        The relative tolerance asked for.
+    """
+
+    lo: float
+    hi: float
+    direction: np.ndarray | None
+    limiting_disturbance: np.ndarray | None
+    certified: bool
+    feasible: bool
+    pieces: int
+    formulation: str
+    regions: int
+    iterations: int
+    time_s: float
+    tol: float
+
+    def to_dict(self) -> dict:
+        """A JSON-ready summary (``"inf"`` for infinite bounds, None for nan)."""
+
+        def num(x: float) -> float | str | None:
+            return None if math.isnan(x) else ("inf" if math.isinf(x) else float(x))
+
+        def vector(v: np.ndarray | None) -> list[float] | None:
+            return None if v is None else [float(x) + 0.0 for x in v]
+
+        return {
+            "lo": num(self.lo),
+            "hi": num(self.hi),
+            "certified": self.certified,
+            "direction": vector(self.direction),
+            "limiting_disturbance": vector(self.limiting_disturbance),
+            "pieces": self.pieces,
+            "formulation": self.formulation,
+            "regions": self.regions,
+            "iterations": self.iterations,
+            "time_s": self.time_s,
+            "tol": self.tol,
+        }
+
+
+def radius(
+    problem: Problem,
+    tol: float = 1e-6,
+    time_limit: float | None = None,
+    *,
+    formulation: str = "auto",
+    method: str = "fast",
+    max_pieces: int = MAX_PIECES,
+    max_regions: int = 1_000_000,
+) -> RadiusResult:
+    """The stability radius ``r* = inf_u max_j z_j(u)`` over every unit direction, bracketed.
+
+    Parameters
+    ----------
+    problem:
+        The problem (as for :func:`stability.evaluate`; its ``directions`` are not used).
+    tol:
+        Relative tolerance: the search stops once ``hi − lo <= tol · max(1, hi)`` (certified).
+    time_limit:
+        [s] Stop after this long with the bounds reached (``certified`` False); default
+        :data:`DEFAULT_TIME_LIMIT_S`.
+    formulation:
+        ``"auto"`` (the default), ``"facets"`` or ``"cells"`` (see the module's docstring).
+    method:
+        The pieces' LP values: ``"fast"`` (the compiled kernel) or ``"brute_force"`` (one fresh
+        HiGHS LP per piece and direction: the reference).
+    max_pieces:
+        As in :func:`stability.evaluate`.
+    max_regions:
+        Stop after bounding this many regions (as the time limit does).
+
+    Examples
+    --------
+    >>> import stability
+    >>> r = stability.radius(stability.load_problem("examples/paper/two_point_push.json"))
+    >>> r.certified, round(r.lo, 6), round(r.hi, 6)
+    (True, 0.384092, 0.384092)
+    """
+    if not isinstance(problem, Problem):
+        raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
+    tol = check_number(tol, "tol", minimum=0.0)
+    limit = DEFAULT_TIME_LIMIT_S if time_limit is None else check_number(time_limit, "time_limit", minimum=0.0)
+    max_regions = check_integer(max_regions, "max_regions", minimum=64)
+    if formulation not in FORMULATIONS:
+        raise GrasplessError(f"Expected a formulation in {list(FORMULATIONS)}, got {formulation!r}", "formulation")
+    try:
+        backend = RADIUS_METHODS[method]
+    except KeyError:
+        raise GrasplessError(f"Expected a method in {sorted(RADIUS_METHODS)}, got {method!r}", "method") from None
+    start = time.perf_counter()
+    values_at = backend(problem, check_integer(max_pieces, "max_pieces", minimum=1))
+    n_pieces = len(values_at.members)
+    if n_pieces == 0:
+        return RadiusResult(math.nan, math.nan, None, None, False, False, 0, formulation, 0, 0,
+                            time.perf_counter() - start, tol)
+    deadline = start + limit
+    facets = None if formulation == "cells" else problem_facets(problem, values_at.members)
+    if facets is None and formulation == "facets":
+        raise GrasplessError(
+            "Expected position contacts only, whose pieces are pointed cones, for formulation='facets': "
+            "use formulation='cells' (or 'auto') for force fingers and cones that hold a line", "formulation")
+    if facets is not None:
+        search = FacetSearch(facets, tol)
+        search.run(deadline, max_regions)
+        hi = _lp_value(values_at, search.best)
+        if abs(hi - search.hi) <= AGREEMENT_RTOL * max(1.0, abs(hi)) or (math.isinf(hi) and math.isinf(search.hi)):
+            return _result(problem, search, hi, n_pieces, "facets", start, tol)
+        if formulation == "facets":
+            raise GrasplessError(f"The facets give {search.hi!r} where the LPs give {hi!r}: use formulation='cells'",
+                                 "formulation")
+    search = CellSearch(values_at, tol)
+    search.run(deadline, max_regions)
+    return _result(problem, search, search.hi, n_pieces, "cells", start, tol)
+
+
+def problem_facets(problem: Problem, members: np.ndarray) -> list[PieceFacets] | None:
+    """Each admissible piece (its contact points ``members``) as facets in the weighted
+    coordinates, the pieces that are not full-dimensional left out; None when the facets do
+    not apply (a force finger, a cone that holds a line)."""
+    points = problem.contact_points()
+    if any(not p.in_env for p in points):
+        return None
+    inverse_sqrt = np.linalg.inv(sqrt_psd(problem.mass_matrix))
+    apex = inverse_sqrt @ problem.known_wrench
+    out = []
+    for row in members:
+        generators = inverse_sqrt @ np.hstack([points[i].wrench_edges for i in row])
+        try:
+            piece = cone_facets(generators, apex)
+        except NotPointed:
+            return None
+        if piece is not None:
+            out.append(piece)
+    return out
+
+
+def _lp_value(values_at, u: np.ndarray | None) -> float:
+    return math.inf if u is None else float(np.max(values_at(u)))
+
+
+def _result(problem: Problem, search, hi: float, pieces: int, formulation: str, start: float,
+            tol: float) -> RadiusResult:
+    lo = min(search.lower(), hi)
+    unbounded = math.isinf(hi) and math.isinf(lo)
+    certified = unbounded or hi - lo <= tol * max(1.0, hi)
+    u = None if search.best is None or math.isinf(hi) else search.best
+    disturbance = None if u is None else -hi * (sqrt_psd(problem.mass_matrix) @ u) + 0.0
+    return RadiusResult(lo, hi, u, disturbance, bool(certified), True, pieces, formulation, search.regions,
+                        search.iterations, time.perf_counter() - start, tol)

@@ -1,0 +1,142 @@
+"""The stability radius by branch and bound over cells of the 5-sphere, from LP values alone.
+
+The general formulation (force fingers, cones with a line): it needs only the pieces' radial
+values ``ρ_j(v)`` at directions, from the certified LPs of the measure.
+
+**Lower bound of a cell.** The 5-sphere is cut into simplicial cones ``cone(v_1 .. v_6)``. For u
+in a cell, ``u = V λ`` with ``λ >= 0``, and the gauge ``γ_j = 1 / ρ_j`` of the convex piece is
+convex and positively homogeneous: ``γ_j(u) <= Σ_i λ_i γ_j(v_i)``. If ``f(u) = r`` then every
+``γ_j(u) >= 1 / r``, so ``h = r u`` satisfies ``Σ_i λ'_i c_ji >= 1`` for all j (``λ' = r λ``,
+``c_ji = 1 / ρ_j(v_i)``): r is at least the least distance of ``{h = V λ' : C λ' >= 1, λ' >= 0}``
+(:func:`stability.radius_facets.least_distance`). Where every piece is linear on the cell, the
+bound is the exact minimum of f there. A piece with ρ = 0 at a vertex is left out of that cell's
+bound (weaker, still valid); one unbounded at every vertex makes f = inf on the cell.
+
+**Limits.** A piece that holds the equilibrium on its boundary (ρ_j = 0 on a half-space of
+directions, as at a tipping point) is left out of every cell that straddles that boundary, so
+the bound may stall below hi: the search then stops at its time limit, uncertified.
+
+**Upper bound.** ``f`` at the vertices and at the least-distance points of the cells refined.
+The cell with the smallest bound is bisected on its longest edge (the mid-point is shared with
+the neighbours) until that bound is within ``tol · max(1, hi)`` of hi. The first cells are the 64
+orthants of a fixed, seeded rotation of the axes, so that the problem's symmetries do not put
+vertices on the pieces' facets.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from .radius_facets import least_distance
+
+#: Seed of the rotation of the starting orthants.
+ROTATION_SEED = 20261223
+
+
+def starting_rotation() -> np.ndarray:
+    """The fixed orthogonal matrix (6, 6) whose columns and their negatives are the first vertices."""
+    q, r = np.linalg.qr(np.random.default_rng(ROTATION_SEED).normal(size=(6, 6)))
+    return q * np.sign(np.diag(r))
+
+
+def cell_bound(vertices: np.ndarray, values: np.ndarray) -> tuple[float, np.ndarray | None]:
+    """A lower bound of ``f = max_j ρ_j`` on the cell ``cone(vertices)`` ∩ sphere and the
+    least-distance point of its relaxation (None when there is none).
+
+    ``vertices`` (6, 6) holds unit vectors as columns; ``values`` (P, 6) the ρ_j at them
+    (inf: unbounded).
+    """
+    if np.any(np.all(np.isinf(values), axis=1)):
+        return math.inf, None  # a piece holds the whole cone of the cell
+    usable = np.all(values > 0.0, axis=1)
+    if not usable.any():
+        return 0.0, None
+    inverse = np.linalg.inv(vertices)
+    c = 1.0 / values[usable]  # γ_j(v_i); 0 where unbounded
+    g = np.vstack([c @ inverse, inverse])  # G h >= b: C λ >= 1 and λ >= 0, with λ = V⁻¹ h
+    b = np.concatenate([np.ones(len(c)), np.zeros(6)])
+    return least_distance(g, b)
+
+
+class CellSearch:
+    """The branch and bound over cells; ``values_at(u)`` gives the pieces' ρ_j (P,) at a unit u."""
+
+    def __init__(self, values_at: Callable[[np.ndarray], np.ndarray], tol: float):
+        self.values_at, self.tol = values_at, tol
+        self.vertices: list[np.ndarray] = []
+        self.values: list[np.ndarray] = []
+        self.midpoints: dict[tuple[int, int], int] = {}
+        self.heap: list[tuple[float, int, tuple[int, ...], np.ndarray | None]] = []
+        self.pruned = math.inf  # the smallest bound of the cells set aside
+        self.hi, self.best = math.inf, None
+        self.regions = self.iterations = 0
+        self._count = 0
+
+    def vertex(self, u: np.ndarray) -> int:
+        values = self.values_at(u)
+        self.vertices.append(u)
+        self.values.append(values)
+        self.offer(u, float(values.max()))
+        return len(self.vertices) - 1
+
+    def offer(self, u: np.ndarray, f: float) -> None:
+        if f < self.hi or self.best is None:
+            self.hi, self.best = f, u
+
+    def gap(self) -> float:
+        return self.tol * max(1.0, self.hi) if math.isfinite(self.hi) else 0.0
+
+    def push(self, cell: tuple[int, ...]) -> None:
+        self.regions += 1
+        bound, point = cell_bound(np.column_stack([self.vertices[i] for i in cell]),
+                                  np.column_stack([self.values[i] for i in cell]))
+        if math.isinf(bound):
+            return
+        if bound >= self.hi - self.gap():
+            self.pruned = min(self.pruned, bound)
+            return
+        self._count += 1
+        heapq.heappush(self.heap, (bound, self._count, cell, point))
+
+    def lower(self) -> float:
+        """The smallest bound of the cells left (a lower bound of r*)."""
+        return min(self.heap[0][0] if self.heap else math.inf, self.pruned, self.hi)
+
+    def run(self, deadline: float, max_regions: int) -> None:
+        axes = starting_rotation()
+        ids = [self.vertex(axes[:, k] * s) for s in (1.0, -1.0) for k in range(6)]
+        for signs in range(64):
+            self.push(tuple(ids[k + 6 * ((signs >> k) & 1)] for k in range(6)))
+        while self.heap and time.perf_counter() < deadline and self.regions < max_regions:
+            bound, _, cell, point = self.heap[0]
+            if bound >= self.hi - self.gap():
+                break
+            heapq.heappop(self.heap)
+            if point is not None:  # where the relaxation of this cell is reached
+                u = point / np.linalg.norm(point)
+                self.offer(u, float(self.values_at(u).max()))
+                if bound >= self.hi - self.gap():
+                    self.pruned = min(self.pruned, bound)
+                    continue
+            self.iterations += 1
+            for child in self.split(cell):
+                self.push(child)
+
+    def split(self, cell: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[int, ...]]:
+        """Bisect the cell at the mid-point of its longest edge (shared with the neighbours)."""
+        v = np.column_stack([self.vertices[i] for i in cell])
+        cosines = v.T @ v + 2.0 * np.eye(6)
+        a, b = np.unravel_index(int(np.argmin(cosines)), cosines.shape)
+        key = (min(cell[a], cell[b]), max(cell[a], cell[b]))
+        mid = self.midpoints.get(key)
+        if mid is None:
+            w = v[:, a] + v[:, b]
+            mid = self.midpoints[key] = self.vertex(w / np.linalg.norm(w))
+        first, second = list(cell), list(cell)
+        first[a], second[b] = mid, mid
+        return tuple(first), tuple(second)

@@ -1,0 +1,213 @@
+"""The stability radius by branch and bound over the pieces' facets (H-representation).
+
+With position contacts only, each admissible piece is a translated cone in the weighted
+coordinates (``x = M^-½ Q``)::
+
+    T_j = a + cone(G_j),   a = M^-½ Q_known,   G_j = M^-½ W_j C_j,
+
+whose facets ``n_k · y <= 0`` of ``cone(G_j)`` (Qhull, through ``scipy.spatial.ConvexHull`` of
+the generators and the origin) give ``T_j = {x : n_k · x <= b_k}`` with ``b_k = n_k · a >= 0``.
+A disturbance x escapes the union iff it leaves every piece, i.e. violates one facet of each::
+
+    r* = inf |x|  s.t.  for every j, some k:  n_jk · x > b_jk.
+
+**Branch and bound.** A node fixes one facet for some pieces; its bound is the least distance of
+``{x : n · x >= b}`` over the fixed facets (Lawson and Hanson's least-distance programming by
+``scipy.optimize.nnls``; the NNLS multipliers π prove the bound by themselves,
+``|x| >= bᵀπ / |Nᵀπ|``, whatever their accuracy). If the nearest point lies inside (or on) a
+piece not yet fixed, the node branches on that piece's facets closer than the best value found;
+otherwise it is a point of the union's boundary (checked to have open space beside it: facets
+``b + ε``), an upper bound. Nodes are taken smallest bound first, so the search ends with
+``lo = hi`` to the NNLS's accuracy. A piece whose cone is not full-dimensional is left out: its
+interior is empty, so it changes no radial distance but on a set of directions of measure zero.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import nnls
+
+from . import highs
+from .errors import SolverError
+
+#: Tolerance of the facets through the origin (|offset| of Qhull's unit normals) and of a
+#: facet's validity on the generators.
+FACET_TOL = 1e-10
+#: Relative rank tolerance of a piece's generators: below full rank the piece is left out.
+RANK_RTOL = 1e-9
+#: Relative margin of a facet selection: its half-spaces must leave open space wider than this · max(1, hi).
+OPEN_RTOL = 1e-12
+#: Random directions (seeded) that start the upper bound.
+SAMPLES = 2000
+SAMPLE_SEED = 18
+
+
+def least_distance(g: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray | None]:
+    """``min |x|`` subject to ``g x >= b`` (least-distance programming by NNLS, Lawson and
+    Hanson, ch. 23): (a proven lower bound, the nearest point); ``(inf, None)`` when infeasible."""
+    n = g.shape[1]
+    e = np.vstack([g.T, b[None, :]])
+    target = np.zeros(n + 1)
+    target[n] = 1.0
+    pi, residual = nnls(e, target, maxiter=50 * max(e.shape))
+    if residual <= 1e-12:  # E π = e_n: a Farkas certificate, no x
+        return math.inf, None
+    w = g.T @ pi
+    bpi = float(b @ pi)
+    norm = float(np.linalg.norm(w))
+    point = w / (1.0 - bpi)
+    # For every feasible x: (Gᵀπ) · x >= bᵀπ, so |x| >= bᵀπ / |Gᵀπ| (π >= 0).
+    if bpi <= 0.0:
+        return 0.0, point
+    return (bpi / norm if norm > 0.0 else math.inf), point
+
+
+@dataclass(frozen=True, eq=False)
+class PieceFacets:
+    """One piece as ``{x : normals @ x <= offsets}`` (unit normals (K, 6), offsets (K,) >= 0)."""
+
+    normals: np.ndarray
+    offsets: np.ndarray
+
+    def radial(self, u: np.ndarray) -> np.ndarray:
+        """ρ_j along the unit rows of ``u`` (N, 6) (inf where no facet is ahead)."""
+        rate = u @ self.normals.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(rate > 0.0, self.offsets[None, :] / rate, math.inf)
+        return r.min(axis=1)
+
+
+class NotPointed(Exception):
+    """A piece's cone holds a line (or all of R⁶): its facets are not those of Qhull's hull."""
+
+
+def cone_facets(generators: np.ndarray, apex: np.ndarray) -> PieceFacets | None:
+    """The facets of ``apex + cone(generators)`` (6, n) in R⁶; None when the cone is not
+    full-dimensional. Raises :class:`NotPointed` when the cone holds a line."""
+    from scipy.spatial import ConvexHull, QhullError  # here: scipy.spatial takes 0.5 s to import
+
+    norms = np.linalg.norm(generators, axis=0)
+    g = generators[:, norms > 0.0] / norms[norms > 0.0]
+    if g.shape[1] < 6 or np.linalg.matrix_rank(g, tol=RANK_RTOL * max(1.0, float(np.abs(g).max()))) < 6:
+        return None
+    try:
+        hull = ConvexHull(np.vstack([np.zeros(6), g.T]))
+    except QhullError as error:
+        raise NotPointed(str(error)) from None
+    if 0 not in hull.vertices:  # the origin inside the hull: the cone is not pointed
+        raise NotPointed("the origin is not a vertex of the generators' hull")
+    through = np.abs(hull.equations[:, -1]) <= FACET_TOL
+    normals = hull.equations[through, :6]
+    normals = np.unique(np.round(normals, 13), axis=0)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    if np.any(normals @ g > 1e3 * FACET_TOL):
+        raise NotPointed("a facet is not valid on the generators")
+    return PieceFacets(normals, np.maximum(normals @ apex, 0.0))
+
+
+class FacetSearch:
+    """The branch and bound over facets (see the module's docstring)."""
+
+    def __init__(self, pieces: list[PieceFacets], tol: float):
+        self.pieces, self.tol = pieces, tol
+        self.hi, self.best = math.inf, None
+        self.regions = self.iterations = 0
+        self.heap: list[tuple[float, int, tuple[tuple[int, int], ...]]] = []
+        self.floor = math.inf  # the smallest bound of the nodes closed without a point
+
+    def f(self, u: np.ndarray) -> np.ndarray:
+        """The union's radial distance along the unit rows of ``u`` (N, 6)."""
+        out = np.zeros(len(u))
+        for piece in self.pieces:
+            out = np.maximum(out, piece.radial(u))
+        return out
+
+    def offer(self, u: np.ndarray) -> None:
+        value = float(self.f(u[None, :])[0])
+        if value < self.hi or self.best is None:
+            self.hi, self.best = value, u
+
+    def gap(self) -> float:
+        return self.tol * max(1.0, self.hi) if math.isfinite(self.hi) else 0.0
+
+    def rows(self, fixed: tuple[tuple[int, int], ...]) -> tuple[np.ndarray, np.ndarray]:
+        g = np.array([self.pieces[j].normals[k] for j, k in fixed])
+        return g, np.array([self.pieces[j].offsets[k] for j, k in fixed])
+
+    def lower(self) -> float:
+        return min(self.heap[0][0] if self.heap else math.inf, self.floor, self.hi)
+
+    def run(self, deadline: float, max_regions: int) -> None:
+        u = np.random.default_rng(SAMPLE_SEED).normal(size=(SAMPLES, 6))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        values = self.f(u)
+        self.hi, self.best = float(values.min()), u[int(np.argmin(values))]
+        if not self.pieces:
+            return
+        count = 0
+        self.heap = [(0.0, 0, ())]
+        while self.heap and time.perf_counter() < deadline and self.regions < max_regions:
+            bound, _, fixed = self.heap[0]
+            if bound >= self.hi - self.gap():
+                return
+            heapq.heappop(self.heap)
+            self.iterations += 1
+            x = least_distance(*self.rows(fixed))[1] if fixed else np.zeros(6)
+            if x is None:
+                continue
+            j = self.inside(x, {p for p, _ in fixed})
+            if j is None:  # x leaves every piece: a point of the boundary
+                self.floor = min(self.floor, bound)
+                if np.linalg.norm(x) > 0.0:
+                    self.offer(x / np.linalg.norm(x))
+                interior = self.open_point(fixed)
+                if interior is not None and np.linalg.norm(interior) > 0.0:
+                    self.offer(interior / np.linalg.norm(interior))
+                continue
+            piece = self.pieces[j]
+            for k in np.flatnonzero(piece.offsets < self.hi - self.gap()):
+                child = fixed + ((j, int(k)),)
+                self.regions += 1
+                child_bound, point = least_distance(*self.rows(child))
+                if point is None or child_bound >= self.hi - self.gap():
+                    continue
+                if self.open_point(child) is None:
+                    continue  # no open space: the facets meet in a lower-dimensional set
+                count += 1
+                heapq.heappush(self.heap, (max(child_bound, bound), count, child))
+
+    def open_point(self, fixed: tuple[tuple[int, int], ...]) -> np.ndarray | None:
+        """A point strictly beyond every fixed facet, within the box where distances matter
+        (one LP: the largest margin t of ``n · x >= b + t``), or None when the margin is at most
+        OPEN_RTOL · max(1, hi): the facets' half-spaces meet in a lower-dimensional set."""
+        scale = max(1.0, self.hi) if math.isfinite(self.hi) else 1.0
+        g, b = self.rows(fixed)
+        a = np.hstack([g, -np.ones((len(g), 1))])
+        box = 4.0 * scale if math.isfinite(self.hi) else 1e6
+        lower = np.concatenate([np.full(6, -box), [-highs.INF]])
+        upper = np.concatenate([np.full(6, box), [scale]])
+        cost = np.zeros(7)
+        cost[6] = 1.0
+        h = highs.new_solver()
+        highs.pass_lp(h, cost, a, b, np.full(len(b), highs.INF), lower, upper, maximize=True)
+        if highs.solve(h) != highs.Status.kOptimal:
+            raise SolverError("the open-space LP of a facet selection", h.getModelStatus())
+        solution = np.array(h.getSolution().col_value)
+        return solution[:6] if solution[6] > OPEN_RTOL * scale else None
+
+    def inside(self, x: np.ndarray, fixed: set[int]) -> int | None:
+        """The piece not yet fixed that holds ``x`` deepest (on its boundary counts), or None."""
+        margin = OPEN_RTOL * max(1.0, self.hi if math.isfinite(self.hi) else 1.0)
+        best, arg = math.inf, None
+        for j, piece in enumerate(self.pieces):
+            if j in fixed:
+                continue
+            slack = float(np.max(piece.normals @ x - piece.offsets))
+            if slack < margin and slack < best:
+                best, arg = slack, j
+        return arg
