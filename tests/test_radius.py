@@ -1,6 +1,8 @@
 """The stability radius r* (stability.radius): checked against independent formulations."""
 
+import dataclasses
 import itertools
+import json
 import math
 from pathlib import Path
 
@@ -220,3 +222,62 @@ def test_facets_refuse_force_fingers():
     with pytest.raises(GrasplessError, match="formulation='cells'"):
         stability.radius(Problem(np.eye(6), [0, 0, -G, 0, 0, 0], contacts=[finger], surfaces=[table]),
                          formulation="facets")
+
+
+def test_cli_table_and_json(capsys):
+    from planner.cli import main
+
+    files = [str(PAPER / "two_point_push.json"), str(PAPER / "stationary.json")]
+    assert main(["z", "--radius", *files]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[-7:] == ["r*", "lo", "r*", "hi", "certified", "r*", "time"]
+    row = lines[2].split()
+    assert row[7:10] == ["0.38409228", "0.38409228", "yes"]
+    assert main(["z", "--radius", "--json", "--tol", "1e-9", files[0]]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["radius"]["certified"] is True and data["radius"]["formulation"] == "facets"
+    assert data["radius"]["lo"] == pytest.approx(SECTION6["two_point_push"], abs=1e-9)
+    assert len(data["radius"]["direction"]) == 6
+
+
+@pytest.mark.parametrize("flag, value", [("--tol", "-1"), ("--tol", "nan"), ("--time-limit", "-2")])
+def test_cli_bad_radius_options(flag, value, capsys):
+    from planner.cli import main
+
+    assert main(["z", "--radius", flag, value, str(PAPER / "two_point_push.json")]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and len(err.strip().splitlines()) == 1
+
+
+SCENARIOS = PAPER.parent / "scenarios"
+
+
+def test_scenario_plans_on_the_radius():
+    """[measure] objective = "radius": the push tables hold r* (its certified lower bound)."""
+    from planner import load_scenario
+    from planner.models.push import push_model
+
+    base = load_scenario(SCENARIOS / "paper_push.toml")
+    assert base.measure == "z"
+    on_radius = push_model(dataclasses.replace(base, measure="radius"))
+    on_z = push_model(base)
+    straight = on_z.problem(base.placements[0], on_z.twist(base.placements[0], "S", 1.0))
+    assert on_radius.z_push[0, 0] == pytest.approx(stability.radius(straight, tol=1e-6).lo, rel=1e-9)
+    assert on_z.z_push[0, 0] == pytest.approx(stability.evaluate(straight).z, rel=1e-12)
+    assert on_radius.z_rest == pytest.approx(SECTION6["stationary"], abs=1e-6)
+
+
+@pytest.mark.parametrize("measure, planning, message", [
+    ('objective = "sampled"', "", "measure.objective"),
+    ('objective = "radius"', 'stability = "live"', "measure.objective"),
+])
+def test_scenario_bad_measure_objective(tmp_path, measure, planning, message):
+    from planner import load_scenario
+
+    source = (SCENARIOS / "paper_push.toml").read_text()
+    source = source.replace("[measure]\n", f"[measure]\n{measure}\n").replace("[planning]\n", f"[planning]\n{planning}\n")
+    path = tmp_path / "bad.toml"
+    path.write_text(source)
+    with pytest.raises(GrasplessError) as info:
+        load_scenario(path)
+    assert message in str(info.value) and str(path) in str(info.value)

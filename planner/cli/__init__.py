@@ -38,6 +38,11 @@ def _parser() -> argparse.ArgumentParser:
     z.add_argument(
         "--method", choices=sorted(stability.METHODS), default="fast", help="LP backend (default: fast)"
     )
+    z.add_argument("--radius", action="store_true",
+                   help="also the stability radius r* over every direction, with certified bounds (stability.radius)")
+    z.add_argument("--tol", type=float, default=1e-6, help="relative tolerance of --radius (default: 1e-6)")
+    z.add_argument("--time-limit", type=float, default=60.0, metavar="S",
+                   help="time limit of --radius per file [s] (default: 60): then its bounds, uncertified")
     p = sub.add_parser("plan", help="plan a push that maximizes the minimum z (scenario file, TOML)")
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml or .json)")
     p.add_argument("--planner", help="OMPL planner (default: the scenario's), e.g. RRTstar, BITstar, RRTConnect")

@@ -1,5 +1,6 @@
-"""``graspless z FILE... [--json]``: the stability measure of problem files and of scene files (an
-``[object]`` table: the problem is built through coal and Pinocchio, imported only then)."""
+"""``graspless z FILE... [--json] [--radius]``: the stability measure of problem files and of scene files
+(an ``[object]`` table: the problem is built through coal and Pinocchio, imported only then), and with
+``--radius`` the stability radius r* with its certified bounds."""
 
 from __future__ import annotations
 
@@ -39,6 +40,10 @@ def load(path: str) -> stability.Problem:
 def run(args: argparse.Namespace) -> int:
     if args.max_pieces < 1:
         raise GrasplessError(f"Expected at least 1 piece, got {args.max_pieces}", "--max-pieces")
+    if not (args.tol >= 0.0 and math.isfinite(args.tol)):
+        raise GrasplessError(f"Expected a finite tolerance >= 0, got {args.tol}", "--tol")
+    if not args.time_limit >= 0.0:
+        raise GrasplessError(f"Expected a time limit >= 0 s, got {args.time_limit}", "--time-limit")
     problems = [load(path) for path in args.files]
     rows = []
     for path, problem in tqdm(
@@ -51,27 +56,47 @@ def run(args: argparse.Namespace) -> int:
                                         max_pieces=args.max_pieces, progress=len(problems) == 1)
         except GrasplessError as exc:
             raise exc.within(source=path) from None
-        rows.append((path, result, time.perf_counter() - start))
+        seconds = time.perf_counter() - start
+        radius = None
+        if args.radius:
+            try:
+                radius = stability.radius(problem, tol=args.tol, time_limit=args.time_limit,
+                                          method=args.method, max_pieces=args.max_pieces)
+            except GrasplessError as exc:
+                raise exc.within(source=path) from None
+        rows.append((path, result, seconds, radius))
     for path, problem in zip(args.files, problems):
         if problem.merged_points:
             print(f"graspless: note: {path}: merged {problem.merged_points} duplicate contact point"
                   f"{'s' if problem.merged_points > 1 else ''} (same place, cone and motion as an earlier one)",
                   file=sys.stderr)
     if args.json:
-        for (path, result, seconds), problem in zip(rows, problems):
+        for (path, result, seconds, radius), problem in zip(rows, problems):
+            extra = {} if radius is None else {"radius": radius.to_dict()}
             print(json.dumps({"file": path, **result.to_dict(), "merged_points": problem.merged_points,
-                              "time_s": round(seconds, 6)}))
+                              "time_s": round(seconds, 6), **extra}))
         return 0
-    width = max(len("file"), *(len(p) for p, _, _ in rows))
+    width = max(len("file"), *(len(p) for p, *_ in rows))
     header = f"{'file':<{width}}  {'feasible':>8}  {'z':>8}  {'pieces':>9}  {'points':>6}  {'internal':>8}  {'time':>8}"
+    if args.radius:
+        header += f"  {'r* lo':>10}  {'r* hi':>10}  {'certified':>9}  {'r* time':>8}"
     print(header)
     print("-" * len(header))
-    for path, r, seconds in rows:
+    for path, r, seconds, radius in rows:
         pieces = f"{len(r.pieces)}/{r.candidate_pieces}"
         internal = "yes" if r.internal_force_unbounded else "no"
         feasible = "yes" if r.feasible else "no"
-        print(
-            f"{path:<{width}}  {feasible:>8}  {format_z(r.z):>8}  {pieces:>9}  {len(r.points):>6}  "
-            f"{internal:>8}  {seconds * 1e3:>6.1f}ms"
-        )
+        line = (f"{path:<{width}}  {feasible:>8}  {format_z(r.z):>8}  {pieces:>9}  {len(r.points):>6}  "
+                f"{internal:>8}  {seconds * 1e3:>6.1f}ms")
+        if radius is not None:
+            certified = "yes" if radius.certified else "no"
+            line += (f"  {format_radius(radius.lo):>10}  {format_radius(radius.hi):>10}  {certified:>9}  "
+                     f"{radius.time_s * 1e3:>6.1f}ms")
+        print(line)
     return 0
+
+
+def format_radius(r: float) -> str:
+    if math.isnan(r):
+        return "-"
+    return "inf" if math.isinf(r) else f"{r:.8f}"

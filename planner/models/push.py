@@ -28,7 +28,7 @@ from stability.errors import GrasplessError
 from planner.geometry import dubins
 from planner.geometry.planar import se3
 from planner.plugin.cost import MotionCost
-from planner.plugin.model import MarginModel, margin_of
+from planner.plugin.model import MarginModel, measure_margin
 from planner.scenarios.push import Placement, Scenario
 
 KINDS = ("S", "L", "R")
@@ -79,17 +79,17 @@ class PushModel(MarginModel):
         table_only = robots.Environment(robots.Table(table.friction, table.height), (), sc.environment.gravity)
         self._table_scene = dataclasses.replace(sc.scene, environment=table_only)
         self._support = self._table_scene.contacts(self._pose0)  # the bottom face: no pusher, at rest
-        self.z_rest = margin_of(stability.evaluate(self._support))
+        self.z_rest = measure_margin(self._support, sc.measure)
         if not self.z_rest > 0:
             raise GrasplessError(
                 f"Expected an object stable at rest on the table (z > 0), got {z_text(self.z_rest)}: pushing it "
                 f"cannot start",
                 "start",
             )
-        self.z_hold = np.array([margin_of(stability.evaluate(self.problem(p, np.zeros(6)))) for p in sc.placements])
+        self.z_hold = np.array([measure_margin(self.problem(p, np.zeros(6)), sc.measure) for p in sc.placements])
         self.z_push = np.full((len(sc.placements), 3), -math.inf)
         for p, placement in enumerate(sc.placements):  # straight pushes do not depend on the radius
-            self.z_push[p, 0] = margin_of(stability.evaluate(self.problem(placement, self.twist(placement, "S", 1.0))))
+            self.z_push[p, 0] = measure_margin(self.problem(placement, self.twist(placement, "S", 1.0)), sc.measure)
         if sc.turning_radius is not None:
             self.radius = sc.turning_radius
             self._fill_turns(self.radius, range(len(sc.placements)))
@@ -157,7 +157,7 @@ class PushModel(MarginModel):
         for p in placements:
             for k, kind in ((1, "L"), (2, "R")):
                 twist = self.twist(sc.placements[p], kind, radius)
-                self.z_push[p, k] = margin_of(stability.evaluate(self.problem(sc.placements[p], twist)))
+                self.z_push[p, k] = measure_margin(self.problem(sc.placements[p], twist), sc.measure)
 
     def _auto_radius(self) -> float:
         """The smallest radius (of :data:`AUTO_RADII` times the size) at which some placement pushes

@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import math
 
-from stability import Result
+import stability
+from stability import Problem, Result
 
 from planner.plugin.cost import MotionCost
 
@@ -69,3 +70,18 @@ class MarginModel:
 def margin_of(result: Result) -> float:
     """z as a number for comparisons: an infeasible motion is -inf (never chosen, never valid)."""
     return result.z if result.feasible else -math.inf
+
+
+#: What a scenario's ``[measure] objective`` plans on: the sampled z, or the stability radius r*.
+MEASURE_OBJECTIVES = ("z", "radius")
+#: Relative tolerance of r* when planning on it.
+RADIUS_TOL = 1e-6
+
+
+def measure_margin(problem: Problem, objective: str = "z") -> float:
+    """The margin a planner compares: z of the problem's directions, or (``"radius"``) the
+    certified lower bound of r* over every direction (:func:`stability.radius`); -inf when infeasible."""
+    if objective == "radius":
+        r = stability.radius(problem, tol=RADIUS_TOL)
+        return r.lo if r.feasible else -math.inf
+    return margin_of(stability.evaluate(problem))

@@ -22,6 +22,7 @@ from stability.problem_file import check_keys
 from stability.validation import check_integer, check_number, check_vector, shown
 
 from planner.plugin.cost import ObjectiveSettings, objective_settings
+from planner.plugin.model import MEASURE_OBJECTIVES
 
 TOP_KEYS = {"description", "planner", "time", "seed", "min_margin", "object", "environment", "pusher", "start",
             "goal", "planning", "measure", "objective"}
@@ -32,7 +33,7 @@ GOAL_KEYS = POSE_KEYS | {"position_tolerance", "yaw_tolerance"}
 PLANNING_KEYS = {"bounds", "turning_radius", "collision_step", "range", "stability"}
 #: How z is found while planning: the z table (exact on one flat table) or live at each sampled pose.
 STABILITY_MODELS = ("table", "live")
-MEASURE_KEYS = {"half_lines", "edges", "directions"}
+MEASURE_KEYS = {"half_lines", "edges", "directions", "objective"}
 #: Horizontal side faces: |n_z| below this.
 VERTICAL_TOL = 1e-9
 #: Largest seed: OMPL ignores seed 0, so planning seeds its generator with seed + 1 < 2^31.
@@ -93,6 +94,7 @@ class Scenario:
     source: str | None = None
     objective: ObjectiveSettings = ObjectiveSettings()  # the [objective] table
     stability: str = "table"  # "table" (PushModel) or "live" (LiveStabilityModel)
+    measure: str = "z"  # what is planned on: "z" (the directions' z) or "radius" (r*, stability.radius)
 
     @property
     def object(self) -> RigidObject:
@@ -132,6 +134,7 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
         measure,
         "measure",
     )
+    measure_objective = nested(lambda m: _measure_objective(m, data, extra), measure, "measure")
     pusher = expect_table(data["pusher"], "pusher")
     kind, friction, radius, edges, placements = nested(lambda p: pusher_placements(p, obj), pusher, "pusher")
     start = nested(lambda p: _pose(p, POSE_KEYS), expect_table(data["start"], "start"), "start")
@@ -168,10 +171,26 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
         seed=check_seed(data.get("seed", 0), "seed"),
         source=source,
         objective=objective,
+        measure=measure_objective,
         **planning,
     )
     check_terrain(scenario, rests)
     return scenario
+
+
+def _measure_objective(measure: dict, data: dict, extra: frozenset[str]) -> str:
+    """``[measure] objective``: "z" (the default) or "radius", which only table pushes plan on (r*
+    costs 10 to 500 ms per problem: fine for the push tables, not for a state's live z or the
+    tumble and pivot tables)."""
+    objective = measure.get("objective", "z")
+    if objective not in MEASURE_OBJECTIVES:
+        raise GrasplessError(f"Expected one of {list(MEASURE_OBJECTIVES)}, got {shown(objective)}", "objective")
+    live = isinstance(data.get("planning"), dict) and data["planning"].get("stability") == "live"
+    if objective == "radius" and (live or extra):
+        raise GrasplessError(
+            "Expected objective = 'radius' only in a push scenario with stability = 'table': r* takes 10 to 500 ms "
+            "per problem, too slow for live z and the tumble and pivot tables", "objective")
+    return objective
 
 
 def _planning(table: dict, start: np.ndarray, goal: np.ndarray, size: float) -> dict[str, Any]:
