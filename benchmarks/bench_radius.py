@@ -126,7 +126,7 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = parser.parse_args()
     sphere_ns = [100, 1000] if args.quick else [100, 1000, MAX_SPHERE]
-    ns = [100, 1000] if args.quick else [100, 1000, 10_000, 100_000]
+    ns = [100, 1000] if args.quick else [100, 1000, 10_000]
     print(f"machine: {cpu_name()} ({platform.machine()}, {os.cpu_count()} cores), python {platform.python_version()}")
     rows = section6(sphere_ns)
     print("\nexample | paper | paper76 | " + " | ".join(f"sphere {n}" for n in sphere_ns) + " | r* lo | r* hi")
