@@ -117,7 +117,8 @@ class FacetSearch:
         self.pieces, self.tol = pieces, tol
         self.hi, self.best = math.inf, None
         self.regions = self.iterations = 0
-        self.heap: list[tuple[float, int, tuple[tuple[int, int], ...]]] = []
+        # (bound, order, fixed facets, their nearest point, a point with open space beside it)
+        self.heap: list[tuple[float, int, tuple[tuple[int, int], ...], np.ndarray, np.ndarray | None]] = []
         self.floor = math.inf  # the smallest bound of the nodes closed without a point
 
     def f(self, u: np.ndarray) -> np.ndarray:
@@ -132,8 +133,12 @@ class FacetSearch:
         if value < self.hi or self.best is None:
             self.hi, self.best = value, u
 
+    def scale(self) -> float:
+        """The size the tolerances are relative to: max(1, hi) (1 while hi is infinite)."""
+        return max(1.0, self.hi) if math.isfinite(self.hi) else 1.0
+
     def gap(self) -> float:
-        return self.tol * max(1.0, self.hi) if math.isfinite(self.hi) else 0.0
+        return self.tol * self.scale() if math.isfinite(self.hi) else 0.0
 
     def rows(self, fixed: tuple[tuple[int, int], ...]) -> tuple[np.ndarray, np.ndarray]:
         g = np.array([self.pieces[j].normals[k] for j, k in fixed])
@@ -150,24 +155,19 @@ class FacetSearch:
         if not self.pieces:
             return
         count = 0
-        self.heap = [(0.0, 0, ())]
+        self.heap = [(0.0, 0, (), np.zeros(6), None)]
         while self.heap and time.perf_counter() < deadline and self.regions < max_regions:
-            bound, _, fixed = self.heap[0]
+            bound, _, fixed, x, interior = self.heap[0]
             if bound >= self.hi - self.gap():
                 return
             heapq.heappop(self.heap)
             self.iterations += 1
-            x = least_distance(*self.rows(fixed))[1] if fixed else np.zeros(6)
-            if x is None:
-                continue
             j = self.inside(x, {p for p, _ in fixed})
             if j is None:  # x leaves every piece: a point of the boundary
                 self.floor = min(self.floor, bound)
-                if np.linalg.norm(x) > 0.0:
-                    self.offer(x / np.linalg.norm(x))
-                interior = self.open_point(fixed)
-                if interior is not None and np.linalg.norm(interior) > 0.0:
-                    self.offer(interior / np.linalg.norm(interior))
+                for point in (x, interior):
+                    if point is not None and np.linalg.norm(point) > 0.0:
+                        self.offer(point / np.linalg.norm(point))
                 continue
             piece = self.pieces[j]
             for k in np.flatnonzero(piece.offsets < self.hi - self.gap()):
@@ -176,16 +176,17 @@ class FacetSearch:
                 child_bound, point = least_distance(*self.rows(child))
                 if point is None or child_bound >= self.hi - self.gap():
                     continue
-                if self.open_point(child) is None:
+                open_point = self.open_point(child)
+                if open_point is None:
                     continue  # no open space: the facets meet in a lower-dimensional set
                 count += 1
-                heapq.heappush(self.heap, (max(child_bound, bound), count, child))
+                heapq.heappush(self.heap, (max(child_bound, bound), count, child, point, open_point))
 
     def open_point(self, fixed: tuple[tuple[int, int], ...]) -> np.ndarray | None:
         """A point strictly beyond every fixed facet, within the box where distances matter
         (one LP: the largest margin t of ``n · x >= b + t``), or None when the margin is at most
         OPEN_RTOL · max(1, hi): the facets' half-spaces meet in a lower-dimensional set."""
-        scale = max(1.0, self.hi) if math.isfinite(self.hi) else 1.0
+        scale = self.scale()
         g, b = self.rows(fixed)
         a = np.hstack([g, -np.ones((len(g), 1))])
         box = 4.0 * scale if math.isfinite(self.hi) else 1e6
@@ -202,7 +203,7 @@ class FacetSearch:
 
     def inside(self, x: np.ndarray, fixed: set[int]) -> int | None:
         """The piece not yet fixed that holds ``x`` deepest (on its boundary counts), or None."""
-        margin = OPEN_RTOL * max(1.0, self.hi if math.isfinite(self.hi) else 1.0)
+        margin = OPEN_RTOL * self.scale()
         best, arg = math.inf, None
         for j, piece in enumerate(self.pieces):
             if j in fixed:

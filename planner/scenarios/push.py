@@ -134,7 +134,6 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
         measure,
         "measure",
     )
-    measure_objective = nested(lambda m: _measure_objective(m, data, extra), measure, "measure")
     pusher = expect_table(data["pusher"], "pusher")
     kind, friction, radius, edges, placements = nested(lambda p: pusher_placements(p, obj), pusher, "pusher")
     start = nested(lambda p: _pose(p, POSE_KEYS), expect_table(data["start"], "start"), "start")
@@ -148,6 +147,7 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
         lambda g: check_number(g.get("yaw_tolerance", 0.05), "yaw_tolerance", minimum=0.0, strict=True),
         goal_table, "goal")
     planning = _planning(expect_table(data.get("planning", {}), "planning"), start, goal, size)
+    measure_objective = nested(lambda m: _measure_objective(m, planning["stability"], extra), measure, "measure")
     objective = nested(lambda t: objective_settings(t, size), expect_table(data.get("objective", {}), "objective"),
                        "objective")
     planner = data.get("planner", "RRTstar")
@@ -178,15 +178,14 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
     return scenario
 
 
-def _measure_objective(measure: dict, data: dict, extra: frozenset[str]) -> str:
+def _measure_objective(measure: dict, stability: str, extra: frozenset[str]) -> str:
     """``[measure] objective``: "z" (the default) or "radius", which only table pushes plan on (r*
     costs 10 to 500 ms per problem: fine for the push tables, not for a state's live z or the
     tumble and pivot tables)."""
     objective = measure.get("objective", "z")
     if objective not in MEASURE_OBJECTIVES:
         raise GrasplessError(f"Expected one of {list(MEASURE_OBJECTIVES)}, got {shown(objective)}", "objective")
-    live = isinstance(data.get("planning"), dict) and data["planning"].get("stability") == "live"
-    if objective == "radius" and (live or extra):
+    if objective == "radius" and (stability == "live" or extra):
         raise GrasplessError(
             "Expected objective = 'radius' only in a push scenario with stability = 'table': r* takes 10 to 500 ms "
             "per problem, too slow for live z and the tumble and pivot tables", "objective")

@@ -91,10 +91,8 @@ class PieceRays:
         self._scaling = LpScaling.for_problem(points, problem.lever_scale, problem.known_wrench)
         self._sqrt_m = sqrt_psd(problem.mass_matrix)
         self._pieces = [p for p in candidates if holds_equilibrium(p, problem.known_wrench, self._scaling)]
-        self.candidate_pieces = len(candidates)
         self.members = np.array([p.members for p in self._pieces], dtype=np.intp).reshape(len(self._pieces), -1)
 
-    def __call__(self, u: np.ndarray, piece: int | None = None) -> np.ndarray:
+    def __call__(self, u: np.ndarray) -> np.ndarray:
         l = self._sqrt_m @ u
-        pieces = self._pieces if piece is None else self._pieces[piece : piece + 1]
-        return np.array([ray_value(p, self._known, l, self._scaling) for p in pieces])
+        return np.array([ray_value(p, self._known, l, self._scaling) for p in self._pieces])

@@ -255,7 +255,6 @@ class PieceRays:
         self._sqrt_m = sqrt_psd(problem.mass_matrix)
         self._scaling = LpScaling.for_problem([], problem.lever_scale, np.zeros(6))
         self._ray = np.zeros(6)
-        self.candidate_pieces = len(geo.members)
         admissible, *_ = self._kernel.evaluate(self._at, self._rhs, np.eye(6)[:1], np.ones(1), math.nan, True,
                                                self._fallback, None)
         self._pieces = np.ascontiguousarray(admissible, dtype=np.int32)
@@ -265,13 +264,11 @@ class PieceRays:
     def _fallback(self, kind: int, j: int, i: int) -> float:
         return _highs_fallback(self._at[self._columns(j)].T, self._rhs, None if kind == 0 else self._ray)
 
-    def __call__(self, u: np.ndarray, piece: int | None = None) -> np.ndarray:
-        """``z_ij`` (P,) along the unit direction ``u`` (6,) of the M⁻¹-weighted space (inf: unbounded);
-        of the one piece ``piece`` (an index into :attr:`members`), (1,), if given."""
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        """``z_ij`` (P,) along the unit direction ``u`` (6,) of the M⁻¹-weighted space (inf: unbounded)."""
         ray, factor = self._scaling.direction(self._sqrt_m @ u)
         self._ray = ray
-        pieces = self._pieces if piece is None else self._pieces[piece : piece + 1]
-        out = self._kernel.piece_rays(self._at, self._rhs, ray[None, :], np.array([factor]), pieces,
+        out = self._kernel.piece_rays(self._at, self._rhs, ray[None, :], np.array([factor]), self._pieces,
                                       self._fallback)
         return out[:, 0] * self._scale
 
