@@ -1,20 +1,25 @@
 """The live chain ``scene.contacts(pose, fingers, twist)`` gives the same problems as before it was made fast.
 
-``RECORDED`` holds, for seeded poses and twists, digests of the exact problem contents (contact
-positions, normals, friction, cone edges, support polygons, gravity, twist) and z, written by the
-code before the speed-up (commit bd24e37). Geometry must match bit for bit (-0.0 counted as
-0.0), with one deliberate change: a support that is a whole face of the object is that face's
-exact corners since the terrain work (the same bits at every pose, so the live model can reuse
-the z of a bit-identical problem); the 9 samples whose surfaces that changed were recorded again
-(their coal polygons were within the polygon tolerance of the corners), and their z still match
-the original recording to 1e-12 (worst 2.7e-13). The Jacobians of force fingers come from an IK solved to rounding: they must agree to
-1e-12, and z to 1e-12.
-"""
+For seeded poses and twists, ``RECORDED`` holds z and the force fingers' Jacobians and torques
+written by the code before the speed-up (commit bd24e37), and ``tests/data/live_scene_problems.json``
+the problems' contents (contact positions, normals, friction, cone edges, support polygons,
+gravity, twist). Until 2026-12-23 the contents were compared bit for bit, as digests, on the
+machine that recorded them. On another CPU (an AMD EPYC without AVX-512), coal's support points
+differ by about 1e-11 m, so 2 of the 30 samples had other bits, with z equal to 6e-15. The
+contents were then written out on that machine by the current code, which matched the old
+digests bit for bit in the other 28 samples. Geometry must now agree to 1e-9; the Jacobians of
+force fingers, which come from an IK solved to rounding, must agree to 1e-12, and so must z.
+
+One change was made on purpose: since the terrain work, a support that is a whole face of the
+object is that face's exact corners (the same bits at every pose, so that the live model can
+reuse the z of a bit-identical problem). The 9 samples whose surfaces changed this way were
+recorded again: their coal polygons were within the polygon tolerance of the corners, and their
+z still match the original recording to 1e-12 (worst 2.7e-13)."""
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
+import json
 import math
 
 import numpy as np
@@ -133,34 +138,43 @@ def cases(model=None) -> dict[str, tuple]:
 # --- what is compared -----------------------------------------------------------------------------------
 
 
-def _digest(*parts) -> str:
-    h = hashlib.sha256()
-    for p in parts:
-        if isinstance(p, np.ndarray):
-            h.update(repr(p.shape).encode())
-            h.update((np.asarray(p, dtype=float) + 0.0).tobytes())  # + 0.0: -0.0 counts as 0.0
-        else:
-            h.update(repr(p).encode())
-    return h.hexdigest()[:12]
+def contents(problem: stability.Problem) -> dict:
+    """What is compared, as JSON: the contacts' kind, position, normal, friction, cone edges and
+    sliding velocity; the surfaces' kind, polygon, normal, friction, edges, representation,
+    half-lines and relative twist; gravity, twist, M and the directions."""
+
+    def values(x):
+        return None if x is None else (np.asarray(x, dtype=float) + 0.0).tolist()  # + 0.0: -0.0 is 0.0
+
+    return {
+        "contacts": [[c.kind.value, values(c.p_in_object), values(c.normal), c.friction, c.edges,
+                      values(c.sliding_velocity)] for c in problem.contacts],
+        "surfaces": [[s.kind.value, values(s.polygon), values(s.normal), s.friction, s.edges, s.representation.value,
+                      s.half_lines, values(s.relative_twist)] for s in problem.surfaces],
+        "known_wrench": values(problem.known_wrench),
+        "twist": values(problem.twist),
+        "mass_matrix": values(problem.mass_matrix),
+        "directions": problem.directions if isinstance(problem.directions, (str, dict)) else values(problem.directions),
+    }
+
+
+def assert_same(got, want, where: str) -> None:
+    """Equal structure, strings and integers; floats within GEOMETRY_ATOL."""
+    if isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), f"{where}: {got!r} against {want!r}"
+        for k, (g, w) in enumerate(zip(got, want)):
+            assert_same(g, w, f"{where}[{k}]")
+    elif isinstance(want, float):
+        assert isinstance(got, float) and abs(got - want) <= GEOMETRY_ATOL, f"{where}: {got!r} against {want!r}"
+    else:
+        assert got == want and type(got) is type(want), f"{where}: {got!r} against {want!r}"
 
 
 def summary(problem: stability.Problem) -> tuple:
-    """("digests of contacts, surfaces, gravity, twist, M, directions", z, [(i, J, τ)] of the force fingers).
-
-    The digests are exact: the contacts' kind, position, normal, friction, cone edges and sliding
-    velocity; the surfaces' kind, polygon, normal, friction, edges, representation, half-lines
-    and relative twist.
-    """
-    contacts = [(c.kind.value, c.p_in_object, c.normal, c.friction, c.edges, c.sliding_velocity)
-                for c in problem.contacts]
-    surfaces = [(s.kind.value, s.polygon, s.normal, s.friction, s.edges, s.representation.value, s.half_lines,
-                 s.relative_twist) for s in problem.surfaces]
-    digests = " ".join([_digest(*[x for c in contacts for x in c]), _digest(*[x for s in surfaces for x in s]),
-                        _digest(problem.known_wrench), _digest(problem.twist), _digest(problem.mass_matrix),
-                        _digest(problem.directions)])
+    """(the problem's contents, z, [(i, J, τ)] of the force fingers)."""
     forces = [(i, c.jacobian.tolist(), c.torque.tolist())
               for i, c in enumerate(problem.contacts) if c.jacobian is not None]
-    return digests, stability.evaluate(problem).z, forces
+    return contents(problem), stability.evaluate(problem).z, forces
 
 
 def record(model=None) -> dict:
@@ -201,90 +215,95 @@ def record_errors() -> list:
 
 # --- the tests ------------------------------------------------------------------------------------------
 
-# Written by the code of commit bd24e37 (before the speed-up).
+#: [m, N, ...] Geometry agrees to this: coal's support points differ by ~1e-11 from one CPU to another.
+GEOMETRY_ATOL = 1e-9
+#: The problems' contents, per case and sample (see the module's docstring for where they come from).
+RECORDED_PROBLEMS: dict[str, list[dict]] = json.loads((ROOT / "tests" / "data" / "live_scene_problems.json").read_text())
+
+# z and the force fingers written by the code of commit bd24e37 (before the speed-up).
 nan = math.nan
 RECORDED_TORQUES: dict[str, list] = {'A+': [None, [0.0, -0.027797346179645622, 0.04262984428250907]],
  'tilt_up': [None, [0.0, -0.059780030036664024, 0.006364864415949672]]}
-# name -> per sample: ('digests of contacts surfaces known_wrench twist mass_matrix directions', z, force fingers)
+# name -> per sample: (z, force fingers)
 RECORDED: dict[str, list[tuple]] = {
     'push': [
-        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 0f472b3cefab ae31b2f99144 39ea093e1254', 0.24304585972239126, []),
-        ('cbc22aa09826 f512444f2ccf 9a8281297c7e e22f1fad126a ae31b2f99144 39ea093e1254', nan, []),
-        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 98ea515e4c84 ae31b2f99144 39ea093e1254', 0.26940590315286383, []),
-        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 7e625167d4a9 ae31b2f99144 39ea093e1254', 0.1948182539462239, []),
-        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 3b6b70014bd8 ae31b2f99144 39ea093e1254', 0.030244400751754115, []),
-        ('cbc22aa09826 f512444f2ccf 9a8281297c7e c65611646765 ae31b2f99144 39ea093e1254', 0.21970448988438718, []),
-        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 1c1d7b6398a5 ae31b2f99144 39ea093e1254', 0.12217134249943547, []),
-        ('cbc22aa09826 f512444f2ccf 9a8281297c7e 9b2499a1c7f8 ae31b2f99144 39ea093e1254', 0.2820228126059996, []),
+        (0.24304585972239126, []),
+        (nan, []),
+        (0.26940590315286383, []),
+        (0.1948182539462239, []),
+        (0.030244400751754115, []),
+        (0.21970448988438718, []),
+        (0.12217134249943547, []),
+        (0.2820228126059996, []),
     ],
     'pivot': [
-        ('bebff63f07ea adc28971bcaf 54628fd18521 4f511a38eb3d 377ad261fd06 39ea093e1254', 0.13770220390758342, [
+        (0.13770220390758342, [
             (1, [[-0.022036722159720672, 0.0266640401532759, -0.0382629182844583],
                  [-0.2059691627612609, -0.006623905233531261, 0.0023802484646195336],
                  [-0.0033305248088994466, 0.21355100240282152, 0.11303525595379588]],
              [0.0, -0.027797346179645622, 0.04262984428250907]),
         ]),
-        ('bebff63f07ea bee94fddd5be 54628fd18521 9add8d1587c0 377ad261fd06 39ea093e1254', 0.13477285746365564, [
+        (0.13477285746365564, [
             (1, [[-0.016599068679058516, 0.027011096502394933, -0.0394269666903749],
                  [-0.2052196923618699, -0.005022307831867007, 0.0019038575243337076],
                  [-0.002508703864374124, 0.21232410191583012, 0.11263452376118004]],
              [0.0, -0.027797346179645622, 0.04262984428250907]),
         ]),
-        ('bebff63f07ea e88cb919a112 54628fd18521 11a728ebe70b 377ad261fd06 39ea093e1254', 0.14356094206648579, [
+        (0.14356094206648579, [
             (1, [[-0.030828621379359933, 0.026015281790023076, -0.03626269299393825],
                  [-0.20689126536951757, -0.00916851470876165, 0.002986086422984751],
                  [-0.004659290414606181, 0.21552953909207773, 0.11367808093787932]],
              [0.0, -0.027797346179645622, 0.04262984428250907]),
         ]),
-        ('bebff63f07ea 208eb660a2f4 54628fd18521 af96b9d14448 377ad261fd06 39ea093e1254', 0.1795090395311887, [
+        (0.1795090395311887, [
             (1, [[-0.05940714997558704, 0.023212498541984608, -0.02871456424675305],
                  [-0.20745233316043676, -0.017065261463019836, 0.0033769787680077916],
                  [-0.008978512565782186, 0.22191911410556578, 0.11568496251356851]],
              [0.0, -0.027797346179645622, 0.04262984428250907]),
         ]),
-        ('bebff63f07ea 8ab5cdc44e98 54628fd18521 1a107667b55d 377ad261fd06 39ea093e1254', 0.240108353198572, [
+        (0.240108353198572, [
             (1, [[-0.0794729683403732, 0.020659758563460518, -0.022269275277904482],
                  [-0.20562352240484877, -0.022279407829878146, 0.0018655617180234354],
                  [-0.012011164399862285, 0.22637152780241535, 0.11694521241631713]],
              [0.0, -0.027797346179645622, 0.04262984428250907]),
         ]),
-        ('bebff63f07ea d97d257d9fcc 54628fd18521 edf44bf1d570 377ad261fd06 39ea093e1254', 0.12816905129769288, [
+        (0.12816905129769288, [
             (1, [[-0.00024601687134642345, 0.02778884647302577, -0.042586311001048816],
                  [-0.20212382407371207, -7.591376676047356e-05, 3.294949280990547e-05],
                  [-3.718181349696123e-05, 0.20861925953615545, 0.1114219069009632]],
              [0.0, -0.027797346179645622, 0.04262984428250907]),
         ]),
-        ('bebff63f07ea f8089a6dbb5b e564e6e5ecf6 87ff941e03ea 377ad261fd06 39ea093e1254', 2.135053680244699, [
+        (2.135053680244699, [
             (1, [[0.0, 0.056286182113167736, -0.010814462239568863],
                  [-0.21796959611281272, 0.0, 0.0],
                  [0.0, 0.21895330417758835, 0.11946710650450633]],
              [0.0, -0.059780030036664024, 0.006364864415949672]),
         ]),
-        ('bebff63f07ea 2c580fd00046 df3b6bd93bd4 4486f95d385a 377ad261fd06 39ea093e1254', 1.8790741993990765, [
+        (1.8790741993990765, [
             (1, [[0.0, 0.046242840671666015, -0.02278038403096966],
                  [-0.2124309267679217, 0.0, 0.0],
                  [0.0, 0.21577738863888116, 0.11761530608329625]],
              [0.0, -0.059780030036664024, 0.006364864415949672]),
         ]),
-        ('bebff63f07ea 43a6338054c9 8a7a97e7ed40 a0790c8f5a2d 377ad261fd06 39ea093e1254', 1.8302038164650865, [
+        (1.8302038164650865, [
             (1, [[0.0, 0.044597259420069923, -0.024648726053862192],
                  [-0.21151662120586298, 0.0, 0.0],
                  [0.0, 0.2152078686131986, 0.11720279988844347]],
              [0.0, -0.059780030036664024, 0.006364864415949672]),
         ]),
-        ('bebff63f07ea fe3543104145 b14554f2c179 f0e0bbe669ff 377ad261fd06 39ea093e1254', 2.034872416932784, [
+        (2.034872416932784, [
             (1, [[0.0, 0.05134668936276695, -0.016831989557704794],
                  [-0.21525441075543272, 0.0, 0.0],
                  [0.0, 0.21745510557020176, 0.11870457270754213]],
              [0.0, -0.059780030036664024, 0.006364864415949672]),
         ]),
-        ('bebff63f07ea 20c1be5a7d9b 2dfcd48cc652 429950064f85 377ad261fd06 39ea093e1254', 1.6427790111466587, [
+        (1.6427790111466587, [
             (1, [[0.0, 0.03814352177274696, -0.03177529864258384],
                  [-0.2079118108420591, 0.0, 0.0],
                  [0.0, 0.21283683180368773, 0.11531063762115684]],
              [0.0, -0.059780030036664024, 0.006364864415949672]),
         ]),
-        ('bebff63f07ea ff984fc56e26 c6ddcde26e66 79aca481e3ae 377ad261fd06 39ea093e1254', 1.417683061918426, [
+        (1.417683061918426, [
             (1, [[0.0, 0.030202115909834536, -0.04016339571704214],
                  [-0.2034332240851377, 0.0, 0.0],
                  [0.0, 0.20960997116771238, 0.11240557428419744]],
@@ -292,25 +311,25 @@ RECORDED: dict[str, list[tuple]] = {
         ]),
     ],
     'finger_edu': [
-        ('99720d6eeb6a c7506863589a 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412934, [
+        (0.5801073478412934, [
             (0, [[-0.00922733205331829, -0.24632847049260292, -0.10163324244008902],
                  [-0.25283167590944017, -0.008006777875929053, -0.0301749137916405],
                  [-0.004311770600020526, 0.06500849045647514, 0.12959846435996525]],
              [0.00922733205331829, 0.24632847049260292, 0.10163324244008902]),
         ]),
-        ('99720d6eeb6a c7506863589a 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412929, [
+        (0.5801073478412929, [
             (0, [[0.006034834635834409, -0.24548475099596265, -0.0977442366413144],
                  [-0.2529280149981754, -0.023714766454246184, -0.03531916723078423],
                  [-0.002379071177197646, 0.07119238404505768, 0.13150886853181684]],
              [-0.006034834635834409, 0.24548475099596265, 0.0977442366413144]),
         ]),
-        ('99720d6eeb6a c7506863589a 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478412989, [
+        (0.5801073478412989, [
             (0, [[-0.0028788676539551867, -0.2461155372197322, -0.09868899809469746],
                  [-0.2529836202623207, -0.015706096355674406, -0.032825986613165485],
                  [-0.00385220360119729, 0.07163034983257871, 0.13139927921219918]],
              [0.0028788676539551867, 0.2461155372197322, 0.09868899809469746]),
         ]),
-        ('99720d6eeb6a c7506863589a 2cd70f72e7e1 c6df02934b67 7ab61e501d26 39ea093e1254', 0.5801073478415593, [
+        (0.5801073478415593, [
             (0, [[-0.012260723786256969, -0.24645755459354904, -0.1004985627709117],
                  [-0.25270273970069246, -0.006406955634886888, -0.02970384419968556],
                  [-0.004932356926259298, 0.06938465521742401, 0.13064824709154305]],
@@ -318,16 +337,16 @@ RECORDED: dict[str, list[tuple]] = {
         ]),
     ],
     'geometry0': [
-        ('e3b0c44298fc 0ce6ddd1bd64 9a8281297c7e c6df02934b67 ae31b2f99144 39ea093e1254', 1.3208191838109336, []),
-        ('e3b0c44298fc ab75a7fe4dbe 077d324feb7b c6df02934b67 ae31b2f99144 39ea093e1254', nan, []),
-        ('928968a605d4 e3b0c44298fc 561aa1296f1d c6df02934b67 ae31b2f99144 39ea093e1254', nan, []),
+        (1.3208191838109336, []),
+        (nan, []),
+        (nan, []),
     ],
     'geometry1': [
-        ('e3b0c44298fc f60f043001fb 9a8281297c7e c6df02934b67 ae31b2f99144 39ea093e1254', 1.981228775716414, []),
-        ('e3b0c44298fc 28af7fd7f2fb 9a8281297c7e c6df02934b67 ae31b2f99144 39ea093e1254', nan, []),
+        (1.981228775716414, []),
+        (nan, []),
     ],
     'geometry2': [
-        ('e3b0c44298fc d8afa88ab9da e48a8c187610 c6df02934b67 c893fa107a84 39ea093e1254', 15.628143340947888, []),
+        (15.628143340947888, []),
     ],
 }
 RECORDED_ERRORS: list[tuple[str, str, str]] = [
@@ -367,11 +386,10 @@ def now(model):
 
 @pytest.mark.parametrize("name", ["push", "pivot", "finger_edu", "geometry0", "geometry1", "geometry2"])
 def test_same_problems_as_before(now, name):
-    assert len(now[name]) == len(RECORDED[name])
-    fields = ("contacts", "surfaces", "known_wrench", "twist", "mass_matrix", "directions")
-    for k, ((digests, z, forces), (want_digests, want_z, want_forces)) in enumerate(zip(now[name], RECORDED[name])):
-        for field, got, want in zip(fields, digests.split(), want_digests.split(), strict=True):
-            assert got == want, f"{name} sample {k}: {field} differ"
+    assert len(now[name]) == len(RECORDED[name]) == len(RECORDED_PROBLEMS[name])
+    samples = zip(now[name], RECORDED[name], RECORDED_PROBLEMS[name])
+    for k, ((problem, z, forces), (want_z, want_forces), want_problem) in enumerate(samples):
+        assert_same(problem, want_problem, f"{name} sample {k}")
         assert [f[0] for f in forces] == [f[0] for f in want_forces], f"{name} sample {k}: force fingers"
         for (_, jacobian, torque), (_, want_jacobian, want_torque) in zip(forces, want_forces):
             np.testing.assert_allclose(jacobian, want_jacobian, rtol=0, atol=1e-12, err_msg=f"{name} sample {k}: J")
