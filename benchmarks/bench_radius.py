@@ -3,8 +3,8 @@ and how plans change when they plan on r* instead of the sampled z.
 
     .venv/bin/python benchmarks/bench_radius.py [--quick]
 
-Prints the tables of the README's "The stability radius" and writes
-benchmarks/results/radius.json and benchmarks/results/radius_vs_n.png.
+Prints the tables of the README's "The stability radius r*" and writes radius.json and
+radius_vs_n.png (radius_quick.json, radius_vs_n_quick.png with --quick) to benchmarks/results/.
 """
 
 from __future__ import annotations
@@ -98,12 +98,12 @@ def plot(conv: dict, ns: list[int], sphere_ns: list[int], path: Path) -> None:
     plt.close(fig)
 
 
-def plans(seeds: list[int], limit: float) -> list[dict]:
+def plans(scenarios: list[str], seeds: list[int], limit: float) -> list[dict]:
     from planner import load_scenario, plan
     from planner.models.push import push_model
 
     rows = []
-    for name in PLAN_SCENARIOS:
+    for name in scenarios:
         base = load_scenario(ROOT / "examples" / "scenarios" / f"{name}.toml")
         for objective in ("z", "radius"):
             sc = dataclasses.replace(base, measure=objective)
@@ -122,7 +122,7 @@ def plans(seeds: list[int], limit: float) -> list[dict]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer directions and one short plan per scenario")
+    parser.add_argument("--quick", action="store_true", help="fewer directions, one short plan of paper_push")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = parser.parse_args()
     sphere_ns = [100, 1000] if args.quick else [100, 1000, MAX_SPHERE]
@@ -141,20 +141,22 @@ def main() -> int:
             f"{c['time_s'] * 1e3:.0f} ms, {c['regions']}, {'yes' if c['certified'] else 'no'}" for c in cells))
     conv = convergence(ns, sphere_ns)
     args.out.mkdir(parents=True, exist_ok=True)
-    plot(conv, ns, sphere_ns, args.out / "radius_vs_n.png")
+    suffix = "_quick" if args.quick else ""
+    picture = args.out / f"radius_vs_n{suffix}.png"
+    plot(conv, ns, sphere_ns, picture)
     seeds = [1] if args.quick else [1, 2, 3]
     limit = 2.0 if args.quick else 5.0
-    plan_rows = plans(seeds, limit)
+    plan_rows = plans(PLAN_SCENARIOS[:1] if args.quick else PLAN_SCENARIOS, seeds, limit)
     print(f"\nplans ({len(seeds)} seeds x {limit:g} s): scenario | objective | seed | min (z or r*) | length m | "
           "turning rad | re-placements | tables built s")
     for r in plan_rows:
         m = "-" if r["min"] is None else f"{r['min']:.4f}"
         print(f"{r['scenario']} | {r['objective']} | {r['seed']} | {m} | {r['length_m']:.2f} | "
               f"{r['turning_rad']:.2f} | {r['replacements']} | {r['build_s']:.2f}")
-    (args.out / "radius.json").write_text(json.dumps({"section6": rows, "convergence": conv, "ns": ns,
-                                                      "sphere_ns": sphere_ns, "plans": plan_rows}, indent=1,
-                                                     default=float))
-    print(f"\nwrote {args.out / 'radius.json'} and {args.out / 'radius_vs_n.png'}")
+    table = args.out / f"radius{suffix}.json"
+    table.write_text(json.dumps({"section6": rows, "convergence": conv, "ns": ns, "sphere_ns": sphere_ns,
+                                 "plans": plan_rows}, indent=1, default=float))
+    print(f"\nwrote {table} and {picture}")
     return 0
 
 

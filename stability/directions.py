@@ -16,8 +16,12 @@ import numpy as np
 from .errors import GrasplessError
 from .validation import check_array, check_integer
 
-#: Most quasi-uniform directions generated (the repulsion is O(N²) in memory).
-MAX_SPHERE = 2000
+#: Most quasi-uniform directions generated.
+MAX_SPHERE = 10_000
+#: Up to this many, the repulsion acts between all pairs (O(N²) in memory); beyond, between
+#: each point and its NEIGHBOURS nearest (scipy's cKDTree).
+ALL_PAIRS_SPHERE = 2000
+NEIGHBOURS = 32
 
 #: Accepted forms of a direction specification.
 DirectionSpec = str | dict | np.ndarray
@@ -66,14 +70,30 @@ def _sphere(n: int) -> np.ndarray:
     x /= np.linalg.norm(x, axis=1, keepdims=True)
     # Steps of Riesz-energy repulsion make the quasi-random points quasi-uniform.
     for _ in range(100):
-        diff = x[:, None, :] - x[None, :, :]
-        dist2 = np.einsum("ijk,ijk->ij", diff, diff) + np.eye(n)
-        force = np.einsum("ij,ijk->ik", dist2**-2.0, diff)
+        force, nearest = _repulsion(x) if n <= ALL_PAIRS_SPHERE else _neighbour_repulsion(x)
         force -= np.einsum("ik,ik->i", force, x)[:, None] * x
-        nearest = float(np.sqrt(np.min(dist2 + 4.0 * np.eye(n))))
         x = x + 0.2 * nearest * force / float(np.linalg.norm(force, axis=1).max())
         x /= np.linalg.norm(x, axis=1, keepdims=True)
     return circumscribe(x)
+
+
+def _repulsion(x: np.ndarray) -> tuple[np.ndarray, float]:
+    """The Riesz (s = 2) force on each point from all the others, and the smallest distance."""
+    n = len(x)
+    diff = x[:, None, :] - x[None, :, :]
+    dist2 = np.einsum("ijk,ijk->ij", diff, diff) + np.eye(n)
+    force = np.einsum("ij,ijk->ik", dist2**-2.0, diff)
+    return force, float(np.sqrt(np.min(dist2 + 4.0 * np.eye(n))))
+
+
+def _neighbour_repulsion(x: np.ndarray) -> tuple[np.ndarray, float]:
+    """The same force from each point's NEIGHBOURS nearest only (the far ones nearly cancel)."""
+    from scipy.spatial import cKDTree
+
+    dist, index = cKDTree(x).query(x, k=NEIGHBOURS + 1)
+    diff = x[:, None, :] - x[index[:, 1:]]
+    force = np.einsum("ij,ijk->ik", dist[:, 1:] ** -4.0, diff)
+    return force, float(dist[:, 1].min())
 
 
 def sphere(n: int) -> np.ndarray:

@@ -95,3 +95,16 @@ def test_bench_viewer_quick(tmp_path, chromium):
     data = json.loads((tmp_path / "viewer_quick.json").read_text())
     big = data["5 pivot segments, two fingers"]
     assert big["segments"] == 5 and big["poses"] == 5 * data["pivot_walk"]["poses"] and big["html_mb"] > 0
+
+
+def test_bench_radius_quick(tmp_path):
+    _run_quick("bench_radius.py", tmp_path)
+    data = json.loads((tmp_path / "radius_quick.json").read_text())
+    assert len(data["section6"]) == 6
+    for row in data["section6"]:
+        assert all(row[f"tol{t}"]["certified"] for t in ("0.001", "1e-06", "1e-09"))
+    two = next(r for r in data["section6"] if r["example"] == "two_point_push")
+    assert abs(two["tol1e-09"]["lo"] - 0.3840922828) < 1e-9
+    assert {(r["scenario"], r["objective"]) for r in data["plans"]} == {("paper_push", "z"), ("paper_push", "radius")}
+    assert all(r["solved"] for r in data["plans"])
+    assert (tmp_path / "radius_vs_n_quick.png").stat().st_size > 10_000

@@ -160,7 +160,11 @@ def contents(problem: stability.Problem) -> dict:
 
 def assert_same(got, want, where: str) -> None:
     """Equal structure, strings and integers; floats within GEOMETRY_ATOL."""
-    if isinstance(want, list):
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and got.keys() == want.keys(), f"{where}: {got!r} against {want!r}"
+        for key in want:
+            assert_same(got[key], want[key], f"{where}.{key}")
+    elif isinstance(want, list):
         assert isinstance(got, list) and len(got) == len(want), f"{where}: {got!r} against {want!r}"
         for k, (g, w) in enumerate(zip(got, want)):
             assert_same(g, w, f"{where}[{k}]")
