@@ -63,7 +63,7 @@ CASES = [
     (_set(["contacts", 0, "position"], [[1, 2], [3]]), "contacts[0].position", "of numbers"),
     (_set(["contacts", 0, "edges"], 10**12), "contacts[0].edges", "Expected an integer <= 256"),
     (_set(["surfaces", 0, "half_lines"], 10**9), "surfaces[0].half_lines", "<= 256"),
-    (_set(["directions"], {"sphere": 10**6}), "directions", "at most 2000"),
+    (_set(["directions"], {"sphere": 10**6}), "directions", "at most 10000"),
     (_set(["contacts", 0, "sliding_velocity"], [5, 0, 0]), "contacts[0].sliding_velocity", "tangent plane"),
     (_set(["inertia"], KeyError), "inertia", "got only 'mass'"),
 ]

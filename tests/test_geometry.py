@@ -134,3 +134,19 @@ def test_line_contact_rotating_about_its_endpoint():
 def test_bad_polygons(polygon, message):
     with pytest.raises(stability.GrasplessError, match=message):
         polygon_frame(np.array(polygon, float), UP)
+
+
+def test_many_sphere_directions_repel_their_neighbours():
+    """Beyond ALL_PAIRS_SPHERE the repulsion acts between neighbours only: still deterministic,
+    circumscribing and quasi-uniform (no two directions much closer than the typical spacing)."""
+    from stability.directions import ALL_PAIRS_SPHERE
+
+    n = ALL_PAIRS_SPHERE + 500
+    u = stability.sphere(n)
+    np.testing.assert_array_equal(u, stability.sphere(n))
+    assert np.min(-ConvexHull(u).equations[:, -1]) == pytest.approx(1.0, abs=1e-12)
+    unit = u / np.linalg.norm(u, axis=1, keepdims=True)
+    cosines = unit @ unit.T
+    np.fill_diagonal(cosines, -1.0)
+    nearest = np.arccos(np.clip(cosines.max(axis=1), -1.0, 1.0))
+    assert nearest.min() > 0.7 * np.median(nearest)
