@@ -281,3 +281,20 @@ def test_scenario_bad_measure_objective(tmp_path, measure, planning, message):
     with pytest.raises(GrasplessError) as info:
         load_scenario(path)
     assert message in str(info.value) and str(path) in str(info.value)
+
+
+def test_plan_on_the_radius_says_so(tmp_path, capsys):
+    """A plan on r* names its measure in the plan file, the summary line and the picture."""
+    from planner.cli import main
+
+    text = (SCENARIOS / "paper_push.toml").read_text().replace('# objective = "radius"', 'objective = "radius"  #')
+    scenario = tmp_path / "on_radius.toml"
+    scenario.write_text(text)
+    out, picture = tmp_path / "plan.json", tmp_path / "plan.png"
+    assert main(["plan", str(scenario), "--time", "1", "-o", str(out), "--plot", str(picture)]) == 0
+    assert "min r* = " in capsys.readouterr().out
+    data = json.loads(out.read_text())
+    assert data["measure"] == "radius"
+    # The bottleneck is on r*: at least the straight push's r* (the arcs' is larger).
+    assert data["min_z"] >= SECTION6["two_point_push"] - 1e-9
+    assert picture.stat().st_size > 10_000

@@ -11,6 +11,7 @@ from pathlib import Path
 from stability import GrasplessError
 from stability.problem_file import read_document
 
+from planner.plugin.model import MEASURE_LABELS
 from planner.cli.files import PLOT_FORMATS, Output, check_distinct, check_output, write_files
 from planner.cli.options import check_run
 from planner.cli.z import format_z
@@ -43,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
     first = data["first_solution_s"]
     print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
           f"(first solution {'-' if first is None else f'{first:.3f}'} s), "
-          f"min z = {format_z(result.min_z)}{_summary(data)}, {len(result.segments)} segments, "
+          f"min {MEASURE_LABELS[data['measure']]} = {format_z(result.min_z)}{_summary(data)}, "
+          f"{len(result.segments)} segments, "
           f"{result.motion_checks} motion checks")
     return 0 if result.solved else 1
 

@@ -23,6 +23,7 @@ from matplotlib.patches import Patch  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
 from planner.plans.push import Plan
+from planner.plugin.model import MEASURE_LABELS
 
 #: Footprints spread over the whole path by arc length, besides those at re-placements and tumbles.
 FOOTPRINT_BUDGET = 60
@@ -95,7 +96,8 @@ def _summary(data: dict | None) -> str | None:
     if isinstance(bottleneck, dict) and "z" in bottleneck:
         certified = bottleneck.get("certified")
         note = "" if certified is None else (" (certified)" if certified else " (not certified)")
-        parts.append(f"min z {_number_text(bottleneck['z'])}{note}")
+        label = MEASURE_LABELS.get(data.get("measure"), "z")
+        parts.append(f"min {label} {_number_text(bottleneck['z'])}{note}")
     cost = data.get("cost")
     if isinstance(cost, dict):
         for key, label, unit in (("length_m", "length", " m"), ("turning_rad", "turning", " rad"),
@@ -194,7 +196,9 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
     _plan_z_curve(curve, plan, norm, colour, replaced)
 
     status = "solved" if plan.solved else "NOT solved"
-    _titles(fig, f"{Path(sc.source or 'scenario').stem}: {plan.planner}, {status}, min z = {plan.min_z:.3f}", data)
+    label = MEASURE_LABELS[sc.measure]
+    _titles(fig, f"{Path(sc.source or 'scenario').stem}: {plan.planner}, {status}, min {label} = {plan.min_z:.3f}",
+            data)
     return fig, PlotMarks(len(replaced), 0, len(picks))
 
 
@@ -250,8 +254,8 @@ def _plan_top_view(top, plan: Plan, norm, cmap, colour, placed, rotation, replac
     top.set_ylabel("y [m]")
     top.set_title(f"top view: {_count(len(segs), 'segment')}, {_count(len(picks), 'footprint')}", fontsize=9)
     top.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=7, frameon=False)
-    top.figure.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top, label="z of the segment",
-                        shrink=0.8)
+    top.figure.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top,
+                        label=f"{MEASURE_LABELS[sc.measure]} of the segment", shrink=0.8)
     return picks
 
 
@@ -284,11 +288,12 @@ def _plan_z_curve(curve, plan: Plan, norm, colour, replaced: list[int]) -> None:
           REPLACEMENT, "re-placements" + note, "replacement-curve")
     curve.axhline(sc.min_margin, color="tab:red", ls="--", lw=1, label=f"min margin {sc.min_margin:g}")
     if segs:
-        curve.axhline(plan.min_z, color="k", lw=0.8, ls=":", label=f"min z {plan.min_z:.3f}")
+        curve.axhline(plan.min_z, color="k", lw=0.8, ls=":", label=f"min {MEASURE_LABELS[sc.measure]} {plan.min_z:.3f}")
     curve.set_xlim(0.0, max(starts[-1], 1e-9) * 1.02)
     curve.set_ylim(0.0, ceiling)
     curve.set_xlabel("distance pushed [m]")
-    curve.set_ylabel("z (M⁻¹-weighted disturbance radius)")
+    curve.set_ylabel("z (M⁻¹-weighted disturbance radius)" if sc.measure == "z"
+                     else "r* (M⁻¹-weighted radius over every direction)")
     if segs:  # segment indices along the top, every k
         index_axis = curve.secondary_xaxis("top")
         _index_ticks(index_axis, len(segs), positions=list(starts[:-1]))

@@ -102,6 +102,7 @@ class Plan:
             **run_fields(sc.source, self.solved, self.planner, self.optimizing, self.seed, self.planning_time_s,
                          self.first_solution_s, self.min_z, sc.min_margin, self.final_pose(), sc.goal),
             **plan_summary(self.search, self.terms, sc.objective),
+            "measure": sc.measure,  # what the segments' z, min_z and rest_z are: "z" or "radius" (r*)
             "exact": self.exact,
             "turning_radius_m": self.model.radius,
             "rest_z": z_field(self.model.z_rest),

@@ -72,8 +72,10 @@ def margin_of(result: Result) -> float:
     return result.z if result.feasible else -math.inf
 
 
-#: What a scenario's ``[measure] objective`` plans on: the sampled z, or the stability radius r*.
+#: What a scenario's ``[measure] objective`` plans on: the sampled z, or the stability radius r*,
+#: and its name in the plans' outputs.
 MEASURE_OBJECTIVES = ("z", "radius")
+MEASURE_LABELS = {"z": "z", "radius": "r*"}
 #: Relative tolerance of r* when planning on it.
 RADIUS_TOL = 1e-6
 
