@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml setup.py stability/_kernel.cpp
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/graspless z examples/paper/*.json examples/scenes/*.toml
+	$(VENV)/bin/graspless z --radius examples/paper/*.json examples/scenes/*.toml
 	mkdir -p out
 	$(VENV)/bin/graspless plan examples/scenarios/push_around_wall.toml --time 5 -o out/push_around_wall_plan.json --plot out/push_around_wall_plan.png --html out/push_around_wall.html
 	$(VENV)/bin/graspless plan examples/scenarios/flip_then_push.toml --time 5 -o out/flip_then_push_plan.json --plot out/flip_then_push_plan.png
