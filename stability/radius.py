@@ -12,7 +12,7 @@ by ``formulation`` (as hpp-centroidal-dynamics chooses its equilibrium's):
 
 - ``"facets"`` (:mod:`stability.radius_facets`): with position contacts only, every piece is a
   translated cone; its facets (Qhull) turn r* into a least-distance problem over one facet per
-  piece, solved exactly by branch and bound (lo = hi to rounding, in milliseconds).
+  piece, solved exactly by branch and bound (lo = hi to rounding; Section 6 in under 0.4 s each).
 - ``"cells"`` (:mod:`stability.radius_cells`): from the certified LP values alone, by branch and
   bound over simplicial cells of the 5-sphere: force fingers, cones that hold a line.
 

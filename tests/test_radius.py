@@ -283,6 +283,18 @@ def test_scenario_bad_measure_objective(tmp_path, measure, planning, message):
     assert message in str(info.value) and str(path) in str(info.value)
 
 
+def test_mode_scenario_refuses_the_radius(tmp_path):
+    """Tumbles and pivots keep tables of many problems: r* there is refused, with the field."""
+    from planner.scenarios.modes import load_mode_scenario
+
+    source = (SCENARIOS / "flip_then_push.toml").read_text().replace("[measure]\n", '[measure]\nobjective = "radius"\n')
+    path = tmp_path / "modes.toml"
+    path.write_text(source)
+    with pytest.raises(GrasplessError) as info:
+        load_mode_scenario(path)
+    assert info.value.field == "measure.objective" and "stability = 'table'" in str(info.value)
+
+
 def test_plan_on_the_radius_says_so(tmp_path, capsys):
     """A plan on r* names its measure in the plan file, the summary line and the picture."""
     from planner.cli import main
