@@ -261,14 +261,21 @@ _PLANS: dict = {}
 
 
 def _small_plans() -> dict:
-    """A push and a pivot plan as dicts (planned once: a second each), with their scenarios."""
+    """A push and a pivot plan as dicts (planned once: a second each), with their scenarios.
+
+    A loaded CI machine found push_around_wall's first path in 0.05 s but none free at the plan
+    file's denser poses within 0.5 s (exit 1): the time doubles until a plan is written, so the
+    fuzzed plan is the same throughout the test (hypothesis replays need that)."""
     if not _PLANS:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
-            for name, seconds in (("push_around_wall", "0.5"), ("pivot_walk", "1")):
+            for name, seconds in (("push_around_wall", 0.5), ("pivot_walk", 1.0)):
                 path = Path(tmp) / f"{name}.json"
-                assert main(["plan", str(SCENARIOS / f"{name}.toml"), "--time", seconds, "-o", str(path)]) == 0
+                args = ["plan", str(SCENARIOS / f"{name}.toml"), "-o", str(path)]
+                while main([*args, "--time", str(seconds)]) != 0:
+                    seconds *= 2
+                    assert seconds <= 16, f"{name}: no plan in 8 s"
                 data = json.loads(path.read_text())
                 _PLANS[name] = (data, load_any_scenario(data["scenario"]))
     return _PLANS
