@@ -50,6 +50,10 @@ OBSTACLE_KEYS = SHAPE_KEYS | {"name", "pose", "friction"}
 FINGER_KEYS = {"robot", "tip", "base", "contact", "control", "friction", "normal", "force", "torque", "q0", "edges"}
 PATCH_KEYS = {"name", "polygon", "friction"}
 MEASURE_KEYS = {"edges", "surface", "half_lines", "directions", "contact_tolerance", "patch_tolerance"}
+MOTION_KEYS = {"twist", "follow"}
+REST_KEYS = {"rest", "face"}
+ENVIRONMENT_KEYS = {"gravity", "table", "obstacles"}
+TABLE_KEYS = {"height", "friction", "patches"}
 
 
 @dataclass(eq=False)
@@ -131,7 +135,7 @@ def _setup(data: dict, source: str | None) -> SceneSetup:
     else:
         pose = check_pose(pose, "pose")
     motion = expect_table(data.get("motion", {}), "motion")
-    nested(lambda m: check_keys(m, {"twist", "follow"}), motion, "motion")
+    nested(lambda m: check_keys(m, MOTION_KEYS), motion, "motion")
     twist = check_vector(motion.get("twist", np.zeros(6)), "motion.twist", 6)
     follow = motion.get("follow", False)
     if not isinstance(follow, bool):
@@ -146,7 +150,7 @@ def _setup(data: dict, source: str | None) -> SceneSetup:
 def _rest_pose(value: dict, scene: Scene) -> pin.SE3:
     """``rest = [x, y, yaw]`` (optional ``face``: an outward normal in the object frame, default the
     face down): the object settled on the terrain there (:meth:`Scene.rest_pose`)."""
-    check_keys(value, {"rest", "face"})
+    check_keys(value, REST_KEYS)
     x, y, yaw = check_vector(value["rest"], "rest", 3)
     face = None
     if "face" in value:
@@ -205,11 +209,11 @@ def object_from_dict(data: dict) -> RigidObject:
 
 def environment_from_dict(data: dict) -> Environment:
     """The ``[environment]`` table of a scene (or scenario) file."""
-    check_keys(data, {"gravity", "table", "obstacles"})
+    check_keys(data, ENVIRONMENT_KEYS)
     table = None
     if "table" in data:
         t = expect_table(data["table"], "table")
-        nested(lambda x: check_keys(x, {"height", "friction", "patches"}), t, "table")
+        nested(lambda x: check_keys(x, TABLE_KEYS), t, "table")
         if "friction" not in t:
             raise GrasplessError("Missing required field", "table.friction")
         patches = t.get("patches", [])

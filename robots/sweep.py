@@ -62,6 +62,7 @@ from .scene_file import document_header, expect_table, load_scene
 KINDS = ("set", "shift", "rotate", "tilt", "cases")
 AXIS_KEYS = {"name", "values", "units", "along", "about", *KINDS}
 TOP_KEYS = {"description", "scene", "axes", "method"}
+RANGE_KEYS = {"start", "stop", "num"}
 #: Grid points per task. Fixed, so that local and Dask runs evaluate the same points in the same
 #: order on a cold engine, and give identical numbers.
 CHUNK = 16
@@ -308,7 +309,7 @@ def _axis(data: dict, base: dict) -> Axis:
 
 def _values(value: Any) -> tuple:
     if isinstance(value, dict):
-        check_keys(value, {"start", "stop", "num"})
+        check_keys(value, RANGE_KEYS)
         for key in ("start", "stop", "num"):
             if key not in value:
                 raise GrasplessError("Missing required field", f"values.{key}")

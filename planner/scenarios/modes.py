@@ -26,6 +26,9 @@ MODES = ("push", "tumble", "pivot")
 
 
 MODE_KEYS = frozenset({"modes", "tumble", "pivot"})
+TUMBLE_KEYS = {"friction", "samples"}
+PIVOT_KEYS = {"tilt", "max_turn", "samples", "fingers"}
+PIVOT_FINGER_KEYS = {"robot", "face", "height", "base", "control", "force", "friction", "q0"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,9 +80,9 @@ def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
         raise GrasplessError(
             f"Expected a list of distinct modes out of {', '.join(map(repr, MODES))}, got {shown(modes)}", "modes")
     tumble = expect_table(data.get("tumble", {}), "tumble")
-    nested(lambda t: check_keys(t, {"friction", "samples"}), tumble, "tumble")
+    nested(lambda t: check_keys(t, TUMBLE_KEYS), tumble, "tumble")
     pivot = expect_table(data.get("pivot", {}), "pivot")
-    nested(lambda t: check_keys(t, {"tilt", "max_turn", "samples", "fingers"}), pivot, "pivot")
+    nested(lambda t: check_keys(t, PIVOT_KEYS), pivot, "pivot")
     fingers: tuple[PivotFinger, ...] = ()
     if "pivot" in modes:
         items = pivot.get("fingers")
@@ -112,7 +115,7 @@ def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
 
 def check_pivot_finger(data: dict[str, Any], field: str) -> PivotFinger:
     """A [[pivot.fingers]] table."""
-    check_keys(data, {"robot", "face", "height", "base", "control", "force", "friction", "q0"})
+    check_keys(data, PIVOT_FINGER_KEYS)
     for key in ("robot", "face", "base"):
         if key not in data:
             raise GrasplessError("Missing required field", f"{field}.{key}")

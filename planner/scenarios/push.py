@@ -31,6 +31,8 @@ PUSHER_TYPES = ("one_point", "two_point", "line")
 POSE_KEYS = {"x", "y", "yaw"}
 GOAL_KEYS = POSE_KEYS | {"position_tolerance", "yaw_tolerance"}
 PLANNING_KEYS = {"bounds", "turning_radius", "collision_step", "range", "stability"}
+BOUNDS_KEYS = {"x", "y"}
+PLACEMENT_KEYS = {"face", "offset", "spacing"}
 #: How z is found while planning: the z table (exact on one flat table) or live at each sampled pose.
 STABILITY_MODELS = ("table", "live")
 MEASURE_KEYS = {"half_lines", "edges", "directions", "objective"}
@@ -289,7 +291,7 @@ def _bounds(value: Any, start: np.ndarray, goal: np.ndarray, size: float) -> np.
         high = np.maximum(start[:2], goal[:2]) + 3 * size
         return np.column_stack([low, high])
     table = expect_table(value, "bounds")
-    check_keys(table, {"x", "y"})
+    check_keys(table, BOUNDS_KEYS)
     out = []
     for axis in ("x", "y"):
         if axis not in table:
@@ -340,7 +342,7 @@ def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, 
         choices = []
         for i, item in enumerate(wanted):
             item = expect_table(item, f"placements[{i}]")
-            nested(lambda t: check_keys(t, {"face", "offset", "spacing"}), item, f"placements[{i}]")
+            nested(lambda t: check_keys(t, PLACEMENT_KEYS), item, f"placements[{i}]")
             label = item.get("face")
             if not isinstance(label, str) or label not in faces:
                 raise GrasplessError(f"Unknown face {shown(label)}; the side faces are {', '.join(faces)}",
