@@ -82,15 +82,17 @@ class Finger:
         return self.model.nq
 
     def check_configuration(self, q: Any, field: str = "q") -> np.ndarray:
-        """The joint configuration as a float vector of length n (no limit check)."""
+        """The joint configuration ``q`` [rad or m per joint] as a float vector of length n (no limit
+        check); ``field`` names it in the error when it is not n finite numbers."""
         return check_vector(q, field, self.dof)
 
     def within_limits(self, q: np.ndarray, tolerance: float = 1e-9) -> bool:
-        """True when every joint is inside its position limits."""
+        """True when every joint of ``q`` (a float vector of length n) is inside its position limits,
+        to ``tolerance`` [rad or m]."""
         return bool(np.all(q >= self.lower - tolerance) and np.all(q <= self.upper + tolerance))
 
     def forward(self, q: Any) -> np.ndarray:
-        """Fingertip position [m] in the world (3,)."""
+        """Fingertip position [m] in the world (3,) at configuration ``q``."""
         return self._forward(self.check_configuration(q))
 
     def _forward(self, q: np.ndarray) -> np.ndarray:
@@ -100,8 +102,9 @@ class Finger:
         return np.asarray(self.base.act(self.data.oMf[self.tip_id].translation)).copy()
 
     def jacobian(self, q: Any, object_pose: Any = None, offset: Any = None) -> np.ndarray:
-        """The 3 x n point Jacobian d p / d q of the tip frame's origin, or of the point of the tip's
-        link at ``offset`` [m] (world axes) from it (e.g. where the tip sphere touches).
+        """The 3 x n point Jacobian d p / d q at configuration ``q`` of the tip frame's origin, or of
+        the point of the tip's link at ``offset`` [m] (world axes) from it (e.g. where the tip
+        sphere touches).
 
         ``LOCAL_WORLD_ALIGNED`` (the velocity of the point) in world axes, or in the axes of the
         object frame when ``object_pose`` (``world_T_object``) is given: ``R_objectᵀ J``. With an
@@ -131,8 +134,8 @@ class Finger:
         return j
 
     def torques(self, q: Any, force: Any, object_pose: Any = None, offset: Any = None) -> np.ndarray:
-        """Joint torques τ = Jᵀ f [N·m or N] that make the tip apply ``force`` [N] to the object
-        (at ``offset`` from the tip frame, as in :meth:`jacobian`).
+        """Joint torques τ = Jᵀ f [N·m or N] at configuration ``q`` that make the tip apply ``force``
+        [N] to the object (at ``offset`` from the tip frame, as in :meth:`jacobian`).
 
         ``force`` is in world axes, or in the object's axes when ``object_pose`` is given.
         """
@@ -148,7 +151,7 @@ class Finger:
         every iterate) from ``q0``, then from seeded random starts. On random reachable targets
         Newton lands on the configuration least squares finds from the same start, solved to
         rounding (tip error ~1e-17 m, where least squares stops at up to ~1e-12 m), in about 1 %
-        of the time.
+        of the time. ``seed`` seeds the random starts.
 
         Raises
         ------
@@ -255,7 +258,8 @@ class Finger:
         )
 
     def geometry_placements(self, q: Any) -> list[tuple[pin.GeometryObject, pin.SE3]]:
-        """Each collision geometry of the links with its placement in the world."""
+        """Each collision geometry of the links with its placement in the world at configuration
+        ``q`` (an empty list without a collision model)."""
         if self.collision_model is None:
             return []
         q = self.check_configuration(q)
@@ -265,5 +269,6 @@ class Finger:
         ]
 
     def is_tip_geometry(self, geometry: pin.GeometryObject) -> bool:
-        """True for the geometries of the fingertip's own link (they touch the object by design)."""
+        """True when ``geometry`` belongs to the fingertip's own link (such geometries touch the object
+        by design)."""
         return geometry.parentJoint == self.model.frames[self.tip_id].parentJoint

@@ -75,8 +75,9 @@ def _chain_models(name: str, tip: str) -> tuple[pin.Model, pin.GeometryModel, pi
 
 
 def finger_visuals(name: str, tip: str | None = None) -> tuple[pin.Model, pin.GeometryModel]:
-    """The finger's kinematic model (as :func:`load_finger` reduces it) and its visual geometry
-    (URDF ``<visual>``: primitives and meshes), shared: do not modify them."""
+    """The kinematic model of robot ``name`` (as :func:`load_finger` reduces it to the joints that
+    move ``tip``, by default the robot's tip frame in :data:`ROBOTS`) and its visual geometry (URDF
+    ``<visual>``: primitives and meshes), shared: do not modify them."""
     if not isinstance(name, str) or name not in ROBOTS:
         raise GrasplessError(f"Unknown robot {name!r}; expected one of {', '.join(sorted(ROBOTS))}", "robot")
     model, _, visual = _chain_models(name, ROBOTS[name].tip if tip is None else tip)

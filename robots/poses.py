@@ -17,7 +17,8 @@ POSE_KEYS = {"position", "rpy", "quaternion"}
 
 
 def check_pose(value: Any, field: str = "pose") -> pin.SE3:
-    """A rigid placement from an SE3, a homogeneous 4 x 4 matrix or a position/orientation mapping.
+    """A rigid placement from ``value``: an SE3 (copied), a homogeneous 4 x 4 matrix, a
+    position/orientation mapping, or ``None`` (the identity). ``field`` names it in errors.
 
     Orientation is ``rpy`` [rad] (roll, pitch, yaw about the fixed x, y, z axes: R = Rz Ry Rx) or
     ``quaternion`` ``[qx, qy, qz, qw]`` (normalized here; a zero quaternion is refused).
@@ -52,18 +53,18 @@ def check_pose(value: Any, field: str = "pose") -> pin.SE3:
 
 
 def to_coal(pose: pin.SE3) -> coal.Transform3s:
-    """The same placement as a coal transform."""
+    """The placement ``pose`` as a coal transform."""
     return coal.Transform3s(np.asarray(pose.rotation), np.asarray(pose.translation))
 
 
 def pose_vector(pose: pin.SE3) -> list[float]:
-    """``[x, y, z, qx, qy, qz, qw]`` (the layout of plan files)."""
+    """``pose`` as ``[x, y, z, qx, qy, qz, qw]`` (the layout of plan files)."""
     q = pin.Quaternion(pose.rotation).coeffs()  # (x, y, z, w)
     return [*map(float, pose.translation), *map(float, q)]
 
 
 def pose_from_vector(vector) -> pin.SE3:
-    """The pose of :func:`pose_vector`'s ``[x, y, z, qx, qy, qz, qw]`` (the quaternion normalized: plan
-    files round it)."""
+    """The pose of ``vector``, :func:`pose_vector`'s ``[x, y, z, qx, qy, qz, qw]`` (the quaternion
+    normalized: plan files round it)."""
     x, y, z, qx, qy, qz, qw = map(float, vector)
     return pin.SE3(pin.Quaternion(qw, qx, qy, qz).normalized().toRotationMatrix(), np.array([x, y, z]))

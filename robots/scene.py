@@ -195,7 +195,9 @@ class FingerContact:
             object.__setattr__(self, "q0", self.finger.check_configuration(self.q0, "q0"))
 
     def tip_centre(self, object_pose: Any, normal: np.ndarray) -> np.ndarray:
-        """Where the tip frame goes [m, world]: the tip sphere's centre, its radius out along the normal."""
+        """Where the tip frame goes [m, world] with the object at ``object_pose`` (``world_T_object``):
+        the tip sphere's centre, its radius out from the contact point against ``normal`` (the unit
+        normal into the object, object frame)."""
         return self._tip_centre(check_pose(object_pose, "object_pose"), normal)
 
     def _tip_centre(self, pose: pin.SE3, normal: np.ndarray) -> np.ndarray:
@@ -207,8 +209,9 @@ class FingerContact:
         return np.asarray(pose.act(memo[1]))
 
     def configuration(self, object_pose: Any, normal: np.ndarray) -> np.ndarray | None:
-        """The finger's joint configuration (IK) with its tip touching the contact point from outside
-        (``normal``: into the object, object frame); ``None`` for a pusher point."""
+        """The finger's joint configuration (IK) with the object at ``object_pose`` (``world_T_object``)
+        and its tip touching the contact point from outside (``normal``: into the object, object
+        frame); ``None`` for a pusher point."""
         if self.finger is None:
             return None
         return self._configuration(check_pose(object_pose, "object_pose"), normal).copy()
@@ -334,7 +337,8 @@ class Scene:
         return result
 
     def supports(self, object_pose: Any) -> list[Support]:
-        """The support polygon (or edge, or vertex) on each environment body the object touches.
+        """The support polygon (or edge, or vertex) on each environment body the object touches at
+        ``object_pose`` (``world_T_object``).
 
         Raises when the object overlaps a body by more than the contact tolerance.
         """
@@ -431,7 +435,7 @@ class Scene:
     # --- resting on the terrain -------------------------------------------------------------------
 
     def rest_pose(self, x: float, y: float, yaw: float, face: int | None = None) -> RestPose:
-        """Where the object settles with its COM above (x, y) [m] at ``yaw`` [rad], face ``face``
+        """Where the object settles with its COM above (``x``, ``y``) [m] at ``yaw`` [rad], face ``face``
         (an index of the object's facets; default: the one facing down in the object frame) flat on
         the table or on an upward face of an obstacle, or tilted across a crease between two
         (:func:`robots.terrain.settle`). ``pose`` is None where no pose rests there without
@@ -456,7 +460,11 @@ class Scene:
 
     def rest(self, x: float, y: float, yaw: float, face: int | None = None) -> Rest:
         """:meth:`rest_pose` and z of the object alone there: ``stable`` is the answer to "does the
-        object rest here", with the reason when it does not (no pose, or it tips: z <= 0)."""
+        object rest here", with the reason when it does not (no pose, or it tips: z <= 0).
+
+        The COM above (``x``, ``y``) [m] at ``yaw`` [rad], face ``face`` down (an index of the
+        object's facets; ``None``: the one facing down in the object frame), as in :meth:`rest_pose`.
+        """
         found = self.rest_pose(x, y, yaw, face)
         if found.pose is None:
             return Rest(None, -math.inf, (), found.reason)
@@ -467,12 +475,14 @@ class Scene:
         return Rest(found.pose, z, found.bodies, reason)
 
     def object_collisions(self, object_pose: Any) -> list[Collision]:
-        """Environment bodies the object overlaps (by more than the contact tolerance)."""
+        """Environment bodies the object at ``object_pose`` (``world_T_object``) overlaps (by more than
+        the contact tolerance)."""
         return self.collisions("object", self.object.shape.geometry, object_pose)
 
     def collisions(self, name: str, geometry: coal.ShapeBase, placement: Any, *, table: bool = True) -> list[Collision]:
         """Environment bodies (the table too unless ``table`` is False) that ``geometry`` at
-        ``placement`` (``world_T_geometry``) overlaps by more than the contact tolerance."""
+        ``placement`` (``world_T_geometry``) overlaps by more than the contact tolerance, each as a
+        :class:`Collision` whose first body is ``name``."""
         tf = to_coal(check_pose(placement, "pose"))
         out = []
         for body_name, body, body_tf, _ in self.environment.bodies():
@@ -495,8 +505,9 @@ class Scene:
         return out
 
     def finger_collisions(self, object_pose: Any, finger: Finger, q: Any) -> list[Collision]:
-        """Finger links overlapping the object or the environment (the tip's own link may overlap the
-        object by the finger's ``tip_allowance``)."""
+        """Links of ``finger`` at joint configuration ``q`` overlapping the object at ``object_pose``
+        (``world_T_object``) or the environment (the tip's own link may overlap the object by the
+        finger's ``tip_allowance``)."""
         tf = to_coal(check_pose(object_pose, "pose"))
         out = []
         for geometry, placement in finger.geometry_placements(q):
@@ -511,7 +522,8 @@ class Scene:
         return out
 
     def distances(self, object_pose: Any) -> dict[str, float]:
-        """Signed distance [m] from the object to each environment body (negative: overlap)."""
+        """Signed distance [m] from the object at ``object_pose`` (``world_T_object``) to each
+        environment body, by body name (negative: overlap)."""
         tf = to_coal(check_pose(object_pose, "pose"))
         out = {}
         for name, body, body_tf, _ in self.environment.bodies():
@@ -529,7 +541,8 @@ class Scene:
     # --- the stability problem --------------------------------------------------------------------
 
     def known_wrench(self, object_pose: Any) -> np.ndarray:
-        """Gravity on the object, [m Rᵀ g; 0] [N, N·m], object frame at the COM."""
+        """Gravity on the object at ``object_pose`` (``world_T_object``, rotation R), [m Rᵀ g; 0]
+        [N, N·m], object frame at the COM."""
         return self._known_wrench(np.asarray(check_pose(object_pose, "pose").rotation))
 
     def _known_wrench(self, rotation: np.ndarray) -> np.ndarray:
@@ -546,11 +559,11 @@ class Scene:
                  extra: tuple = (), follow: bool = False, supports: list[Support] | None = None) -> Problem:
         """The complete stability problem of the object at ``object_pose`` (``world_T_object``).
 
-        ``fingers``: :class:`FingerContact` s; ``twist``: the object's velocity [v (m/s), ω (rad/s)]
+        ``fingers``: the :class:`FingerContact` objects; ``twist``: the object's velocity [v (m/s), ω (rad/s)]
         relative to the fixed environment, object frame at the COM (zero: at rest). Fingers stick
         to the object; the environment contacts slide according to the twist. A support whose
         every point the twist moves away from its body (a box pushed off a wall it touches) is
-        refused (``leaving="refuse"``, the default: the twist is probably wrong) or left out
+        refused (``leaving`` = ``"refuse"``, the default: the twist is probably wrong) or left out
         (``"drop"``: the contact breaks at once, as in a planner's motion, and so is an edge or a
         vertex the twist moves into: a contact being made, it carries no force yet); a face the
         twist moves into is refused either way. ``extra``: contacts the caller built (stability
@@ -665,11 +678,13 @@ class Scene:
         return float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * self._live().radius)
 
     def finger_configuration(self, object_pose: Any, f: FingerContact) -> np.ndarray | None:
-        """The joint configuration of a finger contact at this object pose (``None``: a pusher point)."""
+        """The joint configuration of finger contact ``f`` with the object at ``object_pose``
+        (``world_T_object``); ``None``: a pusher point."""
         return f.configuration(object_pose, self._contact_normal(f, self._live()))
 
     def contact_normal(self, f: FingerContact) -> np.ndarray:
-        """The normal into the object at a finger's contact (checked against the object's faces)."""
+        """The unit normal into the object (object frame) at the contact of finger contact ``f``
+        (checked against the object's faces)."""
         return self._contact_normal(f, self._live()).copy()
 
     def _contact_normal(self, f: FingerContact, live: _Live) -> np.ndarray:

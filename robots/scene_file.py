@@ -100,12 +100,18 @@ class SceneSetup:
 
 
 def load_scene(source: str | PathLike | dict, *, name: str | None = None) -> SceneSetup:
-    """Read a scene file (``.toml``, or JSON) or a dict with the same keys (``name``: its file, for errors)."""
+    """Read the scene ``source``: a scene file's path (``.toml``, or JSON) or a dict with the same
+    keys (``name``: the dict's file, for errors; a path names itself)."""
     return load_document(source, _setup, name)
 
 
 def load_document(source: str | PathLike | dict, build, name: str | None = None):
-    """``build(data, name)`` on a file's top-level mapping (or on a dict), every error naming the file."""
+    """``build(data, name)`` on the top-level mapping ``data`` of the file at path ``source`` (or on
+    ``source`` itself when it is a dict), every error naming the file.
+
+    ``build`` is a function of the mapping and the file's name; ``name`` is the file to name for a
+    dict (``None``: none); for a path, the path names itself.
+    """
     name = name if isinstance(source, dict) else str(source)
     data = source if isinstance(source, dict) else read_document(source)
     try:
@@ -115,7 +121,8 @@ def load_document(source: str | PathLike | dict, build, name: str | None = None)
 
 
 def document_header(data: dict, keys: set[str], required: tuple[str, ...]) -> str:
-    """Check a document's top-level keys and required tables; return its description."""
+    """Check that the top-level mapping ``data`` of a document has only the keys ``keys`` and every
+    table in ``required``; return its description ("" if none)."""
     check_keys(data, keys)
     for key in required:
         if key not in data:
@@ -169,7 +176,8 @@ def _rest_pose(value: dict, scene: Scene) -> pin.SE3:
 
 
 def nested(build, value: Any, prefix: str):
-    """``build(value)``, with the field of any error nested under ``prefix``."""
+    """``build(value)`` (``build`` a function of one argument, ``value`` its argument), with the
+    field of any error nested under ``prefix``."""
     try:
         return build(value)
     except GrasplessError as exc:
@@ -202,13 +210,13 @@ def _shape(data: dict) -> Shape:
 
 
 def object_from_dict(data: dict) -> RigidObject:
-    """The ``[object]`` table of a scene (or scenario) file."""
+    """The object of ``data``, the ``[object]`` table of a scene (or scenario) file."""
     check_keys(data, OBJECT_KEYS)
     return RigidObject.from_shape(_shape(data), data.get("mass"), data.get("density"), data.get("inertia"))
 
 
 def environment_from_dict(data: dict) -> Environment:
-    """The ``[environment]`` table of a scene (or scenario) file."""
+    """The environment of ``data``, the ``[environment]`` table of a scene (or scenario) file."""
     check_keys(data, ENVIRONMENT_KEYS)
     table = None
     if "table" in data:

@@ -8,5 +8,6 @@ TOP_KEYS = {"description", "object", "pose", "motion", "environment", "fingers",
 
 
 def is_scene(data: dict) -> bool:
-    """True for a scene document (a key only scenes have, such as ``object``), False for a problem file."""
+    """True when ``data`` (a parsed document) is a scene document (a key only scenes have, such as
+    ``object``), False for a problem file."""
     return bool(set(data) & (TOP_KEYS - {"description"}))

@@ -68,7 +68,9 @@ class Shape:
         ``p`` must lie on the surface within ``tolerance`` [m] (plus a rounding margin). Inside a
         face the normal is the face's; on an edge or a vertex it is not defined, so ``normal`` must
         be given there, and it must lie in the cone of the inward normals of the faces that meet
-        at ``p`` (a given normal is checked the same way everywhere).
+        at ``p`` (a given normal is checked the same way everywhere, and returned as given).
+        ``field`` names the point in the error when it is off the surface or on an edge without
+        ``normal``.
         """
         tol = max(tolerance, SHAPE_RTOL * self.size)
         signed = self.facet_normals @ p + self.facet_offsets
@@ -99,7 +101,8 @@ class Shape:
 
 
 def box(size: Any, field: str = "size") -> Shape:
-    """A box of edge lengths ``size`` = (lx, ly, lz) [m], centred on its frame's origin."""
+    """A box of edge lengths ``size`` = (lx, ly, lz) [m], centred on its frame's origin; ``field``
+    names ``size`` in errors."""
     size = check_vector(size, field, 3)
     if np.any(size <= 0):
         raise GrasplessError(f"Expected positive edge lengths, got {size.tolist()}", field)
@@ -111,7 +114,8 @@ def box(size: Any, field: str = "size") -> Shape:
 
 
 def convex(vertices: Any, faces: Any = None, field: str = "vertices") -> Shape:
-    """The convex polyhedron with these corner points [m] (k x 3, shape frame).
+    """The convex polyhedron with corner points ``vertices`` [m] (k x 3, shape frame, 4 to
+    :data:`MAX_VERTICES` of them); ``field`` names them in errors.
 
     Without ``faces``, every vertex must be a corner of the convex hull (repeats allowed). With
     ``faces`` (lists of vertex indices of a mesh), vertices on faces or edges are allowed too, and
@@ -204,7 +208,13 @@ class RigidObject:
 
     @classmethod
     def from_shape(cls, shape: Shape, mass: Any = None, density: Any = None, inertia: Any = None) -> RigidObject:
-        """Mass from ``mass`` [kg] or ``density`` [kg/m³] (exactly one); inertia given or from the geometry."""
+        """The object of convex ``shape`` (its frame moved to the centre of mass), with mass from
+        ``mass`` [kg] or ``density`` [kg/m³] (exactly one given).
+
+        ``inertia`` [kg·m²] is the 3 x 3 inertia about the centre of mass in the object axes
+        (symmetric positive definite, principal moments with I1 + I2 >= I3); ``None`` computes it
+        from the geometry as a uniform solid.
+        """
         if (mass is None) == (density is None):
             raise GrasplessError("Expected exactly one of 'mass' [kg] and 'density' [kg/m^3]", "mass")
         if mass is not None:

@@ -106,6 +106,7 @@ class Sweep:
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """The grid's shape: the number of values of each axis, in axis order."""
         return tuple(len(a.values) for a in self.axes)
 
     def points(self) -> list[tuple]:
@@ -113,7 +114,8 @@ class Sweep:
         return [tuple(int(i) for i in idx) for idx in np.ndindex(*self.shape)]
 
     def label(self, point: tuple) -> dict[str, Any]:
-        """The grid point as ``{axis name: value as written}``."""
+        """The grid point ``point`` (a tuple of indices, as in :meth:`points`) as ``{axis name: value
+        as written}``."""
         return {a.name: _plain(a.labels[i]) for a, i in zip(self.axes, point)}
 
     def document(self, point: tuple) -> dict:
@@ -141,6 +143,8 @@ class SweepTable:
     ran_on: str = ""  # "this process", "N processes" or "Dask"
 
     def rows(self) -> list[dict[str, Any]]:
+        """One dict per grid point, first axis slowest: its axis values as written (:meth:`Sweep.label`),
+        then ``feasible``, ``z`` (both ``None`` where the point failed) and ``error`` ("" if none)."""
         out = []
         for point in self.sweep.points():
             error = self.errors.get(point, "")
@@ -179,7 +183,9 @@ class SweepTable:
 
 
 def load_sweep(source: str | os.PathLike | dict, *, name: str | None = None) -> Sweep:
-    """Read a sweep file (TOML or JSON) or a dict; errors name the file and the field."""
+    """Read the sweep ``source``: a sweep file's path (TOML or JSON) or a dict with the same keys
+    (``name``: the dict's file, for errors and for a relative ``scene`` path; a path names itself).
+    Errors name the file and the field."""
     name = name if isinstance(source, dict) else str(source)
     data = source if isinstance(source, dict) else read_document(source)
     try:
@@ -398,6 +404,9 @@ def _plain(v: Any) -> Any:
 def evaluate_chunk(task: tuple[Sweep, list[tuple]]) -> list[tuple[bool, float] | str]:
     """z at each grid point of a chunk: (feasible, z), or the error as one line.
 
+    ``task`` is ``(sweep, points)``: the :class:`Sweep` and the grid points (index tuples) of the
+    chunk.
+
     The worker builds the points' scenes (a task is the sweep and its points, not their
     documents: a big grid does not sit in memory twice). Starts on a cold engine, so that the
     numbers do not depend on what the worker did before.
@@ -420,7 +429,8 @@ def run_sweep(sweep: Sweep, *, workers: int = 0, dask: Any = None, progress: boo
 
     ``dask``: on that Dask cluster (an address or a ``distributed.Client``). Else ``workers``
     local processes; 0 (the default) times the first chunk here and uses one process per CPU
-    only if the rest would take longer than :data:`PROCESSES_PAY_S`.
+    only if the rest would take longer than :data:`PROCESSES_PAY_S`. ``progress`` shows progress
+    bars (the check of the grid's documents only for more than 10,000 points).
     """
     points = sweep.points()
     for p in tqdm(points, desc="check", unit="point", disable=None if progress and len(points) > 10_000 else True,
@@ -461,5 +471,5 @@ def _text(label: dict[str, Any]) -> str:
 
 
 def failure_lines(table: SweepTable) -> list[str]:
-    """One line per failed point: its input and its error."""
+    """One line per failed point of ``table``: its input (axis values as written) and its error."""
     return [f"{_text(table.sweep.label(p))}: {e}" for p, e in table.errors.items()]

@@ -52,8 +52,9 @@ class FrictionPatch:
 
 
 def check_convex_polygon(value, field: str) -> np.ndarray:
-    """A convex polygon (k >= 3 corners [m], k x 2, in order either way, no repeated or collinear
-    corner), returned counter-clockwise; a non-convex or degenerate one is refused."""
+    """The convex polygon ``value`` (k >= 3 corners [m], k x 2, in order either way, no repeated or
+    collinear corner), returned counter-clockwise; a non-convex or degenerate one is refused, the
+    error on ``field``."""
     poly = check_array(value, field, (None, 2), "polygon corners [[x, y], ...]")
     if len(poly) < 3:
         raise GrasplessError(f"Expected at least 3 corners, got {len(poly)}", field)
@@ -72,8 +73,9 @@ def check_convex_polygon(value, field: str) -> np.ndarray:
 
 
 def polygons_overlap(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
-    """Whether two convex polygons (counter-clockwise) overlap by more than ``tol`` [m]: no edge of
-    either separates them (separating axes; touching along an edge is not overlapping)."""
+    """Whether the convex polygons ``a`` and ``b`` (k x 2 corners [m], counter-clockwise) overlap by
+    more than ``tol`` [m]: no edge of either separates them (separating axes; touching along an
+    edge is not overlapping)."""
     for poly, other in ((a, b), (b, a)):
         edges = np.roll(poly, -1, axis=0) - poly
         normals = np.column_stack([edges[:, 1], -edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]
@@ -111,9 +113,10 @@ def _half_planes(patch: np.ndarray) -> list[tuple[np.ndarray, float]]:
 
 def split_by_patches(points_xy: np.ndarray, patches: tuple[FrictionPatch, ...], friction: float,
                      tol: float) -> list[tuple[np.ndarray, float, str | None]]:
-    """A support on the table (1 point, 2 ends of a line or a convex polygon in order, world x, y
-    [m]) cut into the pieces inside each patch (the patch's μ and name) and the rest (``friction``,
-    None), each a point, a segment or a convex polygon in the same order. Pieces thinner than
+    """A support on the table, ``points_xy`` (1 point, 2 ends of a line or a convex polygon in
+    order, world x, y [m], k x 2), cut into the pieces inside each of the :class:`FrictionPatch`
+    ``patches`` (the patch's μ and name) and the rest (``friction``, None), each a point, a segment
+    or a convex polygon in the same order. Pieces thinner than
     ``tol`` [m] are dropped: they change the support by less than the contact tolerance.
 
     The rest of a polygon outside a convex patch is cut into convex pieces, one per patch edge: the
@@ -219,7 +222,7 @@ class RestPose:
 
 
 def upward_faces(obstacle) -> list[tuple[np.ndarray, float, np.ndarray]]:
-    """The faces of a :class:`robots.Obstacle` that support (outward normal within
+    """The faces of ``obstacle`` (a :class:`robots.Obstacle`) that support (outward normal within
     :data:`MAX_SUPPORT_TILT` of the vertical), as (unit normal, offset, corners [m]) in the world:
     the face is ``normal · w = offset``."""
     rotation = np.asarray(obstacle.pose.rotation)
@@ -235,7 +238,8 @@ def upward_faces(obstacle) -> list[tuple[np.ndarray, float, np.ndarray]]:
 
 def climbable(obstacle, table_height: float, height: float) -> bool:
     """Whether an upward face of ``obstacle`` comes down to at most ``height`` [m] above the table
-    (an object that tall can be pushed onto it: a ramp, a low platform)."""
+    at world height ``table_height`` [m] (an object that tall can be pushed onto it: a ramp, a low
+    platform)."""
     return any(face[:, 2].min() - table_height <= height for _, _, face in upward_faces(obstacle))
 
 
@@ -244,7 +248,8 @@ def support_planes(bodies: list[tuple[str, object, object, float]], obstacles: l
     """The table's plane and every upward face of the obstacles (:func:`upward_faces`).
 
     ``bodies``: the scene's (name, coal shape, placement, μ), the table first if there is one;
-    ``obstacles``: the :class:`robots.Obstacle` s in the same order.
+    ``obstacles``: the :class:`robots.Obstacle` objects in the same order; ``table_height``: the
+    table's world height [m], ``None`` without a table.
     """
     out = []
     first = 0
@@ -272,6 +277,7 @@ def up_to(normal: np.ndarray) -> np.ndarray:
 
 
 def yaw_rotation(yaw: float) -> np.ndarray:
+    """Rz(yaw): the 3 x 3 rotation by ``yaw`` [rad] about the z axis."""
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -312,8 +318,12 @@ class Settler:
                              for box in self.body_boxes]
 
     def free(self, rotation: np.ndarray, centre: np.ndarray) -> set[int] | None:
-        """None if the object at (rotation, centre) overlaps a body by more than the tolerance; else
-        the bodies it may touch (those not clear of it by more than the tolerance)."""
+        """None if the object at (``rotation``, ``centre``) overlaps a body by more than the tolerance;
+        else the bodies it may touch (those not clear of it by more than the tolerance), as indices
+        into the scene's bodies.
+
+        ``rotation`` is the object's 3 x 3 rotation in the world, ``centre`` its COM [m] in the world.
+        """
         tol = self.tolerance
         near: set[int] = set()
         x, y, z = centre.tolist()
@@ -345,7 +355,8 @@ class Settler:
         return near
 
     def whole_face_on(self, rotation: np.ndarray, centre: np.ndarray, plane: SupportPlane) -> bool:
-        """Whether the object's face down lies within the plane's face (x, y)."""
+        """Whether the object's face down, the object at (``rotation``, ``centre``) as in :meth:`free`,
+        lies within the face (x, y) of support plane ``plane``."""
         if plane.hull_xy is None:
             return True
         face = self.face_in_object @ rotation[:2].T + centre[:2]
@@ -355,7 +366,11 @@ class Settler:
         """Whether gravity's line through the COM meets the support region at this pose, the face
         down cut to the plane's face (x, y; both convex): a box flat on a platform with its COM
         beyond the edge tips over it instead. Coplanar neighbours are not added: their pose is the
-        same, and the measure sees all of them there."""
+        same, and the measure sees all of them there.
+
+        The object is at (``rotation``, ``centre``) as in :meth:`free`; ``plane`` is the
+        :class:`SupportPlane` it rests on.
+        """
         region = self.face_polygon @ rotation[:2].T + centre[:2]
         for a, b, c in plane.hull_xy:  # a x + b y + c <= 0 inside
             region = _clip(region, np.array([a, b]), -c + self.tolerance)
@@ -371,8 +386,9 @@ class Settler:
 
 
 def settle(s: Settler, x: float, y: float, yaw: float) -> RestPose:
-    """The resting pose of the object (its face down) with its COM above (x, y) [m] at ``yaw`` [rad]
-    (see the module)."""
+    """The resting pose of the object (its face down) with its COM above (``x``, ``y``) [m] at
+    ``yaw`` [rad] (see the module), from the scene data ``s`` (built once per face for
+    :meth:`robots.Scene.rest_pose`)."""
     s.overlapped = set()
     near = [p for p in s.planes
             if p.box_xy[0, 0] <= x + s.radius and x - s.radius <= p.box_xy[1, 0]
@@ -447,5 +463,6 @@ def _crease(s: Settler, p: SupportPlane, q: SupportPlane, x: float, y: float, tu
 
 
 def face_rotation(outward_normal: np.ndarray) -> np.ndarray:
-    """R_face: the least rotation turning the object's face normal (outward, object frame) to −ẑ."""
+    """R_face: the least rotation turning the object's face normal ``outward_normal`` (a unit
+    vector, outward, object frame) to −ẑ."""
     return up_to(-outward_normal).T

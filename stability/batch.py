@@ -47,7 +47,12 @@ class TaskFailure:
 
 
 class BatchError(GrasplessError):
-    """Some tasks of a batch failed; ``failures`` holds each one with its input."""
+    """Some tasks of a batch failed; ``failures`` holds each one with its input.
+
+    ``failures`` are the :class:`TaskFailure` of the batch (the message shows the first and counts
+    the others); ``field`` and ``source`` are as for :class:`GrasplessError`: the dotted path of the
+    field concerned (e.g. ``"problems"``) and the file it was read from.
+    """
 
     def __init__(self, failures: Sequence[TaskFailure], field: str | None = None, source: str | None = None):
         self.failures = list(failures)
@@ -56,12 +61,14 @@ class BatchError(GrasplessError):
         super().__init__(f"{first}{more}" if first else "no task failed", field, source)
 
     def within(self, prefix: str | None = None, source: str | None = None) -> GrasplessError:
+        """A :class:`BatchError` copy with the same ``failures``, its field nested under ``prefix``
+        and its source set to ``source`` (see :meth:`GrasplessError.within`)."""
         copy = super().within(prefix, source)
         return BatchError(self.failures, copy.field, copy.source)
 
 
 def describe_error(exc: BaseException) -> str:
-    """``"Type: message"`` on one line, with a hint where the fix is known."""
+    """``"Type: message"`` of the exception ``exc`` on one line, with a hint where the fix is known."""
     text = " ".join(str(exc).split()) or repr(exc)
     if isinstance(exc, ModuleNotFoundError):
         text += " (are graspless and its dependencies installed where the workers run?)"

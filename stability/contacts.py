@@ -35,6 +35,8 @@ class ContactKind(str, Enum):
 
     @classmethod
     def parse(cls, value: object, field_name: str = "type") -> ContactKind:
+        """The kind named by ``value`` (a :class:`ContactKind` or its string, e.g. ``"environment"``);
+        any other value raises :class:`GrasplessError` naming the field ``field_name``."""
         return _parse_enum(cls, value, field_name)
 
 
@@ -46,6 +48,9 @@ class Representation(str, Enum):
 
     @classmethod
     def parse(cls, value: object, field_name: str = "representation") -> Representation:
+        """The representation named by ``value`` (a :class:`Representation` or its string,
+        ``"vertices"`` or ``"rotation"``); any other value raises :class:`GrasplessError` naming the
+        field ``field_name``."""
         return _parse_enum(cls, value, field_name)
 
 

@@ -106,9 +106,10 @@ def sphere(n: int) -> np.ndarray:
 
 
 def unit_directions(spec: Any) -> np.ndarray:
-    """The vertices ``u_i`` (N, 6) for a specification.
+    """The vertices ``u_i`` (N, 6) for a specification ``spec``.
 
-    ``"paper76"``; ``{"sphere": N}``; or an explicit (N, 6) list, used as given (your polytope).
+    ``spec`` is ``"paper76"`` (:func:`paper76`); ``{"sphere": N}`` (:func:`sphere`); or an explicit
+    (N, 6) list of nonzero 6-vectors, used as given (your polytope).
     """
     if isinstance(spec, str):
         if spec == "paper76":
@@ -125,11 +126,15 @@ def unit_directions(spec: Any) -> np.ndarray:
 
 
 def sqrt_psd(matrix: np.ndarray) -> np.ndarray:
-    """The symmetric square root ``M^½`` of a symmetric positive-definite matrix."""
+    """The symmetric square root ``M^½`` of ``matrix``, a symmetric positive-definite matrix."""
     w, v = np.linalg.eigh(matrix)
     return (v * np.sqrt(w)) @ v.T
 
 
 def disturbance_directions(spec: Any, mass_matrix: np.ndarray) -> np.ndarray:
-    """The rays ``l_i = M^½ u_i`` as rows (N, 6), in physical units [N, N·m]."""
+    """The rays ``l_i = M^½ u_i`` as rows (N, 6), in physical units [N, N·m].
+
+    ``spec`` is a direction specification (see :func:`unit_directions`) and ``mass_matrix`` the
+    6 x 6 generalized inertia M (see :func:`stability.mass_matrix`).
+    """
     return unit_directions(spec) @ sqrt_psd(mass_matrix)

@@ -27,7 +27,12 @@ class GrasplessError(ValueError):
         return ": ".join([*parts, self.message])
 
     def within(self, prefix: str | None = None, source: str | None = None) -> GrasplessError:
-        """Return a copy whose field is nested under ``prefix`` and whose source is set."""
+        """Return a copy whose field is nested under ``prefix`` and whose source is set.
+
+        ``prefix`` is the dotted path of the enclosing field (e.g. ``"contacts[2]"``), prepended to
+        the copy's field; ``source`` is the file (or other origin) to record, the current source
+        being kept when it is ``None``.
+        """
         if prefix and self.field:
             sep = "" if self.field.startswith("[") else "."
             field = f"{prefix}{sep}{self.field}"
@@ -38,7 +43,19 @@ class GrasplessError(ValueError):
 
 class SolverError(GrasplessError):
     """HiGHS could not settle an LP: the problem is numerically degenerate (e.g. contact points a
-    rounding error apart, or a support polygon with sliver corners)."""
+    rounding error apart, or a support polygon with sliver corners).
+
+    Parameters
+    ----------
+    what:
+        The LP that failed, e.g. ``"a ray LP"``; with ``status`` ``None`` it is the whole message.
+    status:
+        The HiGHS model status the solver ended with, or ``None``.
+    field:
+        Dotted path of the offending field, as in :class:`GrasplessError`.
+    source:
+        The file (or other origin) the field was read from.
+    """
 
     def __init__(self, what: str, status: object, field: str | None = None, source: str | None = None):
         self.what, self.status = what, status
@@ -49,5 +66,7 @@ class SolverError(GrasplessError):
         super().__init__(message, field, source)
 
     def within(self, prefix: str | None = None, source: str | None = None) -> GrasplessError:
+        """A :class:`SolverError` copy whose field is nested under ``prefix`` and whose source is
+        ``source`` (see :meth:`GrasplessError.within`); its message is kept as it is."""
         copy = super().within(prefix, source)
         return SolverError(copy.message, None, copy.field, copy.source)

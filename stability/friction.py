@@ -17,7 +17,7 @@ STICKING_RTOL = 1e-7
 
 
 def tangent_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Tangent directions ``(t1, t2)`` of a unit normal.
+    """Tangent directions ``(t1, t2)`` of the unit ``normal`` (a 3-vector).
 
     ``t1`` is the unit projection of x̂ on the tangent plane (ŷ instead when
     ``|n·x̂| > 0.9``) and ``t2 = n × t1``, so ``(t1, t2, n)`` is right-handed.
@@ -31,7 +31,9 @@ def tangent_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def cone_edges(normal: np.ndarray, friction: float, edges: int) -> np.ndarray:
     """Unit edges of the polyhedral friction cone, as columns of a 3 x ``edges`` matrix.
 
-    ``c_k = normalize(n + μ (cos θ_k t1 + sin θ_k t2))`` with ``θ_k = 2πk/s``.
+    ``c_k = normalize(n + μ (cos θ_k t1 + sin θ_k t2))`` with ``θ_k = 2πk/s``, where ``n`` is the
+    unit contact ``normal`` (pointing into the object), ``μ`` the Coulomb coefficient ``friction``
+    (unitless), ``s`` the number of ``edges`` and ``(t1, t2)`` the :func:`tangent_basis` of ``n``.
     """
     t1, t2 = tangent_basis(normal)
     theta = 2.0 * np.pi * np.arange(edges) / edges
@@ -45,7 +47,12 @@ def tangential(velocity: np.ndarray, normal: np.ndarray) -> np.ndarray:
 
 
 def sliding_edge(normal: np.ndarray, friction: float, v_tangential: np.ndarray) -> np.ndarray:
-    """The single cone edge ``c' = normalize(n − μ v̂)`` opposing the sliding velocity, as a 3 x 1 matrix."""
+    """The single cone edge ``c' = normalize(n − μ v̂)`` opposing the sliding velocity, as a 3 x 1 matrix.
+
+    ``n`` is the unit contact ``normal``, ``μ`` the Coulomb coefficient ``friction`` and ``v̂`` the
+    unit direction of ``v_tangential`` [m/s], the nonzero tangential velocity of the object point
+    relative to the touching body.
+    """
     v_hat = v_tangential / np.linalg.norm(v_tangential)
     c = normal - friction * v_hat
     return (c / np.linalg.norm(c))[:, None]
@@ -58,7 +65,9 @@ def contact_edges(
 
     Sticking (no velocity, or a tangential speed of at most :data:`STICKING_RTOL` times
     ``speed_scale`` [m/s], the speed scale of the motion) gives the full cone, sliding gives the
-    single edge opposing the motion. A full cone is remembered by its normal's bits, μ and the
+    single edge opposing the motion (:func:`sliding_edge`). ``normal`` is the unit contact normal,
+    ``friction`` the Coulomb coefficient μ and ``edges`` the edge count of the full cone (see
+    :func:`cone_edges`). A full cone is remembered by its normal's bits, μ and the
     edge count (every problem of a planner has the same table and fingers): read-only, shared.
     """
     if velocity is not None:

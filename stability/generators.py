@@ -19,7 +19,8 @@ GRAVITY = 9.81  # [m/s²]
 
 
 def box_inertia(mass: float, half_extents: np.ndarray) -> np.ndarray:
-    """Inertia [kg·m²] about the COM of a solid box with the given half extents [m]."""
+    """Inertia [kg·m²] about the COM of a solid box, in the box's axes: ``mass`` [kg] and
+    ``half_extents`` [m], the three half side lengths along x, y and z."""
     a, b, c = 2.0 * np.asarray(half_extents)
     return mass / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
 

@@ -36,7 +36,10 @@ def _silence_banner() -> None:
 
 
 def new_solver(presolve: bool = True) -> highspy.Highs:
-    """A silent HiGHS instance (``presolve=False`` keeps warm starts and reports unboundedness exactly)."""
+    """A silent, single-threaded HiGHS instance with the tolerances :data:`FEASIBILITY_TOL`.
+
+    ``presolve`` off (``presolve=False``) keeps warm starts and reports unboundedness exactly.
+    """
     _silence_banner()
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
@@ -62,7 +65,20 @@ def pass_lp(
     maximize: bool,
 ) -> None:
     """Load the LP ``opt costᵀx s.t. row_lower <= A x <= row_upper, col_lower <= x <= col_upper``
-    (``A`` dense, stored column-wise with its explicit zeros dropped)."""
+    (``A`` dense, stored column-wise with its explicit zeros dropped) into a solver.
+
+    Args:
+        h: the HiGHS instance the model is passed to (see :func:`new_solver`)
+        cost: objective coefficients, one per column
+        a: the dense constraint matrix ``A`` (rows x columns)
+        row_lower: lower bounds of ``A x``, one per row (``-INF`` for none)
+        row_upper: upper bounds of ``A x``, one per row (``INF`` for none)
+        col_lower: lower bounds of ``x``, one per column
+        col_upper: upper bounds of ``x``, one per column
+        maximize: maximize the objective if True, minimize it if False
+
+    Raises :class:`SolverError` when HiGHS refuses the model.
+    """
     lp = highspy.HighsLp()
     lp.num_row_, lp.num_col_ = a.shape
     lp.col_cost_ = np.asarray(cost, dtype=float)
@@ -84,7 +100,11 @@ def pass_lp(
 def solve_fresh(cost: np.ndarray, a: np.ndarray, rhs: np.ndarray, z_upper: float) -> tuple[Status, float]:
     """``max costᵀx s.t. A x = rhs, 0 <= x``, the last variable (z) at most ``z_upper``, in a fresh
     model with presolve (then without, when presolve cannot tell unbounded from infeasible):
-    (status, objective)."""
+    (status, objective).
+
+    ``cost`` holds the objective coefficients (one per column of ``a``), ``a`` is the dense
+    constraint matrix ``A`` and ``rhs`` the right-hand side of its equality rows.
+    """
     n = a.shape[1]
     for presolve in (True, False):
         h = new_solver(presolve=presolve)
@@ -105,7 +125,7 @@ _RETRIES = (None, ("simplex_strategy", 4, 1), ("presolve", "on", "off"), ("solve
 
 
 def solve(h: highspy.Highs) -> Status:
-    """Run HiGHS and return its model status.
+    """Run HiGHS on the model loaded in ``h`` and return its model status.
 
     A warm-started dual simplex sometimes ends without a verdict (``kUnknown``, seen on random
     problems with many fingers): it is retried from scratch, then with the primal simplex, then
@@ -128,4 +148,5 @@ def solve(h: highspy.Highs) -> Status:
 
 
 def objective(h: highspy.Highs) -> float:
+    """The objective value of the last run of ``h``."""
     return float(h.getInfo().objective_function_value)

@@ -17,7 +17,7 @@ INTERNAL_FORCE_TOL = 1e-6
 
 
 def admits_internal_force(points: list[ContactPoint]) -> bool:
-    """Whether the contacts together can squeeze the object without bound.
+    """Whether the contact ``points`` together can squeeze the object without bound.
 
     True when a nonzero ``k >= 0`` has ``W C k = 0`` and ``Jᵀ C k = 0`` over all contact points,
     solved as ``max 1ᵀk`` over ``0 <= k <= 1`` on that null space (0 when there is none). All the

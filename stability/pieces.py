@@ -35,12 +35,17 @@ class Piece:
 
     @property
     def size(self) -> int:
+        """The number ``n`` of columns (unit cone edges) of the piece."""
         return self.wrenches.shape[1]
 
 
 def normal_wrenches(points: list[ContactPoint], lever: float) -> np.ndarray:
     """The unit-free normal wrenches ``(n_j, p_j × n_j / L)`` of the C_env points (k, 6), ``L`` the
-    lever scale [m]: the same ranks as ``(n_j, p_j × n_j)`` in any unit of length."""
+    lever scale [m]: the same ranks as ``(n_j, p_j × n_j)`` in any unit of length.
+
+    ``points`` are the problem's contact points (the force fingers among them are skipped) and
+    ``lever`` is ``L`` (:func:`stability.scaling.lever_scale`).
+    """
     rows = np.array([p.normal_wrench for p in points if p.in_env]).reshape(-1, 6)
     rows[:, 3:] /= lever
     return rows
@@ -54,7 +59,11 @@ def rank_tolerance(vectors: np.ndarray) -> float:
 
 class TooManyPieces(GrasplessError):
     """The decomposition of C_env has more pieces than the cap allows (``count`` of them, or more
-    when the search stopped early; ``limit``: the cap)."""
+    when the search stopped early; ``limit``: the cap).
+
+    ``message``, ``field`` and ``source`` are as for :class:`GrasplessError`; :meth:`found` builds
+    the usual message.
+    """
 
     def __init__(self, message: str, field: str | None = None, source: str | None = None, count: int = 0,
                  limit: int = 0):
@@ -63,7 +72,11 @@ class TooManyPieces(GrasplessError):
 
     @classmethod
     def found(cls, count: int, limit: int, points: int, rank: int, exact: bool) -> TooManyPieces:
-        """The error for ``count`` pieces (``exact``), or for more than ``limit`` of up to C(points, rank)."""
+        """The error for ``count`` pieces (``exact``), or for more than ``limit`` of up to C(points, rank).
+
+        ``points`` is the number of C_env contact points and ``rank`` the rank of their normal
+        wrenches (the size of every basis), which bound the pieces by C(``points``, ``rank``).
+        """
         what = f"{count}" if exact else f"more than {limit} (up to C({points}, {rank}) = {math.comb(points, rank)})"
         return cls(
             f"Expected at most {limit} candidate pieces of A, got {what} from {points} environment contact points: "
@@ -73,6 +86,8 @@ class TooManyPieces(GrasplessError):
         )
 
     def within(self, prefix: str | None = None, source: str | None = None) -> TooManyPieces:
+        """A :class:`TooManyPieces` copy (same ``count`` and ``limit``) whose field is nested under
+        ``prefix`` and whose source is ``source`` (see :meth:`GrasplessError.within`)."""
         plain = GrasplessError(self.message, self.field, self.source).within(prefix, source)
         return TooManyPieces(self.message, plain.field, plain.source, self.count, self.limit)
 
@@ -140,6 +155,12 @@ def ray_lp(
 
     scaled to be unit-free (:mod:`stability.scaling`): ``z_ij = s c_i z'``. Returns ``(cost, A, rhs)``
     with equality rows ``A x = rhs``.
+
+    Args:
+        piece: the piece ``j`` (its ``W C``, ``Jᵀ C`` and ``τ``)
+        known_wrench: Q_known [N, N·m] (6,), in the object frame at the COM
+        direction: the ray ``l_i`` (6,) of the disturbance direction
+        scaling: the problem's :class:`stability.scaling.LpScaling` (``R`` and ``s``)
     """
     n = piece.size
     a = np.zeros((6 + len(piece.torque), n + 1))
@@ -152,7 +173,10 @@ def ray_lp(
 
 def union_matrix(points: list[ContactPoint]) -> tuple[np.ndarray, np.ndarray, list[slice]]:
     """The edges of every contact point side by side: ``A = [W C; Jᵀ C]`` (6 + r, n), with the
-    torque rows of the force fingers, their torques τ (r,), and each point's column slice."""
+    torque rows of the force fingers, their torques τ (r,), and each point's column slice.
+
+    ``points`` are the contact points, in the order of the columns.
+    """
     rob = [p for p in points if not p.in_env]
     rows = 6 + sum(p.jacobian.shape[1] for p in rob)
     a = np.zeros((rows, sum(p.edges.shape[1] for p in points)))

@@ -124,7 +124,11 @@ class Problem:
 
     @classmethod
     def from_inertia(cls, mass: float, inertia: Any, known_wrench: Any, **kwargs: Any) -> Problem:
-        """Build a problem from the mass [kg] and the 3 x 3 inertia about the COM [kg·m²]."""
+        """Build a problem from ``mass`` [kg] and ``inertia`` [kg·m²], the 3 x 3 inertia about the COM.
+
+        ``known_wrench`` [N, N·m] is Q_known (6,); ``**kwargs`` are the other fields of
+        :class:`Problem` (``contacts``, ``surfaces``, ``twist``, ``directions``).
+        """
         return cls(mass_matrix(mass, inertia), known_wrench, **kwargs)
 
     def contact_points(self) -> list[ContactPoint]:

@@ -27,6 +27,8 @@ SURFACE_NAMES = {**_COMMON, "polygon": "polygon", "representation": "representat
 def load_problem(source: str | PathLike | dict) -> Problem:
     """Read a problem from a ``.json`` or ``.toml`` file, or from a dict with the same keys.
 
+    ``source`` is the file's path (TOML by its ``.toml`` suffix, JSON otherwise) or the dict.
+
     Every error is a :class:`GrasplessError` naming the file and the field, e.g.
     ``"stationary.json: contacts[2].friction: Expected a number >= 0, got -0.2"``.
     """
@@ -40,7 +42,11 @@ def load_problem(source: str | PathLike | dict) -> Problem:
 
 
 def read_document(source: str | PathLike) -> dict:
-    """The top-level mapping of a ``.toml`` file, or of a JSON file (any other suffix)."""
+    """The top-level mapping of a ``.toml`` file, or of a JSON file (any other suffix).
+
+    ``source`` is the file's path; a file that cannot be read or parsed, or is nested too deeply
+    (:data:`MAX_DEPTH`), raises :class:`GrasplessError` naming it.
+    """
     path = Path(source)
     try:
         text = path.read_text(encoding="utf-8")
@@ -159,7 +165,7 @@ def _cut_deep(text: str) -> str:
 
 
 def problem_from_dict(data: dict) -> Problem:
-    """Build a :class:`Problem` from the keys of a problem file."""
+    """Build a :class:`Problem` from ``data``, a dict with the keys of a problem file (:data:`TOP_KEYS`)."""
     check_keys(data, TOP_KEYS)
     check_description(data)
     if "mass_matrix" in data:
@@ -210,7 +216,7 @@ def _args(item: dict, names: dict[str, str]) -> dict:
 
 
 def check_description(data: dict) -> str:
-    """A document's ``description`` (a string, "" if none)."""
+    """The ``description`` of the document ``data`` (a string, "" if none)."""
     description = data.get("description", "")
     if not isinstance(description, str):
         raise GrasplessError(f"Expected a string, got {type(description).__name__}", "description")
@@ -218,11 +224,14 @@ def check_description(data: dict) -> str:
 
 
 def check_keys(data: dict, allowed: set[str]) -> None:
+    """Refuse (:class:`GrasplessError`, naming the first in sorted order) a key of the mapping
+    ``data`` that is not in ``allowed``."""
     unknown = sorted(set(data) - allowed, key=str)
     if unknown:
         raise GrasplessError(f"Unknown field; expected one of {', '.join(sorted(allowed))}", key_text(unknown[0]))
 
 
 def key_text(key: str) -> str:
-    """A key of a document as a field name: as written if printable and short, else abbreviated and quoted."""
+    """The ``key`` of a document as a field name: as written if printable and short (at most 60
+    characters), else abbreviated and quoted."""
     return key if isinstance(key, str) and key.isprintable() and 0 < len(key) <= 60 else shown(key)

@@ -197,7 +197,11 @@ def radius(
 def problem_facets(problem: Problem, members: np.ndarray) -> list[PieceFacets] | None:
     """Each admissible piece (its contact points ``members``) as facets in the weighted
     coordinates, the pieces that are not full-dimensional left out; None when the facets do
-    not apply (a force finger, a cone that holds a line)."""
+    not apply (a force finger, a cone that holds a line).
+
+    ``problem`` gives the contact points, M and Q_known; ``members`` holds one row of point
+    indices per admissible piece.
+    """
     points = problem.contact_points()
     if any(not p.in_env for p in points):
         return None

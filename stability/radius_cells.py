@@ -64,7 +64,13 @@ def cell_bound(vertices: np.ndarray, values: np.ndarray) -> tuple[float, np.ndar
 
 
 class CellSearch:
-    """The branch and bound over cells; ``values_at(u)`` gives the pieces' ρ_j (P,) at a unit u."""
+    """The branch and bound over cells; ``values_at(u)`` gives the pieces' ρ_j (P,) at a unit u.
+
+    ``values_at`` is the pieces' LP values (a ``PieceRays`` of a backend) and ``tol`` the relative
+    tolerance: the search stops once the smallest bound is within ``tol · max(1, hi)`` of ``hi``.
+    After :meth:`run`, ``hi`` and ``best`` are the smallest f found and its unit direction, and
+    :meth:`lower` the proven lower bound.
+    """
 
     def __init__(self, values_at: Callable[[np.ndarray], np.ndarray], tol: float):
         self.values_at, self.tol = values_at, tol
@@ -78,6 +84,8 @@ class CellSearch:
         self._count = 0
 
     def vertex(self, u: np.ndarray) -> int:
+        """Add the unit vector ``u`` (6,) as a vertex, with the pieces' values at it (offered as
+        an upper bound); returns its index."""
         values = self.values_at(u)
         self.vertices.append(u)
         self.values.append(values)
@@ -85,13 +93,18 @@ class CellSearch:
         return len(self.vertices) - 1
 
     def offer(self, u: np.ndarray, f: float) -> None:
+        """Keep ``f``, the value of f at the unit vector ``u``, as ``hi`` (and ``u`` as ``best``) if it
+        is smaller."""
         if f < self.hi or self.best is None:
             self.hi, self.best = f, u
 
     def gap(self) -> float:
+        """The absolute tolerance ``tol · max(1, hi)`` (0 while ``hi`` is infinite)."""
         return self.tol * max(1.0, self.hi) if math.isfinite(self.hi) else 0.0
 
     def push(self, cell: tuple[int, ...]) -> None:
+        """Bound the ``cell`` (six vertex indices) by :func:`cell_bound` and queue it, unless f is
+        infinite on it or its bound is within the gap of ``hi`` (then it is set aside)."""
         self.regions += 1
         bound, point = cell_bound(np.column_stack([self.vertices[i] for i in cell]),
                                   np.column_stack([self.values[i] for i in cell]))
@@ -108,6 +121,9 @@ class CellSearch:
         return min(self.heap[0][0] if self.heap else math.inf, self.pruned, self.hi)
 
     def run(self, deadline: float, max_regions: int) -> None:
+        """Search from the 64 starting orthants, bisecting the cell of the smallest bound, until the
+        bounds meet, the clock ``time.perf_counter()`` passes ``deadline`` [s], or ``max_regions``
+        cells have been bounded."""
         axes = starting_rotation()
         ids = [self.vertex(axes[:, k] * s) for s in (1.0, -1.0) for k in range(6)]
         for signs in range(64):
@@ -128,7 +144,8 @@ class CellSearch:
                 self.push(child)
 
     def split(self, cell: tuple[int, ...]) -> tuple[tuple[int, ...], tuple[int, ...]]:
-        """Bisect the cell at the mid-point of its longest edge (shared with the neighbours)."""
+        """Bisect the ``cell`` (six vertex indices) at the mid-point of its longest edge (shared
+        with the neighbours): the two halves, as vertex indices."""
         v = np.column_stack([self.vertices[i] for i in cell])
         cosines = v.T @ v + 2.0 * np.eye(6)
         a, b = np.unravel_index(int(np.argmin(cosines)), cosines.shape)

@@ -49,7 +49,10 @@ SAMPLE_SEED = 18
 
 def least_distance(g: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray | None]:
     """``min |x|`` subject to ``g x >= b`` (least-distance programming by NNLS, Lawson and
-    Hanson, ch. 23): (a proven lower bound, the nearest point); ``(inf, None)`` when infeasible."""
+    Hanson, ch. 23): (a proven lower bound, the nearest point); ``(inf, None)`` when infeasible.
+
+    ``g`` (m, n) holds the constraints' rows and ``b`` (m,) their right-hand sides.
+    """
     n = g.shape[1]
     e = np.vstack([g.T, b[None, :]])
     target = np.zeros(n + 1)
@@ -88,7 +91,11 @@ class NotPointed(Exception):
 
 def cone_facets(generators: np.ndarray, apex: np.ndarray) -> PieceFacets | None:
     """The facets of ``apex + cone(generators)`` (6, n) in R⁶; None when the cone is not
-    full-dimensional. Raises :class:`NotPointed` when the cone holds a line."""
+    full-dimensional. Raises :class:`NotPointed` when the cone holds a line.
+
+    ``generators`` (6, n) are the cone's generators as columns and ``apex`` (6,) its apex, both
+    in the weighted coordinates (``M^-½ W_j C_j`` and ``M^-½ Q_known``).
+    """
     from scipy.spatial import ConvexHull, QhullError  # here: scipy.spatial takes 0.5 s to import
 
     norms = np.linalg.norm(generators, axis=0)
@@ -111,7 +118,13 @@ def cone_facets(generators: np.ndarray, apex: np.ndarray) -> PieceFacets | None:
 
 
 class FacetSearch:
-    """The branch and bound over facets (see the module's docstring)."""
+    """The branch and bound over facets (see the module's docstring).
+
+    ``pieces`` are the admissible pieces as :class:`PieceFacets` (from :func:`cone_facets`) and
+    ``tol`` the relative tolerance: the search stops once the smallest bound is within
+    ``tol · max(1, hi)`` of ``hi``. After :meth:`run`, ``hi`` and ``best`` are the smallest radial
+    distance found and its unit direction, and :meth:`lower` the proven lower bound.
+    """
 
     def __init__(self, pieces: list[PieceFacets], tol: float):
         self.pieces, self.tol = pieces, tol
@@ -129,6 +142,8 @@ class FacetSearch:
         return out
 
     def offer(self, u: np.ndarray) -> None:
+        """Keep the radial distance along the unit vector ``u`` (6,) as ``hi`` (and ``u`` as
+        ``best``) if it is smaller."""
         value = float(self.f(u[None, :])[0])
         if value < self.hi or self.best is None:
             self.hi, self.best = value, u
@@ -138,16 +153,23 @@ class FacetSearch:
         return max(1.0, self.hi) if math.isfinite(self.hi) else 1.0
 
     def gap(self) -> float:
+        """The absolute tolerance ``tol · max(1, hi)`` (0 while ``hi`` is infinite)."""
         return self.tol * self.scale() if math.isfinite(self.hi) else 0.0
 
     def rows(self, fixed: tuple[tuple[int, int], ...]) -> tuple[np.ndarray, np.ndarray]:
+        """The unit normals (as rows) and offsets of the ``fixed`` facets, given as (piece, facet)
+        index pairs."""
         g = np.array([self.pieces[j].normals[k] for j, k in fixed])
         return g, np.array([self.pieces[j].offsets[k] for j, k in fixed])
 
     def lower(self) -> float:
+        """The smallest bound of the nodes left or closed without a point (a lower bound of r*)."""
         return min(self.heap[0][0] if self.heap else math.inf, self.floor, self.hi)
 
     def run(self, deadline: float, max_regions: int) -> None:
+        """Start ``hi`` from seeded random directions, then branch smallest bound first until the
+        bounds meet, the clock ``time.perf_counter()`` passes ``deadline`` [s], or ``max_regions``
+        facet selections have been bounded."""
         u = np.random.default_rng(SAMPLE_SEED).normal(size=(SAMPLES, 6))
         u /= np.linalg.norm(u, axis=1, keepdims=True)
         values = self.f(u)
@@ -185,7 +207,9 @@ class FacetSearch:
     def open_point(self, fixed: tuple[tuple[int, int], ...]) -> np.ndarray | None:
         """A point strictly beyond every fixed facet, within the box where distances matter
         (one LP: the largest margin t of ``n · x >= b + t``), or None when the margin is at most
-        OPEN_RTOL · max(1, hi): the facets' half-spaces meet in a lower-dimensional set."""
+        OPEN_RTOL · max(1, hi): the facets' half-spaces meet in a lower-dimensional set.
+
+        ``fixed`` are the selected facets, as (piece, facet) index pairs."""
         scale = self.scale()
         g, b = self.rows(fixed)
         a = np.hstack([g, -np.ones((len(g), 1))])
@@ -202,7 +226,10 @@ class FacetSearch:
         return solution[:6] if solution[6] > OPEN_RTOL * scale else None
 
     def inside(self, x: np.ndarray, fixed: set[int]) -> int | None:
-        """The piece not yet fixed that holds ``x`` deepest (on its boundary counts), or None."""
+        """The piece not yet fixed that holds ``x`` deepest (on its boundary counts), or None.
+
+        ``x`` (6,) is a point of the weighted coordinates; ``fixed`` holds the indices of the pieces
+        already fixed, which are skipped."""
         margin = OPEN_RTOL * self.scale()
         best, arg = math.inf, None
         for j, piece in enumerate(self.pieces):

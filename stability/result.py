@@ -134,6 +134,17 @@ def summarize(
 
     ``exact`` flags the exact values (default: all); z is their minimum, which the caller
     guarantees to be the minimum over all directions.
+
+    Args:
+        values: ``z_i`` per direction (N,), ``inf`` where unbounded (ignored when infeasible)
+        directions: the rays ``l_i`` (N, 6) [N, N·m]
+        points: the contact points the LPs used
+        pieces: the admissible pieces, as tuples of indices into ``points``
+        candidate_pieces: how many pieces the decomposition of C_env produced
+        internal_force_check: the deferred check behind :attr:`Result.internal_force_unbounded`
+        method: the backend's name (``"fast"`` or ``"brute_force"``)
+        lp_solves: the number of LP solves
+        exact: (N,) bools, which ``values`` are exact
     """
     feasible = bool(pieces)
     exact = np.ones(len(directions), bool) if exact is None else exact

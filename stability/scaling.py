@@ -38,14 +38,18 @@ MAX_GYRATION_RATIO = 1e8
 
 
 def gyration_radii(mass_matrix: np.ndarray) -> np.ndarray:
-    """The radii of gyration ``ρ = √(λ(I_com) / m)`` [m] of ``M`` (its blocks, for a general M)."""
+    """The radii of gyration ``ρ = √(λ(I_com) / m)`` [m] of ``M`` (its blocks, for a general M).
+
+    ``mass_matrix`` is the 6 x 6 M; ``m`` is the smallest eigenvalue of its force block.
+    """
     m = np.linalg.eigvalsh(mass_matrix[:3, :3]).min()
     return np.sqrt(np.linalg.eigvalsh(mass_matrix[3:, 3:]) / m)
 
 
 def lever_scale(reach: float, mass_matrix: np.ndarray) -> float:
     """``L`` [m]: ``reach``, the largest distance of a contact point from the COM, or the largest
-    radius of gyration of ``M`` when every contact is at the COM (then no contact has a moment).
+    radius of gyration of ``M`` (``mass_matrix``, 6 x 6) when every contact is at the COM (then no
+    contact has a moment).
 
     Not larger: the moment rows of the contacts would shrink by ``reach / L``, and with them the
     precision of every equilibrium decision."""
@@ -54,14 +58,21 @@ def lever_scale(reach: float, mass_matrix: np.ndarray) -> float:
 
 def gyration_ratio(mass_matrix: np.ndarray, lever: float) -> float:
     """The spread of ``diag(1, 1/L) M^½``'s singular values (the largest over the smallest), which is
-    that of ``{L, ρ_1, ρ_2, ρ_3}`` for a body ``diag(m I, I_com)``."""
+    that of ``{L, ρ_1, ρ_2, ρ_3}`` for a body ``diag(m I, I_com)``.
+
+    ``mass_matrix`` is the 6 x 6 M and ``lever`` the lever scale ``L`` [m] (:func:`lever_scale`).
+    """
     rows = np.concatenate([np.ones(3), np.full(3, 1.0 / lever)])
     w = np.linalg.eigvalsh(rows[:, None] * mass_matrix * rows[None, :])
     return float(np.sqrt(w.max() / w.min()))
 
 
 def check_conditioning(lever: float, mass_matrix: np.ndarray) -> None:
-    """Refuse a mass matrix whose radii of gyration are too far from the contacts' lever arm ``lever`` [m]."""
+    """Refuse a mass matrix whose radii of gyration are too far from the contacts' lever arm ``lever`` [m].
+
+    ``mass_matrix`` is the 6 x 6 M; raises :class:`GrasplessError` when :func:`gyration_ratio`
+    exceeds :data:`MAX_GYRATION_RATIO`.
+    """
     ratio = gyration_ratio(mass_matrix, lever)
     if ratio > MAX_GYRATION_RATIO:
         rho = gyration_radii(mass_matrix)
@@ -84,7 +95,12 @@ class LpScaling:
 
     @classmethod
     def for_problem(cls, points: list[ContactPoint], lever: float, known_wrench: np.ndarray) -> LpScaling:
-        """The scaling of a problem's LPs (``lever``: its :func:`lever_scale` [m])."""
+        """The scaling of a problem's LPs (``lever``: its :func:`lever_scale` [m]).
+
+        ``points`` are the problem's contact points (the force fingers' rows ``Jᵀ C`` give the
+        torque rows' factors) and ``known_wrench`` [N, N·m] its Q_known (6,), which with the
+        fingers' torques sets the right-hand-side size ``s``.
+        """
         w = np.concatenate([np.ones(3), np.full(3, 1.0 / lever)])
         rho = [np.abs(p.jacobian.T @ p.edges).max(axis=1) for p in points if not p.in_env]
         rho = np.concatenate(rho) if rho else np.zeros(0)
@@ -94,10 +110,12 @@ class LpScaling:
         return cls(w, t, size if size > 0.0 else 1.0)
 
     def rows(self, a: np.ndarray) -> np.ndarray:
-        """``R a`` for a matrix (or vector) whose first 6 rows are wrench rows."""
+        """``R a`` for ``a``, a matrix (or vector) whose first 6 rows are wrench rows and whose
+        other rows are the force fingers' torque rows."""
         return np.concatenate([(a[:6].T * self.wrench_rows).T, (a[6:].T * self.torque_rows).T])
 
     def rhs(self, rhs: np.ndarray) -> np.ndarray:
+        """The scaled right-hand side ``R rhs / s`` of ``rhs``, a vector laid out as for :meth:`rows`."""
         return self.rows(rhs) / self.rhs_scale
 
     def direction(self, l: np.ndarray) -> tuple[np.ndarray, np.ndarray | float]:
@@ -110,6 +128,6 @@ class LpScaling:
 
 
 def normalize_columns(a: np.ndarray) -> np.ndarray:
-    """Each column divided by its norm (zero columns kept): k' = ‖a_k‖ k leaves z unchanged."""
+    """Each column of ``a`` divided by its norm (zero columns kept): ``k' = ‖a_k‖ k`` leaves z unchanged."""
     norms = np.linalg.norm(a, axis=0)
     return a / np.where(norms > 0.0, norms, 1.0)

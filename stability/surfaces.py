@@ -42,15 +42,18 @@ class PolygonFrame:
     diameter: float  # [m]
 
     def to_object(self, uv: np.ndarray) -> np.ndarray:
-        """Map in-plane coordinates (…, 2) to object-frame points (…, 3)."""
+        """Map in-plane coordinates ``uv`` (…, 2) [m], along (t1, t2) about ``origin``, to
+        object-frame points (…, 3) [m]."""
         return self.origin + uv[..., :1] * self.t1 + uv[..., 1:2] * self.t2
 
     @property
     def is_segment(self) -> bool:
+        """True for a line contact: two vertices, no half-planes."""
         return len(self.uv) == 2
 
     @property
     def vertices(self) -> np.ndarray:
+        """The vertices [m] (m, 3) in the object frame, in the counter-clockwise order of ``uv``."""
         return self.to_object(self.uv)
 
 
@@ -135,6 +138,10 @@ def center_of_rotation(frame: PolygonFrame, twist: np.ndarray, speed_scale: floa
     With ``w = P_t (v + ω × o)`` the tangential velocity at the plane origin ``o`` and
     ``ω_n = ω · n``, a point ``o + d`` moves tangentially with ``w + ω_n n × d``; zero at
     ``d = n × w / ω_n``.
+
+    ``frame`` is the checked surface (its plane, origin and tangent basis); ``twist`` is
+    [v (m/s), ω (rad/s)] (6,) of the object relative to the touching body, in the object frame at
+    the COM; ``speed_scale`` [m/s] is the speed scale of the motion.
     """
     v, omega = twist[:3], twist[3:]
     omega_n = float(omega @ frame.normal)
@@ -150,6 +157,10 @@ def representative_points(
     frame: PolygonFrame, twist: np.ndarray, rotation: bool, half_lines: int, speed_scale: float | None = None
 ) -> list[RepresentativePoint]:
     """Representative points of a surface moving with ``twist`` relative to the touching body.
+
+    ``frame`` is the checked surface (:func:`polygon_frame`); ``twist`` is [v (m/s), ω (rad/s)]
+    (6,) in the object frame at the COM; ``half_lines`` is the number H of half-lines of the
+    rotation representation.
 
     ``rotation`` selects the Section 4.2 representation; without rotation about the normal it
     falls back to the vertices, which are then exact. ``speed_scale`` [m/s]: see

@@ -27,7 +27,7 @@ _REPR.maxlevel, _REPR.maxlist, _REPR.maxstring, _REPR.maxother = 3, 8, 60, 60
 
 
 def shown(value: Any) -> str:
-    """``repr(value)`` for messages, long or deeply nested values abbreviated with "..."."""
+    """``repr(value)`` of any ``value``, for messages: long or deeply nested values abbreviated with "..."."""
     try:
         return _REPR.repr(value)
     except ValueError:  # an integer too long for str()
@@ -38,6 +38,12 @@ def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str
     """Convert ``value`` to a finite float64 array of the given shape (``None`` = any length).
 
     Only numbers are accepted: strings and booleans are refused, not converted.
+
+    Args:
+        value: the input (a number, nested lists or an array)
+        field: the dotted path of the field, named by the :class:`GrasplessError`
+        shape: the expected shape, ``None`` for an axis of any length
+        what: how the messages call the expected value (``"an array"``, ``"a matrix"``, ...)
     """
     if isinstance(value, (str, bytes, dict)) or value is None:
         raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {type(value).__name__}", field)
@@ -87,12 +93,13 @@ def _has_bool(value: list | tuple) -> bool:
 
 
 def check_vector(value: Any, field: str, size: int | None = None) -> np.ndarray:
-    """A finite vector of ``size`` numbers."""
+    """``value`` as a finite vector of ``size`` numbers (any length when ``size`` is ``None``);
+    errors name the field ``field``."""
     return check_array(value, field, (size,), "a vector")
 
 
 def check_unit_direction(value: Any, field: str) -> np.ndarray:
-    """A nonzero 3-vector, returned normalized."""
+    """``value`` as a nonzero 3-vector, returned normalized; errors name the field ``field``."""
     v = check_vector(value, field, 3)
     if np.abs(v).max() < 1e-12:
         raise GrasplessError(f"Expected a nonzero direction, got {v.tolist()}", field)
@@ -101,7 +108,8 @@ def check_unit_direction(value: Any, field: str) -> np.ndarray:
 
 
 def check_number(value: Any, field: str, minimum: float | None = None, strict: bool = False) -> float:
-    """A finite real number, optionally bounded below (``strict``: ``> minimum``)."""
+    """``value`` as a finite real number, optionally bounded below by ``minimum`` (``>= minimum``,
+    or ``> minimum`` when ``strict``); errors name the field ``field``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise GrasplessError(f"Expected a number, got {shown(value)}", field)
     try:
@@ -119,7 +127,9 @@ def check_number(value: Any, field: str, minimum: float | None = None, strict: b
 
 
 def check_integer(value: Any, field: str, minimum: int, maximum: int | None = None) -> int:
-    """An integer in ``[minimum, maximum]``."""
+    """``value`` as an integer in ``[minimum, maximum]``: at least ``minimum`` and at most
+    ``maximum`` (no upper bound when it is ``None``; an integral float is accepted); errors name
+    the field ``field``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) and not (
         isinstance(value, float) and value.is_integer()
     ):
@@ -133,7 +143,8 @@ def check_integer(value: Any, field: str, minimum: int, maximum: int | None = No
 
 
 def check_positive_definite(value: Any, field: str, size: int) -> np.ndarray:
-    """A symmetric positive-definite ``size`` x ``size`` matrix."""
+    """``value`` as a symmetric positive-definite ``size`` x ``size`` matrix (symmetrized);
+    errors name the field ``field``."""
     m = check_array(value, field, (size, size), "a matrix")
     scale = max(1.0, float(np.max(np.abs(m))))
     if not np.allclose(m, m.T, rtol=0.0, atol=1e-9 * scale):

@@ -8,6 +8,9 @@ import numpy as np
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a × b`` over the last axis (length 3), broadcasting; same result as ``np.cross``.
 
+    ``a`` and ``b`` are arrays whose last axis has length 3 (a single 3-vector, rows of 3-vectors,
+    or any broadcastable stack of them); the result has the broadcast shape.
+
     ``np.cross`` spends ~10 µs per call on axis handling, which dominated building a problem: two
     3-vectors are crossed in Python floats, a 3-vector with rows of b as one product with its
     skew matrix.

@@ -73,8 +73,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 success, 1 no plan found, 2 invalid input, 130
-    interrupted by Ctrl-C)."""
+    """Run the CLI on the arguments ``argv`` (default: ``sys.argv[1:]``); returns the exit status
+    (0 success, 1 no plan found, 2 invalid input, 130 interrupted by Ctrl-C)."""
     try:
         args = _parser().parse_args(argv)
         return importlib.import_module(f"planner.cli.{args.command}").run(args)

@@ -14,6 +14,9 @@ from planner.cli.options import check_run, check_workers, dask_field
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``graspless bench`` on the parsed ``args``: check every input and output, benchmark
+    each scenario (locally or on Dask), then write the logs, the database and the plots into
+    ``--out`` together; returns the exit status (0 all done, 1 some or all scenarios failed)."""
     from stability.batch import TaskFailure, run_tasks
 
     from planner.outputs.bench import (DATABASE, BenchTask, bench_experiment, check_planners, experiment_name, format_summary, read_progress, read_summary, write_database)

@@ -33,6 +33,8 @@ class Output:
 
     @property
     def temporary(self) -> Path:
+        """The temporary, hidden, in the output's folder: ``.NAME.PID.tmp``, or a short name from a
+        hash of NAME when that would be too long for the filesystem."""
         name = f".{self.path.name}.{os.getpid()}.tmp"
         if len(os.fsencode(name)) > _name_max(self.path.parent):  # a long name: a short, distinct temporary
             digest = hashlib.sha1(os.fsencode(self.path.name)).hexdigest()[:16]
@@ -40,10 +42,11 @@ class Output:
         return self.path.parent / name
 
     def error(self, message: str) -> GrasplessError:
+        """A :class:`~stability.GrasplessError` of ``message`` naming the option and the user's path."""
         return GrasplessError(message, self.option, str(self.path))
 
     def write_error(self, exc: OSError) -> GrasplessError:
-        """A write that failed, named by the user's path (never the temporary's)."""
+        """A write that failed with ``exc``, named by the user's path (never the temporary's)."""
         return self.error(f"cannot write the file: {exc.strerror or exc}")
 
 
@@ -58,7 +61,11 @@ def check_output(value: str | None, option: str, suffixes: tuple[str, ...] | Non
                   what: str = "a picture") -> Output | None:
     """Refuse an output path before any work, not after: an empty path, a name too long, a folder,
     a missing folder, a bad suffix, a folder that cannot be written to (a temporary is created and
-    removed there: this also catches read-only filesystems, /proc and paths too long)."""
+    removed there: this also catches read-only filesystems, /proc and paths too long).
+
+    ``value`` is the path the user gave to ``option`` (None: not given, returns None);
+    ``suffixes`` the accepted suffixes, lower case (None: any); ``what`` names the file in the
+    error about a suffix (``"a picture"``, ``"a table"``)."""
     if value is None:
         return None
     output = output_path(value, option)
@@ -69,9 +76,9 @@ def check_output(value: str | None, option: str, suffixes: tuple[str, ...] | Non
 
 
 def output_path(value: str, option: str, folder: bool = False, parent: bool = True) -> Output:
-    """``value`` as an :class:`Output`, refused when empty, with a name too long, or when it
-    cannot become a file (``folder``: a folder) in an existing folder (``parent``: checked).
-    Nothing is created."""
+    """``value`` as an :class:`Output` of ``option``, refused when empty, with a name too long, or
+    when it cannot become a file (``folder``: a folder) in an existing folder (``parent``:
+    checked). Nothing is created."""
     if not value:
         raise GrasplessError(f"Expected a {'folder' if folder else 'file'} path, got an empty one", option)
     output = Output(Path(value), option)
@@ -106,9 +113,9 @@ def _probe(temporary: Path, output: Output) -> None:
 
 
 def check_distinct(outputs: Sequence[Output | None], inputs: Sequence[tuple[str, str]]) -> None:
-    """Refuse, before any work, an output that is one of the ``inputs`` ((what, path), e.g.
-    ("scenario file", path)) or the same file as another output: same path, also through
-    relative paths, symbolic links and hard links."""
+    """Refuse, before any work, one of the ``outputs`` (None: not given) that is one of the
+    ``inputs`` ((what, path), e.g. ("scenario file", path)) or the same file as another output:
+    same path, also through relative paths, symbolic links and hard links."""
     outputs = [o for o in outputs if o is not None]
     for k, output in enumerate(outputs):
         for what, path in inputs:
@@ -163,9 +170,10 @@ def staging(out: Path, names: list[str]):
 
 
 def check_folder(value: str, option: str) -> Path:
-    """Refuse, before any work, an output folder that cannot be made or written to: it is a file
-    or a link to nothing, its parent is missing, or a folder or file made there (and removed at
-    once) fails: /proc, read-only filesystems, names too long."""
+    """Refuse, before any work, the output folder ``value`` of ``option`` that cannot be made or
+    written to: it is a file or a link to nothing, its parent is missing, or a folder or file made
+    there (and removed at once) fails: /proc, read-only filesystems, names too long. Returns its
+    path; nothing is left behind."""
     output = output_path(value, option, folder=True)
     if os.path.isdir(value):
         _probe(output.path / f".graspless-probe.{os.getpid()}.tmp", output)
@@ -179,9 +187,9 @@ def check_folder(value: str, option: str) -> Path:
 
 
 def write_files(files: list[tuple[Output | None, Any]]) -> None:
-    """``write(temporary path)`` for every (output, write) whose output is given; all are renamed
-    into place only when all exist, so that a failure leaves no half output. Errors name the
-    user's path (and option), never the temporary."""
+    """``write(temporary path)`` for every (output, write) of ``files`` whose output is given
+    (not None); all are renamed into place only when all exist, so that a failure leaves no half
+    output. Errors name the user's path (and option), never the temporary."""
     files = [(o, w) for o, w in files if o is not None]
     current = None
     try:

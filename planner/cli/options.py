@@ -11,6 +11,8 @@ from stability import GrasplessError
 
 
 def batch_options(parser: argparse.ArgumentParser, workers: int) -> None:
+    """Add the batch options ``--workers`` and ``--dask`` to the command's ``parser``; ``workers``
+    is the default number of local processes (0: one per CPU)."""
     default = "one per CPU" if workers == 0 else str(workers)
     parser.add_argument("--workers", type=int, default=workers,
                         help=f"local processes (default: {default}; 0: one per CPU)")
@@ -19,6 +21,9 @@ def batch_options(parser: argparse.ArgumentParser, workers: int) -> None:
 
 
 def check_run(args: argparse.Namespace) -> None:
+    """Check the run options of the parsed ``args`` (``--seed``, ``--strategy`` if the command has
+    it, ``--time`` [s]) that were given; raises :class:`~stability.GrasplessError` naming the
+    option."""
     from planner.plugin.cost import check_strategy
     from planner.scenarios.push import check_seed
 
@@ -42,5 +47,6 @@ def dask_field():
 
 
 def check_workers(args: argparse.Namespace) -> None:
+    """Check the ``--workers`` option of the parsed ``args``: 0 (one per CPU) or more."""
     if args.workers < 0:
         raise GrasplessError(f"Expected 0 (one per CPU) or more processes, got {args.workers}", "--workers")

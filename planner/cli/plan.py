@@ -18,6 +18,9 @@ from planner.cli.z import format_z
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``graspless plan`` on the parsed ``args``: plan the push or multi-mode scenario, write
+    the plan file, its picture and its 3D page, and print one result line; returns the exit status
+    (0 solved, 1 not solved)."""
     from planner.scenarios.modes import is_mode_scenario
     from planner.plans.push import plan
     from planner.plans.plot import plot_plan
@@ -101,7 +104,17 @@ def _plan_outputs(args: argparse.Namespace) -> tuple[Output | None, Output | Non
 def write_plan(data: dict, output: Output | None, picture: Output | None, draw, html: Output | None = None,
                scenario=None, source: str | None = None) -> None:
     """The plan file, its picture and its 3D page (:mod:`planner.outputs.viewer`), renamed into place
-    only when all exist."""
+    only when all exist.
+
+    Args:
+        data: the plan as a dict (``to_dict()`` of the result), written as JSON
+        output: the plan file (``--output``), or None
+        picture: the picture (``--plot``), or None
+        draw: ``draw(path, format)`` writes the picture to ``path`` in ``format`` (``"png"``, ...)
+        html: the 3D page (``--html``), or None
+        scenario: the push scenario the page shows (a mode scenario's ``base``)
+        source: the scenario file, whose stem titles the page (needed with ``html``)
+    """
     from planner.cli.view import page
 
     write_files([(output, lambda tmp: tmp.write_text(json.dumps(data, indent=1) + "\n")),

@@ -22,6 +22,9 @@ MAX_FAILURE_LINES = 10
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``graspless sweep`` on the parsed ``args``: check the sweep file and the outputs, compute
+    z at every point of the grid, write the table and the heatmap, and print one summary line;
+    returns the exit status (0 no point failed, 1 some failed)."""
     from robots.sweep import TABLE_FORMATS, failure_lines, load_sweep, run_sweep
 
     from planner.outputs.figures import check_sweep_plot, plot_sweep

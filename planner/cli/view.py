@@ -18,6 +18,8 @@ MODES = ("push", "tumble", "pivot")
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``graspless view`` on the parsed ``args``: read and check the plan file, load its
+    scenario (``--scenario`` or the one the plan names) and write the HTML page; returns 0."""
     output = check_output(args.output, "--output", (".html",), "an HTML")
     plan = _read_plan(args.plan)
     source = args.scenario if args.scenario is not None else plan.get("scenario")
@@ -37,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def load_any_scenario(source: str):
-    """The push scenario of a push or a mode scenario file (a mode scenario's ``base``)."""
+    """The push scenario of the push or mode scenario file ``source`` (a mode scenario's ``base``)."""
     from planner.scenarios.modes import is_mode_scenario, load_mode_scenario
     from planner.scenarios.push import load_scenario
 
@@ -48,7 +50,8 @@ def load_any_scenario(source: str):
 
 
 def page(plan: dict, scenario, title: str, source: str | None = None) -> str:
-    """The viewer page of a checked plan dict, errors naming ``source`` (the plan file)."""
+    """The viewer page of the checked plan dict ``plan`` on the push ``scenario``, titled
+    ``title``; errors name ``source`` (the plan file)."""
     from planner.outputs.viewer import viewer_html
 
     try:
@@ -79,9 +82,9 @@ def _read_plan(path: str) -> dict[str, Any]:
 
 
 def check_plan(plan: Any, source: str | None = None) -> None:
-    """Every field of a plan file the viewer reads (the error names the field and the file): the
-    segments with their poses, z, pusher or fingers, forces and weakest pose; a pivot's phases,
-    finger bases and joint angles at every pose; the rests."""
+    """Check every field of the plan file's contents ``plan`` that the viewer reads (the error names
+    the field and the file ``source``): the segments with their poses, z, pusher or fingers, forces
+    and weakest pose; a pivot's phases, finger bases and joint angles at every pose; the rests."""
 
     def fail(message: str, field: str | None) -> None:
         raise GrasplessError(message, field, source)

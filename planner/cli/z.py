@@ -19,13 +19,15 @@ from stability.problem_file import problem_from_dict, read_document
 
 
 def format_z(z: float) -> str:
+    """``z`` for a table or a result line: 4 decimals, ``inf``, or ``-`` for NaN (no value)."""
     if math.isnan(z):
         return "-"
     return "inf" if math.isinf(z) else f"{z:.4f}"
 
 
 def load(path: str) -> stability.Problem:
-    """The problem of a problem file, or of a scene file built through its geometry."""
+    """The problem of the problem file ``path``, or of the scene file ``path`` built through its
+    geometry."""
     data = read_document(path)
     if is_scene(data):
         from robots.scene_file import load_scene  # coal and Pinocchio: only for scenes
@@ -38,6 +40,8 @@ def load(path: str) -> stability.Problem:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``graspless z`` on the parsed ``args``: evaluate z (and with ``--radius`` the stability
+    radius r*) of every file and print a table, or one JSON object per file; returns 0."""
     if args.max_pieces < 1:
         raise GrasplessError(f"Expected at least 1 piece, got {args.max_pieces}", "--max-pieces")
     if not (args.tol >= 0.0 and math.isfinite(args.tol)):
@@ -97,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def format_radius(r: float) -> str:
+    """A bound ``r`` of the stability radius r* for the table: 8 decimals, ``inf``, or ``-`` for
+    NaN."""
     if math.isnan(r):
         return "-"
     return "inf" if math.isinf(r) else f"{r:.8f}"

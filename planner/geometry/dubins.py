@@ -99,7 +99,9 @@ def _best_word(d: float, a: float, b: float) -> tuple[str, float, float, float]:
 
 
 def shortest_word(start, goal, radius: float) -> tuple[str, float, float, float]:
-    """The shortest path's word (e.g. ``"LSR"``) and its three segment lengths [m] (some may be 0)."""
+    """The shortest path's word (e.g. ``"LSR"``) and its three segment lengths [m] (some may be 0)
+    from ``start`` to ``goal``, poses ``(x, y, heading)`` [m, m, rad], for the turning ``radius``
+    [m]."""
     dx, dy = goal[0] - start[0], goal[1] - start[1]
     d = math.hypot(dx, dy) / radius
     phi = math.atan2(dy, dx) if d > 0 else 0.0
@@ -118,7 +120,9 @@ def shortest_path(start, goal, radius: float) -> list[Segment]:
 
 
 def advance(pose: np.ndarray, kind: str, s: float | np.ndarray, radius: float) -> np.ndarray:
-    """Poses (..., 3) reached from ``pose`` after moving ``s`` [m] along a segment of ``kind``."""
+    """Poses (..., 3) reached from ``pose`` after moving ``s`` [m] along a segment of ``kind``
+    (``"L"``, ``"S"`` or ``"R"``) with the turning ``radius`` [m]; poses are ``(x, y, heading)``
+    [m, m, rad]."""
     x, y, h = pose
     s = np.asarray(s, dtype=float)
     turn = TURN[kind]
@@ -133,9 +137,10 @@ def advance(pose: np.ndarray, kind: str, s: float | np.ndarray, radius: float) -
 
 def sample(start: np.ndarray, segments: list[Segment], radius: float, step: float,
            arc_step: float | None = None) -> list[np.ndarray]:
-    """Poses along each segment, at most ``step`` [m] apart on lines and ``arc_step`` on arcs
-    (default ``step``), both ends included: one (k, 3) array per segment, each starting where
-    the previous one ended."""
+    """Poses along each of the ``segments`` from the pose ``start`` ``(x, y, heading)``
+    [m, m, rad] with the turning ``radius`` [m], at most ``step`` [m] apart on lines and
+    ``arc_step`` [m] on arcs (default ``step``), both ends included: one (k, 3) array per
+    segment, each starting where the previous one ended."""
     out = []
     pose = np.asarray(start, dtype=float)
     for seg in segments:

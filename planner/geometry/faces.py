@@ -39,7 +39,8 @@ class Face:
 
 
 def face_label(shape: Shape, k: int) -> str:
-    """``"-z"``, ``"+x"`` ... for a box's faces, ``"face k"`` otherwise."""
+    """The label of facet ``k`` of ``shape``: ``"-z"``, ``"+x"`` ... for a box's faces, ``"face k"``
+    otherwise."""
     n = shape.facet_normals[k]
     if shape.kind == "box":
         axis = int(np.argmax(np.abs(n)))
@@ -48,7 +49,7 @@ def face_label(shape: Shape, k: int) -> str:
 
 
 def faces(shape: Shape) -> list[Face]:
-    """Every face, with its face frame."""
+    """Every face of ``shape`` (one per facet, in the facets' order), with its face frame."""
     out = []
     down = np.array([0.0, 0.0, -1.0])
     for k, n in enumerate(shape.facet_normals):
@@ -63,7 +64,8 @@ def faces(shape: Shape) -> list[Face]:
 
 
 def find_face(shape: Shape, value, field: str) -> Face:
-    """The face named by a label (``"-z"``, ``"face 3"``) or by an outward normal [x, y, z]."""
+    """The face of ``shape`` named by ``value``: a label (``"-z"``, ``"face 3"``) or an outward
+    normal [x, y, z] in the object frame (any length); errors name ``field``."""
     all_faces = faces(shape)
     if isinstance(value, str):
         for f in all_faces:
@@ -86,7 +88,8 @@ def find_face(shape: Shape, value, field: str) -> Face:
 
 
 def face_object(obj: RigidObject, face: Face) -> RigidObject:
-    """The object expressed in the face frame (a box stays a box with its sizes permuted)."""
+    """The object ``obj`` expressed in the face frame of ``face`` (a box stays a box with its sizes
+    permuted)."""
     r = face.rotation
     vertices = obj.shape.vertices @ r.T
     if obj.shape.kind == "box" and np.allclose(np.abs(r), np.round(np.abs(r)), atol=1e-12):
@@ -97,7 +100,9 @@ def face_object(obj: RigidObject, face: Face) -> RigidObject:
 
 
 def pose3(face_obj: RigidObject, planar, table_height: float) -> pin.SE3:
-    """``world_T_faceframe`` of a planar pose (x, y, yaw) with the face on the table."""
+    """``world_T_faceframe`` of the planar pose ``planar`` (x, y, yaw) [m, m, rad] with the face on
+    the table at ``table_height`` [m]; ``face_obj`` is the object in the face frame
+    (:func:`face_object`)."""
     return se3(planar, table_height - float(face_obj.shape.vertices[:, 2].min()))
 
 
@@ -113,7 +118,9 @@ class Tumble:
 
 
 def tumbles(obj: RigidObject, all_faces: list[Face], source: Face, table_height: float) -> list[Tumble]:
-    """The tumbles from ``source`` about each of its bottom edges."""
+    """The tumbles from face ``source`` about each of its bottom edges, on a table at
+    ``table_height`` [m]: ``obj`` is the object (in the object frame) and ``all_faces`` its faces
+    (:func:`faces`), among which the landing face is found."""
     from robots import Environment, Scene, Table
 
     fobj = face_object(obj, source)

@@ -99,7 +99,8 @@ class LiveStabilityModel(PushModel):
     # --- rest poses -----------------------------------------------------------------------------
 
     def rest(self, x: float, y: float, yaw: float) -> RestPose:
-        """Where the object settles at (x, y, yaw) (:meth:`robots.Scene.rest_pose`), cached exactly."""
+        """Where the object settles with its COM above (``x``, ``y``) [m] at ``yaw`` [rad]
+        (:meth:`robots.Scene.rest_pose`), cached exactly."""
         key = (x, y, yaw)
         hit = self._rests.get(key)
         if hit is None:
@@ -127,19 +128,21 @@ class LiveStabilityModel(PushModel):
         return hit
 
     def pose3(self, x: float, y: float, yaw: float) -> pin.SE3 | None:
-        """The settled pose at (x, y, yaw); None where nothing supports the object there."""
+        """The settled pose ``world_T_object`` (:meth:`rest`) with the COM above (``x``, ``y``) [m] at
+        ``yaw`` [rad]; None where nothing supports the object there."""
         return self.rest(x, y, yaw).pose
 
     # --- z at a pose ----------------------------------------------------------------------------
 
     def pose_z(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> float:
-        """z of the object at (x [m], y [m], yaw [rad]) on the table, pushed with ``placement``
-        along a segment of ``kind`` ("S", "L", "R"), or held at rest by it (``kind`` None), in the
-        whole scene; -inf where infeasible."""
+        """z of the object at (``x`` [m], ``y`` [m], ``yaw`` [rad]), resting where it settles there,
+        pushed with ``placement`` (an index) along a segment of ``kind`` ("S", "L", "R"), or held at
+        rest by it (``kind`` None), in the whole scene; -inf where infeasible."""
         return self._z_at(x, y, yaw, placement, kind)
 
     def rest_z(self, x: float, y: float, yaw: float) -> float:
-        """z of the object alone at rest at (x, y, yaw) in the whole scene (a re-placement)."""
+        """z of the object alone at rest at (``x`` [m], ``y`` [m], ``yaw`` [rad]) in the whole scene
+        (a re-placement)."""
         return self._z_at(x, y, yaw, -1, None)
 
     def _z_at(self, x: float, y: float, yaw: float, placement: int, kind: str | None, *,
@@ -187,9 +190,10 @@ class LiveStabilityModel(PushModel):
         return z
 
     def pose_problem(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> Problem | None:
-        """The problem :meth:`pose_z` evaluates at that pose in the whole scene (``placement`` -1: the
-        object alone at rest; None where there is none: no rest, the object overlapping a body, or
-        the scene refusing the motion there)."""
+        """The problem :meth:`pose_z` evaluates at the pose (``x`` [m], ``y`` [m], ``yaw`` [rad]) in the
+        whole scene, pushed with ``placement`` along a segment of ``kind`` (None: held at rest;
+        ``placement`` -1: the object alone at rest); None where there is none: no rest, the object
+        overlapping a body, or the scene refusing the motion there."""
         pose, supports = self.pose3(x, y, yaw), self._supports_at(x, y, yaw)
         if pose is None or supports is None:
             return None
@@ -241,7 +245,8 @@ class LiveStabilityModel(PushModel):
         return motion
 
     def poses(self, motion: Motion, step: float | None = None) -> list[np.ndarray]:
-        """:meth:`PushModel.poses`, and where the support changes between two of them (onto a ramp,
+        """:meth:`PushModel.poses` of ``motion`` (no point moving more than ``step`` [m] between two,
+        default ``collision_step``), and where the support changes between two of them (onto a ramp,
         over a ridge) the last pose before the change and the first after it, found by bisection
         along the segment (:data:`TRANSITION_TOL`, :data:`TRANSITION_GAP`): a box tipping over a
         ridge has z -> 0 there, between any two samples."""
@@ -275,7 +280,7 @@ class LiveStabilityModel(PushModel):
         return out
 
     def open_mask(self, poses: np.ndarray) -> np.ndarray:
-        """Which poses (k x 3: x, y, yaw) are on open flat table: no obstacle and no friction patch
+        """Which of ``poses`` (k x 3: x, y, yaw) are on open flat table: no obstacle and no friction patch
         within the object's (and the pusher's) reach. There the object rests on its bottom face at
         the table's height and every pose of one placement and segment kind has the same stability
         problem, bit for bit (the table's whole face, gravity (0, 0, -g) in the object frame, the
@@ -283,11 +288,12 @@ class LiveStabilityModel(PushModel):
         return open_mask(self._open_boxes, poses[:, :2], self._reach + 2 * self.scenario.scene.contact_tolerance)
 
     def open_ground(self, poses: np.ndarray) -> bool:
-        """Whether every pose (k x 3) is on open flat table (:meth:`open_mask`; False for none)."""
+        """Whether every pose of ``poses`` (k x 3) is on open flat table (:meth:`open_mask`; False for
+        none)."""
         return bool(len(poses)) and bool(self.open_mask(poses).all())
 
     def is_open(self, x: float, y: float) -> bool:
-        """:meth:`open_mask` of one pose."""
+        """:meth:`open_mask` of one pose, its COM at (``x``, ``y``) [m] (the yaw does not matter)."""
         reach = self._reach + 2 * self.scenario.scene.contact_tolerance
         return not any(low[0] - reach < x < high[0] + reach and low[1] - reach < y < high[1] + reach
                        for low, high in self._open_boxes)
@@ -335,12 +341,14 @@ class LiveStabilityModel(PushModel):
         return margin
 
     def pose_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[np.ndarray]:
-        """Live z at each written pose (x, y, yaw) of each segment (denser than the checked ones)."""
+        """Live z at each written pose of ``motion``: ``poses`` the (x, y, yaw) of each segment, one
+        (k, 3) array per segment (denser than the checked ones)."""
         return [np.array([self.pose_z(x, y, yaw, motion.placement, s.kind) for x, y, yaw in p.tolist()])
                 for s, p in zip(motion.segments, poses)]
 
     def segment_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[float]:
-        """The least live z over each segment's written poses."""
+        """The least live z over each segment's written poses: ``poses`` one (k, 3) array of (x, y,
+        yaw) per segment of ``motion`` (inf for a segment with none)."""
         return [float(z.min()) if len(z) else math.inf for z in self.pose_margins(motion, poses)]
 
     def replacement_margin(self, motion: Motion) -> float:
@@ -348,7 +356,8 @@ class LiveStabilityModel(PushModel):
         return self.rest_z(float(x), float(y), float(self.yaw(h, motion.placement)))
 
     def motion_margin(self, s1, s2) -> float:
-        """The motion's margin (live; see :meth:`_margin`)."""
+        """The margin of the motion from OMPL state ``s1`` to ``s2`` (live; see :meth:`_margin`);
+        -inf for the padding placement index."""
         a, b = self.values(s1), self.values(s2)
         if max(a[3], b[3]) >= len(self._offsets):
             return -math.inf
@@ -357,8 +366,9 @@ class LiveStabilityModel(PushModel):
     # --- collisions -----------------------------------------------------------------------------
 
     def pose_free(self, x: float, y: float, yaw: float, placement: int) -> bool:
-        """Inside the bounds, the object at rest there (its rest overlaps no body) and the pusher's
-        spheres clear of every body."""
+        """Whether the object at (``x`` [m], ``y`` [m], ``yaw`` [rad]) with the pusher of ``placement``
+        (an index) is free: inside the bounds, the object at rest there (its rest overlaps no body)
+        and the pusher's spheres clear of every body."""
         if not inside_bounds(self.scenario.bounds, np.array([[x, y, yaw]])):
             return False
         if self.is_open(x, y):  # on the table, nothing in reach
@@ -412,15 +422,17 @@ class LiveStabilityModel(PushModel):
         return True
 
     def lift(self, states: list[tuple]) -> list[tuple] | None:
-        """Weaves (:meth:`PushModel.lift`) are the flat table's answer to straights weaker than arcs;
-        with obstacles or patches a live z is not its kind's table value, so there is nothing to lift by."""
+        """:meth:`PushModel.lift` of ``states`` on the flat table alone, else None. Weaves are the flat
+        table's answer to straights weaker than arcs; with obstacles or patches a live z is not its
+        kind's table value, so there is nothing to lift by."""
         return super().lift(states) if self.exact_levels else None
 
     def lift_level(self, floor: float) -> float | None:
         return super().lift_level(floor) if self.exact_levels else None
 
     def written_free(self, states: list[tuple]) -> bool:
-        """Collision-free at the poses a plan file gets (see :meth:`PushModel.written_free`), and
+        """Whether the path ``states`` ((x, y, heading, placement) tuples) is collision-free at the
+        poses a plan file gets (see :meth:`PushModel.written_free`), and
         every written pose's live z at least the threshold: the plan holds where it is written,
         not only where it was checked (a pose between two checks can be a tipping point)."""
         if not super().written_free(states):
@@ -441,6 +453,8 @@ class LiveStabilityModel(PushModel):
     # --- states ---------------------------------------------------------------------------------
 
     def state_valid(self, state) -> bool:
+        """Whether the OMPL state ``state`` (x, y, heading, placement) may be on a path: a usable
+        placement, the pose free (:meth:`pose_free`) and the live z held at rest there positive."""
         x, y, h, p = self.values(state)
         if p >= len(self.scenario.placements):
             return False
@@ -448,6 +462,8 @@ class LiveStabilityModel(PushModel):
         return bool(self.usable[p] and self.pose_free(x, y, yaw, p) and self.pose_z(x, y, yaw, p, None) > 0)
 
     def state_margin(self, state) -> float:
+        """Live z of the OMPL state ``state`` held at rest by its placement's pusher (:meth:`pose_z`,
+        ``kind`` None); -inf for the padding placement index."""
         x, y, h, p = self.values(state)
         if p >= len(self.scenario.placements):
             return -math.inf
@@ -455,14 +471,16 @@ class LiveStabilityModel(PushModel):
 
 
 def open_boxes(environment) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The x, y bounding boxes [m] of what makes ground not open: obstacles and friction patches."""
+    """The x, y bounding boxes [m] of what in ``environment`` makes ground not open: its obstacles and
+    its table's friction patches, as (low, high) pairs in the world frame."""
     boxes = [o.bounding_box() for o in environment.obstacles]
     return [(box[0, :2], box[1, :2]) for box in boxes] + [
         (p.polygon_in_world.min(axis=0), p.polygon_in_world.max(axis=0)) for p in environment.table.patches]
 
 
 def open_mask(boxes: list[tuple[np.ndarray, np.ndarray]], xy: np.ndarray, reach: float) -> np.ndarray:
-    """Which points (k x 2) [m] are farther than ``reach`` [m] from every box (:func:`open_boxes`)."""
+    """Which points ``xy`` (k x 2) [m] lie outside every box of ``boxes`` (:func:`open_boxes`) grown
+    by ``reach`` [m] on each side."""
     mask = np.ones(len(xy), dtype=bool)
     for low, high in boxes:
         mask &= ~np.all((xy > low - reach) & (xy < high + reach), axis=1)

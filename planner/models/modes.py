@@ -100,7 +100,11 @@ class ModeMotion:
 
 
 class ModeModel(MarginModel):
-    """z of every mode on every face, collision checks, and the motion semantics (margin model)."""
+    """z of every mode on every face, collision checks, and the motion semantics (margin model).
+
+    ``ms``: the mode scenario (its base scenario, the modes and their settings); ``progress``: show
+    a progress bar while the z tables are built.
+    """
 
     def __init__(self, ms: ModeScenario, progress: bool = False):
         self.ms = ms
@@ -195,8 +199,8 @@ class ModeModel(MarginModel):
     # --- live stability: rests, and where the tables hold ---------------------------------------
 
     def on_open_ground(self, poses: list[pin.SE3]) -> bool:
-        """Whether no obstacle and no friction patch is within the object's reach of any pose (the
-        frames' origins, the COM): there the tables are exact (see the module)."""
+        """Whether no obstacle and no friction patch is within the object's reach of any pose of
+        ``poses`` (their origins, the COM): there the tables are exact (see the module)."""
         xy = np.array([np.asarray(p.translation)[:2] for p in poses]).reshape(-1, 2)
         return bool(open_mask(self._open_boxes, xy, self._open_reach).all())
 
@@ -241,9 +245,13 @@ class ModeModel(MarginModel):
 
 
     def hold(self, index: int) -> Hold | None:
+        """The hold of index ``index`` (a state's discrete value), or None if there is none."""
         return self.holds[index] if 0 <= index < len(self.holds) else None
 
     def state_valid(self, state) -> bool:
+        """Whether the OMPL state ``state`` (x, y, yaw, hold) may be on a path: its hold exists; a push
+        hold's object and pusher are free (:meth:`PushModel.pose_free`), a pivot hold's object is
+        inside the bounds, clear of the obstacles and, with live stability, on open ground."""
         x, y, yaw, h = self.values(state)
         hold = self.hold(h)
         if hold is None:
@@ -255,18 +263,23 @@ class ModeModel(MarginModel):
         return self._free(hold.face, [pose]) and (not self.live or self.on_open_ground([pose]))
 
     def state_margin(self, state) -> float:
+        """z of the OMPL state ``state`` (x, y, yaw, hold): the object alone at rest on its hold's face
+        there (:meth:`rest_z`); -inf where the hold does not exist."""
         x, y, yaw, h = self.values(state)
         hold = self.hold(h)
         return self.rest_z(hold.face, (x, y, yaw)) if hold is not None else -math.inf
 
     def world_pose(self, face: int, s, tilted: pin.SE3 | None = None) -> pin.SE3:
-        """``world_T_object`` (the object's own frame) for a planar pose of a face frame."""
+        """``world_T_object`` (the object's own frame) for the planar pose ``s`` (x [m], y [m], yaw
+        [rad]) of the frame of face ``face`` (an index into :attr:`faces`), or for that face frame's
+        pose ``tilted`` (``world_T_faceframe``, along a tumble or a pivot; ``s`` is then unused)."""
         fm = self.faces[face]
         frame = self.frame_pose(face, s) if tilted is None else tilted
         return frame * pin.SE3(fm.face.rotation, np.zeros(3))
 
     def frame_pose(self, face: int, s) -> pin.SE3:
-        """``world_T_faceframe`` of a planar pose with the face down: on the table, or with live
+        """``world_T_faceframe`` of the planar pose ``s`` (x [m], y [m], yaw [rad]) with face ``face``
+        (an index into :attr:`faces`) down: on the table, or with live
         stability off open ground where the object settles on the terrain (on the table where it
         does not rest: such a pose is refused, never written)."""
         flat = fc.pose3(self.faces[face].object, s, self.table_height)
@@ -280,6 +293,10 @@ class ModeModel(MarginModel):
     # --- motions --------------------------------------------------------------------------------
 
     def continuous(self, hold: Hold, s1: np.ndarray, s2: np.ndarray) -> Part:
+        """The continuous part of ``hold`` from the planar pose ``s1`` to ``s2`` (x [m], y [m], yaw
+        [rad] of the face frame): a push (its heading the yaw plus the placement's offset) or a pivot
+        motion (:meth:`planner.models.pivot.PivotModel.steer`, with the floor as soon as the threshold
+        is above 0; with live stability its z is -inf off open ground)."""
         fm = self.faces[hold.face]
         if hold.mode == "push":
             pm = fm.push
@@ -298,7 +315,7 @@ class ModeModel(MarginModel):
 
     @staticmethod
     def part_terms(part: Part) -> MotionCost:
-        """The motion-cost terms of one part (a rest costs nothing: the motion counts re-placements)."""
+        """The motion-cost terms of ``part`` (a rest costs nothing: the motion counts re-placements)."""
         if part.kind == "push":
             return part.push.terms
         if part.kind == "pivot":
@@ -362,6 +379,8 @@ class ModeModel(MarginModel):
                 Part("rest", target, self.rest_z(target, land), land, land)]
 
     def motion_margin(self, s1, s2) -> float:
+        """The margin of the motion (:meth:`motion`) from OMPL state ``s1`` to ``s2``; -inf where
+        either hold does not exist."""
         a, b = self.values(s1), self.values(s2)
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
             return -math.inf
@@ -387,8 +406,9 @@ class ModeModel(MarginModel):
         return [floor, *(z for z in levels if z > floor * (1 + 1e-9))]
 
     def written_free(self, states: list[tuple]) -> bool:
-        """With live stability, every push's written poses (denser than the checked ones) keep z at
-        least the threshold (:meth:`planner.models.live.LiveStabilityModel.written_free`)."""
+        """Whether, with live stability, every push of the path ``states`` ((x, y, yaw, hold) tuples)
+        keeps z at least the threshold at its written poses (denser than the checked ones;
+        :meth:`planner.models.live.LiveStabilityModel.written_free`); always True without."""
         if not self.live:
             return True
         bound = max(self.threshold, self.min_margin, 0.0)
@@ -396,7 +416,8 @@ class ModeModel(MarginModel):
                    for a, b in zip(states, states[1:]) for part in self.motion(a, b).parts if part.kind == "push")
 
     def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
-        """(valid, margin, cost terms) of the motion between two (x, y, yaw, hold) tuples."""
+        """(valid, margin, cost terms) of the motion from ``a`` to ``b``, (x, y, yaw, hold) tuples each;
+        (False, -inf, infinite cost) where either hold does not exist."""
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
             return False, -math.inf, MotionCost(math.inf)
         motion = self.motion(a, b)
@@ -404,9 +425,12 @@ class ModeModel(MarginModel):
 
     @property
     def min_margin(self) -> float:
+        """The least z any motion must keep: the base scenario's ``min_margin``."""
         return self.ms.base.min_margin
 
     def motion_terms(self, s1, s2) -> MotionCost:
+        """The motion-cost terms of the motion from OMPL state ``s1`` to ``s2`` (an infinite length
+        where either hold does not exist)."""
         a, b = self.values(s1), self.values(s2)
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
             return MotionCost(math.inf)
@@ -414,11 +438,14 @@ class ModeModel(MarginModel):
 
     @staticmethod
     def cost_bound(s1, s2) -> float:
-        """A lower bound of a motion's cost: 0 (a tumble or a turn about an edge's end moves the
-        object further than it costs, whatever the weights)."""
+        """A lower bound of the cost of a motion from OMPL state ``s1`` to ``s2``: 0 (a tumble or a
+        turn about an edge's end moves the object further than it costs, whatever the weights)."""
         return 0.0
 
     def part_free(self, part: Part) -> bool:
+        """Whether ``part`` is collision-free and in bounds: a rest always; a push as its model checks
+        it (:meth:`PushModel.motion_is_free`); a tumble or a pivot the object at every pose, and with
+        obstacles the tumble's pusher spheres or the pivot fingers' links too."""
         fm = self.faces[part.face]
         if part.kind == "rest":
             return True
@@ -476,7 +503,7 @@ class ModeModel(MarginModel):
         return not any(scene.collisions("object", geometry, p, table=False) for p in poses)
 
     def part_poses(self, part: Part) -> list[pin.SE3]:
-        """``world_T_object`` along a tumble or a pivot motion."""
+        """``world_T_object`` along ``part``, a tumble or a pivot motion."""
         return [self.world_pose(part.face, None, pose) for pose in self._face_poses(part)]
 
     def _face_poses(self, part: Part) -> list[pin.SE3]:
@@ -491,7 +518,7 @@ class ModeModel(MarginModel):
         return [pose for phase in part.pivot.phases for pose, _ in model.phase_poses(phase, self.phase_count(part, phase))]
 
     def tumble_angles(self, part: Part) -> np.ndarray:
-        """The tilt angles [rad] a tumble is written and checked at: the z profile's, and between
+        """The tilt angles [rad] the tumble ``part`` is written and checked at: the z profile's, and between
         them at most ``collision_step / r`` apart, r [m] the farthest point of the object or a pusher
         sphere from the edge's axis (it moves r·Δθ)."""
         fm = self.faces[part.face]
@@ -505,7 +532,8 @@ class ModeModel(MarginModel):
         return np.unique(np.concatenate([profile, np.linspace(profile[0], profile[-1], n + 1)]))
 
     def phase_count(self, part: Part, phase) -> int:
-        """Poses along a pivot phase: the model's samples, or more, so that no point of the object
+        """Poses along the phase ``phase`` of the pivot ``part``: the model's samples, or more, so that
+        no point of the object
         moves more than ``collision_step`` between two (a turn about an end moves a point at r from
         it by r·Δψ; a tilt about the edge likewise), nor any finger link (as dense as the phase's
         link grid, :meth:`planner.models.pivot.PivotModel.link_grid`)."""

@@ -15,7 +15,7 @@ Planar kinematics on the face frame: turning about a body point ``a`` by ψ maps
 ``s`` to ``s ∘ (a − R(ψ) a, ψ)``; a straight walk of length L (N alternating turns: −φ about
 one end, then ±2φ, ..., then −φ) translates it by L along the tilt direction with no net yaw.
 A motion between two planar poses is *turn about an end, walk, turn about an end*, solved in
-closed form (:func:`steer`).
+closed form (:meth:`PivotModel.steer`).
 """
 
 from __future__ import annotations
@@ -80,6 +80,9 @@ class Phase:
 
 @dataclass(frozen=True)
 class PivotMotion:
+    """A pivot motion: its ``phases`` in order (tilt up, turns, tilt down), ``margin`` the least z
+    over them, ``length`` [m] walked along the tilt direction."""
+
     phases: tuple[Phase, ...]
     margin: float
     length: float  # [m] walked along the tilt direction
@@ -166,7 +169,8 @@ class PivotModel:
         return point, -n
 
     def pose(self, kind: str, value: float) -> pin.SE3:
-        """``world_T_object`` (canonical start at the origin) at ``value`` (tilt angle or turn)."""
+        """``world_T_object`` (canonical start at the origin) in phase ``kind`` (of :data:`PHASE_KINDS`)
+        at ``value`` [rad] (tilt angle or turn)."""
         if kind in ("tilt_up", "tilt_down"):
             return tumble_pose(self.rest, self.edge, value)
         a = self.ends[kind[0]]
@@ -175,7 +179,8 @@ class PivotModel:
         return pin.SE3(rotation, end - rotation @ end) * self.tilted
 
     def values(self, kind: str) -> np.ndarray:
-        """The sampled tilt angles (up: from the face; down: from the tilt) or turns."""
+        """The sampled values [rad] of phase ``kind`` (of :data:`PHASE_KINDS`): tilt angles (up: from
+        the face; down: from the tilt) or turns (0 to ``max_turn`` in the kind's sense)."""
         if kind == "tilt_up":
             return np.linspace(FACE_CLEARANCE, self.tilt, self.samples)
         if kind == "tilt_down":
@@ -184,12 +189,19 @@ class PivotModel:
         return sign * np.linspace(0.0, self.max_turn, self.samples)
 
     def twist(self, kind: str, pose: pin.SE3) -> np.ndarray:
+        """The object's twist [v (m/s), ω (rad/s)] in phase ``kind`` at unit speed, object frame at the
+        COM, the object at ``pose`` (``world_T_object``): a tilt about the edge, or a turn about the
+        vertical through end A or B."""
         if kind in ("tilt_up", "tilt_down"):
             return tumble_twist(self.edge) * (1.0 if kind == "tilt_up" else -1.0)
         omega = np.asarray(pose.rotation).T @ np.array([0.0, 0.0, 1.0 if kind[1] == "+" else -1.0])
         return np.concatenate([np.cross(omega, -self.ends_in_object[kind[0]]), omega])
 
     def finger_contacts(self, pose: pin.SE3, torques: list[np.ndarray | None] | None) -> list[FingerContact]:
+        """The holding fingers' contacts: a position-controlled finger rigid; a force-controlled one
+        pressing with its ``force`` [N] along the inward normal when ``torques`` is None (a phase's
+        start), else applying the constant joint torques ``torques[i]`` (τ₀, None for a position
+        finger). ``pose`` (``world_T_object``) is not used."""
         out = []
         for i, (f, (p, n_in), finger) in enumerate(zip(self.fingers, self.contacts, self.fingers_models)):
             if f.control == "position":
@@ -240,8 +252,8 @@ class PivotModel:
 
     def links(self, key: str, sample: int) -> list[tuple[str, coal.ShapeBase, pin.SE3]]:
         """(name, coal shape, ``world_T_geometry``) of every finger link at a sample of the link grid
-        of phase ``key`` ("tilt_up", "A+", ...; :meth:`link_grid`), the phase starting at the
-        canonical pose."""
+        of phase ``key`` ("tilt_up", "A+", ...; :meth:`link_grid`), ``sample`` an index into its
+        values, the phase starting at the canonical pose."""
         hit = self._links.get((key, sample))
         if hit is None:
             hit = self._placements([qs[sample] for qs in self.link_grid(key)[1]])
@@ -255,7 +267,7 @@ class PivotModel:
     def link_grid(self, kind: str) -> tuple[np.ndarray, list[list[np.ndarray]]]:
         """(values, per finger the IK configuration at each) along phase ``kind``: the z table's
         samples (as far as the fingers reach), refined uniformly until no point of any link moves
-        more than :attr:`link_step` between two (bounded per geometry by |Δt| + r·|Δθ|, r the
+        more than :attr:`link_step` between two (bounded per geometry by ``|Δt| + r·|Δθ|``, r the
         radius of its bounding box about the link frame; IK runs again at the new values).
 
         A turn's links are checked at the values up to the first at or beyond its angle, as its z.
@@ -293,7 +305,8 @@ class PivotModel:
         return self._reach
 
     def samples_of(self, phase: Phase) -> range:
-        """The link grid's samples a phase passes through (a turn: up to the first at or beyond its angle)."""
+        """The link grid's sample indices ``phase`` passes through (a turn: up to the first at or beyond
+        its angle)."""
         values = self.link_grid(phase.key)[0]
         if phase.kind.startswith("tilt") or len(values) < 2:
             return range(len(values))
@@ -307,7 +320,8 @@ class PivotModel:
     # --- margins ------------------------------------------------------------------------------------
 
     def phase_margin(self, kind: str, angle: float = 0.0) -> float:
-        """min z over a tilt, or over a turn of ``angle`` [rad] (|angle| <= max_turn) about end A or B."""
+        """min z over a tilt (``kind`` "tilt_up" or "tilt_down"), or over a turn of ``angle`` [rad]
+        (at most ``max_turn`` in size) about end ``kind`` "A" or "B" (inf for ``angle`` 0)."""
         if kind in ("tilt_up", "tilt_down"):
             return float(self.profiles[kind][-1])
         if angle == 0.0:
@@ -315,7 +329,7 @@ class PivotModel:
         return float(self.profiles[kind + ("+" if angle > 0 else "-")][self._last_sample(angle)])
 
     def weakest_value(self, phase: Phase) -> float:
-        """The sampled value (tilt angle or turn [rad]) at which the phase's z is reached: the first
+        """The sampled value (tilt angle or turn [rad]) at which the z of ``phase`` is reached: the first
         sample where its running minimum falls to :meth:`phase_margin`."""
         z = self.phase_margin(phase.kind, phase.angle)
         profile = self.profiles[phase.key]
@@ -323,13 +337,16 @@ class PivotModel:
 
     @property
     def usable(self) -> bool:
+        """Whether the edge can be pivoted about: z > 0 over both tilts and over a full turn
+        (``max_turn``) about some end in some sense."""
         return self.phase_margin("tilt_up") > 0 and self.phase_margin("tilt_down") > 0 and any(
             self.profiles[k][-1] > 0 for k in ("A+", "A-", "B+", "B-"))
 
     # --- planar motions -----------------------------------------------------------------------------
 
     def turn(self, s: np.ndarray, end: str, angle: float) -> np.ndarray:
-        """The planar pose after turning by ``angle`` about end ``"A"`` or ``"B"``."""
+        """The planar pose after turning ``s`` (x [m], y [m], yaw [rad] of the face frame) by ``angle``
+        [rad] about end ``end`` (``"A"`` or ``"B"``)."""
         a = self.ends[end]
         c, si = math.cos(angle), math.sin(angle)
         return compose(s, (a[0] - (c * a[0] - si * a[1]), a[1] - (si * a[0] + c * a[1]), angle))
@@ -349,7 +366,8 @@ class PivotModel:
         return steps, -sign * phi * (1.0 if self.u[0] * self.h[1] - self.u[1] * self.h[0] < 0 else -1.0)
 
     def walk_phases(self, s: np.ndarray, length: float) -> list[Phase]:
-        """Alternating turns that walk ``length`` [m] along the tilt direction (negative: back)."""
+        """Alternating turns from the planar pose ``s`` that walk ``length`` [m] along the tilt
+        direction (negative: back)."""
         if abs(length) < 1e-12:
             return []
         steps, rot = self._walk_turns(length)
@@ -367,8 +385,8 @@ class PivotModel:
         longer than ``max_turn`` are split.
 
         Without ``floor``: the largest margin, then the cheapest. With ``floor``: the cheapest whose
-        margin is at least ``floor`` (else the largest margin). ``cost(walked [m], turning [rad],
-        phases)`` prices a candidate (default: walked + turning × the edge's length).
+        margin is at least ``floor`` (else the largest margin). ``cost`` prices a candidate from
+        (walked [m], turning [rad], phases) (default: walked + turning × the edge's length).
         """
         if cost is None:
             def cost(walked: float, turning: float, phases: int) -> float:
@@ -445,7 +463,7 @@ class PivotModel:
         return out
 
     def phase_poses(self, phase: Phase, count: int) -> list[tuple[pin.SE3, float]]:
-        """(world_T_faceframe, value) at ``count`` values along a phase (the planar start applied)."""
+        """(world_T_faceframe, value) at ``count`` values along ``phase`` (its planar start applied)."""
         start = se3(phase.start)
         if phase.kind in ("tilt_up", "tilt_down"):
             tilt = self.values(phase.kind)
@@ -467,8 +485,9 @@ class PivotModel:
 
     def finger_torques(self, fingers: list, pose: pin.SE3, qs: list[np.ndarray], forces: list[np.ndarray]
                        ) -> list[list[float]]:
-        """τ = Jᵀ f [N·m] of each finger at its configuration ``qs[i]`` (the object at ``pose``) for the
-        force [N, object axes] its tip applies to the object."""
+        """τ = Jᵀ f [N·m] of each finger of ``fingers`` (finger contacts) at its configuration in ``qs``
+        (the object at ``pose``, ``world_T_object``) for the force in ``forces`` [N, object axes] its
+        tip applies to the object."""
         return [np.round(f.finger.torques(q, force, pose, self._tip_offset(f, pose)), 9).tolist()
                 for f, q, force in zip(fingers, qs, forces)]
 
@@ -477,7 +496,8 @@ class PivotModel:
         return np.asarray(pose.rotation) @ (f.finger.tip_radius * self.scene.contact_normal(f))
 
     def phase_configurations(self, phase: Phase, values: np.ndarray) -> list[list[np.ndarray]]:
-        """Per finger, the joint configuration (IK, within limits) at each value along the phase."""
+        """Per finger, the joint configuration (IK, within limits) at each of ``values`` (tilt angles or
+        turns [rad], as :meth:`values`) along ``phase``, started at the canonical pose."""
         out = []
         for f in self.finger_contacts(self.pose(phase.key, float(values[0])), None):
             out.append([self.scene.finger_configuration(self.pose(phase.key, float(v)), f) for v in values])
@@ -498,7 +518,18 @@ def _link_motion(before: list, after: list) -> float:
 
 def pivot_models(scene: Scene, table_height: float, fingers: tuple[PivotFinger, ...], tilt: float,
                  max_turn: float, samples: int = 9, link_step: float = math.inf) -> list[PivotModel]:
-    """A :class:`PivotModel` per bottom edge of the face frame's rest pose."""
+    """A :class:`PivotModel` per bottom edge of the face frame's rest pose (edges with the same
+    :func:`signature` share the first one's tables).
+
+    Args:
+        scene: the object in its face frame on the table alone
+        table_height: the table's height [m]
+        fingers: the holding fingers
+        tilt: the pivoting tilt [rad]
+        max_turn: the largest turn about an end in one phase [rad]
+        samples: z samples per phase
+        link_step: the most any point of a finger link may move between two collision checks [m]
+    """
     shape = scene.object.shape
     rest = pin.SE3(np.eye(3), np.array([0.0, 0.0, table_height - shape.vertices[:, 2].min()]))
     out: list[PivotModel] = []
@@ -510,15 +541,17 @@ def pivot_models(scene: Scene, table_height: float, fingers: tuple[PivotFinger, 
 
 
 def edge_frame(shape, edge: TumbleEdge) -> pin.SE3:
-    """``face_T_edge``: origin at the edge's midpoint, x the horizontal tilt direction, z up."""
+    """``face_T_edge`` of ``edge``, a bottom edge of ``shape`` (the object's shape in the face frame):
+    origin at the edge's midpoint, x the horizontal tilt direction, z up."""
     h = edge.side_normal_in_object[:2] / np.linalg.norm(edge.side_normal_in_object[:2])
     rotation = np.array([[h[0], -h[1], 0.0], [h[1], h[0], 0.0], [0.0, 0.0, 1.0]])
     return pin.SE3(rotation, edge_ends(shape, edge).mean(axis=0))
 
 
 def signature(scene: Scene, edge: TumbleEdge) -> tuple:
-    """The object's corners and inertia seen from :func:`edge_frame` (rounded): edges with the
-    same signature are the same tilting problem up to a rigid motion, so they share their z."""
+    """The corners and inertia of the object of ``scene`` and the axis of ``edge``, seen from the
+    :func:`edge_frame` of ``edge`` (rounded): edges with the same signature are the same tilting
+    problem up to a rigid motion, so they share their z."""
     frame = edge_frame(scene.object.shape, edge)
     r = np.asarray(frame.rotation).T  # face frame -> edge axes
     corners = (scene.object.shape.vertices - np.asarray(frame.translation)) @ r.T
@@ -534,7 +567,7 @@ def _twin(models: list[PivotModel], scene: Scene, edge: TumbleEdge) -> PivotMode
 
 
 def edge_ends(shape, edge: TumbleEdge) -> np.ndarray:
-    """The two ends of a bottom edge (face frame)."""
+    """The two ends [m] of ``edge``, a bottom edge of ``shape`` (face frame), in order along its axis."""
     tol = 1e-9 * shape.size + 1e-12
     d = shape.vertices - edge.point_in_object
     on = np.linalg.norm(d - np.outer(d @ edge.axis_in_object, edge.axis_in_object), axis=1) <= tol

@@ -110,7 +110,9 @@ class PushModel(MarginModel):
     # --- stability ----------------------------------------------------------------------------------
 
     def twist(self, placement: Placement, kind: str, radius: float | None = None) -> np.ndarray:
-        """The object's twist [v (m/s), ω (rad/s)] at unit push speed, object frame at the COM."""
+        """The object's twist [v (m/s), ω (rad/s)] at unit push speed, object frame at the COM, pushed
+        with ``placement`` along a segment of ``kind`` ("S", "L", "R") of turning radius ``radius``
+        [m] (default: the model's)."""
         radius = self.radius if radius is None else radius
         v = np.array([placement.normal_in_object[0], placement.normal_in_object[1], 0.0])
         v /= np.linalg.norm(v)
@@ -138,7 +140,7 @@ class PushModel(MarginModel):
                                  supports=supports)
 
     def pose_problem(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> Problem | None:
-        """The stability problem at a written pose (x [m], y [m], yaw [rad]) of a push with
+        """The stability problem at a written pose (``x`` [m], ``y`` [m], ``yaw`` [rad]) of a push with
         ``placement`` along a segment of ``kind`` (None: held at rest): on the flat table the same
         problem everywhere (the object frame's), built once per (placement, kind). ``placement`` -1:
         the object alone at rest (a re-placement)."""
@@ -182,14 +184,18 @@ class PushModel(MarginModel):
     # --- states and motions ---------------------------------------------------------------------------
 
     def pose3(self, x: float, y: float, yaw: float) -> pin.SE3 | None:
-        """``world_T_object`` of the object at (x [m], y [m], yaw [rad]): on its bottom face on the table."""
+        """``world_T_object`` of the object at (``x`` [m], ``y`` [m], ``yaw`` [rad]): on its bottom face
+        on the table."""
         return se3((x, y, yaw), self.scenario.rest_height)
 
     def yaw(self, heading: float, placement: int) -> float:
-        """The object's yaw [rad] for a push heading with this placement."""
+        """The object's yaw [rad] for the push ``heading`` [rad] with placement index ``placement``: the
+        heading minus the placement's offset."""
         return heading - self.scenario.placements[placement].heading_offset
 
     def heading(self, yaw: float, placement: int) -> float:
+        """The push heading [rad] of the object at ``yaw`` [rad] with placement index ``placement``: the
+        yaw plus the placement's offset (the inverse of :meth:`yaw`)."""
         return yaw + self.scenario.placements[placement].heading_offset
 
     def motion(self, a: tuple[float, float, float, int], b: tuple[float, float, float, int]) -> Motion:
@@ -218,7 +224,8 @@ class PushModel(MarginModel):
         return dataclasses.replace(motion, margin=float(self._margin(motion)))
 
     def pose_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[np.ndarray] | None:
-        """z at each written pose: None, each segment's z is its kind's, whatever the pose."""
+        """z at each written pose of ``motion`` (``poses``: one (k, 3) array per segment): None, each
+        segment's z is its kind's, whatever the pose."""
         return None
 
     def segment_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[float]:
@@ -236,7 +243,7 @@ class PushModel(MarginModel):
         return min(margin, self.z_rest) if motion.replaced else margin
 
     def poses(self, motion: Motion, step: float | None = None) -> list[np.ndarray]:
-        """(x, y, yaw) of the object along each segment, no point of the object or the pusher
+        """(x, y, yaw) of the object along each segment of ``motion``, no point of the object or the pusher
         moving more than ``step`` [m] between two (on an arc a point at distance r from the COM
         moves (1 + r/ρ) times as far as the COM)."""
         step = self.scenario.collision_step if step is None else step
@@ -246,7 +253,7 @@ class PushModel(MarginModel):
         return [poses - [0, 0, offset] for poses in samples]
 
     def motion_is_free(self, motion: Motion, step: float | None = None) -> bool:
-        """Collision-free (object and pusher vs obstacles) and inside the bounds, densely along it
+        """Whether ``motion`` is collision-free (object and pusher vs obstacles) and inside the bounds, densely along it
         (no point moving more than ``step`` [m], default ``collision_step``, between two checks).
 
         A motion that would need more than :data:`MAX_SAMPLES` collision checks is refused.
@@ -318,7 +325,8 @@ class PushModel(MarginModel):
         return level if level < floor else None
 
     def written_free(self, states: list[tuple]) -> bool:
-        """Whether the path is collision-free at the poses a plan file gets (:data:`POSES_PER_STEP`
+        """Whether the path ``states`` ((x, y, heading, placement) tuples) is collision-free at the
+        poses a plan file gets (:data:`POSES_PER_STEP`
         times denser than the planner's checks): a motion grazing an obstacle can overlap it
         between two checks."""
         step = self.scenario.collision_step / POSES_PER_STEP
@@ -327,22 +335,27 @@ class PushModel(MarginModel):
     # --- the margin-model protocol (OMPL states) -------------------------------------------------------
 
     def state_valid(self, state) -> bool:
+        """Whether the OMPL state ``state`` (x, y, heading, placement) may be on a path: a usable
+        placement whose hold keeps z > 0, the object and the pusher free (:meth:`pose_free`)."""
         x, y, h, p = self.values(state)
         if p >= len(self.scenario.placements):  # the padding index of a one-placement space
             return False
         return bool(self.usable[p] and self.z_hold[p] > 0 and self.pose_free(x, y, self.yaw(h, p), p))
 
     def pose_free(self, x: float, y: float, yaw: float, placement: int) -> bool:
-        """The object at (x [m], y [m], yaw [rad]) and the pusher of ``placement`` collision-free and
-        inside the bounds."""
+        """Whether the object at (``x`` [m], ``y`` [m], ``yaw`` [rad]) and the pusher of ``placement``
+        (an index) are collision-free and inside the bounds."""
         return self._collision.free(np.array([[x, y, yaw]]), self.scenario.placements[placement])
 
     def state_margin(self, state) -> float:
+        """z of the OMPL state ``state`` held at rest by its placement's pusher (:attr:`z_hold`,
+        whatever the pose); -inf for the padding placement index."""
         p = int(state[1].value)
         return float(self.z_hold[p]) if p < len(self.z_hold) else -math.inf
 
     def motion_margin(self, s1, s2) -> float:
-        """The motion's margin from its Dubins word alone (the planner asks this most often)."""
+        """The margin of the motion from OMPL state ``s1`` to ``s2`` from its Dubins word alone (the
+        planner asks this most often); -inf for the padding placement index."""
         a, b = self.values(s1), self.values(s2)
         x, y, h, p = a
         q = b[3]
@@ -363,7 +376,8 @@ class PushModel(MarginModel):
         return hit
 
     def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
-        """(valid, margin, cost terms) of the motion between two (x, y, heading, placement) tuples."""
+        """(valid, margin, cost terms) of the motion from ``a`` to ``b``, (x, y, heading, placement)
+        tuples each: valid with a margin that may be used (:meth:`margin_ok`) and collision-free."""
         if max(a[3], b[3]) >= len(self.scenario.placements):
             return False, -math.inf, MotionCost(math.inf)
         motion = self.motion(a, b)  # collisions are checked only for a margin that may be used
@@ -371,6 +385,7 @@ class PushModel(MarginModel):
 
     @property
     def min_margin(self) -> float:
+        """The least z any motion must keep: the scenario's ``min_margin``."""
         return self.scenario.min_margin
 
     # --- the bottleneck search and the motion cost ---------------------------------------------------
@@ -392,7 +407,8 @@ class PushModel(MarginModel):
         return self.motion(a, b).terms
 
     def cost_bound(self, s1, s2) -> float:
-        """A lower bound [m] of a motion's length: the COM's straight-line distance."""
+        """A lower bound [m] of the length of a motion from OMPL state ``s1`` to ``s2``: the COM's
+        straight-line distance."""
         return math.hypot(s2[0].getX() - s1[0].getX(), s2[0].getY() - s1[0].getY())
 
 
@@ -402,8 +418,9 @@ LEVEL_RTOL = 1e-9
 
 
 def distinct_levels(moving: list[float], resting: list[float], min_margin: float) -> list[float]:
-    """The sorted distinct values a path's min z can take: those of the moving parts (pushes,
-    tumbles, pivots) and of the rests at most the largest moving one (a path moves), all at least
+    """The sorted distinct values a path's min z can take: those of the moving parts ``moving``
+    (pushes, tumbles, pivots) and of the rests ``resting`` at most the largest moving one (a path
+    moves), all at least
     ``min_margin``, positive and finite; values within :data:`LEVEL_RTOL` merged to the smallest (a
     threshold at a level then admits every motion of it)."""
     floor = max(min_margin, 1e-12)
@@ -438,12 +455,13 @@ def _weave(length: float, radius: float, side: int) -> list[tuple[str, float]]:
 
 
 def z_text(z: float) -> str:
-    """``"z = 0.2642"`` for messages, ``"infeasible (no equilibrium)"`` for -inf."""
+    """``z`` as text for messages: ``"z = 0.2642"``, or ``"infeasible (no equilibrium)"`` for -inf."""
     return "infeasible (no equilibrium)" if z == -math.inf else f"z = {z:.4g}"
 
 
 def inside_bounds(bounds: np.ndarray, poses: np.ndarray) -> bool:
-    """Whether every pose (k x 3: x, y, yaw) has its COM inside ``bounds`` [[x_min, x_max], [y_min, y_max]]."""
+    """Whether every pose of ``poses`` (k x 3: x, y, yaw) has its COM inside ``bounds``
+    [[x_min, x_max], [y_min, y_max]] [m]."""
     xy = poses[:, :2]
     return bool(np.all((xy >= bounds[:, 0]) & (xy <= bounds[:, 1])))
 
@@ -500,7 +518,7 @@ class _CollisionChecker:
 
 
 def push_model(scenario: Scenario) -> PushModel:
-    """The scenario's margin model: the z table (``[planning] stability = "table"``) or live z
+    """The margin model of ``scenario``: the z table (``[planning] stability = "table"``) or live z
     (``"live"``, :class:`planner.models.live.LiveStabilityModel`)."""
     if scenario.stability == "live":
         from planner.models.live import LiveStabilityModel

@@ -43,7 +43,8 @@ class TumbleEdge:
 
 
 def bottom_edges(scene: Scene, rest_pose) -> list[TumbleEdge]:
-    """The edges between the face the object rests on and each adjacent face."""
+    """The edges between the face the object of ``scene`` rests on at ``rest_pose``
+    (``world_T_object``) and each adjacent face (not those meeting it at a vertex only)."""
     pose = check_pose(rest_pose, "pose")
     shape = scene.object.shape
     down = np.asarray(pose.rotation).T @ np.array([0.0, 0.0, -1.0])  # world down, object frame
@@ -68,7 +69,8 @@ def bottom_edges(scene: Scene, rest_pose) -> list[TumbleEdge]:
 
 
 def tumble_pose(rest_pose, edge: TumbleEdge, angle: float) -> pin.SE3:
-    """``world_T_object`` after turning by ``angle`` [rad] about the edge from the rest pose."""
+    """``world_T_object`` after turning by ``angle`` [rad] about ``edge`` from ``rest_pose``
+    (``world_T_object``)."""
     pose = check_pose(rest_pose, "pose")
     pivot = pose.act(edge.point_in_object)
     turn = pin.exp3(np.asarray(pose.rotation) @ edge.axis_in_object * angle)
@@ -76,13 +78,14 @@ def tumble_pose(rest_pose, edge: TumbleEdge, angle: float) -> pin.SE3:
 
 
 def tumble_twist(edge: TumbleEdge) -> np.ndarray:
-    """The object's twist [v (m/s), ω (rad/s)] at unit tilting speed, object frame at the COM."""
+    """The object's twist [v (m/s), ω (rad/s)] at unit tilting speed about ``edge``, object frame at
+    the COM."""
     omega = edge.axis_in_object
     return np.concatenate([np.cross(omega, -edge.point_in_object), omega])
 
 
 def tipping_angle(edge: TumbleEdge) -> float:
-    """The tilt [rad] at which the COM passes over the edge (gravity then helps the tumble)."""
+    """The tilt [rad] about ``edge`` at which the COM passes over it (gravity then helps the tumble)."""
     r = -edge.point_in_object  # edge -> COM, across the axis
     r = r - (r @ edge.axis_in_object) * edge.axis_in_object
     up = -edge.bottom_normal_in_object  # at rest
@@ -104,12 +107,15 @@ class TumbleProfile:
 
     @property
     def min_z(self) -> float:
+        """The least z over the sampled angles; nan where the fingers cannot hold the object at one."""
         return float(np.nan if np.isnan(self.z).any() else self.z.min())
 
 
 def tumble_profile(scene: Scene, rest_pose, edge: TumbleEdge, fingers: list[FingerContact],
                    samples: int = 91) -> TumbleProfile:
-    """z at ``samples`` tilt angles between the two faces (clear of each by :data:`FACE_CLEARANCE`)."""
+    """z of the object of ``scene`` tumbled about ``edge`` from ``rest_pose`` (``world_T_object``),
+    driven by the finger contacts ``fingers``, at ``samples`` tilt angles between the two faces (clear
+    of each by :data:`FACE_CLEARANCE`)."""
     if samples < 2:
         raise GrasplessError(f"Expected at least 2 samples, got {samples}", "samples")
     angles = np.linspace(FACE_CLEARANCE, edge.landing - FACE_CLEARANCE, samples)
@@ -123,9 +129,10 @@ def tumble_profile(scene: Scene, rest_pose, edge: TumbleEdge, fingers: list[Fing
 
 def candidate_fingers(scene: Scene, edge: TumbleEdge, friction: float, offsets: tuple[float, ...] = (-0.25, 0.0, 0.25)
                       ) -> list[FingerContact]:
-    """Pusher points that can drive the tilt: on every face but the bottom, the landing face and the
-    faces the axis crosses, at the face's centre and at ``offsets`` (times the face's extent) from it
-    across the axis."""
+    """Pusher points (friction coefficient ``friction``) that can drive the tilt about ``edge``: on
+    every face of the object of ``scene`` but the bottom, the landing face and the faces the axis
+    crosses, at the face's centre and at ``offsets`` (times the face's extent) from it across the
+    axis."""
     shape = scene.object.shape
     tol = 1e-9 * shape.size + 1e-12
     out = []
@@ -153,12 +160,14 @@ class TumbleChoice:
 
     @property
     def feasible(self) -> bool:
+        """Whether the placement keeps z > 0 at every sampled angle (:attr:`TumbleProfile.feasible`)."""
         return self.profile.feasible
 
 
 def choose_fingers(scene: Scene, rest_pose, edge: TumbleEdge, candidates: list[FingerContact], samples: int = 31,
                    pairs_of: int = 4) -> TumbleChoice:
-    """The one or two candidates that keep the largest minimum z over the whole tilt.
+    """The one or two of ``candidates`` that keep the largest minimum z over the whole tilt of the
+    object of ``scene`` about ``edge`` from ``rest_pose`` (``world_T_object``), at ``samples`` angles.
 
     Every single candidate is evaluated, then every pair of the ``pairs_of`` best singles (by
     their minimum z, then by how many angles they hold). Infeasible (``feasible`` False, the best

@@ -4,7 +4,7 @@ Each scenario is one OMPL experiment, run by ``ompl.tools.Benchmark`` with the s
 objective and written as an OMPL ``.log`` file; the ``ompl_benchmark_statistics`` script shipped
 with OMPL turns the logs into the SQLite database that Planner Arena (plannerarena.org) reads.
 
-Two run properties are added to OMPL's own (they are in the logs and the database):
+These run properties are added to OMPL's own (they are in the logs and the database):
 
 - ``min z``: the minimum z along the run's exact solution path, re-evaluated on the scenario's
   model (empty when the run found no exact path, and when it is inf: OMPL's log reader turns
@@ -76,19 +76,23 @@ class Experiment:
 
 
 def experiment_name(path: str) -> str:
-    """The experiment (and log) name of a scenario file: its stem, whitespace as ``_`` (OMPL's log
-    reader keeps only the last word of the experiment's name)."""
+    """The experiment (and log) name of the scenario file ``path``: its stem, whitespace as ``_``
+    (OMPL's log reader keeps only the last word of the experiment's name); ``"scenario"`` for an
+    empty stem."""
     return re.sub(r"\s+", "_", Path(path).stem.strip()) or "scenario"
 
 
 def display_name(ompl_name: str) -> str:
-    """A planner's name as the user asked for it (OMPL names the k-nearest BIT* ``kBITstar``)."""
+    """A planner's name as the user asked for it, from its name in OMPL's results ``ompl_name``
+    (without the ``geometric_`` prefix; OMPL names the k-nearest BIT* ``kBITstar``)."""
     name = ompl_name.removeprefix("geometric_")
     return {"kBITstar": "BITstar"}.get(name, name)
 
 
 def check_planners(names: list[str]) -> tuple[str, ...]:
-    """The planner names, each one that the stability objective can use (else the reason)."""
+    """The planner ``names`` as a tuple, after checking that there is at least one, that they are
+    distinct and that the stability objective can use each (else a
+    :class:`~stability.GrasplessError` with the reason or the choices)."""
     from ompl import base as ob
 
     if not names:
@@ -128,7 +132,8 @@ def _model(task: BenchTask):
 
 
 def bench_experiment(task: BenchTask) -> Experiment:
-    """:func:`run_experiment` in a fresh Python process (the batch task of ``graspless bench``).
+    """:func:`run_experiment` of ``task`` in a fresh Python process (the batch task of
+    ``graspless bench``).
 
     One process per experiment, because the OMPL bindings leak wrappers of freed states: a
     second Benchmark in the same process can be handed a stale wrapper of the wrong type
@@ -153,7 +158,8 @@ def bench_experiment(task: BenchTask) -> Experiment:
 
 
 def child(inbox: str, outbox: str) -> None:
-    """The child process of :func:`bench_experiment`: task in ``inbox``, (ok, result or error) out."""
+    """The child process of :func:`bench_experiment`: the pickled task in the file ``inbox``, the
+    pickled (ok, result or error) written to the file ``outbox``; ends the process."""
     task = pickle.loads(Path(inbox).read_bytes())
     try:
         result = (True, run_experiment(task))
@@ -166,7 +172,8 @@ def child(inbox: str, outbox: str) -> None:
 
 
 def run_experiment(task: BenchTask) -> Experiment:
-    """Run one experiment with ``ompl.tools.Benchmark`` in this process (see :func:`bench_experiment`)."""
+    """Run the experiment ``task`` with ``ompl.tools.Benchmark`` in this process (see
+    :func:`bench_experiment`)."""
     start_run(task.time, task.seed)  # OMPL's generator seeded before any planner exists
     try:
         ss, model, scenario, keep = _model(task)
@@ -242,7 +249,8 @@ def _first_path_s(samples: list[dict]) -> float:
 
 def add_run_properties(log: str, values: list[list[list[float]]]) -> str:
     """The OMPL log ``log`` with :data:`EXTRA_PROPERTIES` appended to every planner's run
-    properties; ``values[planner][run]`` holds them (nan: no value, written empty as OMPL does)."""
+    properties; ``values`` holds them, ``values[planner][run]`` in that order (nan: no value, written empty
+    as OMPL does)."""
     lines = log.split("\n")
     out: list[str] = []
     i = 0
@@ -282,7 +290,8 @@ def add_run_properties(log: str, values: list[list[list[float]]]) -> str:
 
 
 def write_database(logs: list[Path], database: Path) -> None:
-    """Run OMPL's ``ompl_benchmark_statistics`` on ``logs``; the database appears only when complete."""
+    """Run OMPL's ``ompl_benchmark_statistics`` on ``logs`` into the SQLite file ``database``; the
+    database appears only when complete."""
     tmp = database.with_name(f".{database.name}.{os.getpid()}.tmp")
     tmp.unlink(missing_ok=True)
     try:
@@ -310,6 +319,8 @@ class Summary:
     turning_rad: list[float] = field(default_factory=list)
 
     def text(self) -> tuple[str, ...]:
+        """The row's cells: experiment, planner, solved/runs, and the median [min, max] of the time
+        to first solution [s], final min z, length [m] and turning [rad] (``-``: no values)."""
         first = _median_range(self.first_solution_s, "{:.3f}")
         z = _median_range(self.min_z, "{:.4f}")
         return (self.experiment, self.planner, f"{self.solved}/{self.runs}", first, z,
@@ -330,7 +341,8 @@ def _exact(solved, approximate, first) -> bool:
 
 
 def read_summary(database: Path) -> list[Summary]:
-    """Per experiment and planner: runs, exact solutions, time to first solution and final min z."""
+    """Per experiment and planner, read from the SQLite file ``database``: runs, exact solutions,
+    time to first solution [s], final min z, length [m] and turning [rad]."""
     with sqlite3.connect(database) as db:
         rows = db.execute(
             "SELECT experiments.name, plannerConfigs.name, runs.solved, runs.approximate_solution, "
@@ -353,6 +365,8 @@ def read_summary(database: Path) -> list[Summary]:
 
 
 def format_summary(rows: list[Summary]) -> str:
+    """The summary table of ``rows`` (:func:`read_summary`) as text: a header, a rule, one line per
+    row, columns aligned."""
     header = ("scenario", "planner", "solved", "first solution [s] median [min, max]", "final min z median [min, max]",
               "length [m]", "turning [rad]")
     cells = [header, *(r.text() for r in rows)]
@@ -364,8 +378,9 @@ def format_summary(rows: list[Summary]) -> str:
 
 
 def read_progress(database: Path, experiment: str) -> tuple[dict, dict, float]:
-    """Per planner of ``experiment``: (times [s], best min z) per run of the optimizing planners,
-    (time to first solution [s], min z) per run of every planner (nan: unsolved), and the time limit."""
+    """Per planner of ``experiment`` in the SQLite file ``database``: (times [s], best min z) per
+    run of the optimizing planners, (time to first solution [s], min z) per run of every planner
+    (nan: unsolved), and the time limit [s]."""
     with sqlite3.connect(database) as db:
         (exp_id, limit), = db.execute("SELECT id, timelimit FROM experiments WHERE name = ?", (experiment,))
         runs = db.execute("SELECT runs.id, plannerConfigs.name, runs.solved, runs.approximate_solution, "

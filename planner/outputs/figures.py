@@ -23,14 +23,17 @@ UNBOUNDED = "#f4a3c0"  # z = inf: every disturbance resisted
 
 
 def check_sweep_plot(shape: tuple[int, ...]) -> None:
-    """Refuse, before any work, a sweep that no picture can show."""
+    """Refuse, before any work, a sweep of grid ``shape`` (values per axis) that no picture can
+    show: more than 3 axes, or 3 with more than :data:`MAX_FACETS` values on the first."""
     if len(shape) > 3 or (len(shape) == 3 and shape[0] > MAX_FACETS):
         raise GrasplessError(f"Expected at most 3 axes, the first with at most {MAX_FACETS} values, for a picture; "
                              f"got a grid of {' x '.join(map(str, shape))}", "axes")
 
 
 def plot_sweep(table: SweepTable, path: str | Path, format: str = "png") -> None:
-    """A heatmap of z over the last two axes (one per value of a third), or a curve for one axis.
+    """A heatmap of z of the sweep ``table`` over the last two axes (one per value of a third), or
+    a curve for one axis, written to the file ``path`` in ``format`` (``"png"``, ``"pdf"``,
+    ``"svg"``).
 
     Grey cells are infeasible (no quasi-static motion of the object: no z), crosses mark points
     that failed (their error is in the table).
@@ -138,8 +141,15 @@ def plot_benchmark(experiment: str, series: dict[str, list[tuple[np.ndarray, np.
     """Min z versus time per planner (thin: each run; thick: the median over all runs, drawn once
     more than half of them have a path), and below, the fraction of runs solved by each time.
 
-    ``series[planner]``: (times [s], best min z) per run from OMPL's progress samples (optimizing
-    planners); ``finals[planner]``: (time to first solution [s], final min z) per run (nan: unsolved).
+    Args:
+        experiment: the experiment's name, in the title
+        series: ``series[planner]``, (times [s], best min z) per run from OMPL's progress samples
+            (optimizing planners)
+        finals: ``finals[planner]``, (time to first solution [s], final min z) per run (nan:
+            unsolved)
+        time_limit: the time per run [s], the end of the time axis
+        path: the picture file to write
+        format: its format (``"png"``, ``"pdf"``, ``"svg"``)
     """
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8.5, 7), sharex=True, gridspec_kw={"height_ratios": [2.2, 1]})
     colours = plt.get_cmap("tab10")

@@ -129,8 +129,8 @@ def _sphere_centres(segment: dict, shape, radius: float) -> list[list[float]]:
 
 
 def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
-    """The page's JSON document (see the module) from a plan file's dict and its push scenario (for
-    a mode plan: its ``base``)."""
+    """The page's JSON document (see the module) from a plan file's dict ``plan`` and its push
+    ``scenario`` (for a mode plan: its ``base``), titled ``title``."""
     sc = scenario
     env = sc.environment
     table = env.table
@@ -244,7 +244,8 @@ def _forces(field: dict | None) -> list[list[float]]:
 
 
 def viewer_html(plan: dict, scenario, title: str) -> str:
-    """The self-contained page (see the module)."""
+    """The self-contained page (see the module) of the plan file's dict ``plan`` on its push
+    ``scenario`` (for a mode plan: its ``base``), titled ``title`` (escaped in the page's title)."""
     data = json.dumps(viewer_data(plan, scenario, title), separators=(",", ":"), allow_nan=False)
     parts = {"title": html.escape(title), "three": _asset("three.bundle.min.js"),
              "data": data.replace("</", "<\\/"), "viewer": _asset("viewer.js")}

@@ -19,7 +19,8 @@ def forces_field(problem: Problem | None, rotation: np.ndarray | None = None) ->
     pose: per contact of the problem (``contacts[i]``, ``surfaces[j]``) its points [m] and the forces
     they apply to the object [N], object frame, and for each finger contact with a Jacobian its joint
     torques Jᵀ f [N·m]; None where no forces hold the equilibrium (or no problem is known there).
-    ``rotation``: turns the problem's frame into the object's (a face frame's problem: its transpose)."""
+    ``problem``: the pose's :class:`stability.Problem`, or None. ``rotation``: turns the problem's
+    frame into the object's (a face frame's problem: its transpose); None: the identity."""
     if problem is None:
         return None
     try:
@@ -40,8 +41,9 @@ def forces_field(problem: Problem | None, rotation: np.ndarray | None = None) ->
 
 
 def limiting_field(problem: Problem | None) -> list[float] | None:
-    """The limiting disturbance [N, N·m] (6,), object frame at the COM, of the problem; None where
-    there is none (no problem, infeasible, or z infinite)."""
+    """The limiting disturbance [N, N·m] (6,), object frame at the COM, of ``problem`` (as
+    :func:`stability.evaluate` finds it); None where there is none (no problem, infeasible, or z
+    infinite)."""
     if problem is None:
         return None
     try:
@@ -54,8 +56,9 @@ def limiting_field(problem: Problem | None) -> list[float] | None:
 
 
 def weakest_index(pose_z) -> int:
-    """The first pose whose z is the least to 1e-9 relative (ties are common: the same problem on
-    flat ground at either end of a ramp), 0 without per-pose z."""
+    """The index of the first pose whose z in ``pose_z`` (a segment's z at each pose) is the least
+    to 1e-9 relative (ties are common: the same problem on flat ground at either end of a ramp),
+    0 without per-pose z (``pose_z`` None or empty)."""
     if pose_z is None or not len(pose_z):
         return 0
     z = np.asarray(pose_z, dtype=float)
@@ -66,8 +69,9 @@ def weakest_index(pose_z) -> int:
 
 
 def memoized(function):
-    """``function(problem, *args)`` once per problem object (a table model hands out one per segment
-    kind); the other arguments must be the same for the same problem."""
+    """``function`` wrapped so that ``function(problem, *args)`` is computed once per problem object
+    (a table model hands out one per segment kind); the other arguments must be the same for the
+    same problem. A None problem is passed through, never memoized."""
     memo: dict[int, tuple[Problem, Any]] = {}
 
     def call(problem: Problem | None, *args):

@@ -47,9 +47,11 @@ class ModePlan:
 
     @property
     def min_z(self) -> float:
+        """The minimum z over every part of the plan, rests included (nan without a path)."""
         return min((p.z for p in self.parts), default=math.nan)
 
     def modes(self) -> list[str]:
+        """The mode of each motion part in order (``"push"``, ``"tumble"`` or ``"pivot"``), rests left out."""
         return [p.kind for p in self.parts if p.kind != "rest"]
 
     def to_dict(self) -> dict[str, Any]:
@@ -255,7 +257,13 @@ def plan_modes(ms: ModeScenario, *, planner: str | None = None, time_limit: floa
                seed: int | None = None, model: ModeModel | None = None, progress: bool = False,
                strategy: str | None = None) -> ModePlan:
     """Plan with every mode of ``ms``: the best bottleneck z over the whole plan, then the cheapest
-    motion keeping it (:mod:`planner.plugin.search`)."""
+    motion keeping it (:mod:`planner.plugin.search`).
+
+    ``planner``, ``time_limit`` [s], ``seed`` and ``strategy`` (``[objective] strategy``) override
+    those of the scenario (``ms.base``). OMPL's random generator is seeded before any planner
+    exists. ``model`` reuses a :class:`ModeModel` of the same scenario (its z tables take a while
+    to build); ``progress`` shows progress bars (the tables' and the search's).
+    """
     sc = ms.base
     name = sc.planner if planner is None else planner
     limit = sc.time if time_limit is None else float(time_limit)
@@ -282,12 +290,15 @@ def plan_modes(ms: ModeScenario, *, planner: str | None = None, time_limit: floa
 
 
 def mode_space(ms: ModeScenario, model: ModeModel) -> tuple:
-    """(SE2 of the face frame x hold) space and its space information with the mode checkers."""
+    """(SE2 of the face frame x hold) space and its space information with the mode checkers of
+    ``model``, within the bounds of ``ms``'s base scenario."""
     return planning_space(ob.SE2StateSpace(), ms.base, len(model.holds), model)
 
 
 def mode_problem(pdef, space, si, ms: ModeScenario, model: ModeModel, keep: list) -> Endpoints:
-    """Fill ``pdef``: the valid start and goal states on their faces, and the stability objective."""
+    """Fill ``pdef``: the valid start and goal states of ``ms`` on their faces, and the stability
+    objective of ``model``. ``space`` and ``si`` are from :func:`mode_space`; ``keep`` holds the
+    OMPL states."""
     sc = ms.base
     # OMPL's SE2 distance is |dxy| + 0.5 |dyaw|: this threshold bounds both tolerances.
     return fill_problem(pdef, space, si, model, keep,

@@ -160,7 +160,8 @@ def _save(fig: Figure, path: str | Path, format: str) -> None:
 
 
 def plot_plan(plan: Plan, path: str | Path, format: str = "png", data: dict | None = None) -> PlotMarks:
-    """Write the push plan as a picture (``format``: png, pdf, svg): top view and z along the path.
+    """Write the push plan ``plan`` as a picture at ``path`` (``format``: png, pdf, svg): top view
+    and z along the path.
 
     ``data``: its plan file (default ``plan.to_dict()``), for the summary of ``cost`` and
     ``bottleneck`` when it has them.
@@ -171,7 +172,8 @@ def plot_plan(plan: Plan, path: str | Path, format: str = "png", data: dict | No
 
 
 def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks]:
-    """The picture of :func:`plot_plan`, not yet written (the caller closes it)."""
+    """The picture of :func:`plot_plan` of ``plan``, not yet written (the caller closes it), and
+    what it marks; ``data`` is the plan file (default ``plan.to_dict()``), for the summary line."""
     sc = plan.scenario
     data = plan.to_dict() if data is None else data
     fig, (top, curve) = plt.subplots(1, 2, figsize=(14, 6.2), dpi=DPI, gridspec_kw={"width_ratios": [1.3, 1]})
@@ -319,7 +321,7 @@ def _world(points: np.ndarray, pose) -> np.ndarray:
 
 
 def classify_rests(data: dict, size: float) -> list[tuple[str, int]]:
-    """For each rest of a multi-mode plan file: ``("tumble", i)`` when it is directly before or
+    """For each rest of ``data``, a multi-mode plan file (its dict): ``("tumble", i)`` when it is directly before or
     after tumble segment ``i``, else ``("replacement", i)``: the pusher (or hold) changes at rest
     before segment ``i`` (``len(segments)`` at the end).
 
@@ -368,16 +370,17 @@ def classify_rests(data: dict, size: float) -> list[tuple[str, int]]:
 
 
 def obstacle_corners(environment) -> list[np.ndarray]:
-    """The corners [m] of each obstacle of a :class:`robots.Environment`, world frame (``obstacles=``)."""
+    """The corners [m] of each obstacle of ``environment``, a :class:`robots.Environment`, world
+    frame (the ``obstacles`` of :func:`plot_mode_plan`)."""
     return [o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
             for o in environment.obstacles]
 
 
 def plot_mode_plan(data: dict, vertices: np.ndarray, path: str | Path, format: str = "png",
                    obstacles: list[np.ndarray] = ()) -> PlotMarks:
-    """Write a multi-mode plan (its plan-file dict) as a top view with the re-placements and
-    tumbles marked, a side view (x-z) of the object's poses coloured by the z of their segment,
-    and z per segment.
+    """Write a multi-mode plan ``data`` (its plan-file dict) as a picture at ``path`` (``format``:
+    png, pdf, svg): a top view with the re-placements and tumbles marked, a side view (x-z) of the
+    object's poses coloured by the z of their segment, and z per segment.
 
     ``vertices``: the object's corners [m], object frame; ``obstacles``: their corners, world.
     """
@@ -387,7 +390,9 @@ def plot_mode_plan(data: dict, vertices: np.ndarray, path: str | Path, format: s
 
 
 def mode_plan_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarray] = ()) -> tuple[Figure, PlotMarks]:
-    """The picture of :func:`plot_mode_plan`, not yet written (the caller closes it)."""
+    """The picture of :func:`plot_mode_plan` of the plan file ``data``, not yet written (the caller
+    closes it), and what it marks. ``vertices``: the object's corners [m], object frame;
+    ``obstacles``: the obstacles' corners [m], world frame."""
     vertices = np.asarray(vertices, dtype=float)
     segs = data["segments"]
     size = float(np.ptp(vertices, axis=0).max())

@@ -74,6 +74,8 @@ class Plan:
         return MotionCost(length, turning, sum(s.replaced for s in self.segments))
 
     def to_dict(self) -> dict[str, Any]:
+        """The plan file: the run, the objective and its cost, the rests and the segments with
+        their poses, forces and weakest pose."""
         sc = self.scenario
 
         def pose7(p):
@@ -132,7 +134,7 @@ class Plan:
 
 
 def z_field(z: float) -> float | str | None:
-    """A z for JSON: a number, ``"inf"`` / ``"-inf"``, or None (NaN: not evaluated)."""
+    """``z`` for JSON: a number, ``"inf"`` / ``"-inf"``, or None (NaN: not evaluated)."""
     if math.isnan(z):
         return None
     return "inf" if math.isinf(z) and z > 0 else ("-inf" if math.isinf(z) else float(z))
@@ -146,7 +148,8 @@ def plan(scenario: Scenario, *, planner: str | None = None, time_limit: float | 
 
     ``planner``, ``time_limit`` [s], ``seed`` and ``strategy`` (``[objective] strategy``) override
     the scenario's. OMPL's random generator is seeded before any planner exists. ``model`` reuses
-    a :class:`PushModel` of the same scenario (its z table takes seconds to build).
+    a :class:`PushModel` of the same scenario (its z table takes seconds to build). ``progress``
+    shows the search's progress bar.
     """
     name = scenario.planner if planner is None else planner
     limit = scenario.time if time_limit is None else float(time_limit)
@@ -192,14 +195,17 @@ def _warm_start(scenario: Scenario, name: str, budget: float, seed: int) -> list
 
 
 def objective_of(settings: ObjectiveSettings, strategy: str | None) -> ObjectiveSettings:
-    """The scenario's objective settings with ``strategy`` (if given) in place of its own."""
+    """The scenario's objective settings ``settings`` with ``strategy`` (if given, and checked) in
+    place of its own."""
     if strategy is None:
         return settings
     return dataclasses.replace(settings, strategy=check_strategy(strategy, "strategy"))
 
 
 def plan_summary(found: SearchResult | None, terms: MotionCost, settings: ObjectiveSettings) -> dict[str, Any]:
-    """The plan file's fields about the objective: the bottleneck search and the cost terms."""
+    """The plan file's fields about the objective: the settings ``settings`` (with the strategy
+    the search ``found`` used), the bottleneck search (None when ``found`` is None) and the cost
+    terms ``terms``."""
     return {
         "objective": settings.to_dict() | ({"strategy": found.strategy} if found is not None else {}),
         "bottleneck": None if found is None else found.bottleneck_dict(),
@@ -208,7 +214,8 @@ def plan_summary(found: SearchResult | None, terms: MotionCost, settings: Object
 
 
 def push_space(scenario: Scenario, model: PushModel) -> tuple:
-    """(Dubins SE2 x placement) space and its space information with the push checkers.
+    """(Dubins SE2 x placement) space and its space information with the push checkers of
+    ``model`` (its turning radius), within ``scenario``'s bounds.
 
     A placement change weighs like a long push, so that trees grow from each start placement and
     re-place only where that pays (a robot re-places at rest, slowly).
@@ -217,8 +224,9 @@ def push_space(scenario: Scenario, model: PushModel) -> tuple:
 
 
 def push_problem(pdef, space, si, scenario: Scenario, model: PushModel, keep: list) -> Endpoints:
-    """Fill ``pdef``: every valid start state (one per pusher placement), the goal states within
-    the scenario's tolerances, and the stability objective. ``keep`` holds the OMPL states."""
+    """Fill ``pdef``: every valid start state of ``scenario`` (one per pusher placement), the goal
+    states within the scenario's tolerances, and the stability objective of ``model``. ``space``
+    and ``si`` are from :func:`push_space`; ``keep`` holds the OMPL states."""
     places = range(len(scenario.placements))
     # A Dubins distance d from a state to a goal state bounds the position error by d and the
     # heading error by d / ρ, so this threshold enforces both tolerances.
@@ -234,7 +242,21 @@ def push_problem(pdef, space, si, scenario: Scenario, model: PushModel, keep: li
 
 def run_fields(source: str | None, solved: bool, planner: str, optimizing: bool, seed: int, planning_time_s: float,
                first_solution_s: float, min_z: float, min_margin: float, end, goal: np.ndarray) -> dict[str, Any]:
-    """The plan file's fields about the run, and the final pose's error ``end`` (x, y, yaw) vs the goal."""
+    """The plan file's fields about the run, and the final pose's error ``end`` (x, y, yaw) vs the goal.
+
+    Args:
+        source: the scenario file, or None
+        solved: whether a path was found
+        planner: the planner's name
+        optimizing: whether the planner optimizes the objective
+        seed: the random seed used
+        planning_time_s: the planning time [s]
+        first_solution_s: when the first solution existed [s] (nan: never)
+        min_z: the plan's minimum z (nan without a path)
+        min_margin: the scenario's least z
+        end: the final pose (x [m], y [m], yaw [rad]), or None without a path
+        goal: the goal pose (x [m], y [m], yaw [rad])
+    """
     return {
         "scenario": source,
         "solved": solved,

@@ -43,13 +43,14 @@ class MotionCost:
                           self.pivot_phases + other.pivot_phases)
 
     def to_dict(self, settings: ObjectiveSettings) -> dict[str, Any]:
+        """The plan file's ``cost``: the terms, and their ``total`` [m] weighted by ``settings``."""
         return {"length_m": round(float(self.length), 9), "turning_rad": round(float(self.turning), 9),
                 "replacements": self.replacements, "tumbles": self.tumbles, "pivot_phases": self.pivot_phases,
                 "total": round(float(settings.total(self)), 9)}
 
 
 def path_cost(terms) -> MotionCost:
-    """The sum of an iterable of :class:`MotionCost`."""
+    """The sum of ``terms``, an iterable of :class:`MotionCost` (a zero cost when it is empty)."""
     out = MotionCost()
     for t in terms:
         out = out + t
@@ -73,26 +74,29 @@ class ObjectiveSettings:
                 + self.tumble_cost * c.tumbles + self.pivot_phase_cost * c.pivot_phases)
 
     def floor(self, best: float, min_margin: float) -> float:
-        """The z a motion must keep once the best bottleneck ``best`` is known."""
+        """The z a motion must keep once the best bottleneck ``best`` is known: ``best`` less the
+        relative ``z_tolerance``, and at least ``min_margin`` (the scenario's)."""
         if math.isinf(best):
             return max(min_margin, 0.0) if best < 0 else math.inf
         return max(min_margin, best * (1.0 - self.z_tolerance))
 
     def to_dict(self) -> dict[str, Any]:
+        """The plan file's ``objective``: the strategy, the z tolerance and the weights [m]."""
         return {"strategy": self.strategy, "z_tolerance": self.z_tolerance, "rotation_weight_m_per_rad":
                 self.rotation_weight, "replacement_cost_m": self.replacement_cost, "tumble_cost_m": self.tumble_cost,
                 "pivot_phase_cost_m": self.pivot_phase_cost}
 
 
 def check_strategy(value: Any, field: str) -> str:
-    """One of :data:`STRATEGIES`, else an error on ``field``."""
+    """``value`` if it is one of :data:`STRATEGIES`, else a :class:`GrasplessError` on ``field``."""
     if value not in STRATEGIES:
         raise GrasplessError(f"Expected one of {', '.join(map(repr, STRATEGIES))}, got {shown(value)}", field)
     return value
 
 
 def objective_settings(table: dict, size: float) -> ObjectiveSettings:
-    """The checked ``[objective]`` table; weights default to :data:`DEFAULT_WEIGHTS` × ``size`` [m]."""
+    """The checked ``[objective]`` table ``table``; weights default to :data:`DEFAULT_WEIGHTS` ×
+    ``size`` [m] (the object's size)."""
     check_keys(table, OBJECTIVE_KEYS)
     strategy = check_strategy(table.get("strategy", "bottleneck"), "strategy")
     tolerance = check_number(table.get("z_tolerance", 1e-6), "z_tolerance", minimum=0.0)

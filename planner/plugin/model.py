@@ -49,26 +49,30 @@ class MarginModel:
 
     @staticmethod
     def values(state) -> tuple[float, float, float, int]:
-        """(x, y, angle, discrete) copied out of an OMPL ``compound(SE2, Discrete)`` state (states
-        are temporary views)."""
+        """(x, y, angle, discrete) copied out of ``state``, an OMPL ``compound(SE2, Discrete)``
+        state (states are temporary views)."""
         se2 = state[0]
         return se2.getX(), se2.getY(), se2.getYaw(), int(state[1].value)
 
     def margin_ok(self, margin: float) -> bool:
-        """Whether a motion of this margin may be used: z >= min_margin, > 0 and >= the threshold."""
+        """Whether a motion of z ``margin`` may be used: z >= min_margin, > 0 and >= the threshold."""
         return margin >= self.min_margin and margin > 0 and margin >= self.threshold
 
     def motion_valid(self, s1, s2) -> bool:
+        """Whether the motion from OMPL state ``s1`` to ``s2`` is valid (:meth:`check`); counted in
+        ``checks``."""
         self.checks += 1
         return self.check(self.values(s1), self.values(s2))[0]
 
     def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
-        """(valid, margin, cost terms) of the motion between two state value tuples."""
+        """(valid, margin, cost terms) of the motion from ``a`` to ``b``, state values
+        (x, y, angle, discrete) as :meth:`values` gives them."""
         raise NotImplementedError
 
 
 def margin_of(result: Result) -> float:
-    """z as a number for comparisons: an infeasible motion is -inf (never chosen, never valid)."""
+    """z of ``result`` as a number for comparisons: an infeasible motion is -inf (never chosen,
+    never valid)."""
     return result.z if result.feasible else -math.inf
 
 
@@ -81,8 +85,9 @@ RADIUS_TOL = 1e-6
 
 
 def measure_margin(problem: Problem, objective: str = "z") -> float:
-    """The margin a planner compares: z of the problem's directions, or (``"radius"``) the
-    certified lower bound of r* over every direction (:func:`stability.radius`); -inf when infeasible."""
+    """The margin a planner compares for ``problem``: with ``objective`` ``"z"``, z of the problem's
+    directions, or with ``"radius"``, the certified lower bound of r* over every direction
+    (:func:`stability.radius`, to :data:`RADIUS_TOL`); -inf when infeasible."""
     if objective == "radius":
         r = stability.radius(problem, tol=RADIUS_TOL)
         return r.lo if r.feasible else -math.inf

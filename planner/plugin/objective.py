@@ -17,6 +17,9 @@ class StabilityObjective(ob.OptimizationObjective):
     cost = z, combine = min, larger is better, identity +inf, infinite −inf, and the cost
     threshold +inf so that optimizing planners keep improving instead of stopping at the first
     path. ``motionCost`` is the minimum z along the motion.
+
+    ``si`` is the space information of the problem, and ``margin`` the margin model that gives z
+    (its ``state_margin`` and ``motion_margin``).
     """
 
     def __init__(self, si: ob.SpaceInformation, margin: MarginModel):
@@ -25,15 +28,19 @@ class StabilityObjective(ob.OptimizationObjective):
         self.setCostThreshold(ob.Cost(math.inf))
 
     def stateCost(self, s):  # noqa: N802 (OMPL's names)
+        """z of the OMPL state ``s``."""
         return ob.Cost(self.margin.state_margin(s))
 
     def motionCost(self, s1, s2):  # noqa: N802
+        """The minimum z along the motion from OMPL state ``s1`` to ``s2``."""
         return ob.Cost(self.margin.motion_margin(s1, s2))
 
     def combineCosts(self, c1, c2):  # noqa: N802
+        """The smaller of the costs ``c1`` and ``c2`` (the path's minimum z)."""
         return ob.Cost(min(c1.value(), c2.value()))
 
     def isCostBetterThan(self, c1, c2):  # noqa: N802 (called most: keep it trivial)
+        """Whether cost ``c1`` is better than ``c2``: a larger z."""
         return c1.value() > c2.value()
 
     def isSymmetric(self):  # noqa: N802
@@ -57,6 +64,9 @@ class MotionCostObjective(ob.OptimizationObjective):
     model's lower bound of a motion's cost (OMPL's default is 0); the informed samplers want a
     cost-to-go heuristic instead, which Python cannot set (``setCostToGoHeuristic``), so informed
     sampling does nothing here, as OMPL warns.
+
+    ``si`` is the space information of the problem, ``model`` the margin model that gives a
+    motion's cost terms and cost bound, and ``settings`` the weights (:class:`ObjectiveSettings`).
     """
 
     def __init__(self, si: ob.SpaceInformation, model: MarginModel, settings: ObjectiveSettings):
@@ -66,18 +76,24 @@ class MotionCostObjective(ob.OptimizationObjective):
         self.setCostThreshold(ob.Cost(0.0))  # never satisfied: keep improving until the time is up
 
     def stateCost(self, s):  # noqa: N802
+        """0 for any OMPL state ``s``: only motions cost."""
         return ob.Cost(0.0)
 
     def motionCost(self, s1, s2):  # noqa: N802
+        """The motion cost [m] from OMPL state ``s1`` to ``s2`` (the model's ``motion_terms``, weighted)."""
         return ob.Cost(self.total(self.model.motion_terms(s1, s2)))
 
     def motionCostHeuristic(self, s1, s2):  # noqa: N802
+        """A lower bound [m] of the cost of any motion from OMPL state ``s1`` to ``s2`` (the model's
+        ``cost_bound``)."""
         return ob.Cost(self.model.cost_bound(s1, s2))
 
     def combineCosts(self, c1, c2):  # noqa: N802
+        """The sum of the costs ``c1`` and ``c2``."""
         return ob.Cost(c1.value() + c2.value())
 
     def isCostBetterThan(self, c1, c2):  # noqa: N802
+        """Whether cost ``c1`` is better than ``c2``: a smaller cost."""
         return c1.value() < c2.value()
 
     def isSymmetric(self):  # noqa: N802 (see StabilityObjective)
@@ -101,6 +117,9 @@ class LexicographicObjective(MotionCostObjective):
     so that the order of OMPL's doubles is the lexicographic order (class first, then cost) and
     ``isCostBetterThan`` stays the plain comparison of :class:`MotionCostObjective` (as do its
     identity, infinite cost, heuristic and asymmetry). Motion costs must stay below ``SCALE``.
+
+    ``si`` is the space information of the problem, ``model`` the margin model (its ``levels``,
+    margins and cost terms), and ``settings`` the weights and the ``z_tolerance`` of the classes.
     """
 
     SCALE = 1e9
@@ -115,7 +134,7 @@ class LexicographicObjective(MotionCostObjective):
         self.setCostThreshold(ob.Cost(-math.inf))
 
     def rank(self, z: float) -> float:
-        """The cost's high part of a min z: 1 + its class (0 is the empty path's), inf when no
+        """The cost's high part of a min z ``z``: 1 + its class (0 is the empty path's), inf when no
         motion may have it."""
         if not self.model.margin_ok(z):
             return math.inf
@@ -125,12 +144,16 @@ class LexicographicObjective(MotionCostObjective):
         return 1.0
 
     def motionCost(self, s1, s2):  # noqa: N802
+        """The cost of the motion from OMPL state ``s1`` to ``s2``: :meth:`rank` of its minimum z
+        times ``SCALE``, plus its motion cost [m]; inf when the motion may not be used."""
         high = self.rank(self.model.motion_margin(s1, s2))
         if math.isinf(high):
             return ob.Cost(math.inf)
         return ob.Cost(high * self.SCALE + self.total(self.model.motion_terms(s1, s2)))
 
     def combineCosts(self, c1, c2):  # noqa: N802
+        """The costs ``c1`` and ``c2`` in sequence: the worse class of the two, and the sum of
+        their motion costs; inf if either is."""
         a, b = c1.value(), c2.value()
         if math.isinf(a) or math.isinf(b):
             return ob.Cost(math.inf)
@@ -138,7 +161,7 @@ class LexicographicObjective(MotionCostObjective):
         return ob.Cost(max(ha, hb) * self.SCALE + (a - ha * self.SCALE) + (b - hb * self.SCALE))
 
     def split(self, cost: float) -> tuple[float, float]:
-        """(the class's top z, the motion cost [m]) of a cost (top inf: no motion at all)."""
+        """(the class's top z, the motion cost [m]) of ``cost`` (top inf: no motion at all)."""
         if math.isinf(cost):
             return -math.inf, math.inf
         high = cost // self.SCALE

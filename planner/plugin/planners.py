@@ -49,6 +49,7 @@ def check_planner(name: str) -> bool:
 
 
 def make_planner(si: ob.SpaceInformation, name: str) -> tuple[ob.Planner, bool]:
-    """The planner called ``name`` and whether it optimizes the objective (see :func:`check_planner`)."""
+    """The planner called ``name`` on the space information ``si``, and whether it optimizes the
+    objective (see :func:`check_planner`)."""
     optimizing = check_planner(name)
     return (OPTIMIZING if optimizing else FEASIBILITY)[name](si), optimizing

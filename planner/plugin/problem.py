@@ -38,7 +38,12 @@ class Endpoints:
 def fill_problem(pdef, space, si, model, keep: list, *, start: tuple, goal: tuple, threshold: float) -> Endpoints:
     """Fill ``pdef`` with the valid states of ``start`` and ``goal`` (each ``(pose, [(discrete value,
     angle [rad])], the error when none is valid)``), the goal threshold and the stability objective
-    of the margin model ``model``."""
+    of the margin model ``model``.
+
+    ``space`` and ``si`` are the state space and its space information (:func:`planning_space`);
+    ``keep`` receives the states, the goal region and the objective (they must outlive ``pdef``);
+    ``threshold`` is the goal region's, a distance in the space's metric.
+    """
     def states(which: tuple, name: str) -> list:
         pose, entries, error = which
         found = valid_states(space, si, pose, entries, keep)
@@ -62,20 +67,23 @@ def fill_problem(pdef, space, si, model, keep: list, *, start: tuple, goal: tupl
 
 
 def path_min_z(model, path) -> float:
-    """The minimum z along an OMPL geometric path: the least motion margin of its motions."""
+    """The minimum z along the OMPL geometric path ``path``: the least motion margin of its
+    motions under the margin model ``model`` (nan without a motion)."""
     states = [path.getState(i) for i in range(path.getStateCount())]
     return min((model.motion_margin(a, b) for a, b in zip(states, states[1:])), default=math.nan)
 
 
 def path_terms(model, path) -> MotionCost:
-    """The motion-cost terms of an OMPL geometric path (the model's motions between its states)."""
+    """The motion-cost terms of the OMPL geometric path ``path`` (the margin model ``model``'s
+    motions between its states)."""
     states = [path.getState(i) for i in range(path.getStateCount())]
     return path_cost(model.motion_terms(a, b) for a, b in zip(states, states[1:]))
 
 
 def start_run(limit: float, seed: int, planner: str | None = None) -> None:
-    """Check the time limit [s] and seed OMPL's generator before any planner exists (OMPL
-    ignores seed 0, hence + 1).
+    """Check the time limit ``limit`` [s] and seed OMPL's generator with ``seed`` before any
+    planner exists (OMPL ignores seed 0, hence + 1); ``planner``, a planner's name, is checked
+    too when given (:func:`planner.plugin.planners.check_planner`).
 
     OMPL warns that re-seeding after the first planner "will not lead to deterministic
     sampling", but the same seed replays the same RRTConnect path in one process (measured):
@@ -94,6 +102,9 @@ def start_run(limit: float, seed: int, planner: str | None = None) -> None:
 def planning_space(se2, scenario: Scenario, n_discrete: int, model) -> tuple:
     """``compound(se2 within the scenario's bounds, Discrete(n_discrete))`` and its space
     information with the stability checkers of ``model`` (a margin model), set up.
+
+    ``se2`` is the planar space (an ``SE2StateSpace`` or a ``DubinsStateSpace``), bounded here by
+    ``scenario``'s bounds [m]; ``n_discrete`` the number of discrete values (placements or holds).
 
     One discrete step weighs :data:`PLACEMENT_WEIGHT` times the object's size. OMPL needs a
     discrete range of positive extent: with one value, index 1 exists but is never valid.
@@ -114,14 +125,17 @@ def planning_space(se2, scenario: Scenario, n_discrete: int, model) -> tuple:
 
 
 def valid_states(space, si, pose: np.ndarray, entries: list[tuple[int, float]], keep: list) -> list:
-    """The valid OMPL states at the position of ``pose`` for each (discrete value, angle [rad])."""
+    """The valid OMPL states at the position of ``pose`` (x, y [m], its yaw unused) for each
+    (discrete value, angle [rad]) of ``entries``: states of ``space``, checked by ``si``, appended
+    to ``keep`` (valid or not)."""
     states = [ompl_state(space, (pose[0], pose[1], angle, value), keep) for value, angle in entries]
     return [s for s in states if si.isValid(s)]
 
 
 def ompl_state(space, values: tuple, keep: list):
-    """A new state of ``compound(SE2 or Dubins, Discrete)`` at ``(x, y, angle [rad], discrete)``,
-    appended to ``keep`` (OMPL states must outlive what uses them)."""
+    """A new state of ``space``, a ``compound(SE2 or Dubins, Discrete)``, at ``values``
+    ``(x, y, angle [rad], discrete)``, appended to ``keep`` (OMPL states must outlive what uses
+    them)."""
     s = space.allocState()
     s[0].setXY(float(values[0]), float(values[1]))
     s[0].setYaw(math.remainder(float(values[2]), 2 * math.pi))  # OMPL refuses angles beyond ±π

@@ -62,6 +62,7 @@ class Trial:
     time_s: float  # [s]
 
     def to_dict(self) -> dict[str, Any]:
+        """The trial as an entry of the plan file's ``bottleneck.thresholds_tried``."""
         return {"threshold": self.threshold, "found": self.found, "path_min_z": self.path_min_z,
                 "time_s": round(self.time_s, 6)}
 
@@ -85,6 +86,9 @@ class SearchResult:
     restarts: int = 0  # RRTConnect runs of the cost phase
 
     def bottleneck_dict(self) -> dict[str, Any]:
+        """The plan file's ``bottleneck``: the strategy, the bottleneck z and whether it is certified,
+        the model's largest z and number of levels, the floor, the trials, the candidates' costs and
+        the restarts (z as numbers, ``"inf"``, or None when not known)."""
         top = self.levels[-1] if self.levels else None
         return {"strategy": self.strategy, "z": _plain(self.bottleneck), "certified": self.certified,
                 "largest_model_z": _plain(top), "levels": len(self.levels), "floor": _plain(self.floor),
@@ -100,7 +104,11 @@ def _plain(z: float | None):
 
 
 class Clock:
-    """The search's time limit [s], progress bar and Ctrl-C flag, shared by its planner runs."""
+    """The search's time limit [s], progress bar and Ctrl-C flag, shared by its planner runs.
+
+    ``limit`` [s] is the whole search's time, from the clock's creation; ``name`` labels the
+    progress bar (the planner's name); ``progress`` shows the bar.
+    """
 
     def __init__(self, limit: float, name: str, progress: bool):
         self.limit = limit
@@ -112,9 +120,11 @@ class Clock:
         self._shown = -1
 
     def elapsed(self) -> float:
+        """[s] since the clock's creation."""
         return time.perf_counter() - self.started
 
     def remaining(self) -> float:
+        """[s] left until the limit (negative past it)."""
         return self.limit - self.elapsed()
 
     def deadline_of(self, budget: float) -> float:
@@ -123,7 +133,7 @@ class Clock:
 
     def condition(self, budget: float, poll=None) -> ob.PlannerTerminationCondition:
         """Stop after ``budget`` [s] of this run, at the limit, or on Ctrl-C; ``poll(elapsed)`` is
-        called at each check (the main thread: OMPL polls between iterations)."""
+        called at each check (the main thread: OMPL polls between iterations) when ``poll`` is given."""
         end = self.deadline_of(budget)
 
         def done() -> bool:
@@ -150,6 +160,11 @@ def search(si, space, pdef, ends, model, settings: ObjectiveSettings, name: str,
     [s] the whole search's time. The model's ``threshold`` is left at the result's ``floor``
     (the caller reads the motions of the path under it, then resets it to 0). ``seeds``: paths
     (state tuples) tried like the direct motions before any planner runs (a warm start).
+
+    ``si`` and ``space`` are the problem's space information and state space
+    (:func:`planner.plugin.problem.planning_space`); ``settings`` the ``[objective]`` table (its
+    ``strategy`` picks the search); ``reach`` the longest motion a tree planner adds (its
+    ``setRange``, in the space's metric; None: OMPL's default); ``progress`` shows a progress bar.
     """
     clock = Clock(limit, name, progress)
     try:
@@ -469,7 +484,7 @@ def _length(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchRe
 @contextlib.contextmanager
 def stop_on_sigint(flag: list[bool]):
     """Set ``flag[0]`` on SIGINT (Ctrl-C) during the block, and raise KeyboardInterrupt after the
-    block has ended normally.
+    block has ended normally; ``flag`` (a one-item list) is what the block gets.
 
     Python runs signal handlers in the main thread between bytecodes, and OMPL's solve() calls
     Python (the termination condition each iteration, the checkers and the objective), so the

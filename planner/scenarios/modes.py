@@ -49,16 +49,20 @@ class ModeScenario:
 
     @property
     def source(self) -> str | None:
+        """The scenario file's name (its base's ``source``; None: read from a dict without a name)."""
         return self.base.source
 
 
 def is_mode_scenario(data: dict) -> bool:
+    """Whether the document ``data`` (a file's top-level mapping) is a multi-mode scenario: it has
+    ``modes``."""
     return isinstance(data, dict) and "modes" in data
 
 
 def load_mode_scenario(source: str | PathLike | dict, *, name: str | None = None) -> ModeScenario:
     """Read a multi-mode scenario (a push scenario with ``modes``, optional ``[tumble]`` and
-    ``[pivot]`` tables, and ``face`` in ``[start]`` and ``[goal]``)."""
+    ``[pivot]`` tables, and ``face`` in ``[start]`` and ``[goal]``) from ``source``: a file's path
+    (TOML or JSON) or its top-level mapping; ``name`` is the file that errors name for a mapping."""
     return load_document(source, _mode_scenario, name)
 
 
@@ -114,7 +118,8 @@ def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
 
 
 def check_pivot_finger(data: dict[str, Any], field: str) -> PivotFinger:
-    """A [[pivot.fingers]] table."""
+    """The :class:`~planner.models.pivot.PivotFinger` of the ``[[pivot.fingers]]`` table ``data``,
+    checked; errors name its keys under ``field`` (e.g. ``"pivot.fingers[0]"``)."""
     check_keys(data, PIVOT_FINGER_KEYS)
     for key in ("robot", "face", "base"):
         if key not in data:

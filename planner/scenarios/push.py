@@ -43,7 +43,8 @@ MAX_SEED = 2**31 - 2
 
 
 def check_seed(value: Any, field: str) -> int:
-    """A random seed in 0 .. :data:`MAX_SEED`: the one rule of a scenario's ``seed`` and of ``--seed``."""
+    """``value`` as a random seed in 0 .. :data:`MAX_SEED` (an integral float too), errors naming
+    ``field``: the one rule of a scenario's ``seed`` and of ``--seed``."""
     integral = (isinstance(value, (int, np.integer)) and not isinstance(value, bool)
                 or isinstance(value, float) and value.is_integer())
     if not (integral and 0 <= value <= MAX_SEED):
@@ -100,10 +101,12 @@ class Scenario:
 
     @property
     def object(self) -> RigidObject:
+        """The object (in the object frame), the scene's."""
         return self.scene.object
 
     @property
     def environment(self) -> Environment:
+        """The table and the obstacles, the scene's."""
         return self.scene.environment
 
     @property
@@ -114,12 +117,16 @@ class Scenario:
 
 
 def load_scenario(source: str | PathLike | dict, *, name: str | None = None) -> Scenario:
-    """Read a scenario file (``.toml``, or JSON) or a dict with the same keys."""
+    """Read a scenario from ``source``: a file's path (``.toml``, or JSON) or a dict with the same
+    keys; ``name`` is the file that errors (and :attr:`Scenario.source`) name for a dict."""
     return load_document(source, read_scenario, name)
 
 
 def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozenset(), rests: bool = True) -> Scenario:
-    """``extra``: further top-level keys a caller reads itself (the mode scenarios' tables);
+    """The checked :class:`Scenario` of a scenario document ``data`` (the file's top-level
+    mapping), read from the file ``source`` (None: none; kept as :attr:`Scenario.source`).
+
+    ``extra``: further top-level keys a caller reads itself (the mode scenarios' tables);
     ``rests``: whether to check the live model's rest at the start and the goal (on the object's
     bottom face; a mode scenario checks its own faces)."""
     description = document_header(data, TOP_KEYS | extra, ("object", "environment", "pusher", "start", "goal"))
@@ -228,9 +235,10 @@ def _planning(table: dict, start: np.ndarray, goal: np.ndarray, size: float) -> 
 
 
 def check_terrain(sc: Scenario, rests: bool = True) -> None:
-    """What the live model needs of the terrain: friction patches inside the bounds (a z table knows
-    one μ: patches need ``stability = "live"``), obstacles that do not overlap (which surface
-    supports the object would be ambiguous), and (``rests``) a stable rest at the start and the goal."""
+    """Check what the scenario ``sc`` needs of the terrain: friction patches inside the bounds (a z
+    table knows one μ: patches need ``stability = "live"``), and for the live model obstacles
+    that do not overlap (which surface supports the object would be ambiguous) and (``rests``) a
+    stable rest at the start and the goal."""
     patches = sc.environment.table.patches
     if patches and sc.stability != "live":
         raise GrasplessError('Expected [planning] stability = "live" with friction patches (a z table assumes the '
@@ -256,8 +264,9 @@ def check_terrain(sc: Scenario, rests: bool = True) -> None:
 
 
 def check_rests(scene: Scene, poses: dict[str, np.ndarray]) -> None:
-    """A stable rest of the scene's object (its bottom face down) at each planar pose (x, y, yaw),
-    the error naming the pose's field."""
+    """Check a stable rest of the ``scene``'s object (its bottom face down) at each planar pose
+    (x, y, yaw) [m, m, rad] of ``poses``, a dict from the pose's field (``"start"``) to the pose;
+    the error names the field."""
     for field, pose in poses.items():
         rest = scene.rest(*map(float, pose))
         if not rest.stable:
@@ -265,7 +274,8 @@ def check_rests(scene: Scene, poses: dict[str, np.ndarray]) -> None:
 
 
 def check_prism(obj: RigidObject) -> None:
-    """The object must slide on a flat bottom face and be pushed on vertical side faces."""
+    """Check that the object ``obj`` can slide on a flat bottom face and be pushed on vertical side
+    faces: its faces are horizontal or vertical in the object frame, one of them facing down."""
     normals = obj.shape.facet_normals
     vertical = np.abs(normals[:, 2]) < VERTICAL_TOL
     flat = np.abs(np.abs(normals[:, 2]) - 1) < VERTICAL_TOL
@@ -304,6 +314,9 @@ def _bounds(value: Any, start: np.ndarray, goal: np.ndarray, size: float) -> np.
 
 
 def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, int, tuple[Placement, ...]]:
+    """The ``[pusher]`` table ``data`` of a scenario, checked, for the object ``obj``: the pusher's
+    kind, friction coefficient, radius [m], friction-cone edges and its placements on the side
+    faces (``"auto"``: centred on each face; errors name the table's keys)."""
     check_keys(data, PUSHER_KEYS)
     kind = data.get("type", "two_point")
     if kind not in PUSHER_TYPES:

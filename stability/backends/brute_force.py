@@ -23,7 +23,10 @@ from ..result import Result, summarize
 
 
 def all_bases(normal_wrenches: np.ndarray, limit: int | None = None) -> list[tuple[int, ...]]:
-    """Every subset of the rows of the rank's size that is linearly independent.
+    """Every subset of the rows of ``normal_wrenches`` of the rank's size that is linearly independent.
+
+    ``normal_wrenches`` (k, 6) are the unit-free normal wrenches of the C_env points
+    (:func:`stability.pieces.normal_wrenches`); the subsets are tuples of row indices.
 
     Refuses (:class:`TooManyPieces`) when there are more than ``limit`` subsets to try.
     """
@@ -41,7 +44,14 @@ def all_bases(normal_wrenches: np.ndarray, limit: int | None = None) -> list[tup
 
 
 def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, scaling: LpScaling) -> float:
-    """``z_ij`` from a fresh LP of an admissible piece; inf when unbounded."""
+    """``z_ij`` from a fresh LP of an admissible piece; inf when unbounded.
+
+    Args:
+        piece: the admissible piece ``j``
+        known_wrench: Q_known [N, N·m] (6,), in the object frame at the COM
+        direction: the ray ``l_i`` (6,) of the disturbance direction
+        scaling: the problem's :class:`stability.scaling.LpScaling`
+    """
     status, value = highs.solve_fresh(*ray_lp(piece, known_wrench, direction, scaling), z_upper=highs.INF)
     if status == highs.Status.kOptimal:
         return max(0.0, value) * scaling.rhs_scale * scaling.direction(direction)[1]
@@ -53,6 +63,8 @@ def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, sca
 
 
 def holds_equilibrium(piece: Piece, known_wrench: np.ndarray, scaling: LpScaling) -> bool:
+    """Whether ``piece`` holds the undisturbed equilibrium against ``known_wrench`` [N, N·m]
+    (the ray LP with a zero ray and ``z = 0``, fresh, feasible), LPs scaled by ``scaling``."""
     status, _ = highs.solve_fresh(*ray_lp(piece, known_wrench, np.zeros(6), scaling), z_upper=0.0)
     if status not in (highs.Status.kOptimal, highs.Status.kInfeasible):
         raise SolverError("the equilibrium LP", status)
@@ -60,7 +72,10 @@ def holds_equilibrium(piece: Piece, known_wrench: np.ndarray, scaling: LpScaling
 
 
 def evaluate(problem: Problem, max_pieces: int = MAX_PIECES) -> Result:
-    """Evaluate z by brute force: every direction against every admissible piece."""
+    """Evaluate z of ``problem`` by brute force: every direction against every admissible piece.
+
+    ``max_pieces`` caps the subsets of C_env tried (:class:`stability.pieces.TooManyPieces` beyond).
+    """
     points = problem.contact_points()
     directions = disturbance_directions(problem.directions, problem.mass_matrix)
     candidates = build_pieces(points, all_bases(normal_wrenches(points, problem.lever_scale), max_pieces))
@@ -82,7 +97,12 @@ def evaluate(problem: Problem, max_pieces: int = MAX_PIECES) -> Result:
 
 class PieceRays:
     """``z_ij`` of every admissible piece along ``l = M^½ u``, one fresh HiGHS LP each: the
-    reference of :class:`stability.backends.fast.PieceRays`."""
+    reference of :class:`stability.backends.fast.PieceRays`.
+
+    Built for ``problem``, with at most ``max_pieces`` subsets of C_env tried; ``members`` holds
+    the admissible pieces' point indices, one row each, and calling it with a unit ``u`` (6,)
+    returns the values (P,).
+    """
 
     def __init__(self, problem: Problem, max_pieces: int = MAX_PIECES):
         points = problem.contact_points()

@@ -167,6 +167,17 @@ class FastEngine:
         self, problem: Problem, *, threshold: float | None = None, per_direction: bool = False,
         max_pieces: int = MAX_PIECES, progress: bool = False,
     ) -> Result:
+        """The measure z of ``problem`` by the pruned search of the kernel, reusing this engine's
+        caches (see :func:`stability.evaluate` for the options).
+
+        Args:
+            problem: the problem to evaluate
+            threshold: answer "z >= threshold?" and stop as soon as that is known (taken as given:
+                :func:`stability.evaluate` first relaxes it by ``THRESHOLD_RTOL``); None for z itself
+            per_direction: compute every ``z_i`` exactly
+            max_pieces: refuse (:class:`stability.pieces.TooManyPieces`) more candidate pieces
+            progress: show a progress bar once the evaluation has taken :data:`PROGRESS_DELAY_S`
+        """
         points = problem.contact_points()
         directions, rays, factors = self._rays(problem)
         lp = self._lp(points, problem.lever_scale)
@@ -241,7 +252,11 @@ class PieceRays:
     """``z_ij`` of every admissible piece ``j`` along any direction ``l = M^½ u``: what the
     stability radius needs (each piece's value, not only the best). One kernel of its own, one
     direction per call, each LP warm-started from the piece's previous optimal basis (the radius
-    asks for nearby directions in turn) and certified as in :meth:`FastEngine.evaluate`."""
+    asks for nearby directions in turn) and certified as in :meth:`FastEngine.evaluate`.
+
+    Built for ``problem``, refusing more than ``max_pieces`` candidate pieces
+    (:class:`stability.pieces.TooManyPieces`).
+    """
 
     def __init__(self, problem: Problem, max_pieces: int = MAX_PIECES):
         points = problem.contact_points()
@@ -313,6 +328,10 @@ def evaluate(
     problem: Problem, *, threshold: float | None = None, per_direction: bool = False, max_pieces: int = MAX_PIECES,
     progress: bool = False,
 ) -> Result:
-    """Evaluate z on the process's default engine (its caches serve every call)."""
+    """Evaluate z on the process's default engine (its caches serve every call).
+
+    ``problem``, ``threshold``, ``per_direction``, ``max_pieces`` and ``progress`` are as for
+    :meth:`FastEngine.evaluate`.
+    """
     return _DEFAULT.evaluate(problem, threshold=threshold, per_direction=per_direction, max_pieces=max_pieces,
                              progress=progress)
