@@ -166,6 +166,8 @@ def _cut_deep(text: str) -> str:
 
 def problem_from_dict(data: dict) -> Problem:
     """Build a :class:`Problem` from ``data``, a dict with the keys of a problem file (:data:`TOP_KEYS`)."""
+    if not isinstance(data, dict):
+        raise GrasplessError(f"Expected a table of problem keys (a dict), got {type(data).__name__}", None)
     check_keys(data, TOP_KEYS)
     check_description(data)
     if "mass_matrix" in data:

@@ -125,3 +125,26 @@ def test_bad_arguments_in_code():
         stability.evaluate({"mass": 1})
     with pytest.raises(stability.GrasplessError, match=r"contacts\[0\]: Expected a PointContact"):
         stability.Problem(problem.mass_matrix, problem.known_wrench, contacts=[{"type": "environment"}])
+
+
+@pytest.mark.parametrize("data", [[], "mass", 1.0, None])
+def test_problem_from_dict_refuses_what_is_not_a_table(data):
+    """The public builder of a problem from a file's keys says what it expected (it raised an
+    AttributeError on a list)."""
+    with pytest.raises(stability.GrasplessError, match="Expected a table of problem keys"):
+        stability.problem_from_dict(data)
+
+
+def test_a_one_point_pusher_ignores_a_spacing():
+    """``spacing`` with ``placements = "auto"`` gave a one-point pusher two points (a review found
+    it); like explicit placements, a one-point pusher has one point whatever the spacing."""
+    import tomllib
+
+    from conftest import ROOT
+    from planner.scenarios.push import load_scenario
+
+    data = tomllib.loads((ROOT / "examples/scenarios/paper_push.toml").read_text())
+    data["pusher"].update(type="one_point", spacing=0.5, placements="auto")
+    data["min_margin"] = 0.0
+    scenario = load_scenario(data, name="one_point.toml")
+    assert scenario.placements and all(len(p.points_in_object) == 1 for p in scenario.placements)

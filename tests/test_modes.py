@@ -213,6 +213,28 @@ def test_a_cross_face_motion_uses_its_valid_option(flip_model):
     np.testing.assert_allclose(motion.parts[-1].end, s2, atol=1e-9)
 
 
+def test_a_mode_plan_is_collision_free_at_its_written_poses(flip_model, monkeypatch):
+    """A push part of a mode plan is checked for collisions at the plan file's denser poses (half
+    the collision step), as a push plan is: a push grazing an obstacle between two checks is not
+    kept. Found by a review: only live z was checked there."""
+    ms, model = flip_model
+    start = [h for h, hold in enumerate(model.holds) if hold.face == model.face_of[ms.start_face.index]]
+    goal = [h for h, hold in enumerate(model.holds) if hold.face == model.face_of[ms.goal_face.index]]
+    states = [(0.0, 0.0, 0.0, start[2]), (0.6, 0.0, 0.0, goal[0])]
+    assert model.written_free(states)
+    steps = []
+    for fm in model.faces:
+        def refuse_dense(motion, step=None, _free=fm.push.motion_is_free):
+            steps.append(step)
+            return step is None or step >= ms.base.collision_step or _free(motion, step)
+        monkeypatch.setattr(fm.push, "motion_is_free", refuse_dense)
+    assert model.written_free(states)
+    assert steps and all(step == pytest.approx(ms.base.collision_step / 2) for step in steps)
+    for fm in model.faces:
+        monkeypatch.setattr(fm.push, "motion_is_free", lambda motion, step=None: step is None)
+    assert not model.written_free(states)
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_flip_then_push_contains_a_tumble(flip_model, seed):
     ms, model = flip_model

@@ -344,7 +344,7 @@ def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, 
         # Centred on each side face (an off-centre pusher turns the object: z = 0 for a straight
         # push), at two spacings for two points or a line: wider is usually more stable.
         fractions = (None,) if kind == "one_point" else (0.5, 0.75)
-        if spacing != "auto":
+        if spacing != "auto" and kind != "one_point":  # a one-point pusher has no spacing (as below)
             fractions = (spacing,)
         choices = [(label, 0.0, f if spacing != "auto" or f is None else f * width)
                    for label, (_, _, _, width) in faces.items() for f in fractions]
