@@ -270,6 +270,8 @@ def up_to(normal: np.ndarray) -> np.ndarray:
     x, y, z = normal
     if z > 1.0 - 1e-15:
         return np.eye(3)
+    if math.hypot(x, y) == 0.0:  # -ẑ: a half turn, about x (any horizontal axis is as short)
+        return np.diag([1.0, -1.0, -1.0])
     k = np.array([-y, x, 0.0]) / math.hypot(x, y)  # ẑ × n, normalized
     c, s = z, math.hypot(x, y)
     kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])

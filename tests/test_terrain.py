@@ -292,3 +292,20 @@ def test_bad_terrain_scene_fields(tmp_path, edit, field, words):
     with pytest.raises(GrasplessError, match=re.escape(words)) as info:
         load_scene(path)
     assert info.value.field == field and info.value.source == str(path)
+
+
+def test_a_rest_on_the_top_face_turns_the_object_over():
+    """``face = [0, 0, 1]`` (the top face down) divided by zero in the rotation taking the face
+    down (a review found a NaN pose and a misleading known_wrench error): it is a half turn."""
+    import tomllib
+
+    from robots.terrain import up_to
+
+    root = Path(__file__).resolve().parents[1]
+    np.testing.assert_allclose(up_to(np.array([0.0, 0.0, -1.0])) @ [0, 0, 1], [0, 0, -1])
+    data = tomllib.loads((root / "examples/scenes/paper_stationary.toml").read_text())
+    data["pose"] = {"rest": [0.0, 0.0, 0.3], "face": [0, 0, 1]}
+    setup = load_scene(data)
+    np.testing.assert_allclose(setup.pose.rotation @ [0, 0, 1], [0, 0, -1], atol=1e-12)
+    assert setup.pose.translation[2] == pytest.approx(0.5)
+    assert stability.evaluate(setup.problem()).z == pytest.approx(1.3208, abs=1e-4)  # the box is symmetric
