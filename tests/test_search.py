@@ -272,3 +272,28 @@ def test_narrow_gap_pushes_through_the_slit_at_a_large_tolerance(gap):
     assert [(s.kind, s.placement) for s in result.segments] == [("S", 0)]
     assert result.segments[0].length == pytest.approx(1.2, abs=1e-9)
     assert result.min_z == pytest.approx(0.88139, abs=1e-4)
+
+
+def test_a_found_plan_is_kept_when_the_raised_floor_has_none_free_at_the_written_poses():
+    """A loaded CI machine found a push_around_wall path at 1.03, raised the floor to 1.32 on a
+    path that grazed the wall between two checks, and wrote no plan: now the search keeps the
+    best path that is free at the written poses and lowers its bottleneck to that path's."""
+    from types import SimpleNamespace
+
+    from planner.plugin.search import SearchResult, _keep_cheapest
+
+    low, high = [(0.0, 0.0, 0.0, 0)], [(1.0, 0.0, 0.0, 0)]
+    model = SimpleNamespace(threshold=1.32, min_margin=0.05, exact_levels=True,
+                            written_free=lambda states: states is low)
+    settings = ObjectiveSettings(z_tolerance=1e-6)
+    found = [(1.0332, 3.0, low, MotionCost(3.0)), (1.3222, 2.0, high, MotionCost(2.0))]
+    out = SearchResult("bottleneck", levels=[1.0332, 1.3222, 1.3959], bottleneck=1.3222, floor=1.3222)
+    _keep_cheapest(model, out, found, settings)
+    assert out.states is low and out.min_z == 1.0332
+    assert out.bottleneck == 1.0332 and not out.certified
+    assert out.floor == pytest.approx(1.0332 * (1 - 1e-6)) and model.threshold == out.floor
+    # with the free path at the floor, it is the cheapest there that is kept, bottleneck unchanged
+    model.written_free = lambda states: True
+    out = SearchResult("bottleneck", levels=[1.0332, 1.3222, 1.3959], bottleneck=1.3222, floor=1.3222)
+    _keep_cheapest(model, out, found, settings)
+    assert out.states is high and out.bottleneck == 1.3222

@@ -39,6 +39,8 @@ from planner.plugin.objective import LexicographicObjective, MotionCostObjective
 #: Fractions of the time limit: a bisection run's first budget (doubled each round), the most
 #: the first path may take, and the least left for the cost once the bisection stops.
 TRIAL_BUDGET, FIRST_SHARE, COST_RESERVE = 0.01, 0.3, 0.35
+#: A first run that found no path is run again while more than this share of the time is left.
+RETRY_SHARE = 0.02
 #: PathSimplifier.simplify rounds on a path, and [s] each may take at most.
 SIMPLIFY_ROUNDS, SIMPLIFY_TIME = 3, 0.1
 #: [s] after a run's end at which its motion checks start refusing (see StabilityMotionValidator).
@@ -306,6 +308,7 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
         return out
     limit = clock.limit
     best: list[tuple] | None = None
+    paths: list[list[tuple]] = []  # every path the trials found: the fallbacks of _keep_cheapest
 
     def trial(k: int, budget: float) -> int | None:
         """Try levels[k]; the index of the found path's own min z, or None."""
@@ -323,6 +326,7 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
                 found = max(j for j, level in enumerate(levels) if level <= z * (1 + 1e-12))
                 if math.isnan(out.first_solution_s):
                     out.first_solution_s = clock.elapsed()
+                paths.append(states)
                 if best is None or z > out.bottleneck:
                     best, out.bottleneck = states, z
         out.trials.append(Trial(levels[k], found is not None, z if found is not None else None,
@@ -333,6 +337,8 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
     # replays it. Later runs are short and restarted with doubled budgets: RRTConnect's time to a
     # path is heavy-tailed, and a failure proves nothing, so levels are retried.
     lo = trial(0, FIRST_SHARE * limit)
+    while lo is None and clock.remaining() > RETRY_SHARE * limit and not clock.interrupted[0]:
+        lo = trial(0, clock.remaining())  # no path yet: the rest of the time goes to finding one
     if lo is None:
         model.threshold = 0.0
         return out
@@ -352,7 +358,7 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
             hi = k - 1
     out.certified = _certified(model, out.bottleneck, levels)
     out.floor = settings.floor(out.bottleneck, model.min_margin)
-    return _optimize(runner, settings, name, out, {"bottleneck path": best})
+    return _optimize(runner, settings, name, out, {"bottleneck path": best}, paths)
 
 
 def _certified(model, z: float, levels: list[float]) -> bool:
@@ -362,10 +368,12 @@ def _certified(model, z: float, levels: list[float]) -> bool:
 
 
 def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: SearchResult,
-              candidates: dict[str, list[tuple] | None]) -> SearchResult:
+              candidates: dict[str, list[tuple] | None], earlier: list[list[tuple]] = ()) -> SearchResult:
     """Minimize the motion cost with every motion at ``out.floor`` or above, until the time is up:
     the scenario's planner with the cost objective (optimizing planners), then RRTConnect restarts;
-    their paths and ``candidates``, each simplified; the cheapest is ``out``'s path.
+    their paths and ``candidates``, each simplified; the cheapest is ``out``'s path. ``earlier``:
+    paths found before (the bisection's, at lower levels), kept as they are, for
+    :func:`_keep_cheapest` to fall back on.
 
     Restarts, because under a high floor valid motions are sparse (arcs only, say): RRT* and BIT*
     then often find no path at all where RRTConnect's two trees meet within a few milliseconds.
@@ -390,6 +398,12 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
             out.certified = _certified(model, z, out.levels)
             out.floor = model.threshold = settings.floor(z, model.min_margin)
 
+    model.threshold = model.min_margin  # the earlier paths are valid at their own (lower) levels
+    for states in earlier:
+        valid, z, terms = runner.evaluate(states)
+        if valid:
+            found.append((z, settings.total(terms), states, terms))
+    model.threshold = out.floor
     for source, states in candidates.items():
         consider(source, states)
     for states, _ in runner.direct():
@@ -431,16 +445,28 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
         budget = max(RESTART_SHARE * clock.limit, 4 * out.first_solution_s if out.first_solution_s > 0 else 0.0)
         run("RRTConnect", "RRTConnect restarts", min(budget, clock.remaining() - reserve), relax)
     out.restarts = restarts
-    _keep_cheapest(model, out, found)
+    _keep_cheapest(model, out, found, settings)
     return out
 
 
-def _keep_cheapest(model, out: SearchResult, found: list[tuple[float, float, list[tuple], MotionCost]]) -> None:
+def _keep_cheapest(model, out: SearchResult, found: list[tuple[float, float, list[tuple], MotionCost]],
+                   settings: ObjectiveSettings) -> None:
     """``out``'s path: of the ``found`` (min z, cost, states, terms) at ``out.floor`` or above, the
-    cheapest also free at the plan file's denser poses (where the model can tell: ``written_free``)."""
+    cheapest also free at the plan file's denser poses (where the model can tell: ``written_free``).
+
+    If none at the floor is (the floor rose to a path that grazes an obstacle between two checks),
+    the bottleneck search keeps the path of the largest min z that is, and lowers its bottleneck
+    and floor to that path's: a plan found is never thrown away (``settings`` gives the floor)."""
     written_free = getattr(model, "written_free", lambda states: True)
     kept = sorted((item for item in found if item[0] >= out.floor), key=lambda item: item[1])
     chosen = next((item for item in kept if written_free(item[2])), None)
+    if chosen is None and out.strategy == "bottleneck":
+        chosen = next((item for item in sorted(found, key=lambda item: (-item[0], item[1])) if written_free(item[2])),
+                      None)
+        if chosen is not None:
+            out.bottleneck = chosen[0]
+            out.certified = _certified(model, chosen[0], out.levels)
+            out.floor = settings.floor(chosen[0], model.min_margin)
     if chosen is not None:
         out.min_z, _, out.states, out.terms = chosen
         model.threshold = out.floor
