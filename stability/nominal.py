@@ -2,7 +2,7 @@
 
 For the problem's contact points (surfaces expanded into their representative points, each with
 its cone edges C_j: a sliding point has the one edge opposing its motion) the forces are
-``f_j = C_j k_j`` with ``k_j >= 0`` (inside the polyhedral friction cones), and
+``f_j = C_j k_j`` with ``k_j >= 0`` (inside the polyhedral friction cones), and::
 
     minimize   Σ_j ‖f_j‖²                       [N²]
     subject to Σ_j W_j C_j k_j = −Q_known         (the equilibrium, Eq. 9 with no disturbance)

@@ -35,7 +35,7 @@ from scipy.optimize import nnls
 from . import highs
 from .errors import SolverError
 
-#: Tolerance of the facets through the origin (|offset| of Qhull's unit normals) and of a
+#: Tolerance of the facets through the origin (``|offset|`` of Qhull's unit normals) and of a
 #: facet's validity on the generators.
 FACET_TOL = 1e-10
 #: Relative rank tolerance of a piece's generators: below full rank the piece is left out.

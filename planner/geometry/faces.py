@@ -23,7 +23,7 @@ from stability.errors import GrasplessError
 from planner.geometry.planar import se3
 from planner.models.tumble import TumbleEdge, bottom_edges, tumble_pose
 
-#: |n · m| above this: two face normals are the same direction.
+#: ``|n · m|`` above this: two face normals are the same direction.
 SAME = 1 - 1e-9
 
 

@@ -36,7 +36,7 @@ PLACEMENT_KEYS = {"face", "offset", "spacing"}
 #: How z is found while planning: the z table (exact on one flat table) or live at each sampled pose.
 STABILITY_MODELS = ("table", "live")
 MEASURE_KEYS = {"half_lines", "edges", "directions", "objective"}
-#: Horizontal side faces: |n_z| below this.
+#: Horizontal side faces: ``|n_z|`` below this.
 VERTICAL_TOL = 1e-9
 #: Largest seed: OMPL ignores seed 0, so planning seeds its generator with seed + 1 < 2^31.
 MAX_SEED = 2**31 - 2
