@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test clean viewer-bundle
+.PHONY: demo test docs clean viewer-bundle
 
 $(STAMP): pyproject.toml setup.py stability/_kernel.cpp
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
@@ -27,9 +27,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest
 
+# The documentation site into docs/_build/html (the tests build it too, with warnings as errors).
+docs: $(STAMP)
+	$(VENV)/bin/python -m sphinx -W --keep-going -b html docs docs/_build/html
+
 # The viewer's three.js bundle (committed; rebuild after changing entry.js or the versions in package.json).
 viewer-bundle:
 	cd planner/outputs/viewer_assets && npm ci --silent && npm run --silent build && rm -rf node_modules
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info docs/_build docs/auto_gallery docs/api/stability.md docs/api/robots.md docs/api/planner.md
