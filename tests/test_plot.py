@@ -361,3 +361,24 @@ def test_plans_without_a_path_still_draw(push_model, tmp_path):
             "start_face": "-z", "goal_face": "-x", "rests": [], "segments": []}
     assert plot_mode_plan(data, BOX, tmp_path / "none_modes.png") == PlotMarks(0, 0, 0)
     assert (tmp_path / "none_modes.png").stat().st_size > 10_000
+
+
+def test_the_benchmark_figure_counts_a_run_at_z_inf_as_solved(tmp_path, monkeypatch):
+    """A run whose path is resisted in every direction (z = inf) is solved: the solved fraction
+    counted only finite z (a review found it)."""
+    import matplotlib.axes
+
+    from planner.outputs.figures import plot_benchmark
+
+    curves = {}
+    step = matplotlib.axes.Axes.step
+
+    def record(self, x, y, *args, **kwargs):
+        if kwargs.get("label"):
+            curves[kwargs["label"]] = np.asarray(y)
+        return step(self, x, y, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.axes.Axes, "step", record)
+    finals = {"RRTConnect": [(0.1, math.inf), (0.2, 0.5), (0.3, math.nan), (0.4, 1.0)]}
+    plot_benchmark("wall", {}, finals, 1.0, tmp_path / "b.png")
+    assert curves["RRTConnect"][-1] == pytest.approx(0.75)

@@ -171,7 +171,7 @@ def plot_benchmark(experiment: str, series: dict[str, list[tuple[np.ndarray, np.
         else:  # a feasibility planner: one path per run, at its time
             pts = np.array([p for p in finals[planner] if math.isfinite(p[1])]).reshape(-1, 2)
             top.plot(pts[:, 0], pts[:, 1], "D", color=colour, label=f"{planner} (each run's path)")
-        first = np.array([t for t, z in finals[planner] if math.isfinite(z)])
+        first = np.array([t for t, z in finals[planner] if not math.isnan(z)])  # solved: z is a number or inf
         solved = (first[None, :] <= grid[:, None]).sum(axis=1) / max(len(finals[planner]), 1)
         bottom.step(grid, solved, where="post", color=colour, lw=2, label=planner)
     top.ticklabel_format(axis="y", useOffset=False)
