@@ -101,3 +101,20 @@ def test_graspless_z_on_problem_files_loads_neither_ompl_coal_nor_pinocchio():
            "print(status, sorted(m for m in ('ompl', 'coal', 'pinocchio', 'matplotlib') if m in sys.modules))"
     done = subprocess.run([sys.executable, "-c", code, FILES[0]], capture_output=True, text=True, check=True)
     assert done.stdout.strip().splitlines()[-1] == "0 []"
+
+
+@pytest.mark.parametrize("scenario", ["paper_push", "pivot_walk"])
+def test_an_unknown_planner_is_refused_before_any_table_is_built(scenario, capsys, monkeypatch):
+    """``--planner Nope`` took 1.7 s (push) and 2.9 s (pivot) to refuse: the z tables were built first."""
+    import planner.models.modes
+    import planner.models.push
+
+    def no_tables(*args, **kwargs):
+        raise AssertionError("a table was built")
+
+    monkeypatch.setattr(planner.models.push, "push_model", no_tables)
+    monkeypatch.setattr(planner.models.modes.ModeModel, "__init__", no_tables)
+    path = ROOT / "examples" / "scenarios" / f"{scenario}.toml"
+    assert main(["plan", str(path), "--planner", "Nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--planner: Unknown planner 'Nope'" in err

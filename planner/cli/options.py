@@ -21,12 +21,18 @@ def batch_options(parser: argparse.ArgumentParser, workers: int) -> None:
 
 
 def check_run(args: argparse.Namespace) -> None:
-    """Check the run options of the parsed ``args`` (``--seed``, ``--strategy`` if the command has
-    it, ``--time`` [s]) that were given; raises :class:`~stability.GrasplessError` naming the
-    option."""
+    """Check the run options of the parsed ``args`` (``--seed``, ``--planner`` and ``--strategy``
+    if the command has them, ``--time`` [s]) that were given, before any table is built; raises
+    :class:`~stability.GrasplessError` naming the option."""
     from planner.plugin.cost import check_strategy
+    from planner.plugin.planners import check_planner
     from planner.scenarios.push import check_seed
 
+    if isinstance(getattr(args, "planner", None), str):  # plan has --planner, bench --planners
+        try:
+            check_planner(args.planner)
+        except GrasplessError as exc:
+            raise GrasplessError(exc.message, "--planner") from None
     if args.seed is not None:
         check_seed(args.seed, "--seed")
     if getattr(args, "strategy", None) is not None:  # plan has --strategy, bench does not
