@@ -37,7 +37,7 @@ from stability import Problem
 from robots.terrain import MAX_SUPPORT_TILT, RestPose, climbable
 from stability.errors import GrasplessError
 from planner.geometry import dubins
-from planner.models.push import POSES_PER_STEP, Motion, PushModel, inside_bounds
+from planner.models.push import Motion, PushModel, inside_bounds
 from planner.plugin.model import margin_of
 
 #: Pose z values kept (an exact cache: cleared when full).
@@ -446,9 +446,9 @@ class LiveStabilityModel(PushModel):
 
     def written_poses_hold(self, motion: Motion, bound: float) -> bool:
         """Whether live z is at least ``bound`` at every pose a plan file writes of ``motion``
-        (:data:`POSES_PER_STEP` per ``collision_step``)."""
-        step = self.scenario.collision_step / POSES_PER_STEP
-        return all(z.min(initial=math.inf) >= bound for z in self.pose_margins(motion, self.poses(motion, step)))
+        (:attr:`PushModel.written_step` apart)."""
+        return all(z.min(initial=math.inf) >= bound
+                   for z in self.pose_margins(motion, self.poses(motion, self.written_step)))
 
     # --- states ---------------------------------------------------------------------------------
 

@@ -41,7 +41,7 @@ from planner.geometry import faces as fc
 from planner.geometry.planar import compose, inverse, se3
 from planner.models.live import WRITTEN_RESERVE, LiveStabilityModel, open_boxes, open_mask
 from planner.models.pivot import PivotModel, PivotMotion, edge_frame, pivot_models, signature
-from planner.models.push import POSES_PER_STEP, Motion, PushModel, distinct_levels, z_text
+from planner.models.push import Motion, PushModel, distinct_levels, z_text
 from planner.models.tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
 from planner.plugin.cost import MotionCost, path_cost
 from planner.plugin.model import MarginModel, margin_of
@@ -407,7 +407,7 @@ class ModeModel(MarginModel):
 
     def written_free(self, states: list[tuple]) -> bool:
         """Whether every push of the path ``states`` ((x, y, yaw, hold) tuples) is collision-free at
-        the poses a plan file writes (:data:`planner.models.push.POSES_PER_STEP` times denser than
+        the poses a plan file writes (:attr:`PushModel.written_step` apart, denser than
         the checks: a push grazing an obstacle can overlap it between two checks) and, with live
         stability, keeps z at least the threshold there
         (:meth:`planner.models.live.LiveStabilityModel.written_free`). Tumbles and pivots are
@@ -418,7 +418,7 @@ class ModeModel(MarginModel):
                 if part.kind != "push":
                     continue
                 push = self.faces[part.face].push
-                if not push.motion_is_free(part.push, push.scenario.collision_step / POSES_PER_STEP):
+                if not push.motion_is_free(part.push, push.written_step):
                     return False
                 if self.live and not push.written_poses_hold(part.push, bound):
                     return False

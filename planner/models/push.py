@@ -324,13 +324,16 @@ class PushModel(MarginModel):
         level = max(min(straights, default=math.inf), self.scenario.min_margin, 1e-12)
         return level if level < floor else None
 
+    @property
+    def written_step(self) -> float:
+        """[m] between the poses a plan file gets: :data:`POSES_PER_STEP` per ``collision_step``."""
+        return self.scenario.collision_step / POSES_PER_STEP
+
     def written_free(self, states: list[tuple]) -> bool:
         """Whether the path ``states`` ((x, y, heading, placement) tuples) is collision-free at the
-        poses a plan file gets (:data:`POSES_PER_STEP`
-        times denser than the planner's checks): a motion grazing an obstacle can overlap it
-        between two checks."""
-        step = self.scenario.collision_step / POSES_PER_STEP
-        return all(self.motion_is_free(self.motion(a, b), step) for a, b in zip(states, states[1:]))
+        poses a plan file gets (:attr:`written_step` apart, denser than the planner's checks): a
+        motion grazing an obstacle can overlap it between two checks."""
+        return all(self.motion_is_free(self.motion(a, b), self.written_step) for a, b in zip(states, states[1:]))
 
     # --- the margin-model protocol (OMPL states) -------------------------------------------------------
 

@@ -18,7 +18,7 @@ from planner.scenarios.modes import ModeScenario
 from planner.models.pivot import edge_ends
 from planner.plugin.cost import MotionCost
 from planner.plugin.planners import OPTIMIZING
-from planner.plans.push import POSES_PER_STEP, z_field, objective_of, plan_summary, run_fields
+from planner.plans.push import z_field, objective_of, plan_summary, run_fields
 from planner.plugin.problem import Endpoints, fill_problem, planning_space, start_run
 from planner.geometry import faces as fc
 from planner.geometry.planar import se3
@@ -107,7 +107,7 @@ class ModePlan:
         placement = pm.scenario.placements[part.hold.index]
         r = fm.face.rotation.T  # face frame -> object frame
         out = []
-        written = pm.poses(part.push, pm.scenario.collision_step / POSES_PER_STEP)
+        written = pm.poses(part.push, pm.written_step)
         profiles = pm.pose_margins(part.push, written) or [None] * len(written)  # live: z at every pose
         for segment, poses, z, profile in zip(part.push.segments, written, pm.segment_margins(part.push, written),
                                               profiles):

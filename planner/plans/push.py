@@ -14,7 +14,7 @@ from ompl import base as ob
 from robots.poses import pose_vector
 
 from planner.geometry.planar import wrap
-from planner.models.push import POSES_PER_STEP, PushModel, push_model
+from planner.models.push import PushModel, push_model
 from planner.plugin.cost import MotionCost, ObjectiveSettings, check_strategy
 from planner.plugin.planners import OPTIMIZING
 from planner.plans.forces import forces_field, limiting_field, memoized, weakest_index
@@ -275,7 +275,7 @@ def run_fields(source: str | None, solved: bool, planner: str, optimizing: bool,
 
 
 def _fill_plan(result: Plan, model: PushModel, states: list[tuple]) -> None:
-    step = model.scenario.collision_step / POSES_PER_STEP
+    step = model.written_step
     for a, b in zip(states, states[1:]):
         motion = model.motion(a, b)
         placement = model.scenario.placements[motion.placement]

@@ -308,7 +308,7 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
         return out
     limit = clock.limit
     best: list[tuple] | None = None
-    paths: list[list[tuple]] = []  # every path the trials found: the fallbacks of _keep_cheapest
+    paths: list[tuple[float, list[tuple], MotionCost]] = []  # (min z, states, terms) of every trial's path
 
     def trial(k: int, budget: float) -> int | None:
         """Try levels[k]; the index of the found path's own min z, or None."""
@@ -321,12 +321,12 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
         found = None
         z = None
         if states is not None:
-            valid, z, _ = runner.evaluate(states)
+            valid, z, terms = runner.evaluate(states)
             if valid:  # always, unless the planner returned a motion the validator never saw
                 found = max(j for j, level in enumerate(levels) if level <= z * (1 + 1e-12))
                 if math.isnan(out.first_solution_s):
                     out.first_solution_s = clock.elapsed()
-                paths.append(states)
+                paths.append((z, states, terms))
                 if best is None or z > out.bottleneck:
                     best, out.bottleneck = states, z
         out.trials.append(Trial(levels[k], found is not None, z if found is not None else None,
@@ -368,12 +368,13 @@ def _certified(model, z: float, levels: list[float]) -> bool:
 
 
 def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: SearchResult,
-              candidates: dict[str, list[tuple] | None], earlier: list[list[tuple]] = ()) -> SearchResult:
+              candidates: dict[str, list[tuple] | None],
+              earlier: list[tuple[float, list[tuple], MotionCost]] = ()) -> SearchResult:
     """Minimize the motion cost with every motion at ``out.floor`` or above, until the time is up:
     the scenario's planner with the cost objective (optimizing planners), then RRTConnect restarts;
     their paths and ``candidates``, each simplified; the cheapest is ``out``'s path. ``earlier``:
-    paths found before (the bisection's, at lower levels), kept as they are, for
-    :func:`_keep_cheapest` to fall back on.
+    (min z, states, cost terms) of paths found before (the bisection's, at lower levels), kept as
+    they are, for :func:`_keep_cheapest` to fall back on.
 
     Restarts, because under a high floor valid motions are sparse (arcs only, say): RRT* and BIT*
     then often find no path at all where RRTConnect's two trees meet within a few milliseconds.
@@ -398,12 +399,7 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
             out.certified = _certified(model, z, out.levels)
             out.floor = model.threshold = settings.floor(z, model.min_margin)
 
-    model.threshold = model.min_margin  # the earlier paths are valid at their own (lower) levels
-    for states in earlier:
-        valid, z, terms = runner.evaluate(states)
-        if valid:
-            found.append((z, settings.total(terms), states, terms))
-    model.threshold = out.floor
+    found += [(z, settings.total(terms), states, terms) for z, states, terms in earlier]
     for source, states in candidates.items():
         consider(source, states)
     for states, _ in runner.direct():
@@ -460,9 +456,9 @@ def _keep_cheapest(model, out: SearchResult, found: list[tuple[float, float, lis
     written_free = getattr(model, "written_free", lambda states: True)
     kept = sorted((item for item in found if item[0] >= out.floor), key=lambda item: item[1])
     chosen = next((item for item in kept if written_free(item[2])), None)
-    if chosen is None and out.strategy == "bottleneck":
-        chosen = next((item for item in sorted(found, key=lambda item: (-item[0], item[1])) if written_free(item[2])),
-                      None)
+    if chosen is None and out.strategy == "bottleneck":  # those at the floor were all refused above
+        below = sorted((item for item in found if item[0] < out.floor), key=lambda item: (-item[0], item[1]))
+        chosen = next((item for item in below if written_free(item[2])), None)
         if chosen is not None:
             out.bottleneck = chosen[0]
             out.certified = _certified(model, chosen[0], out.levels)
