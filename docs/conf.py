@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import pkgutil
 import sys
 from pathlib import Path
 
@@ -19,6 +18,8 @@ ROOT = DOCS.parent
 sys.path.insert(0, str(DOCS / "_ext"))
 sys.path.insert(0, str(ROOT))
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+from docstring_check import PACKAGES as API_PACKAGES, public_modules  # noqa: E402 (docs/_ext is on the path now)
 
 project = "graspless"
 author = "the graspless engineers"
@@ -85,27 +86,16 @@ sphinx_gallery_conf = {
 # an anchor of that module, which autodoc never makes.
 viewcode_follow_imported_members = False
 
-#: The packages of the API reference; each module gets a section of its package's page.
-API_PACKAGES = ("stability", "robots", "planner")
-
-
-def modules_of(package: str) -> list[str]:
-    """The public modules of ``package`` (no part of the name starting with an underscore), sorted."""
-    root = importlib.import_module(package)
-    names = [package] + sorted(m.name for m in pkgutil.walk_packages(root.__path__, f"{package}.")
-                               if not any(part.startswith("_") for part in m.name.split(".")))
-    return names
-
 
 def write_api_pages(app=None) -> None:
-    """docs/api/<package>.md: an ``automodule`` of every public module (written at every build,
-    so a new module is in the reference without anyone listing it)."""
+    """docs/api/<package>.md for each of :data:`API_PACKAGES`: an ``automodule`` section per public
+    module, written at every build, so a new module is in the reference without anyone listing it."""
     out = DOCS / "api"
     out.mkdir(exist_ok=True)
     for package in API_PACKAGES:
         head = importlib.import_module(package).__doc__.strip().splitlines()[0]
         lines = [f"# `{package}`", "", head, ""]
-        for name in modules_of(package):
+        for name in public_modules(package):
             lines += [f"## `{name}`", "", "```{eval-rst}", f".. automodule:: {name}", "```", ""]
         text = "\n".join(lines)
         path = out / f"{package}.md"

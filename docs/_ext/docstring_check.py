@@ -77,13 +77,18 @@ def problems(obj, what: str) -> list[str]:
     return [f"parameter{'s' if len(missing) > 1 else ''} {', '.join(missing)} not named in the docstring"] if missing else []
 
 
+def public_modules(package: str) -> list[str]:
+    """The names of ``package`` and of its public modules (no part of the name starting with an
+    underscore), the package first, the others sorted."""
+    root = importlib.import_module(package)
+    return [package] + sorted(m.name for m in pkgutil.walk_packages(root.__path__, f"{package}.")
+                              if not any(part.startswith("_") for part in m.name.split(".")))
+
+
 def public_objects(packages=PACKAGES) -> Iterator[tuple[str, object, str]]:
     """(qualified name, object, what) of every public function, class, method and property."""
     for package in packages:
-        root = importlib.import_module(package)
-        modules = [root] + [importlib.import_module(m.name) for m in pkgutil.walk_packages(root.__path__, f"{package}.")
-                            if not any(part.startswith("_") for part in m.name.split("."))]
-        for module in modules:
+        for module in map(importlib.import_module, public_modules(package)):
             for name, obj in vars(module).items():
                 if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
                     continue
