@@ -1,3 +1,5 @@
+import contextlib
+import json
 import os
 import shutil
 import subprocess
@@ -23,6 +25,41 @@ def set_field(data, path, value):
         del data[last]
     else:
         data[last] = value
+
+
+def write_plan(scenario: str, path: Path, seconds: float) -> dict:
+    """``graspless plan examples/scenarios/<scenario>.toml -o path``, the time doubled from
+    ``seconds`` [s] until a plan is written (a loaded machine can miss one in a short time; a test
+    that fuzzes or reads the plan needs one, the same throughout); the plan file as a dict."""
+    from planner.cli import main
+
+    args = ["plan", str(ROOT / "examples" / "scenarios" / f"{scenario}.toml"), "-o", str(path)]
+    while main([*args, "--time", str(seconds)]) != 0:
+        seconds *= 2
+        assert seconds <= 16, f"{scenario}: no plan in 8 s"
+    return json.loads(Path(path).read_text())
+
+
+@contextlib.contextmanager
+def offline_page(chromium: str, width: int, height: int, *args: str):
+    """A page of headless Chromium with the network off, and the console errors and the requests
+    to other hosts it logs (``errors``, ``requests``: lists, filled while the block runs);
+    ``args``: more Chromium flags."""
+    from playwright.sync_api import sync_playwright
+
+    errors, requests = [], []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--no-first-run", *args])
+        try:
+            context = browser.new_context(viewport={"width": width, "height": height}, offline=True)
+            page = context.new_page()
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("request", lambda r: None if r.url.startswith(("file:", "data:", "blob:")) else requests.append(r.url))
+            yield page, errors, requests
+        finally:
+            browser.close()
 
 
 @pytest.fixture(scope="session")

@@ -36,6 +36,8 @@ from urllib.parse import unquote, urlsplit
 
 import pytest
 
+from conftest import offline_page, write_plan
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAGES = sorted(p for p in DOCS.rglob("*.md") if not p.relative_to(DOCS).parts[0] in ("_build", "api", "auto_gallery"))
@@ -153,31 +155,19 @@ def test_the_site_fetches_nothing(site):
 def test_chromium_renders_the_site_offline(site, chromium, tmp_path):
     """Headless Chromium, network off, pages opened from disk: no request leaves the site, no
     console error, the maths is typeset by the bundled MathJax, the gallery's pictures load."""
-    from playwright.sync_api import sync_playwright
-
-    errors, requests, shown = [], [], {}
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=chromium, args=[
-            "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--no-first-run"])
-        try:
-            context = browser.new_context(viewport={"width": 1200, "height": 900}, offline=True)
-            page = context.new_page()
-            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.on("request", lambda r: None if r.url.startswith(("file:", "data:", "blob:")) else requests.append(r.url))
-            page.goto((site / "measure.html").as_uri())
-            page.wait_for_function("document.querySelectorAll('mjx-container').length > 5", timeout=30_000)
-            shown["maths"] = page.evaluate("document.querySelectorAll('mjx-container').length")
-            page.screenshot(path=str(tmp_path / "measure.png"))
-            page.goto((site / "auto_gallery" / "plot_push_plans.html").as_uri())
-            page.wait_for_load_state("load")
-            shown["images"] = page.evaluate(
-                "[...document.images].filter(i => i.src.includes('sphx_glr') && i.naturalWidth > 100).length")
-            page.goto((site / "index.html").as_uri())
-            page.wait_for_load_state("load")
-            shown["title"] = page.title()
-        finally:
-            browser.close()
+    shown = {}
+    with offline_page(chromium, 1200, 900) as (page, errors, requests):
+        page.goto((site / "measure.html").as_uri())
+        page.wait_for_function("document.querySelectorAll('mjx-container').length > 5", timeout=30_000)
+        shown["maths"] = page.evaluate("document.querySelectorAll('mjx-container').length")
+        page.screenshot(path=str(tmp_path / "measure.png"))
+        page.goto((site / "auto_gallery" / "plot_push_plans.html").as_uri())
+        page.wait_for_load_state("load")
+        shown["images"] = page.evaluate(
+            "[...document.images].filter(i => i.src.includes('sphx_glr') && i.naturalWidth > 100).length")
+        page.goto((site / "index.html").as_uri())
+        page.wait_for_load_state("load")
+        shown["title"] = page.title()
     assert not errors and not requests, (errors, requests)
     assert shown["maths"] > 5 and shown["images"] >= 4 and "graspless" in shown["title"], shown
 
@@ -374,18 +364,10 @@ def test_every_reader_field_list_has_its_table():
 def plans(tmp_path_factory) -> dict[str, dict]:
     """A push plan, a live push plan (its segments add ``pose_z``), a tumble-and-push plan and a
     pivot plan, as written by `graspless plan -o`."""
-    from planner.cli import main
-
-    out = {}
     folder = tmp_path_factory.mktemp("plans")
-    for name, seconds in (("paper_push", 1.0), ("push_along_wall", 1.0), ("flip_then_push", 1.0), ("pivot_walk", 2.0)):
-        path = folder / f"{name}.json"
-        while main(["plan", str(ROOT / "examples" / "scenarios" / f"{name}.toml"), "--time", str(seconds),
-                    "-o", str(path)]) != 0:
-            seconds *= 2
-            assert seconds <= 16, f"{name}: no plan"
-        out[name] = json.loads(path.read_text())
-    return out
+    return {name: write_plan(name, folder / f"{name}.json", seconds)
+            for name, seconds in (("paper_push", 1.0), ("push_along_wall", 1.0), ("flip_then_push", 1.0),
+                                  ("pivot_walk", 2.0))}
 
 
 def test_the_plan_tables_list_what_plans_hold(plans):

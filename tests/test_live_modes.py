@@ -15,7 +15,6 @@ from planner.cli import main
 from planner.models.live import LiveStabilityModel
 from planner.models.modes import ModeModel
 from planner.plans.modes import plan_modes
-from planner.plans.push import POSES_PER_STEP
 
 SCENARIOS = ROOT / "examples" / "scenarios"
 Z_FLOOR, Z_UPHILL = 0.7366131658, 1.1982122676  # the box lying flat, pushed straight on the floor / up the ramp
@@ -57,7 +56,7 @@ def test_the_box_is_tumbled_on_the_floor_and_pushed_live_up_the_ramp(ramp):
     assert max(segment["pose_z"]) == pytest.approx(Z_UPHILL, rel=1e-6)
     pm = model.faces[push.face].push
     fresh = LiveStabilityModel(pm.scenario)
-    written = pm.poses(push.push, pm.scenario.collision_step / POSES_PER_STEP)
+    written = pm.poses(push.push, pm.written_step)
     again = np.concatenate(fresh.pose_margins(push.push, written))
     assert again == pytest.approx(np.array(segment["pose_z"], dtype=float), rel=1e-12)
     assert again.min() >= segment["z"] * (1 - 1e-12)

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import ROOT
+from conftest import ROOT, offline_page, write_plan
 from planner.cli import main
 from planner.cli.view import load_any_scenario
 from stability import GrasplessError
@@ -100,32 +100,19 @@ def test_the_page_is_one_offline_file(plans):
 def test_chromium_shows_the_plan_offline(plans, name, chromium):
     """Headless Chromium, network off: the canvas is drawn (many colours), the first and last
     frames differ, nothing is logged as an error and no request leaves the file."""
-    from playwright.sync_api import sync_playwright
-
     out, made = plans
     page_path = made[name][1]
-    errors, requests = [], []
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=chromium, args=[
-            "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-            "--disable-background-networking", "--no-first-run"])
-        try:
-            context = browser.new_context(viewport={"width": 1000, "height": 700}, offline=True)
-            page = context.new_page()
-            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.on("request", lambda r: None if r.url.startswith(("file:", "data:", "blob:")) else requests.append(r.url))
-            page.goto(page_path.as_uri() + "#frame=0")
-            page.wait_for_function("window.graspless && window.graspless.ready", timeout=20_000)
-            first = out / f"{name}_first.png"
-            page.screenshot(path=str(first))
-            shown = page.evaluate("window.graspless.visible()")
-            frames = page.evaluate("window.graspless.frames")
-            page.evaluate(f"window.graspless.show({frames - 1})")
-            last = out / f"{name}_last.png"
-            page.screenshot(path=str(last))
-        finally:
-            browser.close()
+    with offline_page(chromium, 1000, 700, "--use-angle=swiftshader", "--enable-unsafe-swiftshader") as (
+            page, errors, requests):
+        page.goto(page_path.as_uri() + "#frame=0")
+        page.wait_for_function("window.graspless && window.graspless.ready", timeout=20_000)
+        first = out / f"{name}_first.png"
+        page.screenshot(path=str(first))
+        shown = page.evaluate("window.graspless.visible()")
+        frames = page.evaluate("window.graspless.frames")
+        page.evaluate(f"window.graspless.show({frames - 1})")
+        last = out / f"{name}_last.png"
+        page.screenshot(path=str(last))
     assert not errors and not requests, (errors, requests)
     # Every finger link of the first pose and every contact force is drawn (two fingers of one robot too).
     data = json.loads(made[name][0].read_text())
@@ -263,20 +250,15 @@ _PLANS: dict = {}
 def _small_plans() -> dict:
     """A push and a pivot plan as dicts (planned once: a second each), with their scenarios.
 
-    A loaded CI machine found push_around_wall's first path in 0.05 s but none free at the plan
-    file's denser poses within 0.5 s (exit 1): the time doubles until a plan is written, so the
-    fuzzed plan is the same throughout the test (hypothesis replays need that)."""
+    A loaded CI machine wrote no push_around_wall plan in 0.5 s (exit 1): :func:`write_plan`
+    doubles the time until one is written, so the fuzzed plan is the same throughout the test
+    (hypothesis replays need that)."""
     if not _PLANS:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
             for name, seconds in (("push_around_wall", 0.5), ("pivot_walk", 1.0)):
-                path = Path(tmp) / f"{name}.json"
-                args = ["plan", str(SCENARIOS / f"{name}.toml"), "-o", str(path)]
-                while main([*args, "--time", str(seconds)]) != 0:
-                    seconds *= 2
-                    assert seconds <= 16, f"{name}: no plan in 8 s"
-                data = json.loads(path.read_text())
+                data = write_plan(name, Path(tmp) / f"{name}.json", seconds)
                 _PLANS[name] = (data, load_any_scenario(data["scenario"]))
     return _PLANS
 
