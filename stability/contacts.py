@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import GrasplessError
-from .validation import check_array, check_integer, check_number, check_unit_direction, check_vector
+from .validation import check_array, check_enum, check_integer, check_number, check_unit_direction, check_vector
 from .vec import cross
 
 if TYPE_CHECKING:
@@ -37,7 +37,7 @@ class ContactKind(str, Enum):
     def parse(cls, value: object, field_name: str = "type") -> ContactKind:
         """The kind named by ``value`` (a :class:`ContactKind` or its string, e.g. ``"environment"``);
         any other value raises :class:`GrasplessError` naming the field ``field_name``."""
-        return _parse_enum(cls, value, field_name)
+        return check_enum(cls, value, field_name)
 
 
 class Representation(str, Enum):
@@ -51,15 +51,7 @@ class Representation(str, Enum):
         """The representation named by ``value`` (a :class:`Representation` or its string,
         ``"vertices"`` or ``"rotation"``); any other value raises :class:`GrasplessError` naming the
         field ``field_name``."""
-        return _parse_enum(cls, value, field_name)
-
-
-def _parse_enum(cls: type[Enum], value: object, field_name: str):
-    try:
-        return cls(value)
-    except ValueError:
-        names = ", ".join(repr(k.value) for k in cls)
-        raise GrasplessError(f"Expected one of {names}, got {value!r}", field_name) from None
+        return check_enum(cls, value, field_name)
 
 
 def _check_common(obj: PointContact | SurfaceContact) -> None:

@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 import reprlib
 import sys
-from typing import Any
+from enum import Enum
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -20,6 +21,8 @@ from .errors import GrasplessError
 #: Largest magnitude accepted for any input number: beyond it no physical unit system is meant,
 #: and products in the LPs would overflow.
 MAX_MAGNITUDE = 1e12
+
+E = TypeVar("E", bound=Enum)
 
 
 _REPR = reprlib.Repr()
@@ -140,6 +143,16 @@ def check_integer(value: Any, field: str, minimum: int, maximum: int | None = No
     if maximum is not None and n > maximum:
         raise GrasplessError(f"Expected an integer <= {maximum}, got {shown(n)}", field)
     return n
+
+
+def check_enum(cls: type[E], value: Any, field: str) -> E:
+    """The member of the enum ``cls`` named by ``value`` (a member or its value, e.g. ``"union"``);
+    any other value raises :class:`GrasplessError` naming the ``field`` and the choices."""
+    try:
+        return cls(value)
+    except ValueError:
+        names = ", ".join(repr(k.value) for k in cls)
+        raise GrasplessError(f"Expected one of {names}, got {shown(value)}", field) from None
 
 
 def check_positive_definite(value: Any, field: str, size: int) -> np.ndarray:
