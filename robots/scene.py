@@ -18,7 +18,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull
 
-from stability import ContactKind, PointContact, Problem, Representation, SurfaceContact, evaluate, mass_matrix
+from stability import (ContactKind, Pieces, PointContact, Problem, Representation, SurfaceContact, evaluate,
+                       mass_matrix)
 from stability.contacts import MAX_EDGES, MAX_HALF_LINES
 from stability.directions import unit_directions
 from stability.errors import GrasplessError
@@ -274,6 +275,9 @@ class Scene:
         ``"rotation"`` (Section 4.2, with ``half_lines`` half-lines from the COR).
     directions:
         Disturbance directions: ``"paper76"``, ``{"sphere": N}`` or an explicit (N, 6) list.
+    pieces:
+        How each ray is measured against the pieces of A: ``"union"`` (the default),
+        ``"admissible"`` or ``"rigid"`` (:class:`stability.Pieces`), given to every problem.
     contact_tolerance:
         Gap [m] still counted as touching; overlap beyond it is a collision (> 0, at most 1 % of
         the object's size; default: 1e-6 of the object's size).
@@ -288,6 +292,7 @@ class Scene:
     surface: Any = Representation.VERTICES
     half_lines: int = 4
     directions: Any = "paper76"
+    pieces: Any = Pieces.UNION
     contact_tolerance: float | None = None
     patch_tolerance: float | None = None
     _mass_matrix: np.ndarray = field(init=False, repr=False)
@@ -310,6 +315,7 @@ class Scene:
             self.patch_tolerance = PATCH_RTOL * size
         self.patch_tolerance = check_number(self.patch_tolerance, "patch_tolerance", minimum=0.0)
         unit_directions(self.directions)  # refuse bad directions here, not at the first problem
+        self.pieces = Pieces.parse(self.pieces)
         self._mass_matrix = mass_matrix(self.object.mass, self.object.inertia)
 
     def __getstate__(self) -> dict:
@@ -621,7 +627,7 @@ class Scene:
             (labels_surfaces if isinstance(c, SurfaceContact) else labels_contacts).append(f"extra[{i}]")
         try:
             return Problem(self._mass_matrix, self._known_wrench(rotation), tuple(contacts), tuple(surfaces), twist,
-                           self.directions)
+                           self.directions, self.pieces)
         except GrasplessError as exc:
             raise _relabel(exc, {"contacts": labels_contacts, "surfaces": labels_surfaces}) from None
 

@@ -13,8 +13,8 @@ from .contacts import ContactKind, ContactPoint, PointContact, Representation, S
 from .directions import disturbance_directions, paper76, sphere, unit_directions
 from .errors import GrasplessError, SolverError
 from .backends.fast import FastEngine
-from .measure import METHODS, evaluate
-from .pieces import MAX_PIECES, TooManyPieces
+from .measure import METHODS, evaluate, threshold_along
+from .pieces import MAX_PIECES, Pieces, TooManyPieces
 from .problem import Problem, mass_matrix
 from .problem_file import load_problem, problem_from_dict
 from .radius import RadiusResult, radius
@@ -27,6 +27,7 @@ __all__ = [
     "ContactPoint",
     "FastEngine",
     "GrasplessError",
+    "Pieces",
     "PointContact",
     "Problem",
     "RadiusResult",
@@ -44,5 +45,6 @@ __all__ = [
     "problem_from_dict",
     "radius",
     "sphere",
+    "threshold_along",
     "unit_directions",
 ]

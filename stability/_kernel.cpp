@@ -56,6 +56,10 @@ constexpr int FACETS = 16;       // valid inequalities kept per piece
 constexpr int SHARED_RAYS = 32;  // Farkas rays kept for all pieces
 constexpr int SHARED_BASES = 8;  // feasible equilibrium bases kept for all pieces
 constexpr int POOL = 64;         // optimal duals of one direction tried on its other pieces
+constexpr int LOWER = 8;         // inequalities kept per piece from its entry LPs
+// Two intervals of a ray chain when the entry of one is within this (relative, in the LP's units)
+// of the reach of the other: the LPs settle each end to about 1e-9.
+constexpr double CHAIN_TOL = 1e-8;
 
 enum Status { OPTIMAL = 0, UNBOUNDED = 1, INFEASIBLE = 2, REACHED = 3, FAILED = 4 };
 
@@ -67,6 +71,8 @@ struct Simplex {
   const int* cols = nullptr;    // the piece's union columns (nj)
   double ray[6] = {0, 0, 0, 0, 0, 0};
   bool with_z = false;
+  bool z_phase1 = false;  // z priced in phase 1 too (an interval's LP: the ray may start off the piece)
+  double zsign = 1.0;     // phase 2 maximizes zsign * z: +1 the exit of the ray, -1 its entry
   std::vector<int> basis;     // m local variables
   std::vector<char> basic;    // per local variable
   std::vector<double> binv;   // m x m, row-major
@@ -81,6 +87,7 @@ struct Simplex {
     xb.resize(m), y.resize(m), alpha.resize(m), work.resize(2 * m * m);
     sgn.resize(m);
     iterations = 0;
+    zsign = 1.0, z_phase1 = false;
     for (int r = 0; r < m; ++r) sgn[r] = rhs[r] < 0.0 ? -1.0 : 1.0;
   }
   int zvar() const { return nj; }
@@ -248,7 +255,7 @@ struct Simplex {
 
   double cost(int v, int phase) const {
     if (phase == 1) return is_art(v) ? -1.0 : 0.0;
-    return v == nj ? 1.0 : 0.0;
+    return v == nj ? zsign : 0.0;
   }
   void duals(int phase) {
     std::fill(y.begin(), y.end(), 0.0);
@@ -269,7 +276,7 @@ struct Simplex {
     for (int r = 0; r < m; ++r) xs = std::max(xs, std::fabs(xb[r]));
     double best = DUAL_TOL / xs;
     int q = -1;
-    int last = (phase == 2 && with_z) ? nj : nj - 1;
+    int last = with_z && (phase == 2 || z_phase1) ? nj : nj - 1;
     for (int v = 0; v <= last; ++v) {
       if (basic[v]) continue;
       double d = cost(v, phase) - dot_column(v, y.data());
@@ -388,15 +395,18 @@ struct Simplex {
   }
 
   // Phase 1 from the artificial basis: OPTIMAL (feasible; artificials driven out where possible)
-  // or INFEASIBLE (y then holds a Farkas ray).
-  Status phase1(int max_iter) {
+  // or INFEASIBLE (y then holds a Farkas ray). z stays at 0 (the equilibrium's LP) unless
+  // ``free_z``: then any z >= 0 is feasible (whether the ray meets the piece at all).
+  Status phase1(int max_iter, bool free_z = false) {
     std::vector<int> vars(m);
     for (int r = 0; r < m; ++r) vars[r] = nj + 1 + r;
     bool z = with_z;
-    with_z = false;
-    if (!load(vars)) return with_z = z, FAILED;
+    with_z = free_z && z;
+    z_phase1 = with_z;
+    if (!load(vars)) return with_z = z, z_phase1 = false, FAILED;
     Status s = run(1, INF, max_iter);
     with_z = z;
+    z_phase1 = false;
     if (s != OPTIMAL) return FAILED;
     double infeas = 0.0;
     for (int r = 0; r < m; ++r)
@@ -405,16 +415,15 @@ struct Simplex {
       duals(1);  // y^T a_k >= 0 on the piece, y^T rhs = -infeasibility < 0
       return INFEASIBLE;
     }
-    // Drive basic artificials (at zero) out where a structural column can replace them.
+    // Drive basic artificials (at zero) out where a structural column (or a free z) can replace them.
+    const int last = free_z && with_z ? nj : nj - 1;
     for (int r = 0; r < m; ++r) {
       if (!is_art(basis[r])) continue;
       double best = 1e-7;
       int q = -1;
-      for (int v = 0; v < nj; ++v) {
+      for (int v = 0; v <= last; ++v) {
         if (basic[v]) continue;
-        double a = 0.0;
-        const double* col = at + static_cast<size_t>(cols[v]) * m;
-        for (int c = 0; c < m; ++c) a += binv[r * m + c] * col[c];
+        double a = dot_column(v, binv.data() + r * m);
         if (std::fabs(a) > best) best = std::fabs(a), q = v;
       }
       if (q >= 0) {
@@ -439,6 +448,9 @@ struct Piece {
   std::vector<double> facets;    // FACETS x m
   int n_facets = 0;
   int farkas = -1;               // index into the shared rays that refuted it last time
+  std::vector<int> entries;      // D x m bases of the entry LPs (min z), lazily sized
+  std::vector<double> lower;     // LOWER x m valid inequalities from entry LPs and their Farkas rays
+  int n_lower = 0;
 };
 
 // The basis of one direction's best piece with its inverse, while A and the rays stay: if it
@@ -506,9 +518,10 @@ class Kernel {
                      py::array_t<double, py::array::c_style | py::array::forcecast> rhs,
                      py::array_t<double, py::array::c_style | py::array::forcecast> rays,
                      py::array_t<double, py::array::c_style | py::array::forcecast> factors, double threshold,
-                     bool per_direction, py::object fallback, py::object progress) {
+                     bool per_direction, bool chain, py::object fallback, py::object progress) {
     load(at, rhs, rays, factors, fallback, progress);
     std::vector<int> admissible = admissibility();
+    set_others(admissible, chain);
     py::array_t<double> values(n_dir_);
     py::array_t<bool> exact(n_dir_);
     int meets = -1;
@@ -519,33 +532,46 @@ class Kernel {
     stats["lp_solves"] = solves_, stats["equilibrium_lps"] = eq_lps_, stats["ray_lps"] = solves_ - eq_lps_;
     stats["certified_rays"] = certified_, stats["shared_certificates"] = shared_certificates_;
     stats["iterations"] = iterations_, stats["fallbacks"] = fallbacks_, stats["bounded_by_duals"] = covered_;
+    stats["chain_lps"] = chain_lps_;
     return py::make_tuple(adm, values, exact, meets, stats);
   }
 
-  // z_ij (in the LP's units, times c_i) of each piece in ``pieces`` for every direction, as
-  // (len(pieces), n_dir): the stability radius needs each piece's value, not only the best.
-  // ``pieces`` must be admissible for this rhs (evaluate finds them); warm starts and
-  // certificates are those of evaluate.
-  py::array_t<double> piece_rays(py::array_t<double, py::array::c_style | py::array::forcecast> at,
-                                 py::array_t<double, py::array::c_style | py::array::forcecast> rhs,
-                                 py::array_t<double, py::array::c_style | py::array::forcecast> rays,
-                                 py::array_t<double, py::array::c_style | py::array::forcecast> factors,
-                                 py::array_t<int, py::array::c_style | py::array::forcecast> pieces,
-                                 py::object fallback) {
+  // The interval [a_ij, b_ij] (LP units times c_i; nan, nan where the ray misses the piece) of
+  // each piece in ``pieces`` for every direction, as two (len(pieces), n_dir) arrays: what the
+  // stability radius needs (each piece's values, not only the best). ``held`` flags the pieces
+  // that hold the equilibrium for this rhs (evaluate finds them: their a_ij is 0 and b_ij is the
+  // ray LP's); warm starts and certificates are those of evaluate.
+  py::tuple intervals(py::array_t<double, py::array::c_style | py::array::forcecast> at,
+                      py::array_t<double, py::array::c_style | py::array::forcecast> rhs,
+                      py::array_t<double, py::array::c_style | py::array::forcecast> rays,
+                      py::array_t<double, py::array::c_style | py::array::forcecast> factors,
+                      py::array_t<int, py::array::c_style | py::array::forcecast> pieces,
+                      py::array_t<bool, py::array::c_style | py::array::forcecast> held, py::object fallback) {
     load(at, rhs, rays, factors, fallback, py::none());
     const int count = static_cast<int>(pieces.size());
+    if (held.size() != count) throw std::invalid_argument("kernel: pieces and held of different lengths");
     const int* idx = pieces.data();
+    const bool* h = held.data();
     for (int t = 0; t < count; ++t)
       if (idx[t] < 0 || idx[t] >= n_pieces_) throw std::out_of_range("kernel: no such piece");
-    py::array_t<double> out(std::vector<py::ssize_t>{count, n_dir_});
-    double* dst = out.mutable_data();
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    py::array_t<double> lo(std::vector<py::ssize_t>{count, n_dir_}), hi(std::vector<py::ssize_t>{count, n_dir_});
+    double* a = lo.mutable_data();
+    double* b = hi.mutable_data();
     for (int t = 0; t < count; ++t) {
       for (int i = 0; i < n_dir_; ++i) {
+        const size_t k = static_cast<size_t>(t) * n_dir_ + i;
         bool reached;
-        dst[static_cast<size_t>(t) * n_dir_ + i] = ray(i, idx[t], INF, reached);
+        if (h[t]) {
+          a[k] = 0.0, b[k] = ray(i, idx[t], INF, reached);
+        } else if (entry(i, idx[t], a[k])) {
+          b[k] = exit(i, idx[t], INF, reached);
+        } else {
+          a[k] = b[k] = nan;
+        }
       }
     }
-    return out;
+    return py::make_tuple(lo, hi);
   }
 
  private:
@@ -577,7 +603,7 @@ class Kernel {
     factors_.assign(factors.data(), factors.data() + n_dir_);
     fallback_ = fallback;
     progress_ = progress;
-    solves_ = fallbacks_ = certified_ = eq_lps_ = shared_certificates_ = covered_ = 0;
+    solves_ = fallbacks_ = certified_ = eq_lps_ = shared_certificates_ = covered_ = chain_lps_ = 0;
     iterations_ = 0;
     for (auto& f : shared_) {
       f.yr = 0.0;
@@ -610,7 +636,13 @@ class Kernel {
   Simplex lp_;
   py::object fallback_, progress_;
   long solves_ = 0, fallbacks_ = 0, iterations_ = 0, certified_ = 0, eq_lps_ = 0, shared_certificates_ = 0;
-  long covered_ = 0;
+  long covered_ = 0, chain_lps_ = 0;
+  // The union's chain along a ray: the pieces that do not hold the equilibrium (empty unless
+  // chaining), and per piece this direction's state (0 untried, 1 entry known, 2 settled).
+  std::vector<int> others_;
+  std::vector<char> chain_state_;
+  std::vector<double> entry_at_;
+  std::vector<int> chain_first_;  // per direction: the piece that extended its chain last time
 
   int nj(int j) const { return offsets_[j + 1] - offsets_[j]; }
   const int* cols(int j) const { return cols_.data() + offsets_[j]; }
@@ -990,6 +1022,191 @@ class Kernel {
     return {best, exact};
   }
 
+
+  // -- the union's chain along a ray ------------------------------------------------------
+
+  void set_others(const std::vector<int>& admissible, bool chain) {
+    others_.clear();
+    if (!chain) return;
+    for (int j = 0, k = 0; j < n_pieces_; ++j) {
+      if (k < static_cast<int>(admissible.size()) && admissible[k] == j) {
+        ++k;
+        continue;
+      }
+      others_.push_back(j);
+    }
+    chain_state_.assign(n_pieces_, 0);
+    entry_at_.assign(n_pieces_, INF);
+    if (chain_first_.size() != static_cast<size_t>(n_dir_)) chain_first_.assign(n_dir_, -1);
+  }
+
+  // Bounds [lo, hi] (times c_i) on the interval of piece j along ray i from its kept inequalities
+  // y (y^T a_k >= 0 on the piece: y^T rhs + t y^T ray >= 0 for every t the ray spends in it); hi
+  // below lo: the ray misses it.
+  void chain_bounds(int i, int j, double& lo, double& hi) const {
+    const Piece& p = pieces_[j];
+    const double* ray = rays_.data() + 6 * i;
+    lo = 0.0, hi = INF;
+    auto apply = [&](const double* y) {
+      double rate = 0.0, reach = 0.0;
+      for (int r = 0; r < 6; ++r) rate -= y[r] * ray[r];
+      for (int r = 0; r < m_; ++r) reach += y[r] * rhs_[r];
+      if (rate > 1e-12) {
+        hi = std::min(hi, reach / rate);
+      } else if (rate < -1e-12) {
+        lo = std::max(lo, reach / rate);
+      } else if (reach < -1e-9) {
+        hi = -INF;
+      }
+    };
+    for (int f = 0; f < std::min(p.n_facets, FACETS); ++f) apply(p.facets.data() + static_cast<size_t>(f) * m_);
+    for (int f = 0; f < std::min(p.n_lower, LOWER); ++f) apply(p.lower.data() + static_cast<size_t>(f) * m_);
+    if (p.farkas >= 0 && p.farkas < static_cast<int>(shared_.size()) && refuted_by(shared_[p.farkas], j))
+      apply(shared_[p.farkas].y.data());
+    lo *= factors_[i], hi *= factors_[i];
+  }
+
+  void add_lower(Piece& p, int phase) {
+    lp_.duals(phase);
+    if (p.lower.empty()) p.lower.assign(static_cast<size_t>(LOWER) * m_, 0.0);
+    double size = 0.0;
+    for (double v : lp_.y) size = std::max(size, std::fabs(v));
+    if (!(size > 0.0)) return;
+    double* dst = p.lower.data() + static_cast<size_t>(p.n_lower % LOWER) * m_;
+    for (int r = 0; r < m_; ++r) dst[r] = lp_.y[r] / size;
+    ++p.n_lower;
+  }
+
+  // Loads the basis ``codes`` (union codes) of the marked piece j; whether it is primal feasible.
+  bool start_at(int j, const int* codes) {
+    std::vector<int>& vars = vars_;
+    return codes[0] != EMPTY && to_local(j, codes, vars) && lp_.load(vars) && lp_.primal_feasible(true);
+  }
+
+  // a_ij (times c_i), the smallest t >= 0 with t l_i in piece j; false when the ray misses it.
+  bool entry(int i, int j, double& a) {
+    Piece& p = pieces_[j];
+    setup(j, i);
+    mark(j);
+    lp_.zsign = -1.0;
+    const double c = factors_[i];
+    if (p.entries.empty()) p.entries.assign(static_cast<size_t>(n_dir_) * m_, EMPTY);
+    int* slot = p.entries.data() + static_cast<size_t>(i) * m_;
+    bool started = start_at(j, slot) || (!p.rays.empty() && start_at(j, p.rays.data() + static_cast<size_t>(i) * m_));
+    ++solves_, ++chain_lps_;
+    lp_.iterations = 0;
+    Status s = FAILED;
+    if (started) {
+      s = lp_.run(2, INF, iter_cap(j));
+    } else {
+      Status f = lp_.phase1(iter_cap(j), true);
+      if (f == INFEASIBLE) {  // y^T a >= 0 on the piece and on z's column, y^T rhs < 0: a miss
+        iterations_ += lp_.iterations;
+        add_lower(p, 1);
+        return false;
+      }
+      if (f == OPTIMAL) s = lp_.run(2, INF, iter_cap(j));
+    }
+    iterations_ += lp_.iterations;
+    if (s == OPTIMAL && lp_.max_weight() > MAX_WEIGHT) s = FAILED;
+    if (s == OPTIMAL) {
+      to_codes(j, slot);
+      a = lp_.zvalue() * c;
+      add_lower(p, 2);
+      return true;
+    }
+    ++fallbacks_;
+    const double v = py::cast<double>(fallback_(2, j, i));
+    if (std::isnan(v)) return false;
+    a = v * c;
+    return true;
+  }
+
+  // b_ij (times c_i) of a piece the ray meets, from its entry basis; stops at ``stop``.
+  double exit(int i, int j, double stop, bool& reached) {
+    Piece& p = pieces_[j];
+    reached = false;
+    last_has_y_ = false;
+    setup(j, i);
+    mark(j);
+    const double c = factors_[i];
+    const double lp_stop = stop < INF ? stop / c : INF;
+    if (p.rays.empty()) p.rays.assign(static_cast<size_t>(n_dir_) * m_, EMPTY);
+    int* slot = p.rays.data() + static_cast<size_t>(i) * m_;
+    bool started = start_at(j, slot) || (!p.entries.empty() && start_at(j, p.entries.data() + static_cast<size_t>(i) * m_));
+    ++solves_, ++chain_lps_;
+    lp_.iterations = 0;
+    Status s = FAILED;
+    if (started) {
+      s = lp_.run(2, lp_stop, iter_cap(j));
+    } else if (lp_.phase1(iter_cap(j), true) == OPTIMAL) {
+      s = lp_.run(2, lp_stop, iter_cap(j));
+    }
+    iterations_ += lp_.iterations;
+    if ((s == OPTIMAL || s == REACHED) && lp_.max_weight() > MAX_WEIGHT) s = FAILED;
+    if (s == OPTIMAL || s == REACHED) {
+      to_codes(j, slot);
+      if (s == OPTIMAL) {
+        add_facet(p);  // leaves the duals in lp_.y
+        last_y_ = lp_.y, last_has_y_ = true;
+      }
+      reached = s == REACHED;
+      return lp_.zvalue() * c;
+    }
+    if (s == UNBOUNDED) return INF;
+    ++fallbacks_;
+    const double v = py::cast<double>(fallback_(3, j, i));
+    return std::isnan(v) ? -INF : v * c;
+  }
+
+  // z_i of the union: the end of the chain of intervals from 0, whose first links (the pieces
+  // holding the equilibrium) reach ``reach`` (exact); a lower bound >= U once it passes U.
+  std::pair<double, bool> chain(int i, double reach, double U) {
+    if (others_.empty()) return {reach, true};
+    const double c = factors_[i];
+    auto slack = [&](double r) { return CHAIN_TOL * std::max(c, r); };  // CHAIN_TOL max(1, r / c), times c
+    std::vector<std::pair<double, int>>& order = rest_;
+    order.clear();
+    for (int j : others_) {
+      chain_state_[j] = 0;
+      double lo, hi;
+      chain_bounds(i, j, lo, hi);
+      entry_at_[j] = lo;  // a lower bound until the entry LP replaces it
+      if (hi > reach + slack(reach) && lo <= hi) order.emplace_back(j == chain_first_[i] ? INF : hi, j);
+    }
+    std::sort(order.begin(), order.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+    double R = reach;
+    for (bool grown = true; grown;) {
+      grown = false;
+      for (const auto& [hi, j] : order) {
+        if (chain_state_[j] == 2) continue;
+        if (hi <= R + slack(R)) break;  // cannot extend R, now or later; sorted: neither can the rest
+        if (entry_at_[j] > R + slack(R)) continue;  // not reached yet
+        if (covered(j)) {  // a dual of a shorter link bounds it by R
+          ++covered_, chain_state_[j] = 2;
+          continue;
+        }
+        if (chain_state_[j] == 0) {
+          chain_state_[j] = 1;
+          if (!entry(i, j, entry_at_[j])) {
+            chain_state_[j] = 2;
+            continue;
+          }
+          if (entry_at_[j] > R + slack(R)) continue;
+        }
+        bool reached;
+        const double b = exit(i, j, U, reached);
+        chain_state_[j] = 2;
+        if (b > R) {
+          R = b, grown = true, chain_first_[i] = j;
+          if (reached || R >= U) return {R, std::isinf(R)};
+        }
+        pool_add();
+      }
+    }
+    return {R, true};
+  }
+
   int search(const std::vector<int>& admissible, double threshold, bool per_direction, double* values, bool* exact) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     std::fill(values, values + n_dir_, nan);
@@ -1005,6 +1222,11 @@ class Kernel {
         int i = order[k];
         double ub = -INF;
         for (int j : admissible) ub = std::max(ub, upper_bound(i, j));
+        for (int j : others_) {  // the chain ends in some piece
+          double lo, hi;
+          chain_bounds(i, j, lo, hi);
+          if (lo <= hi) ub = std::max(ub, hi);
+        }
         if (ub < threshold) {
           values[i] = ub;
           return 0;
@@ -1013,7 +1235,10 @@ class Kernel {
     }
     for (int i : order) {
       if (progress_ && !progress_.is_none()) progress_(1);
-      auto [v, ex] = direction_value(i, admissible, per_direction ? INF : U);
+      const double Ui = per_direction ? INF : U;
+      std::pair<double, bool> found = direction_value(i, admissible, Ui);
+      if (found.second && !std::isinf(found.first)) found = chain(i, found.first, Ui);
+      const auto [v, ex] = found;
       values[i] = v, exact[i] = ex;
       if (winner_[i] >= 0) latest_ = winner_[i];
       if (ex && v < U && !per_direction) {
@@ -1218,9 +1443,10 @@ PYBIND11_MODULE(_kernel, mod) {
       .def("piece_columns", [](const Kernel& k, int j) { return k.piece_columns(j); }, py::arg("piece"))
       .def_readwrite("max_iterations", &Kernel::max_iterations)
       .def("evaluate", &Kernel::evaluate, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
-           py::arg("threshold"), py::arg("per_direction"), py::arg("fallback"), py::arg("progress"))
-      .def("piece_rays", &Kernel::piece_rays, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
-           py::arg("pieces"), py::arg("fallback"));
+           py::arg("threshold"), py::arg("per_direction"), py::arg("chain"), py::arg("fallback"), py::arg("progress"))
+      .def("intervals", &Kernel::intervals, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
+           py::arg("pieces"), py::arg("held"), py::arg("fallback"))
+;
   mod.def("independent_bases", &independent_bases, py::arg("vectors"), py::arg("rank"), py::arg("tol"),
           py::arg("strict"), py::arg("budget"));
 }

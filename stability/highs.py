@@ -120,8 +120,15 @@ def solve_fresh(cost: np.ndarray, a: np.ndarray, rhs: np.ndarray, z_upper: float
 _FINAL = {Status.kOptimal, Status.kInfeasible, Status.kUnbounded, Status.kUnboundedOrInfeasible}
 
 
-#: Retries for a run that ends without a verdict: (option, value while retrying, value after).
-_RETRIES = (None, ("simplex_strategy", 4, 1), ("presolve", "on", "off"), ("solver", "ipm", "choose"))
+#: Retries for a run that ends without a verdict: (options, values while retrying, values after).
+#: The last relaxes the feasibility tolerances to HiGHS's defaults (1e-7): a ray that grazes a
+#: piece within 1e-9 of its boundary (a support tilted by 1e-5 rad) left every other variant
+#: without a verdict, and at 1e-7 HiGHS settles it.
+_RELAXED = 1e-7
+_RETRIES = (None, (("simplex_strategy",), (4,), (1,)), (("presolve",), ("on",), ("off",)),
+            (("solver",), ("ipm",), ("choose",)),
+            (("primal_feasibility_tolerance", "dual_feasibility_tolerance"), (_RELAXED, _RELAXED),
+             (FEASIBILITY_TOL, FEASIBILITY_TOL)))
 
 
 def solve(h: highspy.Highs) -> Status:
@@ -130,20 +137,22 @@ def solve(h: highspy.Highs) -> Status:
     A warm-started dual simplex sometimes ends without a verdict (``kUnknown``, seen on random
     problems with many fingers): it is retried from scratch, then with the primal simplex, then
     with presolve, then with the interior-point solver (which settles the barely infeasible
-    equilibrium LPs of a box tilted by ~1e-5 rad, where every simplex variant gave up).
+    equilibrium LPs of a box tilted by ~1e-5 rad, where every simplex variant gave up), then with
+    HiGHS's default tolerances (:data:`_RELAXED`).
     """
     h.run()
     status = h.getModelStatus()
     for retry in _RETRIES:
         if status in _FINAL:
             break
-        if retry is not None:
-            h.setOptionValue(retry[0], retry[1])
+        options, trying, after = retry if retry is not None else ((), (), ())
+        for option, value in zip(options, trying):
+            h.setOptionValue(option, value)
         h.clearSolver()
         h.run()
         status = h.getModelStatus()
-        if retry is not None:
-            h.setOptionValue(retry[0], retry[2])
+        for option, value in zip(options, after):
+            h.setOptionValue(option, value)
     return status
 
 

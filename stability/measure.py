@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
+
+import numpy as np
 
 from .backends import brute_force, fast
+from .directions import sqrt_psd
 from .errors import GrasplessError
-from .pieces import MAX_PIECES
+from .pieces import MAX_PIECES, Pieces
 from .problem import Problem
 from .result import Result
-from .validation import check_integer, check_number
+from .validation import check_array, check_integer, check_number
 
 #: Relative tolerance of threshold queries: z >= t (1 - 1e-9) counts as z >= t.
 THRESHOLD_RTOL = 1e-9
@@ -23,6 +27,7 @@ def evaluate(
     problem: Problem,
     *,
     method: str = "fast",
+    pieces: Pieces | str | None = None,
     threshold: float | None = None,
     per_direction: bool = False,
     max_pieces: int = MAX_PIECES,
@@ -30,9 +35,13 @@ def evaluate(
 ) -> Result:
     """The stability measure z of Maeda & Arai (Eq. 10-12) for ``problem``.
 
-    ``z = min_i max_j z_ij`` where ``z_ij`` is the largest ``z >= 0`` with
-    ``z l_i = Q_known + W_j C_j k``, ``τ_j = J_jᵀ C_j k``, ``k >= 0``, over the directions
-    ``l_i = M^½ u_i`` and the pieces ``j`` of A that hold the undisturbed equilibrium.
+    ``z = min_i z_i`` over the directions ``l_i = M^½ u_i``. Each piece ``j`` of A holds the ray
+    ``t l_i = Q_known + W_j C_j k``, ``τ_j = J_jᵀ C_j k``, ``k >= 0`` on an interval
+    ``[a_ij, b_ij]`` of t, and ``z_i`` is, by the rule ``pieces``: the end of the chain of those
+    intervals from 0 (``"union"``, Eq. 10 over the union A); ``max_j b_ij`` over the pieces with
+    ``a_ij = 0`` (``"admissible"``, the paper's LP (11)-(12) with the admissibility rule); or
+    ``b_i`` of one piece holding every contact (``"rigid"``, rigid-body statics). The disturbance
+    at the limit of direction i is ``Q_dist = −z_i l_i``.
 
     Parameters
     ----------
@@ -41,6 +50,9 @@ def evaluate(
     method:
         ``"fast"`` (the default: pruned search with basis certificates, caches per geometry) or
         ``"brute_force"`` (one fresh LP per direction per piece: the reference).
+    pieces:
+        ``"union"``, ``"admissible"`` or ``"rigid"`` (:class:`stability.Pieces`); None (the
+        default): the problem's own (:attr:`Problem.pieces`, ``"union"`` unless it says otherwise).
     threshold:
         Answer "z >= threshold?" (``Result.meets_threshold``, up to a relative 1e-9), stopping as
         soon as that is known; ``z`` is then a bound (see :class:`Result`), unless
@@ -60,22 +72,64 @@ def evaluate(
     if not isinstance(problem, Problem):
         raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
     max_pieces = check_integer(max_pieces, "max_pieces", minimum=1)
+    rule = problem.pieces if pieces is None else Pieces.parse(pieces)
     if threshold is not None:
         threshold = check_number(threshold, "threshold")
         # "z >= t" up to a relative THRESHOLD_RTOL, so that t = z (from any path) answers yes.
         query = threshold - THRESHOLD_RTOL * abs(threshold)
     if method == "fast":
         if threshold is None:
-            return fast.evaluate(problem, per_direction=per_direction, max_pieces=max_pieces, progress=progress)
-        result = fast.evaluate(problem, threshold=query, per_direction=per_direction, max_pieces=max_pieces,
-                               progress=progress)
+            return fast.evaluate(problem, pieces=rule, per_direction=per_direction, max_pieces=max_pieces,
+                                 progress=progress)
+        result = fast.evaluate(problem, pieces=rule, threshold=query, per_direction=per_direction,
+                               max_pieces=max_pieces, progress=progress)
         return dataclasses.replace(result, threshold=threshold)
     try:
         backend = METHODS[method]
     except KeyError:
         raise GrasplessError(f"Expected a method in {sorted(METHODS)}, got {method!r}", "method") from None
-    result = backend(problem, max_pieces=max_pieces)
+    result = backend(problem, max_pieces=max_pieces, pieces=rule)
     if threshold is None:
         return result
     meets = result.feasible and (math.isinf(result.z) or result.z >= query)
     return dataclasses.replace(result, threshold=threshold, meets_threshold=meets)
+
+
+def threshold_along(
+    problem: Problem,
+    disturbance: Any,
+    *,
+    method: str = "fast",
+    pieces: Pieces | str | None = None,
+    max_pieces: int = MAX_PIECES,
+) -> np.ndarray | float:
+    """The largest multiple ``s`` of a physical disturbance that the contacts resist: every
+    ``Q_dist = σ d`` with ``0 <= σ < s`` leaves the motion unchanged (z along that one direction).
+
+    ``disturbance`` is ``d`` [N, N·m]: a wrench (6,) in the object frame, a force at the COM and a
+    moment about it, or several as rows (K, 6); the answer is in units of ``d`` (N for a unit
+    force, N·m for a unit moment), one per row, ``inf`` where no multiple breaks the motion and
+    ``nan`` when the problem is infeasible. It is Eq. (12) along the ray ``l = −d / ‖d‖_M``
+    (``u = −M^-½ d / ‖M^-½ d‖``, the disturbance being ``−z l``): ``s = z / ‖d‖_M``, with
+    ``‖d‖_M = √(dᵀ M⁻¹ d)``. ``method``, ``pieces`` and ``max_pieces`` are as for :func:`evaluate`.
+
+    >>> import stability
+    >>> p = stability.load_problem("examples/paper/stationary.json")
+    >>> round(float(stability.threshold_along(p, [1, 0, 0, 0, 0, 0])), 4)  # μ m g along an edge [N]
+    1.96
+    """
+    if not isinstance(problem, Problem):
+        raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
+    single = isinstance(disturbance, (list, tuple, np.ndarray)) and len(disturbance) == 6 and all(
+        np.ndim(x) == 0 for x in disturbance)
+    rows = check_array([disturbance] if single else disturbance, "disturbance", (None, 6),
+                       "a wrench [fx, fy, fz, mx, my, mz] or a list of them")
+    if len(rows) == 0 or np.any(np.abs(rows).max(axis=1) == 0.0):
+        raise GrasplessError("Expected nonzero wrenches", "disturbance")
+    inverse_sqrt = np.linalg.inv(sqrt_psd(problem.mass_matrix))
+    weighted = rows @ inverse_sqrt  # M^-½ d (M^-½ is symmetric)
+    norms = np.linalg.norm(weighted, axis=1)
+    along = dataclasses.replace(problem, directions=-weighted / norms[:, None])
+    result = evaluate(along, method=method, pieces=pieces, per_direction=True, max_pieces=max_pieces)
+    values = result.direction_values / norms
+    return float(values[0]) if single else values

@@ -4,24 +4,84 @@ Each piece ``i`` takes a maximal subset of C_env whose normal wrenches ``(n_j, p
 linearly independent, plus every force-controlled contact, and contributes::
 
     Q = W_i C_i k,   τ_i = J_iᵀ C_i k,   k >= 0.
+
+How a ray ``t l_i`` is measured against the pieces is the rule :class:`Pieces`: each piece j
+holds the ray on an interval ``[a_ij, b_ij]`` of t (convex: a piece is), and
+
+- ``union``: ``z_i`` is the end of the chain of intervals that starts at 0 (Eq. 10 over A);
+- ``admissible``: ``z_i = max b_ij`` over the pieces with ``a_ij = 0`` (the paper's LP (11)-(12),
+  each piece on its own, with the admissibility rule);
+- ``rigid``: one piece with every contact (the Minkowski sum of all their cones: rigid-body
+  statics), ``z_i = b_i``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
 from .contacts import ContactPoint
 from .errors import GrasplessError
 from .scaling import LpScaling, normalize_columns
+from .validation import check_enum
 
 #: Relative tolerance for linear independence of normal wrenches.
 RANK_RTOL = 1e-9
 #: Default cap on the candidate pieces of one problem (``evaluate(..., max_pieces=)``): the
 #: pieces grow combinatorially with the contacts (a polygon of k vertices has C(k, 3)).
 MAX_PIECES = 20_000
+#: Two intervals of a ray chain (``pieces = "union"``) when the entry of one is within this of
+#: the reach of the other, relative to max(the LP's unit, the reach): the LPs settle each end to
+#: about 1e-9 of that unit, so intervals that touch in exact arithmetic may miss by that much.
+CHAIN_RTOL = 1e-8
+
+
+class Pieces(str, Enum):
+    """How a ray of Eq. (12) is measured against the pieces of A (see the module's docstring).
+
+    ``UNION`` (the default) is Eq. (10) along each ray: exact, continuous in the pose, the value a
+    physics simulator gives; ``ADMISSIBLE`` is today's rule of the paper's LP (11)-(12), kept bit
+    for bit; ``RIGID`` puts every contact in one piece (rigid-body statics: one LP per ray, for
+    any number of contacts).
+    """
+
+    UNION = "union"
+    ADMISSIBLE = "admissible"
+    RIGID = "rigid"
+
+    @classmethod
+    def parse(cls, value: object, field_name: str = "pieces") -> Pieces:
+        """The rule named by ``value`` (a :class:`Pieces` or its string: ``"union"``,
+        ``"admissible"`` or ``"rigid"``); any other value raises :class:`GrasplessError` naming the
+        field ``field_name``."""
+        return check_enum(cls, value, field_name)
+
+
+def chain_ends(lo: np.ndarray, hi: np.ndarray, unit: np.ndarray | float = 1.0) -> np.ndarray:
+    """``z_i`` of the union along each ray: the end of the chain of intervals from 0.
+
+    ``lo`` and ``hi`` (P, N) hold each piece's interval ``[a_ij, b_ij]`` along each of N rays
+    (nan where the ray misses the piece; ``hi`` inf where unbounded); ``unit`` (N,) or a scalar is
+    the size the tolerance :data:`CHAIN_RTOL` is relative to (with the reach). Intervals are
+    linked when ``a <= reach + CHAIN_RTOL · max(unit, reach)``; a ray that no interval holds at 0
+    gives nan.
+    """
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    unit = np.broadcast_to(np.asarray(unit, float), lo.shape[1:])
+    met = ~np.isnan(lo)
+    start = (met & (lo <= CHAIN_RTOL * unit)).any(axis=0)
+    reach = np.where(start, 0.0, np.nan)
+    while True:
+        slack = CHAIN_RTOL * np.maximum(unit, np.where(np.isfinite(reach), reach, 0.0))
+        linked = met & (lo <= (reach + slack)[None, :])
+        grown = np.fmax(reach, np.where(linked, hi, -np.inf).max(axis=0, initial=-np.inf))
+        grown = np.where(start, grown, np.nan)
+        if np.array_equal(grown, reach, equal_nan=True):
+            return reach
+        reach = grown
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,6 +180,13 @@ def independent_bases(vectors: np.ndarray, limit: int | None = None) -> np.ndarr
     if limit is not None and len(found) > limit:
         raise TooManyPieces.found(len(found), limit, m, rank, exact=True)
     return found.astype(np.intp)
+
+
+def rigid_basis(points: list[ContactPoint]) -> tuple[int, ...]:
+    """The one "basis" of ``pieces = "rigid"``: every C_env point (indices in the order they
+    appear among the C_env points of ``points``), so that the single piece is the Minkowski sum
+    of all the contacts' cones."""
+    return tuple(range(sum(p.in_env for p in points)))
 
 
 def build_pieces(points: list[ContactPoint], bases: list[tuple[int, ...]]) -> list[Piece]:

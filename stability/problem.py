@@ -12,6 +12,7 @@ from .contacts import ContactKind, ContactPoint, PointContact, Representation, S
 from .directions import unit_directions
 from .errors import GrasplessError
 from .friction import contact_edges
+from .pieces import Pieces
 from .scaling import check_conditioning, lever_scale
 from .surfaces import representative_points
 from .validation import check_number, check_positive_definite, check_vector
@@ -82,6 +83,9 @@ class Problem:
         Object velocity [v (m/s), ω (rad/s)] w.r.t. the fixed environment (6,).
     directions:
         ``"paper76"``, ``{"sphere": N}`` or an explicit (N, 6) list of ``u_i``.
+    pieces:
+        How each ray is measured against the pieces of A: ``"union"`` (the default),
+        ``"admissible"`` or ``"rigid"`` (:class:`stability.Pieces`; ``evaluate(pieces=)`` overrides it).
     """
 
     mass_matrix: np.ndarray
@@ -90,6 +94,7 @@ class Problem:
     surfaces: tuple[SurfaceContact, ...] = ()
     twist: np.ndarray = field(default_factory=lambda: np.zeros(6))
     directions: Any = "paper76"
+    pieces: Any = Pieces.UNION
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mass_matrix", _checked_mass_matrix(self.mass_matrix))
@@ -104,6 +109,7 @@ class Problem:
         if isinstance(self.directions, np.ndarray):
             object.__setattr__(self, "directions", self.directions.copy())
         unit_directions(self.directions)  # validate now, not at the first evaluation
+        object.__setattr__(self, "pieces", Pieces.parse(self.pieces))
         # The farthest contact from the COM: representative points lie in their polygons, so the
         # contacts and the polygons' vertices bound every contact point.
         reach = max(
@@ -127,7 +133,7 @@ class Problem:
         """Build a problem from ``mass`` [kg] and ``inertia`` [kg·m²], the 3 x 3 inertia about the COM.
 
         ``known_wrench`` [N, N·m] is Q_known (6,); ``**kwargs`` are the other fields of
-        :class:`Problem` (``contacts``, ``surfaces``, ``twist``, ``directions``).
+        :class:`Problem` (``contacts``, ``surfaces``, ``twist``, ``directions``, ``pieces``).
         """
         return cls(mass_matrix(mass, inertia), known_wrench, **kwargs)
 

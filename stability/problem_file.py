@@ -15,7 +15,8 @@ from .errors import GrasplessError
 from .problem import Problem, mass_matrix
 from .validation import MAX_MAGNITUDE, check_positive_definite, shown
 
-TOP_KEYS = {"description", "mass", "inertia", "mass_matrix", "known_wrench", "twist", "directions", "contacts", "surfaces"}
+TOP_KEYS = {"description", "mass", "inertia", "mass_matrix", "known_wrench", "twist", "directions", "pieces", "contacts",
+            "surfaces"}
 _COMMON = {"type": "kind", "normal": "normal", "friction": "friction", "edges": "edges"}
 #: File keys of a contact and of a surface, and the dataclass fields they fill.
 CONTACT_NAMES = {**_COMMON, "position": "p_in_object", "sliding_velocity": "sliding_velocity",
@@ -185,7 +186,7 @@ def problem_from_dict(data: dict) -> Problem:
     contacts = [_item(c, i, "contacts", CONTACT_NAMES, PointContact) for i, c in enumerate(_list(data, "contacts"))]
     surfaces = [_item(s, i, "surfaces", SURFACE_NAMES, SurfaceContact) for i, s in enumerate(_list(data, "surfaces"))]
     kwargs: dict[str, Any] = {"contacts": contacts, "surfaces": surfaces}
-    for key in ("twist", "directions"):
+    for key in ("twist", "directions", "pieces"):
         if key in data:
             kwargs[key] = data[key]
     return Problem(m, data["known_wrench"], **kwargs)

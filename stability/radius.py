@@ -4,11 +4,14 @@ The paper's z takes the worst of finitely many directions. The radius of the lar
 M⁻¹-weighted ball of disturbances that the contacts resist is, over every unit direction u of
 the weighted space (``l = M^½ u``)::
 
-    r* = inf_u f(u),   f(u) = max_j ρ_j(u),   ρ_j(u) = z_j(u) of Eq. (12).
+    r* = inf_u f(u),   f(u) = z(u) along the ray of u, by the rule ``pieces``.
 
-Each admissible piece ``T_j`` is convex and holds the undisturbed equilibrium (0), so the union
-is star-shaped about 0 and r* is the distance from 0 to its boundary. Two formulations, chosen
-by ``formulation`` (as hpp-centroidal-dynamics chooses its equilibrium's):
+Under ``"admissible"`` (and ``"rigid"``, one piece) ``f(u) = max_j ρ_j(u)`` over the pieces
+``T_j`` that hold the undisturbed equilibrium (0): each is convex, their union is star-shaped
+about 0, and r* is the distance from 0 to its boundary. Under ``"union"`` (the default) f is the
+end of the chain of every piece's interval along the ray, and r* is the radius of the ball
+about 0 inside the union of all the pieces (the distance from 0 to its complement). Two
+formulations, chosen by ``formulation`` (as hpp-centroidal-dynamics chooses its equilibrium's):
 
 - ``"facets"`` (:mod:`stability.radius_facets`): with position contacts only, every piece is a
   translated cone; its facets (Qhull) turn r* into a least-distance problem over one facet per
@@ -32,7 +35,7 @@ import numpy as np
 from .backends import brute_force, fast
 from .directions import sqrt_psd
 from .errors import GrasplessError
-from .pieces import MAX_PIECES
+from .pieces import MAX_PIECES, Pieces, chain_ends
 from .problem import Problem
 from .radius_cells import CellSearch
 from .radius_facets import FacetSearch, NotPointed, PieceFacets, cone_facets
@@ -69,7 +72,8 @@ class RadiusResult:
     feasible:
         False when no piece holds the undisturbed equilibrium (``lo`` and ``hi`` are then nan).
     pieces:
-        The admissible pieces (their number).
+        The pieces whose union was measured (their number): those that hold the equilibrium,
+        and under ``"union"`` every candidate piece.
     formulation:
         ``"facets"`` or ``"cells"``: the search that ran.
     regions:
@@ -126,6 +130,7 @@ def radius(
     *,
     formulation: str = "auto",
     method: str = "fast",
+    pieces: Pieces | str | None = None,
     max_pieces: int = MAX_PIECES,
     max_regions: int = 1_000_000,
 ) -> RadiusResult:
@@ -145,6 +150,9 @@ def radius(
     method:
         The pieces' LP values: ``"fast"`` (the compiled kernel) or ``"brute_force"`` (one fresh
         HiGHS LP per piece and direction: the reference).
+    pieces:
+        How each ray is measured (:class:`stability.Pieces`), as in :func:`stability.evaluate`;
+        None (the default): the problem's own.
     max_pieces:
         As in :func:`stability.evaluate`.
     max_regions:
@@ -168,14 +176,15 @@ def radius(
         backend = RADIUS_METHODS[method]
     except KeyError:
         raise GrasplessError(f"Expected a method in {sorted(RADIUS_METHODS)}, got {method!r}", "method") from None
+    rule = problem.pieces if pieces is None else Pieces.parse(pieces)
     start = time.perf_counter()
-    values_at = backend(problem, check_integer(max_pieces, "max_pieces", minimum=1))
+    values_at = backend(problem, check_integer(max_pieces, "max_pieces", minimum=1), rule)
     n_pieces = len(values_at.members)
     if n_pieces == 0:
         return RadiusResult(math.nan, math.nan, None, None, False, False, 0, formulation, 0, 0,
                             time.perf_counter() - start, tol)
     deadline = start + limit
-    facets = None if formulation == "cells" else problem_facets(problem, values_at.members)
+    facets = None if formulation == "cells" else problem_facets(problem, values_at.members, values_at.held)
     if facets is None and formulation == "facets":
         raise GrasplessError(
             "Expected position contacts only, whose pieces are pointed cones, for formulation='facets': "
@@ -194,13 +203,13 @@ def radius(
     return _result(problem, search, search.hi, n_pieces, "cells", start, tol)
 
 
-def problem_facets(problem: Problem, members: np.ndarray) -> list[PieceFacets] | None:
-    """Each admissible piece (its contact points ``members``) as facets in the weighted
-    coordinates, the pieces that are not full-dimensional left out; None when the facets do
-    not apply (a force finger, a cone that holds a line).
+def problem_facets(problem: Problem, members: np.ndarray, held: np.ndarray | None = None) -> list[PieceFacets] | None:
+    """Each piece (its contact points ``members``) as facets in the weighted coordinates, the
+    pieces that are not full-dimensional left out; None when the facets do not apply (a force
+    finger, a cone that holds a line).
 
     ``problem`` gives the contact points, M and Q_known; ``members`` holds one row of point
-    indices per admissible piece.
+    indices per piece, and ``held`` (default: all) flags those that hold the equilibrium.
     """
     points = problem.contact_points()
     if any(not p.in_env for p in points):
@@ -208,10 +217,11 @@ def problem_facets(problem: Problem, members: np.ndarray) -> list[PieceFacets] |
     inverse_sqrt = np.linalg.inv(sqrt_psd(problem.mass_matrix))
     apex = inverse_sqrt @ problem.known_wrench
     out = []
-    for row in members:
+    held = np.ones(len(members), bool) if held is None else held
+    for row, h in zip(members, held):
         generators = inverse_sqrt @ np.hstack([points[i].wrench_edges for i in row])
         try:
-            piece = cone_facets(generators, apex)
+            piece = cone_facets(generators, apex, bool(h))
         except NotPointed:
             return None
         if piece is not None:
@@ -220,7 +230,10 @@ def problem_facets(problem: Problem, members: np.ndarray) -> list[PieceFacets] |
 
 
 def _lp_value(values_at, u: np.ndarray | None) -> float:
-    return math.inf if u is None else float(np.max(values_at(u)))
+    if u is None:
+        return math.inf
+    lo, hi = values_at(u)
+    return float(chain_ends(lo[:, None], hi[:, None], values_at.unit(u))[0])
 
 
 def _result(problem: Problem, search, hi: float, pieces: int, formulation: str, start: float,

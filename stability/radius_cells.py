@@ -12,6 +12,17 @@ convex and positively homogeneous: ``γ_j(u) <= Σ_i λ_i γ_j(v_i)``. If ``f(u)
 bound is the exact minimum of f there. A piece with ρ = 0 at a vertex is left out of that cell's
 bound (weaker, still valid); one unbounded at every vertex makes f = inf on the cell.
 
+**The union's chain** (``pieces = "union"``). A piece that does not hold the equilibrium meets
+the ray ``t u`` on ``[a_j(u), b_j(u)]`` (where it meets it at all: on the convex cone over the
+piece). There ``1 / a_j`` is concave and ``1 / b_j`` convex, both positively homogeneous, so on a
+cell whose six vertices all meet the piece, with ``|u| = 1 <= Σ λ_i`` and ``Σ λ_i <= 1 / min_i c·v_i``
+(c the unit mean of the vertices)::
+
+    a_j(u) <= max_i a_j(v_i),   b_j(u) >= min_i b_j(v_i) · min_i c·v_i,
+
+a fixed interval inside every ray's own. The chain of those intervals from the admissible
+pieces' bound is a lower bound of f on the cell, which tightens as the cells shrink.
+
 **Limits.** A piece that holds the equilibrium on its boundary (ρ_j = 0 on a half-space of
 directions, as at a tipping point) is left out of every cell that straddles that boundary, so
 the bound may stall below hi: the search then stops at its time limit, uncertified.
@@ -32,6 +43,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .pieces import chain_ends
 from .radius_facets import least_distance
 
 #: Seed of the rotation of the starting orthants.
@@ -44,13 +56,31 @@ def starting_rotation() -> np.ndarray:
     return q * np.sign(np.diag(r))
 
 
-def cell_bound(vertices: np.ndarray, values: np.ndarray) -> tuple[float, np.ndarray | None]:
-    """A lower bound of ``f = max_j ρ_j`` on the cell ``cone(vertices)`` ∩ sphere and the
-    least-distance point of its relaxation (None when there is none).
+def cell_bound(vertices: np.ndarray, values: np.ndarray, entries: np.ndarray | None = None,
+               exits: np.ndarray | None = None, unit: float = 1.0) -> tuple[float, np.ndarray | None]:
+    """A lower bound of f on the cell ``cone(vertices)`` ∩ sphere and the least-distance point of
+    its relaxation (None when there is none).
 
-    ``vertices`` (6, 6) holds unit vectors as columns; ``values`` (P, 6) the ρ_j at them
-    (inf: unbounded).
+    ``vertices`` (6, 6) holds unit vectors as columns; ``values`` (P, 6) the ρ_j of the pieces that
+    hold the equilibrium at them (inf: unbounded), whose ``f = max_j ρ_j``. Under the union,
+    ``entries`` and ``exits`` (Q, 6) are the intervals ``[a_j, b_j]`` of the other pieces at the
+    vertices (nan where the ray misses one), which f follows on along the chain (see the module's
+    docstring); ``unit`` is the LPs' unit at the vertices (what the chain's tolerance is relative to).
     """
+    bound, point = _admissible_bound(vertices, values)
+    if entries is None or not len(entries) or math.isinf(bound):
+        return bound, point
+    met = ~np.isnan(entries).any(axis=1)
+    if not met.any():
+        return bound, point
+    centre = vertices.sum(axis=1)
+    shrink = float((vertices.T @ (centre / np.linalg.norm(centre))).min())
+    lo = np.concatenate([[0.0], entries[met].max(axis=1)])
+    hi = np.concatenate([[bound], exits[met].min(axis=1) * max(shrink, 0.0)])
+    return float(chain_ends(lo[:, None], hi[:, None], unit)[0]), point
+
+
+def _admissible_bound(vertices: np.ndarray, values: np.ndarray) -> tuple[float, np.ndarray | None]:
     if np.any(np.all(np.isinf(values), axis=1)):
         return math.inf, None  # a piece holds the whole cone of the cell
     usable = np.all(values > 0.0, axis=1)
@@ -64,18 +94,22 @@ def cell_bound(vertices: np.ndarray, values: np.ndarray) -> tuple[float, np.ndar
 
 
 class CellSearch:
-    """The branch and bound over cells; ``values_at(u)`` gives the pieces' ρ_j (P,) at a unit u.
+    """The branch and bound over cells; ``values_at(u)`` gives the pieces' intervals ``(lo, hi)``
+    (P,) each at a unit u.
 
-    ``values_at`` is the pieces' LP values (a ``PieceRays`` of a backend) and ``tol`` the relative
+    ``values_at`` is the pieces' LP values (a ``PieceRays`` of a backend: its ``held`` flags the
+    pieces that hold the equilibrium, its ``unit(u)`` the LPs' unit) and ``tol`` the relative
     tolerance: the search stops once the smallest bound is within ``tol · max(1, hi)`` of ``hi``.
     After :meth:`run`, ``hi`` and ``best`` are the smallest f found and its unit direction, and
     :meth:`lower` the proven lower bound.
     """
 
-    def __init__(self, values_at: Callable[[np.ndarray], np.ndarray], tol: float):
+    def __init__(self, values_at: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], tol: float):
         self.values_at, self.tol = values_at, tol
+        self.held = np.asarray(values_at.held, dtype=bool)
         self.vertices: list[np.ndarray] = []
-        self.values: list[np.ndarray] = []
+        self.values: list[np.ndarray] = []  # each vertex's (lo, hi) of every piece, (2, P)
+        self.units: list[float] = []
         self.midpoints: dict[tuple[int, int], int] = {}
         self.heap: list[tuple[float, int, tuple[int, ...], np.ndarray | None]] = []
         self.pruned = math.inf  # the smallest bound of the cells set aside
@@ -83,13 +117,20 @@ class CellSearch:
         self.regions = self.iterations = 0
         self._count = 0
 
+    def value(self, u: np.ndarray) -> tuple[np.ndarray, float]:
+        """The pieces' intervals (2, P) at the unit vector ``u`` (6,) and f there (the chain's end)."""
+        lo, hi = self.values_at(u)
+        unit = self.values_at.unit(u)
+        return np.array([lo, hi]), float(chain_ends(lo[:, None], hi[:, None], unit)[0])
+
     def vertex(self, u: np.ndarray) -> int:
         """Add the unit vector ``u`` (6,) as a vertex, with the pieces' values at it (offered as
         an upper bound); returns its index."""
-        values = self.values_at(u)
+        values, f = self.value(u)
         self.vertices.append(u)
         self.values.append(values)
-        self.offer(u, float(values.max()))
+        self.units.append(self.values_at.unit(u))
+        self.offer(u, f)
         return len(self.vertices) - 1
 
     def offer(self, u: np.ndarray, f: float) -> None:
@@ -106,8 +147,10 @@ class CellSearch:
         """Bound the ``cell`` (six vertex indices) by :func:`cell_bound` and queue it, unless f is
         infinite on it or its bound is within the gap of ``hi`` (then it is set aside)."""
         self.regions += 1
-        bound, point = cell_bound(np.column_stack([self.vertices[i] for i in cell]),
-                                  np.column_stack([self.values[i] for i in cell]))
+        spans = np.stack([self.values[i] for i in cell], axis=-1)  # (2, P, 6)
+        others = ~self.held
+        bound, point = cell_bound(np.column_stack([self.vertices[i] for i in cell]), spans[1, self.held],
+                                  spans[0, others], spans[1, others], min(self.units[i] for i in cell))
         if math.isinf(bound):
             return
         if bound >= self.hi - self.gap():
@@ -135,7 +178,7 @@ class CellSearch:
             heapq.heappop(self.heap)
             if point is not None:  # where the relaxation of this cell is reached
                 u = point / np.linalg.norm(point)
-                self.offer(u, float(self.values_at(u).max()))
+                self.offer(u, self.value(u)[1])
                 if bound >= self.hi - self.gap():
                     self.pruned = min(self.pruned, bound)
                     continue

@@ -1,13 +1,15 @@
 """The stability radius by branch and bound over the pieces' facets (H-representation).
 
-With position contacts only, each admissible piece is a translated cone in the weighted
-coordinates (``x = M^-½ Q``)::
+With position contacts only, each piece is a translated cone in the weighted coordinates
+(``x = M^-½ Q``)::
 
     T_j = a + cone(G_j),   a = M^-½ Q_known,   G_j = M^-½ W_j C_j,
 
 whose facets ``n_k · y <= 0`` of ``cone(G_j)`` (Qhull, through ``scipy.spatial.ConvexHull`` of
-the generators and the origin) give ``T_j = {x : n_k · x <= b_k}`` with ``b_k = n_k · a >= 0``.
-A disturbance x escapes the union iff it leaves every piece, i.e. violates one facet of each::
+the generators and the origin) give ``T_j = {x : n_k · x <= b_k}`` with ``b_k = n_k · a`` (>= 0
+for a piece that holds the equilibrium, which contains 0; any sign for the others, which the
+union of ``pieces = "union"`` counts too). A disturbance x escapes the union iff it leaves every
+piece, i.e. violates one facet of each::
 
     r* = inf |x|  s.t.  for every j, some k:  n_jk · x > b_jk.
 
@@ -34,6 +36,7 @@ from scipy.optimize import nnls
 
 from . import highs
 from .errors import SolverError
+from .pieces import chain_ends
 
 #: Tolerance of the facets through the origin (``|offset|`` of Qhull's unit normals) and of a
 #: facet's validity on the generators.
@@ -72,29 +75,36 @@ def least_distance(g: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray | No
 
 @dataclass(frozen=True, eq=False)
 class PieceFacets:
-    """One piece as ``{x : normals @ x <= offsets}`` (unit normals (K, 6), offsets (K,) >= 0)."""
+    """One piece as ``{x : normals @ x <= offsets}`` (unit normals (K, 6), offsets (K,): all >= 0
+    when the piece holds the equilibrium)."""
 
     normals: np.ndarray
     offsets: np.ndarray
 
-    def radial(self, u: np.ndarray) -> np.ndarray:
-        """ρ_j along the unit rows of ``u`` (N, 6) (inf where no facet is ahead)."""
+    def interval(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The t where ``t u`` is in the piece, ``[lo, hi]`` along each unit row of ``u`` (N, 6), as
+        two (N,) arrays (hi inf where no facet is ahead; nan, nan where the ray misses the piece);
+        lo is 0 for a piece that holds the equilibrium."""
         rate = u @ self.normals.T
+        b = self.offsets[None, :]
         with np.errstate(divide="ignore", invalid="ignore"):
-            r = np.where(rate > 0.0, self.offsets[None, :] / rate, math.inf)
-        return r.min(axis=1)
+            hi = np.where(rate > 0.0, b / rate, math.inf).min(axis=1)
+            lo = np.maximum(np.where(rate < 0.0, b / rate, 0.0).max(axis=1), 0.0)
+        miss = (hi < lo) | np.any((rate == 0.0) & (b < 0.0), axis=1)
+        return np.where(miss, math.nan, lo), np.where(miss, math.nan, hi)
 
 
 class NotPointed(Exception):
     """A piece's cone holds a line (or all of R⁶): its facets are not those of Qhull's hull."""
 
 
-def cone_facets(generators: np.ndarray, apex: np.ndarray) -> PieceFacets | None:
+def cone_facets(generators: np.ndarray, apex: np.ndarray, held: bool = True) -> PieceFacets | None:
     """The facets of ``apex + cone(generators)`` (6, n) in R⁶; None when the cone is not
     full-dimensional. Raises :class:`NotPointed` when the cone holds a line.
 
     ``generators`` (6, n) are the cone's generators as columns and ``apex`` (6,) its apex, both
-    in the weighted coordinates (``M^-½ W_j C_j`` and ``M^-½ Q_known``).
+    in the weighted coordinates (``M^-½ W_j C_j`` and ``M^-½ Q_known``). ``held``: the piece holds
+    the equilibrium (the LPs said so), so that its offsets are >= 0 (rounding below 0 is clipped).
     """
     from scipy.spatial import ConvexHull, QhullError  # here: scipy.spatial takes 0.5 s to import
 
@@ -114,7 +124,8 @@ def cone_facets(generators: np.ndarray, apex: np.ndarray) -> PieceFacets | None:
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     if np.any(normals @ g > 1e3 * FACET_TOL):
         raise NotPointed("a facet is not valid on the generators")
-    return PieceFacets(normals, np.maximum(normals @ apex, 0.0))
+    offsets = normals @ apex
+    return PieceFacets(normals, np.maximum(offsets, 0.0) if held else offsets)
 
 
 class FacetSearch:
@@ -135,11 +146,12 @@ class FacetSearch:
         self.floor = math.inf  # the smallest bound of the nodes closed without a point
 
     def f(self, u: np.ndarray) -> np.ndarray:
-        """The union's radial distance along the unit rows of ``u`` (N, 6)."""
-        out = np.zeros(len(u))
-        for piece in self.pieces:
-            out = np.maximum(out, piece.radial(u))
-        return out
+        """The union's radial distance along the unit rows of ``u`` (N, 6): the end of the chain of
+        the pieces' intervals from 0 (the largest exit when every piece holds the equilibrium)."""
+        if not self.pieces:
+            return np.zeros(len(u))
+        spans = [piece.interval(u) for piece in self.pieces]
+        return chain_ends(np.array([lo for lo, _ in spans]), np.array([hi for _, hi in spans]))
 
     def offer(self, u: np.ndarray) -> None:
         """Keep the radial distance along the unit vector ``u`` (6,) as ``hi`` (and ``u`` as

@@ -11,6 +11,7 @@ import numpy as np
 
 from .contacts import ContactPoint
 from .internal_force import InternalForceCheck
+from .pieces import Pieces
 
 
 @dataclass(frozen=True, eq=False)
@@ -20,9 +21,9 @@ class Result:
     Attributes
     ----------
     z:
-        ``min_i max_j z_ij`` (Eq. 11-12): the M⁻¹-weighted radius of the largest disturbance the
-        contacts resist without changing the motion. ``math.inf`` when every direction is
-        unbounded, ``nan`` when infeasible.
+        ``min_i z_i`` (Eq. 11): the M⁻¹-weighted radius of the largest disturbance the contacts
+        resist without changing the motion, ``z_i`` measured along each ray by the rule
+        ``pieces_rule``. ``math.inf`` when every direction is unbounded, ``nan`` when infeasible.
     feasible:
         False when no piece holds the undisturbed equilibrium: quasi-static manipulation is
         impossible even with no disturbance.
@@ -43,7 +44,10 @@ class Result:
     pieces:
         The admissible pieces (those holding the equilibrium), as indices into ``points``.
     candidate_pieces:
-        How many pieces the decomposition of C_env produced before the equilibrium test.
+        How many pieces the decomposition of C_env produced before the equilibrium test (1
+        under ``"rigid"``).
+    pieces_rule:
+        How each ray was measured: :class:`stability.Pieces` ``UNION``, ``ADMISSIBLE`` or ``RIGID``.
     method:
         The backend that computed it (``"fast"`` or ``"brute_force"``).
     lp_solves:
@@ -73,6 +77,7 @@ class Result:
     method: str
     lp_solves: int
     direction_exact: np.ndarray
+    pieces_rule: Pieces = Pieces.UNION
     threshold: float | None = None
     meets_threshold: bool | None = None
     z_exact: bool = True
@@ -107,6 +112,7 @@ class Result:
             "direction_exact": [bool(x) for x in self.direction_exact],
             "pieces": len(self.pieces),
             "candidate_pieces": self.candidate_pieces,
+            "pieces_rule": self.pieces_rule.value,
             "points": len(self.points),
             "internal_force_unbounded": self.internal_force_unbounded,
             "method": self.method,
@@ -129,6 +135,7 @@ def summarize(
     method: str,
     lp_solves: int,
     exact: np.ndarray | None = None,
+    rule: Pieces = Pieces.UNION,
 ) -> Result:
     """Build a :class:`Result` from the per-direction values ``z_i`` (empty ``pieces``: infeasible).
 
@@ -145,6 +152,7 @@ def summarize(
         method: the backend's name (``"fast"`` or ``"brute_force"``)
         lp_solves: the number of LP solves
         exact: (N,) bools, which ``values`` are exact
+        rule: how the rays were measured (:class:`stability.Pieces`)
     """
     feasible = bool(pieces)
     exact = np.ones(len(directions), bool) if exact is None else exact
@@ -173,5 +181,6 @@ def summarize(
         method=method,
         lp_solves=lp_solves,
         direction_exact=exact,
+        pieces_rule=rule,
         internal_force_check=internal_force_check,
     )

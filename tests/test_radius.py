@@ -232,7 +232,7 @@ def test_cli_table_and_json(capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split()[-7:] == ["r*", "lo", "r*", "hi", "certified", "r*", "time"]
     row = lines[2].split()
-    assert row[7:10] == ["0.38409228", "0.38409228", "yes"]
+    assert row[8:11] == ["0.38409228", "0.38409228", "yes"]
     assert main(["z", "--radius", "--json", "--tol", "1e-9", files[0]]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["radius"]["certified"] is True and data["radius"]["formulation"] == "facets"

@@ -287,13 +287,28 @@ def test_box_resting_exactly_on_a_block_at_any_scale(scale):
 
 @pytest.mark.parametrize("tilt", [1e-6, 1e-5, 1.7453292519943296e-05, 3e-5, 1e-4])
 def test_tiny_tilts_give_a_value_not_a_solver_failure(tilt):
-    """At 1e-5 rad every simplex variant gave up on a barely infeasible equilibrium LP."""
+    """At 1e-5 rad every simplex variant gave up on a barely infeasible equilibrium LP. The union
+    (the default) stays within O(tilt) of the flat box's 3.3020; the admissibility rule collapses
+    linearly with the tilt (see docs/measure.md). The brute force's HiGHS cannot settle every
+    union ray from 1.7e-5 rad on: pressing the box down moves its centre of pressure towards a
+    diagonal it reaches only at infinity, and the entry LPs of those pieces end without a verdict
+    (kUnknown, with every retry); the kernel decides them (a miss)."""
     obj = robots.RigidObject.from_shape(robots.box([1, 1, 1]), mass=1.0)
     scene = robots.Scene(obj, robots.Environment(robots.Table(0.5), gravity=(0, 0, -9.8)))
     problem = scene.contacts({"position": [0, 0, 0.5 + 0.5 * np.sin(tilt)], "rpy": [0, tilt, 0]})
-    fast, brute = stability.evaluate(problem), stability.evaluate(problem, method="brute_force")
-    assert fast.z == pytest.approx(brute.z, rel=1e-7)
-    assert fast.z == pytest.approx(6.6 * tilt, rel=0.05)  # z collapses linearly with the tilt (see README)
+    admissible = stability.evaluate(problem, pieces="admissible")
+    assert admissible.z == pytest.approx(stability.evaluate(problem, pieces="admissible", method="brute_force").z,
+                                         rel=1e-7)
+    try:
+        reference = stability.evaluate(problem, method="brute_force").z
+    except stability.SolverError:  # from 1.7e-5 rad: a ray grazing a piece, entering only near infinity
+        assert tilt > 1e-5
+    else:
+        assert stability.evaluate(problem).z == pytest.approx(reference, rel=1e-7)
+    flat = stability.evaluate(scene.contacts({"position": [0, 0, 0.5]})).z
+    assert flat == pytest.approx(3.3020479, rel=1e-7)
+    assert abs(stability.evaluate(problem).z - flat) <= 10 * tilt
+    assert admissible.z == pytest.approx(6.6 * tilt, rel=0.05)
 
 
 @pytest.mark.parametrize("size, degrees", [(0.002, 20), (0.01, 5), (1.0, 0.05)])

@@ -50,8 +50,9 @@ def test_levels_merge_rounding_twins_to_the_smaller_and_drop_unreachable_rests()
 
 
 def test_paper_push_levels_are_the_straight_push_and_the_arcs(paper):
+    """The arcs measured by the union (the default): 0.4573; by the admissibility rule they were 0.3462."""
     _, model = paper
-    assert model.levels() == pytest.approx([0.2642, 0.3462], abs=1e-4)
+    assert model.levels() == pytest.approx([0.2642, 0.4573], abs=1e-4)
 
 
 def test_motion_cost_adds_up_and_prices_each_term():
@@ -119,16 +120,16 @@ def test_lexicographic_cost_orders_by_z_class_then_cost():
 
 # --- plans ------------------------------------------------------------------------------------------
 
-def test_paper_push_with_a_quarter_tolerance_pushes_straight(paper):
-    """z_tolerance = 0.25: the straight push (z 0.2642) is within 25 % of the arcs' 0.3462."""
+def test_paper_push_with_a_wide_tolerance_pushes_straight(paper):
+    """z_tolerance = 0.45: the straight push (z 0.2642) is within 45 % of the arcs' 0.4573."""
     sc, model = paper
-    result = plan(with_objective(sc, z_tolerance=0.25), model=model, time_limit=2.0, seed=1)
+    result = plan(with_objective(sc, z_tolerance=0.45), model=model, time_limit=2.0, seed=1)
     assert result.solved
     assert [s.kind for s in result.segments] == ["S"]
     assert result.segments[0].length == pytest.approx(10.0, abs=1e-9)
     assert result.min_z == pytest.approx(0.26416, abs=1e-4)
     data = result.to_dict()
-    assert data["bottleneck"]["floor"] == pytest.approx(data["bottleneck"]["z"] * 0.75)
+    assert data["bottleneck"]["floor"] == pytest.approx(data["bottleneck"]["z"] * 0.55)
     assert data["cost"] == {"length_m": pytest.approx(10.0), "turning_rad": 0.0, "replacements": 0, "tumbles": 0,
                             "pivot_phases": 0, "total": pytest.approx(10.0)}
 
@@ -138,8 +139,8 @@ def test_paper_push_bottleneck_is_certified_at_the_arcs(paper):
     result = plan(sc, model=model, time_limit=3.0, seed=1)
     data = result.to_dict()
     b = data["bottleneck"]
-    assert result.solved and b["certified"] and b["z"] == pytest.approx(0.346243, abs=1e-6)
-    assert result.min_z == pytest.approx(0.346243, abs=1e-6)
+    assert result.solved and b["certified"] and b["z"] == pytest.approx(0.457269, abs=1e-6)
+    assert result.min_z == pytest.approx(0.457269, abs=1e-6)
     assert {s.kind for s in result.segments} <= {"L", "R"}  # the straight push is below the bottleneck
     tried = b["thresholds_tried"]
     assert tried[0]["found"] and tried[-1]["found"] and tried[-1]["threshold"] == pytest.approx(b["z"])
@@ -151,7 +152,7 @@ def test_paper_push_bottleneck_is_certified_at_the_arcs(paper):
 
 
 def test_a_weave_replaces_the_straight_push_by_arcs_of_the_model(paper):
-    """The 10 m straight (z 0.2642) lifted to the arcs' z 0.3462: every motion one arc between
+    """The 10 m straight (z 0.2642) lifted to the arcs' z 0.4573: every motion one arc between
     two states, the last state the straight's end, at most 2 % longer, turning length / ρ."""
     sc, model = paper
     model.threshold = model.levels()[-1]
@@ -166,7 +167,7 @@ def test_a_weave_replaces_the_straight_push_by_arcs_of_the_model(paper):
     assert states[0] == a and states[-1] == b
     assert len(states) % 2 == 0  # an even number of chords: the two half arcs' swings cancel
     assert all(len(w) == 1 and w[0].kind in "LR" for w in words)
-    assert all(valid and z == pytest.approx(0.346243, abs=1e-6) for valid, z, _ in checked)
+    assert all(valid and z == pytest.approx(0.457269, abs=1e-6) for valid, z, _ in checked)
     length = sum(t.length for _, _, t in checked)
     assert 10.0 < length <= 10.0 * WEAVE_ANGLE / math.sin(WEAVE_ANGLE) + 1e-9
     assert sum(t.turning for _, _, t in checked) == pytest.approx(length / model.radius, rel=1e-12)
@@ -196,7 +197,7 @@ def test_paper_push_bottleneck_plan_weaves_along_the_straight(paper):
     sc, model = paper
     result = plan(sc, model=model, time_limit=2.0, seed=2)
     assert result.solved and result.search.certified
-    assert result.min_z == pytest.approx(0.346243, abs=1e-6)
+    assert result.min_z == pytest.approx(0.457269, abs=1e-6)
     assert 10.0 < result.terms.length <= 10.0 * WEAVE_ANGLE / math.sin(WEAVE_ANGLE) + 1e-6
     assert result.terms.turning == pytest.approx(result.terms.length / model.radius, rel=1e-9)
 

@@ -38,6 +38,9 @@ def _parser() -> argparse.ArgumentParser:
     z.add_argument(
         "--method", choices=sorted(stability.METHODS), default="fast", help="LP backend (default: fast)"
     )
+    z.add_argument("--pieces", metavar="RULE",
+                   help="how each ray is measured: union, admissible or rigid (default: each file's, union unless "
+                        "it says otherwise)")
     z.add_argument("--radius", action="store_true",
                    help="also the stability radius r* over every direction, with certified bounds (stability.radius)")
     z.add_argument("--tol", type=float, default=1e-6, help="relative tolerance of --radius (default: 1e-6)")

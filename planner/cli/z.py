@@ -1,6 +1,7 @@
-"""``graspless z FILE... [--json] [--radius]``: the stability measure of problem files and of scene files
-(an ``[object]`` table: the problem is built through coal and Pinocchio, imported only then), and with
-``--radius`` the stability radius r* with its certified bounds."""
+"""``graspless z FILE... [--json] [--radius] [--pieces RULE]``: the stability measure of problem files
+and of scene files (an ``[object]`` table: the problem is built through coal and Pinocchio, imported
+only then), and with ``--radius`` the stability radius r* with its certified bounds; ``--pieces``
+overrides the files' rule of measuring each ray (``union``, ``admissible`` or ``rigid``)."""
 
 from __future__ import annotations
 
@@ -48,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
         raise GrasplessError(f"Expected a finite tolerance >= 0, got {args.tol}", "--tol")
     if not args.time_limit >= 0.0:
         raise GrasplessError(f"Expected a time limit >= 0 s, got {args.time_limit}", "--time-limit")
+    rule = None if args.pieces is None else stability.Pieces.parse(args.pieces, "--pieces")
     problems = [load(path) for path in args.files]
     rows = []
     for path, problem in tqdm(
@@ -56,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         start = time.perf_counter()
         try:
             # JSON lists every z_i, so compute them all exactly; the table needs only z.
-            result = stability.evaluate(problem, method=args.method, per_direction=args.json,
+            result = stability.evaluate(problem, method=args.method, pieces=rule, per_direction=args.json,
                                         max_pieces=args.max_pieces, progress=len(problems) == 1)
         except GrasplessError as exc:
             raise exc.within(source=path) from None
@@ -65,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         if args.radius:
             try:
                 radius = stability.radius(problem, tol=args.tol, time_limit=args.time_limit,
-                                          method=args.method, max_pieces=args.max_pieces)
+                                          method=args.method, pieces=rule, max_pieces=args.max_pieces)
             except GrasplessError as exc:
                 raise exc.within(source=path) from None
         rows.append((path, result, seconds, radius))
@@ -81,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
                               "time_s": round(seconds, 6), **extra}))
         return 0
     width = max(len("file"), *(len(p) for p, *_ in rows))
-    header = f"{'file':<{width}}  {'feasible':>8}  {'z':>8}  {'pieces':>9}  {'points':>6}  {'internal':>8}  {'time':>8}"
+    header = (f"{'file':<{width}}  {'feasible':>8}  {'z':>8}  {'rule':>10}  {'pieces':>9}  {'points':>6}  "
+              f"{'internal':>8}  {'time':>8}")
     if args.radius:
         header += f"  {'r* lo':>10}  {'r* hi':>10}  {'certified':>9}  {'r* time':>8}"
     print(header)
@@ -90,8 +93,8 @@ def run(args: argparse.Namespace) -> int:
         pieces = f"{len(r.pieces)}/{r.candidate_pieces}"
         internal = "yes" if r.internal_force_unbounded else "no"
         feasible = "yes" if r.feasible else "no"
-        line = (f"{path:<{width}}  {feasible:>8}  {format_z(r.z):>8}  {pieces:>9}  {len(r.points):>6}  "
-                f"{internal:>8}  {seconds * 1e3:>6.1f}ms")
+        line = (f"{path:<{width}}  {feasible:>8}  {format_z(r.z):>8}  {r.pieces_rule.value:>10}  {pieces:>9}  "
+                f"{len(r.points):>6}  {internal:>8}  {seconds * 1e3:>6.1f}ms")
         if radius is not None:
             certified = "yes" if radius.certified else "no"
             line += (f"  {format_radius(radius.lo):>10}  {format_radius(radius.hi):>10}  {certified:>9}  "

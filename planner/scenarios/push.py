@@ -35,7 +35,7 @@ BOUNDS_KEYS = {"x", "y"}
 PLACEMENT_KEYS = {"face", "offset", "spacing"}
 #: How z is found while planning: the z table (exact on one flat table) or live at each sampled pose.
 STABILITY_MODELS = ("table", "live")
-MEASURE_KEYS = {"half_lines", "edges", "directions", "objective"}
+MEASURE_KEYS = {"half_lines", "edges", "directions", "pieces", "objective"}
 #: Horizontal side faces: ``|n_z|`` below this.
 VERTICAL_TOL = 1e-9
 #: Largest seed: OMPL ignores seed 0, so planning seeds its generator with seed + 1 < 2^31.
@@ -139,7 +139,8 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
     nested(lambda m: check_keys(m, MEASURE_KEYS), measure, "measure")
     scene = nested(
         lambda m: Scene(obj, environment, edges=m.get("edges", 12), surface="rotation",
-                        half_lines=m.get("half_lines", 4), directions=m.get("directions", "paper76")),
+                        half_lines=m.get("half_lines", 4), directions=m.get("directions", "paper76"),
+                        pieces=m.get("pieces", "union")),
         measure,
         "measure",
     )

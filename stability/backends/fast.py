@@ -10,9 +10,15 @@ their cone (an LP dual) bounds them below the direction's best. Every value it r
 certified on a fresh factorization; an LP its simplex cannot settle (iteration cap, a singular
 basis) is solved by HiGHS here, from scratch, as the brute force would.
 
+Under ``pieces = "union"`` a direction whose admissible pieces stop short of U goes on along the
+chain: each piece that does not hold the equilibrium is bounded by its kept inequalities (LP
+duals and Farkas rays: an entry ``a_ij`` above the reach, or an exit ``b_ij`` below it, skips it),
+else its entry LP (min t, the ray's z free in phase 1) and, when it links, its exit LP (max t,
+from the entry's basis) extend the reach. Under ``"rigid"`` the one piece is every contact.
+
 The kernel keeps its caches per contact structure (points, edge counts, torque rows, the
-number of directions), so the same geometry under another gravity direction, twist, torque or
-inertia starts from the bases found before, while the certificates keep every value exact.
+number of directions) and rule, so the same geometry under another gravity direction, twist,
+torque or inertia starts from the bases found before, while the certificates keep every value exact.
 """
 
 from __future__ import annotations
@@ -29,7 +35,8 @@ from ..contacts import ContactPoint
 from ..directions import disturbance_directions, sqrt_psd
 from ..errors import SolverError
 from ..internal_force import InternalForceCheck
-from ..pieces import MAX_PIECES, TooManyPieces, independent_bases, normal_wrenches, union_matrix
+from ..pieces import (MAX_PIECES, Pieces, TooManyPieces, independent_bases, normal_wrenches, rigid_basis,
+                      union_matrix)
 from ..problem import Problem
 from ..result import Result, summarize
 from ..scaling import LpScaling, normalize_columns
@@ -47,11 +54,14 @@ class _Geometry:
     kernel: _kernel.Kernel
 
     @classmethod
-    def build(cls, points: list[ContactPoint], normals: np.ndarray, m: int, slices: list[slice], n_dir: int,
-              max_pieces: int) -> _Geometry:
+    def build(cls, points: list[ContactPoint], lever: float, m: int, slices: list[slice], n_dir: int,
+              max_pieces: int, rule: Pieces) -> _Geometry:
         env = np.array([i for i, p in enumerate(points) if p.in_env], dtype=np.intp)
         rob = np.array([i for i, p in enumerate(points) if not p.in_env], dtype=np.intp)
-        bases = independent_bases(normals, max_pieces)
+        if rule is Pieces.RIGID:
+            bases = np.array([rigid_basis(points)], dtype=np.intp).reshape(1, len(env))
+        else:
+            bases = independent_bases(normal_wrenches(points, lever), max_pieces)
         members = np.hstack([env[bases], np.broadcast_to(rob, (len(bases), len(rob)))])
         point_starts = np.array([sl.start for sl in slices] + [slices[-1].stop if slices else 0], dtype=np.int32)
         kernel = _kernel.Kernel(m, members.astype(np.int32), point_starts, n_dir)
@@ -164,30 +174,33 @@ class FastEngine:
         return out
 
     def evaluate(
-        self, problem: Problem, *, threshold: float | None = None, per_direction: bool = False,
-        max_pieces: int = MAX_PIECES, progress: bool = False,
+        self, problem: Problem, *, pieces: Pieces | str | None = None, threshold: float | None = None,
+        per_direction: bool = False, max_pieces: int = MAX_PIECES, progress: bool = False,
     ) -> Result:
         """The measure z of ``problem`` by the pruned search of the kernel, reusing this engine's
         caches (see :func:`stability.evaluate` for the options).
 
         Args:
             problem: the problem to evaluate
+            pieces: how each ray is measured (:class:`stability.Pieces`); None: the problem's
             threshold: answer "z >= threshold?" and stop as soon as that is known (taken as given:
                 :func:`stability.evaluate` first relaxes it by ``THRESHOLD_RTOL``); None for z itself
             per_direction: compute every ``z_i`` exactly
             max_pieces: refuse (:class:`stability.pieces.TooManyPieces`) more candidate pieces
             progress: show a progress bar once the evaluation has taken :data:`PROGRESS_DELAY_S`
         """
+        rule = problem.pieces if pieces is None else Pieces.parse(pieces)
         points = problem.contact_points()
         directions, rays, factors = self._rays(problem)
         lp = self._lp(points, problem.lever_scale)
         at = lp.at
         rhs, s = _scaled_rhs(problem, points, lp)
-        structure = lp.structure + len(directions).to_bytes(8, "little")
+        # One kernel per rule: its kept bases and inequalities are its own, so that a rule's
+        # values do not depend on what another rule evaluated before.
+        structure = lp.structure + len(directions).to_bytes(8, "little") + rule.value.encode()
         geo = self._cache.get(structure)
         if geo is None:
-            normals = normal_wrenches(points, problem.lever_scale)
-            geo = _Geometry.build(points, normals, len(rhs), lp.slices, len(directions), max_pieces)
+            geo = _Geometry.build(points, problem.lever_scale, len(rhs), lp.slices, len(directions), max_pieces, rule)
             if self.max_iterations is not None:
                 geo.kernel.max_iterations = self.max_iterations
             self._cache[structure] = geo
@@ -199,15 +212,15 @@ class FastEngine:
             self._cache.move_to_end(structure)
 
         def fallback(kind: int, j: int, i: int) -> float:
-            return _highs_fallback(at[geo.piece_columns(j)].T, rhs, None if kind == 0 else rays[i])
+            return _highs_fallback(at[geo.piece_columns(j)].T, rhs, None if kind == 0 else rays[i], kind)
 
         # A bar only for the rare evaluation that takes seconds (thousands of pieces).
         bar = (tqdm(total=len(geo.members) + len(directions), desc="z", unit="step", delay=PROGRESS_DELAY_S,
                     leave=False, disable=None) if progress else None)
         try:
             admissible, values, exact, meets, stats = geo.kernel.evaluate(
-                at, rhs, rays, factors, math.nan if threshold is None else threshold / s, per_direction, fallback,
-                None if bar is None else bar.update)
+                at, rhs, rays, factors, math.nan if threshold is None else threshold / s, per_direction,
+                rule is Pieces.UNION, fallback, None if bar is None else bar.update)
         finally:
             if bar is not None:
                 bar.close()
@@ -215,7 +228,7 @@ class FastEngine:
         solves = stats["lp_solves"]
         if admissible.size == 0:
             result = summarize(np.zeros(0), directions, points, [], len(geo.members), InternalForceCheck(()), "fast",
-                               solves)
+                               solves, rule=rule)
             return result if threshold is None else _thresholded(result, threshold, False, True, result.z)
         values = values * s  # back from the unit-free LPs
         result = summarize(
@@ -228,6 +241,7 @@ class FastEngine:
             "fast",
             solves,
             exact=exact,
+            rule=rule,
         )
         if threshold is None:
             return result
@@ -249,56 +263,81 @@ def _scaled_rhs(problem: Problem, points: list[ContactPoint], lp: _Lp) -> tuple[
 
 
 class PieceRays:
-    """``z_ij`` of every admissible piece ``j`` along any direction ``l = M^½ u``: what the
+    """Each piece's interval ``[a_ij, b_ij]`` along any direction ``l = M^½ u``: what the
     stability radius needs (each piece's value, not only the best). One kernel of its own, one
     direction per call, each LP warm-started from the piece's previous optimal basis (the radius
     asks for nearby directions in turn) and certified as in :meth:`FastEngine.evaluate`.
 
     Built for ``problem``, refusing more than ``max_pieces`` candidate pieces
-    (:class:`stability.pieces.TooManyPieces`).
+    (:class:`stability.pieces.TooManyPieces`), under the rule ``pieces`` (None: the problem's):
+    the pieces are the admissible ones (``a_ij = 0``), or under ``"union"`` every candidate.
     """
 
-    def __init__(self, problem: Problem, max_pieces: int = MAX_PIECES):
+    def __init__(self, problem: Problem, max_pieces: int = MAX_PIECES, pieces: Pieces | str | None = None):
+        self.rule = problem.pieces if pieces is None else Pieces.parse(pieces)
         points = problem.contact_points()
         lp = _Lp.build(points, problem.lever_scale)
         self._at = lp.at
         self._rhs, self._scale = _scaled_rhs(problem, points, lp)
-        normals = normal_wrenches(points, problem.lever_scale)
-        geo = _Geometry.build(points, normals, len(self._rhs), lp.slices, 1, max_pieces)
+        geo = _Geometry.build(points, problem.lever_scale, len(self._rhs), lp.slices, 1, max_pieces, self.rule)
         self._kernel = geo.kernel
         self._columns = geo.piece_columns
         self._sqrt_m = sqrt_psd(problem.mass_matrix)
         self._scaling = LpScaling.for_problem([], problem.lever_scale, np.zeros(6))
         self._ray = np.zeros(6)
-        admissible, *_ = self._kernel.evaluate(self._at, self._rhs, np.eye(6)[:1], np.ones(1), math.nan, True,
+        admissible, *_ = self._kernel.evaluate(self._at, self._rhs, np.eye(6)[:1], np.ones(1), math.nan, True, False,
                                                self._fallback, None)
-        self._pieces = np.ascontiguousarray(admissible, dtype=np.int32)
-        #: The admissible pieces' contact points (P, w), in the order of the values.
-        self.members = geo.members[admissible]
+        keep = (np.arange(len(geo.members)) if self.rule is Pieces.UNION and admissible.size
+                else np.asarray(admissible, dtype=np.intp))
+        #: Which of the pieces hold the undisturbed equilibrium (``a_ij = 0`` for every direction).
+        self.held = np.isin(keep, admissible)
+        self._pieces = np.ascontiguousarray(keep, dtype=np.int32)
+        #: The pieces' contact points (P, w), in the order of the values.
+        self.members = geo.members[keep]
 
     def _fallback(self, kind: int, j: int, i: int) -> float:
-        return _highs_fallback(self._at[self._columns(j)].T, self._rhs, None if kind == 0 else self._ray)
+        return _highs_fallback(self._at[self._columns(j)].T, self._rhs, None if kind == 0 else self._ray, kind)
 
-    def __call__(self, u: np.ndarray) -> np.ndarray:
-        """``z_ij`` (P,) along the unit direction ``u`` (6,) of the M⁻¹-weighted space (inf: unbounded)."""
+    def unit(self, u: np.ndarray) -> float:
+        """The LPs' unit along the unit direction ``u`` (what :data:`stability.pieces.CHAIN_RTOL` is relative to)."""
+        return self._scale * self._scaling.direction(self._sqrt_m @ u)[1]
+
+    def __call__(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, hi)`` (P,) each: the pieces' intervals along the unit direction ``u`` (6,) of the
+        M⁻¹-weighted space (hi inf: unbounded; nan, nan: the ray misses the piece)."""
         ray, factor = self._scaling.direction(self._sqrt_m @ u)
         self._ray = ray
-        out = self._kernel.piece_rays(self._at, self._rhs, ray[None, :], np.array([factor]), self._pieces,
-                                      self._fallback)
-        return out[:, 0] * self._scale
+        lo, hi = self._kernel.intervals(self._at, self._rhs, ray[None, :], np.array([factor]), self._pieces,
+                                        self.held, self._fallback)
+        return lo[:, 0] * self._scale, hi[:, 0] * self._scale
 
 
-def _highs_fallback(a: np.ndarray, rhs: np.ndarray, ray: np.ndarray | None) -> float:
+#: The kernel's fallback LPs, by the kind it passes: the equilibrium, an admissible piece's ray,
+#: a ray's entry into a piece (min t) and its exit (max t) for a piece that need not hold the equilibrium.
+EQUILIBRIUM, RAY, ENTRY, EXIT = 0, 1, 2, 3
+
+
+def _highs_fallback(a: np.ndarray, rhs: np.ndarray, ray: np.ndarray | None, kind: int = RAY) -> float:
     """One LP of a piece (columns ``a``, unit-free) from scratch with HiGHS: whether the piece holds
-    the equilibrium (``ray`` None, 1.0 or 0.0), else its ``z''`` (inf when unbounded)."""
+    the equilibrium (``kind`` :data:`EQUILIBRIUM`, ``ray`` None: 1.0 or 0.0), else its ``z''`` along
+    ``ray`` (inf when unbounded): the largest (:data:`RAY`, :data:`EXIT`) or the smallest
+    (:data:`ENTRY`); nan when an entry or exit LP finds that the ray misses the piece."""
     n = a.shape[1]
     full = np.zeros((len(rhs), n + 1))
     full[:, :n] = a
     if ray is not None:
         full[:6, n] = -ray
     cost = np.zeros(n + 1)
-    cost[n] = 1.0
+    cost[n] = -1.0 if kind == ENTRY else 1.0
     status, value = highs.solve_fresh(cost, full, rhs, z_upper=0.0 if ray is None else highs.INF)
+    if kind in (ENTRY, EXIT):
+        if status == highs.Status.kInfeasible:
+            return math.nan
+        if status == highs.Status.kUnbounded and kind == EXIT:
+            return math.inf
+        if status != highs.Status.kOptimal:
+            raise SolverError("a ray's entry LP" if kind == ENTRY else "a ray's exit LP", status)
+        return max(0.0, -value if kind == ENTRY else value)
     if ray is None:
         if status not in (highs.Status.kOptimal, highs.Status.kInfeasible):
             raise SolverError("the equilibrium LP", status)
@@ -325,13 +364,13 @@ def clear_caches() -> None:
 
 
 def evaluate(
-    problem: Problem, *, threshold: float | None = None, per_direction: bool = False, max_pieces: int = MAX_PIECES,
-    progress: bool = False,
+    problem: Problem, *, pieces: Pieces | str | None = None, threshold: float | None = None,
+    per_direction: bool = False, max_pieces: int = MAX_PIECES, progress: bool = False,
 ) -> Result:
     """Evaluate z on the process's default engine (its caches serve every call).
 
-    ``problem``, ``threshold``, ``per_direction``, ``max_pieces`` and ``progress`` are as for
-    :meth:`FastEngine.evaluate`.
+    ``problem``, ``pieces``, ``threshold``, ``per_direction``, ``max_pieces`` and ``progress`` are as
+    for :meth:`FastEngine.evaluate`.
     """
-    return _DEFAULT.evaluate(problem, threshold=threshold, per_direction=per_direction, max_pieces=max_pieces,
-                             progress=progress)
+    return _DEFAULT.evaluate(problem, pieces=pieces, threshold=threshold, per_direction=per_direction,
+                             max_pieces=max_pieces, progress=progress)
