@@ -782,7 +782,7 @@ class Kernel {
     ++solves_, ++eq_lps_;
     Status s = lp_.phase1(iter_cap(j));
     iterations_ += lp_.iterations;
-    if (s == OPTIMAL && lp_.max_weight() > MAX_WEIGHT) s = FAILED;
+    s = weighed(s);
     if (s == OPTIMAL) {
       p.eq.resize(m_);
       to_codes(j, p.eq.data());
@@ -820,6 +820,16 @@ class Kernel {
 
   // -- rays --------------------------------------------------------------------------------
 
+  // The basis slot of direction i in ``slots`` (D x m, sized on first use).
+  int* slot_of(std::vector<int>& slots, int i) {
+    if (slots.empty()) slots.assign(static_cast<size_t>(n_dir_) * m_, EMPTY);
+    return slots.data() + static_cast<size_t>(i) * m_;
+  }
+  // A settled basis whose contact weights exceed MAX_WEIGHT is not certified: HiGHS decides.
+  Status weighed(Status s) const {
+    return (s == OPTIMAL || s == REACHED) && lp_.max_weight() > MAX_WEIGHT ? FAILED : s;
+  }
+
   // z_ij in the LP's units (times c_i: comparable across directions); stops at ``stop``.
   // reached: the LP stopped at the bound (a lower bound, not the value).
   double ray(int i, int j, double stop, bool& reached) {
@@ -830,8 +840,7 @@ class Kernel {
     mark(j);
     const double c = factors_[i];
     const double lp_stop = stop < INF ? stop / c : INF;
-    if (p.rays.empty()) p.rays.assign(static_cast<size_t>(n_dir_) * m_, EMPTY);
-    int* slot = p.rays.data() + static_cast<size_t>(i) * m_;
+    int* slot = slot_of(p.rays, i);
     std::vector<int>& vars = vars_;
     Winner& w = winners_[i];
     if (w.piece == j && w.version == version_ && to_local(j, w.codes, vars) && lp_.load(vars, false)) {
@@ -883,7 +892,7 @@ class Kernel {
       s = lp_.run(2, lp_stop, iter_cap(j));
     }
     iterations_ += lp_.iterations;
-    if ((s == OPTIMAL || s == REACHED) && lp_.max_weight() > MAX_WEIGHT) s = FAILED;
+    s = weighed(s);
     if (s == OPTIMAL || s == REACHED) {
       to_codes(j, slot);
       double z = lp_.zvalue() * c;
@@ -1090,9 +1099,8 @@ class Kernel {
     mark(j);
     lp_.zsign = -1.0;
     const double c = factors_[i];
-    if (p.entries.empty()) p.entries.assign(static_cast<size_t>(n_dir_) * m_, EMPTY);
-    int* slot = p.entries.data() + static_cast<size_t>(i) * m_;
-    bool started = start_at(j, slot) || (!p.rays.empty() && start_at(j, p.rays.data() + static_cast<size_t>(i) * m_));
+    int* slot = slot_of(p.entries, i);
+    bool started = start_at(j, slot) || start_at(j, slot_of(p.rays, i));
     ++solves_, ++chain_lps_;
     lp_.iterations = 0;
     Status s = FAILED;
@@ -1108,7 +1116,7 @@ class Kernel {
       if (f == OPTIMAL) s = lp_.run(2, INF, iter_cap(j));
     }
     iterations_ += lp_.iterations;
-    if (s == OPTIMAL && lp_.max_weight() > MAX_WEIGHT) s = FAILED;
+    s = weighed(s);
     if (s == OPTIMAL) {
       to_codes(j, slot);
       a = lp_.zvalue() * c;
@@ -1131,9 +1139,8 @@ class Kernel {
     mark(j);
     const double c = factors_[i];
     const double lp_stop = stop < INF ? stop / c : INF;
-    if (p.rays.empty()) p.rays.assign(static_cast<size_t>(n_dir_) * m_, EMPTY);
-    int* slot = p.rays.data() + static_cast<size_t>(i) * m_;
-    bool started = start_at(j, slot) || (!p.entries.empty() && start_at(j, p.entries.data() + static_cast<size_t>(i) * m_));
+    int* slot = slot_of(p.rays, i);
+    bool started = start_at(j, slot) || start_at(j, slot_of(p.entries, i));
     ++solves_, ++chain_lps_;
     lp_.iterations = 0;
     Status s = FAILED;
@@ -1143,7 +1150,7 @@ class Kernel {
       s = lp_.run(2, lp_stop, iter_cap(j));
     }
     iterations_ += lp_.iterations;
-    if ((s == OPTIMAL || s == REACHED) && lp_.max_weight() > MAX_WEIGHT) s = FAILED;
+    s = weighed(s);
     if (s == OPTIMAL || s == REACHED) {
       to_codes(j, slot);
       if (s == OPTIMAL) {

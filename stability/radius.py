@@ -31,6 +31,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import nnls
 
 from .backends import brute_force, fast
 from .directions import sqrt_psd
@@ -184,7 +185,8 @@ def radius(
         return RadiusResult(math.nan, math.nan, None, None, False, False, 0, formulation, 0, 0,
                             time.perf_counter() - start, tol)
     deadline = start + limit
-    facets = None if formulation == "cells" else problem_facets(problem, values_at.members, values_at.held)
+    facets = None if formulation == "cells" else problem_facets(problem, values_at.members, values_at.held,
+                                                                 _axis_bound(values_at))
     if facets is None and formulation == "facets":
         raise GrasplessError(
             "Expected position contacts only, whose pieces are pointed cones, for formulation='facets': "
@@ -203,13 +205,16 @@ def radius(
     return _result(problem, search, search.hi, n_pieces, "cells", start, tol)
 
 
-def problem_facets(problem: Problem, members: np.ndarray, held: np.ndarray | None = None) -> list[PieceFacets] | None:
+def problem_facets(problem: Problem, members: np.ndarray, held: np.ndarray | None = None,
+                   reach: float = math.inf) -> list[PieceFacets] | None:
     """Each piece (its contact points ``members``) as facets in the weighted coordinates, the
     pieces that are not full-dimensional left out; None when the facets do not apply (a force
     finger, a cone that holds a line).
 
     ``problem`` gives the contact points, M and Q_known; ``members`` holds one row of point
     indices per piece, and ``held`` (default: all) flags those that hold the equilibrium.
+    ``reach`` is an upper bound of r*: a piece farther from 0 (its least distance, by NNLS) meets
+    no ball of radius r* and is left out too (the union's far pieces: no Qhull for them).
     """
     points = problem.contact_points()
     if any(not p.in_env for p in points):
@@ -220,6 +225,8 @@ def problem_facets(problem: Problem, members: np.ndarray, held: np.ndarray | Non
     held = np.ones(len(members), bool) if held is None else held
     for row, h in zip(members, held):
         generators = inverse_sqrt @ np.hstack([points[i].wrench_edges for i in row])
+        if not h and math.isfinite(reach) and nnls(generators, -apex)[1] > reach * (1 + 1e-6) + 1e-12:
+            continue
         try:
             piece = cone_facets(generators, apex, bool(h))
         except NotPointed:
@@ -227,6 +234,14 @@ def problem_facets(problem: Problem, members: np.ndarray, held: np.ndarray | Non
         if piece is not None:
             out.append(piece)
     return out
+
+
+def _axis_bound(values_at) -> float:
+    """An upper bound of r* under the union: the least f over the 12 axis directions of the
+    weighted space (inf under the other rules, whose pieces all contain 0: nothing to leave out)."""
+    if values_at.held.all():
+        return math.inf
+    return min(_lp_value(values_at, sign * axis) for axis in np.eye(6) for sign in (1.0, -1.0))
 
 
 def _lp_value(values_at, u: np.ndarray | None) -> float:
