@@ -100,32 +100,114 @@ class NotPointed(Exception):
 
 def cone_facets(generators: np.ndarray, apex: np.ndarray, held: bool = True) -> PieceFacets | None:
     """The facets of ``apex + cone(generators)`` (6, n) in R⁶; None when the cone is not
-    full-dimensional. Raises :class:`NotPointed` when the cone holds a line.
+    full-dimensional. Raises :class:`NotPointed` when its facets cannot be found (Qhull fails,
+    or the cone is all of R⁶).
+
+    Where Qhull on the generators and the origin does not find the apex a vertex (nearly coplanar
+    facets merged), the cone is cut by a plane ``c·x = 1`` with ``c·g > 0`` on every generator (an
+    LP) and Qhull runs on the cut, whose facets are the cone's. A cone that holds a line (no such
+    c) is the sum of its lineality space L (spanned by the generators whose
+    opposites it holds, each found by NNLS) and a pointed cone in L's orthogonal complement: its
+    facets are those of that pointed cone, normal to L (Qhull in the complement's dimension).
 
     ``generators`` (6, n) are the cone's generators as columns and ``apex`` (6,) its apex, both
     in the weighted coordinates (``M^-½ W_j C_j`` and ``M^-½ Q_known``). ``held``: the piece holds
     the equilibrium (the LPs said so), so that its offsets are >= 0 (rounding below 0 is clipped).
     """
-    from scipy.spatial import ConvexHull, QhullError  # here: scipy.spatial takes 0.5 s to import
-
     norms = np.linalg.norm(generators, axis=0)
     g = generators[:, norms > 0.0] / norms[norms > 0.0]
     if g.shape[1] < 6 or np.linalg.matrix_rank(g, tol=RANK_RTOL * max(1.0, float(np.abs(g).max()))) < 6:
         return None
     try:
-        hull = ConvexHull(np.vstack([np.zeros(6), g.T]))
+        normals = _pointed_facets(g)
+    except NotPointed:  # Qhull's merging can miss the apex of a pointed cone: cut it by a plane
+        normals = _cut_facets(g)
+    offsets = normals @ apex
+    return PieceFacets(normals, np.maximum(offsets, 0.0) if held else offsets)
+
+
+#: A generator's opposite is in the cone when NNLS reaches it to this residual (unit generators).
+LINE_TOL = 1e-9
+
+
+def _pointed_facets(g: np.ndarray) -> np.ndarray:
+    """The unit facet normals (K, d) of the pointed cone of the unit columns of ``g`` (d, n), by
+    Qhull on the generators and the origin; raises :class:`NotPointed` when the cone is not."""
+    from scipy.spatial import ConvexHull, QhullError  # here: scipy.spatial takes 0.5 s to import
+
+    d = g.shape[0]
+    if d == 1:  # a half-line: one facet
+        if np.ptp(np.sign(g[0])) > 0:
+            raise NotPointed("a line")
+        return -np.sign(g[:, :1].T)
+    try:
+        hull = ConvexHull(np.vstack([np.zeros(d), g.T]))
     except QhullError as error:
         raise NotPointed(str(error)) from None
     if 0 not in hull.vertices:  # the origin inside the hull: the cone is not pointed
         raise NotPointed("the origin is not a vertex of the generators' hull")
     through = np.abs(hull.equations[:, -1]) <= FACET_TOL
-    normals = hull.equations[through, :6]
+    normals = hull.equations[through, :d]
     normals = np.unique(np.round(normals, 13), axis=0)
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     if np.any(normals @ g > 1e3 * FACET_TOL):
         raise NotPointed("a facet is not valid on the generators")
-    offsets = normals @ apex
-    return PieceFacets(normals, np.maximum(offsets, 0.0) if held else offsets)
+    return normals
+
+
+def _cut_facets(g: np.ndarray) -> np.ndarray:
+    """The unit facet normals (K, 6) of the cone of the unit columns of ``g`` (6, n) from its cut
+    by a plane ``ĉ·x = 1`` (ĉ a unit vector with ``ĉ·g_i >= t > 0``, the largest t by one LP):
+    a facet ``a·y <= b`` of the cut, in coordinates y = Qᵀx of the plane (Q orthonormal, ⊥ ĉ), is
+    the cone's ``(Q a − b ĉ)·x <= 0``. No such ĉ: the cone holds a line (:func:`_facets_with_lines`)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    n = g.shape[1]
+    a = np.hstack([g.T, -np.ones((n, 1))])  # g_iᵀ c − t >= 0
+    cost = np.zeros(7)
+    cost[6] = 1.0
+    h = highs.new_solver()
+    highs.pass_lp(h, cost, a, np.zeros(n), np.full(n, highs.INF), np.concatenate([-np.ones(6), [-highs.INF]]),
+                  np.concatenate([np.ones(6), [1.0]]), maximize=True)
+    if highs.solve(h) != highs.Status.kOptimal:
+        raise SolverError("the LP of a cone's cutting plane", h.getModelStatus())
+    solution = np.array(h.getSolution().col_value)
+    if solution[6] <= LINE_TOL:
+        return _facets_with_lines(g)
+    c = solution[:6] / np.linalg.norm(solution[:6])
+    q = np.linalg.svd(c[:, None])[0][:, 1:]  # an orthonormal basis of the plane's directions
+    y = (q.T @ g) / (c @ g)
+    try:
+        hull = ConvexHull(y.T)
+    except QhullError as error:
+        raise NotPointed(str(error)) from None
+    normals = hull.equations[:, :5] @ q.T + hull.equations[:, 5:] * c  # a·y + e <= 0: b = −e
+    normals = np.unique(np.round(normals / np.linalg.norm(normals, axis=1, keepdims=True), 13), axis=0)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    if np.any(normals @ g > 1e3 * FACET_TOL):
+        raise NotPointed("a facet is not valid on the generators")
+    return normals
+
+
+def _facets_with_lines(g: np.ndarray) -> np.ndarray:
+    """The unit facet normals (K, 6) of a cone of the unit columns of ``g`` (6, n) that holds a
+    line: those of its pointed part in the complement of its lineality space."""
+    lines = [k for k in range(g.shape[1]) if nnls(g, -g[:, k])[1] <= LINE_TOL]
+    if not lines:
+        raise NotPointed("not pointed, but no generator's opposite is in the cone")
+    u, sv, _ = np.linalg.svd(g[:, lines])
+    rank = int(np.sum(sv > RANK_RTOL * max(1.0, float(sv.max()))))
+    complement = u[:, rank:]  # an orthonormal basis of the lineality space's complement
+    if complement.shape[1] == 0:
+        raise NotPointed("the cone is all of R^6")
+    h = complement.T @ g
+    h = h[:, np.linalg.norm(h, axis=0) > LINE_TOL]
+    h /= np.linalg.norm(h, axis=0)
+    normals = _pointed_facets(h) @ complement.T
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    if np.any(normals @ g > 1e3 * FACET_TOL):
+        raise NotPointed("a facet is not valid on the generators")
+    return normals
 
 
 class FacetSearch:

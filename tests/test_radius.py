@@ -310,3 +310,38 @@ def test_plan_on_the_radius_says_so(tmp_path, capsys):
     # The bottleneck is on r*: at least the straight push's r* (the arcs' is larger).
     assert data["min_z"] >= SECTION6["two_point_push"] - 1e-9
     assert picture.stat().st_size > 10_000
+
+
+def test_facets_of_a_cone_that_holds_a_line():
+    """±e1 and e2 .. e6: the cone is the line along e1 plus the orthant of the others; its facets
+    are -e2 .. -e6 (normal to the line), found in the line's complement."""
+    from stability.radius_facets import cone_facets
+
+    g = np.hstack([np.eye(6)[:, :1], -np.eye(6)[:, :1], np.eye(6)[:, 1:], (np.eye(6)[:, 1:] + np.eye(6)[:, :1])])
+    piece = cone_facets(g, np.zeros(6))
+    expected = -np.eye(6)[1:]
+    assert sorted(map(tuple, np.round(piece.normals, 12))) == sorted(map(tuple, expected))
+
+
+def test_facets_where_qhull_misses_the_apex():
+    """paper_push's arcs at a turning radius of half the size: Qhull on the generators and the
+    origin does not find the apex of some pieces a vertex; cut by a plane their facets are found,
+    so r* is certified by the facets on both arcs (mirror images: the same r*) under the union and
+    the admissibility rule, and agrees with the cells where those certify (the admissibility rule)."""
+    from planner import load_scenario
+    from planner.models.push import PushModel
+
+    sc = load_scenario(PAPER.parent / "scenarios" / "paper_push.toml")
+    model = PushModel(sc)
+    placement = sc.placements[0]
+    values = {}
+    for kind in "LR":
+        problem = model.problem(placement, model.twist(placement, kind, 0.5 * sc.object.shape.size))
+        for rule in ("union", "admissible"):
+            r = stability.radius(problem, pieces=rule, time_limit=20)
+            assert r.certified and r.formulation == "facets", (kind, rule)
+            values[kind, rule] = r.lo
+        cells = stability.radius(problem, pieces="admissible", formulation="cells", tol=1e-6, time_limit=20)
+        assert cells.certified and cells.lo == pytest.approx(values[kind, "admissible"], rel=1e-5)
+    assert values["L", "union"] == pytest.approx(values["R", "union"], rel=1e-9) == pytest.approx(0.5291181, rel=1e-6)
+    assert values["L", "admissible"] == pytest.approx(0.4876668, rel=1e-6)
