@@ -82,6 +82,7 @@ class ModePlan:
             **run_fields(self.ms.source, self.solved, self.planner, self.optimizing, self.seed, self.planning_time_s,
                          self.first_solution_s, self.min_z, sc.min_margin, self._last_planar(segments, rests), sc.goal),
             **plan_summary(self.search, self.terms, sc.objective),
+            "pieces": sc.scene.pieces.value,
             "modes": list(self.ms.modes),
             "start_face": self.ms.start_face.label,
             "goal_face": self.ms.goal_face.label,

@@ -105,6 +105,7 @@ class Plan:
                          self.first_solution_s, self.min_z, sc.min_margin, self.final_pose(), sc.goal),
             **plan_summary(self.search, self.terms, sc.objective),
             "measure": sc.measure,  # what the segments' z, min_z and rest_z are: "z" or "radius" (r*)
+            "pieces": sc.scene.pieces.value,  # how each ray was measured: "union", "admissible" or "rigid"
             "exact": self.exact,
             "turning_radius_m": self.model.radius,
             "rest_z": z_field(self.model.z_rest),
