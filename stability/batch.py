@@ -295,7 +295,7 @@ def evaluate_many(
         numbers for the same chunks. In this process (``workers=1``) the engine stays warm across
         the whole batch: the same values to rounding (about 1e-15), often much sooner.
     **options:
-        Passed to :func:`stability.evaluate` (``method``, ``threshold``, ``per_direction``).
+        Passed to :func:`stability.evaluate` (``method``, ``pieces``, ``threshold``, ``per_direction``).
 
     Returns
     -------

@@ -120,14 +120,14 @@ def solve_fresh(cost: np.ndarray, a: np.ndarray, rhs: np.ndarray, z_upper: float
 _FINAL = {Status.kOptimal, Status.kInfeasible, Status.kUnbounded, Status.kUnboundedOrInfeasible}
 
 
+#: The feasibility tolerances of the last retry (HiGHS's defaults): a ray that grazes a piece
+#: within 1e-9 of its boundary (a support tilted by 1e-5 rad) left every other variant without a
+#: verdict, and at 1e-7 HiGHS settles it.
+RELAXED_TOL = 1e-7
 #: Retries for a run that ends without a verdict: (options, values while retrying, values after).
-#: The last relaxes the feasibility tolerances to HiGHS's defaults (1e-7): a ray that grazes a
-#: piece within 1e-9 of its boundary (a support tilted by 1e-5 rad) left every other variant
-#: without a verdict, and at 1e-7 HiGHS settles it.
-_RELAXED = 1e-7
 _RETRIES = (None, (("simplex_strategy",), (4,), (1,)), (("presolve",), ("on",), ("off",)),
             (("solver",), ("ipm",), ("choose",)),
-            (("primal_feasibility_tolerance", "dual_feasibility_tolerance"), (_RELAXED, _RELAXED),
+            (("primal_feasibility_tolerance", "dual_feasibility_tolerance"), (RELAXED_TOL, RELAXED_TOL),
              (FEASIBILITY_TOL, FEASIBILITY_TOL)))
 
 
@@ -138,7 +138,7 @@ def solve(h: highspy.Highs) -> Status:
     problems with many fingers): it is retried from scratch, then with the primal simplex, then
     with presolve, then with the interior-point solver (which settles the barely infeasible
     equilibrium LPs of a box tilted by ~1e-5 rad, where every simplex variant gave up), then with
-    HiGHS's default tolerances (:data:`_RELAXED`).
+    HiGHS's default tolerances (:data:`RELAXED_TOL`).
     """
     h.run()
     status = h.getModelStatus()

@@ -103,8 +103,8 @@ def threshold_along(
     pieces: Pieces | str | None = None,
     max_pieces: int = MAX_PIECES,
 ) -> np.ndarray | float:
-    """The largest multiple ``s`` of a physical disturbance that the contacts resist: every
-    ``Q_dist = σ d`` with ``0 <= σ < s`` leaves the motion unchanged (z along that one direction).
+    """The largest multiple ``s`` of a physical disturbance that the contacts of ``problem`` resist:
+    every ``Q_dist = σ d`` with ``0 <= σ < s`` leaves the motion unchanged (z along that one direction).
 
     ``disturbance`` is ``d`` [N, N·m]: a wrench (6,) in the object frame, a force at the COM and a
     moment about it, or several as rows (K, 6); the answer is in units of ``d`` (N for a unit

@@ -17,7 +17,7 @@ formulations, chosen by ``formulation`` (as hpp-centroidal-dynamics chooses its 
   translated cone; its facets (Qhull) turn r* into a least-distance problem over one facet per
   piece, solved exactly by branch and bound (lo = hi to rounding; Section 6 in under 0.4 s each).
 - ``"cells"`` (:mod:`stability.radius_cells`): from the certified LP values alone, by branch and
-  bound over simplicial cells of the 5-sphere: force fingers, cones that hold a line.
+  bound over simplicial cells of the 5-sphere: force fingers, cones whose facets Qhull cannot find.
 
 ``"auto"`` takes the facets where they apply. Unit directions sampled give only upper bounds
 of r*; the paper's directions, scaled to circumscribe the unit sphere, make z a lower bound of
@@ -189,8 +189,9 @@ def radius(
                                                                  _axis_bound(values_at))
     if facets is None and formulation == "facets":
         raise GrasplessError(
-            "Expected position contacts only, whose pieces are pointed cones, for formulation='facets': "
-            "use formulation='cells' (or 'auto') for force fingers and cones that hold a line", "formulation")
+            "Expected position contacts only, whose pieces are cones with facets, for formulation='facets': "
+            "use formulation='cells' (or 'auto') for force fingers and cones whose facets Qhull cannot find",
+            "formulation")
     if facets is not None:
         search = FacetSearch(facets, tol)
         search.run(deadline, max_regions)

@@ -272,7 +272,7 @@ class PushModel(MarginModel):
     def lift(self, states: list[tuple]) -> list[tuple] | None:
         """``states`` with every straight push below the threshold replaced by a *weave* of arcs.
 
-        Where straight pushes are less stable than arcs (the paper's push: 0.2642 against 0.3462),
+        Where straight pushes are less stable than arcs (the paper's push: 0.2642 against 0.4573),
         the Dubins motions at the arcs' z contain no straight segment and a planner needs many
         random states to chain arcs. A straight of length d [m] from heading h is replaced by
         arcs of the radius ρ through states on it: φ to one side, then n (odd) times 2φ
