@@ -2,10 +2,12 @@
 
 Run from the repo root::
 
-    .venv/bin/python benchmarks/bench_stability.py            # full run (about 10 minutes here)
+    .venv/bin/python benchmarks/bench_stability.py            # full run (2 to 10 minutes here)
     .venv/bin/python benchmarks/bench_stability.py --quick    # smoke run (seconds)
 
-Prints tables and writes ``benchmarks/results/stability.json`` and ``stability_time_vs_size.png``.
+Prints tables and writes ``benchmarks/results/stability.json`` and ``stability_time_vs_size.png``;
+its "rules" rows time the three rules of ``pieces`` (union, admissible, rigid) cold and warm on
+Section 6, the scenes and two ramps, and rigid on 16 to 64 non-coplanar contacts.
 All times are measured in this process, brute force and fast path alike. "cold" is a first
 evaluation: a fresh engine and a problem object just built (building it is not counted);
 "warm" evaluates the same contact geometry along a random walk of the gravity direction in
@@ -122,14 +124,14 @@ def cold_eval(problem: stability.Problem) -> stability.Result:
     return FastEngine().evaluate(fresh(problem))
 
 
-def cold_time(problem: stability.Problem, repeat: int) -> tuple[float, stability.Result, dict]:
+def cold_time(problem: stability.Problem, repeat: int, **options) -> tuple[float, stability.Result, dict]:
     """Median time [s] of a fresh engine's evaluation of a problem built just before (not timed),
-    the last result and the kernel's counts."""
+    the last result and the kernel's counts (``options``: those of ``evaluate``)."""
     times, out, stats = [], None, {}
     for _ in range(repeat):
         p, engine = fresh(problem), FastEngine()
         start = time.perf_counter()
-        out = engine.evaluate(p)
+        out = engine.evaluate(p, **options)
         times.append(time.perf_counter() - start)
         stats = engine.last_stats
     return statistics.median(times), out, stats
@@ -301,6 +303,78 @@ def _point_contacts(count: int) -> stability.Problem:
     return stability.problem_from_dict(d)
 
 
+def _ramp(degrees: float, mu: float) -> stability.Problem:
+    """The stationary cuboid of Section 6 on four corners, gravity tilted by ``degrees``: where the
+    union and the admissibility rule part."""
+    a = math.radians(degrees)
+    contacts = [stability.PointContact("environment", [x, y, -0.5], [0, 0, 1], mu, 12) for x in (-1, 1) for y in (-1, 1)]
+    return stability.Problem.from_inertia(1.0, np.diag([5 / 12, 5 / 12, 2 / 3]),
+                                          [-9.8 * math.sin(a), 0, -9.8 * math.cos(a), 0, 0, 0], contacts=contacts)
+
+
+def _bowl(count: int, seed: int = 5, edges: int = 12) -> stability.Problem:
+    """A 1 kg body on ``count`` non-coplanar contacts below its COM (a bowl's), normals near the
+    radii: finite z, and C(count, 6) candidate pieces, which only ``pieces = "rigid"`` avoids."""
+    rng = np.random.default_rng(seed)
+    p = rng.normal(size=(count, 3))
+    p[:, 2] = -np.abs(p[:, 2]) - 0.3
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    normals = -p + 0.05 * rng.normal(size=(count, 3)) * [1, 1, 0]
+    contacts = [stability.PointContact("environment", pi, ni, 0.3, edges) for pi, ni in zip(p, normals)]
+    return stability.Problem.from_inertia(1.0, np.eye(3) * 0.4, [0, 0, -9.8, 0, 0, 0], contacts=contacts)
+
+
+def rules(quick: bool, rng: np.random.Generator) -> dict:
+    """Cold and warm times of the three rules of ``pieces`` on Section 6, the scenes and two
+    ramps (same process), and rigid on 16 to 64 non-coplanar contacts."""
+    import robots
+
+    problems = {name: stability.load_problem(PAPER / f"{name}.json") for name in SECTION_6}
+    for path in sorted((ROOT / "examples" / "scenes").glob("*.toml")):
+        problems[path.stem] = robots.load_scene(path).problem()
+    problems["ramp 10°, μ 0.4"] = _ramp(10.0, 0.4)
+    problems["ramp 5°, μ 0.2"] = _ramp(5.0, 0.2)
+    rows = []
+    for name, problem in problems.items():
+        row = {"problem": name}
+        steps = walk(problem, rng, 5 if quick else 100)
+        for rule in ("admissible", "union", "rigid"):
+            times, z, stats = [], math.nan, {}
+            for _ in range(3 if quick else 21):
+                p, engine = fresh(problem), FastEngine()
+                start = time.perf_counter()
+                z = engine.evaluate(p, pieces=rule).z
+                times.append(time.perf_counter() - start)
+                stats = engine.last_stats
+            engine = FastEngine()
+            engine.evaluate(problem, pieces=rule)
+            t_warm, _ = warm_times(engine, steps, pieces=rule)
+            row[rule] = {"z": z, "cold_s": statistics.median(times), "warm_s": t_warm, "cold_lps": stats["lp_solves"],
+                         "chain_lps": stats["chain_lps"]}
+        for rule in ("union", "rigid"):
+            row[f"{rule}_over_admissible"] = {k: row[rule][f"{k}_s"] / row["admissible"][f"{k}_s"] for k in ("cold", "warm")}
+        rows.append(row)
+        u, r = row["union_over_admissible"], row["rigid_over_admissible"]
+        print(f"  {name:32s} z {row['admissible']['z']:.4f} / {row['union']['z']:.4f} / {row['rigid']['z']:.4f}  "
+              f"cold {row['admissible']['cold_s'] * 1e3:.3f} / {row['union']['cold_s'] * 1e3:.3f} / "
+              f"{row['rigid']['cold_s'] * 1e3:.3f} ms  warm {row['admissible']['warm_s'] * 1e6:.0f} / "
+              f"{row['union']['warm_s'] * 1e6:.0f} / {row['rigid']['warm_s'] * 1e6:.0f} us  union x{u['cold']:.2f} / "
+              f"x{u['warm']:.2f}, rigid x{r['cold']:.2f} / x{r['warm']:.2f}", flush=True)
+    many = []
+    for count in ((16, 32) if quick else (16, 32, 64)):
+        problem = _bowl(count)
+        t_cold, cold, stats = cold_time(problem, 3 if quick else 21, pieces="rigid")
+        engine = FastEngine()
+        engine.evaluate(problem, pieces="rigid")
+        t_warm, _ = warm_times(engine, walk(problem, rng, 5 if quick else 100), pieces="rigid")
+        ref = brute_force.evaluate(fresh(problem), pieces="rigid")
+        many.append({"contacts": count, "edges": 12, "z": cold.z, "cold_s": t_cold, "warm_s": t_warm,
+                     "lp_solves": stats["lp_solves"], "max_rel_dz": rel_diff(cold.z, ref.z)})
+        print(f"  rigid, {count} non-coplanar contacts (12 edges): z={cold.z:.4f} cold {t_cold * 1e3:.2f} ms "
+              f"warm {t_warm * 1e3:.3f} ms, {stats['lp_solves']} LPs, |dz| {many[-1]['max_rel_dz']:.1e}", flush=True)
+    return {"problems": rows, "rigid_many_contacts": many}
+
+
 def cold_threshold_time(problem: stability.Problem, t: float, repeat: int) -> tuple[float, stability.Result]:
     times, out = [], None
     for _ in range(repeat):
@@ -452,6 +526,8 @@ def main() -> int:
           f"python {platform.python_version()}")
     print("Section 6 (brute force / fast, cold and warm):")
     rows6 = section_6(args.quick, rng)
+    print("The rules of pieces (z admissible / union / rigid; cold and warm times in the same order):")
+    rows_r = rules(args.quick, rng)
     print("Threshold queries (full value -> threshold):")
     rows_t = threshold(args.quick, rng)
     print("Random problems of growing size:")
@@ -474,6 +550,7 @@ def main() -> int:
                     "cores": os.cpu_count()},
         "quick": args.quick,
         "section_6": rows6,
+        "rules": rows_r,
         "threshold": rows_t,
         "growth": rows_g,
         "many_contacts": rows_m,

@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT
 
 
@@ -108,3 +110,27 @@ def test_bench_radius_quick(tmp_path):
     assert {(r["scenario"], r["objective"]) for r in data["plans"]} == {("paper_push", "z"), ("paper_push", "radius")}
     assert all(r["solved"] for r in data["plans"])
     assert (tmp_path / "radius_vs_n_quick.png").stat().st_size > 10_000
+
+
+def test_bench_physics_quick(tmp_path):
+    pytest.importorskip("mujoco", reason="MuJoCo (pip install mujoco) is missing: make test installs it")
+    _run_quick("bench_physics.py", tmp_path)
+    data = json.loads((tmp_path / "physics_quick.json").read_text())
+    groups = {row["group"] for row in data["cases"]}
+    assert groups == {"stationary", "ramp", "push", "patch"}
+    for row in data["cases"]:
+        stays, moves = row["simulated"]
+        assert stays <= moves
+        if row["group"] != "patch" and row["predicted"]["union"] > 0:  # union agrees off the ice (to 8 bisections)
+            assert 0.93 <= row["ratio"]["union"] <= 1.01
+        if row["predicted"]["rigid"] > 0:
+            assert 0.93 <= row["ratio"]["rigid"] <= 1.01
+    assert (tmp_path / "physics_quick.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_rules_plans_quick(tmp_path):
+    _run_quick("bench_rules_plans.py", tmp_path)
+    data = json.loads((tmp_path / "rules_plans_quick.json").read_text())
+    assert [(r["scenario"], r["rule"]) for r in data["rows"]] == [
+        ("flip_then_push", "admissible"), ("flip_then_push", "union"), ("icy_patch", "admissible"), ("icy_patch", "union")]
+    assert all(len(r["runs"]) == 1 and r["tables_s"] >= 0 for r in data["rows"])  # solved or not: timed planning

@@ -110,6 +110,18 @@ def test_section_6_under_each_rule():
         assert results[2].candidate_pieces == 1
 
 
+@pytest.mark.parametrize("twist, z", [([0, 1, 0, 0, 0, -1], 0.6883), ([-1, 1, 0, 0, 0, -1], 0.8386)])
+def test_a_cor_on_the_boundary(twist, z):
+    """Section 6's rotation turned about the middle of the +x edge, then about a corner: the three
+    rules agree (every piece a ray meets holds the equilibrium), the brute force too."""
+    data = json.loads((PAPER / "rotation_cor_vertices_boundary.json").read_text())
+    problem = stability.problem_from_dict({**data, "twist": twist})
+    for rule in RULES:
+        result = stability.evaluate(problem, pieces=rule)
+        assert round(result.z, 4) == z
+        assert _close(result.z, stability.evaluate(problem, pieces=rule, method="brute_force").z)
+
+
 def _tilted(problem, rng, angle):
     q = problem.known_wrench.copy()
     axis = np.cross(q[:3], rng.normal(size=3))
