@@ -58,7 +58,7 @@ def plan_and_draw(name: str, time_limit: float):
 # ----------------
 #
 # Maeda & Arai's cuboid pushed 10 m along -x by two points on its +x face. The straight push has
-# z = 0.264; its gentle arcs have a larger z (0.346, the certified bottleneck), so the
+# z = 0.264; its gentle arcs have a larger z (0.457, the certified bottleneck), so the
 # max-min plan weaves.
 
 paper_push = plan_and_draw("paper_push", time_limit=1.0)
