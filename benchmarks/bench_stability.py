@@ -41,7 +41,7 @@ import stability  # noqa: E402
 import bench_live  # noqa: E402
 from stability.backends import brute_force  # noqa: E402
 from stability.backends.fast import FastEngine  # noqa: E402
-from stability.generators import random_problem  # noqa: E402
+from stability.generators import random_problem, tilted  # noqa: E402
 
 PAPER = ROOT / "examples" / "paper"
 SECTION_6 = [
@@ -65,17 +65,6 @@ def cpu_name() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
-
-
-def tilted(problem: stability.Problem, rng: np.random.Generator, angle: float = 0.01) -> stability.Problem:
-    """The problem under gravity turned by ``angle`` [rad] about a random axis (same magnitude)."""
-    q = problem.known_wrench.copy()
-    axis = np.cross(q[:3], rng.normal(size=3))
-    axis /= np.linalg.norm(axis)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    r = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
-    q[:3] = r @ q[:3]
-    return dataclasses.replace(problem, known_wrench=q)
 
 
 def walk(problem: stability.Problem, rng: np.random.Generator, steps: int) -> list[stability.Problem]:
@@ -307,7 +296,8 @@ def _ramp(degrees: float, mu: float) -> stability.Problem:
     """The stationary cuboid of Section 6 on four corners, gravity tilted by ``degrees``: where the
     union and the admissibility rule part."""
     a = math.radians(degrees)
-    contacts = [stability.PointContact("environment", [x, y, -0.5], [0, 0, 1], mu, 12) for x in (-1, 1) for y in (-1, 1)]
+    contacts = [stability.PointContact("environment", [x, y, -0.5], [0, 0, 1], mu, 12)
+                for x in (-1, 1) for y in (-1, 1)]
     return stability.Problem.from_inertia(1.0, np.diag([5 / 12, 5 / 12, 2 / 3]),
                                           [-9.8 * math.sin(a), 0, -9.8 * math.cos(a), 0, 0, 0], contacts=contacts)
 
@@ -352,7 +342,8 @@ def rules(quick: bool, rng: np.random.Generator) -> dict:
             row[rule] = {"z": z, "cold_s": statistics.median(times), "warm_s": t_warm, "cold_lps": stats["lp_solves"],
                          "chain_lps": stats["chain_lps"]}
         for rule in ("union", "rigid"):
-            row[f"{rule}_over_admissible"] = {k: row[rule][f"{k}_s"] / row["admissible"][f"{k}_s"] for k in ("cold", "warm")}
+            row[f"{rule}_over_admissible"] = {k: row[rule][f"{k}_s"] / row["admissible"][f"{k}_s"]
+                                              for k in ("cold", "warm")}
         rows.append(row)
         u, r = row["union_over_admissible"], row["rigid_over_admissible"]
         print(f"  {name:32s} z {row['admissible']['z']:.4f} / {row['union']['z']:.4f} / {row['rigid']['z']:.4f}  "

@@ -7,6 +7,8 @@ so a 90° rotation maps the friction cones onto each other when the edge count i
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -16,6 +18,18 @@ from .friction import cone_edges
 from .problem import Problem, mass_matrix
 
 GRAVITY = 9.81  # [m/s²]
+
+
+def tilted(problem: Problem, rng: np.random.Generator, angle: float = 0.01) -> Problem:
+    """``problem`` with its known wrench's force turned by ``angle`` [rad] about an axis normal to
+    it drawn from ``rng`` (same magnitude; the moment unchanged): a step of a random walk of
+    gravity, as a plan's consecutive states see it."""
+    q = problem.known_wrench.copy()
+    axis = np.cross(q[:3], rng.normal(size=3))
+    axis /= np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    q[:3] = (np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k) @ q[:3]
+    return dataclasses.replace(problem, known_wrench=q)
 
 
 def box_inertia(mass: float, half_extents: np.ndarray) -> np.ndarray:

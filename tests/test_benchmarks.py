@@ -132,5 +132,6 @@ def test_bench_rules_plans_quick(tmp_path):
     _run_quick("bench_rules_plans.py", tmp_path)
     data = json.loads((tmp_path / "rules_plans_quick.json").read_text())
     assert [(r["scenario"], r["rule"]) for r in data["rows"]] == [
-        ("flip_then_push", "admissible"), ("flip_then_push", "union"), ("icy_patch", "admissible"), ("icy_patch", "union")]
+        ("flip_then_push", "admissible"), ("flip_then_push", "union"),
+        ("icy_patch", "admissible"), ("icy_patch", "union")]
     assert all(len(r["runs"]) == 1 and r["tables_s"] >= 0 for r in data["rows"])  # solved or not: timed planning

@@ -10,7 +10,7 @@ import stability
 from stability import PointContact, Problem, SurfaceContact
 from stability.backends import brute_force
 from stability.backends.fast import FastEngine
-from stability.generators import random_problem
+from stability.generators import random_problem, tilted
 
 G = 9.8
 BOTTOM = [[-1, -1, -0.5], [1, -1, -0.5], [1, 1, -0.5], [-1, 1, -0.5]]
@@ -35,15 +35,6 @@ def _same(fast, ref, per_direction=False):
         assert np.all(diff <= TOL * np.maximum(1.0, np.abs(ref.direction_values[finite])))
 
 
-def _tilted(problem, rng, angle=0.01):
-    q = problem.known_wrench.copy()
-    axis = np.cross(q[:3], rng.normal(size=3))
-    axis /= np.linalg.norm(axis)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    q[:3] = (np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k) @ q[:3]
-    return dataclasses.replace(problem, known_wrench=q)
-
-
 @pytest.mark.parametrize("seed", range(40, 70))
 def test_cold_and_warm_match_brute_force(seed):
     """A fresh engine, then the same engine along a walk of gravity (its kept bases and inverses)."""
@@ -52,7 +43,7 @@ def test_cold_and_warm_match_brute_force(seed):
     _same(engine.evaluate(problem), brute_force.evaluate(problem))
     rng = np.random.default_rng(seed)
     for _ in range(3):
-        problem = _tilted(problem, rng, 0.05)
+        problem = tilted(problem, rng, 0.05)
         _same(engine.evaluate(problem), brute_force.evaluate(problem))
     _same(engine.evaluate(problem, per_direction=True), brute_force.evaluate(problem), per_direction=True)
 

@@ -16,7 +16,7 @@ import stability
 from stability import Pieces, PointContact, Problem
 from stability.backends import brute_force
 from stability.backends.fast import FastEngine
-from stability.generators import random_problem
+from stability.generators import random_problem, tilted
 
 from conftest import PAPER
 
@@ -78,11 +78,11 @@ def test_union_is_continuous_at_the_tipping_point():
     flat = stability.evaluate(ramp(0.0, 0.2)).z
     assert flat == pytest.approx(1.3208191838, rel=1e-9)
     for eps in (1e-9, 1e-6, 1e-3):
-        tilted = ramp(math.degrees(eps), 0.2)
+        problem = ramp(math.degrees(eps), 0.2)
         for rule in ("union", "rigid"):
-            z = stability.evaluate(tilted, pieces=rule).z
+            z = stability.evaluate(problem, pieces=rule).z
             assert abs(z - flat) <= 10 * eps, (rule, eps, z)
-            assert _close(z, stability.evaluate(tilted, pieces=rule, method="brute_force").z)
+            assert _close(z, stability.evaluate(problem, pieces=rule, method="brute_force").z)
     for eps in (1e-6, 1e-3):
         z = stability.evaluate(ramp(math.degrees(eps), 0.2), pieces="admissible").z
         assert z == pytest.approx(5.1155 * eps, rel=1e-3)
@@ -122,15 +122,6 @@ def test_a_cor_on_the_boundary(twist, z):
         assert _close(result.z, stability.evaluate(problem, pieces=rule, method="brute_force").z)
 
 
-def _tilted(problem, rng, angle):
-    q = problem.known_wrench.copy()
-    axis = np.cross(q[:3], rng.normal(size=3))
-    axis /= np.linalg.norm(axis)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    q[:3] = (np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k) @ q[:3]
-    return dataclasses.replace(problem, known_wrench=q)
-
-
 def _support(seed: int) -> Problem:
     """A random polygon of 3 to 6 feet on a tilted table with a small moment, sometimes a pusher:
     where the union and the admissibility rule part (the centre of pressure crosses pieces)."""
@@ -167,7 +158,7 @@ def test_kernel_matches_brute_force_on_tilted_supports(seed):
         if union.feasible:
             assert np.all(np.nan_to_num(union.direction_values, posinf=1e300)
                           >= np.nan_to_num(admissible.direction_values, posinf=1e300) * (1 - TOL) - TOL)
-        problem = _tilted(problem, rng, 0.05)
+        problem = tilted(problem, rng, 0.05)
 
 
 def test_the_union_parts_from_the_admissibility_rule_on_these_supports():
@@ -193,8 +184,8 @@ def test_random_problems_under_each_rule(seed):
         except stability.TooManyPieces:
             continue
         _same(engine.evaluate(problem, pieces=rule, per_direction=True), ref)
-        _same(engine.evaluate(_tilted(problem, np.random.default_rng(seed), 0.2), pieces=rule),
-              brute_force.evaluate(_tilted(problem, np.random.default_rng(seed), 0.2), pieces=rule))
+        _same(engine.evaluate(tilted(problem, np.random.default_rng(seed), 0.2), pieces=rule),
+              brute_force.evaluate(tilted(problem, np.random.default_rng(seed), 0.2), pieces=rule))
 
 
 @pytest.mark.parametrize("seed", [0, 3, 8])
@@ -226,7 +217,7 @@ def test_one_engine_keeps_the_rules_apart():
     problem = ramp(7.0, 0.3)
     engine = FastEngine()
     engine.evaluate(problem)
-    engine.evaluate(_tilted(problem, np.random.default_rng(1), 0.05))
+    engine.evaluate(tilted(problem, np.random.default_rng(1), 0.05))
     after = engine.evaluate(problem, pieces="admissible", per_direction=True)
     fresh = FastEngine().evaluate(problem, pieces="admissible", per_direction=True)
     assert np.array_equal(after.direction_values, fresh.direction_values)
