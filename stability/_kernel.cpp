@@ -919,15 +919,19 @@ class Kernel {
   }
 
   // The optimal LP dual y (y^T a_k >= 0 on the piece): z_i'j <= y^T rhs / (y^T w_i') for every i'.
-  void add_facet(Piece& p) {
-    lp_.duals(2);
-    if (p.facets.empty()) p.facets.assign(static_cast<size_t>(FACETS) * m_, 0.0);
+  void add_facet(Piece& p) { keep_dual(p.facets, p.n_facets, FACETS, 2); }
+
+  // The current basis's duals of ``phase``, scaled to a largest entry 1, into the ring ``ring``
+  // of ``slots`` inequalities (``count`` kept so far); leaves the duals in lp_.y.
+  void keep_dual(std::vector<double>& ring, int& count, int slots, int phase) {
+    lp_.duals(phase);
+    if (ring.empty()) ring.assign(static_cast<size_t>(slots) * m_, 0.0);
     double size = 0.0;
     for (double v : lp_.y) size = std::max(size, std::fabs(v));
     if (!(size > 0.0)) return;
-    double* dst = p.facets.data() + static_cast<size_t>(p.n_facets % FACETS) * m_;
+    double* dst = ring.data() + static_cast<size_t>(count % slots) * m_;
     for (int r = 0; r < m_; ++r) dst[r] = lp_.y[r] / size;
-    ++p.n_facets;
+    ++count;
   }
 
   // Upper bound on z_ij (times c_i) from the piece's inequalities; inf if none applies.
@@ -1075,16 +1079,8 @@ class Kernel {
     lo *= factors_[i], hi *= factors_[i];
   }
 
-  void add_lower(Piece& p, int phase) {
-    lp_.duals(phase);
-    if (p.lower.empty()) p.lower.assign(static_cast<size_t>(LOWER) * m_, 0.0);
-    double size = 0.0;
-    for (double v : lp_.y) size = std::max(size, std::fabs(v));
-    if (!(size > 0.0)) return;
-    double* dst = p.lower.data() + static_cast<size_t>(p.n_lower % LOWER) * m_;
-    for (int r = 0; r < m_; ++r) dst[r] = lp_.y[r] / size;
-    ++p.n_lower;
-  }
+  // An entry LP's optimal duals (phase 2) or its Farkas ray (phase 1): valid on the piece under every ray.
+  void add_lower(Piece& p, int phase) { keep_dual(p.lower, p.n_lower, LOWER, phase); }
 
   // Loads the basis ``codes`` (union codes) of the marked piece j; whether it is primal feasible.
   bool start_at(int j, const int* codes) {
@@ -1452,8 +1448,7 @@ PYBIND11_MODULE(_kernel, mod) {
       .def("evaluate", &Kernel::evaluate, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
            py::arg("threshold"), py::arg("per_direction"), py::arg("chain"), py::arg("fallback"), py::arg("progress"))
       .def("intervals", &Kernel::intervals, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
-           py::arg("pieces"), py::arg("held"), py::arg("fallback"))
-;
+           py::arg("pieces"), py::arg("held"), py::arg("fallback"));
   mod.def("independent_bases", &independent_bases, py::arg("vectors"), py::arg("rank"), py::arg("tol"),
           py::arg("strict"), py::arg("budget"));
 }

@@ -212,7 +212,7 @@ class FastEngine:
             self._cache.move_to_end(structure)
 
         def fallback(kind: int, j: int, i: int) -> float:
-            return _highs_fallback(at[geo.piece_columns(j)].T, rhs, None if kind == 0 else rays[i], kind)
+            return _highs_fallback(at[geo.piece_columns(j)].T, rhs, None if kind == EQUILIBRIUM else rays[i], kind)
 
         # A bar only for the rare evaluation that takes seconds (thousands of pieces).
         bar = (tqdm(total=len(geo.members) + len(directions), desc="z", unit="step", delay=PROGRESS_DELAY_S,
@@ -296,7 +296,7 @@ class PieceRays:
         self.members = geo.members[keep]
 
     def _fallback(self, kind: int, j: int, i: int) -> float:
-        return _highs_fallback(self._at[self._columns(j)].T, self._rhs, None if kind == 0 else self._ray, kind)
+        return _highs_fallback(self._at[self._columns(j)].T, self._rhs, None if kind == EQUILIBRIUM else self._ray, kind)
 
     def unit(self, u: np.ndarray) -> float:
         """The LPs' unit along the unit direction ``u`` (what :data:`stability.pieces.CHAIN_RTOL` is relative to)."""
