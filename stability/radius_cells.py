@@ -117,19 +117,20 @@ class CellSearch:
         self.regions = self.iterations = 0
         self._count = 0
 
-    def value(self, u: np.ndarray) -> tuple[np.ndarray, float]:
-        """The pieces' intervals (2, P) at the unit vector ``u`` (6,) and f there (the chain's end)."""
+    def value(self, u: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """The pieces' intervals (2, P) at the unit vector ``u`` (6,), f there (the chain's end) and
+        the LPs' unit along ``u``."""
         lo, hi = self.values_at(u)
         unit = self.values_at.unit(u)
-        return np.array([lo, hi]), float(chain_ends(lo[:, None], hi[:, None], unit)[0])
+        return np.array([lo, hi]), float(chain_ends(lo[:, None], hi[:, None], unit)[0]), unit
 
     def vertex(self, u: np.ndarray) -> int:
         """Add the unit vector ``u`` (6,) as a vertex, with the pieces' values at it (offered as
         an upper bound); returns its index."""
-        values, f = self.value(u)
+        values, f, unit = self.value(u)
         self.vertices.append(u)
         self.values.append(values)
-        self.units.append(self.values_at.unit(u))
+        self.units.append(unit)
         self.offer(u, f)
         return len(self.vertices) - 1
 
