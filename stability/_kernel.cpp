@@ -27,6 +27,7 @@
 #include <cstring>
 #include <limits>
 #include <numeric>
+#include <string>
 #include <vector>
 
 namespace py = pybind11;
@@ -478,8 +479,17 @@ class Kernel {
   Kernel(int m, py::array_t<int, py::array::c_style | py::array::forcecast> members,
          py::array_t<int, py::array::c_style | py::array::forcecast> point_starts, int n_dir)
       : m_(m), n_dir_(n_dir) {
+    // Checked here, though the Python side builds them right: cheap next to one LP, and a bad
+    // value would read out of bounds.
+    if (m < 6 || m > 4096)
+      throw std::invalid_argument("kernel: m must be 6 to 4096 (6 + torque rows), got " + std::to_string(m));
+    if (n_dir < 1) throw std::invalid_argument("kernel: n_dir must be positive, got " + std::to_string(n_dir));
     if (members.ndim() != 2 || point_starts.ndim() != 1 || point_starts.size() < 1)
       throw std::invalid_argument("kernel: members or point_starts of the wrong shape");
+    const int* starts = point_starts.data();
+    if (starts[0] != 0) throw std::invalid_argument("kernel: point_starts must start at 0");
+    for (py::ssize_t q = 1; q < point_starts.size(); ++q)
+      if (starts[q] < starts[q - 1]) throw std::invalid_argument("kernel: point_starts must be non-decreasing");
     width_ = static_cast<int>(members.shape(1));
     n_pieces_ = static_cast<int>(members.shape(0));
     members_.assign(members.data(), members.data() + members.size());
@@ -525,6 +535,8 @@ class Kernel {
     py::array_t<double> values(n_dir_);
     py::array_t<bool> exact(n_dir_);
     int meets = -1;
+    std::fill(values.mutable_data(), values.mutable_data() + n_dir_, std::numeric_limits<double>::quiet_NaN());
+    std::fill(exact.mutable_data(), exact.mutable_data() + n_dir_, false);
     if (!admissible.empty()) meets = search(admissible, threshold, per_direction, values.mutable_data(), exact.mutable_data());
     py::array_t<int> adm(static_cast<py::ssize_t>(admissible.size()));
     std::copy(admissible.begin(), admissible.end(), adm.mutable_data());
@@ -586,9 +598,18 @@ class Kernel {
       throw std::invalid_argument("kernel: arrays of the wrong shape");
     const double* a = at.data();
     const size_t na = static_cast<size_t>(n_) * m_;
+    for (size_t k = 0; k < na; ++k)
+      if (!std::isfinite(a[k])) throw std::invalid_argument("kernel: at must be finite");
+    for (py::ssize_t k = 0; k < rhs.size(); ++k)
+      if (!std::isfinite(rhs.data()[k])) throw std::invalid_argument("kernel: rhs must be finite");
+    for (py::ssize_t k = 0; k < rays.size(); ++k)
+      if (!std::isfinite(rays.data()[k])) throw std::invalid_argument("kernel: rays must be finite");
+    for (py::ssize_t k = 0; k < factors.size(); ++k)
+      if (!(factors.data()[k] > 0.0) || !std::isfinite(factors.data()[k]))
+        throw std::invalid_argument("kernel: factors must be positive and finite");
     if (a_.size() != na || std::memcmp(a_.data(), a, sizeof(double) * na) != 0) {
       a_.assign(a, a + na);
-      for (auto& p : pieces_) p.n_facets = 0;  // inequalities of the old cones
+      for (auto& p : pieces_) p.n_facets = p.n_lower = 0;  // inequalities of the old cones
       for (auto& f : shared_) recompute_g(f);
       ++version_;
     }
