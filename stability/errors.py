@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 
 class GrasplessError(ValueError):
     """Invalid input or an impossible request, with the field and file it concerns.
@@ -22,6 +24,11 @@ class GrasplessError(ValueError):
         self.source = source
         super().__init__(str(self))
 
+    def __reduce__(self):
+        # Copies and pickles (errors cross process boundaries in batches) rebuild the instance
+        # from its attributes, not by calling __init__ again with a subclass's own signature.
+        return _rebuild, (type(self), self.__dict__.copy())
+
     def __str__(self) -> str:
         parts = [p for p in (self.source, self.field) if p]
         return ": ".join([*parts, self.message])
@@ -38,12 +45,22 @@ class GrasplessError(ValueError):
             field = f"{prefix}{sep}{self.field}"
         else:
             field = prefix or self.field
-        return type(self)(self.message, field=field, source=source or self.source)
+        out = copy.copy(self)  # a subclass's own attributes (a solver's status, a piece count) are kept
+        out.field, out.source = field, source or self.source
+        out.args = (str(out),)
+        return out
+
+
+def _rebuild(cls: type, state: dict) -> GrasplessError:
+    error = cls.__new__(cls)
+    error.__dict__.update(state)
+    error.args = (str(error),)
+    return error
 
 
 class SolverError(GrasplessError):
     """HiGHS could not settle an LP: the problem is numerically degenerate (e.g. contact points a
-    rounding error apart, or a support polygon with sliver corners).
+    rounding error apart, or a configuration within rounding of an edge or a threshold).
 
     Parameters
     ----------
@@ -61,12 +78,6 @@ class SolverError(GrasplessError):
         self.what, self.status = what, status
         message = what if status is None else (
             f"the LP solver (HiGHS) failed on {what} with status {status}: the problem is numerically degenerate "
-            f"(nearly coincident contacts or sliver polygons?); merging near-duplicate contact points usually helps"
+            f"(contacts or the centre of mass within rounding of an edge, a threshold or each other)"
         )
         super().__init__(message, field, source)
-
-    def within(self, prefix: str | None = None, source: str | None = None) -> GrasplessError:
-        """A :class:`SolverError` copy whose field is nested under ``prefix`` and whose source is
-        ``source`` (see :meth:`GrasplessError.within`); its message is kept as it is."""
-        copy = super().within(prefix, source)
-        return SolverError(copy.message, None, copy.field, copy.source)
