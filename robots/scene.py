@@ -24,7 +24,7 @@ from stability.contacts import MAX_EDGES, MAX_HALF_LINES
 from stability.directions import unit_directions
 from stability.errors import GrasplessError
 from stability.problem import NORMAL_SPEED_RTOL
-from stability.validation import MAX_MAGNITUDE, check_integer, check_number, check_unit_direction, check_vector
+from stability.validation import MAX_MAGNITUDE, check_friction, check_integer, check_number, check_unit_direction, check_vector
 
 from .finger import Finger
 from .poses import check_pose, to_coal
@@ -46,6 +46,9 @@ POLYGON_RTOL = 1e-5
 
 #: [m] Friction patches may share an edge but not overlap by more than this.
 PATCH_OVERLAP_TOL = 1e-9
+#: Friction patches on one table: a support is cut by each patch its bounding box meets, and the
+#: patches are checked pairwise for overlap.
+MAX_PATCHES = 100
 
 
 @dataclass(frozen=True)
@@ -58,15 +61,23 @@ class Table:
     patches: tuple[FrictionPatch, ...] = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "friction", check_number(self.friction, "friction", minimum=0.0))
+        object.__setattr__(self, "friction", check_friction(self.friction))
         object.__setattr__(self, "height", check_number(self.height, "height"))
         patches = tuple(self.patches)
+        check_patch_count(len(patches))
+        names: dict[str, int] = {}
         for j, patch in enumerate(patches):
             if not isinstance(patch, FrictionPatch):
                 raise GrasplessError(f"Expected a FrictionPatch, got {type(patch).__name__}", f"patches[{j}]")
-            for i, other in enumerate(patches[:j]):
-                if other.name == patch.name:
-                    raise GrasplessError(f"Expected distinct patch names, got {patch.name!r} twice", f"patches[{j}].name")
+            if patch.name in names:
+                raise GrasplessError(f"Expected distinct patch names, got {patch.name!r} twice", f"patches[{j}].name")
+            names[patch.name] = j
+        boxes = np.array([p._box for p in patches]).reshape(-1, 2, 2)
+        for j, patch in enumerate(patches):
+            # Polygons with disjoint bounding boxes are apart: only the others are tested edge by edge.
+            near = np.all(boxes[:j, 0] <= patch._box[1], axis=1) & np.all(patch._box[0] <= boxes[:j, 1], axis=1)
+            for i in np.flatnonzero(near).tolist():
+                other = patches[i]
                 if polygons_overlap(other.polygon_in_world, patch.polygon_in_world, PATCH_OVERLAP_TOL):
                     raise GrasplessError(
                         f"Expected friction patches that do not overlap (a support on both would have two "
@@ -74,6 +85,12 @@ class Table:
                         f"patches[{j}].polygon",
                     )
         object.__setattr__(self, "patches", patches)
+
+
+def check_patch_count(count: int) -> None:
+    """Refuse more than :data:`MAX_PATCHES` friction patches (``count``), on the field ``patches``."""
+    if count > MAX_PATCHES:
+        raise GrasplessError(f"Expected at most {MAX_PATCHES} friction patches, got {count}", "patches")
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,7 +104,7 @@ class Obstacle:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pose", check_pose(self.pose, "pose"))
-        object.__setattr__(self, "friction", check_number(self.friction, "friction", minimum=0.0))
+        object.__setattr__(self, "friction", check_friction(self.friction))
 
     def bounding_box(self) -> np.ndarray:
         """[[x, y, z]_min, [x, y, z]_max] [m] of the obstacle in the world."""
@@ -170,7 +187,7 @@ class FingerContact:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "p_in_object", check_vector(self.p_in_object, "contact", 3))
-        object.__setattr__(self, "friction", check_number(self.friction, "friction", minimum=0.0))
+        object.__setattr__(self, "friction", check_friction(self.friction))
         if self.control not in ("position", "force"):
             raise GrasplessError(f"Expected 'position' or 'force', got {self.control!r}", "control")
         if self.normal is not None:

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import GrasplessError
-from .validation import check_array, check_enum, check_integer, check_number, check_unit_direction, check_vector
+from .validation import (check_array, check_enum, check_friction, check_integer, check_unit_direction,
+                         check_vector)
 from .vec import cross
 
 if TYPE_CHECKING:
@@ -57,7 +58,7 @@ class Representation(str, Enum):
 def _check_common(obj: PointContact | SurfaceContact) -> None:
     object.__setattr__(obj, "kind", ContactKind.parse(obj.kind))
     object.__setattr__(obj, "normal", check_unit_direction(obj.normal, "normal"))
-    object.__setattr__(obj, "friction", check_number(obj.friction, "friction", minimum=0.0))
+    object.__setattr__(obj, "friction", check_friction(obj.friction))
     object.__setattr__(obj, "edges", check_integer(obj.edges, "edges", minimum=3, maximum=MAX_EDGES))
 
 

@@ -11,10 +11,10 @@ import numpy as np
 from .backends import brute_force, fast
 from .directions import sqrt_psd
 from .errors import GrasplessError
-from .pieces import MAX_PIECES, Pieces
+from .pieces import MAX_PIECES, Pieces, check_max_pieces
 from .problem import Problem
 from .result import Result
-from .validation import check_array, check_integer, check_number
+from .validation import check_array, check_choice, check_threshold
 
 #: Relative tolerance of threshold queries: z >= t (1 - 1e-9) counts as z >= t.
 THRESHOLD_RTOL = 1e-9
@@ -71,10 +71,11 @@ def evaluate(
     """
     if not isinstance(problem, Problem):
         raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
-    max_pieces = check_integer(max_pieces, "max_pieces", minimum=1)
+    max_pieces = check_max_pieces(max_pieces)
+    method = check_choice(method, "method", METHODS)
     rule = problem.pieces if pieces is None else Pieces.parse(pieces)
+    threshold = check_threshold(threshold)
     if threshold is not None:
-        threshold = check_number(threshold, "threshold")
         # "z >= t" up to a relative THRESHOLD_RTOL, so that t = z (from any path) answers yes.
         query = threshold - THRESHOLD_RTOL * abs(threshold)
     if method == "fast":
@@ -84,11 +85,7 @@ def evaluate(
         result = fast.evaluate(problem, pieces=rule, threshold=query, per_direction=per_direction,
                                max_pieces=max_pieces, progress=progress)
         return dataclasses.replace(result, threshold=threshold)
-    try:
-        backend = METHODS[method]
-    except KeyError:
-        raise GrasplessError(f"Expected a method in {sorted(METHODS)}, got {method!r}", "method") from None
-    result = backend(problem, max_pieces=max_pieces, pieces=rule)
+    result = METHODS[method](problem, max_pieces=max_pieces, pieces=rule)
     if threshold is None:
         return result
     meets = result.feasible and (math.isinf(result.z) or result.z >= query)

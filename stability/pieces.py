@@ -26,13 +26,20 @@ import numpy as np
 from .contacts import ContactPoint
 from .errors import GrasplessError
 from .scaling import LpScaling, normalize_columns
-from .validation import check_enum
+from .validation import check_enum, check_integer
 
 #: Relative tolerance for linear independence of normal wrenches.
 RANK_RTOL = 1e-9
 #: Default cap on the candidate pieces of one problem (``evaluate(..., max_pieces=)``): the
 #: pieces grow combinatorially with the contacts (a polygon of k vertices has C(k, 3)).
 MAX_PIECES = 20_000
+#: Largest ``max_pieces`` accepted: 10 million pieces take gigabytes and hours.
+MAX_PIECES_LIMIT = 10_000_000
+
+
+def check_max_pieces(value: object, field: str = "max_pieces") -> int:
+    """``value`` as a cap on the candidate pieces: an integer from 1 to :data:`MAX_PIECES_LIMIT`."""
+    return check_integer(value, field, minimum=1, maximum=MAX_PIECES_LIMIT)
 #: Two intervals of a ray chain (``pieces = "union"``) when the entry of one is within this of
 #: the reach of the other, relative to max(the LP's unit, the reach): the LPs settle each end to
 #: about 1e-9 of that unit, so intervals that touch in exact arithmetic may miss by that much.

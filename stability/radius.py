@@ -36,11 +36,11 @@ from scipy.optimize import nnls
 from .backends import brute_force, fast
 from .directions import sqrt_psd
 from .errors import GrasplessError
-from .pieces import MAX_PIECES, Pieces, chain_ends
+from .pieces import MAX_PIECES, Pieces, chain_ends, check_max_pieces
 from .problem import Problem
 from .radius_cells import CellSearch
 from .radius_facets import FacetSearch, NotPointed, PieceFacets, cone_facets
-from .validation import check_integer, check_number
+from .validation import check_choice, check_integer, check_number
 
 #: The backends of the pieces' LP values, as :data:`stability.METHODS`.
 RADIUS_METHODS = {"fast": fast.PieceRays, "brute_force": brute_force.PieceRays}
@@ -171,15 +171,11 @@ def radius(
     tol = check_number(tol, "tol", minimum=0.0)
     limit = DEFAULT_TIME_LIMIT_S if time_limit is None else check_number(time_limit, "time_limit", minimum=0.0)
     max_regions = check_integer(max_regions, "max_regions", minimum=64)
-    if formulation not in FORMULATIONS:
-        raise GrasplessError(f"Expected a formulation in {list(FORMULATIONS)}, got {formulation!r}", "formulation")
-    try:
-        backend = RADIUS_METHODS[method]
-    except KeyError:
-        raise GrasplessError(f"Expected a method in {sorted(RADIUS_METHODS)}, got {method!r}", "method") from None
+    formulation = check_choice(formulation, "formulation", FORMULATIONS)
+    backend = RADIUS_METHODS[check_choice(method, "method", RADIUS_METHODS)]
     rule = problem.pieces if pieces is None else Pieces.parse(pieces)
     start = time.perf_counter()
-    values_at = backend(problem, check_integer(max_pieces, "max_pieces", minimum=1), rule)
+    values_at = backend(problem, check_max_pieces(max_pieces), rule)
     n_pieces = len(values_at.members)
     if n_pieces == 0:
         return RadiusResult(math.nan, math.nan, None, None, False, False, 0, formulation, 0, 0,

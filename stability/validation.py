@@ -21,6 +21,11 @@ from .errors import GrasplessError
 #: Largest magnitude accepted for any input number: beyond it no physical unit system is meant,
 #: and products in the LPs would overflow.
 MAX_MAGNITUDE = 1e12
+#: Largest Coulomb coefficient accepted. Physical ones are below about 2; past 1e3 a cone's normal
+#: component falls towards the LPs' tolerances next to its tangential ones, and the answers stop
+#: being reliable (measured: HiGHS fails on some random problems from 1e5, the stationary cuboid
+#: loses a piece at 1e8 and its equilibrium at 1e9). 1e3 is no slip for any practical purpose.
+MAX_FRICTION = 1e3
 
 E = TypeVar("E", bound=Enum)
 
@@ -129,6 +134,19 @@ def check_number(value: Any, field: str, minimum: float | None = None, strict: b
     return x
 
 
+def check_friction(value: Any, field: str = "friction") -> float:
+    """``value`` as a Coulomb coefficient in ``[0, MAX_FRICTION]``; errors name the field ``field``."""
+    mu = check_number(value, field, minimum=0.0)
+    if mu > MAX_FRICTION:
+        raise GrasplessError(
+            f"Expected a friction coefficient of at most {MAX_FRICTION:g}, got {mu:g}: past it the LPs lose the normal "
+            f"force next to the tangential ones and z is not reliable (physical coefficients are below about 2; "
+            f"{MAX_FRICTION:g} already means no slip)",
+            field,
+        )
+    return mu
+
+
 def check_integer(value: Any, field: str, minimum: int, maximum: int | None = None) -> int:
     """``value`` as an integer in ``[minimum, maximum]``: at least ``minimum`` and at most
     ``maximum`` (no upper bound when it is ``None``; an integral float is accepted); errors name
@@ -153,6 +171,19 @@ def check_enum(cls: type[E], value: Any, field: str) -> E:
     except ValueError:
         names = ", ".join(repr(k.value) for k in cls)
         raise GrasplessError(f"Expected one of {names}, got {shown(value)}", field) from None
+
+
+def check_choice(value: Any, field: str, choices: Any) -> str:
+    """``value`` as one of the names ``choices`` (e.g. the keys of a dict of backends); any other
+    value (also a list or another unhashable one) raises :class:`GrasplessError` naming ``field``."""
+    if not isinstance(value, str) or value not in choices:
+        raise GrasplessError(f"Expected one of {', '.join(map(repr, sorted(choices)))}, got {shown(value)}", field)
+    return value
+
+
+def check_threshold(value: Any, field: str = "threshold") -> float | None:
+    """``value`` as a threshold of z (a number >= 0: z is never negative), or None for none."""
+    return None if value is None else check_number(value, field, minimum=0.0)
 
 
 def check_positive_definite(value: Any, field: str, size: int) -> np.ndarray:

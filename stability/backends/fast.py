@@ -33,12 +33,13 @@ from tqdm import tqdm
 from .. import _kernel, highs
 from ..contacts import ContactPoint
 from ..directions import disturbance_directions, sqrt_psd
-from ..errors import SolverError
+from ..errors import GrasplessError, SolverError
 from ..internal_force import InternalForceCheck
-from ..pieces import (MAX_PIECES, Pieces, TooManyPieces, independent_bases, normal_wrenches, rigid_basis,
-                      union_matrix)
+from ..pieces import (MAX_PIECES, Pieces, TooManyPieces, check_max_pieces, independent_bases, normal_wrenches,
+                      rigid_basis, union_matrix)
 from ..problem import Problem
 from ..result import Result, summarize
+from ..validation import check_integer, check_threshold
 from ..scaling import LpScaling, normalize_columns
 
 #: [s] An evaluation shows a progress bar (``progress=True``) once it has taken this long.
@@ -131,8 +132,8 @@ class FastEngine:
         """``max_iterations``: simplex pivots allowed per LP (default 50 (m + n_j) + 100, n_j the
         piece's columns); an LP that needs more is solved by HiGHS (0: every LP the kernel cannot
         certify from a kept basis, as the fallback's tests do)."""
-        self.max_geometries = max_geometries
-        self.max_iterations = max_iterations
+        self.max_geometries = check_integer(max_geometries, "max_geometries", minimum=1)
+        self.max_iterations = None if max_iterations is None else check_integer(max_iterations, "max_iterations", 0)
         self._cache: OrderedDict[bytes, _Geometry] = OrderedDict()
         self._lps: OrderedDict[bytes, _Lp] = OrderedDict()
         self._directions: OrderedDict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
@@ -189,7 +190,15 @@ class FastEngine:
             max_pieces: refuse (:class:`stability.pieces.TooManyPieces`) more candidate pieces
             progress: show a progress bar once the evaluation has taken :data:`PROGRESS_DELAY_S`
         """
-        rule = problem.pieces if pieces is None else Pieces.parse(pieces)
+        if not isinstance(problem, Problem):
+            raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
+        return self._evaluate(problem, None if pieces is None else Pieces.parse(pieces), check_threshold(threshold),
+                              per_direction, check_max_pieces(max_pieces), progress)
+
+    def _evaluate(self, problem: Problem, pieces: Pieces | None, threshold: float | None, per_direction: bool,
+                  max_pieces: int, progress: bool) -> Result:
+        """:meth:`evaluate` on checked arguments."""
+        rule = problem.pieces if pieces is None else pieces
         points = problem.contact_points()
         directions, rays, factors = self._rays(problem)
         lp = self._lp(points, problem.lever_scale)
@@ -370,7 +379,7 @@ def evaluate(
     """Evaluate z on the process's default engine (its caches serve every call).
 
     ``problem``, ``pieces``, ``threshold``, ``per_direction``, ``max_pieces`` and ``progress`` are as
-    for :meth:`FastEngine.evaluate`.
+    for :meth:`FastEngine.evaluate`, already checked (:func:`stability.evaluate` checks them).
     """
-    return _DEFAULT.evaluate(problem, pieces=pieces, threshold=threshold, per_direction=per_direction,
-                             max_pieces=max_pieces, progress=progress)
+    return _DEFAULT._evaluate(problem, None if pieces is None else Pieces.parse(pieces), threshold, per_direction,
+                              max_pieces, progress)
