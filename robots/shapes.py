@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import coal
 import numpy as np
 from scipy.optimize import nnls
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from stability.errors import GrasplessError
 from stability.validation import MAX_MAGNITUDE, check_array, check_number, check_positive_definite, check_vector
@@ -40,7 +41,7 @@ class Shape:
     facet_normals: np.ndarray
     facet_offsets: np.ndarray
 
-    @property
+    @cached_property  # read per facet by the scene's contact search: once, not per call
     def size(self) -> float:
         """Diameter of the bounding box [m], the scale of the tolerances."""
         return float(np.linalg.norm(self.vertices.max(axis=0) - self.vertices.min(axis=0)))
@@ -131,21 +132,24 @@ def convex(vertices: Any, faces: Any = None, field: str = "vertices") -> Shape:
         raise GrasplessError("Expected vertices spanning a volume, got vertices in one plane or line", field) from None
     size = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
     tol = SHAPE_RTOL * size
-    corners = v[hull.vertices]
-    signed = (hull.equations[:, :3] @ v.T + hull.equations[:, 3:]).max(axis=0)
-    repeated = np.linalg.norm(v[:, None] - corners[None], axis=2).min(axis=1) <= tol
+    _check_thickness(v[hull.vertices], hull.equations, size, float(np.abs(v).max()), field)
     # A point strictly inside is never convex. A point on the hull's surface that is not a corner is
     # a mesh's extra vertex when the faces say the mesh is convex; without faces it may be the
-    # inner corner of an L, so it is refused.
-    bad = np.flatnonzero((signed < -tol) | ((faces is None) & ~repeated))
-    if bad.size:
-        k = int(bad[0])
-        where = f"{-signed[k]:.3g} m inside" if signed[k] < -tol else "on the surface, not at a corner, of"
-        raise GrasplessError(
-            f"Expected a convex polyhedron, got vertex {k} {np.round(v[k], 6).tolist()} {where} the convex hull of "
-            f"the others (a non-convex shape, or a point that is not a corner: give 'faces' for a mesh)",
-            f"{field}[{k}]",
-        )
+    # inner corner of an L, so it is refused. Only the points that are not corners are measured.
+    others = np.setdiff1d(np.arange(len(v)), hull.vertices)
+    if others.size:
+        signed = _max_signed(hull.equations, v[others])
+        repeated = cKDTree(v[hull.vertices]).query(v[others], distance_upper_bound=tol * (1 + 1e-12))[0] <= tol
+        bad = others[(signed < -tol) | ((faces is None) & ~repeated)]
+        if bad.size:
+            k = int(bad[0])
+            depth = -signed[np.searchsorted(others, k)]
+            where = f"{depth:.3g} m inside" if depth > tol else "on the surface, not at a corner, of"
+            raise GrasplessError(
+                f"Expected a convex polyhedron, got vertex {k} {np.round(v[k], 6).tolist()} {where} the convex hull "
+                f"of the others (a non-convex shape, or a point that is not a corner: give 'faces' for a mesh)",
+                f"{field}[{k}]",
+            )
     if faces is not None:
         _check_convex_faces(v, faces, tol, field)
     v = v[np.sort(hull.vertices)]
@@ -155,6 +159,51 @@ def convex(vertices: Any, faces: Any = None, field: str = "vertices") -> Shape:
         points.append(p)
     geometry = coal.Convex.convexHull(points, True, None)
     return Shape("convex", geometry, v, normals, offsets)
+
+
+#: Thinnest solid :func:`convex` accepts, times its size: coal's hull (qhull inside, unchecked)
+#: crashes the process below about 5e-8 (measured with coal 3.0), and the contact tolerances
+#: (:data:`SHAPE_RTOL`) would span the whole thickness anyway.
+MIN_THICKNESS = 1e-6
+#: Thinnest solid, times its farthest coordinate from the frame's origin: qhull works in the
+#: coordinates as given, and crashes when the thickness is about 1e-15 of them.
+MIN_THICKNESS_OF_REACH = 1e-12
+#: Facet-vertex products measured at a time (bounded memory: about 8 MB).
+_CHUNK = 1 << 20
+
+
+def _max_signed(equations: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """max over the facets of ``n · p + d`` for each of ``points`` (> 0 outside, < 0 inside), in
+    chunks so that memory stays bounded for 10,000-vertex hulls."""
+    step = max(1, _CHUNK // len(equations))
+    return np.concatenate([
+        (equations[:, :3] @ points[k:k + step].T + equations[:, 3:]).max(axis=0) for k in range(0, len(points), step)
+    ])
+
+
+def _check_thickness(corners: np.ndarray, equations: np.ndarray, size: float, reach: float, field: str) -> None:
+    """Refuse a sliver: a solid thinner (its least width across a facet) than :data:`MIN_THICKNESS`
+    of its ``size`` [m] or :data:`MIN_THICKNESS_OF_REACH` of its ``reach`` (farthest coordinate) [m].
+
+    A ball inside the hull bounds every width from below (twice its radius), which settles most
+    shapes with one product; the facet widths are measured only when it does not."""
+    least = max(MIN_THICKNESS * size, MIN_THICKNESS_OF_REACH * reach)
+    centre = corners.mean(axis=0)
+    if -2 * (equations[:, :3] @ centre + equations[:, 3]).max() >= least:
+        return
+    step = max(1, _CHUNK // len(corners))
+    width = min(
+        float(-(corners @ equations[k:k + step, :3].T + equations[k:k + step, 3]).min(axis=0).max())
+        for k in range(0, len(equations), step)
+    )
+    if width < least:
+        why = (f"{MIN_THICKNESS:g} of its {size:.3g} m size" if least == MIN_THICKNESS * size else
+               f"{MIN_THICKNESS_OF_REACH:g} of its farthest coordinate, {reach:.3g} m from the origin")
+        raise GrasplessError(
+            f"Expected a solid at least {least:.3g} m thick ({why}), got one {width:.3g} m thin: a sliver has no "
+            f"well-defined faces (model it thicker)",
+            field,
+        )
 
 
 def _check_convex_faces(v: np.ndarray, faces: Any, tol: float, field: str) -> None:
@@ -184,14 +233,15 @@ def _check_convex_faces(v: np.ndarray, faces: Any, tol: float, field: str) -> No
 
 
 def _merged_facets(equations: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Qhull's triangles merged into one plane per face (so a face's interior has one normal)."""
-    normals: list[np.ndarray] = []
-    offsets: list[float] = []
-    for n, d in zip(equations[:, :3], equations[:, 3]):
-        if not any(np.abs(n - m).max() < 1e-9 and abs(d - e) < tol for m, e in zip(normals, offsets)):
-            normals.append(n)
-            offsets.append(float(d))
-    return np.array(normals), np.array(offsets)
+    """Qhull's triangles merged into one plane per face (so a face's interior has one normal): a
+    facet joins the first earlier kept one whose normal is within 1e-9 and offset within ``tol``."""
+    scale = 1e-9 / tol if tol > 0 else 1.0
+    keys = np.column_stack([equations[:, :3], equations[:, 3] * scale])
+    near = cKDTree(keys).query_ball_point(keys, r=1e-9, p=np.inf)
+    kept = np.zeros(len(equations), dtype=bool)
+    for k, others in enumerate(near):
+        kept[k] = not any(j < k and kept[j] for j in others)
+    return equations[kept, :3].copy(), equations[kept, 3].copy()
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,13 +267,19 @@ class RigidObject:
         """
         if (mass is None) == (density is None):
             raise GrasplessError("Expected exactly one of 'mass' [kg] and 'density' [kg/m^3]", "mass")
-        if mass is not None:
-            mass = check_number(mass, "mass", minimum=0.0, strict=True)
-        else:
-            mass = check_number(density, "density", minimum=0.0, strict=True) * shape.volume
-        com = shape.centroid
-        if shape.kind == "convex" and np.linalg.norm(com) > SHAPE_RTOL * shape.size:
-            shape = convex(shape.vertices - com)
+        mass = None if mass is None else check_number(mass, "mass", minimum=0.0, strict=True)
+        density = None if density is None else check_number(density, "density", minimum=0.0, strict=True)
+        com = np.zeros(3)
+        if shape.kind == "convex":
+            # coal sums the mass properties about the shape's origin: far from it (more than the
+            # shape's size) they cancel, so they are taken about the corners' mean first.
+            centre = shape.vertices.mean(axis=0)
+            near = shape if np.linalg.norm(centre) <= shape.size else convex(shape.vertices - centre)
+            com = near.centroid + (0 if near is shape else centre)
+            if np.linalg.norm(com) > SHAPE_RTOL * shape.size:
+                shape = convex(shape.vertices - com)
+        if mass is None:
+            mass = density * shape.volume
         if inertia is None:
             inertia = shape.unit_inertia * (mass / shape.volume)
             largest = float(np.abs(inertia).max())

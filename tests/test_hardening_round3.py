@@ -1,0 +1,347 @@
+"""Issue 28, hardening round 3: slivers that crashed coal, answers that depended on what was
+evaluated before, solver errors that became tracebacks, friction beyond what the LPs resolve,
+10,000-vertex shapes, the kernel's own checks and the API's edges.
+
+Every accepted input is compared with a value known independently (the thickness times the area,
+the same problem on a fresh engine, the brute force); every refused one must fail with one
+:class:`GrasplessError` naming its field.
+"""
+
+import copy
+import dataclasses
+import json
+import pickle
+import subprocess
+import sys
+import tracemalloc
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.spatial import ConvexHull
+from scipy.spatial.transform import Rotation
+
+import stability
+from conftest import PAPER, ROOT
+from planner.cli import main
+from robots import shapes
+from stability import GrasplessError, SolverError
+from stability.backends.fast import FastEngine
+from stability.generators import random_problem, tilted
+from stability.validation import MAX_FRICTION
+
+STATIONARY = json.loads((PAPER / "stationary.json").read_text())
+Z_STATIONARY_NO_SLIP = 6.604095919054682  # the cuboid at rest once friction no longer limits it (μ >= 10)
+
+
+def _slab(thickness: float, size: float = 1.0) -> np.ndarray:
+    return np.array([[x, y, z * thickness] for x in (0, size) for y in (0, size) for z in (0, 1)], float)
+
+
+def _wedge(height: float) -> np.ndarray:
+    """A 1 m ramp rising to ``height`` (tilted by ``height`` rad, about)."""
+    return np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, height], [1, 1, height]], float)
+
+
+# -- 1. slivers: refused before coal's hull (which crashed the process below ~5e-8 of the size) --
+
+_CRASHERS = {"slab 1e-8": _slab(1e-8), "slab 1e-12": _slab(1e-12), "ramp 1e-7 deg": _wedge(np.radians(1e-7))}
+
+
+@pytest.mark.parametrize("name", sorted(_CRASHERS))
+def test_a_sliver_is_refused_in_a_process_that_survives(name):
+    """Item 1: these crashed inside coal.Convex.convexHull (exit 139). In a child process, so that
+    a regression fails this test rather than the run."""
+    code = (f"import numpy as np\nfrom robots import shapes\nv = np.array({_CRASHERS[name].tolist()!r})\n"
+            "try:\n    shapes.convex(v)\nexcept shapes.GrasplessError as e:\n    print(e)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode == 0, done.stderr[-500:]
+    assert "Expected a solid at least" in done.stdout and "thin" in done.stdout, done.stdout
+
+
+def test_a_sliver_obstacle_in_a_scene_file_is_one_line(tmp_path, capsys):
+    scene = (ROOT / "examples" / "scenes" / "box_on_a_ramp_foot.toml").read_text()
+    heights = scene.split("vertices = ")[1].split("\n")[0]
+    flat = heights.replace("0.105796", "1e-9")
+    (tmp_path / "flat.toml").write_text(scene.replace(heights, flat))
+    assert main(["z", str(tmp_path / "flat.toml")]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert "environment.obstacles[0].vertices" in err and "thick" in err, err
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(exponent=st.floats(-12, -1), size=st.sampled_from([1e-3, 1.0, 1e3]), seed=st.integers(0, 2**31),
+       offset=st.sampled_from([0.0, 1.0, 100.0]))
+def test_near_degenerate_slabs_are_refused_or_exact(exponent, size, seed, offset):
+    """A box 10^exponent of its size thin, turned and moved: either refused as a sliver, or a
+    shape whose volume is its thickness times its area (to the tolerance of the hull)."""
+    thickness = 10.0**exponent * size
+    v = Rotation.random(random_state=seed).apply(_slab(thickness, size)) + offset * size
+    try:
+        shape = shapes.convex(v)
+    except GrasplessError as exc:
+        assert exc.field == "vertices" and "thick" in exc.message
+        assert thickness < shapes.MIN_THICKNESS * shape_size(v) * (1 + 1e-6) or offset > 0
+        return
+    assert thickness >= shapes.MIN_THICKNESS * shape_size(v) * (1 - 1e-6)
+    assert shape.volume == pytest.approx(thickness * size**2, rel=1e-6)
+    assert len(shape.facet_normals) == 6
+
+
+def shape_size(v: np.ndarray) -> float:
+    return float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+
+
+def test_a_thin_but_not_sliver_plate_is_kept():
+    """10 µm on a metre (1e-5 of its size): above the limit, its six faces and its volume."""
+    shape = shapes.convex(_slab(1e-5))
+    assert shape.volume == pytest.approx(1e-5, rel=1e-9) and len(shape.facet_normals) == 6
+
+
+def test_far_from_the_origin_the_limit_follows_the_coordinates():
+    """Qhull works in the coordinates as given: 0.1 mm thick 1e9 m away is refused (10 µm, 1e10 m
+    away crashed)."""
+    with pytest.raises(GrasplessError, match="farthest coordinate, 1e[+]09 m from the origin"):
+        shapes.convex(_slab(1e-4) + 1e9)
+
+
+@pytest.mark.parametrize("offset", [0.0, 1e3, 1e6, 1e9])
+def test_an_object_given_far_from_its_origin_has_its_own_mass_properties(offset):
+    """coal sums the mass properties about the origin: at 1e9 m the volume came out 0."""
+    v = np.array([[x, y, z] for x in (0, 1) for y in (0, 2) for z in (0, 0.5)], float) + offset
+    body = shapes.RigidObject.from_shape(shapes.convex(v), density=1000.0)
+    assert body.mass == pytest.approx(1000.0, rel=1e-9)
+    assert np.diag(body.inertia) == pytest.approx(np.array([4.25, 1.25, 5.0]) / 12 * 1000, rel=1e-6)
+    assert body.com_offset - offset == pytest.approx([0.5, 1.0, 0.25], abs=1e-6)
+
+
+# -- 8. the 10,000-vertex limit, in bounded memory --
+
+def _sphere(n: int, radius: float = 0.1) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(n, 3))
+    return radius * v / np.linalg.norm(v, axis=1)[:, None]
+
+
+def test_ten_thousand_vertices_in_bounded_memory():
+    """Item 8: a 10⁴ x 10⁴ distance matrix took 6.4 GB. Now under 200 MB of numpy arrays, as a
+    shape and as an object (which builds the shape again about its COM)."""
+    v = _sphere(shapes.MAX_VERTICES)
+    tracemalloc.start()
+    try:
+        shape = shapes.convex(v)
+        body = shapes.RigidObject.from_shape(shape, mass=1.0)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 200e6, peak
+    assert len(shape.vertices) == shapes.MAX_VERTICES and len(shape.facet_normals) == 2 * shapes.MAX_VERTICES - 4
+    assert body.shape.volume == pytest.approx(ConvexHull(v).volume, rel=1e-9)  # scipy's, independent of coal
+
+
+def test_merged_facets_still_merge_a_box_made_of_triangles():
+    shape = shapes.convex([[x, y, z] for x in (0, 2) for y in (0, 1) for z in (0, 3)])
+    assert len(shape.facet_normals) == 6
+    assert sorted(np.round(-shape.facet_offsets, 9)) == sorted([0, 0, 0, 2, 1, 3])
+
+
+# -- 2. the order of evaluations never changes an answer --
+
+def _with_friction(problem: stability.Problem, scale: float) -> stability.Problem:
+    return dataclasses.replace(
+        problem,
+        contacts=tuple(dataclasses.replace(c, friction=c.friction * scale) for c in problem.contacts),
+        surfaces=tuple(dataclasses.replace(s, friction=s.friction * scale) for s in problem.surfaces),
+    )
+
+
+def _z(engine: FastEngine, problem: stability.Problem, rule: str) -> float:
+    result = engine.evaluate(problem, pieces=rule)
+    return result.z if result.feasible else -1.0
+
+
+def test_kept_chain_inequalities_are_dropped_with_their_matrix():
+    """Item 2: under the union, an entry LP's duals kept for one friction were used for another
+    (the same structure, another matrix): μ x 1 after μ x 100 gave 1.8128 instead of 2.0163."""
+    base = random_problem(594300)
+    engine = FastEngine()
+    values = [_z(engine, _with_friction(base, s), "union") for s in (3.0, 1.0, 100.0, 1.0)]
+    alone = stability.evaluate(_with_friction(base, 1.0), method="brute_force", pieces="union").z
+    assert values[1] == values[3] == pytest.approx(alone, rel=1e-12)
+    assert alone == pytest.approx(2.016258915184486, rel=1e-12)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seeds=st.lists(st.integers(0, 10**6), min_size=2, max_size=2),
+       steps=st.lists(st.tuples(st.integers(0, 1), st.integers(0, 2), st.sampled_from([0.01, 0.3, 1.0, 10.0, 100.0])),
+                      min_size=3, max_size=6),
+       rule=st.sampled_from(["union", "admissible", "rigid"]))
+def test_a_sequence_through_one_engine_gives_each_problem_its_own_z(seeds, steps, rule):
+    """Problems of two structures, under other frictions and gravities, through one engine: each
+    z equals the problem's alone on a fresh engine, to 1e-12."""
+    bases = [random_problem(s) for s in seeds]
+    rng = np.random.default_rng(seeds[0])
+    problems = []
+    for which, change, scale in steps:
+        p = bases[which]
+        p = _with_friction(p, scale) if change == 1 else tilted(p, rng, 0.05) if change == 2 else p
+        problems.append(p)
+    engine = FastEngine()
+    for p in problems:
+        assert _z(engine, p, rule) == pytest.approx(_z(FastEngine(), p, rule), rel=1e-12, abs=1e-12)
+
+
+def test_the_issue_files_in_one_command_give_each_its_own_answer(tmp_path, capsys):
+    """``graspless z a.json b.json`` with μ = 10 then 1e3 (1e6 is refused now): b's line is b's alone."""
+    paths = []
+    for mu in (10, 1e3):
+        data = copy.deepcopy(STATIONARY)
+        data["surfaces"][0]["friction"] = mu
+        paths.append(tmp_path / f"mu{mu:g}.json")
+        paths[-1].write_text(json.dumps(data))
+    assert main(["z", "--json", *map(str, paths)]) == 0
+    together = [json.loads(line)["z"] for line in capsys.readouterr().out.splitlines()]
+    alone = []
+    for path in paths:
+        assert main(["z", "--json", str(path)]) == 0
+        alone.append(json.loads(capsys.readouterr().out)["z"])
+    assert together == alone and alone[1] == pytest.approx(Z_STATIONARY_NO_SLIP, rel=1e-9)
+
+
+# -- 3. solver errors keep their status and reach the CLI as one line --
+
+def test_a_nested_solver_error_keeps_its_status_and_pickles():
+    error = SolverError("a ray LP", "kUnknown", "contacts[1]").within("scene", "f.json")
+    assert isinstance(error, SolverError) and (error.what, error.status) == ("a ray LP", "kUnknown")
+    assert str(error).startswith("f.json: scene.contacts[1]: the LP solver (HiGHS) failed on a ray LP")
+    again = pickle.loads(pickle.dumps(error))
+    assert type(again) is SolverError and again.status == "kUnknown" and str(again) == str(error)
+    too_many = stability.TooManyPieces("too many", "contacts", count=9, limit=3).within("x", "g.json")
+    assert (too_many.count, too_many.limit, too_many.source) == (9, 3, "g.json")
+
+
+def test_a_solver_error_in_the_cli_is_one_line(monkeypatch, capsys):
+    def fails(*args, **kwargs):
+        raise SolverError("a ray LP", "kUnknown")
+
+    monkeypatch.setattr(stability, "evaluate", fails)
+    assert main(["z", str(PAPER / "stationary.json")]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and "Traceback" not in err
+    assert "stationary.json: the LP solver (HiGHS) failed on a ray LP with status kUnknown" in err
+
+
+@pytest.mark.parametrize("eps", [1e-12, 1e-9, -1e-9, 1e-7])
+def test_a_com_on_the_support_edge_is_an_answer(eps):
+    """A box on four corners with its COM eps·L beyond the edge of support (the issue saw a
+    SolverError here): inside or within the LPs' tolerance, z ~ 0; clearly outside, infeasible."""
+    contacts = [stability.PointContact("environment", [x, y, -1.0], [0, 0, 1], 0.5, 4)
+                for x in (-2 - eps, -eps) for y in (-1.0, 1.0)]
+    problem = stability.Problem(stability.mass_matrix(1.0, np.eye(3) * 4 / 6), [0, 0, -9.8, 0, 0, 0], contacts)
+    for method in ("fast", "brute_force"):
+        result = stability.evaluate(problem, method=method)
+        if eps >= 1e-7:
+            assert not result.feasible
+        else:
+            assert result.feasible and result.z == pytest.approx(max(-eps, 0) * 6.604096, abs=1e-10)
+
+
+# -- 4. friction: right up to a documented bound, refused past it --
+
+@pytest.mark.parametrize("mu", [10.0, 100.0, MAX_FRICTION])
+def test_large_friction_up_to_the_bound_is_no_slip(mu):
+    data = copy.deepcopy(STATIONARY)
+    data["surfaces"][0]["friction"] = mu
+    problem = stability.problem_from_dict(data)
+    for method in ("fast", "brute_force"):
+        result = stability.evaluate(problem, method=method)
+        assert (len(result.pieces), result.candidate_pieces) == (4, 4)
+        assert result.z == pytest.approx(Z_STATIONARY_NO_SLIP, rel=1e-9)
+
+
+@pytest.mark.parametrize("mu", [1e3 * (1 + 1e-9), 1e8, 1e9, 1e12])
+def test_friction_past_the_bound_is_refused_with_the_reason(tmp_path, capsys, mu):
+    data = copy.deepcopy(STATIONARY)
+    data["surfaces"][0]["friction"] = mu
+    (tmp_path / "p.json").write_text(json.dumps(data))
+    assert main(["z", str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "surfaces[0].friction: Expected a friction coefficient of at most 1000" in err
+
+
+def test_scene_friction_has_the_same_bound(tmp_path, capsys):
+    scene = (ROOT / "examples" / "scenes" / "paper_stationary.toml").read_text()
+    assert "friction = " in scene
+    (tmp_path / "s.toml").write_text(scene.replace("friction = 0.2", "friction = 5e3", 1))
+    assert main(["z", str(tmp_path / "s.toml")]) == 2
+    assert "friction: Expected a friction coefficient of at most 1000" in capsys.readouterr().err
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(exponent=st.floats(-9, 12), seed=st.integers(0, 200), rule=st.sampled_from(["union", "rigid"]))
+def test_friction_from_1e_minus9_to_1e12_is_right_or_refused(exponent, seed, rule):
+    mu = 10.0**exponent
+    base = random_problem(seed, fingers=1)
+    try:
+        problem = _with_friction(base, mu / max(c.friction for c in (*base.contacts, *base.surfaces)))
+    except GrasplessError as exc:
+        assert mu > MAX_FRICTION and "at most 1000" in exc.message
+        return
+    assert mu <= MAX_FRICTION * (1 + 1e-9)
+    fast, brute = stability.evaluate(problem, pieces=rule), stability.evaluate(problem, method="brute_force", pieces=rule)
+    assert fast.feasible == brute.feasible
+    if fast.feasible:
+        assert fast.z == pytest.approx(brute.z, rel=1e-6, abs=1e-9)
+
+
+# -- 12. the kernel checks its arguments --
+
+def _kernel(m=6, members=((0,),), starts=(0, 4), n_dir=3):
+    return stability._kernel.Kernel(m, np.array(members, np.int32), np.array(starts, np.int32), n_dir)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(starts=(0, 5, 3)), "non-decreasing"), (dict(starts=(1, 4)), "start at 0"), (dict(m=-6), "m must be"),
+    (dict(n_dir=0), "n_dir"), (dict(members=((1,),)), "out of range"),
+])
+def test_the_kernel_refuses_what_would_read_out_of_bounds(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        _kernel(**kwargs)
+
+
+def test_the_kernel_returns_nan_not_garbage_when_nothing_is_admissible():
+    kernel = _kernel()
+    at = np.zeros((4, 6))
+    at[:, 2] = 1.0  # every column pushes up; the known wrench needs a pull
+    admissible, values, exact, meets, _ = kernel.evaluate(at, np.array([0, 0, -1.0, 0, 0, 0]), np.eye(6)[:3],
+                                                          np.ones(3), np.nan, True, False, None, None)
+    assert admissible.size == 0 and np.isnan(values).all() and not exact.any() and meets == -1
+    with pytest.raises(ValueError, match="finite"):
+        kernel.evaluate(at * np.nan, np.zeros(6), np.eye(6)[:3], np.ones(3), np.nan, True, False, None, None)
+
+
+# -- 13. the API's edges --
+
+@pytest.mark.parametrize("call, field", [
+    (lambda p: stability.evaluate(p, max_pieces=10**30), "max_pieces"),
+    (lambda p: stability.evaluate(p, threshold=-1), "threshold"),
+    (lambda p: stability.evaluate(p, method=["fast"]), "method"),
+    (lambda p: stability.radius(p, method=["fast"]), "method"),
+    (lambda p: stability.radius(p, formulation=["facets"]), "formulation"),
+    (lambda p: FastEngine().evaluate(p, threshold=-1), "threshold"),
+    (lambda p: FastEngine().evaluate(p, max_pieces=0), "max_pieces"),
+    (lambda p: FastEngine(max_geometries=-1), "max_geometries"),
+    (lambda p: FastEngine(max_iterations=-1), "max_iterations"),
+    (lambda p: FastEngine().evaluate("p"), "problem"),
+])
+def test_api_edges_are_one_error_naming_the_argument(call, field):
+    with pytest.raises(GrasplessError) as info:
+        call(stability.problem_from_dict(STATIONARY))
+    assert info.value.field == field
+
+
+def test_a_zero_threshold_is_still_a_question():
+    result = stability.evaluate(stability.problem_from_dict(STATIONARY), threshold=0)
+    assert result.meets_threshold is True
