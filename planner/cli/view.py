@@ -11,10 +11,16 @@ from typing import Any
 
 from stability import GrasplessError
 from stability.problem_file import read_document
+from stability.validation import MAX_MAGNITUDE
 
 from planner.cli.files import check_distinct, check_output, write_files
 
 MODES = ("push", "tumble", "pivot")
+#: Farthest position [m] of a pose (the object's, a finger base's) from the origin: the page holds poses in float32.
+MAX_POSITION = 1e6
+#: Farthest contact or pusher point [m] from the COM, and finger base from the object: the page holds
+#: contact points and finger links in float16 in the object's frame (largest 65504).
+MAX_REACH = 1e4
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,7 +90,9 @@ def _read_plan(path: str) -> dict[str, Any]:
 def check_plan(plan: Any, source: str | None = None) -> None:
     """Check every field of the plan file's contents ``plan`` that the viewer reads (the error names
     the field and the file ``source``): the segments with their poses, z, pusher or fingers, forces
-    and weakest pose; a pivot's phases, finger bases and joint angles at every pose; the rests."""
+    and weakest pose; a pivot's phases, finger bases and joint angles at every pose; the rests.
+    Every number within the limits of docs/formats/plan.md (``MAX_POSITION``, ``MAX_REACH``,
+    ``MAX_MAGNITUDE``), so that the page's float32 and float16 hold it."""
 
     def fail(message: str, field: str | None) -> None:
         raise GrasplessError(message, field, source)
@@ -100,15 +108,15 @@ def check_plan(plan: Any, source: str | None = None) -> None:
                  f"{_kind(value) if not isinstance(value, list) else f'{len(value)} items'}", field)
         return value
 
-    def vector(value: Any, field: str, size: int, limit: float = 1e12) -> None:
+    def vector(value: Any, field: str, size: int, limit: float = MAX_MAGNITUDE) -> None:
         if not (isinstance(value, list) and len(value) == size and all(_finite(v) for v in value)):
             fail(f"Expected {size} finite numbers", field)
         if max(abs(v) for v in value) > limit:
             fail(f"Expected {size} numbers of magnitude at most {limit:g}, got {max(abs(v) for v in value):.3g}", field)
 
     def pose(value: Any, field: str) -> None:
-        """[x, y, z] within a million metres and a unit quaternion (to 1e-3)."""
-        vector(value, field, 7, 1e6)
+        """[x, y, z] within MAX_POSITION and a unit quaternion (to 1e-3)."""
+        vector(value, field, 7, MAX_POSITION)
         norm = math.sqrt(sum(v * v for v in value[3:]))
         if abs(norm - 1.0) > 1e-3:
             fail(f"Expected a pose [x, y, z, qx, qy, qz, qw] with a unit quaternion, got one of norm {norm:.3g}", field)
@@ -116,6 +124,9 @@ def check_plan(plan: Any, source: str | None = None) -> None:
     def z(value: Any, field: str) -> None:
         if not (value is None or value in ("inf", "-inf") or _finite(value)):
             fail('Expected a z: a number, "inf", "-inf" or null', field)
+        if _finite(value) and abs(value) > MAX_MAGNITUDE:  # the page holds z in float32
+            fail(f'Expected a z of magnitude at most {MAX_MAGNITUDE:g} (or "inf", "-inf", null), got {abs(value):.3g}',
+                 field)
 
     def text(value: Any, field: str) -> None:
         if not isinstance(value, str):
@@ -129,7 +140,7 @@ def check_plan(plan: Any, source: str | None = None) -> None:
             points = items(c.get("points_in_object"), f"{field}.contacts[{j}].points_in_object")
             pushes = items(c.get("forces_in_object"), f"{field}.contacts[{j}].forces_in_object", len(points))
             for k, (p, f) in enumerate(zip(points, pushes)):
-                vector(p, f"{field}.contacts[{j}].points_in_object[{k}]", 3, 1e4)  # [m] from the COM
+                vector(p, f"{field}.contacts[{j}].points_in_object[{k}]", 3, MAX_REACH)  # [m] from the COM
                 vector(f, f"{field}.contacts[{j}].forces_in_object[{k}]", 3)
 
     plan = table(plan, None)
@@ -178,7 +189,7 @@ def _check_mode(s: dict, field: str, count: int, fail, table, items, vector, pos
         pusher = table(s.get("pusher"), f"{field}.pusher")
         points = items(pusher.get("points_in_object"), f"{field}.pusher.points_in_object")
         for k, p in enumerate(points):
-            vector(p, f"{field}.pusher.points_in_object[{k}]", 3, 1e4)
+            vector(p, f"{field}.pusher.points_in_object[{k}]", 3, MAX_REACH)
         vector(pusher.get("normal_in_object"), f"{field}.pusher.normal_in_object", 3)
         text(s.get("kind"), f"{field}.kind")
         text(pusher.get("placement"), f"{field}.pusher.placement")
@@ -189,7 +200,8 @@ def _check_mode(s: dict, field: str, count: int, fail, table, items, vector, pos
         text(support.get("from_face"), f"{field}.support.from_face")
         text(support.get("to_face"), f"{field}.support.to_face")
         for j, f in enumerate(fingers):
-            vector(table(f, f"{field}.fingers[{j}]").get("p_in_object"), f"{field}.fingers[{j}].p_in_object", 3, 1e4)
+            vector(table(f, f"{field}.fingers[{j}]").get("p_in_object"), f"{field}.fingers[{j}].p_in_object", 3,
+                   MAX_REACH)
         return
     text(support.get("face"), f"{field}.support.face")
     if not fingers:
@@ -197,17 +209,25 @@ def _check_mode(s: dict, field: str, count: int, fail, table, items, vector, pos
     phases = items(s.get("phases"), f"{field}.phases")
     if not phases:
         fail("Expected the pivot's phases (their finger bases)", f"{field}.phases")
-    first = 0
+    starts = []
     for k, phase in enumerate(phases):
         phase = table(phase, f"{field}.phases[{k}]")
-        start = phase.get("first_pose")
+        start, first = phase.get("first_pose"), starts[-1] if starts else 0
         if not (isinstance(start, int) and not isinstance(start, bool) and first <= start < count
                 and (k > 0 or start == 0)):
             fail(f"Expected the index of the phase's first pose, in order, in {first} .. {count - 1}",
                                  f"{field}.phases[{k}].first_pose")
-        first = start
+        starts.append(start)
         for j, base in enumerate(items(phase.get("finger_bases"), f"{field}.phases[{k}].finger_bases", len(fingers))):
             pose(base, f"{field}.phases[{k}].finger_bases[{j}]")
+    poses = s["poses"]
+    for k, (start, end) in enumerate(zip(starts, starts[1:] + [count])):
+        for j, base in enumerate(phases[k]["finger_bases"]):
+            # The links go to the page in the object's frame: base to object plus the arm (all joints revolute).
+            far = max((math.dist(base[:3], p[:3]) for p in poses[start:end]), default=0.0)
+            if far > MAX_REACH:
+                fail(f"Expected a finger base within {MAX_REACH:g} m of the object at every pose of its phase, "
+                     f"got {far:.3g} m", f"{field}.phases[{k}].finger_bases[{j}]")
     for j, f in enumerate(fingers):
         f = table(f, f"{field}.fingers[{j}]")
         robot = f.get("robot")

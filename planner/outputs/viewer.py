@@ -243,10 +243,22 @@ def _forces(field: dict | None) -> list[list[float]]:
     return [[*p, *f] for c in field["contacts"] for p, f in zip(c["points_in_object"], c["forces_in_object"])]
 
 
+#: What JSON inside a <script> element must not hold. "</script" ends the element, and "<!--" followed
+#: by "<script" makes the HTML tokenizer skip the next "</script>" (the "script data double escaped"
+#: state): no "<" at all. ">", "&" and U+2028/U+2029 (line ends in older JavaScript) for good measure.
+_SCRIPT_ESCAPES = str.maketrans({"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028",
+                                 "\u2029": "\\u2029"})
+
+
+def _script_json(value: Any) -> str:
+    """``value`` as JSON that is inert inside a ``<script>`` element and parses back to ``value``
+    (the escaped characters can only be inside JSON strings, where \\uXXXX means the same)."""
+    return json.dumps(value, separators=(",", ":"), allow_nan=False).translate(_SCRIPT_ESCAPES)
+
+
 def viewer_html(plan: dict, scenario, title: str) -> str:
     """The self-contained page (see the module) of the plan file's dict ``plan`` on its push
     ``scenario`` (for a mode plan: its ``base``), titled ``title`` (escaped in the page's title)."""
-    data = json.dumps(viewer_data(plan, scenario, title), separators=(",", ":"), allow_nan=False)
     parts = {"title": html.escape(title), "three": _asset("three.bundle.min.js"),
-             "data": data.replace("</", "<\\/"), "viewer": _asset("viewer.js")}
+             "data": _script_json(viewer_data(plan, scenario, title)), "viewer": _asset("viewer.js")}
     return re.sub(r"\{\{(\w+)\}\}", lambda m: parts[m.group(1)], _asset("page.html"))  # one pass: inserts are not rescanned

@@ -1,4 +1,4 @@
-// graspless plan viewer: draws the JSON document of <script id="plan-data"> with three.js
+// graspless plan viewer: draws the JSON document of the page's "plan-data" script element with three.js
 // (window.GRASPLESS_THREE). Units: m, N, N·m; world z up. URL hash: #frame=N or #frame=last
 // shows that frame paused; #play starts playing. window.graspless exposes the state for tests.
 (function () {
