@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
 import re
+import stat
 import sys
 import tomllib
 from os import PathLike
@@ -49,13 +51,43 @@ def read_document(source: str | PathLike) -> dict:
     (:data:`MAX_DEPTH`), raises :class:`GrasplessError` naming it.
     """
     path = Path(source)
+    return _parse(read_text(path), path)
+
+
+#: Largest input file read [bytes] (the shipped ones are below 1 MB; a plan of 10⁵ poses about 20).
+MAX_FILE_BYTES = 64 * 2**20
+
+
+def read_text(path: str | PathLike, what: str = "the file") -> str:
+    """The UTF-8 text of the file ``path``, refused (:class:`GrasplessError` naming it) when it
+    cannot be read, is not text, is larger than :data:`MAX_FILE_BYTES`, or is not a file or a
+    pipe (a device such as /dev/zero never ends: it is refused before any byte is read).
+    ``what`` names the file in the errors (``"the plan file"``)."""
+    path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        with open(path, "rb") as f:
+            mode = os.fstat(f.fileno()).st_mode
+            kind = None if stat.S_ISFIFO(mode) else file_kind(mode)  # a pipe ends when its writer does
+            if kind is not None:
+                raise GrasplessError(f"cannot read {what}: it is {kind}, not a file", source=str(path))
+            data = f.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
-        raise GrasplessError(f"cannot read the file: {exc.strerror or exc}", source=str(path)) from None
+        raise GrasplessError(f"cannot read {what}: {exc.strerror or exc}", source=str(path)) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise GrasplessError(f"cannot read {what}: it is larger than {MAX_FILE_BYTES // 2**20} MB", source=str(path))
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError:
-        raise GrasplessError("cannot read the file: it is not UTF-8 text", source=str(path)) from None
-    return _parse(text, path)
+        raise GrasplessError(f"cannot read {what}: it is not UTF-8 text", source=str(path)) from None
+
+
+def file_kind(mode: int) -> str | None:
+    """What a file of ``mode`` (``os.stat``'s) is when it is not a regular file (None when it is)."""
+    if stat.S_ISREG(mode):
+        return None
+    return ("a folder" if stat.S_ISDIR(mode) else "a character device" if stat.S_ISCHR(mode) else
+            "a pipe" if stat.S_ISFIFO(mode) else
+            "a block device" if stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode) else "something other than a file")
 
 
 #: Deepest nesting of lists and tables a document may have, counting its top level (the shipped

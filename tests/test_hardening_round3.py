@@ -345,3 +345,124 @@ def test_api_edges_are_one_error_naming_the_argument(call, field):
 def test_a_zero_threshold_is_still_a_question():
     result = stability.evaluate(stability.problem_from_dict(STATIONARY), threshold=0)
     assert result.meets_threshold is True
+
+
+# -- 5, 6, 11: devices, pipes and standard output --
+
+SCENARIO = ROOT / "examples" / "scenarios" / "paper_push.toml"
+SWEEP = ROOT / "examples" / "sweeps" / "friction.toml"
+GRASPLESS = ROOT / ".venv" / "bin" / "graspless"
+
+
+@pytest.fixture(scope="module")
+def a_plan(tmp_path_factory):
+    from conftest import write_plan
+
+    path = tmp_path_factory.mktemp("plan") / "plan.json"
+    write_plan("paper_push", path, 1.0)
+    return path
+
+
+def _one_line(capsys, *words):
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and "Traceback" not in err, err
+    for word in words:
+        assert word in err, (word, err)
+    return err
+
+
+@pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
+@pytest.mark.parametrize("command", ["z", "plan", "view", "sweep", "view --scenario"])
+def test_a_device_as_an_input_is_refused_before_reading(capsys, tmp_path, a_plan, device, command):
+    """Item 6: /dev/zero grew to gigabytes, then a MemoryError traceback."""
+    argv = {"z": ["z", device], "plan": ["plan", device, "--time", "1"], "sweep": ["sweep", device],
+            "view": ["view", device, "-o", str(tmp_path / "p.html")],
+            "view --scenario": ["view", str(a_plan), "--scenario", device, "-o", str(tmp_path / "p.html")]}[command]
+    assert main(argv) == 2
+    _one_line(capsys, device, "it is a character device, not a file")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_pipe_is_read_up_to_the_cap(tmp_path, capsys):
+    """A pipe is an input (``<(cat f)``), read to its end, or refused past MAX_FILE_BYTES."""
+    import os
+    import threading
+
+    from stability.problem_file import MAX_FILE_BYTES
+
+    fifo = tmp_path / "in.json"
+    os.mkfifo(fifo)
+
+    def write(data: bytes) -> None:
+        with open(fifo, "wb") as f:
+            try:
+                f.write(data)
+            except BrokenPipeError:  # the reader stopped at the cap
+                pass
+
+    for data, ok in [((PAPER / "stationary.json").read_bytes(), True), (b" " * (MAX_FILE_BYTES + 10), False)]:
+        writer = threading.Thread(target=write, args=(data,))
+        writer.start()
+        status = main(["z", str(fifo)])
+        writer.join(timeout=60)
+        out, err = capsys.readouterr()
+        if ok:
+            assert status == 0 and "1.3208" in out
+        else:
+            assert status == 2 and "larger than 64 MB" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("kind", ["character device", "pipe", "socket"])
+@pytest.mark.parametrize("option", ["-o", "--plot", "--html"])
+def test_an_output_that_is_not_a_file_is_never_replaced(capsys, tmp_path, kind, option):
+    """Item 5: -o onto /dev/full or a FIFO replaced it with a regular file."""
+    import os
+    import socket
+    import stat
+
+    if kind == "character device":
+        target = "/dev/null"
+    elif kind == "pipe":
+        target = str(tmp_path / "fifo")
+        os.mkfifo(target)
+    else:
+        target = str(tmp_path / "sock")
+        server = socket.socket(socket.AF_UNIX)
+        server.bind(target)
+    before = os.stat(target).st_mode
+    assert main(["plan", str(SCENARIO), "--time", "1", option, target]) == 2
+    _one_line(capsys, target, option.lstrip("-") if option != "-o" else "--output", f"it is a {kind}, not a file")
+    assert os.stat(target).st_mode == before and not stat.S_ISREG(os.stat(target).st_mode)
+
+
+def test_a_full_standard_output_is_one_line():
+    """Item 11: ``> /dev/full`` gave an OSError traceback."""
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([str(GRASPLESS), "z", str(PAPER / "stationary.json")], stdout=full,
+                              stderr=subprocess.PIPE, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr == "graspless: error: cannot write to standard output: No space left on device\n"
+
+
+def test_a_closed_standard_output_is_one_line():
+    """Item 11: a closed stdout gave an AttributeError traceback in stability/highs.py."""
+    done = subprocess.run(f"exec {GRASPLESS} z {PAPER / 'stationary.json'} >&-", shell=True,
+                          stderr=subprocess.PIPE, text=True, timeout=120)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert "standard output is closed" in done.stderr
+
+
+def test_a_closed_pipe_is_one_line():
+    done = subprocess.run(f"{GRASPLESS} z {' '.join([str(PAPER / 'stationary.json')] * 200)} | head -c 10 >/dev/null",
+                          shell=True, stderr=subprocess.PIPE, text=True, timeout=120)
+    assert done.stderr in ("", "graspless: error: cannot write to standard output: Broken pipe\n"), done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_highs_keeps_quiet_with_descriptor_1_closed():
+    """The banner's silencing must not fail (or leak /dev/null onto another file) when fd 1 is closed."""
+    code = ("import os; os.close(1)\nimport stability\n"
+            "r = stability.evaluate(stability.load_problem('examples/paper/stationary.json'))\n"
+            "import sys; sys.stderr.write(f'{r.z:.4f} {r.internal_force_unbounded}')\n")
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stderr == "1.3208 False", done.stderr

@@ -9,6 +9,7 @@ is written, since every input and output is checked before any work.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
@@ -80,9 +81,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     (0 success, 1 no plan found, 2 invalid input, 130 interrupted by Ctrl-C)."""
     try:
         args = _parser().parse_args(argv)
-        return importlib.import_module(f"planner.cli.{args.command}").run(args)
+        if sys.stdout is None:  # started with stdout closed: the results would go nowhere
+            raise GrasplessError("standard output is closed: run with it open, or redirected (> FILE)")
+        status = importlib.import_module(f"planner.cli.{args.command}").run(args)
+        sys.stdout.flush()  # here, where a full disk or a closed pipe is one line, not at exit
+        return status
     except GrasplessError as exc:
         print(f"graspless: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the commands' own files are checked and named: this is stdout
+        if sys.stdout is not None and not _stdout_failed(exc):
+            raise
+        print(f"graspless: error: cannot write to standard output: {exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # Ctrl-C: temporaries are removed on the way out, no output is left half written
         clear = "\r\x1b[K" if sys.stderr.isatty() else ""  # a progress bar of a killed child process
@@ -90,13 +100,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def _stdout_failed(exc: OSError) -> bool:
+    """Whether ``exc`` came from standard output: it still cannot be flushed, or the error names
+    no file (every other file is named by its command). Its unwritten rest is then dropped, so
+    that the exit does not fail on it again."""
+    try:
+        sys.stdout.flush()
+        if exc.filename is not None:
+            return False
+    except OSError:
+        pass
+    with contextlib.suppress(OSError, ValueError):
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - open until the process ends
+    return True
+
+
 def entry() -> None:
     """The console script: like :func:`main`, but ends the process without the interpreter's
     teardown, where nanobind reports the OMPL objects that Python subclasses keep alive (harmless
     noise on stderr after the one-line result)."""
     status = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError, AttributeError):  # a full or closed stream: said already
+            stream.flush()
     os._exit(status)
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from stability import GrasplessError
+from stability.problem_file import file_kind
 
 
 #: Picture formats ``--plot`` writes (by the file's suffix).
@@ -90,6 +91,10 @@ def output_path(value: str, option: str, folder: bool = False, parent: bool = Tr
             raise output.error(f"Expected file and folder names of at most {limit} bytes, got {size} ({shown!r})")
     if not folder and os.path.isdir(value):
         raise output.error("cannot write there: it is a folder")
+    if not folder and os.path.exists(value) and not os.path.isfile(value):
+        # The rename into place would replace a device or a pipe with a regular file.
+        kind = file_kind(os.stat(value).st_mode)
+        raise output.error(f"cannot write there: it is {kind}, not a file (outputs are files, renamed into place)")
     if folder and os.path.lexists(value) and not os.path.isdir(value):
         raise output.error("Expected a folder, got a file" if os.path.exists(value) else
                            f"cannot write there: it is a link to {os.readlink(value)!r}, which does not exist")

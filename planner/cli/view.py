@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from stability import GrasplessError
-from stability.problem_file import read_document
+from stability.problem_file import read_document, read_text
 from stability.validation import MAX_MAGNITUDE
 
 from planner.cli.files import check_distinct, check_output, write_files
@@ -69,12 +69,7 @@ def page(plan: dict, scenario, title: str, source: str | None = None) -> str:
 def _read_plan(path: str) -> dict[str, Any]:
     """A plan file (JSON), checked where the viewer reads it: segments with their poses, a pivot's
     joint angles at every pose."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise GrasplessError("No such plan file", None, path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GrasplessError(f"Cannot read the plan file: {exc}", None, path) from None
+    text = read_text(path, "the plan file")
     try:
         plan = json.loads(text)
     except json.JSONDecodeError as exc:
