@@ -38,7 +38,8 @@ MAX_PIECES_LIMIT = 10_000_000
 
 
 def check_max_pieces(value: object, field: str = "max_pieces") -> int:
-    """``value`` as a cap on the candidate pieces: an integer from 1 to :data:`MAX_PIECES_LIMIT`."""
+    """``value`` as a cap on the candidate pieces: an integer from 1 to :data:`MAX_PIECES_LIMIT`;
+    errors name the field ``field``."""
     return check_integer(value, field, minimum=1, maximum=MAX_PIECES_LIMIT)
 #: Two intervals of a ray chain (``pieces = "union"``) when the entry of one is within this of
 #: the reach of the other, relative to max(the LP's unit, the reach): the LPs settle each end to

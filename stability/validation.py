@@ -182,7 +182,8 @@ def check_choice(value: Any, field: str, choices: Any) -> str:
 
 
 def check_threshold(value: Any, field: str = "threshold") -> float | None:
-    """``value`` as a threshold of z (a number >= 0: z is never negative), or None for none."""
+    """``value`` as a threshold of z (a number >= 0: z is never negative), or None for none; errors
+    name the field ``field``."""
     return None if value is None else check_number(value, field, minimum=0.0)
 
 
