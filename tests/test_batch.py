@@ -33,7 +33,7 @@ def test_evaluate_many_rejects_what_is_not_a_problem():
 def test_threshold_answers_like_the_full_value(name):
     problem = stability.load_problem(PAPER / f"{name}.json")
     z = stability.evaluate(problem, method="brute_force").z
-    for t in (0.0, 0.5 * z, z - 1e-6, z + 1e-6, 2 * z + 0.1):
+    for t in (0.0, 0.5 * z, max(z - 1e-6, 0.0), z + 1e-6, 2 * z + 0.1):  # z is never below 0: nor is a threshold
         r = stability.evaluate(problem, threshold=t)
         assert r.meets_threshold == (z >= t), (t, z)
         if r.meets_threshold:
