@@ -29,8 +29,8 @@ from stability.validation import MAX_MAGNITUDE, check_friction, check_integer, c
 from .finger import Finger
 from .poses import check_pose, to_coal
 from .shapes import RigidObject, Shape
-from .terrain import MAX_SUPPORT_TILT, FrictionPatch, Rest, RestPose, Settler, face_rotation, polygons_overlap, \
-    settle, split_by_patches, support_planes
+from .terrain import MAX_SUPPORT_TILT, FrictionPatch, Rest, RestPose, Settler, TooManyCorners, face_rotation, \
+    polygons_overlap, settle, split_by_patches, support_planes
 
 #: Default gap up to which two bodies count as touching (and overlap beyond which is a collision),
 #: times the object's size: 1e-6 m for a 1 m object, in any unit of length.
@@ -374,7 +374,7 @@ class Scene:
         translation = np.asarray(pose.translation)
         flat = live.flat_on_table(rotation, translation)
         if flat is not None:
-            support = Support("table", *live.face_polygons[live.bottom], self.environment.table.friction)
+            support = Support("table", *live.face_polygon(live.bottom), self.environment.table.friction)
             if not flat:
                 return []
             if live.friction_patches:
@@ -474,9 +474,12 @@ class Scene:
         name, _, _, friction = live.bodies[found.sole_body][:4]
         k = live.bottom if face is None else face
         rotation, translation = np.asarray(found.pose.rotation), np.asarray(found.pose.translation)
-        corners, inward = live.face_polygons[k]
+        corners, inward = live.face_polygon(k)
         if name == "table" and live.friction_patches:
-            supports = self._patch_supports(corners, inward, rotation, translation, friction, live)
+            try:
+                supports = self._patch_supports(corners, inward, rotation, translation, friction, live)
+            except TooManyCorners:  # the object rests there; its supports refuse the pose (Scene.supports says why)
+                return found
         else:
             supports = [Support(name, corners, inward, friction)]
         return dataclasses.replace(found, supports=tuple(supports))
@@ -491,7 +494,11 @@ class Scene:
         found = self.rest_pose(x, y, yaw, face)
         if found.pose is None:
             return Rest(None, -math.inf, (), found.reason)
-        result = evaluate(self.contacts(found.pose))
+        try:
+            problem = self.contacts(found.pose)
+        except TooManyCorners as exc:
+            return Rest(found.pose, -math.inf, found.bodies, f"z cannot be measured there: {exc.message}")
+        result = evaluate(problem)
         z = float(result.z) if result.feasible else -math.inf
         reason = "" if z > 0 else (f"the object does not hold on {' and '.join(map(repr, found.bodies))} there "
                                    f"({'no equilibrium' if z == -math.inf else f'z = {z:.3g}'})")
@@ -790,14 +797,7 @@ class _Live:
         self.patches = coal.ContactPatchResult(self.patch_request)
         self._polygons: dict[tuple, np.ndarray] = {}
         self._contacts: dict[tuple, PointContact | SurfaceContact] = {}
-        # Each facet's support polygon when the whole face touches: (corners, inward normal), object frame.
-        self.face_polygons = []
-        for n, d in zip(shape.facet_normals, shape.facet_offsets):
-            corners = shape.vertices[np.abs(shape.vertices @ n + d) <= 1e-9 * shape.size]
-            polygon, inward = _polygon(corners, -n, self.polygon_tol), -n
-            polygon.setflags(write=False)  # shared by every pose's supports (and RestPose.supports)
-            inward.setflags(write=False)
-            self.face_polygons.append((polygon, inward))
+        self._face_polygons: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.bottom = int(np.argmin(shape.facet_normals[:, 2]))
         self.bottom_depth = float(-shape.facet_offsets[self.bottom])  # [m] from the COM to the bottom face
         self.radius = float(np.linalg.norm(shape.vertices, axis=1).max())
@@ -807,10 +807,24 @@ class _Live:
             (p.polygon_in_world.min(axis=0), p.polygon_in_world.max(axis=0)) for p in table.patches]
         self._settlers: dict[int | None, Settler] = {}
 
+    def face_polygon(self, facet: int) -> tuple[np.ndarray, np.ndarray]:
+        """Facet ``facet``'s support polygon when the whole face touches: (corners, inward normal), object
+        frame; built on first use (an object of 10,000 vertices has 20,000 facets, few of them touching)."""
+        hit = self._face_polygons.get(facet)
+        if hit is None:
+            shape = self.object.shape
+            n, d = shape.facet_normals[facet], shape.facet_offsets[facet]
+            corners = shape.vertices[np.abs(shape.vertices @ n + d) <= 1e-9 * shape.size]
+            polygon, inward = _polygon(corners, -n, self.polygon_tol), -n
+            polygon.setflags(write=False)  # shared by every pose's supports (and RestPose.supports)
+            inward.setflags(write=False)
+            hit = self._face_polygons[facet] = (polygon, inward)
+        return hit
+
     def canonical(self, facet: int, polygon: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A support on the object's face ``facet``: the face's own corners and normal when the polygon
         is the whole face (every corner within the polygon tolerance of one of the face's), else as given."""
-        corners, inward = self.face_polygons[facet]
+        corners, inward = self.face_polygon(facet)
         if len(polygon) != len(corners):
             return polygon, normal
         gaps = np.linalg.norm(polygon[:, None, :] - corners[None, :, :], axis=2)

@@ -39,7 +39,7 @@ from stability.validation import check_vector, shown
 
 from .loaders import load_finger
 from .poses import check_pose
-from .scene import Collision, Environment, FingerContact, Obstacle, Scene, Table
+from .scene import Collision, Environment, FingerContact, Obstacle, Scene, Table, check_patch_count
 from .scene_keys import TOP_KEYS, is_scene  # noqa: F401 (is_scene: part of this module's API)
 from .shapes import RigidObject, Shape, box, convex
 from .terrain import FrictionPatch
@@ -228,6 +228,7 @@ def environment_from_dict(data: dict) -> Environment:
         if not isinstance(patches, list):
             raise GrasplessError(f"Expected a list of tables ([[environment.table.patches]]), got "
                                  f"{type(patches).__name__}", "table.patches")
+        nested(check_patch_count, len(patches), "table")  # before building them
         built = tuple(nested(_patch, expect_table(p, f"table.patches[{i}]"), f"table.patches[{i}]")
                       for i, p in enumerate(patches))
         table = nested(lambda x: Table(x["friction"], x.get("height", 0.0), built), t, "table")

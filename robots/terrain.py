@@ -25,12 +25,23 @@ from scipy.optimize import brentq
 from scipy.spatial import ConvexHull
 
 from stability.errors import GrasplessError
-from stability.validation import check_array, check_number
+from stability.validation import check_array, check_friction
 
 #: [rad] Steepest face that supports the object; steeper faces are walls (a contact, not a floor).
 MAX_SUPPORT_TILT = math.radians(45.0)
 #: Crease tilts are solved to this [rad].
 CREASE_XTOL = 1e-13
+#: Corners of one friction patch: every support near its boundary is cut along each edge whose line
+#: crosses it, and each cut is a support of the measure (a 32-gon is within 0.5 % of a disc).
+MAX_PATCH_CORNERS = 32
+#: Corners of the pieces one support is cut into by the patches, in all: beyond it the cutting stops
+#: and the pose is refused (the measure's own cap on pieces refuses far fewer contact points).
+MAX_SUPPORT_CORNERS = 256
+
+
+class TooManyCorners(GrasplessError):
+    """A support the friction patches cut into more than :data:`MAX_SUPPORT_CORNERS` corners: the
+    object rests there, but its supports refuse the pose (the field ``pose``)."""
 
 
 @dataclass(frozen=True)
@@ -47,8 +58,20 @@ class FrictionPatch:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise GrasplessError(f"Expected a non-empty name, got {self.name!r}", "name")
-        object.__setattr__(self, "polygon_in_world", check_convex_polygon(self.polygon_in_world, "polygon"))
-        object.__setattr__(self, "friction", check_number(self.friction, "friction", minimum=0.0))
+        corners = check_array(self.polygon_in_world, "polygon", (None, 2), "polygon corners [[x, y], ...]")
+        if len(corners) > MAX_PATCH_CORNERS:
+            raise GrasplessError(f"Expected at most {MAX_PATCH_CORNERS} corners, got {len(corners)}", "polygon")
+        poly = check_convex_polygon(corners, "polygon")
+        object.__setattr__(self, "polygon_in_world", poly)
+        object.__setattr__(self, "friction", check_friction(self.friction))
+        # Its edges as half-planes (exactly as the cuts use them), and as arrays for the quick tests.
+        planes = _half_planes(poly)
+        object.__setattr__(self, "_planes", planes)
+        object.__setattr__(self, "_normals", np.array([n for n, _ in planes]))
+        object.__setattr__(self, "_offsets", np.array([d for _, d in planes]))
+        object.__setattr__(self, "_box", np.array([poly.min(axis=0), poly.max(axis=0)]))
+        object.__setattr__(self, "_bounds", _bounds(poly))
+        object.__setattr__(self, "_reach", float(np.abs(self._offsets).max()))
 
 
 def check_convex_polygon(value, field: str) -> np.ndarray:
@@ -117,30 +140,74 @@ def split_by_patches(points_xy: np.ndarray, patches: tuple[FrictionPatch, ...], 
     order, world x, y [m], k x 2), cut into the pieces inside each of the :class:`FrictionPatch`
     ``patches`` (the patch's μ and name) and the rest (``friction``, None), each a point, a segment
     or a convex polygon in the same order. Pieces thinner than
-    ``tol`` [m] are dropped: they change the support by less than the contact tolerance.
+    ``tol`` [m] are dropped: they change the support by less than the contact tolerance. More than
+    :data:`MAX_SUPPORT_CORNERS` corners in all (many patches smaller than the support) raise
+    :class:`TooManyCorners`.
 
     The rest of a polygon outside a convex patch is cut into convex pieces, one per patch edge: the
-    part beyond edge k and inside edges 0 .. k-1.
+    part beyond edge k and inside edges 0 .. k-1. A piece is cut only by the patches whose bounding
+    box meets its own, and only along the edges whose line it is not clear inside of.
     """
     if len(points_xy) == 1:
         p = points_xy[0]
         for patch in patches:
-            if all(n @ p <= d + tol for n, d in _half_planes(patch.polygon_in_world)):
+            if _point_inside(patch, p, tol):
                 return [(points_xy, patch.friction, patch.name)]
         return [(points_xy, friction, None)]
-    cut_by = _cut_segment if len(points_xy) == 2 else _clip
+    polygon = len(points_xy) > 2
+    cut_by = _clip if polygon else _cut_segment
     pieces: list[tuple[np.ndarray, float, str | None]] = []
-    rest = [points_xy]
+    rest = [(points_xy, _bounds(points_xy))]  # each with its bounding box (x0, y0, x1, y1)
+    x0, y0, x1, y1 = rest[0][1]
+    corners = 0  # of the pieces inside patches so far
     for patch in patches:
-        outside = []
-        for piece in rest:
-            for n, d in _half_planes(patch.polygon_in_world):
-                outside.append(cut_by(piece, -n, -d))
+        px0, py0, px1, py1 = patch._bounds
+        if px0 > x1 or x0 > px1 or py0 > y1 or y0 > py1:
+            continue  # apart from the whole support
+        kept = []
+        for piece, (a0, b0, a1, b1) in rest:
+            if px0 > a1 or a0 > px1 or py0 > b1 or b0 > py1:
+                kept.append((piece, (a0, b0, a1, b1)))  # apart: the patch leaves it whole
+                continue
+            # Edges the piece is clear inside of cut nothing off it (nor off what earlier cuts leave of it).
+            sides = piece @ patch._normals.T - patch._offsets
+            slack = 1e-9 * (max(abs(a0), abs(b0), abs(a1), abs(b1)) + patch._reach)
+            for k in np.flatnonzero(sides.max(axis=0) >= -slack).tolist():
+                n, d = patch._planes[k]
+                cut = cut_by(piece, -n, -d)
+                if _size(cut, polygon) > tol:
+                    kept.append((cut, _bounds(cut)))
                 piece = cut_by(piece, n, d)
-            if _size(piece) > tol:
+                if len(piece) == 0:
+                    break
+            if _size(piece, polygon) > tol:
                 pieces.append((piece, patch.friction, patch.name))
-        rest = [p for p in outside if _size(p) > tol]
-    return pieces + [(p, friction, None) for p in rest]
+                corners += len(piece)
+        rest = kept
+        total = corners + sum(len(p) for p, _ in rest)
+        if total > MAX_SUPPORT_CORNERS:
+            raise TooManyCorners(
+                f"Expected a support the friction patches cut into pieces of at most {MAX_SUPPORT_CORNERS} corners "
+                f"in all, got {total} or more here (the patches under the object are too many or too small)", "pose")
+    return pieces + [(p, friction, None) for p, _ in rest]
+
+
+def _bounds(piece: np.ndarray) -> tuple[float, float, float, float]:
+    """The bounding box (x0, y0, x1, y1) [m] of a piece (k x 2), in plain floats."""
+    (x0, y0), (x1, y1) = piece.min(axis=0).tolist(), piece.max(axis=0).tolist()
+    return x0, y0, x1, y1
+
+
+def _point_inside(patch: FrictionPatch, p: np.ndarray, tol: float) -> bool:
+    """Whether the point ``p`` [m] is within ``tol`` [m] of every edge's half-plane of ``patch``: the
+    quick test on the arrays decides unless a side is within rounding of ``tol``, then each edge's own."""
+    sides = patch._normals @ p - patch._offsets
+    slack = 1e-9 * (float(np.abs(p).max()) + patch._reach + tol)
+    if sides.max() > tol + slack:
+        return False
+    if sides.max() < tol - slack:
+        return True
+    return all(n @ p <= d + tol for n, d in patch._planes)
 
 
 def _cut_segment(seg: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
@@ -157,9 +224,10 @@ def _cut_segment(seg: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarr
     return np.array([seg[0], cross]) if s[0] <= 0 else np.array([cross, seg[1]])
 
 
-def _size(piece: np.ndarray) -> float:
-    """The width [m] of a piece: its smallest extent for a polygon, its length for a segment."""
-    if len(piece) < 2:
+def _size(piece: np.ndarray, polygon: bool) -> float:
+    """The width [m] of a piece: its smallest extent for a polygon (0 for what a cut left of one
+    along a line: a patch's edge it touches, not a support), its length for a segment."""
+    if len(piece) < (3 if polygon else 2):
         return 0.0
     if len(piece) == 2:
         return float(np.linalg.norm(piece[1] - piece[0]))

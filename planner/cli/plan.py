@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 from stability import GrasplessError
@@ -15,6 +16,12 @@ from planner.plugin.model import MEASURE_LABELS
 from planner.cli.files import PLOT_FORMATS, Output, check_distinct, check_output, write_files
 from planner.cli.options import check_run
 from planner.cli.z import format_z
+
+#: The search's least share of the time limit, when reading the scenario and building its z tables took it all.
+MIN_SEARCH_SHARE = 0.1
+#: Past this many times the time limit, plus END_SLACK_S [s], motions not evaluated yet are refused: the
+#: checks before and between the planner runs (every start placement against every goal one) poll no clock.
+END_FACTOR, END_SLACK_S = 2.0, 1.0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,9 +34,10 @@ def run(args: argparse.Namespace) -> int:
     from planner.models.push import push_model
     from planner.scenarios.push import load_scenario
 
+    started = time.perf_counter()  # the time limit covers reading the scenario and its z tables too
     document = read_document(args.scenario)
     if is_mode_scenario(document):
-        return _plan_modes(args, document)
+        return _plan_modes(args, document, time.perf_counter() - started)
     scenario = load_scenario(document, name=args.scenario)
     check_run(args)
     output, picture, html = _plan_outputs(args)
@@ -37,8 +45,9 @@ def run(args: argparse.Namespace) -> int:
         if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
             print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
         model = push_model(scenario)
-        result = plan(scenario, planner=args.planner, time_limit=args.time, seed=args.seed, model=model,
-                      progress=True, strategy=args.strategy)
+        model.end = end_of(args.time, scenario.time, started)
+        result = plan(scenario, planner=args.planner, time_limit=search_time(args.time, scenario.time, started),
+                      seed=args.seed, model=model, progress=True, strategy=args.strategy)
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()
@@ -53,6 +62,21 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.solved else 1
 
 
+def search_time(option: float | None, scenario_time: float, started: float) -> float:
+    """[s] left for the search of the time limit (``--time`` ``option``, else the scenario's
+    ``scenario_time``) after the work since ``started`` (``time.perf_counter()``), at least
+    :data:`MIN_SEARCH_SHARE` of it."""
+    limit = scenario_time if option is None else option
+    return max(limit - (time.perf_counter() - started), MIN_SEARCH_SHARE * limit)
+
+
+def end_of(option: float | None, scenario_time: float, started: float) -> float:
+    """[s, perf_counter] past which the model refuses motions it has not evaluated: :data:`END_FACTOR`
+    times the time limit (``option`` or ``scenario_time``, as in :func:`search_time`) and
+    :data:`END_SLACK_S` after ``started``."""
+    return started + END_FACTOR * (scenario_time if option is None else option) + END_SLACK_S
+
+
 def _summary(data: dict) -> str:
     """`` (bottleneck certified), 10.0 m pushed, 0.0 rad turned`` for the result line."""
     b, c = data["bottleneck"], data["cost"]
@@ -62,12 +86,13 @@ def _summary(data: dict) -> str:
             f"{c['turning_rad']:.3g} rad turned, {c['replacements']} re-placements")
 
 
-def _plan_modes(args: argparse.Namespace, document: dict) -> int:
+def _plan_modes(args: argparse.Namespace, document: dict, read_s: float) -> int:
     from planner.plans.modes import plan_modes
     from planner.models.modes import ModeModel
     from planner.scenarios.modes import load_mode_scenario
     from planner.plans.plot import obstacle_corners, plot_mode_plan
 
+    started = time.perf_counter() - read_s  # reading the file counts, these imports do not
     ms = load_mode_scenario(document, name=args.scenario)
     check_run(args)
     output, picture, html = _plan_outputs(args)
@@ -75,8 +100,9 @@ def _plan_modes(args: argparse.Namespace, document: dict) -> int:
         if sys.stderr.isatty():
             print(f"building the z tables of modes {', '.join(ms.modes)} on every face ...", file=sys.stderr)
         model = ModeModel(ms, progress=True)
-        result = plan_modes(ms, planner=args.planner, time_limit=args.time, seed=args.seed, model=model, progress=True,
-                            strategy=args.strategy)
+        model.end = end_of(args.time, ms.base.time, started)
+        result = plan_modes(ms, planner=args.planner, time_limit=search_time(args.time, ms.base.time, started),
+                            seed=args.seed, model=model, progress=True, strategy=args.strategy)
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()

@@ -229,6 +229,13 @@ class LiveStabilityModel(PushModel):
         """Margins below this make a motion invalid: the threshold and min_margin (and 0)."""
         return max(self.threshold, self.min_margin, 0.0)
 
+    def known(self, a: tuple, b: tuple) -> bool:
+        """Whether :meth:`motion` from state ``a`` to ``b`` is answered from its cache (a partial margin
+        only below the bound it stopped at)."""
+        key = (*a, *b)
+        hit = self._cache.get(key)
+        return hit is not None and (key not in self._partial or hit.margin < self._bound())
+
     def motion(self, a: tuple, b: tuple) -> Motion:
         key = (*a, *b)
         hit = self._cache.get(key)

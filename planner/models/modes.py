@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass, field
 
 import coal
@@ -146,6 +147,8 @@ class ModeModel(MarginModel):
         # The threshold (MarginModel): above 0, a motion between two states is the cheapest option that keeps it.
         self.threshold = 0.0
         self.deadline: float | None = None
+        #: [s, perf_counter] past it, motions not evaluated yet are refused (set by ``graspless plan``).
+        self.end: float | None = None
 
     def _face_modes(self, face: fc.Face, table_only: robots.Environment, tumble_cache: dict) -> FaceModes:
         """z at rest on ``face``, its push model, its pivot models and its tumbles (their finger points
@@ -428,6 +431,8 @@ class ModeModel(MarginModel):
         """(valid, margin, cost terms) of the motion from ``a`` to ``b``, (x, y, yaw, hold) tuples each;
         (False, -inf, infinite cost) where either hold does not exist."""
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
+            return False, -math.inf, MotionCost(math.inf)
+        if self.end is not None and time.perf_counter() > self.end and (*a, *b, self.threshold) not in self._cache:
             return False, -math.inf, MotionCost(math.inf)
         motion = self.motion(a, b)
         return motion.valid, motion.margin, motion.terms

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass, field
 
 import coal
@@ -70,6 +71,9 @@ class PushModel(MarginModel):
     checks: int = 0  # motion validity requests
     threshold: float = 0.0  # see MarginModel
     deadline: float | None = None
+    #: [s, perf_counter] past it, motions not evaluated yet are refused (the command's end, set by
+    #: ``graspless plan``: the checks before and between planner runs poll no clock).
+    end: float | None = None
 
     def __post_init__(self) -> None:
         sc = self.scenario
@@ -209,6 +213,10 @@ class PushModel(MarginModel):
             self._cache.clear()
         self._cache[key] = motion
         return motion
+
+    def known(self, a: tuple, b: tuple) -> bool:
+        """Whether :meth:`motion` from state ``a`` to ``b`` is answered from its cache."""
+        return (*a, *b) in self._cache
 
     def _motion(self, a: tuple, b: tuple) -> Motion:
         """:meth:`motion`, not cached: the Dubins segments and their margin (:meth:`_margin`)."""
@@ -382,6 +390,8 @@ class PushModel(MarginModel):
         """(valid, margin, cost terms) of the motion from ``a`` to ``b``, (x, y, heading, placement)
         tuples each: valid with a margin that may be used (:meth:`margin_ok`) and collision-free."""
         if max(a[3], b[3]) >= len(self.scenario.placements):
+            return False, -math.inf, MotionCost(math.inf)
+        if self.end is not None and time.perf_counter() > self.end and not self.known(a, b):
             return False, -math.inf, MotionCost(math.inf)
         motion = self.motion(a, b)  # collisions are checked only for a margin that may be used
         return self.margin_ok(motion.margin) and self.motion_is_free(motion), motion.margin, motion.terms

@@ -40,6 +40,9 @@ MEASURE_KEYS = {"half_lines", "edges", "directions", "pieces", "objective"}
 VERTICAL_TOL = 1e-9
 #: Largest seed: OMPL ignores seed 0, so planning seeds its generator with seed + 1 < 2^31.
 MAX_SEED = 2**31 - 2
+#: Pusher placements: the z table evaluates up to 14 problems per placement before planning, and the
+#: search checks every start placement against every goal placement before any planner runs.
+MAX_PLACEMENTS = 16
 
 
 def check_seed(value: Any, field: str) -> int:
@@ -353,6 +356,9 @@ def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, 
     else:
         if not isinstance(wanted, list) or not wanted:
             raise GrasplessError('Expected "auto" or a list of {face = "+x", offset = 0.0, spacing = ...}', "placements")
+        if len(wanted) > MAX_PLACEMENTS:
+            raise GrasplessError(f"Expected at most {MAX_PLACEMENTS} pusher placements, got {len(wanted)}",
+                                 "placements")
         choices = []
         for i, item in enumerate(wanted):
             item = expect_table(item, f"placements[{i}]")
@@ -375,6 +381,10 @@ def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, 
             placements.append(placement)
     if not placements:
         raise GrasplessError("Expected at least one placement where the pusher fits on a face", "placements")
+    if len(placements) > MAX_PLACEMENTS:  # "auto" on many side faces
+        raise GrasplessError(
+            f"Expected at most {MAX_PLACEMENTS} pusher placements, got {len(placements)} from \"auto\" on "
+            f"{len(faces)} side faces: list the placements to use (or give one spacing: one per face)", "placements")
     return kind, friction, radius, edges, tuple(placements)
 
 
