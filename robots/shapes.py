@@ -157,7 +157,15 @@ def convex(vertices: Any, faces: Any = None, field: str = "vertices") -> Shape:
     points = coal.StdVec_Vec3s()
     for p in v:
         points.append(p)
-    geometry = coal.Convex.convexHull(points, True, None)
+    try:
+        geometry = coal.Convex.convexHull(points, True, None)
+    except RuntimeError as exc:  # coal keeps a corner's neighbours in 8 bits ("Too many neighbors")
+        raise GrasplessError(
+            f"Expected a polyhedron coal can hold (the collision library: at most 255 edges at a corner), got one it "
+            f"refuses ({str(exc).strip().splitlines()[-1]}): use fewer corners on a face (a prism of n sides "
+            f"needs n below about 250)",
+            field,
+        ) from None
     return Shape("convex", geometry, v, normals, offsets)
 
 

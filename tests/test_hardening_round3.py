@@ -466,3 +466,16 @@ def test_highs_keeps_quiet_with_descriptor_1_closed():
             "import sys; sys.stderr.write(f'{r.z:.4f} {r.internal_force_unbounded}')\n")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and done.stderr == "1.3208 False", done.stderr
+
+
+def test_a_face_with_more_corners_than_coal_holds_is_one_error():
+    """coal keeps a corner's neighbours in 8 bits: a 260-sided prism raised its RuntimeError."""
+    def prism(n):
+        a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+        ring = np.column_stack([np.cos(a), np.sin(a), np.zeros(n)])
+        return np.vstack([ring, ring + [0, 0, 1]])
+
+    assert len(shapes.convex(prism(200)).facet_normals) == 202
+    with pytest.raises(GrasplessError, match="at most 255 edges at a corner") as info:
+        shapes.convex(prism(260))
+    assert info.value.field == "vertices"
