@@ -24,11 +24,12 @@ from stability.contacts import MAX_EDGES, MAX_HALF_LINES
 from stability.directions import unit_directions
 from stability.errors import GrasplessError
 from stability.problem import NORMAL_SPEED_RTOL
-from stability.validation import MAX_MAGNITUDE, check_friction, check_integer, check_number, check_unit_direction, check_vector
+from stability.validation import (MAX_MAGNITUDE, check_friction, check_integer, check_number, check_unit_direction,
+                                  check_vector)
 
 from .finger import Finger
 from .poses import check_pose, to_coal
-from .shapes import RigidObject, Shape
+from .shapes import SHAPE_RTOL, RigidObject, Shape
 from .terrain import MAX_SUPPORT_TILT, FrictionPatch, Rest, RestPose, Settler, TooManyCorners, face_rotation, \
     polygons_overlap, settle, split_by_patches, support_planes
 
@@ -814,7 +815,7 @@ class _Live:
         if hit is None:
             shape = self.object.shape
             n, d = shape.facet_normals[facet], shape.facet_offsets[facet]
-            corners = shape.vertices[np.abs(shape.vertices @ n + d) <= 1e-9 * shape.size]
+            corners = shape.vertices[np.abs(shape.vertices @ n + d) <= SHAPE_RTOL * shape.size]  # as merged
             polygon, inward = _polygon(corners, -n, self.polygon_tol), -n
             polygon.setflags(write=False)  # shared by every pose's supports (and RestPose.supports)
             inward.setflags(write=False)

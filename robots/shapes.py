@@ -242,14 +242,22 @@ def _check_convex_faces(v: np.ndarray, faces: Any, tol: float, field: str) -> No
 
 def _merged_facets(equations: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Qhull's triangles merged into one plane per face (so a face's interior has one normal): a
-    facet joins the first earlier kept one whose normal is within 1e-9 and offset within ``tol``."""
-    scale = 1e-9 / tol if tol > 0 else 1.0
+    facet joins the first earlier kept one whose plane agrees within the shape's tolerance (unit
+    normals within :data:`SHAPE_RTOL`, offsets within ``tol`` [m]), as the convexity checks do; a
+    face cut into triangles a rounding error apart is one face.
+
+    Facets are first grouped by cells of that size (a cylinder's top of 5,000 coplanar triangles
+    is one or two cells), so that the neighbour search runs on the cells, in bounded memory."""
+    scale = SHAPE_RTOL / tol if tol > 0 else 1.0
     keys = np.column_stack([equations[:, :3], equations[:, 3] * scale])
-    near = cKDTree(keys).query_ball_point(keys, r=1e-9, p=np.inf)
-    kept = np.zeros(len(equations), dtype=bool)
+    _, first = np.unique(np.floor(keys / SHAPE_RTOL), axis=0, return_index=True)
+    order = np.argsort(first)  # cells in the order of their first facet
+    reps = first[order]
+    near = cKDTree(keys[reps]).query_ball_point(keys[reps], r=SHAPE_RTOL, p=np.inf)
+    kept = np.zeros(len(reps), dtype=bool)
     for k, others in enumerate(near):
         kept[k] = not any(j < k and kept[j] for j in others)
-    return equations[kept, :3].copy(), equations[kept, 3].copy()
+    return equations[reps[kept], :3].copy(), equations[reps[kept], 3].copy()
 
 
 @dataclass(frozen=True, eq=False)
@@ -273,6 +281,8 @@ class RigidObject:
         (symmetric positive definite, principal moments with I1 + I2 >= I3); ``None`` computes it
         from the geometry as a uniform solid.
         """
+        if not isinstance(shape, Shape):
+            raise GrasplessError(f"Expected a Shape (shapes.box, shapes.convex, ...), got {type(shape).__name__}", "shape")
         if (mass is None) == (density is None):
             raise GrasplessError("Expected exactly one of 'mass' [kg] and 'density' [kg/m^3]", "mass")
         mass = None if mass is None else check_number(mass, "mass", minimum=0.0, strict=True)
