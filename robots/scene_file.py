@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from stability import Problem
 from stability.errors import GrasplessError
-from stability.problem_file import check_description, check_keys, read_document
+from stability.problem_file import check_description, check_keys, check_source, read_document
 from stability.validation import check_vector, shown
 
 from .loaders import load_finger
@@ -112,6 +112,9 @@ def load_document(source: str | PathLike | dict, build, name: str | None = None)
     ``build`` is a function of the mapping and the file's name; ``name`` is the file to name for a
     dict (``None``: none); for a path, the path names itself.
     """
+    check_source(source)
+    if name is not None and not isinstance(name, (str, PathLike)):
+        raise GrasplessError(f"Expected the name of the dict's file (a path) or None, got {shown(name)}", "name")
     name = name if isinstance(source, dict) else str(source)
     data = source if isinstance(source, dict) else read_document(source)
     try:

@@ -25,7 +25,7 @@ from .errors import GrasplessError
 from .measure import evaluate
 from .problem import Problem
 from .result import Result
-from .validation import check_integer
+from .validation import check_integer, check_list
 
 
 #: Problems per task of :func:`evaluate_many` (fixed, so that results do not depend on the workers).
@@ -307,7 +307,7 @@ def evaluate_many(
     BatchError
         When some problems could not be evaluated; its ``failures`` name each chunk's problems.
     """
-    problems = list(problems)
+    problems = check_list(problems, "problems", "stability.Problem")
     for i, p in enumerate(problems):
         if not isinstance(p, Problem):
             raise GrasplessError(f"Expected a stability.Problem, got {type(p).__name__}", f"problems[{i}]")

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from .errors import GrasplessError
-from .validation import check_array, check_integer
+from .validation import check_array, check_integer, shown
 
 #: Most quasi-uniform directions generated.
 MAX_SPHERE = 10_000
@@ -98,6 +98,9 @@ def _neighbour_repulsion(x: np.ndarray) -> tuple[np.ndarray, float]:
 
 def sphere(n: int) -> np.ndarray:
     """``n`` deterministic quasi-uniform points of the unit sphere, scaled to circumscribe it. Shape (n, 6)."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise GrasplessError(f"Expected an integer number of sphere directions, got {shown(n)}", "directions")
+    n = int(n)
     if n < 12:
         raise GrasplessError(f"Expected at least 12 sphere directions to enclose the origin, got {n}", "directions")
     if n > MAX_SPHERE:

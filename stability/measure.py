@@ -14,7 +14,7 @@ from .errors import GrasplessError
 from .pieces import MAX_PIECES, Pieces, check_max_pieces
 from .problem import Problem
 from .result import Result
-from .validation import check_array, check_choice, check_threshold
+from .validation import check_array, check_choice, check_flag, check_threshold
 
 #: Relative tolerance of threshold queries: z >= t (1 - 1e-9) counts as z >= t.
 THRESHOLD_RTOL = 1e-9
@@ -75,6 +75,7 @@ def evaluate(
     method = check_choice(method, "method", METHODS)
     rule = problem.pieces if pieces is None else Pieces.parse(pieces)
     threshold = check_threshold(threshold)
+    per_direction = check_flag(per_direction, "per_direction")
     if threshold is not None:
         # "z >= t" up to a relative THRESHOLD_RTOL, so that t = z (from any path) answers yes.
         query = threshold - THRESHOLD_RTOL * abs(threshold)

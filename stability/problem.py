@@ -15,7 +15,7 @@ from .friction import contact_edges
 from .pieces import Pieces
 from .scaling import check_conditioning, lever_scale
 from .surfaces import representative_points
-from .validation import check_number, check_positive_definite, check_vector
+from .validation import check_list, check_number, check_positive_definite, check_vector
 from .vec import cross
 
 #: Relative tolerance (of the motion's speed scale) on the normal velocity of a maintained contact.
@@ -100,8 +100,8 @@ class Problem:
         object.__setattr__(self, "mass_matrix", _checked_mass_matrix(self.mass_matrix))
         object.__setattr__(self, "known_wrench", check_vector(self.known_wrench, "known_wrench", 6))
         object.__setattr__(self, "twist", check_vector(self.twist, "twist", 6))
-        object.__setattr__(self, "contacts", tuple(self.contacts))
-        object.__setattr__(self, "surfaces", tuple(self.surfaces))
+        object.__setattr__(self, "contacts", tuple(check_list(self.contacts, "contacts", "PointContact")))
+        object.__setattr__(self, "surfaces", tuple(check_list(self.surfaces, "surfaces", "SurfaceContact")))
         for name, items, cls in (("contacts", self.contacts, PointContact), ("surfaces", self.surfaces, SurfaceContact)):
             for i, item in enumerate(items):
                 if not isinstance(item, cls):

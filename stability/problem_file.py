@@ -37,11 +37,19 @@ def load_problem(source: str | PathLike | dict) -> Problem:
     """
     if isinstance(source, dict):
         return problem_from_dict(source)
+    check_source(source)
     data = read_document(source)
     try:
         return problem_from_dict(data)
     except GrasplessError as exc:
         raise exc.within(source=str(source)) from None
+
+
+def check_source(source: Any) -> None:
+    """Refuse a ``source`` that is neither a path (a string or an ``os.PathLike`` of one) nor a
+    dict: ``Path(5)`` would raise a TypeError naming nothing."""
+    if not (isinstance(source, dict) or isinstance(source, (str, PathLike)) and isinstance(os.fspath(source), str)):
+        raise GrasplessError(f"Expected a path or a dict, got {type(source).__name__}", "source")
 
 
 def read_document(source: str | PathLike) -> dict:

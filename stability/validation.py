@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import reprlib
 import sys
+from collections.abc import Iterable
 from enum import Enum
 from typing import Any, TypeVar
 
@@ -127,11 +128,18 @@ def check_number(value: Any, field: str, minimum: float | None = None, strict: b
     if not math.isfinite(x):
         raise GrasplessError(f"Expected a finite number, got {shown(value)}", field)
     if abs(x) > MAX_MAGNITUDE:
-        raise GrasplessError(f"Expected a number of magnitude at most {MAX_MAGNITUDE:g}, got {x:g}", field)
+        raise GrasplessError(f"Expected a number of magnitude at most {MAX_MAGNITUDE:g}, got {exact(x)}", field)
     if minimum is not None and (x <= minimum if strict else x < minimum):
         bound = ">" if strict else ">="
-        raise GrasplessError(f"Expected a number {bound} {minimum:g}, got {x:g}", field)
+        raise GrasplessError(f"Expected a number {bound} {minimum:g}, got {exact(x)}", field)
     return x
+
+
+def exact(x: float) -> str:
+    """``x`` for a message: ``{x:g}`` when that is ``x``, else its repr, so that a refused value
+    is never shown rounded onto the bound it broke (1000.0000000001, not 1000)."""
+    short = f"{x:g}"
+    return short if float(short) == x else repr(x)
 
 
 def check_friction(value: Any, field: str = "friction") -> float:
@@ -139,12 +147,28 @@ def check_friction(value: Any, field: str = "friction") -> float:
     mu = check_number(value, field, minimum=0.0)
     if mu > MAX_FRICTION:
         raise GrasplessError(
-            f"Expected a friction coefficient of at most {MAX_FRICTION:g}, got {mu:g}: past it the LPs lose the normal "
+            f"Expected a friction coefficient of at most {MAX_FRICTION:g}, got {exact(mu)}: past it the LPs lose the normal "
             f"force next to the tangential ones and z is not reliable (physical coefficients are below about 2; "
             f"{MAX_FRICTION:g} already means no slip)",
             field,
         )
     return mu
+
+
+def check_list(value: Any, field: str, what: str) -> list:
+    """``value`` as a list: any iterable but a string, bytes or a dict (whose iteration is rarely
+    meant); ``what`` names the items in the error (``"PointContact"``), which names ``field``."""
+    if isinstance(value, (str, bytes, dict)) or not isinstance(value, Iterable):
+        raise GrasplessError(f"Expected a list of {what}, got {type(value).__name__}", field)
+    return list(value)
+
+
+def check_flag(value: Any, field: str) -> bool:
+    """``value`` as a flag: a bool or a numpy bool only (a string or a list is a mistake, not a
+    truth value); errors name the field ``field``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise GrasplessError(f"Expected True or False, got {shown(value)}", field)
+    return bool(value)
 
 
 def check_integer(value: Any, field: str, minimum: int, maximum: int | None = None) -> int:

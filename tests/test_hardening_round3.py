@@ -137,8 +137,41 @@ def test_ten_thousand_vertices_in_bounded_memory():
     finally:
         tracemalloc.stop()
     assert peak < 200e6, peak
-    assert len(shape.vertices) == shapes.MAX_VERTICES and len(shape.facet_normals) == 2 * shapes.MAX_VERTICES - 4
+    assert len(shape.vertices) == shapes.MAX_VERTICES
+    # 2V - 4 triangles, but for the few pairs coplanar within the tolerance (merged into one face)
+    assert 2 * shapes.MAX_VERTICES - 14 <= len(shape.facet_normals) <= 2 * shapes.MAX_VERTICES - 4
     assert body.shape.volume == pytest.approx(ConvexHull(v).volume, rel=1e-9)  # scipy's, independent of coal
+
+
+@pytest.mark.parametrize("nm", [0.1, 1.0, 2.0, 10.0, 100.0])
+def test_a_corner_a_few_nanometres_off_its_face_keeps_the_face(tmp_path, capsys, nm):
+    """Review of issue 28: a 20 cm cube with one bottom corner 1-2 nm low was one face cut into two
+    triangles (merged only within 1e-9 in the normal, against 1e-7 of the size everywhere else),
+    so it stood on three corners: z = 0 instead of 3.3054."""
+    low = -0.1 - nm * 1e-9
+    corners = [[x, y, z] for x in (-0.1, 0.1) for y in (-0.1, 0.1) for z in (-0.1, 0.1)]
+    corners[0][2] = low
+    (tmp_path / "cube.toml").write_text(
+        f'[object]\nshape = "convex"\nvertices = {corners!r}\nmass = 1.0\n[pose]\nposition = [0, 0, 0.1]\n'
+        '[environment]\ntable = { friction = 0.5 }\n')
+    assert main(["z", "--json", str(tmp_path / "cube.toml")]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["z"] == pytest.approx(3.3054, abs=1e-4) and result["pieces"] == 4
+
+
+def test_a_cylinder_of_ten_thousand_vertices_is_refused_in_bounded_memory():
+    """Its top and bottom are 5,000 coplanar triangles each: the neighbour lists of the facet merge
+    took 2.5 GB before coal refused the shape. Now the cells are merged, not the triangles."""
+    a = np.linspace(0, 2 * np.pi, 5000, endpoint=False)
+    ring = np.column_stack([np.cos(a), np.sin(a), np.zeros(5000)]) * 0.1
+    tracemalloc.start()
+    try:
+        with pytest.raises(GrasplessError, match="at most 255 edges"):
+            shapes.convex(np.vstack([ring, ring + [0, 0, 0.1]]))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 200e6, peak
 
 
 def test_merged_facets_still_merge_a_box_made_of_triangles():
@@ -479,3 +512,166 @@ def test_a_face_with_more_corners_than_coal_holds_is_one_error():
     with pytest.raises(GrasplessError, match="at most 255 edges at a corner") as info:
         shapes.convex(prism(260))
     assert info.value.field == "vertices"
+
+
+# -- review findings: API and CLI edges --
+
+from robots.scene_file import load_scene
+
+
+def _link(tmp_path, name, to):
+    import os
+
+    os.symlink(to, tmp_path / name)
+    return tmp_path / name
+
+
+def test_a_symlinked_output_is_written_through_the_link(tmp_path, capsys, a_plan):
+    """A: the rename onto the link replaced it with a regular file and left its target untouched."""
+    real = tmp_path / "real"
+    real.mkdir()
+    names = ["table.csv", "sweep.png", "view.html", "plan.json", "plan.png", "plan.html"]
+    for name in names:
+        (real / name).write_text("old")
+        _link(tmp_path, name, f"real/{name}")  # relative, as ln -s makes them
+    t = {name: str(tmp_path / name) for name in names}
+    assert main(["sweep", str(SWEEP), "-o", t["table.csv"], "--plot", t["sweep.png"]]) == 0
+    assert main(["view", str(a_plan), "-o", t["view.html"]]) == 0
+    assert main(["plan", str(SCENARIO), "--time", "1", "-o", t["plan.json"], "--plot", t["plan.png"],
+                 "--html", t["plan.html"]]) in (0, 1)
+    capsys.readouterr()
+    for name in names:
+        assert (tmp_path / name).is_symlink() and (tmp_path / name).readlink().as_posix() == f"real/{name}"
+        assert (real / name).is_file() and not (real / name).is_symlink() and (real / name).read_bytes() != b"old"
+    assert (real / "table.csv").read_text().startswith("table_friction,pusher_friction,")
+    assert json.loads((real / "plan.json").read_text())["planner"]
+    assert sorted(p.name for p in real.iterdir()) == sorted(names)  # no temporary left
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*names, "real"])
+
+
+def test_a_dangling_link_is_written_when_its_folder_exists(tmp_path, capsys):
+    (tmp_path / "real").mkdir()
+    link = _link(tmp_path, "new.csv", "real/made.csv")
+    assert main(["sweep", str(SWEEP), "-o", str(link)]) == 0
+    capsys.readouterr()
+    assert link.is_symlink() and (tmp_path / "real" / "made.csv").read_text().startswith("table_friction,")
+
+
+@pytest.mark.parametrize("to, words", [
+    ("missing/made.csv", ["it is a link to 'missing/made.csv', whose folder does not exist"]),
+    ("loop.csv", ["it is a link that cannot be followed"]),
+])
+def test_a_link_that_cannot_be_written_through_is_refused(tmp_path, capsys, to, words):
+    link = _link(tmp_path, "loop.csv", to)
+    assert main(["sweep", str(SWEEP), "-o", str(link)]) == 2
+    _one_line(capsys, str(link), "--output", *words)
+    assert link.is_symlink() and sorted(p.name for p in tmp_path.iterdir()) == ["loop.csv"]
+
+
+def test_a_link_to_a_pipe_is_refused_and_both_are_kept(tmp_path, capsys):
+    """What ``-o /dev/stdout`` is (a link to /proc/self/fd/1, a pipe), made in tmp_path."""
+    import os
+    import stat
+
+    os.mkfifo(tmp_path / "fifo")
+    link = _link(tmp_path, "out.csv", "fifo")
+    assert main(["sweep", str(SWEEP), "-o", str(link)]) == 2
+    _one_line(capsys, "it is a pipe, not a file")
+    assert link.is_symlink() and stat.S_ISFIFO(os.stat(tmp_path / "fifo").st_mode)
+
+
+@pytest.mark.parametrize("command", ["sweep -o", "sweep --plot", "view -o", "plan -o", "plan --html"])
+def test_an_output_path_ending_in_a_slash_is_refused(tmp_path, capsys, a_plan, command):
+    """B: ``-o newdir/`` wrote a file called newdir."""
+    name, option = command.split()
+    target = f"{tmp_path}/newdir/"
+    argv = {"sweep": ["sweep", str(SWEEP)], "view": ["view", str(a_plan)],
+            "plan": ["plan", str(SCENARIO), "--time", "1"]}[name]
+    assert main([*argv, option, target]) == 2
+    _one_line(capsys, "Expected a file path, got a folder path ending in '/'")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_with_stderr_closed_the_error_goes_nowhere(tmp_path):
+    """C: print(file=None) wrote the error line into stdout."""
+    for args in ["z nope.json", "z --no-such-option", f"sweep {SWEEP} -o {tmp_path}/x/"]:
+        out = tmp_path / "out.txt"
+        done = subprocess.run(f"exec {GRASPLESS} {args} 2>&- >{out}", shell=True, cwd=tmp_path, timeout=120, check=False)
+        assert done.returncode == 2 and out.read_text() == "", args
+
+
+def test_with_stderr_none_in_process_the_status_stays(monkeypatch, capsys):
+    monkeypatch.setattr(sys, "stderr", None)
+    assert main(["z", "nope.json"]) == 2
+    assert main(["z", str(PAPER / "stationary.json")]) == 0
+    assert sys.stderr is None
+    out, _ = capsys.readouterr()
+    assert "error" not in out and "1.3208" in out
+
+
+_PROBLEM = stability.problem_from_dict(STATIONARY)
+
+
+@pytest.mark.parametrize("call, field", [
+    *[(lambda v=v: stability.evaluate(_PROBLEM, per_direction=v), "per_direction") for v in ("x", [], {}, b"", 1)],
+    (lambda: stability.evaluate(_PROBLEM, method="brute_force", per_direction="x"), "per_direction"),
+    (lambda: FastEngine().evaluate(_PROBLEM, per_direction="x"), "per_direction"),
+    (lambda: FastEngine(max_iterations=2**63), "max_iterations"),
+    (lambda: FastEngine(max_iterations=2**31), "max_iterations"),
+    (lambda: stability.Problem(_PROBLEM.mass_matrix, _PROBLEM.known_wrench, contacts=None), "contacts"),
+    (lambda: stability.Problem(_PROBLEM.mass_matrix, _PROBLEM.known_wrench, contacts=5), "contacts"),
+    (lambda: stability.Problem(_PROBLEM.mass_matrix, _PROBLEM.known_wrench, surfaces=5), "surfaces"),
+    (lambda: stability.Problem(_PROBLEM.mass_matrix, _PROBLEM.known_wrench, contacts="ab"), "contacts"),
+    (lambda: stability.evaluate_many(5), "problems"),
+    (lambda: stability.evaluate_many(_PROBLEM), "problems"),
+    (lambda: stability.load_problem(5), "source"),
+    (lambda: stability.load_problem(None), "source"),
+    (lambda: stability.load_problem(b"x"), "source"),
+    (lambda: load_scene(5), "source"),
+    (lambda: load_scene({}, name=5), "name"),
+    (lambda: stability.sphere("x"), "directions"),
+    (lambda: stability.sphere(None), "directions"),
+    (lambda: stability.sphere([12]), "directions"),
+    (lambda: stability.sphere(12.0), "directions"),
+    (lambda: shapes.RigidObject.from_shape(None, mass=1), "shape"),
+])
+def test_wrong_types_are_one_error_naming_the_argument(call, field):
+    """D: these raised TypeError or AttributeError (a pybind signature dump, "not iterable")."""
+    with pytest.raises(GrasplessError) as info:
+        call()
+    assert info.value.field == field
+
+
+def test_flags_and_caps_that_are_right_are_kept():
+    assert stability.evaluate(_PROBLEM, per_direction=np.bool_(True)).z == pytest.approx(1.3208, abs=1e-4)
+    engine = FastEngine(max_iterations=2**31 - 1)
+    assert engine.evaluate(_PROBLEM, per_direction=False).z == pytest.approx(1.3208, abs=1e-4)
+    assert len(stability.sphere(np.int64(12))) == 12
+    again = stability.Problem(_PROBLEM.mass_matrix, _PROBLEM.known_wrench, surfaces=iter(_PROBLEM.surfaces))
+    assert again.surfaces == _PROBLEM.surfaces and stability.evaluate(again).z == pytest.approx(1.3208, abs=1e-4)
+    assert len(stability.evaluate_many(p for p in [_PROBLEM])) == 1
+
+
+@pytest.mark.parametrize("value, call, shown", [
+    (MAX_FRICTION + 1e-10, lambda v: stability.validation.check_friction(v), "got 1000.0000000001"),
+    (np.nextafter(1e12, 2e12), lambda v: stability.validation.check_number(v, "x"), "got 1000000000000.0001"),
+    (0.49999999999, lambda v: stability.validation.check_number(v, "x", minimum=0.5), "got 0.49999999999"),
+    (0.0, lambda v: stability.validation.check_number(v, "x", minimum=0.0, strict=True), "got 0"),
+    (1e8, lambda v: stability.validation.check_friction(v), "got 1e+08"),
+])
+def test_a_refused_value_is_never_shown_rounded_onto_its_bound(value, call, shown):
+    """F: "Expected a friction coefficient of at most 1000, got 1000"."""
+    with pytest.raises(GrasplessError) as info:
+        call(value)
+    assert shown + ":" in str(info.value) or str(info.value).endswith(shown), str(info.value)
+
+
+def test_with_stdout_full_the_files_are_complete(tmp_path):
+    """G (documented, docs/errors.md): the table is written before the summary that fails."""
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([str(GRASPLESS), "sweep", str(SWEEP), "-o", str(tmp_path / "full.csv")], stdout=full,
+                              stderr=subprocess.PIPE, text=True, timeout=120, check=False)
+    assert done.returncode == 2 and "cannot write to standard output" in done.stderr
+    subprocess.run([str(GRASPLESS), "sweep", str(SWEEP), "-o", str(tmp_path / "ok.csv")], check=True,
+                   capture_output=True, timeout=120)
+    assert (tmp_path / "full.csv").read_text() == (tmp_path / "ok.csv").read_text()

@@ -79,6 +79,28 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI on the arguments ``argv`` (default: ``sys.argv[1:]``); returns the exit status
     (0 success, 1 no plan found, 2 invalid input, 130 interrupted by Ctrl-C)."""
+    if sys.stderr is not None:
+        return _main(argv)
+    # Started with stderr closed: print(file=None) would put the commands' messages (and tqdm's
+    # bars) into stdout, among the results. They go nowhere instead.
+    with open(os.devnull, "w") as sink:
+        sys.stderr = sink
+        try:
+            return _main(argv)
+        finally:
+            sys.stderr = None
+
+
+def _say(line: str) -> None:
+    """``line`` on stderr, and nowhere when it is closed or cannot be written (the exit status says it)."""
+    if sys.stderr is None:
+        return
+    with contextlib.suppress(OSError, ValueError):
+        print(line, file=sys.stderr, flush=True)
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    """:func:`main` with a stderr (maybe a sink)."""
     try:
         args = _parser().parse_args(argv)
         if sys.stdout is None:  # started with stdout closed: the results would go nowhere
@@ -87,16 +109,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()  # here, where a full disk or a closed pipe is one line, not at exit
         return status
     except GrasplessError as exc:
-        print(f"graspless: error: {exc}", file=sys.stderr)
+        _say(f"graspless: error: {exc}")
         return 2
     except OSError as exc:  # the commands' own files are checked and named: this is stdout
         if sys.stdout is not None and not _stdout_failed(exc):
             raise
-        print(f"graspless: error: cannot write to standard output: {exc.strerror or exc}", file=sys.stderr)
+        _say(f"graspless: error: cannot write to standard output: {exc.strerror or exc}")
         return 2
     except KeyboardInterrupt:  # Ctrl-C: temporaries are removed on the way out, no output is left half written
-        clear = "\r\x1b[K" if sys.stderr.isatty() else ""  # a progress bar of a killed child process
-        print(f"{clear}graspless: interrupted", file=sys.stderr)
+        clear = ""
+        with contextlib.suppress(OSError, ValueError):  # a closed stderr: no bar to clear
+            clear = "\r\x1b[K" if sys.stderr.isatty() else ""  # a progress bar of a killed child process
+        _say(f"{clear}graspless: interrupted")
         return 130
 
 

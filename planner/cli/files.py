@@ -26,21 +26,28 @@ NAME_MAX = 255
 
 @dataclass(frozen=True)
 class Output:
-    """An output file, checked before any work: the user's path, the option that named it, and
-    the temporary in the same folder that it is written to first (then renamed into place)."""
+    """An output file, checked before any work: the user's path, the option that named it, the
+    file written (``target``: the path, or the file a symbolic link there points to, so that the
+    link stays a link; None: the path) and the temporary in the target's folder that it is written
+    to first (then renamed onto the target)."""
 
     path: Path
     option: str
+    target: Path | None = None
+
+    def __post_init__(self) -> None:
+        if self.target is None:
+            object.__setattr__(self, "target", self.path)
 
     @property
     def temporary(self) -> Path:
-        """The temporary, hidden, in the output's folder: ``.NAME.PID.tmp``, or a short name from a
+        """The temporary, hidden, in the target's folder: ``.NAME.PID.tmp``, or a short name from a
         hash of NAME when that would be too long for the filesystem."""
-        name = f".{self.path.name}.{os.getpid()}.tmp"
-        if len(os.fsencode(name)) > _name_max(self.path.parent):  # a long name: a short, distinct temporary
-            digest = hashlib.sha1(os.fsencode(self.path.name)).hexdigest()[:16]
+        name = f".{self.target.name}.{os.getpid()}.tmp"
+        if len(os.fsencode(name)) > _name_max(self.target.parent):  # a long name: a short, distinct temporary
+            digest = hashlib.sha1(os.fsencode(self.target.name)).hexdigest()[:16]
             name = f".graspless-{digest}.{os.getpid()}.tmp"
-        return self.path.parent / name
+        return self.target.parent / name
 
     def error(self, message: str) -> GrasplessError:
         """A :class:`~stability.GrasplessError` of ``message`` naming the option and the user's path."""
@@ -82,6 +89,8 @@ def output_path(value: str, option: str, folder: bool = False, parent: bool = Tr
     checked). Nothing is created."""
     if not value:
         raise GrasplessError(f"Expected a {'folder' if folder else 'file'} path, got an empty one", option)
+    if not folder and value.endswith((os.sep, os.altsep or os.sep)):  # Path() would drop the slash
+        raise GrasplessError(f"Expected a file path, got a folder path ending in {value[-1]!r}", option, value)
     output = Output(Path(value), option)
     limit = _name_max(output.path.parent)
     for part in output.path.parts:
@@ -103,7 +112,26 @@ def output_path(value: str, option: str, folder: bool = False, parent: bool = Tr
         raise output.error(f"cannot write there: the {where} does not exist"
                            if not os.path.lexists(output.path.parent) else
                            f"cannot write there: {str(output.path.parent)!r} is not a folder")
+    if not folder and os.path.islink(value):
+        output = Output(output.path, option, _link_target(output))
     return output
+
+
+def _link_target(output: Output) -> Path:
+    """The file the symbolic link ``output.path`` points to (through every link of a chain): the
+    rename onto the link itself would replace it with a regular file. A dangling link names a
+    file to create, refused when its folder does not exist or the links loop."""
+    try:
+        os.stat(output.path)
+    except FileNotFoundError:
+        pass
+    except OSError as exc:  # ELOOP
+        raise output.error(f"cannot write there: it is a link that cannot be followed: {exc.strerror or exc}") from None
+    target = Path(os.path.realpath(output.path))
+    if not os.path.isdir(target.parent):
+        raise output.error(f"cannot write there: it is a link to {os.readlink(output.path)!r}, "
+                           f"whose folder does not exist")
+    return target
 
 
 def _probe(temporary: Path, output: Output) -> None:
@@ -201,7 +229,7 @@ def write_files(files: list[tuple[Output | None, Any]]) -> None:
         for current, write in files:
             write(current.temporary)
         for current, _ in files:
-            os.replace(current.temporary, current.path)
+            os.replace(current.temporary, current.target)
     except OSError as exc:
         raise current.write_error(exc) from None
     finally:

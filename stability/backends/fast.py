@@ -39,7 +39,7 @@ from ..pieces import (MAX_PIECES, Pieces, TooManyPieces, check_max_pieces, indep
                       rigid_basis, union_matrix)
 from ..problem import Problem
 from ..result import Result, summarize
-from ..validation import check_integer, check_threshold
+from ..validation import check_flag, check_integer, check_threshold
 from ..scaling import LpScaling, normalize_columns
 
 #: [s] An evaluation shows a progress bar (``progress=True``) once it has taken this long.
@@ -118,6 +118,9 @@ def _structure_key(points: list[ContactPoint]) -> bytes:
     return np.concatenate(parts).tobytes() if parts else b""
 
 
+#: Largest ``max_iterations`` of a :class:`FastEngine` (2^31 - 1: the kernel's C int).
+MAX_ITERATIONS = 2**31 - 1
+
 #: Most LP matrices and direction sets an engine keeps (a planner's live states make new ones).
 MAX_LPS = 256
 
@@ -133,7 +136,9 @@ class FastEngine:
         piece's columns); an LP that needs more is solved by HiGHS (0: every LP the kernel cannot
         certify from a kept basis, as the fallback's tests do)."""
         self.max_geometries = check_integer(max_geometries, "max_geometries", minimum=1)
-        self.max_iterations = None if max_iterations is None else check_integer(max_iterations, "max_iterations", 0)
+        # The kernel holds it in a C int.
+        self.max_iterations = (None if max_iterations is None else
+                               check_integer(max_iterations, "max_iterations", 0, MAX_ITERATIONS))
         self._cache: OrderedDict[bytes, _Geometry] = OrderedDict()
         self._lps: OrderedDict[bytes, _Lp] = OrderedDict()
         self._directions: OrderedDict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
@@ -193,7 +198,7 @@ class FastEngine:
         if not isinstance(problem, Problem):
             raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
         return self._evaluate(problem, None if pieces is None else Pieces.parse(pieces), check_threshold(threshold),
-                              per_direction, check_max_pieces(max_pieces), progress)
+                              check_flag(per_direction, "per_direction"), check_max_pieces(max_pieces), progress)
 
     def _evaluate(self, problem: Problem, pieces: Pieces | None, threshold: float | None, per_direction: bool,
                   max_pieces: int, progress: bool) -> Result:
