@@ -17,6 +17,9 @@ from stability.validation import MAX_MAGNITUDE, check_array, check_number, check
 #: Relative tolerance (of the shape's size) for convexity and "on the surface" tests.
 SHAPE_RTOL = 1e-7
 MAX_VERTICES = 10000
+#: [m] Smallest shape accepted (a box's edge, a convex shape's diameter): below, volumes (1e-36 m³
+#: here) and inertias head for underflow, and a 1e-110 m box divided by a zero volume.
+MIN_SIZE = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,6 +110,9 @@ def box(size: Any, field: str = "size") -> Shape:
     size = check_vector(size, field, 3)
     if np.any(size <= 0):
         raise GrasplessError(f"Expected positive edge lengths, got {size.tolist()}", field)
+    if np.any(size < MIN_SIZE):
+        raise GrasplessError(f"Expected edge lengths of at least {MIN_SIZE:g} m, got {size.tolist()}: its volume and "
+                             f"inertia would underflow (give the size in metres)", field)
     half = size / 2
     vertices = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
     normals = np.vstack([np.eye(3), -np.eye(3)])
@@ -131,6 +137,9 @@ def convex(vertices: Any, faces: Any = None, field: str = "vertices") -> Shape:
     except QhullError:
         raise GrasplessError("Expected vertices spanning a volume, got vertices in one plane or line", field) from None
     size = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+    if size < MIN_SIZE:
+        raise GrasplessError(f"Expected a shape at least {MIN_SIZE:g} m across, got {size:.3g} m: its volume and "
+                             f"inertia would underflow (give the vertices in metres)", field)
     tol = SHAPE_RTOL * size
     _check_thickness(v[hull.vertices], hull.equations, size, float(np.abs(v).max()), field)
     # A point strictly inside is never convex. A point on the hull's surface that is not a corner is

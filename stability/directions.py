@@ -16,7 +16,7 @@ import numpy as np
 from .errors import GrasplessError
 from .validation import check_array, check_integer, shown
 
-#: Most quasi-uniform directions generated.
+#: Most quasi-uniform directions generated, and most explicit directions a problem may list.
 MAX_SPHERE = 10_000
 #: Up to this many, the repulsion acts between all pairs (O(N²) in memory); beyond, between
 #: each point and its NEIGHBOURS nearest (scipy's cKDTree).
@@ -61,7 +61,7 @@ def paper76() -> np.ndarray:
     return _paper76().copy()
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=8)  # bounded: a long process asked for many sizes keeps only the latest
 def _sphere(n: int) -> np.ndarray:
     from scipy.stats import norm, qmc  # here: scipy.stats takes 0.6 s to import, every process would pay it
 
@@ -122,6 +122,8 @@ def unit_directions(spec: Any) -> np.ndarray:
         if set(spec) != {"sphere"}:
             raise GrasplessError(f"Expected {{'sphere': N}}, got keys {sorted(spec)}", "directions")
         return sphere(check_integer(spec["sphere"], "directions.sphere", minimum=1))
+    if isinstance(spec, (list, tuple, np.ndarray)) and len(spec) > MAX_SPHERE:  # before converting millions
+        raise GrasplessError(f"Expected at most {MAX_SPHERE} directions, got {len(spec)}", "directions")
     u = check_array(spec, "directions", (None, 6), "a list of 6-vectors")
     if len(u) == 0 or np.any(np.linalg.norm(u, axis=1) < 1e-12):
         raise GrasplessError("Expected at least one nonzero 6-vector", "directions")

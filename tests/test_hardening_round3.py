@@ -675,3 +675,35 @@ def test_with_stdout_full_the_files_are_complete(tmp_path):
     subprocess.run([str(GRASPLESS), "sweep", str(SWEEP), "-o", str(tmp_path / "ok.csv")], check=True,
                    capture_output=True, timeout=120)
     assert (tmp_path / "full.csv").read_text() == (tmp_path / "ok.csv").read_text()
+
+
+# -- review findings: sizes and directions --
+
+@pytest.mark.parametrize("length", [1e-110, 1e-13])
+def test_a_shape_below_the_smallest_size_is_refused(tmp_path, capsys, length):
+    """A 1e-110 m tetrahedron or box divided its mass by a zero volume (ZeroDivisionError)."""
+    tetra = (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]) * length).tolist()
+    for obj in (f'shape = "convex"\nvertices = {tetra!r}', f'shape = "box"\nsize = {[length] * 3!r}'):
+        (tmp_path / "s.toml").write_text(f"[object]\n{obj}\nmass = 1.0\n[pose]\nposition = [0, 0, 1]\n"
+                                         "[environment]\ntable = { friction = 0.5 }\n")
+        assert main(["z", str(tmp_path / "s.toml")]) == 2
+        _one_line(capsys, "object.", "at least 1e-12 m")
+
+
+def test_the_smallest_size_is_accepted():
+    body = shapes.RigidObject.from_shape(shapes.convex(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]) * 1e-12),
+                                         mass=1.0)
+    assert body.shape.volume == pytest.approx(1e-36 / 6, rel=1e-9)
+
+
+def test_explicit_directions_share_the_sphere_cap():
+    """4,000,000 explicit directions (a 61 MB file, under the input cap) took 18 s and 3.4 GB."""
+    from stability.directions import MAX_SPHERE
+
+    data = copy.deepcopy(STATIONARY)
+    data["directions"] = [[1, 0, 0, 0, 0, 0]] * (MAX_SPHERE + 1)
+    with pytest.raises(GrasplessError, match="at most 10000 directions, got 10001") as info:
+        stability.problem_from_dict(data)
+    assert info.value.field == "directions"
+    data["directions"] = [[1, 0, 0, 0, 0, 0]] * MAX_SPHERE
+    assert stability.evaluate(stability.problem_from_dict(data)).feasible
