@@ -291,7 +291,8 @@ class RigidObject:
         from the geometry as a uniform solid.
         """
         if not isinstance(shape, Shape):
-            raise GrasplessError(f"Expected a Shape (shapes.box, shapes.convex, ...), got {type(shape).__name__}", "shape")
+            raise GrasplessError(f"Expected a Shape (shapes.box, shapes.convex, ...), got {type(shape).__name__}",
+                                 "shape")
         if (mass is None) == (density is None):
             raise GrasplessError("Expected exactly one of 'mass' [kg] and 'density' [kg/m^3]", "mass")
         mass = None if mass is None else check_number(mass, "mass", minimum=0.0, strict=True)

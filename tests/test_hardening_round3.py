@@ -323,7 +323,8 @@ def test_friction_from_1e_minus9_to_1e12_is_right_or_refused(exponent, seed, rul
         assert mu > MAX_FRICTION and "at most 1000" in exc.message
         return
     assert mu <= MAX_FRICTION * (1 + 1e-9)
-    fast, brute = stability.evaluate(problem, pieces=rule), stability.evaluate(problem, method="brute_force", pieces=rule)
+    fast = stability.evaluate(problem, pieces=rule)
+    brute = stability.evaluate(problem, method="brute_force", pieces=rule)
     assert fast.feasible == brute.feasible
     if fast.feasible:
         assert fast.z == pytest.approx(brute.z, rel=1e-6, abs=1e-9)
@@ -596,7 +597,8 @@ def test_with_stderr_closed_the_error_goes_nowhere(tmp_path):
     """C: print(file=None) wrote the error line into stdout."""
     for args in ["z nope.json", "z --no-such-option", f"sweep {SWEEP} -o {tmp_path}/x/"]:
         out = tmp_path / "out.txt"
-        done = subprocess.run(f"exec {GRASPLESS} {args} 2>&- >{out}", shell=True, cwd=tmp_path, timeout=120, check=False)
+        done = subprocess.run(f"exec {GRASPLESS} {args} 2>&- >{out}", shell=True, cwd=tmp_path, timeout=120,
+                              check=False)
         assert done.returncode == 2 and out.read_text() == "", args
 
 
