@@ -71,7 +71,7 @@ def test_a_sliver_obstacle_in_a_scene_file_is_one_line(tmp_path, capsys):
     assert "environment.obstacles[0].vertices" in err and "thick" in err, err
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(exponent=st.floats(-12, -1), size=st.sampled_from([1e-3, 1.0, 1e3]), seed=st.integers(0, 2**31),
        offset=st.sampled_from([0.0, 1.0, 100.0]))
 def test_near_degenerate_slabs_are_refused_or_exact(exponent, size, seed, offset):
@@ -206,7 +206,7 @@ def test_kept_chain_inequalities_are_dropped_with_their_matrix():
     assert alone == pytest.approx(2.016258915184486, rel=1e-12)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(seeds=st.lists(st.integers(0, 10**6), min_size=2, max_size=2),
        steps=st.lists(st.tuples(st.integers(0, 1), st.integers(0, 2), st.sampled_from([0.01, 0.3, 1.0, 10.0, 100.0])),
                       min_size=3, max_size=6),
@@ -312,7 +312,7 @@ def test_scene_friction_has_the_same_bound(tmp_path, capsys):
     assert "friction: Expected a friction coefficient of at most 1000" in capsys.readouterr().err
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(exponent=st.floats(-9, 12), seed=st.integers(0, 200), rule=st.sampled_from(["union", "rigid"]))
 def test_friction_from_1e_minus9_to_1e12_is_right_or_refused(exponent, seed, rule):
     mu = 10.0**exponent
