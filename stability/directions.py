@@ -16,8 +16,10 @@ import numpy as np
 from .errors import GrasplessError
 from .validation import check_array, check_integer, shown
 
-#: Most quasi-uniform directions generated, and most explicit directions a problem may list.
+#: Most quasi-uniform directions generated.
 MAX_SPHERE = 10_000
+#: Most explicit directions a problem may list (4 million took 3.4 GB; 100,000 take about 0.1 GB).
+MAX_DIRECTIONS = 100_000
 #: Up to this many, the repulsion acts between all pairs (O(N²) in memory); beyond, between
 #: each point and its NEIGHBOURS nearest (scipy's cKDTree).
 ALL_PAIRS_SPHERE = 2000
@@ -122,8 +124,8 @@ def unit_directions(spec: Any) -> np.ndarray:
         if set(spec) != {"sphere"}:
             raise GrasplessError(f"Expected {{'sphere': N}}, got keys {sorted(spec)}", "directions")
         return sphere(check_integer(spec["sphere"], "directions.sphere", minimum=1))
-    if isinstance(spec, (list, tuple, np.ndarray)) and len(spec) > MAX_SPHERE:  # before converting millions
-        raise GrasplessError(f"Expected at most {MAX_SPHERE} directions, got {len(spec)}", "directions")
+    if isinstance(spec, (list, tuple, np.ndarray)) and len(spec) > MAX_DIRECTIONS:  # before converting millions
+        raise GrasplessError(f"Expected at most {MAX_DIRECTIONS} directions, got {len(spec)}", "directions")
     u = check_array(spec, "directions", (None, 6), "a list of 6-vectors")
     if len(u) == 0 or np.any(np.linalg.norm(u, axis=1) < 1e-12):
         raise GrasplessError("Expected at least one nonzero 6-vector", "directions")

@@ -698,14 +698,14 @@ def test_the_smallest_size_is_accepted():
     assert body.shape.volume == pytest.approx(1e-36 / 6, rel=1e-9)
 
 
-def test_explicit_directions_share_the_sphere_cap():
+def test_explicit_directions_are_capped():
     """4,000,000 explicit directions (a 61 MB file, under the input cap) took 18 s and 3.4 GB."""
-    from stability.directions import MAX_SPHERE
+    from stability.directions import MAX_DIRECTIONS
 
     data = copy.deepcopy(STATIONARY)
-    data["directions"] = [[1, 0, 0, 0, 0, 0]] * (MAX_SPHERE + 1)
-    with pytest.raises(GrasplessError, match="at most 10000 directions, got 10001") as info:
+    data["directions"] = [[1, 0, 0, 0, 0, 0]] * (MAX_DIRECTIONS + 1)
+    with pytest.raises(GrasplessError, match="at most 100000 directions, got 100001") as info:
         stability.problem_from_dict(data)
     assert info.value.field == "directions"
-    data["directions"] = [[1, 0, 0, 0, 0, 0]] * MAX_SPHERE
+    data["directions"] = [[1, 0, 0, 0, 0, 0]] * MAX_DIRECTIONS
     assert stability.evaluate(stability.problem_from_dict(data)).feasible
