@@ -148,7 +148,7 @@ BAD = [
     (["--planners", "RRTstar,PRM"],
      "--planners: Planner 'PRM' cannot be used with the stability objective: it deadlocks"),
     (["--planners", "RRTstar,RRTstar"], "--planners: Expected distinct planners"),
-    (["--planners", "RRTstar", "--runs", "0"], "--runs: Expected at least 1 run, got 0"),
+    (["--planners", "RRTstar", "--runs", "0"], "--runs: Expected 1 to 10000 runs, got 0"),
     (["--planners", "RRTstar", "--time", "-1"], "--time: Expected a positive, finite time [s], got -1"),
     (["--planners", "RRTstar", "--time", "nan"], "--time: Expected a positive, finite time [s], got nan"),
     (["--planners", "RRTstar", "--workers", "-2"], "--workers: Expected 0 (one per CPU) or more processes"),

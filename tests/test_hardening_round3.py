@@ -709,3 +709,25 @@ def test_explicit_directions_are_capped():
     assert info.value.field == "directions"
     data["directions"] = [[1, 0, 0, 0, 0, 0]] * MAX_DIRECTIONS
     assert stability.evaluate(stability.problem_from_dict(data)).feasible
+
+
+@pytest.mark.parametrize("argv, field, words", [
+    (["plan", str(SCENARIO), "--time", "1e6"], "--time", "at most 86400 s"),
+    (["bench", str(SCENARIO), "--planners", "RRTstar", "--runs", "1000000000", "--out", "OUT"], "--runs",
+     "1 to 10000 runs"),
+])
+def test_a_run_of_years_is_refused(tmp_path, capsys, argv, field, words):
+    """The review: plan --time 1e300 (now above 1e12 anyway) and bench --runs 1e9 ran for years."""
+    argv = [str(tmp_path / "out") if a == "OUT" else a for a in argv]
+    assert main(argv) == 2
+    _one_line(capsys, field, words)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_scenario_time_of_more_than_a_day_is_refused(tmp_path, capsys):
+    text = SCENARIO.read_text()
+    assert "\ntime = " in text
+    (tmp_path / "s.toml").write_text("\n".join("time = 1e5" if line.startswith("time = ") else line
+                                               for line in text.splitlines()))
+    assert main(["plan", str(tmp_path / "s.toml")]) == 2
+    _one_line(capsys, "s.toml: time: Expected a planning time of at most 86400 s")

@@ -12,6 +12,9 @@ from stability.problem_file import read_document
 from planner.cli.files import check_distinct, check_folder, output_path, staging
 from planner.cli.options import check_run, check_workers, dask_field
 
+#: Most runs per planner and scenario (10,000 runs of 5 s are already three days).
+MAX_RUNS = 10_000
+
 
 def run(args: argparse.Namespace) -> int:
     """Run ``graspless bench`` on the parsed ``args``: check every input and output, benchmark
@@ -28,8 +31,8 @@ def run(args: argparse.Namespace) -> int:
         planners = check_planners([n.strip() for n in args.planners.split(",") if n.strip()])
     except GrasplessError as exc:
         raise GrasplessError(exc.message, "--planners") from None
-    if args.runs < 1:
-        raise GrasplessError(f"Expected at least 1 run, got {args.runs}", "--runs")
+    if not 1 <= args.runs <= MAX_RUNS:
+        raise GrasplessError(f"Expected 1 to {MAX_RUNS} runs, got {args.runs}", "--runs")
     check_run(args)
     check_workers(args)
     out = check_folder(args.out, "--out")

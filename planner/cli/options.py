@@ -26,7 +26,7 @@ def check_run(args: argparse.Namespace) -> None:
     :class:`~stability.GrasplessError` naming the option."""
     from planner.plugin.cost import check_strategy
     from planner.plugin.planners import check_planner
-    from planner.scenarios.push import check_seed
+    from planner.scenarios.push import check_seed, check_time
 
     if isinstance(getattr(args, "planner", None), str):  # plan has --planner, bench --planners
         try:
@@ -39,6 +39,8 @@ def check_run(args: argparse.Namespace) -> None:
         check_strategy(args.strategy, "--strategy")
     if args.time is not None and not (args.time > 0 and math.isfinite(args.time)):
         raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
+    if args.time is not None:
+        check_time(args.time, "--time")
 
 
 @contextlib.contextmanager

@@ -40,9 +40,20 @@ MEASURE_KEYS = {"half_lines", "edges", "directions", "pieces", "objective"}
 VERTICAL_TOL = 1e-9
 #: Largest seed: OMPL ignores seed 0, so planning seeds its generator with seed + 1 < 2^31.
 MAX_SEED = 2**31 - 2
+#: [s] Longest planning time a scenario or ``--time`` may ask for: a day (a plan that needs more is
+#: a scenario to change, and a typo of 1e300 must not run for ever).
+MAX_TIME_S = 86_400.0
 #: Pusher placements: the z table evaluates up to 14 problems per placement before planning, and the
 #: search checks every start placement against every goal placement before any planner runs.
 MAX_PLACEMENTS = 16
+
+
+def check_time(value: Any, field: str) -> float:
+    """``value`` as a planning time [s]: positive, at most :data:`MAX_TIME_S`; errors name ``field``."""
+    seconds = check_number(value, field, minimum=0.0, strict=True)
+    if seconds > MAX_TIME_S:
+        raise GrasplessError(f"Expected a planning time of at most {MAX_TIME_S:g} s (a day), got {seconds:g}", field)
+    return seconds
 
 
 def check_seed(value: Any, field: str) -> int:
@@ -180,7 +191,7 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
         yaw_tolerance=yaw_tolerance,
         min_margin=check_number(data.get("min_margin", 0.0), "min_margin", minimum=0.0),
         planner=planner,
-        time=check_number(data.get("time", 10.0), "time", minimum=0.0, strict=True),
+        time=check_time(data.get("time", 10.0), "time"),
         seed=check_seed(data.get("seed", 0), "seed"),
         source=source,
         objective=objective,
