@@ -598,8 +598,6 @@ class Kernel {
       throw std::invalid_argument("kernel: arrays of the wrong shape");
     const double* a = at.data();
     const size_t na = static_cast<size_t>(n_) * m_;
-    for (size_t k = 0; k < na; ++k)
-      if (!std::isfinite(a[k])) throw std::invalid_argument("kernel: at must be finite");
     for (py::ssize_t k = 0; k < rhs.size(); ++k)
       if (!std::isfinite(rhs.data()[k])) throw std::invalid_argument("kernel: rhs must be finite");
     for (py::ssize_t k = 0; k < rays.size(); ++k)
@@ -608,6 +606,9 @@ class Kernel {
       if (!(factors.data()[k] > 0.0) || !std::isfinite(factors.data()[k]))
         throw std::invalid_argument("kernel: factors must be positive and finite");
     if (a_.size() != na || std::memcmp(a_.data(), a, sizeof(double) * na) != 0) {
+      // Checked as it arrives (the kept one was): most calls bring the same matrix.
+      for (size_t k = 0; k < na; ++k)
+        if (!std::isfinite(a[k])) throw std::invalid_argument("kernel: at must be finite");
       a_.assign(a, a + na);
       for (auto& p : pieces_) p.n_facets = p.n_lower = 0;  // inequalities of the old cones
       for (auto& f : shared_) recompute_g(f);

@@ -23,7 +23,7 @@ from tqdm import tqdm
 from .backends.fast import clear_caches
 from .errors import GrasplessError
 from .measure import evaluate
-from .problem import Problem
+from .problem import Problem, check_problem
 from .result import Result
 from .validation import check_integer, check_list
 
@@ -309,8 +309,7 @@ def evaluate_many(
     """
     problems = check_list(problems, "problems", "stability.Problem")
     for i, p in enumerate(problems):
-        if not isinstance(p, Problem):
-            raise GrasplessError(f"Expected a stability.Problem, got {type(p).__name__}", f"problems[{i}]")
+        check_problem(p, f"problems[{i}]")
     workers = check_integer(workers, "workers", minimum=0) or os.cpu_count() or 1
     if workers == 1 and dask is None:
         bar = tqdm(total=len(problems), desc="z", unit="problem", disable=not progress)

@@ -12,7 +12,7 @@ from .backends import brute_force, fast
 from .directions import sqrt_psd
 from .errors import GrasplessError
 from .pieces import MAX_PIECES, Pieces, check_max_pieces
-from .problem import Problem
+from .problem import Problem, check_problem
 from .result import Result
 from .validation import check_array, check_choice, check_flag, check_threshold
 
@@ -69,8 +69,7 @@ def evaluate(
         Show a progress bar (tqdm, on stderr) once the fast path has taken 3 s (only the fast
         path: the brute force is the reference, for small problems).
     """
-    if not isinstance(problem, Problem):
-        raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
+    check_problem(problem)
     max_pieces = check_max_pieces(max_pieces)
     method = check_choice(method, "method", METHODS)
     rule = problem.pieces if pieces is None else Pieces.parse(pieces)
@@ -116,8 +115,7 @@ def threshold_along(
     >>> round(float(stability.threshold_along(p, [1, 0, 0, 0, 0, 0])), 4)  # μ m g along an edge [N]
     1.96
     """
-    if not isinstance(problem, Problem):
-        raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
+    check_problem(problem)
     single = isinstance(disturbance, (list, tuple, np.ndarray)) and len(disturbance) == 6 and all(
         np.ndim(x) == 0 for x in disturbance)
     rows = check_array([disturbance] if single else disturbance, "disturbance", (None, 6),

@@ -54,6 +54,14 @@ def _check_conditioning(lever: float, mass_matrix: np.ndarray) -> None:
         _remember(_CONDITIONED, key, None)
 
 
+def check_problem(value: Any, field: str = "problem") -> Problem:
+    """``value`` as a :class:`Problem` (it checked itself when built); anything else raises
+    :class:`GrasplessError` naming the field ``field``."""
+    if not isinstance(value, Problem):
+        raise GrasplessError(f"Expected a stability.Problem, got {type(value).__name__}", field)
+    return value
+
+
 def mass_matrix(mass: float, inertia: Any) -> np.ndarray:
     """The 6 x 6 generalized inertia ``M = diag(m I₃, I_com)`` for wrenches [force; moment about the COM].
 

@@ -37,7 +37,7 @@ from .backends import brute_force, fast
 from .directions import sqrt_psd
 from .errors import GrasplessError
 from .pieces import MAX_PIECES, Pieces, chain_ends, check_max_pieces
-from .problem import Problem
+from .problem import Problem, check_problem
 from .radius_cells import CellSearch
 from .radius_facets import FacetSearch, NotPointed, PieceFacets, cone_facets
 from .validation import check_choice, check_integer, check_number
@@ -166,8 +166,7 @@ def radius(
     >>> r.certified, round(r.lo, 6), round(r.hi, 6)
     (True, 0.384092, 0.384092)
     """
-    if not isinstance(problem, Problem):
-        raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
+    check_problem(problem)
     tol = check_number(tol, "tol", minimum=0.0)
     limit = DEFAULT_TIME_LIMIT_S if time_limit is None else check_number(time_limit, "time_limit", minimum=0.0)
     max_regions = check_integer(max_regions, "max_regions", minimum=64)

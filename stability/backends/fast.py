@@ -33,11 +33,11 @@ from tqdm import tqdm
 from .. import _kernel, highs
 from ..contacts import ContactPoint
 from ..directions import disturbance_directions, sqrt_psd
-from ..errors import GrasplessError, SolverError
+from ..errors import SolverError
 from ..internal_force import InternalForceCheck
 from ..pieces import (MAX_PIECES, Pieces, TooManyPieces, check_max_pieces, independent_bases, normal_wrenches,
                       rigid_basis, union_matrix)
-from ..problem import Problem
+from ..problem import Problem, check_problem
 from ..result import Result, summarize
 from ..validation import check_flag, check_integer, check_threshold
 from ..scaling import LpScaling, normalize_columns
@@ -195,8 +195,7 @@ class FastEngine:
             max_pieces: refuse (:class:`stability.pieces.TooManyPieces`) more candidate pieces
             progress: show a progress bar once the evaluation has taken :data:`PROGRESS_DELAY_S`
         """
-        if not isinstance(problem, Problem):
-            raise GrasplessError(f"Expected a stability.Problem, got {type(problem).__name__}", "problem")
+        check_problem(problem)
         return self._evaluate(problem, None if pieces is None else Pieces.parse(pieces), check_threshold(threshold),
                               check_flag(per_direction, "per_direction"), check_max_pieces(max_pieces), progress)
 
