@@ -63,6 +63,11 @@ def pose_vector(pose: pin.SE3) -> list[float]:
     return [*map(float, pose.translation), *map(float, q)]
 
 
+def pose7(pose: pin.SE3, digits: int = 9) -> list[float]:
+    """:func:`pose_vector` of ``pose`` rounded to ``digits`` decimals (the plan files' poses)."""
+    return [round(v, digits) for v in pose_vector(pose)]
+
+
 def pose_from_vector(vector) -> pin.SE3:
     """The pose of ``vector``, :func:`pose_vector`'s ``[x, y, z, qx, qy, qz, qw]`` (the quaternion
     normalized: plan files round it)."""

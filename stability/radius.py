@@ -40,6 +40,7 @@ from .pieces import MAX_PIECES, Pieces, chain_ends, check_max_pieces
 from .problem import Problem, check_problem
 from .radius_cells import CellSearch
 from .radius_facets import FacetSearch, NotPointed, PieceFacets, cone_facets
+from .result import z_to_json
 from .validation import check_choice, check_integer, check_number
 
 #: The backends of the pieces' LP values, as :data:`stability.METHODS`.
@@ -103,15 +104,12 @@ class RadiusResult:
     def to_dict(self) -> dict:
         """A JSON-ready summary (``"inf"`` for infinite bounds, None for nan)."""
 
-        def num(x: float) -> float | str | None:
-            return None if math.isnan(x) else ("inf" if math.isinf(x) else float(x))
-
         def vector(v: np.ndarray | None) -> list[float] | None:
             return None if v is None else [float(x) + 0.0 for x in v]
 
         return {
-            "lo": num(self.lo),
-            "hi": num(self.hi),
+            "lo": z_to_json(self.lo),
+            "hi": z_to_json(self.hi),
             "certified": self.certified,
             "direction": vector(self.direction),
             "limiting_disturbance": vector(self.limiting_disturbance),

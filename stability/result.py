@@ -14,6 +14,25 @@ from .internal_force import InternalForceCheck
 from .pieces import Pieces
 
 
+def z_to_json(z: float | None) -> float | str | None:
+    """``z`` for JSON: a number, ``"inf"`` / ``"-inf"``, or None (nan or None: not evaluated or
+    infeasible). :func:`z_from_json` reads it back."""
+    if z is None or math.isnan(z):
+        return None
+    if math.isinf(z):
+        return "inf" if z > 0 else "-inf"
+    return float(z)
+
+
+def z_from_json(value: float | str | None) -> float | None:
+    """A JSON z (a number, ``"inf"``, ``"-inf"`` or None) as a float; None stays None."""
+    if value is None:
+        return None
+    if value == "inf":
+        return math.inf
+    return -math.inf if value == "-inf" else float(value)
+
+
 @dataclass(frozen=True, eq=False)
 class Result:
     """The stability measure z of a problem and how it was reached.
@@ -96,14 +115,9 @@ class Result:
     def to_dict(self) -> dict:
         """A JSON-ready summary (``z`` is a number, ``"inf"``, or None when infeasible)."""
 
-        def num(x: float) -> float | str | None:
-            if math.isnan(x):
-                return None
-            return "inf" if math.isinf(x) else float(x)
-
         return {
             "feasible": self.feasible,
-            "z": num(self.z),
+            "z": z_to_json(self.z),
             "limiting_direction": self.limiting_direction,
             "limiting_disturbance": None
             if self.limiting_disturbance is None
