@@ -108,15 +108,19 @@ def _median_ms(times: list[float]) -> float:
 
 class ConstructorTimer:
     """Times the constructors of stability's ``Problem``, ``PointContact`` and ``SurfaceContact``
-    that robots/scene.py calls, by wrapping the names it calls them by (``with``: restored after)."""
+    that the scene's modules call, by wrapping the names each calls them by (``with``: restored
+    after)."""
 
-    NAMES = ("Problem", "PointContact", "SurfaceContact")
+    #: (module, name) of each constructor call site: robots/scene.py builds the problem,
+    #: robots/contacts.py the supports' contacts, robots/finger_contact.py the fingers'.
+    SITES = (("robots.scene", "Problem"), ("robots.contacts", "PointContact"), ("robots.contacts", "SurfaceContact"),
+             ("robots.finger_contact", "PointContact"))
 
     def __init__(self) -> None:
-        import robots.scene as scene_module
+        import importlib
 
-        self.module = scene_module
-        self.originals = {name: getattr(scene_module, name) for name in self.NAMES}
+        self.sites = [(importlib.import_module(module), name) for module, name in self.SITES]
+        self.originals = [getattr(module, name) for module, name in self.sites]
         self.spent = 0.0
 
     def _timed(self, cls):
@@ -131,13 +135,13 @@ class ConstructorTimer:
 
     def __enter__(self) -> ConstructorTimer:
         self.spent = 0.0
-        for name in self.NAMES:
-            setattr(self.module, name, self._timed(self.originals[name]))
+        for (module, name), original in zip(self.sites, self.originals):
+            setattr(module, name, self._timed(original))
         return self
 
     def __exit__(self, *exc) -> None:
-        for name in self.NAMES:
-            setattr(self.module, name, self.originals[name])
+        for (module, name), original in zip(self.sites, self.originals):
+            setattr(module, name, original)
 
 
 def measure(case: Case) -> dict:

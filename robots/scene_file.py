@@ -37,9 +37,11 @@ from stability.errors import GrasplessError
 from stability.problem_file import check_description, check_keys, check_source, read_document
 from stability.validation import check_vector, shown
 
+from .environment import Collision, Environment, Obstacle, Table, check_patch_count
+from .finger_contact import FingerContact
 from .loaders import load_finger
 from .poses import check_pose
-from .scene import Collision, Environment, FingerContact, Obstacle, Scene, Table, check_patch_count
+from .scene import Scene
 from .scene_keys import TOP_KEYS, is_scene  # noqa: F401 (is_scene: part of this module's API)
 from .shapes import RigidObject, Shape, box, convex
 from .terrain import FrictionPatch

@@ -14,13 +14,13 @@ from conftest import ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import robots.scene
+import robots.environment
 from planner.cli import main
 from planner.cli.plan import END_FACTOR, END_SLACK_S, MIN_SEARCH_SHARE, search_time
 from planner.models.push import push_model
 from planner.scenarios.push import MAX_PLACEMENTS, load_scenario
 from robots import load_scene, terrain
-from robots.scene import MAX_PATCHES, Table
+from robots.environment import MAX_PATCHES, Table
 from robots.terrain import MAX_PATCH_CORNERS, MAX_SUPPORT_CORNERS, FrictionPatch, TooManyCorners, split_by_patches
 from stability import GrasplessError
 from stability.problem_file import read_document
@@ -189,7 +189,7 @@ def test_patches_at_both_caps_whose_boxes_all_overlap_are_checked_pairwise(monke
         c = np.array([0.8 + off / math.sqrt(2), -off / math.sqrt(2)])
         ellipse = [(0.9 * math.cos(a), 0.0015 * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 33)[:-1]]
         patches.append(FrictionPatch(f"p{i}", [c + np.array([u - v, u + v]) / math.sqrt(2) for u, v in ellipse], 0.1))
-    tests = _counting(monkeypatch, robots.scene, "polygons_overlap")
+    tests = _counting(monkeypatch, robots.environment, "polygons_overlap")
     Table(0.4, 0.0, tuple(patches))
     assert tests[0] == MAX_PATCHES * (MAX_PATCHES - 1) // 2
 

@@ -447,7 +447,7 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def _plain_polygon(points: np.ndarray, normal: np.ndarray, tol: float) -> np.ndarray:
-    """Scene._polygon as it was (commit bd24e37), with stability's tangent basis."""
+    """robots.polygons.patch_polygon as it was (commit bd24e37), with stability's tangent basis."""
     from scipy.spatial import ConvexHull
 
     from stability.friction import tangent_basis
@@ -493,7 +493,7 @@ def _random_normal(rng: np.random.Generator, k: int) -> np.ndarray:
 
 
 def test_tangent_basis_has_the_bits_of_stability_s():
-    from robots.scene import _tangent_basis
+    from robots.polygons import _tangent_basis
     from stability.friction import tangent_basis
 
     rng = np.random.default_rng(21)
@@ -504,7 +504,7 @@ def test_tangent_basis_has_the_bits_of_stability_s():
 
 
 def _patch_points(rng: np.random.Generator, k: int, tol: float) -> np.ndarray:
-    """Planar points (uv) of every kind _polygon meets: 1 or 2 points, convex polygons, corners within
+    """Planar points (uv) of every kind patch_polygon meets: 1 or 2 points, convex polygons, corners within
     a few tol of their neighbours' chord (slivers), nearly collinear sets (second singular value near
     tol or 2 tol), and tiny patches."""
     family = k % 6
@@ -534,7 +534,7 @@ def _patch_points(rng: np.random.Generator, k: int, tol: float) -> np.ndarray:
 
 
 def test_support_polygons_have_the_bits_of_the_plain_path():
-    from robots.scene import _polygon
+    from robots.polygons import patch_polygon
 
     rng = np.random.default_rng(22)
     sizes = set()
@@ -549,9 +549,9 @@ def test_support_polygons_have_the_bits_of_the_plain_path():
             want = _plain_polygon(points, n, tol)
         except Exception as exc:  # qhull on a degenerate sample: the fast path must fail alike
             with pytest.raises(type(exc)):
-                _polygon(points, n, tol)
+                patch_polygon(points, n, tol)
             continue
-        assert _same_bits(_polygon(points, n, tol), want), (points.tolist(), n.tolist(), tol)
+        assert _same_bits(patch_polygon(points, n, tol), want), (points.tolist(), n.tolist(), tol)
         sizes.add((len(points), len(want)))
     assert any(m > w > 2 for m, w in sizes)  # slivers dropped
     assert any(m > 2 and w == 2 for m, w in sizes)  # nearly collinear: a segment
@@ -599,17 +599,17 @@ def test_newton_ik_lands_where_least_squares_does(name, base):
                                    np.array([np.inf, 0, 0, 0, 0, 0]), np.array([2e12, 0, 0, 0, 0, 0]),
                                    np.arange(6), np.zeros(5), [1, 0, 0, 0, 0, 0], np.zeros((6, 1))])
 def test_twist_check_is_check_vector(twist):
-    from robots.scene import _check_twist
+    from robots.contacts import check_twist
     from stability.validation import check_vector
 
     try:
         want = check_vector(twist, "twist", 6)
     except GrasplessError as exc:
         with pytest.raises(GrasplessError) as info:
-            _check_twist(twist)
+            check_twist(twist)
         assert (info.value.field, info.value.message) == (exc.field, exc.message)
         return
-    got = _check_twist(twist)
+    got = check_twist(twist)
     assert _same_bits(got, want) and got.dtype == want.dtype
     assert got is not twist
 
