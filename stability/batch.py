@@ -88,21 +88,13 @@ def run_tasks(
 ) -> list[Any]:
     """``[fn(item) for item in items]``, in order, each entry a result or a :class:`TaskFailure`.
 
-    Parameters
-    ----------
-    fn:
-        A module-level function (workers import it by name).
-    items:
-        The tasks' inputs (picklable).
-    workers:
-        Local processes: 1 runs the tasks in this process, 0 means one per CPU. Ignored with ``dask``.
-    dask:
-        The address of an existing Dask scheduler (``"tcp://host:8786"``) or a
-        ``distributed.Client``: the tasks run on that cluster instead.
-    progress:
-        Show a progress bar (tqdm, on stderr) of ``desc`` in ``unit``.
-    sizes:
-        The bar's count for each task (e.g. the points of a chunk; default 1 each).
+    ``fn`` is a module-level function (workers import it by name) and ``items`` the tasks'
+    inputs (picklable). ``workers`` is the number of local processes: 1 (the default) runs the
+    tasks in this process, 0 means one per CPU; it is ignored with ``dask``, the address of an
+    existing Dask scheduler (``"tcp://host:8786"``) or a ``distributed.Client``: the tasks then
+    run on that cluster instead. ``progress`` shows a progress bar (tqdm, on stderr) of ``desc``
+    in ``unit`` (default ``"tasks"`` in ``"task"``), counting ``sizes`` for each task (e.g. the
+    points of a chunk; default 1 each).
     """
     items = list(items)
     sizes = [1] * len(items) if sizes is None else list(sizes)
@@ -276,36 +268,24 @@ def evaluate_many(
     chunksize: int | None = None,
     **options,
 ) -> list[Result]:
-    """Evaluate many problems, in order, on ``workers`` processes or a Dask cluster.
+    """Evaluate many ``problems`` (each as by :func:`stability.evaluate`), in order, on
+    ``workers`` processes or a Dask cluster: a list of one :class:`Result` per problem, in the
+    order given.
 
-    Parameters
-    ----------
-    problems:
-        The problems (each evaluated as by :func:`stability.evaluate`).
-    workers:
-        Processes to use; 1 evaluates in this process (sharing its geometry caches), 0 means one
-        per CPU.
-    dask:
-        A Dask scheduler address or ``distributed.Client``: evaluate on that cluster instead.
-    progress:
-        Show a progress bar (tqdm, on stderr).
-    chunksize:
-        Problems handed to a worker at a time (default :data:`CHUNK`). Each chunk starts on a cold
-        engine and its problems share its caches, so local processes and Dask give identical
-        numbers for the same chunks. In this process (``workers=1``) the engine stays warm across
-        the whole batch: the same values to rounding (about 1e-15), often much sooner.
-    **options:
-        Passed to :func:`stability.evaluate` (``method``, ``pieces``, ``threshold``, ``per_direction``).
+    ``workers`` is the number of processes to use: 1 (the default) evaluates in this process
+    (sharing its geometry caches), 0 means one per CPU. ``dask``, a Dask scheduler address or
+    ``distributed.Client``, evaluates on that cluster instead. ``progress`` shows a progress bar
+    (tqdm, on stderr). ``**options`` are passed to :func:`stability.evaluate` (``method``,
+    ``pieces``, ``threshold``, ``per_direction``).
 
-    Returns
-    -------
-    list[Result]
-        One result per problem, in the order given.
+    ``chunksize`` is the number of problems handed to a worker at a time (default
+    :data:`CHUNK`). Each chunk starts on a cold engine and its problems share its caches, so
+    local processes and Dask give identical numbers for the same chunks. In this process
+    (``workers=1``) the engine stays warm across the whole batch: the same values to rounding
+    (about 1e-15), often much sooner.
 
-    Raises
-    ------
-    BatchError
-        When some problems could not be evaluated; its ``failures`` name each chunk's problems.
+    Raises :class:`BatchError` when some problems could not be evaluated; its ``failures`` name
+    each chunk's problems.
     """
     problems = check_list(problems, "problems", "stability.Problem")
     for i, p in enumerate(problems):

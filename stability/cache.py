@@ -38,7 +38,7 @@ class BoundedCache(Generic[V]):
         return value
 
     def get_or(self, key: Hashable, make: Callable[[], V]) -> V:
-        """The value kept for ``key``, or ``make()`` kept and returned."""
+        """The value kept for ``key``; if none, ``make()`` (``make`` takes no argument), kept and returned."""
         hit = self._data.get(key, MISSING)
         return self.put(key, make()) if hit is MISSING else hit
 

@@ -8,14 +8,9 @@ import copy
 class GrasplessError(ValueError):
     """Invalid input or an impossible request, with the field and file it concerns.
 
-    Parameters
-    ----------
-    message:
-        What is wrong and, where possible, what was expected and what was given.
-    field:
-        Dotted path of the offending field, e.g. ``"contacts[2].normal"``.
-    source:
-        The file (or other origin) the field was read from.
+    ``message`` says what is wrong and, where possible, what was expected and what was given;
+    ``field`` is the dotted path of the offending field, e.g. ``"contacts[2].normal"``, and
+    ``source`` the file (or other origin) the field was read from (both None when unknown).
     """
 
     def __init__(self, message: str, field: str | None = None, source: str | None = None):
@@ -62,16 +57,10 @@ class SolverError(GrasplessError):
     """HiGHS could not settle an LP: the problem is numerically degenerate (e.g. contact points a
     rounding error apart, or a configuration within rounding of an edge or a threshold).
 
-    Parameters
-    ----------
-    what:
-        The LP that failed, e.g. ``"a ray LP"``; with ``status`` ``None`` it is the whole message.
-    status:
-        The HiGHS model status the solver ended with, or ``None``.
-    field:
-        Dotted path of the offending field, as in :class:`GrasplessError`.
-    source:
-        The file (or other origin) the field was read from.
+    ``what`` is the LP that failed, e.g. ``"a ray LP"``, and ``status`` the HiGHS model status
+    the solver ended with, or ``None``: then ``what`` is the whole message. ``field`` (the dotted
+    path of the offending field) and ``source`` (the file or other origin it was read from) are
+    as in :class:`GrasplessError`.
     """
 
     def __init__(self, what: str, status: object, field: str | None = None, source: str | None = None):

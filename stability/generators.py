@@ -50,27 +50,18 @@ def random_problem(
     pusher_face: bool = False,
     motion: str | None = None,
 ) -> Problem:
-    """A random but physically plausible problem.
+    """A random but physically plausible problem, the same for the same ``seed`` (the seed of
+    ``numpy.random.default_rng``).
 
-    Parameters
-    ----------
-    seed:
-        Seed of ``numpy.random.default_rng``: the same seed gives the same problem.
-    fingers:
-        Number of finger contacts on the side faces (default: 1 to 3).
-    edges:
-        Friction-cone edges of every contact (default: one of 4, 8, 12).
-    directions:
-        The direction specification of the problem.
-    surface:
-        Bottom as a surface contact (True) or as 3-4 point contacts (False); default random.
-    force_fingers:
-        Whether some fingers may be force-controlled.
-    pusher_face:
-        Every finger on the −x face, pushing along +x: never a force closure (z stays finite),
-        and the pieces grow as 4 · C(fingers, 3) rather than combinatorially in all faces.
-    motion:
-        ``"rest"``, ``"translate"`` or ``"rotate"`` (default random).
+    ``fingers`` is the number of finger contacts on the side faces (default: 1 to 3) and
+    ``edges`` the number of friction-cone edges of every contact (default: one of 4, 8, 12);
+    ``directions`` is the direction specification of the problem (default ``"paper76"``).
+    ``surface`` makes the bottom a surface contact (True) or 3-4 point contacts (False; default
+    random). ``force_fingers`` (default True) is whether some fingers may be force-controlled.
+    ``pusher_face`` (default False) puts every finger on the −x face, pushing along +x: never a
+    force closure (z stays finite), and the pieces grow as 4 · C(fingers, 3) rather than
+    combinatorially in all faces. ``motion`` is ``"rest"``, ``"translate"`` or ``"rotate"``
+    (default random).
     """
     rng = np.random.default_rng(seed)
     half = rng.uniform(0.5, 1.5, 3)

@@ -74,15 +74,11 @@ def pass_lp(
     """Load the LP ``opt costᵀx s.t. row_lower <= A x <= row_upper, col_lower <= x <= col_upper``
     (``A`` dense, stored column-wise with its explicit zeros dropped) into a solver.
 
-    Args:
-        h: the HiGHS instance the model is passed to (see :func:`new_solver`)
-        cost: objective coefficients, one per column
-        a: the dense constraint matrix ``A`` (rows x columns)
-        row_lower: lower bounds of ``A x``, one per row (``-INF`` for none)
-        row_upper: upper bounds of ``A x``, one per row (``INF`` for none)
-        col_lower: lower bounds of ``x``, one per column
-        col_upper: upper bounds of ``x``, one per column
-        maximize: maximize the objective if True, minimize it if False
+    ``h`` is the HiGHS instance the model is passed to (see :func:`new_solver`); ``cost`` the
+    objective coefficients, one per column; ``a`` the dense constraint matrix ``A`` (rows x
+    columns). ``row_lower`` and ``row_upper`` bound ``A x``, one per row (``-INF`` / ``INF`` for
+    none); ``col_lower`` and ``col_upper`` bound ``x``, one per column. ``maximize`` True
+    maximizes the objective, False minimizes it.
 
     Raises :class:`SolverError` when HiGHS refuses the model.
     """

@@ -43,31 +43,24 @@ def evaluate(
     ``b_i`` of one piece holding every contact (``"rigid"``, rigid-body statics). The disturbance
     at the limit of direction i is ``Q_dist = −z_i l_i``.
 
-    Parameters
-    ----------
-    problem:
-        The problem (see :func:`stability.load_problem` to read one from a file).
-    method:
-        ``"fast"`` (the default: pruned search with basis certificates, caches per geometry) or
-        ``"brute_force"`` (one fresh LP per direction per piece: the reference).
-    pieces:
-        ``"union"``, ``"admissible"`` or ``"rigid"`` (:class:`stability.Pieces`); None (the
-        default): the problem's own (:attr:`Problem.pieces`, ``"union"`` unless it says otherwise).
-    threshold:
-        Answer "z >= threshold?" (``Result.meets_threshold``, up to a relative 1e-9), stopping as
-        soon as that is known; ``z`` is then a bound (see :class:`Result`), unless
-        ``per_direction`` asks for every value.
-    per_direction:
-        Compute every ``z_i`` exactly (the fast path otherwise stops on a direction as soon as it
-        cannot be the minimum).
-    max_pieces:
-        Refuse (:class:`stability.pieces.TooManyPieces`, a :class:`GrasplessError`) a problem whose
-        decomposition of C_env has more candidate pieces (the brute force: more subsets to try).
-        They grow combinatorially: C(k, 3) for a support polygon of k vertices (16: 560, 32:
-        4,960, 64: 41,664).
-    progress:
-        Show a progress bar (tqdm, on stderr) once the fast path has taken 3 s (only the fast
-        path: the brute force is the reference, for small problems).
+    ``problem`` is the problem (see :func:`stability.load_problem` to read one from a file).
+    ``method`` is ``"fast"`` (the default: pruned search with basis certificates, caches per
+    geometry) or ``"brute_force"`` (one fresh LP per direction per piece: the reference).
+    ``pieces`` is ``"union"``, ``"admissible"`` or ``"rigid"`` (:class:`stability.Pieces`); None
+    (the default): the problem's own (:attr:`Problem.pieces`, ``"union"`` unless it says
+    otherwise).
+
+    ``threshold`` answers "z >= threshold?" (``Result.meets_threshold``, up to a relative 1e-9),
+    stopping as soon as that is known; ``z`` is then a bound (see :class:`Result`), unless
+    ``per_direction`` asks for every value: it computes every ``z_i`` exactly (the fast path
+    otherwise stops on a direction as soon as it cannot be the minimum).
+
+    A problem whose decomposition of C_env has more candidate pieces than ``max_pieces`` (the
+    brute force: more subsets to try) is refused (:class:`stability.pieces.TooManyPieces`, a
+    :class:`GrasplessError`). They grow combinatorially: C(k, 3) for a support polygon of k
+    vertices (16: 560, 32: 4,960, 64: 41,664). ``progress`` shows a progress bar (tqdm, on
+    stderr) once the fast path has taken 3 s (only the fast path: the brute force is the
+    reference, for small problems).
     """
     check_problem(problem)
     max_pieces = check_max_pieces(max_pieces)

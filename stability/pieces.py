@@ -231,11 +231,10 @@ def ray_lp(
     scaled to be unit-free (:mod:`stability.scaling`): ``z_ij = s c_i z'``. Returns ``(cost, A, rhs)``
     with equality rows ``A x = rhs``.
 
-    Args:
-        piece: the piece ``j`` (its ``W C``, ``Jᵀ C`` and ``τ``)
-        known_wrench: Q_known [N, N·m] (6,), in the object frame at the COM
-        direction: the ray ``l_i`` (6,) of the disturbance direction
-        scaling: the problem's :class:`stability.scaling.LpScaling` (``R`` and ``s``)
+    ``piece`` is the piece ``j`` (its ``W C``, ``Jᵀ C`` and ``τ``); ``known_wrench`` Q_known
+    [N, N·m] (6,), in the object frame at the COM; ``direction`` the ray ``l_i`` (6,) of the
+    disturbance direction; ``scaling`` the problem's :class:`stability.scaling.LpScaling` (``R``
+    and ``s``).
     """
     n = piece.size
     a = np.zeros((6 + len(piece.torque), n + 1))

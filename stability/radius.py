@@ -57,35 +57,23 @@ AGREEMENT_RTOL = 1e-7
 class RadiusResult:
     """The stability radius r* of a problem, bracketed: ``lo <= r* <= hi``.
 
-    Attributes
-    ----------
-    lo:
-        A proven lower bound of r* (to the LPs' and NNLS's rounding).
-    hi:
-        The radial distance f(u) at ``direction``, from the LPs of the measure: an upper bound.
-    direction:
-        A unit vector u (6,) of the M⁻¹-weighted space where f(u) = hi (None when r* is
-        infinite or the problem infeasible); the ray of the LPs is ``l = M^½ u`` [N, N·m].
-    limiting_disturbance:
-        ``−hi · M^½ u`` [N, N·m], the disturbance at the limit (as :attr:`Result.limiting_disturbance`).
-    certified:
-        Whether ``hi − lo <= tol · max(1, hi)`` was reached (False when the time limit stopped
-        the search first, and for an infeasible problem).
-    feasible:
-        False when no piece holds the undisturbed equilibrium (``lo`` and ``hi`` are then nan).
-    pieces:
-        The pieces whose union was measured (their number): those that hold the equilibrium,
-        and under ``"union"`` every candidate piece.
-    formulation:
-        ``"facets"`` or ``"cells"``: the search that ran.
-    regions:
-        Regions bounded: facet selections (``"facets"``) or cells of the 5-sphere (``"cells"``).
-    iterations:
-        Regions refined (branched or bisected).
-    time_s:
-        [s] Wall time.
-    tol:
-        The relative tolerance asked for.
+    ``lo`` is a proven lower bound of r* (to the LPs' and NNLS's rounding); ``hi`` the radial
+    distance f(u) at ``direction``, from the LPs of the measure: an upper bound. ``direction`` is
+    a unit vector u (6,) of the M⁻¹-weighted space where f(u) = hi (None when r* is infinite or
+    the problem infeasible); the ray of the LPs is ``l = M^½ u`` [N, N·m].
+    ``limiting_disturbance`` is ``−hi · M^½ u`` [N, N·m], the disturbance at the limit (as
+    :attr:`Result.limiting_disturbance`).
+
+    ``certified`` is whether ``hi − lo <= tol · max(1, hi)`` was reached (False when the time
+    limit stopped the search first, and for an infeasible problem); ``feasible`` is False when
+    no piece holds the undisturbed equilibrium (``lo`` and ``hi`` are then nan). ``pieces`` is
+    the number of pieces whose union was measured: those that hold the equilibrium, and under
+    ``"union"`` every candidate piece.
+
+    ``formulation`` is the search that ran, ``"facets"`` or ``"cells"``; ``regions`` the regions
+    bounded: facet selections (``"facets"``) or cells of the 5-sphere (``"cells"``);
+    ``iterations`` the regions refined (branched or bisected); ``time_s`` [s] the wall time;
+    ``tol`` the relative tolerance asked for.
     """
 
     lo: float
@@ -133,32 +121,19 @@ def radius(
     max_pieces: int = MAX_PIECES,
     max_regions: int = 1_000_000,
 ) -> RadiusResult:
-    """The stability radius ``r* = inf_u max_j z_j(u)`` over every unit direction, bracketed.
+    """The stability radius ``r* = inf_u max_j z_j(u)`` over every unit direction, bracketed, of
+    ``problem`` (as for :func:`stability.evaluate`; its ``directions`` are not used).
 
-    Parameters
-    ----------
-    problem:
-        The problem (as for :func:`stability.evaluate`; its ``directions`` are not used).
-    tol:
-        Relative tolerance: the search stops once ``hi − lo <= tol · max(1, hi)`` (certified).
-    time_limit:
-        [s] Stop after this long with the bounds reached (``certified`` False); default
-        :data:`DEFAULT_TIME_LIMIT_S`.
-    formulation:
-        ``"auto"`` (the default), ``"facets"`` or ``"cells"`` (see the module's docstring).
-    method:
-        The pieces' LP values: ``"fast"`` (the compiled kernel) or ``"brute_force"`` (one fresh
-        HiGHS LP per piece and direction: the reference).
-    pieces:
-        How each ray is measured (:class:`stability.Pieces`), as in :func:`stability.evaluate`;
-        None (the default): the problem's own.
-    max_pieces:
-        As in :func:`stability.evaluate`.
-    max_regions:
-        Stop after bounding this many regions (as the time limit does).
+    ``tol`` is relative (default 1e-6): the search stops once ``hi − lo <= tol · max(1, hi)``
+    (certified). ``time_limit`` [s] stops it after this long with the bounds reached
+    (``certified`` False; default :data:`DEFAULT_TIME_LIMIT_S`), and so does bounding
+    ``max_regions`` regions (default 1,000,000). ``formulation`` is ``"auto"`` (the default),
+    ``"facets"`` or ``"cells"`` (see the module's docstring). ``method`` computes the pieces' LP
+    values: ``"fast"`` (the default, the compiled kernel) or ``"brute_force"`` (one fresh HiGHS
+    LP per piece and direction: the reference). ``pieces`` is how each ray is measured
+    (:class:`stability.Pieces`), as in :func:`stability.evaluate`; None (the default): the
+    problem's own. ``max_pieces`` is as in :func:`stability.evaluate`.
 
-    Examples
-    --------
     >>> import stability
     >>> r = stability.radius(stability.load_problem("examples/paper/two_point_push.json"))
     >>> r.certified, round(r.lo, 6), round(r.hi, 6)

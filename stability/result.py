@@ -25,7 +25,7 @@ def z_to_json(z: float | None) -> float | str | None:
 
 
 def z_from_json(value: float | str | None) -> float | None:
-    """A JSON z (a number, ``"inf"``, ``"-inf"`` or None) as a float; None stays None."""
+    """``value``, a JSON z (a number, ``"inf"``, ``"-inf"`` or None), as a float; None stays None."""
     if value is None:
         return None
     if value == "inf":
@@ -37,47 +37,32 @@ def z_from_json(value: float | str | None) -> float | None:
 class Result:
     """The stability measure z of a problem and how it was reached.
 
-    Attributes
-    ----------
-    z:
-        ``min_i z_i`` (Eq. 11): the M⁻¹-weighted radius of the largest disturbance the contacts
-        resist without changing the motion, ``z_i`` measured along each ray by the rule
-        ``pieces_rule``. ``math.inf`` when every direction is unbounded, ``nan`` when infeasible.
-    feasible:
-        False when no piece holds the undisturbed equilibrium: quasi-static manipulation is
-        impossible even with no disturbance.
-    direction_values:
-        ``z_i`` per disturbance direction (N,), ``inf`` where unbounded (``nan`` when infeasible).
-        Exact where ``direction_exact`` is True; elsewhere a lower bound that the pruned search
-        proved to be at least z (ask ``evaluate(..., per_direction=True)`` for every value).
-    direction_exact:
-        (N,) bools: which ``direction_values`` are exact.
-    directions:
-        The rays ``l_i = M^½ u_i`` (N, 6) [N, N·m].
-    limiting_direction:
-        Index ``i`` of the smallest ``z_i`` (None when infeasible or unbounded).
-    limiting_disturbance:
-        The disturbing wrench ``Q_dist = −z l_i`` [N, N·m] at the limit (Eq. 9), or None.
-    points:
-        The contact points the LPs use (surfaces expanded into representative points).
-    pieces:
-        The admissible pieces (those holding the equilibrium), as indices into ``points``.
-    candidate_pieces:
-        How many pieces the decomposition of C_env produced before the equilibrium test (1
-        under ``"rigid"``).
-    pieces_rule:
-        How each ray was measured: :class:`stability.Pieces` ``UNION``, ``ADMISSIBLE`` or ``RIGID``.
-    method:
-        The backend that computed it (``"fast"`` or ``"brute_force"``).
-    lp_solves:
-        Number of LP solves.
-    threshold, meets_threshold:
-        For ``evaluate(problem, threshold=t)``: t, and whether z >= t. The search then stops as
-        soon as the answer is known, so ``z`` is exact only when ``z_exact`` says so: when the
-        answer is no, ``z`` is the value of a direction with z_i < t (an upper bound on z); when
-        yes, it is a proven lower bound >= t.
-    z_exact:
-        Whether ``z`` is the exact measure (always, without a threshold).
+    ``z`` is ``min_i z_i`` (Eq. 11): the M⁻¹-weighted radius of the largest disturbance the
+    contacts resist without changing the motion, ``z_i`` measured along each ray by the rule
+    ``pieces_rule``; ``math.inf`` when every direction is unbounded, ``nan`` when infeasible.
+    ``feasible`` is False when no piece holds the undisturbed equilibrium: quasi-static
+    manipulation is impossible even with no disturbance.
+
+    ``direction_values`` are the ``z_i`` per disturbance direction (N,), ``inf`` where unbounded
+    (``nan`` when infeasible). They are exact where the (N,) bools ``direction_exact`` are True;
+    elsewhere a lower bound that the pruned search proved to be at least z (ask
+    ``evaluate(..., per_direction=True)`` for every value). ``directions`` are the rays
+    ``l_i = M^½ u_i`` (N, 6) [N, N·m]; ``limiting_direction`` is the index ``i`` of the smallest
+    ``z_i`` (None when infeasible or unbounded), and ``limiting_disturbance`` the disturbing
+    wrench ``Q_dist = −z l_i`` [N, N·m] at the limit (Eq. 9), or None.
+
+    ``points`` are the contact points the LPs use (surfaces expanded into representative
+    points); ``pieces`` the admissible pieces (those holding the equilibrium), as indices into
+    ``points``; ``candidate_pieces`` how many pieces the decomposition of C_env produced before
+    the equilibrium test (1 under ``"rigid"``). ``pieces_rule`` is how each ray was measured:
+    :class:`stability.Pieces` ``UNION``, ``ADMISSIBLE`` or ``RIGID``. ``method`` is the backend
+    that computed it (``"fast"`` or ``"brute_force"``), ``lp_solves`` the number of LP solves.
+
+    ``threshold`` and ``meets_threshold``, for ``evaluate(problem, threshold=t)``, are t and
+    whether z >= t. The search then stops as soon as the answer is known, so ``z`` is exact only
+    when ``z_exact`` says so: when the answer is no, ``z`` is the value of a direction with
+    z_i < t (an upper bound on z); when yes, it is a proven lower bound >= t. ``z_exact`` is
+    whether ``z`` is the exact measure (always, without a threshold).
 
     ``internal_force_unbounded`` (computed on first access) is True when the contacts admit a
     nonzero ``k >= 0`` with ``W C k = 0`` and ``Jᵀ C k = 0``: they can squeeze the object with
@@ -153,20 +138,17 @@ def summarize(
 ) -> Result:
     """Build a :class:`Result` from the per-direction values ``z_i`` (empty ``pieces``: infeasible).
 
-    ``exact`` flags the exact values (default: all); z is their minimum, which the caller
-    guarantees to be the minimum over all directions.
+    ``exact``, (N,) bools, flags which ``values`` are exact (default: all); z is their minimum,
+    which the caller guarantees to be the minimum over all directions.
 
-    Args:
-        values: ``z_i`` per direction (N,), ``inf`` where unbounded (ignored when infeasible)
-        directions: the rays ``l_i`` (N, 6) [N, N·m]
-        points: the contact points the LPs used
-        pieces: the admissible pieces, as tuples of indices into ``points``
-        candidate_pieces: how many pieces the decomposition of C_env produced
-        internal_force_check: the deferred check behind :attr:`Result.internal_force_unbounded`
-        method: the backend's name (``"fast"`` or ``"brute_force"``)
-        lp_solves: the number of LP solves
-        exact: (N,) bools, which ``values`` are exact
-        rule: how the rays were measured (:class:`stability.Pieces`)
+    ``values`` are the ``z_i`` per direction (N,), ``inf`` where unbounded (ignored when
+    infeasible), and ``directions`` the rays ``l_i`` (N, 6) [N, N·m]; ``points`` are the contact
+    points the LPs used, ``pieces`` the admissible pieces as tuples of indices into ``points``,
+    and ``candidate_pieces`` how many pieces the decomposition of C_env produced.
+    ``internal_force_check`` is the deferred check behind :attr:`Result.internal_force_unbounded`;
+    ``method`` the backend's name (``"fast"`` or ``"brute_force"``); ``lp_solves`` the number of
+    LP solves; ``rule`` how the rays were measured (:class:`stability.Pieces`, default
+    ``UNION``).
     """
     feasible = bool(pieces)
     exact = np.ones(len(directions), bool) if exact is None else exact

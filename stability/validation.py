@@ -44,15 +44,12 @@ def shown(value: Any) -> str:
 
 
 def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str = "an array") -> np.ndarray:
-    """Convert ``value`` to a finite float64 array of the given shape (``None`` = any length).
+    """Convert ``value`` (a number, nested lists or an array) to a finite float64 array of the
+    expected ``shape`` (``None`` for an axis of any length).
 
-    Only numbers are accepted: strings and booleans are refused, not converted.
-
-    Args:
-        value: the input (a number, nested lists or an array)
-        field: the dotted path of the field, named by the :class:`GrasplessError`
-        shape: the expected shape, ``None`` for an axis of any length
-        what: how the messages call the expected value (``"an array"``, ``"a matrix"``, ...)
+    Only numbers are accepted: strings and booleans are refused, not converted. ``field`` is the
+    dotted path of the field, named by the :class:`GrasplessError`; ``what`` is how the messages
+    call the expected value (``"an array"``, the default, ``"a matrix"``, ...).
     """
     if isinstance(value, (str, bytes, dict)) or value is None:
         raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {type(value).__name__}", field)

@@ -521,14 +521,11 @@ def pivot_models(scene: Scene, table_height: float, fingers: tuple[PivotFinger, 
     """A :class:`PivotModel` per bottom edge of the face frame's rest pose (edges with the same
     :func:`signature` share the first one's tables).
 
-    Args:
-        scene: the object in its face frame on the table alone
-        table_height: the table's height [m]
-        fingers: the holding fingers
-        tilt: the pivoting tilt [rad]
-        max_turn: the largest turn about an end in one phase [rad]
-        samples: z samples per phase
-        link_step: the most any point of a finger link may move between two collision checks [m]
+    ``scene`` is the object in its face frame on the table alone, ``table_height`` [m] the
+    table's height, ``fingers`` the holding fingers, ``tilt`` [rad] the pivoting tilt and
+    ``max_turn`` [rad] the largest turn about an end in one phase. ``samples`` is the number of
+    z samples per phase (default 9); ``link_step`` [m] the most any point of a finger link may
+    move between two collision checks (default unlimited).
     """
     shape = scene.object.shape
     rest = pin.SE3(np.eye(3), np.array([0.0, 0.0, table_height - shape.vertices[:, 2].min()]))

@@ -141,15 +141,12 @@ def plot_benchmark(experiment: str, series: dict[str, list[tuple[np.ndarray, np.
     """Min z versus time per planner (thin: each run; thick: the median over all runs, drawn once
     more than half of them have a path), and below, the fraction of runs solved by each time.
 
-    Args:
-        experiment: the experiment's name, in the title
-        series: ``series[planner]``, (times [s], best min z) per run from OMPL's progress samples
-            (optimizing planners)
-        finals: ``finals[planner]``, (time to first solution [s], final min z) per run (nan:
-            unsolved)
-        time_limit: the time per run [s], the end of the time axis
-        path: the picture file to write
-        format: its format (``"png"``, ``"pdf"``, ``"svg"``)
+    ``experiment`` is the experiment's name, in the title. ``series`` holds, as
+    ``series[planner]``, (times [s], best min z) per run from OMPL's progress samples
+    (optimizing planners); ``finals``, as ``finals[planner]``, (time to first solution [s],
+    final min z) per run (nan: unsolved). ``time_limit`` [s] is the time per run, the end of the
+    time axis; ``path`` the picture file to write, in ``format`` (``"png"``, the default,
+    ``"pdf"``, ``"svg"``).
     """
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8.5, 7), sharex=True, gridspec_kw={"height_ratios": [2.2, 1]})
     colours = plt.get_cmap("tab10")

@@ -58,13 +58,11 @@ def candidate_pieces(problem: Problem, rule: Pieces, max_pieces: int) -> list[Pi
 
 
 def ray_value(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray, scaling: LpScaling) -> float:
-    """``z_ij`` from a fresh LP of an admissible piece; inf when unbounded.
+    """``z_ij`` from a fresh LP of ``piece``, the admissible piece ``j``; inf when unbounded.
 
-    Args:
-        piece: the admissible piece ``j``
-        known_wrench: Q_known [N, N·m] (6,), in the object frame at the COM
-        direction: the ray ``l_i`` (6,) of the disturbance direction
-        scaling: the problem's :class:`stability.scaling.LpScaling`
+    ``known_wrench`` is Q_known [N, N·m] (6,), in the object frame at the COM; ``direction`` the
+    ray ``l_i`` (6,) of the disturbance direction; ``scaling`` the problem's
+    :class:`stability.scaling.LpScaling`.
     """
     status, value = highs.solve_fresh(*ray_lp(piece, known_wrench, direction, scaling), z_upper=highs.INF)
     if status == highs.Status.kOptimal:
@@ -86,11 +84,9 @@ def ray_interval(piece: Piece, known_wrench: np.ndarray, direction: np.ndarray,
     """``[a_ij, b_ij]``: the t >= 0 where ``t l_i`` stays in a piece (that need not hold the
     equilibrium), from two fresh LPs (min t, max t); ``(nan, nan)`` when the ray misses it.
 
-    Args:
-        piece: the piece ``j``
-        known_wrench: Q_known [N, N·m] (6,), in the object frame at the COM
-        direction: the ray ``l_i`` (6,) of the disturbance direction
-        scaling: the problem's :class:`stability.scaling.LpScaling`
+    ``piece`` is the piece ``j``; ``known_wrench`` Q_known [N, N·m] (6,), in the object frame at
+    the COM; ``direction`` the ray ``l_i`` (6,) of the disturbance direction; ``scaling`` the
+    problem's :class:`stability.scaling.LpScaling`.
     """
     cost, a, rhs = ray_lp(piece, known_wrench, direction, scaling)
     unit = scaling.rhs_scale * scaling.direction(direction)[1]

@@ -186,14 +186,12 @@ class FastEngine:
         """The measure z of ``problem`` by the pruned search of the kernel, reusing this engine's
         caches (see :func:`stability.evaluate` for the options).
 
-        Args:
-            problem: the problem to evaluate
-            pieces: how each ray is measured (:class:`stability.Pieces`); None: the problem's
-            threshold: answer "z >= threshold?" and stop as soon as that is known (taken as given:
-                :func:`stability.evaluate` first relaxes it by ``THRESHOLD_RTOL``); None for z itself
-            per_direction: compute every ``z_i`` exactly
-            max_pieces: refuse (:class:`stability.pieces.TooManyPieces`) more candidate pieces
-            progress: show a progress bar once the evaluation has taken :data:`PROGRESS_DELAY_S`
+        ``pieces`` is how each ray is measured (:class:`stability.Pieces`; None: the problem's).
+        ``threshold`` asks "z >= threshold?" and stops as soon as that is known (taken as given:
+        :func:`stability.evaluate` first relaxes it by ``THRESHOLD_RTOL``); None for z itself.
+        ``per_direction`` computes every ``z_i`` exactly; more candidate pieces than
+        ``max_pieces`` are refused (:class:`stability.pieces.TooManyPieces`); ``progress`` shows
+        a progress bar once the evaluation has taken :data:`PROGRESS_DELAY_S`.
         """
         check_problem(problem)
         return self._evaluate(problem, None if pieces is None else Pieces.parse(pieces), check_threshold(threshold),
