@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .cache import BoundedCache
 from .contacts import ContactKind, ContactPoint, PointContact, Representation, SurfaceContact
 from .directions import unit_directions
 from .errors import GrasplessError
@@ -24,15 +24,8 @@ NORMAL_SPEED_RTOL = 1e-6
 #: Mass matrices checked before, by their bytes: a planner builds one problem per state, all with
 #: the same M, and the check (symmetry, Cholesky) and the conditioning test are pure functions of
 #: the values. The checked copies are read-only, as they are shared.
-_CHECKED: OrderedDict[bytes, np.ndarray] = OrderedDict()
-_CONDITIONED: OrderedDict[bytes, None] = OrderedDict()
-_MEMO_SIZE = 64
-
-
-def _remember(memo: OrderedDict, key: bytes, value: Any) -> None:
-    memo[key] = value
-    if len(memo) > _MEMO_SIZE:
-        memo.popitem(last=False)
+_CHECKED: BoundedCache[np.ndarray] = BoundedCache(64)
+_CONDITIONED: BoundedCache[None] = BoundedCache(64)
 
 
 def _checked_mass_matrix(value: Any) -> np.ndarray:
@@ -43,7 +36,7 @@ def _checked_mass_matrix(value: Any) -> np.ndarray:
     if checked is None:
         checked = check_positive_definite(value, "mass_matrix", 6)
         checked.setflags(write=False)
-        _remember(_CHECKED, key, checked)
+        _CHECKED.put(key, checked)
     return checked
 
 
@@ -51,7 +44,7 @@ def _check_conditioning(lever: float, mass_matrix: np.ndarray) -> None:
     key = mass_matrix.tobytes() + np.float64(lever).tobytes()
     if key not in _CONDITIONED:
         check_conditioning(lever, mass_matrix)  # raises: nothing remembered
-        _remember(_CONDITIONED, key, None)
+        _CONDITIONED.put(key, None)
 
 
 def check_problem(value: Any, field: str = "problem") -> Problem:
