@@ -33,8 +33,8 @@ import numpy as np
 import pinocchio as pin
 
 from stability import Problem
+from stability.documents import check_description, check_keys, check_source, read_document
 from stability.errors import GrasplessError
-from stability.problem_file import check_description, check_keys, check_source, read_document
 from stability.validation import check_vector, shown
 
 from .environment import Collision, Environment, Obstacle, Table, check_patch_count

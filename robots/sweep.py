@@ -51,9 +51,9 @@ from tqdm import tqdm
 from stability import evaluate
 from stability.backends import fast
 from stability.batch import TaskFailure, describe_error, run_tasks
+from stability.documents import check_keys, read_document
 from stability.errors import GrasplessError
 from stability.measure import METHODS
-from stability.problem_file import check_keys, read_document
 from stability.validation import check_array, check_integer, check_number, check_unit_direction, check_vector, shown
 
 from .poses import check_pose

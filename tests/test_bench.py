@@ -9,7 +9,7 @@ import pytest
 from conftest import ROOT
 from planner.outputs.bench import BenchTask, add_run_properties, bench_experiment, read_summary, write_database
 from planner.cli import main
-from stability.problem_file import read_document
+from stability.documents import read_document
 
 SCENARIOS = ROOT / "examples" / "scenarios"
 PAPER_PUSH = SCENARIOS / "paper_push.toml"

@@ -20,7 +20,7 @@ from robots.scene_file import load_scene
 from robots.sweep import load_sweep, run_sweep
 from stability import batch
 from stability.batch import BatchError, TaskFailure, run_tasks
-from stability.problem_file import read_document
+from stability.documents import read_document
 
 SWEEPS = ROOT / "examples" / "sweeps"
 

@@ -23,7 +23,7 @@ from planner.cli import z as cli_z
 from planner.scenarios.modes import is_mode_scenario, load_mode_scenario
 from planner.scenarios.push import load_scenario
 from robots.sweep import load_sweep
-from stability.problem_file import read_document
+from stability.documents import read_document
 
 EXAMPLES = ROOT / "examples"
 FUZZ = settings(max_examples=200, deadline=None, derandomize=True, database=None,

@@ -23,7 +23,7 @@ from robots import load_scene, terrain
 from robots.environment import MAX_PATCHES, Table
 from robots.terrain import MAX_PATCH_CORNERS, MAX_SUPPORT_CORNERS, FrictionPatch, TooManyCorners, split_by_patches
 from stability import GrasplessError
-from stability.problem_file import read_document
+from stability.documents import read_document
 
 ICY = ROOT / "examples" / "scenarios" / "icy_patch.toml"
 ICY_SCENE = ROOT / "examples" / "scenes" / "box_across_an_icy_patch.toml"

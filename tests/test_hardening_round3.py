@@ -422,7 +422,7 @@ def test_a_pipe_is_read_up_to_the_cap(tmp_path, capsys):
     import os
     import threading
 
-    from stability.problem_file import MAX_FILE_BYTES
+    from stability.documents import MAX_FILE_BYTES
 
     fifo = tmp_path / "in.json"
     os.mkfifo(fifo)

@@ -13,7 +13,7 @@ from conftest import ROOT
 from planner.cli import main
 from robots.scene_file import load_scene
 from robots.sweep import Axis, load_sweep, run_sweep
-from stability.problem_file import read_document
+from stability.documents import read_document
 
 SWEEPS = ROOT / "examples" / "sweeps"
 SCENE = ROOT / "examples" / "scenes" / "paper_two_point_push.toml"
