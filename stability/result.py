@@ -107,7 +107,7 @@ class Result:
             "limiting_disturbance": None
             if self.limiting_disturbance is None
             else [float(x) for x in self.limiting_disturbance],
-            "direction_values": [num(float(x)) for x in self.direction_values],
+            "direction_values": [z_to_json(float(x)) for x in self.direction_values],
             "direction_exact": [bool(x) for x in self.direction_exact],
             "pieces": len(self.pieces),
             "candidate_pieces": self.candidate_pieces,
