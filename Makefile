@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test docs clean viewer-bundle
 
-$(STAMP): pyproject.toml setup.py stability/_kernel.cpp
+$(STAMP): pyproject.toml setup.py stability/_kernel.cpp $(wildcard stability/kernel/*.hpp)
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --upgrade pip
 	$(VENV)/bin/python -m pip install --quiet -e '.[test]'
