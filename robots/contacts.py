@@ -105,8 +105,8 @@ def normal_speeds(s: Support, twist: np.ndarray, reach: float) -> tuple[np.ndarr
 
 
 def speed_scale(twist: np.ndarray, reach: float) -> float:
-    """[m/s] |v| + |ω| times the object's ``reach`` [m] (the farthest its points are from the COM):
-    the fastest an object point moves under ``twist``."""
+    """[m/s] ``‖v‖ + ‖ω‖ reach`` of ``twist`` = [v, ω], the object's ``reach`` [m] the farthest its
+    points are from the COM: the fastest an object point moves under the twist."""
     return float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
 
 
