@@ -32,7 +32,7 @@ from bench_stability import cpu_name  # noqa: E402
 from planner.plans.modes import plan_modes
 from planner.models.modes import ModeModel
 from planner.scenarios.modes import load_mode_scenario
-from planner.plans.plot import obstacle_corners, plot_mode_plan
+from planner.plans.plot import plot_plan
 from stability import GrasplessError  # noqa: E402
 
 SCENARIOS = ROOT / "examples" / "scenarios"
@@ -52,8 +52,7 @@ def run(name: str, seeds: list[int], limit: float, out: Path) -> dict:
                      "min_z": result.min_z, "certified": bool(data["bottleneck"]["certified"]), "cost": data["cost"],
                      "modes": {m: modes.count(m) for m in ("push", "tumble", "pivot")}})
         if seed == seeds[0] and result.solved:
-            plot_mode_plan(data, ms.base.object.shape.vertices, out / f"{name}_plan.png",
-                           obstacles=obstacle_corners(ms.base.environment))
+            plot_plan(data, ms, out / f"{name}_plan.png")
     return {"scenario": name, "build_s": build, "holds": len(model.holds), "runs": runs}
 
 

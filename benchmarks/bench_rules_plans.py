@@ -29,7 +29,7 @@ from planner import load_scenario, plan  # noqa: E402
 from planner.models.modes import ModeModel  # noqa: E402
 from planner.models.push import push_model  # noqa: E402
 from planner.plans.modes import plan_modes  # noqa: E402
-from planner.plans.plot import obstacle_corners, plot_mode_plan, plot_plan  # noqa: E402
+from planner.plans.plot import plot_plan  # noqa: E402
 from planner.scenarios.modes import is_mode_scenario, load_mode_scenario  # noqa: E402
 from robots.scene_file import load_document  # noqa: E402
 
@@ -70,10 +70,7 @@ def run(name: str, rule: str, seeds: list[int], seconds: float, pictures: Path |
         if pictures is not None and k == 0 and result.solved:
             pictures.mkdir(parents=True, exist_ok=True)
             path = pictures / f"{name}_{rule}.png"
-            if is_mode_scenario(data):
-                plot_mode_plan(out, ms.base.object.shape.vertices, path, "png", obstacle_corners(ms.base.environment))
-            else:
-                plot_plan(result, path)
+            plot_plan(out, ms if is_mode_scenario(data) else sc, path)
     return {"scenario": name, "rule": rule, "tables_s": built, "runs": runs}
 
 

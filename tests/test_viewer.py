@@ -297,7 +297,8 @@ def test_hostile_plan_files_give_a_page_or_one_error(name, draw):
     GrasplessError naming the field, or the page is made; never another exception."""
     import copy
 
-    from planner.cli.view import check_plan, page
+    from planner.cli.view import page
+    from planner.plans.plan_file import check_plan
 
     plan, scenario = _small_plans()[name]
     data = copy.deepcopy(plan)
@@ -348,7 +349,8 @@ def test_plans_that_once_crashed_the_viewer(edit, field):
     """The reviewer's cases: each gives a page or one GrasplessError naming the field."""
     import copy
 
-    from planner.cli.view import check_plan, page
+    from planner.cli.view import page
+    from planner.plans.plan_file import check_plan
 
     name = "pivot_walk" if "fingers" in (field or "") else "push_around_wall"
     plan, scenario = _small_plans()[name]

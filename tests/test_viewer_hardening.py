@@ -28,7 +28,8 @@ from hypothesis import strategies as st
 
 from conftest import ROOT, offline_page, write_plan
 from planner.cli import main
-from planner.cli.view import MAX_POSITION, MAX_REACH, check_plan, load_any_scenario, page
+from planner.cli.view import load_any_scenario, page
+from planner.plans.plan_file import MAX_POSITION, MAX_REACH, check_plan, plan_text, read_plan
 from stability import GrasplessError
 from stability.validation import MAX_MAGNITUDE
 
@@ -331,6 +332,27 @@ def test_check_plan_names_the_field_of_a_number_beyond_the_limits(short_plans, m
     with pytest.raises(GrasplessError) as info:
         check_plan(_place(short_plans[mode], path, value), "plan.json")
     assert info.value.field == field and info.value.source == "plan.json" and "\n" not in str(info.value)
+
+
+def test_the_writer_checks_what_the_viewer_checks(plans, tmp_path, capsys):
+    """plan_text, what graspless plan writes, runs the viewer's check_plan first: the planner's plans
+    as they were written (json.dumps, indent 1), one beyond the limits refused naming the field. A
+    plan without segments (not solved) is written and read back; graspless view refuses it."""
+    for plan in plans.values():
+        assert plan_text(plan) == json.dumps(plan, indent=1) + "\n"
+    beyond = copy.deepcopy(plans["tumble"])
+    beyond["segments"][0]["z"] = 1e13
+    with pytest.raises(GrasplessError) as info:
+        plan_text(beyond)
+    assert info.value.field == "segments[0].z" and "\n" not in str(info.value)
+    unsolved = {**plans["push"], "solved": False, "min_z": None, "rests": [], "segments": []}
+    path = tmp_path / "unsolved.json"
+    path.write_text(plan_text(unsolved))
+    assert read_plan(str(path)) == unsolved
+    assert main(["view", str(path), "-o", str(tmp_path / "unsolved.html")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{path}: segments: " in err and "non-empty" in err, err
+    assert sorted(tmp_path.iterdir()) == [path]
 
 
 def _moved_bases(plan: dict, dx: float) -> dict:

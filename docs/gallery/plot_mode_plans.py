@@ -8,7 +8,8 @@ tumble the object onto another face, or walk it by pivoting about the ends of a 
 with two robot fingers. :func:`planner.load_mode_scenario` reads it and
 :func:`planner.plan_modes` plans it, maximizing the least z over the whole plan, rests, tumbles
 and pivots included. The picture is the one ``graspless plan ... --plot`` writes
-(:func:`planner.plans.plot.mode_plan_figure`): top view, side view and z per segment.
+(:func:`planner.plans.plot.plan_figure` of the plan file and the scenario): top view, side view
+and z per segment.
 
 The time limits are short (wall-clock) and the seed is the scenario's.
 """
@@ -24,7 +25,7 @@ The time limits are short (wall-clock) and the seed is the scenario's.
 from pathlib import Path
 
 from planner import load_mode_scenario, plan_modes
-from planner.plans.plot import mode_plan_figure, obstacle_corners
+from planner.plans.plot import plan_figure
 
 # sphinx-gallery runs the script in docs/gallery and defines no __file__.
 HERE = Path(__file__).resolve().parent if "__file__" in globals() else Path.cwd()
@@ -49,7 +50,7 @@ def plan_and_draw(name: str, time_limit: float):
     print(f"  motions in order: {' -> '.join(modes)}")
     print(f"  length {terms.length:.3f} m, turning {float(terms.turning):.3f} rad, {terms.tumbles} tumbles, "
           f"{terms.pivot_phases} pivot phases, {terms.replacements} re-placements")
-    mode_plan_figure(data, ms.base.object.shape.vertices, obstacle_corners(ms.base.environment))
+    plan_figure(data, ms)
     return result
 
 

@@ -5,8 +5,8 @@ Push plans
 Planning a push with OMPL so that the least stability z along the path is as large as it can
 be (the bottleneck), then the cheapest motion that keeps it: :func:`planner.load_scenario` reads
 a scenario file of ``examples/scenarios/`` and :func:`planner.plan` plans it. The picture is the
-one ``graspless plan ... --plot`` writes (:func:`planner.plans.plot.plan_figure`): the top view
-with the object's footprints coloured by z, and z along the path.
+one ``graspless plan ... --plot`` writes (:func:`planner.plans.plot.plan_figure` of the plan file
+and the scenario): the top view with the object's footprints coloured by z, and z along the path.
 
 Each plan here gets a short time limit (the scenario files ask for 5 to 10 s), enough for the
 bottleneck: the motion cost of a longer run is lower. The limits are wall-clock, so the path can
@@ -49,7 +49,7 @@ def plan_and_draw(name: str, time_limit: float):
           f"{len(result.segments)} segments")
     used = dict.fromkeys(scenario.placements[s.placement].name for s in result.segments)
     print(f"  pusher placements used: {', '.join(used)}")
-    fig, _ = plan_figure(result, data)
+    fig, _ = plan_figure(data, scenario)
     return result
 
 

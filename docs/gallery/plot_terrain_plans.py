@@ -51,7 +51,7 @@ print(f"min z = {result.min_z:.4f} (min margin {scenario.min_margin:g}), length 
 # plan goes around them on the floor. On the right, z at every written pose (a live model's),
 # the arcs below the straight pushes.
 
-fig, _ = plan_figure(result, data)
+fig, _ = plan_figure(data, scenario)
 
 # %%
 # Why not straight over the platform?

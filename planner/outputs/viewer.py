@@ -26,8 +26,9 @@ import pinocchio as pin
 from scipy.spatial import ConvexHull
 
 from robots.loaders import finger_visuals
-from robots.poses import pose_from_vector, pose_vector
+from robots.poses import pose7, pose_from_vector
 from stability.errors import GrasplessError
+from stability.result import z_from_json, z_to_json
 
 #: Digits kept in the page's numbers (0.1 µm, 1e-6 of a quaternion).
 DIGITS = 6
@@ -48,10 +49,6 @@ def _hull(vertices: np.ndarray) -> dict[str, list]:
             simplex = simplex[[0, 2, 1]]
         faces.append([int(i) for i in simplex])
     return {"vertices": np.round(vertices, DIGITS).tolist(), "faces": faces}
-
-
-def _pose7(pose: pin.SE3) -> list[float]:
-    return [round(v, DIGITS) for v in pose_vector(pose)]
 
 
 def _geometry(g: pin.GeometryObject) -> dict[str, Any]:
@@ -101,14 +98,7 @@ class _Fingers:
         model, data, visual, gdata, first = self._model(robot)
         pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
         pin.updateGeometryPlacements(model, data, visual, gdata)
-        return [[first + k, _pose7(base * gdata.oMg[k])] for k in range(len(visual.geometryObjects))]
-
-
-def _z(value) -> float | None:
-    """A plan file's z (a number, "inf", "-inf" or null) as a number for the page (None: none)."""
-    if value is None:
-        return None
-    return math.inf if value == "inf" else (-math.inf if value == "-inf" else float(value))
+        return [[first + k, pose7(base * gdata.oMg[k], DIGITS)] for k in range(len(visual.geometryObjects))]
 
 
 def _sphere_centres(segment: dict, shape, radius: float) -> list[list[float]]:
@@ -143,16 +133,16 @@ def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
     def add_rests(position: list[float]) -> None:
         for rest in [r for r in rests if np.allclose(r["pose"][:3], position[:3], atol=1e-6)]:
             rests.remove(rest)
-            segments.append({"mode": "rest", "z": _json_z(_z(rest.get("z"))), "label": "rest", "spheres": []})
-            frames.append({"segment": len(segments) - 1, "pose": rest["pose"], "z": _z(rest.get("z")), "links": [],
-                           "forces": _forces(rest.get("forces"))})
+            segments.append({"mode": "rest", "z": _json_z(z_from_json(rest.get("z"))), "label": "rest", "spheres": []})
+            frames.append({"segment": len(segments) - 1, "pose": rest["pose"], "z": z_from_json(rest.get("z")),
+                           "links": [], "forces": _forces(rest.get("forces"))})
 
     weakest = None
     for s in plan.get("segments", []):
         poses = s["poses"]
         add_rests(poses[0])
         index = len(segments)
-        segments.append({"mode": s["mode"], "z": _json_z(_z(s.get("z"))), "label": _label(s),
+        segments.append({"mode": s["mode"], "z": _json_z(z_from_json(s.get("z"))), "label": _label(s),
                          "spheres": _sphere_centres(s, shape, sc.pusher_radius)})
         pose_z = s.get("pose_z")
         forces = s.get("forces") or [None] * len(poses)
@@ -163,11 +153,11 @@ def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
                 phase = max(i for i, first in enumerate(phase_starts) if first <= k)
                 for i, f in enumerate(s["fingers"]):
                     links += fingers.placements(f["robot"], pose_from_vector(s["phases"][phase]["finger_bases"][i]), f["q"][k])
-            z = _z(pose_z[k]) if pose_z is not None else _z(s.get("z"))
+            z = z_from_json(pose_z[k]) if pose_z is not None else z_from_json(s.get("z"))
             frames.append({"segment": index, "pose": pose, "z": z, "links": links, "forces": _forces(forces[k])})
         w = s.get("weakest")
-        if w and w.get("limiting_disturbance_in_object") is not None and _z(w.get("z")) is not None:
-            z = _z(w["z"])
+        if w and w.get("limiting_disturbance_in_object") is not None and z_from_json(w.get("z")) is not None:
+            z = z_from_json(w["z"])
             if weakest is None or z < weakest["z"]:
                 weakest = {"frame": len(frames) - len(poses) + int(w["pose"]), "z": z,
                            "disturbance": w["limiting_disturbance_in_object"]}
@@ -176,7 +166,7 @@ def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
     finite = [f["z"] for f in frames if f["z"] is not None and math.isfinite(f["z"]) and f["z"] > 0]
     return {
         "title": title,
-        "min_z": _json_z(_z(plan.get("min_z"))),
+        "min_z": _json_z(z_from_json(plan.get("min_z"))),
         "z_max": max(finite, default=1.0) or 1.0,
         "table": {"height": table.height, "bounds": np.asarray(sc.bounds).round(DIGITS).tolist(),
                   "patches": [{"name": p.name, "friction": p.friction,
@@ -205,7 +195,7 @@ def _packed_frames(frames: list[dict[str, Any]]) -> dict[str, Any]:
     links = []
     for f in frames:
         inverse = pose_from_vector(f["pose"]).inverse()
-        links += [(g, _pose7(inverse * pose_from_vector(p))) for g, p in f["links"]]
+        links += [(g, pose7(inverse * pose_from_vector(p), DIGITS)) for g, p in f["links"]]
     forces = np.array([c for f in frames for c in f["forces"]], dtype=float).reshape(-1, 6)
     scale = float(np.abs(forces[:, 3:]).max(initial=0.0)) or 1.0
     forces[:, 3:] /= scale
@@ -223,8 +213,10 @@ def _packed_frames(frames: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def _json_z(z: float | None):
-    return None if z is None else ("inf" if z == math.inf else ("-inf" if z == -math.inf else round(z, DIGITS)))
+def _json_z(z: float | None) -> float | str | None:
+    """``z`` for the page's JSON (:func:`stability.result.z_to_json`), rounded to :data:`DIGITS`."""
+    value = z_to_json(z)
+    return round(value, DIGITS) if isinstance(value, float) else value
 
 
 def _label(segment: dict) -> str:

@@ -1,5 +1,7 @@
-"""Pictures of plans: a top view with the object's footprints coloured by z, where the pusher is
-re-placed and where the object tumbles, and z along the plan.
+"""Pictures of plan files: :func:`plot_plan` draws a plan-file dict on its scenario, a push plan
+as a top view with the object's footprints coloured by z and z along the path, a multi-mode plan
+as a top view, a side view and z per segment; both mark where the pusher is re-placed and where
+the object tumbles.
 
 The pictures stay readable for long plans: at most :data:`FOOTPRINT_BUDGET` footprints spread
 over the path by arc length (plus one at each re-placement and tumble), thin lines, and segment
@@ -22,8 +24,9 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
-from planner.plans.push import Plan
-from planner.plugin.model import MEASURE_LABELS
+from stability.result import z_from_json  # noqa: E402
+
+from planner.plugin.model import MEASURE_LABELS  # noqa: E402
 
 #: Footprints spread over the whole path by arc length, besides those at re-placements and tumbles.
 FOOTPRINT_BUDGET = 60
@@ -112,11 +115,17 @@ def _count(n: int, noun: str) -> str:
     return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
-def _z_value(z, top: float) -> float:
-    """A plan file's z (number, "inf", "-inf" or None) as a number, inf drawn at ``top``."""
-    if isinstance(z, (int, float)) and not isinstance(z, bool):
-        return min(float(z), top) if math.isfinite(z) else (top if z > 0 else 0.0)
-    return top if z == "inf" else 0.0
+def _float_z(value) -> float:
+    """A plan file's z (a number, "inf", "-inf" or None) as a float, nan for None."""
+    z = z_from_json(value)
+    return math.nan if z is None else z
+
+
+def _z_value(value, top: float) -> float:
+    """A plan file's z (a number, "inf", "-inf" or None) as a number to draw: inf at ``top``,
+    -inf and None at 0."""
+    z = _float_z(value)
+    return 0.0 if math.isnan(z) or z == -math.inf else min(z, top)
 
 
 def _mark(ax, xy: np.ndarray, style: dict, label: str, gid: str, zorder: float = 6) -> None:
@@ -156,28 +165,72 @@ def _save(fig: Figure, path: str | Path, format: str) -> None:
         plt.close(fig)
 
 
-# --- push plans -----------------------------------------------------------------------------------
+# --- one entry ----------------------------------------------------------------------------------------
 
 
-def plot_plan(plan: Plan, path: str | Path, format: str = "png", data: dict | None = None) -> PlotMarks:
-    """Write the push plan ``plan`` as a picture at ``path`` (``format``: png, pdf, svg): top view
-    and z along the path.
-
-    ``data``: its plan file (default ``plan.to_dict()``), for the summary of ``cost`` and
-    ``bottleneck`` when it has them.
-    """
-    fig, marks = plan_figure(plan, data)
+def plot_plan(data: dict, scenario, path: str | Path, format: str = "png") -> PlotMarks:
+    """Write the plan file's dict ``data`` (``to_dict()`` of a plan) on its ``scenario`` (a
+    :class:`planner.scenarios.push.Scenario` or a :class:`planner.scenarios.modes.ModeScenario`)
+    as a picture at ``path`` (``format``: png, pdf, svg), as :func:`plan_figure` draws it; returns
+    what it marks."""
+    fig, marks = plan_figure(data, scenario)
     _save(fig, path, format)
     return marks
 
 
-def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks]:
-    """The picture of :func:`plot_plan` of ``plan``, not yet written (the caller closes it), and
-    what it marks; ``data`` is the plan file (default ``plan.to_dict()``), for the summary line."""
-    sc = plan.scenario
-    data = plan.to_dict() if data is None else data
+def plan_figure(data: dict, scenario) -> tuple[Figure, PlotMarks]:
+    """The picture of the plan file's dict ``data`` on its ``scenario`` (push or mode scenario),
+    not yet written (the caller closes it), and what it marks.
+
+    A push plan (its segments as the push planner writes them, every one a push that says whether
+    the pusher was ``replaced_at_rest_before``; or no segments and no ``modes``): the top view with
+    the footprints coloured by z, and z along the path. A multi-mode plan: the top view, a side view
+    (x-z) of the poses, and z per segment. The summary line is from ``cost`` and ``bottleneck``.
+    """
+    from planner.scenarios.modes import ModeScenario
+
+    base = scenario.base if isinstance(scenario, ModeScenario) else scenario
+    if _is_push_plan(data):
+        return _push_figure(data, base)
+    return _mode_figure(data, base.object.shape.vertices, obstacle_corners(base.environment))
+
+
+def _is_push_plan(data: dict) -> bool:
+    segments = data.get("segments") or []
+    if not segments:
+        return "modes" not in data
+    return all(s.get("mode") == "push" and "replaced_at_rest_before" in (s.get("pusher") or {}) for s in segments)
+
+
+# --- push plans -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _PushSegment:
+    """What the push picture reads of one segment of a push plan file."""
+
+    poses: np.ndarray  # (x [m], y [m], yaw [rad]) per pose
+    z: float  # nan: not evaluated
+    length: float  # [m]
+    pose_z: np.ndarray | None  # z at every pose (live models)
+    points: np.ndarray  # the pusher's points [m], object frame
+    replaced: bool  # the pusher was re-placed at rest first
+
+    @classmethod
+    def of(cls, s: dict) -> _PushSegment:
+        """The segment of the plan file's segment dict ``s``; the yaw of each 7-vector pose is its
+        turn about z (exact for a pose tilted from Rz(yaw) by the least rotation, as on a ramp)."""
+        poses = np.array([(p[0], p[1], 2.0 * math.atan2(p[5], p[6])) for p in s["poses"]], dtype=float).reshape(-1, 3)
+        pose_z = None if s.get("pose_z") is None else np.array([_float_z(v) for v in s["pose_z"]], dtype=float)
+        return cls(poses, _float_z(s.get("z")), float(s["length_m"]), pose_z,
+                   np.asarray(s["pusher"]["points_in_object"], dtype=float).reshape(-1, 3),
+                   bool(s["pusher"]["replaced_at_rest_before"]))
+
+
+def _push_figure(data: dict, sc) -> tuple[Figure, PlotMarks]:
+    """The push plan file ``data`` on its push scenario ``sc``: top view and z along the path."""
     fig, (top, curve) = plt.subplots(1, 2, figsize=(14, 6.2), dpi=DPI, gridspec_kw={"width_ratios": [1.3, 1]})
-    segs = plan.segments
+    segs = [_PushSegment.of(s) for s in data.get("segments") or []]
     z_values = [s.z for s in segs if math.isfinite(s.z)]
     norm = matplotlib.colors.Normalize(vmin=0.0, vmax=max(z_values, default=1.0))
     cmap = plt.get_cmap("viridis")
@@ -194,21 +247,22 @@ def plan_figure(plan: Plan, data: dict | None = None) -> tuple[Figure, PlotMarks
         return cmap(norm(min(z, norm.vmax)) if not math.isnan(z) else 0.0)
 
     replaced = [i for i, s in enumerate(segs) if s.replaced]
-    picks = _plan_top_view(top, plan, norm, cmap, colour, placed, rotation, replaced)
-    _plan_z_curve(curve, plan, norm, colour, replaced)
+    min_z = _float_z(data.get("min_z"))
+    picks = _plan_top_view(top, sc, segs, norm, cmap, colour, placed, rotation, replaced)
+    rest_z = [_float_z(r.get("z")) for r in data.get("rests") or []]
+    _plan_z_curve(curve, sc, segs, min_z, rest_z, norm, colour, replaced)
 
-    status = "solved" if plan.solved else "NOT solved"
+    status = "solved" if data.get("solved") else "NOT solved"
     label = MEASURE_LABELS[sc.measure]
-    _titles(fig, f"{Path(sc.source or 'scenario').stem}: {plan.planner}, {status}, min {label} = {plan.min_z:.3f}",
+    _titles(fig, f"{Path(sc.source or 'scenario').stem}: {data.get('planner')}, {status}, min {label} = {min_z:.3f}",
             data)
     return fig, PlotMarks(len(replaced), 0, len(picks))
 
 
-def _plan_top_view(top, plan: Plan, norm, cmap, colour, placed, rotation, replaced: list[int]) -> list[int]:
+def _plan_top_view(top, sc, segs: list[_PushSegment], norm, cmap, colour, placed, rotation,
+                   replaced: list[int]) -> list[int]:
     """The top view of a push plan: bounds, friction patches, obstacles, footprints coloured by z,
     the path, start and goal, the pusher where it is placed; the footprints' pose indices."""
-    sc = plan.scenario
-    segs = plan.segments
     b = sc.bounds
     top.add_patch(plt.Rectangle((b[0, 0], b[1, 0]), b[0, 1] - b[0, 0], b[1, 1] - b[1, 0], fill=False, ls=":",
                                 color="0.5", label="bounds"))
@@ -239,8 +293,8 @@ def _plan_top_view(top, plan: Plan, norm, cmap, colour, placed, rotation, replac
         outline = placed(pose)
         top.plot(*np.vstack([outline, outline[:1]]).T, style, color="k", lw=1.0, label=label, zorder=4)
     # The pusher where it is placed: at the start and at every re-placement.
-    contacts = [sc.placements[segs[i].placement].points_in_object[:, :2] @ rotation(segs[i].poses[0][2])
-                + segs[i].poses[0][:2] for i in sorted({0, *replaced}) if segs]
+    contacts = [segs[i].points[:, :2] @ rotation(segs[i].poses[0][2]) + segs[i].poses[0][:2]
+                for i in sorted({0, *replaced}) if segs]
     if contacts:
         contacts = np.vstack(contacts)
         top.plot(contacts[:, 0], contacts[:, 1], "o", color="tab:red", ms=2.5, zorder=5,
@@ -261,11 +315,10 @@ def _plan_top_view(top, plan: Plan, norm, cmap, colour, placed, rotation, replac
     return picks
 
 
-def _plan_z_curve(curve, plan: Plan, norm, colour, replaced: list[int]) -> None:
+def _plan_z_curve(curve, sc, segs: list[_PushSegment], min_z: float, rest_z: list[float], norm, colour,
+                  replaced: list[int]) -> None:
     """z along a push plan: each segment's z, z at each written pose (live models), the
-    re-placements, the min margin and the plan's minimum."""
-    sc = plan.scenario
-    segs = plan.segments
+    re-placements with the z at rest ``rest_z``, the min margin and the plan's minimum ``min_z``."""
     starts = np.concatenate([[0.0], np.cumsum([s.length for s in segs])])
     curve.add_collection(LineCollection([[(starts[i], s.z), (starts[i + 1], s.z)] for i, s in enumerate(segs)
                                          if math.isfinite(s.z)],
@@ -276,7 +329,6 @@ def _plan_z_curve(curve, plan: Plan, norm, colour, replaced: list[int]) -> None:
     for k, (along, z) in enumerate(profiles):  # live models: z at every written pose
         curve.plot(along, np.where(np.isfinite(z), z, 0.0), color="0.3", lw=0.7, zorder=3,
                    label="z at each pose" if k == 0 else None)
-    rest_z = [z for _, z in plan.rests]
     for i in replaced:
         curve.axvline(starts[i], color=REPLACEMENT["color"], lw=0.6, ls=":", zorder=1)
     # At their z at rest, or at the top when that is above every push (it is, usually).
@@ -290,7 +342,7 @@ def _plan_z_curve(curve, plan: Plan, norm, colour, replaced: list[int]) -> None:
           REPLACEMENT, "re-placements" + note, "replacement-curve")
     curve.axhline(sc.min_margin, color="tab:red", ls="--", lw=1, label=f"min margin {sc.min_margin:g}")
     if segs:
-        curve.axhline(plan.min_z, color="k", lw=0.8, ls=":", label=f"min {MEASURE_LABELS[sc.measure]} {plan.min_z:.3f}")
+        curve.axhline(min_z, color="k", lw=0.8, ls=":", label=f"min {MEASURE_LABELS[sc.measure]} {min_z:.3f}")
     curve.set_xlim(0.0, max(starts[-1], 1e-9) * 1.02)
     curve.set_ylim(0.0, ceiling)
     curve.set_xlabel("distance pushed [m]")
@@ -371,28 +423,16 @@ def classify_rests(data: dict, size: float) -> list[tuple[str, int]]:
 
 def obstacle_corners(environment) -> list[np.ndarray]:
     """The corners [m] of each obstacle of ``environment``, a :class:`robots.Environment`, world
-    frame (the ``obstacles`` of :func:`plot_mode_plan`)."""
+    frame."""
     return [o.shape.vertices @ np.asarray(o.pose.rotation).T + np.asarray(o.pose.translation)
             for o in environment.obstacles]
 
 
-def plot_mode_plan(data: dict, vertices: np.ndarray, path: str | Path, format: str = "png",
-                   obstacles: list[np.ndarray] = ()) -> PlotMarks:
-    """Write a multi-mode plan ``data`` (its plan-file dict) as a picture at ``path`` (``format``:
-    png, pdf, svg): a top view with the re-placements and tumbles marked, a side view (x-z) of the
-    object's poses coloured by the z of their segment, and z per segment.
-
-    ``vertices``: the object's corners [m], object frame; ``obstacles``: their corners, world.
-    """
-    fig, marks = mode_plan_figure(data, vertices, obstacles)
-    _save(fig, path, format)
-    return marks
-
-
-def mode_plan_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarray] = ()) -> tuple[Figure, PlotMarks]:
-    """The picture of :func:`plot_mode_plan` of the plan file ``data``, not yet written (the caller
-    closes it), and what it marks. ``vertices``: the object's corners [m], object frame;
-    ``obstacles``: the obstacles' corners [m], world frame."""
+def _mode_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarray]) -> tuple[Figure, PlotMarks]:
+    """The multi-mode plan file ``data``: a top view with the re-placements and tumbles marked, a
+    side view (x-z) of the object's poses coloured by the z of their segment, and z per segment.
+    ``vertices``: the object's corners [m], object frame; ``obstacles``: the obstacles' corners
+    [m], world frame."""
     vertices = np.asarray(vertices, dtype=float)
     segs = data["segments"]
     size = float(np.ptp(vertices, axis=0).max())
@@ -403,7 +443,7 @@ def mode_plan_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarra
     fig = plt.figure(figsize=(15, 6.6 + side_in), dpi=DPI)
     grid = fig.add_gridspec(2, 2, width_ratios=[1.35, 1], height_ratios=[6.6, side_in])
     top, curve, side = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, :])
-    finite = [float(s["z"]) for s in segs if isinstance(s["z"], (int, float)) and math.isfinite(s["z"])]
+    finite = [z for z in (_float_z(s.get("z")) for s in segs) if math.isfinite(z)]
     norm = matplotlib.colors.Normalize(vmin=0.0, vmax=max(finite, default=1.0))
     cmap = plt.get_cmap("viridis")
     kinds = classify_rests(data, size)
@@ -425,7 +465,7 @@ def mode_plan_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarra
     events += [k for i in tumbles for k in (firsts[i], firsts[i + 1] - 1)]
     # (the object's middle extent: its footprint's smaller width on its two larger faces)
     picks = _spread(centres, FOOTPRINT_BUDGET, FOOTPRINT_SPACING * float(np.median(np.ptp(vertices, axis=0))), events)
-    z_of = [_z_value(s["z"], norm.vmax) for s in segs]
+    z_of = [_z_value(s.get("z"), norm.vmax) for s in segs]
     tops, sides, colours = [], [], []
     for k in picks:
         world = _world(vertices, poses[k])
@@ -528,4 +568,4 @@ def _mode_z_bars(curve, data: dict, z_of: list[float], norm, replacements: list[
     curve.set_title("stability per segment", fontsize=9)
 
 
-__all__ = ["PlotMarks", "classify_rests", "mode_plan_figure", "plan_figure", "plot_mode_plan", "plot_plan"]
+__all__ = ["PlotMarks", "classify_rests", "obstacle_corners", "plan_figure", "plot_plan"]
