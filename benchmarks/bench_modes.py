@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_stability import cpu_name  # noqa: E402
-from planner.plans.modes import plan_modes
+from planner.plans.plan import plan
 from planner.models.modes import ModeModel
 from planner.scenarios.modes import load_mode_scenario
 from planner.plans.plot import plot_plan
@@ -45,7 +45,7 @@ def run(name: str, seeds: list[int], limit: float, out: Path) -> dict:
     build = time.perf_counter() - started
     runs = []
     for seed in seeds:
-        result = plan_modes(ms, model=model, seed=seed, time_limit=limit)
+        result = plan(ms, model=model, seed=seed, time_limit=limit)
         modes = result.modes()
         data = result.to_dict()
         runs.append({"seed": seed, "solved": result.solved, "first_solution_s": result.first_solution_s,

@@ -27,8 +27,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_stability import cpu_name  # noqa: E402
 from planner import load_scenario, plan  # noqa: E402
 from planner.models.modes import ModeModel  # noqa: E402
-from planner.models.push import push_model  # noqa: E402
-from planner.plans.modes import plan_modes  # noqa: E402
+from planner.models.build import push_model  # noqa: E402
 from planner.plans.plot import plot_plan  # noqa: E402
 from planner.scenarios.modes import is_mode_scenario, load_mode_scenario  # noqa: E402
 from robots.scene_file import load_document  # noqa: E402
@@ -52,7 +51,7 @@ def run(name: str, rule: str, seeds: list[int], seconds: float, pictures: Path |
     if is_mode_scenario(data):
         ms = load_mode_scenario(data, name=source)
         model = ModeModel(ms)
-        go = lambda seed: plan_modes(ms, model=model, time_limit=seconds, seed=seed)  # noqa: E731
+        go = lambda seed: plan(ms, model=model, time_limit=seconds, seed=seed)  # noqa: E731
     else:
         sc = load_scenario(data, name=source)
         model = push_model(sc)

@@ -369,10 +369,9 @@ def test_a_pivots_weakest_pose_is_where_its_z_is_reached():
     """The pivot's weakest pose lies in its weakest phase, at the sample of the z profile where the
     running minimum reaches the phase's z, and the problem there has exactly that z."""
     import stability
-    from planner import load_mode_scenario
-    from planner.plans.modes import plan_modes
+    from planner import load_mode_scenario, plan
 
-    result = plan_modes(load_mode_scenario(SCENARIOS / "pivot_walk.toml"), seed=1, time_limit=2.0)
+    result = plan(load_mode_scenario(SCENARIOS / "pivot_walk.toml"), seed=1, time_limit=2.0)
     data = result.to_dict()
     part = next(p for p in result.parts if p.kind == "pivot")
     model = result.model.faces[part.face].pivots[part.hold.index]

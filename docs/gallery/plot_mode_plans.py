@@ -6,7 +6,7 @@ No push changes the face the object stands on, and a tall box on a high-friction
 instead of sliding: a multi-mode scenario (``modes = [...]`` in the file) lets the planner also
 tumble the object onto another face, or walk it by pivoting about the ends of a bottom edge
 with two robot fingers. :func:`planner.load_mode_scenario` reads it and
-:func:`planner.plan_modes` plans it, maximizing the least z over the whole plan, rests, tumbles
+:func:`planner.plan` plans it, maximizing the least z over the whole plan, rests, tumbles
 and pivots included. The picture is the one ``graspless plan ... --plot`` writes
 (:func:`planner.plans.plot.plan_figure` of the plan file and the scenario): top view, side view
 and z per segment.
@@ -19,12 +19,12 @@ The time limits are short (wall-clock) and the seed is the scenario's.
 # ------------------------------
 #
 # The mode model builds a z table of every mode on every face first (a second or two, outside
-# the time limit); ``plan_modes`` returns a :class:`planner.ModePlan` whose ``modes()`` lists the
+# the time limit); ``plan`` returns a :class:`planner.Plan` whose ``modes()`` lists the
 # motions in order and whose ``to_dict()`` is the plan file.
 
 from pathlib import Path
 
-from planner import load_mode_scenario, plan_modes
+from planner import load_mode_scenario, plan
 from planner.plans.plot import plan_figure
 
 # sphinx-gallery runs the script in docs/gallery and defines no __file__.
@@ -37,7 +37,7 @@ def plan_and_draw(name: str, time_limit: float):
     """Plan ``examples/scenarios/<name>.toml`` for ``time_limit`` [s] with its seed, print the
     result and draw it; raise if it is not solved."""
     ms = load_mode_scenario(SCENARIOS / f"{name}.toml")
-    result = plan_modes(ms, time_limit=time_limit, seed=ms.base.seed)
+    result = plan(ms, time_limit=time_limit, seed=ms.base.seed)
     if not result.solved:
         raise RuntimeError(f"{name}: expected a plan within {time_limit} s, got none")
     data = result.to_dict()
