@@ -41,11 +41,19 @@ def _wrap(angle: float) -> float:
 def _best_word(d: float, a: float, b: float) -> tuple[str, float, float, float]:
     """The shortest Dubins word and its normalized lengths (t, p, q) for radius 1.
 
-    Written out word by word: the planner calls it for every new motion cost, so its Python
-    overhead is the planner's speed.
+    Written out word by word, in two calls (not one per word): the planner calls it for every new
+    motion cost, so its Python overhead is the planner's speed.
     """
     sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
     cab = ca * cb + sa * sb  # cos(a - b)
+    best = _csc_word(d, a, b, sa, sb, ca, cb, cab)
+    best = _ccc_word(d, a, b, sa, sb, ca, cb, cab, best)
+    return best[0], best[2], best[3], best[4]
+
+
+def _csc_word(d: float, a: float, b: float, sa: float, sb: float, ca: float, cb: float,
+              cab: float) -> tuple[str, float, float, float, float]:
+    """The shortest of LSL, RSR, LSR and RSL as (word, length, t, p, q) (``""``, inf: none)."""
     best = ("", math.inf, 0.0, 0.0, 0.0)
     # LSL and RSR: when both arcs lie on one circle (p = 0) the tangent direction is undefined
     # and splitting the turn between t and q could add a full circle: turn it all in t.
@@ -81,6 +89,12 @@ def _best_word(d: float, a: float, b: float) -> tuple[str, float, float, float]:
         t, q = _wrap(a - tmp), _wrap(b - tmp)
         if t + p + q < best[1]:
             best = ("RSL", t + p + q, t, p, q)
+    return best
+
+
+def _ccc_word(d: float, a: float, b: float, sa: float, sb: float, ca: float, cb: float, cab: float,
+              best: tuple[str, float, float, float, float]) -> tuple[str, float, float, float, float]:
+    """``best`` (word, length, t, p, q), or RLR or LRL where shorter."""
     c = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
     if abs(c) <= 1:
         p = _wrap(TWO_PI - math.acos(c))
@@ -95,7 +109,7 @@ def _best_word(d: float, a: float, b: float) -> tuple[str, float, float, float]:
         q = _wrap(b - a - t + p)
         if t + p + q < best[1]:
             best = ("LRL", t + p + q, t, p, q)
-    return best[0], best[2], best[3], best[4]
+    return best
 
 
 def shortest_word(start, goal, radius: float) -> tuple[str, float, float, float]:
