@@ -183,29 +183,11 @@ def run_experiment(task: BenchTask) -> Experiment:
     bench.addExperimentParameter("scenario", "VARCHAR(512)", task.source)
     bench.addExperimentParameter("min_margin", "REAL", repr(float(scenario.min_margin)))
     bench.addExperimentParameter("graspless_seed", "INTEGER", str(task.seed))  # OMPL's "seed" is its own
-    planners = []
-    for name in task.planners:
-        planner, _ = make_planner(ss.getSpaceInformation(), name)
-        if scenario.range is not None and hasattr(planner, "setRange"):
-            planner.setRange(scenario.range)
-        planners.append(planner)
-        bench.addPlanner(planner)
+    planners = _add_planners(bench, ss, task.planners, scenario.range)
     records: list[tuple[bool, float, list[float]]] = []  # (exact, min z, cost terms) per run, in OMPL's order
     bar = tqdm(total=len(planners) * task.runs, desc=f"bench {task.name}", unit="run", disable=not task.progress,
                leave=False)
-
-    def after_run(planner, run) -> None:  # OMPL's post-run event, in the benchmark's thread
-        exact = bool(ss.haveExactSolutionPath())
-        if exact:
-            path = ss.getSolutionPath()
-            t = path_terms(model, path)
-            records.append((True, path_min_z(model, path), [t.length, t.turning, t.replacements, t.tumbles,
-                                                             t.pivot_phases]))
-        else:
-            records.append((False, math.nan, [math.nan] * 5))
-        bar.update()
-
-    bench.setPostRunEvent(after_run)
+    bench.setPostRunEvent(_post_run(ss, model, records, bar))
     # No progress printing, no console file (OMPL writes it into the working folder), no simplification.
     request = ot.Request(task.time, MAX_MEMORY_MB, task.runs, UPDATE_S, False, False, False)
     ou.setLogLevel(ou.LOG_NONE)  # BIT*: "no cost-to-go heuristic"; Dubins: "distance larger than the extent"
@@ -217,6 +199,47 @@ def run_experiment(task: BenchTask) -> Experiment:
     data = bench.getRecordedExperimentData()
     if len(records) != len(planners) * task.runs:  # OMPL skipped the post-run event of some run
         raise RuntimeError(f"Expected {len(planners) * task.runs} finished runs, got {len(records)}")
+    extras = _run_values(task, data, records)
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / f"{task.name}.log"
+        bench.saveResultsToFile(str(log))
+        text = add_run_properties(log.read_text(), extras)
+    planners.clear()
+    keep.clear()
+    return Experiment(task.name, text)
+
+
+def _add_planners(bench, ss, names: tuple[str, ...], reach: float | None) -> list:
+    """The planners ``names``, each with the scenario's range ``reach`` [m] if it has one, added to ``bench``."""
+    planners = []
+    for name in names:
+        planner, _ = make_planner(ss.getSpaceInformation(), name)
+        if reach is not None and hasattr(planner, "setRange"):
+            planner.setRange(reach)
+        planners.append(planner)
+        bench.addPlanner(planner)
+    return planners
+
+
+def _post_run(ss, model, records: list[tuple[bool, float, list[float]]], bar):
+    """OMPL's post-run event: the run's (exact, min z, cost terms) appended to ``records``."""
+
+    def after_run(planner, run) -> None:  # in the benchmark's thread
+        exact = bool(ss.haveExactSolutionPath())
+        if exact:
+            path = ss.getSolutionPath()
+            t = path_terms(model, path)
+            records.append((True, path_min_z(model, path), [t.length, t.turning, t.replacements, t.tumbles,
+                                                             t.pivot_phases]))
+        else:
+            records.append((False, math.nan, [math.nan] * 5))
+        bar.update()
+
+    return after_run
+
+
+def _run_values(task: BenchTask, data, records: list[tuple[bool, float, list[float]]]) -> list[list[list[float]]]:
+    """The values of :data:`EXTRA_PROPERTIES` per planner and run, from ``records`` and OMPL's recorded ``data``."""
     extras = []
     for k, (name, recorded) in enumerate(zip(task.planners, data.planners)):
         rows = []
@@ -229,13 +252,7 @@ def run_experiment(task: BenchTask) -> Experiment:
                     first = min(first, _first_path_s(recorded.runsProgressData[j]))
             rows.append([min_z, first, *terms])
         extras.append(rows)
-    with tempfile.TemporaryDirectory() as tmp:
-        log = Path(tmp) / f"{task.name}.log"
-        bench.saveResultsToFile(str(log))
-        text = add_run_properties(log.read_text(), extras)
-    planners.clear()
-    keep.clear()
-    return Experiment(task.name, text)
+    return extras
 
 
 def _first_path_s(samples: list[dict]) -> float:
