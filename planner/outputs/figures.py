@@ -152,25 +152,37 @@ def plot_benchmark(experiment: str, series: dict[str, list[tuple[np.ndarray, np.
     colours = plt.get_cmap("tab10")
     grid = np.linspace(0.0, time_limit, 200)
     for k, planner in enumerate(sorted(finals)):
-        colour = colours(k % 10)
-        runs = series.get(planner, [])
-        if runs:
-            stacked = np.full((len(runs), grid.size), -np.inf)  # -inf: no path yet
-            for i, (t, z) in enumerate(runs):
-                top.step(t, np.where(np.isfinite(z), z, np.nan), where="post", color=colour, alpha=0.3, lw=0.8)
-                idx = np.searchsorted(t, grid, side="right") - 1
-                ok = idx >= 0
-                stacked[i, ok] = np.where(np.isfinite(z[idx[ok]]), z[idx[ok]], -np.inf)
-            with np.errstate(invalid="ignore"):
-                median = np.median(stacked, axis=0)  # finite once more than half the runs have a path
-            median[~np.isfinite(median)] = np.nan
-            top.plot(grid, median, color=colour, lw=2.2, label=f"{planner} (median)")
-        else:  # a feasibility planner: one path per run, at its time
-            pts = np.array([p for p in finals[planner] if math.isfinite(p[1])]).reshape(-1, 2)
-            top.plot(pts[:, 0], pts[:, 1], "D", color=colour, label=f"{planner} (each run's path)")
-        first = np.array([t for t, z in finals[planner] if not math.isnan(z)])  # solved: z is a number or inf
-        solved = (first[None, :] <= grid[:, None]).sum(axis=1) / max(len(finals[planner]), 1)
-        bottom.step(grid, solved, where="post", color=colour, lw=2, label=planner)
+        _plot_planner(top, bottom, grid, planner, series.get(planner, []), finals[planner], colours(k % 10))
+    _label_benchmark(top, bottom, experiment, time_limit)
+    fig.tight_layout()
+    fig.savefig(path, format=format, dpi=110)
+    plt.close(fig)
+
+
+def _plot_planner(top, bottom, grid: np.ndarray, planner: str, runs: list[tuple[np.ndarray, np.ndarray]],
+                  finals: list[tuple[float, float]], colour) -> None:
+    """One planner's curves of :func:`plot_benchmark`: min z on ``top``, the fraction solved on ``bottom``."""
+    if runs:
+        stacked = np.full((len(runs), grid.size), -np.inf)  # -inf: no path yet
+        for i, (t, z) in enumerate(runs):
+            top.step(t, np.where(np.isfinite(z), z, np.nan), where="post", color=colour, alpha=0.3, lw=0.8)
+            idx = np.searchsorted(t, grid, side="right") - 1
+            ok = idx >= 0
+            stacked[i, ok] = np.where(np.isfinite(z[idx[ok]]), z[idx[ok]], -np.inf)
+        with np.errstate(invalid="ignore"):
+            median = np.median(stacked, axis=0)  # finite once more than half the runs have a path
+        median[~np.isfinite(median)] = np.nan
+        top.plot(grid, median, color=colour, lw=2.2, label=f"{planner} (median)")
+    else:  # a feasibility planner: one path per run, at its time
+        pts = np.array([p for p in finals if math.isfinite(p[1])]).reshape(-1, 2)
+        top.plot(pts[:, 0], pts[:, 1], "D", color=colour, label=f"{planner} (each run's path)")
+    first = np.array([t for t, z in finals if not math.isnan(z)])  # solved: z is a number or inf
+    solved = (first[None, :] <= grid[:, None]).sum(axis=1) / max(len(finals), 1)
+    bottom.step(grid, solved, where="post", color=colour, lw=2, label=planner)
+
+
+def _label_benchmark(top, bottom, experiment: str, time_limit: float) -> None:
+    """The limits, labels, title, grids and legend of :func:`plot_benchmark`'s two axes."""
     top.ticklabel_format(axis="y", useOffset=False)
     low, high = top.get_ylim()
     if high - low < 0.02 * max(abs(high), 1e-9):  # every path as stable as the others: say so, not 1e-7 noise
@@ -185,6 +197,3 @@ def plot_benchmark(experiment: str, series: dict[str, list[tuple[np.ndarray, np.
     bottom.set_ylim(-0.03, 1.03)
     bottom.set_xlim(0, time_limit)
     bottom.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, format=format, dpi=110)
-    plt.close(fig)
