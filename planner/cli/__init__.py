@@ -31,22 +31,7 @@ class _Parser(argparse.ArgumentParser):
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="graspless", description="Stability measure and planning for graspless manipulation.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    z = sub.add_parser("z", help="evaluate the stability measure z of problem or scene files (JSON or TOML)")
-    z.add_argument("files", nargs="+", metavar="FILE", help="problem or scene files (.json or .toml)")
-    z.add_argument("--json", action="store_true", help="print one JSON object per file instead of a table")
-    z.add_argument("--max-pieces", type=int, default=stability.MAX_PIECES, metavar="N",
-                   help=f"refuse a problem with more candidate pieces of A (default: {stability.MAX_PIECES})")
-    z.add_argument(
-        "--method", choices=sorted(stability.METHODS), default="fast", help="LP backend (default: fast)"
-    )
-    z.add_argument("--pieces", metavar="RULE",
-                   help="how each ray is measured: union, admissible or rigid (default: each file's, union unless "
-                        "it says otherwise)")
-    z.add_argument("--radius", action="store_true",
-                   help="also the stability radius r* over every direction, with certified bounds (stability.radius)")
-    z.add_argument("--tol", type=float, default=1e-6, help="relative tolerance of --radius (default: 1e-6)")
-    z.add_argument("--time-limit", type=float, default=60.0, metavar="S",
-                   help="time limit of --radius per file [s] (default: 60): then its bounds, uncertified")
+    _add_z(sub)
     p = sub.add_parser("plan", help="plan a push that maximizes the minimum z (scenario file, TOML)")
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml or .json)")
     p.add_argument("--planner", help="OMPL planner (default: the scenario's), e.g. RRTstar, BITstar, RRTConnect")
@@ -74,6 +59,26 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--plot", metavar="SWEEP.png", help="write a heatmap of z")
     batch_options(w, workers=0)
     return parser
+
+
+def _add_z(sub: argparse._SubParsersAction) -> None:
+    """The ``z`` command's parser, added to the subcommands ``sub``."""
+    z = sub.add_parser("z", help="evaluate the stability measure z of problem or scene files (JSON or TOML)")
+    z.add_argument("files", nargs="+", metavar="FILE", help="problem or scene files (.json or .toml)")
+    z.add_argument("--json", action="store_true", help="print one JSON object per file instead of a table")
+    z.add_argument("--max-pieces", type=int, default=stability.MAX_PIECES, metavar="N",
+                   help=f"refuse a problem with more candidate pieces of A (default: {stability.MAX_PIECES})")
+    z.add_argument(
+        "--method", choices=sorted(stability.METHODS), default="fast", help="LP backend (default: fast)"
+    )
+    z.add_argument("--pieces", metavar="RULE",
+                   help="how each ray is measured: union, admissible or rigid (default: each file's, union unless "
+                        "it says otherwise)")
+    z.add_argument("--radius", action="store_true",
+                   help="also the stability radius r* over every direction, with certified bounds (stability.radius)")
+    z.add_argument("--tol", type=float, default=1e-6, help="relative tolerance of --radius (default: 1e-6)")
+    z.add_argument("--time-limit", type=float, default=60.0, metavar="S",
+                   help="time limit of --radius per file [s] (default: 60): then its bounds, uncertified")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -16,7 +16,8 @@ from tqdm import tqdm
 import stability
 from robots.scene_keys import is_scene
 from stability import GrasplessError
-from stability.problem_file import problem_from_dict, read_document
+from stability.documents import read_document
+from stability.problem_file import problem_from_dict
 
 
 def format_z(z: float) -> str:
@@ -51,6 +52,24 @@ def run(args: argparse.Namespace) -> int:
         raise GrasplessError(f"Expected a time limit >= 0 s, got {args.time_limit}", "--time-limit")
     rule = None if args.pieces is None else stability.Pieces.parse(args.pieces, "--pieces")
     problems = [load(path) for path in args.files]
+    rows = _evaluate(args, problems, rule)
+    for path, problem in zip(args.files, problems):
+        if problem.merged_points:
+            print(f"graspless: note: {path}: merged {problem.merged_points} duplicate contact point"
+                  f"{'s' if problem.merged_points > 1 else ''} (same place, cone and motion as an earlier one)",
+                  file=sys.stderr)
+    if args.json:
+        for (path, result, seconds, radius), problem in zip(rows, problems):
+            extra = {} if radius is None else {"radius": radius.to_dict()}
+            print(json.dumps({"file": path, **result.to_dict(), "merged_points": problem.merged_points,
+                              "time_s": round(seconds, 6), **extra}))
+        return 0
+    _print_table(rows, args.radius)
+    return 0
+
+
+def _evaluate(args: argparse.Namespace, problems: list[stability.Problem], rule) -> list[tuple]:
+    """(file, result, seconds, radius or None) of each of ``problems``, measured as ``args`` ask."""
     rows = []
     for path, problem in tqdm(
         list(zip(args.files, problems)), desc="z", unit="file", disable=None if len(problems) > 1 else True, leave=False
@@ -71,21 +90,15 @@ def run(args: argparse.Namespace) -> int:
             except GrasplessError as exc:
                 raise exc.within(source=path) from None
         rows.append((path, result, seconds, radius))
-    for path, problem in zip(args.files, problems):
-        if problem.merged_points:
-            print(f"graspless: note: {path}: merged {problem.merged_points} duplicate contact point"
-                  f"{'s' if problem.merged_points > 1 else ''} (same place, cone and motion as an earlier one)",
-                  file=sys.stderr)
-    if args.json:
-        for (path, result, seconds, radius), problem in zip(rows, problems):
-            extra = {} if radius is None else {"radius": radius.to_dict()}
-            print(json.dumps({"file": path, **result.to_dict(), "merged_points": problem.merged_points,
-                              "time_s": round(seconds, 6), **extra}))
-        return 0
+    return rows
+
+
+def _print_table(rows: list[tuple], with_radius: bool) -> None:
+    """Print the table of ``rows`` (:func:`_evaluate`), with the r* columns if ``with_radius``."""
     width = max(len("file"), *(len(p) for p, *_ in rows))
     header = (f"{'file':<{width}}  {'feasible':>8}  {'z':>8}  {'rule':>10}  {'pieces':>9}  {'points':>6}  "
               f"{'internal':>8}  {'time':>8}")
-    if args.radius:
+    if with_radius:
         header += f"  {'r* lo':>10}  {'r* hi':>10}  {'certified':>9}  {'r* time':>8}"
     print(header)
     print("-" * len(header))
@@ -100,7 +113,6 @@ def run(args: argparse.Namespace) -> int:
             line += (f"  {format_radius(radius.lo):>10}  {format_radius(radius.hi):>10}  {certified:>9}  "
                      f"{radius.time_s * 1e3:>6.1f}ms")
         print(line)
-    return 0
 
 
 def format_radius(r: float) -> str:
