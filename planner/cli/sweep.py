@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from stability import GrasplessError
-from stability.problem_file import read_document
+from stability.documents import read_document
 
 from planner.cli.files import PLOT_FORMATS, check_distinct, check_output, write_files
 from planner.cli.options import check_workers, dask_field
@@ -52,25 +52,31 @@ def run(args: argparse.Namespace) -> int:
         table = run_sweep(sweep, workers=args.workers, dask=args.dask, progress=True)
     write_files([(output, lambda tmp: table.write(tmp, output.path.suffix.lower()[1:])),
                   (picture, lambda tmp: plot_sweep(table, tmp, picture.path.suffix.lower()[1:]))])
-    lines = failure_lines(table)
+    _print_failures(failure_lines(table))
+    grid = " x ".join(map(str, sweep.shape))
+    print(f"{args.sweep}: {table.z.size} points ({grid}) in {table.seconds:.2f} s ({table.ran_on}), "
+          f"{int(table.feasible.sum())} feasible{_best(sweep, table)}, {len(table.errors)} failed")
+    return 1 if table.errors else 0
+
+
+def _print_failures(lines: list[str]) -> None:
+    """The first :data:`MAX_FAILURE_LINES` of the failed points' ``lines`` on stderr, and how many more."""
     for line in lines[:MAX_FAILURE_LINES]:
         print(f"graspless: sweep point failed: {line}", file=sys.stderr)
     if len(lines) > MAX_FAILURE_LINES:
         print(f"graspless: ... and {len(lines) - MAX_FAILURE_LINES} more failed points (the table's error column "
               f"has each)", file=sys.stderr)
-    points = table.z.size
-    feasible = int(table.feasible.sum())
-    best = ""
+
+
+def _best(sweep, table) -> str:
+    """The summary's ", max z = ... at ..." of the best feasible point and its ties ("" when none is feasible)."""
     values = np.where(table.feasible, table.z, np.nan)
-    if not np.isnan(values).all():
-        top = np.nanmax(values)
-        ties = np.argwhere(values == top if math.isinf(top) else np.abs(values - top) <= 1e-9 * max(1.0, top))
-        label = ", ".join(f"{n}={v}" for n, v in sweep.label(tuple(int(i) for i in ties[0])).items())
-        n = len(ties) - 1
-        more = "" if not n else f" and {n} more point{'s' if n > 1 else ''} " + ("with z = inf" if math.isinf(top)
-                                                                              else "within 1e-9")
-        best = f", max z = {format_z(float(top))} at {label}{more}"
-    grid = " x ".join(map(str, sweep.shape))
-    print(f"{args.sweep}: {points} points ({grid}) in {table.seconds:.2f} s ({table.ran_on}), {feasible} feasible"
-          f"{best}, {len(table.errors)} failed")
-    return 1 if table.errors else 0
+    if np.isnan(values).all():
+        return ""
+    top = np.nanmax(values)
+    ties = np.argwhere(values == top if math.isinf(top) else np.abs(values - top) <= 1e-9 * max(1.0, top))
+    label = ", ".join(f"{n}={v}" for n, v in sweep.label(tuple(int(i) for i in ties[0])).items())
+    n = len(ties) - 1
+    more = "" if not n else f" and {n} more point{'s' if n > 1 else ''} " + ("with z = inf" if math.isinf(top)
+                                                                          else "within 1e-9")
+    return f", max z = {format_z(float(top))} at {label}{more}"
