@@ -87,20 +87,8 @@ def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
     nested(lambda t: check_keys(t, TUMBLE_KEYS), tumble, "tumble")
     pivot = expect_table(data.get("pivot", {}), "pivot")
     nested(lambda t: check_keys(t, PIVOT_KEYS), pivot, "pivot")
-    fingers: tuple[PivotFinger, ...] = ()
-    if "pivot" in modes:
-        items = pivot.get("fingers")
-        if not isinstance(items, list) or len(items) != 2:
-            raise GrasplessError("Expected two [[pivot.fingers]] tables (the fingers that hold a pivot)",
-                                 "pivot.fingers")
-        fingers = tuple(check_pivot_finger(expect_table(f, f"pivot.fingers[{i}]"), f"pivot.fingers[{i}]")
-                        for i, f in enumerate(items))
-    tilt = check_number(pivot.get("tilt", 0.15), "pivot.tilt", minimum=0.0, strict=True)
-    if not tilt < math.pi / 2:
-        raise GrasplessError(f"Expected a tilt below pi/2 rad, got {tilt:g}", "pivot.tilt")
-    max_turn = check_number(pivot.get("max_turn", 0.4), "pivot.max_turn", minimum=0.0, strict=True)
-    if not max_turn <= math.pi / 2:
-        raise GrasplessError(f"Expected a largest turn of at most pi/2 rad, got {max_turn:g}", "pivot.max_turn")
+    fingers = _pivot_fingers(pivot) if "pivot" in modes else ()
+    tilt, max_turn = _pivot_angles(pivot)
     return ModeScenario(
         base=dataclasses.replace(base, source=source),
         pusher=dict(data["pusher"]),
@@ -115,6 +103,27 @@ def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
         pivot_max_turn=max_turn,
         pivot_samples=check_integer(pivot.get("samples", 9), "pivot.samples", minimum=2, maximum=1000),
     )
+
+
+def _pivot_fingers(pivot: dict) -> tuple[PivotFinger, ...]:
+    """The two holding fingers of the ``[pivot]`` table ``pivot``, checked."""
+    items = pivot.get("fingers")
+    if not isinstance(items, list) or len(items) != 2:
+        raise GrasplessError("Expected two [[pivot.fingers]] tables (the fingers that hold a pivot)",
+                             "pivot.fingers")
+    return tuple(check_pivot_finger(expect_table(f, f"pivot.fingers[{i}]"), f"pivot.fingers[{i}]")
+                 for i, f in enumerate(items))
+
+
+def _pivot_angles(pivot: dict) -> tuple[float, float]:
+    """The tilt [rad] and the largest turn [rad] of the ``[pivot]`` table ``pivot``, checked."""
+    tilt = check_number(pivot.get("tilt", 0.15), "pivot.tilt", minimum=0.0, strict=True)
+    if not tilt < math.pi / 2:
+        raise GrasplessError(f"Expected a tilt below pi/2 rad, got {tilt:g}", "pivot.tilt")
+    max_turn = check_number(pivot.get("max_turn", 0.4), "pivot.max_turn", minimum=0.0, strict=True)
+    if not max_turn <= math.pi / 2:
+        raise GrasplessError(f"Expected a largest turn of at most pi/2 rad, got {max_turn:g}", "pivot.max_turn")
+    return tilt, max_turn
 
 
 def check_pivot_finger(data: dict[str, Any], field: str) -> PivotFinger:

@@ -144,6 +144,42 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
     ``rests``: whether to check the live model's rest at the start and the goal (on the object's
     bottom face; a mode scenario checks its own faces)."""
     description = document_header(data, TOP_KEYS | extra, ("object", "environment", "pusher", "start", "goal"))
+    obj, measure, scene = _scene(data)
+    pusher = expect_table(data["pusher"], "pusher")
+    kind, friction, radius, edges, placements = nested(lambda p: pusher_placements(p, obj), pusher, "pusher")
+    start = nested(lambda p: _pose(p, POSE_KEYS), expect_table(data["start"], "start"), "start")
+    goal_table = expect_table(data["goal"], "goal")
+    goal = nested(lambda p: _pose(p, GOAL_KEYS), goal_table, "goal")
+    size = obj.shape.size
+    position_tolerance, yaw_tolerance = _tolerances(goal_table, size)
+    planning = _planning(expect_table(data.get("planning", {}), "planning"), start, goal, size)
+    measure_objective = nested(lambda m: _measure_objective(m, planning["stability"], extra), measure, "measure")
+    objective = nested(lambda t: objective_settings(t, size), expect_table(data.get("objective", {}), "objective"),
+                       "objective")
+    scenario = Scenario(
+        description=description,
+        scene=scene,
+        pusher_kind=kind,
+        pusher_friction=friction,
+        pusher_radius=radius,
+        pusher_edges=edges,
+        placements=placements,
+        start=start,
+        goal=goal,
+        position_tolerance=position_tolerance,
+        yaw_tolerance=yaw_tolerance,
+        source=source,
+        objective=objective,
+        measure=measure_objective,
+        **_run_settings(data),
+        **planning,
+    )
+    check_terrain(scenario, rests)
+    return scenario
+
+
+def _scene(data: dict) -> tuple[RigidObject, dict, Scene]:
+    """The object, the ``[measure]`` table and the scene of the scenario document ``data``, checked."""
     obj = nested(object_from_dict, expect_table(data["object"], "object"), "object")
     nested(check_prism, obj, "object")
     environment = nested(environment_from_dict, expect_table(data["environment"], "environment"), "environment")
@@ -158,48 +194,27 @@ def read_scenario(data: dict, source: str | None, extra: frozenset[str] = frozen
         measure,
         "measure",
     )
-    pusher = expect_table(data["pusher"], "pusher")
-    kind, friction, radius, edges, placements = nested(lambda p: pusher_placements(p, obj), pusher, "pusher")
-    start = nested(lambda p: _pose(p, POSE_KEYS), expect_table(data["start"], "start"), "start")
-    goal_table = expect_table(data["goal"], "goal")
-    goal = nested(lambda p: _pose(p, GOAL_KEYS), goal_table, "goal")
-    size = obj.shape.size
+    return obj, measure, scene
+
+
+def _tolerances(goal_table: dict, size: float) -> tuple[float, float]:
+    """The goal's position [m] and yaw [rad] tolerances (``size`` [m]: the object's), checked."""
     position_tolerance = nested(
         lambda g: check_number(g.get("position_tolerance", 0.01 * size), "position_tolerance", minimum=0.0, strict=True),
         goal_table, "goal")
     yaw_tolerance = nested(
         lambda g: check_number(g.get("yaw_tolerance", 0.05), "yaw_tolerance", minimum=0.0, strict=True),
         goal_table, "goal")
-    planning = _planning(expect_table(data.get("planning", {}), "planning"), start, goal, size)
-    measure_objective = nested(lambda m: _measure_objective(m, planning["stability"], extra), measure, "measure")
-    objective = nested(lambda t: objective_settings(t, size), expect_table(data.get("objective", {}), "objective"),
-                       "objective")
+    return position_tolerance, yaw_tolerance
+
+
+def _run_settings(data: dict) -> dict[str, Any]:
+    """The planner, minimum margin, time [s] and seed of the scenario document ``data``, checked in that order."""
     planner = data.get("planner", "RRTstar")
     if not isinstance(planner, str):
         raise GrasplessError(f"Expected a planner name, got {type(planner).__name__}", "planner")
-    scenario = Scenario(
-        description=description,
-        scene=scene,
-        pusher_kind=kind,
-        pusher_friction=friction,
-        pusher_radius=radius,
-        pusher_edges=edges,
-        placements=placements,
-        start=start,
-        goal=goal,
-        position_tolerance=position_tolerance,
-        yaw_tolerance=yaw_tolerance,
-        min_margin=check_number(data.get("min_margin", 0.0), "min_margin", minimum=0.0),
-        planner=planner,
-        time=check_time(data.get("time", 10.0), "time"),
-        seed=check_seed(data.get("seed", 0), "seed"),
-        source=source,
-        objective=objective,
-        measure=measure_objective,
-        **planning,
-    )
-    check_terrain(scenario, rests)
-    return scenario
+    return {"planner": planner, "min_margin": check_number(data.get("min_margin", 0.0), "min_margin", minimum=0.0),
+            "time": check_time(data.get("time", 10.0), "time"), "seed": check_seed(data.get("seed", 0), "seed")}
 
 
 def _measure_objective(measure: dict, stability: str, extra: frozenset[str]) -> str:
@@ -356,34 +371,50 @@ def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, 
     faces = _side_faces(obj, height)
     wanted = data.get("placements", "auto")
     if wanted == "auto":
-        # Centred on each side face (an off-centre pusher turns the object: z = 0 for a straight
-        # push), at two spacings for two points or a line: wider is usually more stable.
-        fractions = (None,) if kind == "one_point" else (0.5, 0.75)
-        if spacing != "auto" and kind != "one_point":  # a one-point pusher has no spacing (as below)
-            fractions = (spacing,)
-        choices = [(label, 0.0, f if spacing != "auto" or f is None else f * width)
-                   for label, (_, _, _, width) in faces.items() for f in fractions]
-        auto = True
+        choices, auto = _auto_choices(kind, spacing, faces), True
     else:
-        if not isinstance(wanted, list) or not wanted:
-            raise GrasplessError('Expected "auto" or a list of {face = "+x", offset = 0.0, spacing = ...}', "placements")
-        if len(wanted) > MAX_PLACEMENTS:
-            raise GrasplessError(f"Expected at most {MAX_PLACEMENTS} pusher placements, got {len(wanted)}",
-                                 "placements")
-        choices = []
-        for i, item in enumerate(wanted):
-            item = expect_table(item, f"placements[{i}]")
-            nested(lambda t: check_keys(t, PLACEMENT_KEYS), item, f"placements[{i}]")
-            label = item.get("face")
-            if not isinstance(label, str) or label not in faces:
-                raise GrasplessError(f"Unknown face {shown(label)}; the side faces are {', '.join(faces)}",
-                                     f"placements[{i}].face")
-            gap = item.get("spacing", spacing)
-            gap = 0.5 * faces[label][3] if gap == "auto" else check_number(gap, f"placements[{i}].spacing",
-                                                                             minimum=0.0, strict=True)
-            choices.append((label, check_number(item.get("offset", 0.0), f"placements[{i}].offset"),
-                            None if kind == "one_point" else gap))
-        auto = False
+        choices, auto = _listed_choices(wanted, kind, spacing, faces), False
+    return kind, friction, radius, edges, _fitting_placements(kind, faces, choices, auto)
+
+
+def _auto_choices(kind: str, spacing: float | str, faces: dict[str, tuple]) -> list[tuple[str, float, float | None]]:
+    """The (face, offset, spacing) candidates of ``placements = "auto"``."""
+    # Centred on each side face (an off-centre pusher turns the object: z = 0 for a straight
+    # push), at two spacings for two points or a line: wider is usually more stable.
+    fractions = (None,) if kind == "one_point" else (0.5, 0.75)
+    if spacing != "auto" and kind != "one_point":  # a one-point pusher has no spacing (as below)
+        fractions = (spacing,)
+    return [(label, 0.0, f if spacing != "auto" or f is None else f * width)
+            for label, (_, _, _, width) in faces.items() for f in fractions]
+
+
+def _listed_choices(wanted: Any, kind: str, spacing: float | str,
+                    faces: dict[str, tuple]) -> list[tuple[str, float, float | None]]:
+    """The (face, offset, spacing) of each listed placement, checked."""
+    if not isinstance(wanted, list) or not wanted:
+        raise GrasplessError('Expected "auto" or a list of {face = "+x", offset = 0.0, spacing = ...}', "placements")
+    if len(wanted) > MAX_PLACEMENTS:
+        raise GrasplessError(f"Expected at most {MAX_PLACEMENTS} pusher placements, got {len(wanted)}",
+                             "placements")
+    choices = []
+    for i, item in enumerate(wanted):
+        item = expect_table(item, f"placements[{i}]")
+        nested(lambda t: check_keys(t, PLACEMENT_KEYS), item, f"placements[{i}]")
+        label = item.get("face")
+        if not isinstance(label, str) or label not in faces:
+            raise GrasplessError(f"Unknown face {shown(label)}; the side faces are {', '.join(faces)}",
+                                 f"placements[{i}].face")
+        gap = item.get("spacing", spacing)
+        gap = 0.5 * faces[label][3] if gap == "auto" else check_number(gap, f"placements[{i}].spacing",
+                                                                         minimum=0.0, strict=True)
+        choices.append((label, check_number(item.get("offset", 0.0), f"placements[{i}].offset"),
+                        None if kind == "one_point" else gap))
+    return choices
+
+
+def _fitting_placements(kind: str, faces: dict[str, tuple], choices: list[tuple[str, float, float | None]],
+                        auto: bool) -> tuple[Placement, ...]:
+    """The placements of ``choices`` (automatic ones that do not fit dropped), checked: at least one, not too many."""
     placements = []
     for i, (label, offset, gap) in enumerate(choices):
         field = "placements" if auto else f"placements[{i}]"
@@ -396,7 +427,7 @@ def pusher_placements(data: dict, obj: RigidObject) -> tuple[str, float, float, 
         raise GrasplessError(
             f"Expected at most {MAX_PLACEMENTS} pusher placements, got {len(placements)} from \"auto\" on "
             f"{len(faces)} side faces: list the placements to use (or give one spacing: one per face)", "placements")
-    return kind, friction, radius, edges, tuple(placements)
+    return tuple(placements)
 
 
 def _side_faces(obj: RigidObject, height: float) -> dict[str, tuple[np.ndarray, np.ndarray, float, float]]:
