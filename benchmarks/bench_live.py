@@ -83,7 +83,7 @@ def pivot_case(count: int, rng: np.random.Generator) -> Case:
     from planner.geometry import faces as fc
     from planner.scenarios.modes import load_mode_scenario
     from planner.models.pivot import PivotModel
-    from planner.models.tumble import bottom_edges
+    from planner.geometry.edges import bottom_edges
 
     ms = load_mode_scenario(ROOT / "examples" / "scenarios" / "pivot_walk.toml")
     base = ms.base

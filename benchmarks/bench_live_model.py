@@ -40,6 +40,7 @@ from bench_stability import cpu_name  # noqa: E402
 from planner import load_scenario, plan  # noqa: E402
 from planner.models.live import LiveStabilityModel  # noqa: E402
 from planner.models.push import PushModel  # noqa: E402
+from planner.plugin.model import RunContext  # noqa: E402
 
 SCENARIOS = ["push_along_wall", "push_up_ramp", "icy_patch", "icy_patch_wall_to_wall"]
 SEED = 2026
@@ -71,8 +72,9 @@ def random_motions(scenario, rng, n: int) -> list[tuple]:
 
 
 def checks_per_second(model, motions: list[tuple]) -> tuple[float, int]:
+    run = RunContext()  # no threshold, no end: every motion evaluated
     start = time.perf_counter()
-    valid = sum(model.check(a, b)[0] for a, b in motions)
+    valid = sum(model.check(a, b, run)[0] for a, b in motions)
     return len(motions) / (time.perf_counter() - start), valid
 
 

@@ -29,12 +29,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_stability import cpu_name  # noqa: E402
-from planner import load_scenario, plan  # noqa: E402
-from planner.plans.modes import plan_modes
-from planner.models.modes import ModeModel
-from planner.scenarios.modes import is_mode_scenario, load_mode_scenario
-from planner.models.push import push_model
-from robots.scene_file import load_document  # noqa: E402
+from planner import build_model, load_any_scenario, plan  # noqa: E402
 
 SCENARIOS = ["paper_push", "push_around_wall", "flip_then_push", "pivot_walk", "narrow_gap"]
 STRATEGIES = ["bottleneck", "lexicographic", "length"]
@@ -42,15 +37,9 @@ STRATEGIES = ["bottleneck", "lexicographic", "length"]
 
 def runner(name: str):
     """(plan function, model) of a shipped scenario."""
-    path = ROOT / "examples" / "scenarios" / f"{name}.toml"
-    document = load_document(path, lambda data, source: data)
-    if is_mode_scenario(document):
-        ms = load_mode_scenario(path)
-        model = ModeModel(ms)
-        return (lambda **kw: plan_modes(ms, model=model, **kw)), model
-    sc = load_scenario(path)
-    model = push_model(sc)
-    return (lambda **kw: plan(sc, model=model, **kw)), model
+    scenario = load_any_scenario(ROOT / "examples" / "scenarios" / f"{name}.toml")  # push or multi-mode
+    model = build_model(scenario)
+    return (lambda **kw: plan(scenario, model=model, **kw)), model
 
 
 def row(result) -> dict:

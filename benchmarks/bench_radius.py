@@ -100,7 +100,7 @@ def plot(conv: dict, ns: list[int], sphere_ns: list[int], path: Path) -> None:
 
 def plans(scenarios: list[str], seeds: list[int], limit: float) -> list[dict]:
     from planner import load_scenario, plan
-    from planner.models.push import push_model
+    from planner.models.build import push_model
 
     rows = []
     for name in scenarios:

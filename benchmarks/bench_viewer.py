@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_stability import cpu_name  # noqa: E402
 from planner.cli import main as cli  # noqa: E402
-from planner.cli.view import load_any_scenario, page  # noqa: E402
+from planner.cli.view import viewed_scenario, page  # noqa: E402
 
 SCENARIOS = ROOT / "examples" / "scenarios"
 
@@ -107,7 +107,7 @@ def main() -> int:
                           "first_frame_s": first_frame_s(html, loads, args.out / f"viewer_{name}.png")}
         big = repeated(json.loads((tmp / "pivot_walk.json").read_text()), copies, 0.4)
         started = time.perf_counter()
-        text = page(big, load_any_scenario(big["scenario"]), f"pivot_walk x {copies}")
+        text = page(big, viewed_scenario(big["scenario"]), f"pivot_walk x {copies}")
         write_s = time.perf_counter() - started
         html = tmp / "big.html"
         html.write_text(text, encoding="utf-8")

@@ -7,18 +7,20 @@ Its rooms:
 - :mod:`planner.models`: motion models (push, tumble, pivot, multi-mode), margin models each;
 - :mod:`planner.geometry`: planar poses, Dubins paths, faces of the object;
 - :mod:`planner.scenarios`: scenario files (push, multi-mode);
-- :mod:`planner.plans`: planning a scenario, plan files and plan pictures;
+- :mod:`planner.plans`: planning a scenario (one :func:`planner.plan`, one :class:`planner.Plan`),
+  plan files and plan pictures;
 - :mod:`planner.outputs`: benchmark experiments and figures of sweeps and benchmarks;
 - :mod:`planner.cli`: the ``graspless`` command, one module per command.
 
-The plugin for a user's own OMPL set-up::
+The plugin for a user's own OMPL set-up (a margin model owns its space and endpoints; what a
+user implements for a model of their own is :class:`planner.MarginModel`)::
 
-    from planner import StabilityObjective, StabilityValidityChecker, StabilityMotionValidator, make_planner
+    from planner import MarginModel, RunContext, StabilityMotionValidator, StabilityObjective, StabilityValidityChecker
 
-and planning from scenario files::
+and planning from scenario files, push and multi-mode alike::
 
-    from planner import load_scenario, plan
-    result = plan(load_scenario("examples/scenarios/paper_push.toml"))
+    from planner import load_any_scenario, plan
+    result = plan(load_any_scenario("examples/scenarios/paper_push.toml"))
     result.solved, result.min_z, result.to_dict()
 
 The names are imported on first use (OMPL, Pinocchio and coal take about a second), so that the
@@ -40,10 +42,14 @@ _EXPORTS = {
     "StabilityValidityChecker": "plugin.checkers",
     "StabilityObjective": "plugin.objective",
     "MotionCostObjective": "plugin.objective",
-    "Plan": "plans.push",
-    "plan": "plans.push",
-    "ModePlan": "plans.modes",
-    "plan_modes": "plans.modes",
+    "MarginModel": "plugin.model",
+    "RunContext": "plugin.model",
+    "Endpoints": "plugin.model",
+    "discrete_space": "plugin.model",
+    "MotionCost": "plugin.cost",
+    "Plan": "plans.plan",
+    "plan": "plans.plan",
+    "build_model": "models.build",
     "PushModel": "models.push",
     "LiveStabilityModel": "models.live",
     "ModeModel": "models.modes",
@@ -52,6 +58,7 @@ _EXPORTS = {
     "load_scenario": "scenarios.push",
     "ModeScenario": "scenarios.modes",
     "load_mode_scenario": "scenarios.modes",
+    "load_any_scenario": "scenarios.modes",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -22,6 +22,8 @@ _EXPORTS = {
     "check_pose": "poses",
     "pose_vector": "poses",
     "Collision": "environment",
+    "ContactRequest": "contacts",
+    "Leaving": "contacts",
     "Environment": "environment",
     "FingerContact": "finger_contact",
     "Obstacle": "environment",

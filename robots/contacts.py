@@ -6,6 +6,8 @@ environment contact of each support (memoized), and errors named after the scene
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from enum import Enum
 from typing import Any
 
 import numpy as np
@@ -18,6 +20,50 @@ from stability.validation import MAX_MAGNITUDE, check_vector
 from .live import LiveScene
 from .supports import Support
 from .terrain import MAX_SUPPORT_TILT
+
+
+class Leaving(str, Enum):
+    """What :meth:`robots.Scene.contacts` does with a support the twist moves entirely away from:
+    ``REFUSE`` it (the twist is probably wrong) or ``DROP`` it (the contact breaks at once, as in a
+    planner's motion; so is an edge or a vertex the twist moves into: a contact being made)."""
+
+    REFUSE = "refuse"
+    DROP = "drop"
+
+
+@dataclass(frozen=True)
+class ContactRequest:
+    """How :meth:`robots.Scene.contacts` builds a problem beyond its pose, fingers and twist (as coal's
+    request structs): ``leaving`` (a :class:`Leaving`, or its value ``"refuse"`` / ``"drop"``);
+    ``extra``, contacts the caller built (stability :class:`PointContact` and :class:`SurfaceContact`,
+    object frame: a pusher's points or line), added as they are; ``follow``: the twist is the least
+    change of the given one that keeps every support from below sliding on it (a pushed object
+    follows the terrain); ``supports``: the scene's supports at the pose, if the caller has them
+    (not computed again). Checked once, here."""
+
+    leaving: Leaving = Leaving.REFUSE
+    extra: tuple = ()
+    follow: bool = False
+    supports: tuple | None = None
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "leaving", Leaving(self.leaving))
+        except ValueError:
+            raise GrasplessError(f"Expected 'refuse' or 'drop', got {self.leaving!r}", "leaving") from None
+        for i, c in enumerate(self.extra):
+            if not isinstance(c, (PointContact, SurfaceContact)):
+                raise GrasplessError(f"Expected a PointContact or a SurfaceContact, got {type(c).__name__}",
+                                     f"extra[{i}]")
+        if not isinstance(self.follow, bool):
+            raise GrasplessError(f"Expected true or false, got {self.follow!r}", "follow")
+        object.__setattr__(self, "extra", tuple(self.extra))
+        if self.supports is not None:
+            object.__setattr__(self, "supports", tuple(self.supports))
+
+
+#: The request of a plain call: supports left refused, no extra contacts, the twist as given.
+PLAIN = ContactRequest()
 
 
 def check_twist(twist: Any) -> np.ndarray:

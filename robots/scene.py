@@ -29,7 +29,8 @@ from stability.directions import unit_directions
 from stability.errors import GrasplessError
 from stability.validation import check_integer, check_number
 
-from .contacts import check_twist, followed_twist, is_leaving, is_made, relabel, support_contact
+from .contacts import (PLAIN, ContactRequest, Leaving, check_twist, followed_twist, is_leaving, is_made, relabel,
+                       support_contact)
 from .environment import Collision, Environment, overlap
 from .finger import Finger
 from .finger_contact import FingerContact, finger_point, inward_normal
@@ -257,23 +258,23 @@ class Scene:
             memo = self.__dict__["_wrench"] = (key, wrench)
         return memo[1].copy()
 
-    def contacts(self, object_pose: Any, fingers: Any = (), twist: Any = None, *, leaving: str = "refuse",
-                 extra: tuple = (), follow: bool = False, supports: list[Support] | None = None) -> Problem:
+    def contacts(self, object_pose: Any, fingers: Any = (), twist: Any = None,
+                 request: ContactRequest = PLAIN) -> Problem:
         """The complete stability problem of the object at ``object_pose`` (``world_T_object``).
 
         ``fingers``: the :class:`FingerContact` objects; ``twist``: the object's velocity [v (m/s), ω (rad/s)]
         relative to the fixed environment, object frame at the COM (zero: at rest). Fingers stick
-        to the object; the environment contacts slide according to the twist. A support whose
-        every point the twist moves away from its body (a box pushed off a wall it touches) is
-        refused (``leaving`` = ``"refuse"``, the default: the twist is probably wrong) or left out
-        (``"drop"``: the contact breaks at once, as in a planner's motion, and so is an edge or a
-        vertex the twist moves into: a contact being made, it carries no force yet); a face the
-        twist moves into is refused either way. ``extra``: contacts the caller built (stability
-        :class:`PointContact` and :class:`SurfaceContact`, object frame: a pusher's points or
-        line), added as they are. ``follow``: the twist is the least change of ``twist`` that keeps every
-        support from below (normal within MAX_SUPPORT_TILT of up) sliding on it, as a pushed object
-        follows the terrain (it pitches across the foot of a ramp); walls keep the rules above.
-        ``supports``: :meth:`supports` at this pose, if the caller has them (not computed again).
+        to the object; the environment contacts slide according to the twist. ``request`` (a
+        :class:`robots.ContactRequest`) says the rest: a support whose every point the twist moves
+        away from its body (a box pushed off a wall it touches) is refused (``Leaving.REFUSE``, the
+        default: the twist is probably wrong) or left out (``Leaving.DROP``: the contact breaks at
+        once, as in a planner's motion, and so is an edge or a vertex the twist moves into: a
+        contact being made, it carries no force yet); a face the twist moves into is refused either
+        way. Its ``extra`` contacts are added as they are; with ``follow`` the twist is the least
+        change of ``twist`` that keeps every support from below (normal within MAX_SUPPORT_TILT of
+        up) sliding on it, as a pushed object follows the terrain (it pitches across the foot of a
+        ramp), walls keeping the rules above; its ``supports`` are :meth:`supports` at this pose, if
+        the caller has them (not computed again).
 
         The pose and the twist are checked here, once; what depends only on the scene (coal
         requests, facets, the point contacts of pusher points and position fingers, the contacts of
@@ -281,18 +282,18 @@ class Scene:
         """
         pose = check_pose(object_pose, "pose")
         twist = np.zeros(6) if twist is None else check_twist(twist)
-        fingers = list(fingers)
+        if not isinstance(request, ContactRequest):
+            raise GrasplessError(f"Expected a robots.ContactRequest, got {type(request).__name__}", "request")
+        fingers, extra = list(fingers), request.extra
         live = self._live()
         labels_contacts: list[str] = []
         labels_surfaces: list[str] = []
         contacts: list[PointContact] = []
         surfaces: list[SurfaceContact] = []
-        supports = find_supports(live, pose) if supports is None else list(supports)
-        if leaving not in ("refuse", "drop"):
-            raise GrasplessError(f"Expected 'refuse' or 'drop', got {leaving!r}", "leaving")
-        if follow and twist.any():
+        supports = find_supports(live, pose) if request.supports is None else list(request.supports)
+        if request.follow and twist.any():
             twist = followed_twist(supports, twist, np.asarray(pose.rotation), live.radius)
-        if leaving == "drop" and twist.any():
+        if request.leaving is Leaving.DROP and twist.any():
             supports = [s for s in supports
                         if not is_leaving(s, twist, live.radius) and not is_made(s, twist, live.radius)]
         if not supports and not fingers and not extra:

@@ -37,6 +37,7 @@ from stability.documents import check_description, check_keys, check_source, rea
 from stability.errors import GrasplessError
 from stability.validation import check_vector, shown
 
+from .contacts import ContactRequest
 from .environment import Collision, Environment, Obstacle, Table, check_patch_count
 from .finger_contact import FingerContact
 from .loaders import load_finger
@@ -68,7 +69,7 @@ class SceneSetup:
     fingers: tuple[FingerContact, ...]
     description: str = ""
     source: str | None = None
-    follow: bool = False  # the twist follows the supports from below (Scene.contacts(follow=True))
+    follow: bool = False  # the twist follows the supports from below (ContactRequest(follow=True))
 
     def problem(self) -> Problem:
         """The stability problem of this set-up (coal supports, IK of every finger).
@@ -77,7 +78,8 @@ class SceneSetup:
         the robot cannot be in means nothing.
         """
         try:
-            problem = self.scene.contacts(self.pose, self.fingers, self.twist, follow=self.follow)
+            problem = self.scene.contacts(self.pose, self.fingers, self.twist,
+                                          request=ContactRequest(follow=self.follow))
             collisions = self.collisions()
             if collisions:
                 c = collisions[0]

@@ -7,14 +7,7 @@ from os import PathLike
 from typing import Any
 
 from .contacts import PointContact, SurfaceContact
-from .documents import (
-    check_description,
-    check_keys,
-    check_source,
-    file_kind,  # noqa: F401 (re-export for planner/ until it is updated)
-    read_document,
-    read_text,  # noqa: F401 (re-export for planner/ until it is updated)
-)
+from .documents import check_description, check_keys, check_source, read_document
 from .errors import GrasplessError
 from .problem import Problem, mass_matrix
 from .validation import check_positive_definite

@@ -106,13 +106,13 @@ def test_graspless_z_on_problem_files_loads_neither_ompl_coal_nor_pinocchio():
 @pytest.mark.parametrize("scenario", ["paper_push", "pivot_walk"])
 def test_an_unknown_planner_is_refused_before_any_table_is_built(scenario, capsys, monkeypatch):
     """``--planner Nope`` took 1.7 s (push) and 2.9 s (pivot) to refuse: the z tables were built first."""
+    import planner.models.build
     import planner.models.modes
-    import planner.models.push
 
     def no_tables(*args, **kwargs):
         raise AssertionError("a table was built")
 
-    monkeypatch.setattr(planner.models.push, "push_model", no_tables)
+    monkeypatch.setattr(planner.models.build, "push_model", no_tables)
     monkeypatch.setattr(planner.models.modes.ModeModel, "__init__", no_tables)
     path = ROOT / "examples" / "scenarios" / f"{scenario}.toml"
     assert main(["plan", str(path), "--planner", "Nope"]) == 2

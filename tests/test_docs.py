@@ -246,7 +246,7 @@ def _console(body: str, where: str) -> None:
 
 def _load(kind: str, body: str, where: str, tmp: Path) -> None:
     readers = {"problem": ("stability", "load_problem"), "scene": ("robots", "load_scene"),
-               "scenario": ("planner.cli.view", "load_any_scenario"), "sweep": ("robots.sweep", "load_sweep")}
+               "scenario": ("planner.scenarios.modes", "load_any_scenario"), "sweep": ("robots.sweep", "load_sweep")}
     assert kind in readers, f"{where}: unknown file kind {kind!r}"
     path = tmp / f"{kind}.toml"
     path.write_text(body)

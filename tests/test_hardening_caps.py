@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 import robots.environment
 from planner.cli import main
 from planner.cli.plan import END_FACTOR, END_SLACK_S, MIN_SEARCH_SHARE, search_time
-from planner.models.push import push_model
+from planner.models.build import push_model
+from planner.plugin.model import RunContext
 from planner.scenarios.push import MAX_PLACEMENTS, load_scenario
 from robots import load_scene, terrain
 from robots.environment import MAX_PATCHES, Table
@@ -251,25 +252,25 @@ def test_the_search_gets_what_is_left_of_the_time():
 
 def test_plan_counts_the_z_table_in_its_time(monkeypatch):
     """A z table that takes 0.3 s leaves the search at most 0.7 of ``--time 1``."""
-    from planner.models import push
-    from planner.plans import push as plans
+    from planner.models import build
+    from planner.plans import plan as plans
 
-    real_model, real_plan, limits = push.push_model, plans.plan, []
+    real_model, real_plan, limits = build.push_model, plans.plan, []
 
     def slow_model(scenario):
         time.sleep(0.3)
         return real_model(scenario)
 
-    def recorded(*args, time_limit=None, model=None, **kwargs):
-        limits.append((time_limit, model.end - time.perf_counter()))
-        return real_plan(*args, time_limit=0.2, model=model, **kwargs)
+    def recorded(*args, time_limit=None, end=None, **kwargs):
+        limits.append((time_limit, end - time.perf_counter()))
+        return real_plan(*args, time_limit=0.2, end=end, **kwargs)
 
-    monkeypatch.setattr(push, "push_model", slow_model)
+    monkeypatch.setattr(build, "push_model", slow_model)
     monkeypatch.setattr(plans, "plan", recorded)
     assert main(["plan", str(ROOT / "examples" / "scenarios" / "paper_push.toml"), "--time", "1"]) in (0, 1)
     (limit, end), = limits
     assert MIN_SEARCH_SHARE <= limit <= 0.7
-    assert limit < end <= END_FACTOR * 1 + END_SLACK_S - 0.3  # the model's end: after the search's
+    assert limit < end <= END_FACTOR * 1 + END_SLACK_S - 0.3  # the command's end: after the search's
 
 
 def test_past_the_end_a_model_refuses_only_motions_it_has_not_evaluated():
@@ -283,13 +284,12 @@ def test_past_the_end_a_model_refuses_only_motions_it_has_not_evaluated():
               ModeModel(load_mode_scenario(scenarios / "flip_then_push.toml"))]
     for model in models:
         a, b, c = (0.0, 0.0, 0.0, 0), (0.3, 0.0, 0.0, 0), (0.2, 0.1, 0.0, 0)
-        seen = model.check(a, b)
-        model.end = time.perf_counter() - 1.0
-        assert model.check(a, b)[:2] == seen[:2]
+        seen = model.check(a, b, RunContext())
+        ended = RunContext(end=time.perf_counter() - 1.0)
+        assert model.check(a, b, ended)[:2] == seen[:2]
         evaluated = model.evaluations
-        assert model.check(a, c)[:2] == (False, -math.inf) and model.evaluations == evaluated
-        model.end = None
-        model.check(a, c)
+        assert model.check(a, c, ended)[:2] == (False, -math.inf) and model.evaluations == evaluated
+        model.check(a, c, RunContext())
         assert model.evaluations > evaluated
 
 

@@ -34,16 +34,16 @@ LONG = "a" * 300  # bytes of one name: more than any Linux filesystem takes (255
 @pytest.fixture
 def no_work(monkeypatch):
     """Planning, sweeping and benchmarking fail the test if they start: checks come first."""
-    import planner.models.modes
-    import planner.plans.push
-    import planner.models.push
+    import planner.models.build
+    import planner.plans.plan
     import robots.sweep
     import stability.batch
 
     def started(*args, **kwargs):
         raise AssertionError("the work started before the outputs were checked")
 
-    for module, name in [(planner.models.push, "PushModel"), (planner.plans.push, "plan"), (planner.models.modes, "ModeModel"),
+    for module, name in [(planner.models.build, "PushModel"), (planner.models.build, "LiveStabilityModel"),
+                         (planner.models.build, "ModeModel"), (planner.plans.plan, "plan"),
                          (robots.sweep, "run_sweep"), (stability.batch, "run_tasks")]:
         monkeypatch.setattr(module, name, started)
 

@@ -9,7 +9,8 @@ import pytest
 import stability
 from conftest import PAPER, ROOT
 from planner.cli import main
-from planner.scenarios.push import MAX_SEED, check_seed, load_scenario
+from planner.plugin.problem import MAX_SEED, check_seed
+from planner.scenarios.push import load_scenario
 from stability.documents import DEEP, MAX_DEPTH
 from stability.validation import check_array
 

@@ -10,11 +10,13 @@ import numpy as np
 import pytest
 
 import stability
+from robots import ContactRequest, Leaving
 from conftest import ROOT
 from planner import load_scenario, plan
 from planner.geometry.planar import se3
 from planner.models.live import LiveStabilityModel
 from planner.models.push import PushModel
+from planner.plugin.model import RunContext
 from stability.errors import GrasplessError
 
 SCENARIOS = ROOT / "examples" / "scenarios"
@@ -43,7 +45,7 @@ def test_live_z_equals_the_table_on_a_flat_table(paper):
         a = (*rng.uniform(sc.bounds[:, 0], sc.bounds[:, 1]), rng.uniform(-math.pi, math.pi), 0)
         b = (a[0] + rng.normal(0, 0.6), a[1] + rng.normal(0, 0.6), rng.uniform(-math.pi, math.pi), 0)
         expected = table.motion(a, b).margin
-        motion = live.motion(a, b)
+        motion = live.motion(a, b, RunContext().bound(live.min_margin))
         assert motion.margin == pytest.approx(expected, rel=1e-12)
         for segment, z in zip(motion.segments, live.pose_margins(motion, live.poses(motion))):  # at every pose
             assert z == pytest.approx(table.z_push[0, "SLR".index(segment.kind)], rel=1e-12)
@@ -67,12 +69,13 @@ def test_the_wall_is_a_contact_of_the_measure(wall):
     assert float(model.z_push[0, 0]) == pytest.approx(Z_OPEN, rel=1e-9)  # the table ignores the wall
     assert model.pose_z(0.3, 0.0, 0.0, 0, "L") == -math.inf
     assert model.pose_z(0.3, 0.0, 0.0, 0, "R") == -math.inf
-    problem = sc.scene.contacts(se3((0.3, 0.0, 0.0), sc.rest_height), twist=[0, -1, 0, 0, 0, 0], leaving="drop")
+    problem = sc.scene.contacts(se3((0.3, 0.0, 0.0), sc.rest_height), twist=[0, -1, 0, 0, 0, 0],
+                                request=ContactRequest(Leaving.DROP))
     assert len(problem.surfaces) == 1  # the table only: the wall's contact breaks at once
     with pytest.raises(GrasplessError, match="away from the touching body"):
         sc.scene.contacts(se3((0.3, 0.0, 0.0), sc.rest_height), twist=[0, -1, 0, 0, 0, 0])
     with pytest.raises(GrasplessError, match="leaving: Expected 'refuse' or 'drop'"):
-        sc.scene.contacts(se3((0.3, 0.0, 0.0), sc.rest_height), leaving="keep")
+        sc.scene.contacts(se3((0.3, 0.0, 0.0), sc.rest_height), request=ContactRequest(leaving="keep"))
     assert not model.exact_levels
 
 
@@ -92,8 +95,8 @@ def test_the_live_plan_pushes_along_the_wall_and_rechecks_from_scratch(wall):
             pushers = tuple(stability.PointContact(stability.ContactKind.POSITION_FINGER, p, pusher.normal_in_object,
                                                    sc.pusher_friction, sc.pusher_edges)
                             for p in pusher.points_in_object)
-            problem = sc.scene.contacts(se3((x, y, yaw), sc.rest_height), twist=seg.twist, leaving="drop",
-                                        extra=pushers)
+            problem = sc.scene.contacts(se3((x, y, yaw), sc.rest_height), twist=seg.twist,
+                                        request=ContactRequest(Leaving.DROP, pushers))
             assert stability.evaluate(problem).z >= seg.z * (1 - 1e-9)
 
 

@@ -14,7 +14,7 @@ from planner import load_mode_scenario
 from planner.cli import main
 from planner.models.live import LiveStabilityModel
 from planner.models.modes import ModeModel
-from planner.plans.modes import plan_modes
+from planner.plans.plan import plan
 
 SCENARIOS = ROOT / "examples" / "scenarios"
 Z_FLOOR, Z_UPHILL = 0.7366131658, 1.1982122676  # the box lying flat, pushed straight on the floor / up the ramp
@@ -38,7 +38,7 @@ def test_the_box_is_tumbled_on_the_floor_and_pushed_live_up_the_ramp(ramp):
     the ramp, z at every written pose from the live model (higher uphill), the bottleneck the floor's
     straight push. A fresh model gives the same z at every written pose."""
     ms, _ = ramp
-    result = plan_modes(ms, seed=1, time_limit=5.0)
+    result = plan(ms, seed=1, time_limit=5.0)
     assert result.solved and result.modes() == ["tumble", "push"]
     assert result.min_z == pytest.approx(Z_FLOOR, rel=1e-6)
     assert result.terms.turning == pytest.approx(0.0, abs=1e-9) and result.terms.replacements == 0
@@ -98,8 +98,8 @@ def test_a_pivot_keeps_its_table_on_open_ground_and_is_refused_near_a_patch():
     assert live_profiles.keys() == table_profiles.keys()
     for key, z in live_profiles.items():
         assert np.asarray(z) == pytest.approx(np.asarray(table_profiles[key]), rel=1e-12)
-    away = model.continuous(hold, np.array([0.3, 0.0, 0.0]), np.array([0.5, 0.0, 0.0]))
-    on_mat = model.continuous(hold, np.zeros(3), np.array([0.3, 0.0, 0.0]))
+    away = model.continuous(hold, np.array([0.3, 0.0, 0.0]), np.array([0.5, 0.0, 0.0]), 0.0)
+    on_mat = model.continuous(hold, np.zeros(3), np.array([0.3, 0.0, 0.0]), 0.0)
     assert away.z == away.pivot.margin > 0
     assert on_mat.pivot.margin > 0 and on_mat.z == -math.inf
     z_table = model.faces[hold.face].z_rest

@@ -15,6 +15,7 @@ from planner import load_scenario, plan
 from planner.cli import main
 from planner.models.live import LiveStabilityModel
 from planner.models.push import PushModel
+from planner.plugin.model import RunContext
 
 SCENARIOS = ROOT / "examples" / "scenarios"
 Z_FLAT, Z_FLAT_ARC, Z_UPHILL, Z_DOWNHILL = 1.0642566782, 0.9291984394, 1.5101030679, 0.0901028775
@@ -43,8 +44,8 @@ def test_z_up_the_ramp_over_the_platform_and_down(ramp):
     # The straight route over the ramps: at its samples the least z is the way down's, but where the
     # support changes the poses are refined: pushed over the top of the ramp the cube tips forward
     # (no equilibrium), and over the far edge of the platform z falls to 0 (its COM over the ridge).
-    model.threshold = 0.0
-    over = model.motion((-0.073, 0.0, 0.0, 0), (2.5, 0.0, 0.0, 0))
+    bound = RunContext(threshold=0.0).bound(model.min_margin)
+    over = model.motion((-0.073, 0.0, 0.0, 0), (2.5, 0.0, 0.0, 0), bound)
     sampled = PushModel.poses(model, over)[0]
     assert min(model.pose_z(x, y, yaw, 0, "S") for x, y, yaw in sampled.tolist()) == pytest.approx(Z_DOWNHILL, rel=1e-6)
     refined = model.poses(over)[0]
@@ -58,8 +59,8 @@ def test_z_up_the_ramp_over_the_platform_and_down(ramp):
 def test_a_step_up_is_not_a_push(ramp):
     """From the floor onto the platform's 10.6 cm side: the rest jumps, the motion is refused."""
     sc, model = ramp
-    model.threshold = 0.0
-    motion = model.motion((1.5, -0.55, math.pi / 2, 0), (1.5, -0.2, math.pi / 2, 0))
+    bound = RunContext(threshold=0.0).bound(model.min_margin)
+    motion = model.motion((1.5, -0.55, math.pi / 2, 0), (1.5, -0.2, math.pi / 2, 0), bound)
     assert not model.motion_is_free(motion)
 
 

@@ -15,11 +15,12 @@ from conftest import ROOT, set_field
 import stability
 from planner.geometry import faces as fc
 from planner.geometry import planar
-from planner.plans.modes import plan_modes
 from planner.models.modes import ModeModel
-from planner.scenarios.modes import load_mode_scenario
-from planner.models.pivot import PHASE_KINDS, PivotFinger, _link_motion, pivot_models
-from planner.models.tumble import tumble_twist
+from planner.plans.plan import plan
+from planner.plugin.model import RunContext
+from planner.scenarios.modes import PivotFinger, load_mode_scenario
+from planner.models.pivot import PHASE_KINDS, _link_motion, pivot_models
+from planner.geometry.edges import tumble_twist
 from robots import Environment, FingerContact, RigidObject, Scene, Table, box, load_finger
 from stability.errors import GrasplessError
 
@@ -181,7 +182,7 @@ def _check_pivot_segment(ms, seg):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_pivot_walk_is_solved_by_pivoting(pivot_model, seed):
     ms, model = pivot_model
-    result = plan_modes(ms, model=model, seed=seed, time_limit=10.0)
+    result = plan(ms, model=model, seed=seed, time_limit=10.0)
     assert result.solved
     modes = result.modes()
     assert "pivot" in modes and "push" not in modes
@@ -204,8 +205,8 @@ def test_a_cross_face_motion_uses_its_valid_option(flip_model):
                      if model.face_of[t.target] == model.holds[b[3]].face)
     # tumble first, then push on the goal face: the larger margin, but the push loops out of the bounds
     first = model._tumble_at(s1, model.holds[a[3]].face, model.holds[b[3]].face, t, choice)
-    tumble_first = first + [model.continuous(model.holds[b[3]], first[-1].end, s2)]
-    motion = model.motion(a, b)
+    tumble_first = first + [model.continuous(model.holds[b[3]], first[-1].end, s2, 0.0)]
+    motion = model.motion(a, b, RunContext())
     assert min(p.z for p in tumble_first) > motion.margin >= ms.base.min_margin
     assert not all(model.part_free(p) for p in tumble_first)
     assert motion.valid and [p.kind for p in motion.parts] == ["push", "rest", "tumble", "rest"]
@@ -221,24 +222,24 @@ def test_a_mode_plan_is_collision_free_at_its_written_poses(flip_model, monkeypa
     start = [h for h, hold in enumerate(model.holds) if hold.face == model.face_of[ms.start_face.index]]
     goal = [h for h, hold in enumerate(model.holds) if hold.face == model.face_of[ms.goal_face.index]]
     states = [(0.0, 0.0, 0.0, start[2]), (0.6, 0.0, 0.0, goal[0])]
-    assert model.written_free(states)
+    assert model.written_free(states, RunContext())
     steps = []
     for fm in model.faces:
         def refuse_dense(motion, step=None, _free=fm.push.motion_is_free):
             steps.append(step)
             return step is None or step >= ms.base.collision_step or _free(motion, step)
         monkeypatch.setattr(fm.push, "motion_is_free", refuse_dense)
-    assert model.written_free(states)
+    assert model.written_free(states, RunContext())
     assert steps and all(step == pytest.approx(ms.base.collision_step / 2) for step in steps)
     for fm in model.faces:
         monkeypatch.setattr(fm.push, "motion_is_free", lambda motion, step=None: step is None)
-    assert not model.written_free(states)
+    assert not model.written_free(states, RunContext())
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_flip_then_push_contains_a_tumble(flip_model, seed):
     ms, model = flip_model
-    result = plan_modes(ms, model=model, seed=seed, time_limit=10.0)
+    result = plan(ms, model=model, seed=seed, time_limit=10.0)
     assert result.solved
     assert "tumble" in result.modes()
     data = result.to_dict()
@@ -291,10 +292,10 @@ def test_pivot_fingers_are_checked_against_obstacles():
                 if x.mode == "pivot" and model.faces[x.face].pivots[x.index].h @ [1, 0] > 0.99)
     for start, free in (((0.0, 0.0, 0.0), False), ((0.0, -0.35, 0.0), True)):
         s1 = np.array(start)
-        part = model.continuous(model.holds[hold], s1, s1 + [0.05, 0.0, 0.0])
+        part = model.continuous(model.holds[hold], s1, s1 + [0.05, 0.0, 0.0], 0.0)
         assert model._free(part.face, model._face_poses(part))  # the box alone never touches the block
         assert model._fingers_free(part) is free
-        assert model.motion((*start, hold), (start[0] + 0.05, start[1], 0.0, hold)).valid is free
+        assert model.motion((*start, hold), (start[0] + 0.05, start[1], 0.0, hold), RunContext()).valid is free
 
 
 def test_pivot_link_grid_moves_no_link_point_more_than_the_collision_step():

@@ -98,13 +98,13 @@ class _Margin:
     def state_margin(self, s):
         return 2.0
 
-    def motion_margin(self, a, b):
+    def motion_margin(self, a, b, run):
         return 0.5
 
     def state_valid(self, s):
         return True
 
-    def motion_valid(self, a, b):
+    def motion_valid(self, a, b, run):
         return True
 
 
@@ -179,12 +179,12 @@ def _recheck(scenario, result):
                     assert not out.isCollision() or -out.getContact(0).penetration_depth <= 1e-6
             assert scenario.bounds[0, 0] <= p[0] <= scenario.bounds[0, 1]
             assert scenario.bounds[1, 0] <= p[1] <= scenario.bounds[1, 1]
-    for rest_pose, z_rest in result.rests:
-        pose = pin.SE3(pin.rpy.rpyToMatrix(0, 0, rest_pose[2]), np.array([*rest_pose[:2], height]))
+    for rest in result.rests:
+        pose = pin.SE3(pin.rpy.rpyToMatrix(0, 0, rest.pose[2]), np.array([*rest.pose[:2], height]))
         z = stability.evaluate(scene.contacts(pose)).z
-        assert z == pytest.approx(z_rest, rel=1e-9)
+        assert z == pytest.approx(rest.z, rel=1e-9)
         values.append(z)
-    final = result.final_pose()
+    final = result.segments[-1].poses[-1]  # the last written pose
     assert np.hypot(*(final[:2] - scenario.goal[:2])) <= scenario.position_tolerance
     assert abs(math.remainder(final[2] - scenario.goal[2], 2 * math.pi)) <= scenario.yaw_tolerance
     return min(values)
@@ -359,7 +359,7 @@ def test_yaw_tolerance_is_enforced():
     for planner in ("RRT", "RRTConnect"):
         result = plan(scenario, planner=planner, time_limit=2.0)
         assert result.solved
-        assert abs(math.remainder(result.final_pose()[2] - scenario.goal[2], 2 * math.pi)) <= 0.01
+        assert abs(math.remainder(result.segments[-1].poses[-1][2] - scenario.goal[2], 2 * math.pi)) <= 0.01
 
 
 def test_obstacles_do_not_change_the_z_table():

@@ -19,7 +19,7 @@ from planner.plans.plan_file import check_plan
 from planner.plans.plot import (FOOTPRINT_BUDGET, FOOTPRINT_SPACING, TICK_LABELS_UP_TO, PlotMarks, classify_rests,
                                 plan_figure, plot_plan)
 from planner.scenarios.modes import load_mode_scenario
-from stability.problem_file import read_document
+from stability.documents import read_document
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_PUSH = ROOT / "examples" / "scenarios" / "paper_push.toml"

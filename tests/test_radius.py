@@ -255,7 +255,7 @@ SCENARIOS = PAPER.parent / "scenarios"
 def test_scenario_plans_on_the_radius():
     """[measure] objective = "radius": the push tables hold r* (its certified lower bound)."""
     from planner import load_scenario
-    from planner.models.push import push_model
+    from planner.models.build import push_model
 
     base = load_scenario(SCENARIOS / "paper_push.toml")
     assert base.measure == "z"

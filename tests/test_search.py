@@ -12,12 +12,13 @@ from ompl import base as ob
 
 from planner import load_scenario, plan
 from planner.plugin.cost import MotionCost, ObjectiveSettings, objective_settings
-from planner.plans.modes import plan_modes
 from planner.models.modes import ModeModel
 from planner.scenarios.modes import load_mode_scenario
+from planner.plugin.model import RunContext
 from planner.plugin.objective import LexicographicObjective
 from planner.geometry import dubins
-from planner.models.push import LEVEL_RTOL, WEAVE_ANGLE, PushModel, distinct_levels
+from planner.models.push import LEVEL_RTOL, PushModel, distinct_levels
+from planner.models.weave import WEAVE_ANGLE
 from stability.errors import GrasplessError
 
 from conftest import ROOT
@@ -95,12 +96,10 @@ def load_document_dict(path):
 class _Levels:
     """A stand-in margin model for the lexicographic cost."""
 
-    threshold = 0.0
-
     def levels(self):
         return [0.2, 0.26, 0.3, 0.35]
 
-    def margin_ok(self, z):
+    def margin_ok(self, z, run):
         return z >= 0.1
 
 
@@ -148,22 +147,20 @@ def test_paper_push_bottleneck_is_certified_at_the_arcs(paper):
     assert data["cost"]["length_m"] == pytest.approx(sum(s["length_m"] for s in data["segments"]), abs=1e-6)
     assert data["cost"]["total"] == pytest.approx(data["cost"]["length_m"]
                                                   + sc.objective.rotation_weight * data["cost"]["turning_rad"])
-    assert model.threshold == 0.0  # left as found
+    assert not hasattr(model, "threshold")  # the search writes nothing into the model:
+    assert result.search.run.threshold == result.search.floor  # its run context holds the floor
 
 
 def test_a_weave_replaces_the_straight_push_by_arcs_of_the_model(paper):
     """The 10 m straight (z 0.2642) lifted to the arcs' z 0.4573: every motion one arc between
     two states, the last state the straight's end, at most 2 % longer, turning length / ρ."""
     sc, model = paper
-    model.threshold = model.levels()[-1]
-    try:
-        a, b = (0.0, 0.0, math.pi, 0), (-10.0, 0.0, math.pi, 0)
-        assert not model.check(a, b)[0]
-        states = model.lift([a, b])
-        checked = [model.check(u, v) for u, v in zip(states, states[1:])]
-        words = [dubins.shortest_path(u[:3], v[:3], model.radius) for u, v in zip(states, states[1:])]
-    finally:
-        model.threshold = 0.0
+    run = RunContext(threshold=model.levels()[-1])
+    a, b = (0.0, 0.0, math.pi, 0), (-10.0, 0.0, math.pi, 0)
+    assert not model.check(a, b, run)[0]
+    states = model.lift([a, b], run)
+    checked = [model.check(u, v, run) for u, v in zip(states, states[1:])]
+    words = [dubins.shortest_path(u[:3], v[:3], model.radius) for u, v in zip(states, states[1:])]
     assert states[0] == a and states[-1] == b
     assert len(states) % 2 == 0  # an even number of chords: the two half arcs' swings cancel
     assert all(len(w) == 1 and w[0].kind in "LR" for w in words)
@@ -184,11 +181,8 @@ def test_lift_level_is_the_straight_below_the_arcs(paper):
     assert model.lift_level(z_arc) == pytest.approx(z_straight)
     assert model.lift_level(z_straight) is None  # nothing below it to lift
     assert model.lift_level(z_arc * 1.01) is None  # arcs too weak
-    model.threshold = z_arc * 1.01
-    try:
-        assert model.lift([(0.0, 0.0, math.pi, 0), (-10.0, 0.0, math.pi, 0)]) is None
-    finally:
-        model.threshold = 0.0
+    run = RunContext(threshold=z_arc * 1.01)
+    assert model.lift([(0.0, 0.0, math.pi, 0), (-10.0, 0.0, math.pi, 0)], run) is None
 
 
 def test_paper_push_bottleneck_plan_weaves_along_the_straight(paper):
@@ -212,7 +206,7 @@ def test_length_strategy_ignores_the_bottleneck(paper):
 
 def test_flip_then_push_tumbles_once_then_pushes_straight(flip):
     ms, model = flip
-    result = plan_modes(ms, model=model, time_limit=3.0, seed=1)
+    result = plan(ms, model=model, time_limit=3.0, seed=1)
     data = result.to_dict()
     assert result.solved and result.modes() == ["tumble", "push"]
     assert result.min_z == pytest.approx(0.98792, abs=1e-4) and data["bottleneck"]["certified"]
@@ -223,7 +217,7 @@ def test_flip_then_push_tumbles_once_then_pushes_straight(flip):
 
 def test_tumble_poses_move_no_point_more_than_the_collision_step(flip):
     ms, model = flip
-    result = plan_modes(ms, model=model, time_limit=2.0, seed=1)
+    result = plan(ms, model=model, time_limit=2.0, seed=1)
     tumble = next(s for s in result.to_dict()["segments"] if s["mode"] == "tumble")
     assert len(tumble["poses"]) == len(tumble["angles_rad"]) > len(tumble["z_profile"]["angles_rad"])
     corners = ms.base.object.shape.vertices
@@ -284,17 +278,17 @@ def test_a_found_plan_is_kept_when_the_raised_floor_has_none_free_at_the_written
     from planner.plugin.search import SearchResult, _keep_cheapest
 
     low, high = [(0.0, 0.0, 0.0, 0)], [(1.0, 0.0, 0.0, 0)]
-    model = SimpleNamespace(threshold=1.32, min_margin=0.05, exact_levels=True,
-                            written_free=lambda states: states is low)
+    model = SimpleNamespace(min_margin=0.05, exact_levels=True, written_free=lambda states, run: states is low)
+    runner = SimpleNamespace(model=model, run_context=RunContext(threshold=1.32), threshold=1.32)
     settings = ObjectiveSettings(z_tolerance=1e-6)
     found = [(1.0332, 3.0, low, MotionCost(3.0)), (1.3222, 2.0, high, MotionCost(2.0))]
     out = SearchResult("bottleneck", levels=[1.0332, 1.3222, 1.3959], bottleneck=1.3222, floor=1.3222)
-    _keep_cheapest(model, out, found, settings)
+    _keep_cheapest(runner, out, found, settings)
     assert out.states is low and out.min_z == 1.0332
     assert out.bottleneck == 1.0332 and not out.certified
-    assert out.floor == pytest.approx(1.0332 * (1 - 1e-6)) and model.threshold == out.floor
+    assert out.floor == pytest.approx(1.0332 * (1 - 1e-6)) and runner.threshold == out.floor
     # with the free path at the floor, it is the cheapest there that is kept, bottleneck unchanged
-    model.written_free = lambda states: True
+    model.written_free = lambda states, run: True
     out = SearchResult("bottleneck", levels=[1.0332, 1.3222, 1.3959], bottleneck=1.3222, floor=1.3222)
-    _keep_cheapest(model, out, found, settings)
+    _keep_cheapest(runner, out, found, settings)
     assert out.states is high and out.bottleneck == 1.3222

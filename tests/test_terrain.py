@@ -11,7 +11,8 @@ import pinocchio as pin
 import pytest
 
 import stability
-from robots import Environment, FrictionPatch, Obstacle, RigidObject, Scene, Table, box, convex, load_scene
+from robots import (ContactRequest, Environment, FrictionPatch, Leaving, Obstacle, RigidObject, Scene, Table, box,
+                    convex, load_scene)
 from robots.terrain import split_by_patches
 from stability import ContactKind, PointContact
 from stability.errors import GrasplessError
@@ -42,8 +43,8 @@ def pusher(obj: RigidObject, height: float, spacing: float, sign: int = 1) -> tu
 
 def push_z(scene: Scene, height: float = 0.0, spacing: float = 0.1, sign: int = 1) -> float:
     rest = scene.rest_pose(0.0, 0.0, 0.0)
-    problem = scene.contacts(rest.pose, twist=[sign, 0, 0, 0, 0, 0], leaving="drop", follow=True,
-                             extra=pusher(scene.object, height, spacing, sign))
+    request = ContactRequest(Leaving.DROP, pusher(scene.object, height, spacing, sign), follow=True)
+    problem = scene.contacts(rest.pose, twist=[sign, 0, 0, 0, 0, 0], request=request)
     result = stability.evaluate(problem)
     return result.z if result.feasible else -math.inf
 
@@ -92,8 +93,8 @@ def test_across_a_ramp_foot_the_object_rests_on_both():
     assert sorted((s.body, len(s.points_in_object)) for s in supports) == [("ramp", 2), ("table", 2)]
     # Uphill across the crease the pusher presses harder than on the flat; both contacts slide.
     flat = push_z(Scene(CUBE, Environment(Table(0.4)), surface="rotation"), -0.05)
-    problem = scene.contacts(rest.pose, twist=[1, 0, 0, 0, 0, 0], leaving="drop", follow=True,
-                             extra=pusher(CUBE, -0.05, 0.1))
+    problem = scene.contacts(rest.pose, twist=[1, 0, 0, 0, 0, 0],
+                             request=ContactRequest(leaving=Leaving.DROP, follow=True, extra=pusher(CUBE, -0.05, 0.1)))
     assert len(problem.surfaces) == 2 and abs(problem.twist[4]) > 0.1  # the object pitches as it climbs
     assert stability.evaluate(problem).z > flat
 
@@ -151,8 +152,8 @@ def test_follow_leaves_a_flat_push_unchanged_bit_for_bit():
     scene = Scene(CUBE, Environment(Table(0.4)), surface="rotation")
     pose = scene.rest_pose(0.1, 0.2, 0.3).pose
     twist = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.7])  # an arc pushed from the -x face
-    a = scene.contacts(pose, twist=twist, follow=True, extra=pusher(CUBE, 0.0, 0.1))
-    b = scene.contacts(pose, twist=twist, extra=pusher(CUBE, 0.0, 0.1))
+    a = scene.contacts(pose, twist=twist, request=ContactRequest(follow=True, extra=pusher(CUBE, 0.0, 0.1)))
+    b = scene.contacts(pose, twist=twist, request=ContactRequest(extra=pusher(CUBE, 0.0, 0.1)))
     assert a.twist.tobytes() == b.twist.tobytes()
     assert stability.evaluate(a).z == stability.evaluate(b).z > 0
 
@@ -169,8 +170,9 @@ def test_on_a_patch_the_support_has_its_friction():
     (support,) = patched.supports(pose)
     assert support.friction == 0.05 and support.body == "table:ice"
     twist = [1, 0, 0, 0, 0, 0]
-    z = stability.evaluate(patched.contacts(pose, twist=twist, extra=pusher(CUBE, 0.0, 0.1))).z
-    assert z == pytest.approx(stability.evaluate(icy.contacts(pose, twist=twist, extra=pusher(CUBE, 0.0, 0.1))).z,
+    z = stability.evaluate(patched.contacts(pose, twist=twist, request=ContactRequest(extra=pusher(CUBE, 0.0, 0.1)))).z
+    assert z == pytest.approx(stability.evaluate(icy.contacts(pose, twist=twist,
+                                                              request=ContactRequest(extra=pusher(CUBE, 0.0, 0.1)))).z,
                               rel=1e-12)
 
 
@@ -181,7 +183,8 @@ def test_a_support_across_a_patch_edge_is_cut_in_two():
     assert [(s.body, s.friction) for s in supports] == [("table:ice", 0.05), ("table", 0.4)]
     widths = [float(np.ptp(s.points_in_object[:, 0])) for s in supports]
     assert widths == pytest.approx([0.13, 0.07], abs=1e-12)
-    z = stability.evaluate(scene.contacts(pose, twist=[1, 0, 0, 0, 0, 0], extra=pusher(CUBE, 0.0, 0.1))).z
+    z = stability.evaluate(scene.contacts(pose, twist=[1, 0, 0, 0, 0, 0],
+                                          request=ContactRequest(extra=pusher(CUBE, 0.0, 0.1)))).z
     assert math.isfinite(z) and z > 0
 
 

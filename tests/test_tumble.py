@@ -7,7 +7,8 @@ import pytest
 
 import robots
 import stability
-from planner.models.tumble import (bottom_edges, candidate_fingers, choose_fingers, tipping_angle, tumble_pose, tumble_profile, tumble_twist)
+from planner.geometry.edges import bottom_edges, tipping_angle, tumble_pose, tumble_twist
+from planner.models.tumble import candidate_fingers, choose_fingers, tumble_profile
 
 REST = {"position": [0.3, -0.2, 0.5], "rpy": [0, 0, 0.4]}
 

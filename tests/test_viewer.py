@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from conftest import ROOT, offline_page, write_plan
 from planner.cli import main
-from planner.cli.view import load_any_scenario
+from planner.cli.view import viewed_scenario
 from stability import GrasplessError
 
 SCENARIOS = ROOT / "examples" / "scenarios"
@@ -38,7 +38,7 @@ def _check_balance(data: dict) -> None:
     """At every written pose the plan file's forces and their moments about the COM balance gravity
     (in the object's own frame, where the plan writes them) to 1e-5 of the weight; each segment's
     weakest pose has the least z of its poses."""
-    sc = load_any_scenario(data["scenario"])
+    sc = viewed_scenario(data["scenario"])
     weight = sc.object.mass * float(np.linalg.norm(sc.environment.gravity))
     for s in data["segments"]:
         assert len(s["forces"]) == len(s["poses"])
@@ -166,7 +166,7 @@ def test_the_packed_frames_give_back_the_plan(plans):
 
     _, made = plans
     data = json.loads(made["pivot_walk"][0].read_text())
-    page = viewer_data(data, load_any_scenario(data["scenario"]), "pivot_walk")
+    page = viewer_data(data, viewed_scenario(data["scenario"]), "pivot_walk")
     f = page["frames"]
 
     def array(key, dtype, width=1):
@@ -215,7 +215,7 @@ def test_a_tumble_shows_its_pusher_points_outside_the_faces_they_drive(flip, tmp
     from planner.outputs.viewer import viewer_data
 
     data = json.loads(flip.read_text())
-    sc = load_any_scenario(data["scenario"])
+    sc = viewed_scenario(data["scenario"])
     page = viewer_data(data, sc, "flip")
     shape = sc.object.shape
     tumble = next(s for s in page["segments"] if s["mode"] == "tumble")
@@ -259,7 +259,7 @@ def _small_plans() -> dict:
         with tempfile.TemporaryDirectory() as tmp:
             for name, seconds in (("push_around_wall", 0.5), ("pivot_walk", 1.0)):
                 data = write_plan(name, Path(tmp) / f"{name}.json", seconds)
-                _PLANS[name] = (data, load_any_scenario(data["scenario"]))
+                _PLANS[name] = (data, viewed_scenario(data["scenario"]))
     return _PLANS
 
 

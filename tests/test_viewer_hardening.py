@@ -28,7 +28,7 @@ from hypothesis import strategies as st
 
 from conftest import ROOT, offline_page, write_plan
 from planner.cli import main
-from planner.cli.view import load_any_scenario, page
+from planner.cli.view import viewed_scenario, page
 from planner.plans.plan_file import MAX_POSITION, MAX_REACH, check_plan, plan_text, read_plan
 from stability import GrasplessError
 from stability.validation import MAX_MAGNITUDE
@@ -200,7 +200,7 @@ def test_html_in_every_string_of_a_plan_and_its_scenario_runs_in_chromium(plans,
     plan_path, html = tmp_path / "plan.json", tmp_path / "plan.html"
     plan_path.write_text(json.dumps(plan))
     assert main(["view", str(plan_path), "-o", str(html)]) == 0
-    scenario = load_any_scenario(str(scenario_path))
+    scenario = viewed_scenario(str(scenario_path))
     _check_rendered(_render(browser, html), HOSTILE_FILE, _labels(plan), scenario)
     _check_markup(html.read_text(encoding="utf-8"), plan, scenario, HOSTILE_FILE)
 
@@ -217,7 +217,7 @@ def test_plan_html_of_a_scenario_named_with_html_runs_in_chromium(tmp_path, brow
         seconds *= 2
         assert seconds <= 16, "no plan in 8 s"
     plan = json.loads((tmp_path / "plan.json").read_text())
-    scenario = load_any_scenario(str(scenario_path))
+    scenario = viewed_scenario(str(scenario_path))
     _check_rendered(_render(browser, html), HOSTILE_FILE, _labels(plan), scenario)
     _check_markup(html.read_text(encoding="utf-8"), plan, scenario, HOSTILE_FILE)
 
@@ -373,7 +373,7 @@ def test_numbers_at_the_limits_give_a_page_that_holds_them(plans):
     """The limits are what the page can hold: z of 1e12 in float32, finger links of a base 0.9 of
     MAX_REACH from the object in float16 (beyond MAX_REACH: refused, naming the base), a pose at
     MAX_POSITION, forces of MAX_MAGNITUDE (scaled) beside tiny ones. No warning, every number finite."""
-    scenario = load_any_scenario(plans["pivot"]["scenario"])
+    scenario = viewed_scenario(plans["pivot"]["scenario"])
     far = _moved_bases(plans["pivot"], 0.9 * MAX_REACH)
     far = _place(far, ("segments", 0, "pose_z", 0), MAX_MAGNITUDE)
     check_plan(far, "plan.json")
@@ -389,7 +389,7 @@ def test_numbers_at_the_limits_give_a_page_that_holds_them(plans):
     push["segments"][0]["forces"][0]["contacts"][0]["forces_in_object"][0] = [MAX_MAGNITUDE, 1e-300, -MAX_MAGNITUDE]
     push["segments"][0]["z"] = -MAX_MAGNITUDE
     check_plan(push, "plan.json")
-    html = page(push, load_any_scenario(plans["push"]["scenario"]), "push", "plan.json")
+    html = page(push, viewed_scenario(plans["push"]["scenario"]), "push", "plan.json")
     for key, dtype in (("pose", np.float32), ("z", np.float32), ("force", np.float16)):
         assert np.isfinite(_decoded(html, key, dtype)).all(), key
 

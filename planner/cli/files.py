@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from stability import GrasplessError
-from stability.problem_file import file_kind
+from stability.documents import file_kind
 
 
 #: Picture formats ``--plot`` writes (by the file's suffix).

@@ -26,7 +26,8 @@ def check_run(args: argparse.Namespace) -> None:
     :class:`~stability.GrasplessError` naming the option."""
     from planner.plugin.cost import check_strategy
     from planner.plugin.planners import check_planner
-    from planner.scenarios.push import check_seed, check_time
+    from planner.plugin.problem import check_seed
+    from planner.scenarios.push import check_time
 
     if isinstance(getattr(args, "planner", None), str):  # plan has --planner, bench --planners
         try:

@@ -4,13 +4,12 @@ scenario and write the plan file and its picture."""
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 from stability import GrasplessError
-from stability.problem_file import read_document
+from stability.documents import read_document
 
 from planner.plugin.model import MEASURE_LABELS
 from planner.cli.files import PLOT_FORMATS, Output, check_distinct, check_output, write_files
@@ -28,38 +27,55 @@ def run(args: argparse.Namespace) -> int:
     """Run ``graspless plan`` on the parsed ``args``: plan the push or multi-mode scenario, write
     the plan file, its picture and its 3D page, and print one result line; returns the exit status
     (0 solved, 1 not solved)."""
-    from planner.scenarios.modes import is_mode_scenario
-    from planner.plans.push import plan
+    from planner.models.build import build_model
+    from planner.plans.plan import plan
     from planner.plans.plot import plot_plan
-    from planner.models.push import push_model
-    from planner.scenarios.push import load_scenario
+    from planner.scenarios.modes import ModeScenario, load_any_scenario
 
     started = time.perf_counter()  # the time limit covers reading the scenario and its z tables too
-    document = read_document(args.scenario)
-    if is_mode_scenario(document):
-        return _plan_modes(args, document, time.perf_counter() - started)
-    scenario = load_scenario(document, name=args.scenario)
+    scenario = load_any_scenario(read_document(args.scenario), name=args.scenario)
     check_run(args)
     output, picture, html = _plan_outputs(args)
+    base = scenario.base if isinstance(scenario, ModeScenario) else scenario
     try:
         if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
-            print(f"building the z table of {len(scenario.placements)} pusher placements ...", file=sys.stderr)
-        model = push_model(scenario)
-        model.end = end_of(args.time, scenario.time, started)
-        result = plan(scenario, planner=args.planner, time_limit=search_time(args.time, scenario.time, started),
-                      seed=args.seed, model=model, progress=True, strategy=args.strategy)
+            print(f"building {_tables(scenario)} ...", file=sys.stderr)
+        model = build_model(scenario, progress=True)
+        result = plan(scenario, planner=args.planner, time_limit=search_time(args.time, base.time, started),
+                      seed=args.seed, model=model, progress=True, strategy=args.strategy,
+                      end=end_of(args.time, base.time, started))
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()
-    write_plan(data, output, picture, lambda tmp, fmt: plot_plan(result, tmp, fmt), html, scenario, args.scenario)
-    status = "solved" if result.solved else "NOT solved"
-    first = data["first_solution_s"]
-    print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
-          f"(first solution {'-' if first is None else f'{first:.3f}'} s), "
-          f"min {MEASURE_LABELS[data['measure']]} = {format_z(result.min_z)}{_summary(data)}, "
-          f"{len(result.segments)} segments, "
-          f"{result.motion_checks} motion checks")
+    write_plan(data, output, picture, lambda tmp, fmt: plot_plan(data, scenario, tmp, fmt), html, base,
+               args.scenario)
+    print(_result_line(args.scenario, result, data))
     return 0 if result.solved else 1
+
+
+def _tables(scenario) -> str:
+    """What is built before planning ``scenario``, for the progress line."""
+    from planner.scenarios.modes import ModeScenario
+
+    if isinstance(scenario, ModeScenario):
+        return f"the z tables of modes {', '.join(scenario.modes)} on every face"
+    return f"the z table of {len(scenario.placements)} pusher placements"
+
+
+def _result_line(source: str, result, data: dict) -> str:
+    """The one line ``graspless plan`` prints about ``result`` (its plan file ``data``) of the
+    scenario file ``source``."""
+    status = "solved" if result.solved else "NOT solved"
+    if result.multimode:
+        counts = {m: result.modes().count(m) for m in ("push", "tumble", "pivot")}
+        return (f"{source}: {status} by {result.planner} in {result.planning_time_s:.2f} s, "
+                f"min z = {format_z(result.min_z)}{_summary(data)}, modes "
+                + ", ".join(f"{m} x{n}" for m, n in counts.items()))
+    first = data["first_solution_s"]
+    return (f"{source}: {status} by {result.planner} in {result.planning_time_s:.2f} s "
+            f"(first solution {'-' if first is None else f'{first:.3f}'} s), "
+            f"min {MEASURE_LABELS[data['measure']]} = {format_z(result.min_z)}{_summary(data)}, "
+            f"{len(result.segments)} segments, {result.motion_checks} motion checks")
 
 
 def search_time(option: float | None, scenario_time: float, started: float) -> float:
@@ -86,37 +102,6 @@ def _summary(data: dict) -> str:
             f"{c['turning_rad']:.3g} rad turned, {c['replacements']} re-placements")
 
 
-def _plan_modes(args: argparse.Namespace, document: dict, read_s: float) -> int:
-    from planner.plans.modes import plan_modes
-    from planner.models.modes import ModeModel
-    from planner.scenarios.modes import load_mode_scenario
-    from planner.plans.plot import obstacle_corners, plot_mode_plan
-
-    started = time.perf_counter() - read_s  # reading the file counts, these imports do not
-    ms = load_mode_scenario(document, name=args.scenario)
-    check_run(args)
-    output, picture, html = _plan_outputs(args)
-    try:
-        if sys.stderr.isatty():
-            print(f"building the z tables of modes {', '.join(ms.modes)} on every face ...", file=sys.stderr)
-        model = ModeModel(ms, progress=True)
-        model.end = end_of(args.time, ms.base.time, started)
-        result = plan_modes(ms, planner=args.planner, time_limit=search_time(args.time, ms.base.time, started),
-                            seed=args.seed, model=model, progress=True, strategy=args.strategy)
-    except GrasplessError as exc:
-        raise exc.within(source=args.scenario) from None
-    data = result.to_dict()
-    obstacles = obstacle_corners(ms.base.environment)
-    write_plan(data, output, picture,
-               lambda tmp, fmt: plot_mode_plan(data, ms.base.object.shape.vertices, tmp, fmt, obstacles),
-               html, ms.base, args.scenario)
-    status = "solved" if result.solved else "NOT solved"
-    counts = {m: result.modes().count(m) for m in ("push", "tumble", "pivot")}
-    print(f"{args.scenario}: {status} by {result.planner} in {result.planning_time_s:.2f} s, "
-          f"min z = {format_z(result.min_z)}{_summary(data)}, modes " + ", ".join(f"{m} x{n}" for m, n in counts.items()))
-    return 0 if result.solved else 1
-
-
 def _plan_outputs(args: argparse.Namespace) -> tuple[Output | None, Output | None, Output | None]:
     """``--output``, ``--plot`` and ``--html`` of ``plan``, checked before any work (also against
     each other and the scenario file)."""
@@ -129,20 +114,19 @@ def _plan_outputs(args: argparse.Namespace) -> tuple[Output | None, Output | Non
 
 def write_plan(data: dict, output: Output | None, picture: Output | None, draw, html: Output | None = None,
                scenario=None, source: str | None = None) -> None:
-    """The plan file, its picture and its 3D page (:mod:`planner.outputs.viewer`), renamed into place
-    only when all exist.
-
-    Args:
-        data: the plan as a dict (``to_dict()`` of the result), written as JSON
-        output: the plan file (``--output``), or None
-        picture: the picture (``--plot``), or None
-        draw: ``draw(path, format)`` writes the picture to ``path`` in ``format`` (``"png"``, ...)
-        html: the 3D page (``--html``), or None
-        scenario: the push scenario the page shows (a mode scenario's ``base``)
-        source: the scenario file, whose stem titles the page (needed with ``html``)
-    """
+    """The plan file ``data`` (the plan's ``to_dict()``, checked and written as JSON by
+    :func:`planner.plans.plan_file.plan_text`) at ``output``, its picture at ``picture`` (``draw``,
+    called as ``draw(path, format)``, writes it, ``format`` ``"png"``, ...) and its 3D page at ``html``
+    (:mod:`planner.outputs.viewer`, of the push ``scenario``, a mode scenario's ``base``, titled by
+    the stem of the scenario file ``source``); each output None when not asked for, and renamed into
+    place only when all exist."""
     from planner.cli.view import page
+    from planner.plans.plan_file import plan_text
 
-    write_files([(output, lambda tmp: tmp.write_text(json.dumps(data, indent=1) + "\n")),
-                  (picture, lambda tmp: draw(tmp, picture.path.suffix.lower()[1:])),
-                  (html, lambda tmp: tmp.write_text(page(data, scenario, Path(source).stem), encoding="utf-8"))])
+    try:  # the viewer's checks, before any file is written
+        text = plan_text(data)
+    except GrasplessError as exc:
+        raise exc.within(source=source) from None
+    write_files([(output, lambda tmp: tmp.write_text(text)),
+                 (picture, lambda tmp: draw(tmp, picture.path.suffix.lower()[1:])),
+                 (html, lambda tmp: tmp.write_text(page(data, scenario, Path(source).stem), encoding="utf-8"))])

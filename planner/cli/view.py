@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 
 from stability import GrasplessError
-from stability.problem_file import read_document
+from stability.documents import read_document
 
 from planner.cli.files import check_distinct, check_output, write_files
 from planner.plans.plan_file import read_plan
@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
         raise GrasplessError(f"Expected the plan's scenario file {source!r}, got no such file (give --scenario FILE)",
                              "scenario", args.plan)
     check_distinct([output], [("plan file", args.plan), ("scenario file", source)])
-    scenario = load_any_scenario(source)
+    scenario = viewed_scenario(source)
     html = page(plan, scenario, Path(source).stem, args.plan)
     write_files([(output, lambda tmp: tmp.write_text(html, encoding="utf-8"))])
     print(f"{args.plan}: {len(plan['segments'])} segments, {sum(len(s['poses']) for s in plan['segments'])} poses "
@@ -37,15 +37,13 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def load_any_scenario(source: str):
-    """The push scenario of the push or mode scenario file ``source`` (a mode scenario's ``base``)."""
-    from planner.scenarios.modes import is_mode_scenario, load_mode_scenario
-    from planner.scenarios.push import load_scenario
+def viewed_scenario(source: str):
+    """The push scenario the page shows of the push or mode scenario file ``source`` (a mode
+    scenario's ``base``)."""
+    from planner.scenarios.modes import ModeScenario, load_any_scenario
 
-    document = read_document(source)
-    if is_mode_scenario(document):
-        return load_mode_scenario(document, name=source).base
-    return load_scenario(document, name=source)
+    scenario = load_any_scenario(read_document(source), name=source)
+    return scenario.base if isinstance(scenario, ModeScenario) else scenario
 
 
 def page(plan: dict, scenario, title: str, source: str | None = None) -> str:

@@ -21,7 +21,7 @@ from robots.shapes import Shape
 from stability.errors import GrasplessError
 
 from planner.geometry.planar import se3
-from planner.models.tumble import TumbleEdge, bottom_edges, tumble_pose
+from planner.geometry.edges import TumbleEdge, bottom_edges, tumble_pose
 
 #: ``|n · m|`` above this: two face normals are the same direction.
 SAME = 1 - 1e-9

@@ -11,7 +11,7 @@ pushed along is then a contact of the measure, not ignored.
 
 The object rests on whatever supports it at each pose (:meth:`robots.Scene.rest_pose`): the table,
 ramps, platforms, tilted across the crease at a ramp's foot; the push twist follows the supports
-(``Scene.contacts(follow=True)``). A pose with no rest is invalid, and so is a motion whose COM
+(``ContactRequest(follow=True)``). A pose with no rest is invalid, and so is a motion whose COM
 height jumps between two sampled poses by more than the steepest support allows (a step: the object
 cannot be pushed up or dropped down it).
 
@@ -34,11 +34,15 @@ import pinocchio as pin
 
 import stability
 from stability import Problem
+from robots import ContactRequest
 from robots.terrain import MAX_SUPPORT_TILT, RestPose, climbable
+from stability.cache import BoundedCache
 from stability.errors import GrasplessError
+
 from planner.geometry import dubins
-from planner.models.push import Motion, PushModel, inside_bounds
-from planner.plugin.model import margin_of
+from planner.models.collisions import inside_bounds
+from planner.models.push import Motion, PushModel
+from planner.plugin.model import RunContext, margin_of
 
 #: Pose z values kept (an exact cache: cleared when full).
 POSE_CACHE = 200_000
@@ -61,8 +65,9 @@ class LiveStabilityModel(PushModel):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self._z: dict[tuple, float] = {}  # (x, y, yaw, placement, kind) -> z
-        self._by_content: dict[tuple, float] = {}  # (placement, kind, gravity, supports), bit for bit -> z
+        self._z: BoundedCache[float] = BoundedCache(POSE_CACHE)  # (x, y, yaw, placement, kind) -> z
+        # (placement, kind, gravity, supports), bit for bit -> z
+        self._by_content: BoundedCache[float] = BoundedCache(POSE_CACHE)
         self._partial: set[tuple] = set()  # motion keys whose margin stopped below a bound
         self.live_evaluations = 0  # z evaluated (misses of both caches)
         self.pose_evaluations = 0  # poses whose problem was looked at (misses of the pose cache)
@@ -70,13 +75,13 @@ class LiveStabilityModel(PushModel):
         self.exact_levels = not self.scenario.environment.obstacles and not self.scenario.environment.table.patches
         #: The share of the time the search keeps for :meth:`written_free` (z at the plan file's poses).
         self.written_reserve = 0.0 if self.exact_levels else WRITTEN_RESERVE
-        self._rests: dict[tuple, RestPose] = {}
+        self._rests: BoundedCache[RestPose] = BoundedCache(POSE_CACHE)
         sc = self.scenario
         #: Whether the object can be pushed onto an obstacle (an upward face reaching down to at most its
         #: own height above the table): the z table's plan is then a warm start (planner.plans.push).
         self.terrain = any(climbable(o, sc.environment.table.height, float(np.ptp(sc.object.shape.vertices[:, 2])))
                            for o in sc.environment.obstacles)
-        self._supports: dict[tuple, tuple | None] = {}  # (x, y, yaw) -> the supports there (coal)
+        self._supports: BoundedCache[tuple | None] = BoundedCache(POSE_CACHE)  # (x, y, yaw) -> the supports (coal)
         self._sphere = coal.Sphere(max(sc.pusher_radius, 1e-9))
         self._bodies = sc.environment.bodies()
         self._boxes = [None] + [o.bounding_box() for o in sc.environment.obstacles]  # the table first, unbounded
@@ -104,9 +109,7 @@ class LiveStabilityModel(PushModel):
         key = (x, y, yaw)
         hit = self._rests.get(key)
         if hit is None:
-            if len(self._rests) >= POSE_CACHE:
-                self._rests.clear()
-            hit = self._rests[key] = self.scenario.scene.rest_pose(x, y, yaw)
+            hit = self._rests.put(key, self.scenario.scene.rest_pose(x, y, yaw))
         return hit
 
     def _supports_at(self, x: float, y: float, yaw: float) -> tuple | None:
@@ -122,9 +125,7 @@ class LiveStabilityModel(PushModel):
                 hit = tuple(self.scenario.scene.supports(rest.pose))
             except GrasplessError:  # overlapping a body: the collision check refuses the pose too
                 hit = None
-            if len(self._supports) >= POSE_CACHE:
-                self._supports.clear()
-            self._supports[key] = hit
+            self._supports.put(key, hit)
         return hit
 
     def pose3(self, x: float, y: float, yaw: float) -> pin.SE3 | None:
@@ -177,17 +178,12 @@ class LiveStabilityModel(PushModel):
                     if known_only:
                         return None
                     self.live_evaluations += 1
-                    z = self._evaluate(lambda: self._problem(pose, supports, placement, kind))
-                    if len(self._by_content) >= POSE_CACHE:
-                        self._by_content.clear()
-                    self._by_content[content] = z
+                    z = self._by_content.put(content, self._evaluate(lambda: self._problem(pose, supports,
+                                                                                           placement, kind)))
         if is_open:
             self._open_z[placement, kind] = z
         self.pose_evaluations += 1
-        if len(self._z) >= POSE_CACHE:
-            self._z.clear()
-        self._z[key] = z
-        return z
+        return self._z.put(key, z)
 
     def pose_problem(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> Problem | None:
         """The problem :meth:`pose_z` evaluates at the pose (``x`` [m], ``y`` [m], ``yaw`` [rad]) in the
@@ -206,7 +202,7 @@ class LiveStabilityModel(PushModel):
         """The problem at a settled pose with the scene's supports there: the object alone
         (``placement`` -1) or pushed along a segment of ``kind`` (None: held at rest)."""
         if placement < 0:
-            return self.scenario.scene.contacts(pose, supports=supports)
+            return self.scenario.scene.contacts(pose, request=ContactRequest(supports=supports))
         p = self.scenario.placements[placement]
         return self.problem(p, np.zeros(6) if kind is None else self.twist(p, kind), pose, supports)
 
@@ -225,31 +221,28 @@ class LiveStabilityModel(PushModel):
 
     # --- motions -------------------------------------------------------------------------------
 
-    def _bound(self) -> float:
-        """Margins below this make a motion invalid: the threshold and min_margin (and 0)."""
-        return max(self.threshold, self.min_margin, 0.0)
-
-    def known(self, a: tuple, b: tuple) -> bool:
-        """Whether :meth:`motion` from state ``a`` to ``b`` is answered from its cache (a partial margin
-        only below the bound it stopped at)."""
+    def known(self, a: tuple, b: tuple, bound: float = 0.0) -> bool:
+        """Whether :meth:`motion` from state ``a`` to ``b`` under ``bound`` is answered from its cache
+        (a partial margin only below the bound it stopped at)."""
         key = (*a, *b)
         hit = self._cache.get(key)
-        return hit is not None and (key not in self._partial or hit.margin < self._bound())
+        return hit is not None and (key not in self._partial or hit.margin < bound)
 
-    def motion(self, a: tuple, b: tuple) -> Motion:
+    def motion(self, a: tuple, b: tuple, bound: float = 0.0) -> Motion:
+        """The motion from state ``a`` to ``b``, its margin evaluated until a pose below ``bound``
+        (the least margin a valid motion has: below it the motion is invalid whatever the rest),
+        cached with that partial margin for the same question."""
         key = (*a, *b)
         hit = self._cache.get(key)
-        if hit is not None and (key not in self._partial or hit.margin < self._bound()):
+        if hit is not None and (key not in self._partial or hit.margin < bound):
             return hit
         self._partial.discard(key)
-        motion = self._motion(a, b)
-        if motion.margin < self._bound():  # _margin stopped at its first pose below the bound
+        motion = self._motion(a, b, bound)
+        if len(self._cache) >= self._cache.size and key not in self._cache:
+            self._partial.clear()  # the cache is emptied by this put
+        if motion.margin < bound:  # _margin stopped at its first pose below the bound
             self._partial.add(key)
-        if len(self._cache) > 500_000:
-            self._cache.clear()
-            self._partial.clear()
-        self._cache[key] = motion
-        return motion
+        return self._cache.put(key, motion)
 
     def poses(self, motion: Motion, step: float | None = None) -> list[np.ndarray]:
         """:meth:`PushModel.poses` of ``motion`` (no point moving more than ``step`` [m] between two,
@@ -305,11 +298,10 @@ class LiveStabilityModel(PushModel):
         return not any(low[0] - reach < x < high[0] + reach and low[1] - reach < y < high[1] + reach
                        for low, high in self._open_boxes)
 
-    def _margin(self, motion: Motion) -> float:
+    def _margin(self, motion: Motion, bound: float) -> float:
         """The least live z over the motion's sampled poses (and at rest at its start if the
-        pusher is re-placed there), stopping at the first pose below :meth:`_bound`; on open ground
+        pusher is re-placed there), stopping at the first pose below ``bound``; on open ground
         (:meth:`open_ground`) one pose per segment is all it takes."""
-        bound = self._bound()
         margin = math.inf
         if motion.replaced:
             margin = self.replacement_margin(motion)
@@ -362,13 +354,13 @@ class LiveStabilityModel(PushModel):
         x, y, h = motion.start
         return self.rest_z(float(x), float(y), float(self.yaw(h, motion.placement)))
 
-    def motion_margin(self, s1, s2) -> float:
-        """The margin of the motion from OMPL state ``s1`` to ``s2`` (live; see :meth:`_margin`);
-        -inf for the padding placement index."""
+    def motion_margin(self, s1, s2, run: RunContext) -> float:
+        """The margin of the motion from OMPL state ``s1`` to ``s2`` under ``run`` (live, evaluated
+        until a pose below the run's bound; see :meth:`_margin`); -inf for the padding placement index."""
         a, b = self.values(s1), self.values(s2)
         if max(a[3], b[3]) >= len(self._offsets):
             return -math.inf
-        return self.motion(a, b).margin
+        return self.motion(a, b, run.bound(self.min_margin)).margin
 
     # --- collisions -----------------------------------------------------------------------------
 
@@ -428,25 +420,26 @@ class LiveStabilityModel(PushModel):
             previous = (x, y, yaw, height)
         return True
 
-    def lift(self, states: list[tuple]) -> list[tuple] | None:
-        """:meth:`PushModel.lift` of ``states`` on the flat table alone, else None. Weaves are the flat
-        table's answer to straights weaker than arcs; with obstacles or patches a live z is not its
-        kind's table value, so there is nothing to lift by."""
-        return super().lift(states) if self.exact_levels else None
+    def lift(self, states: list[tuple], run: RunContext) -> list[tuple] | None:
+        """:meth:`PushModel.lift` of ``states`` under ``run`` on the flat table alone, else None.
+        Weaves are the flat table's answer to straights weaker than arcs; with obstacles or patches a
+        live z is not its kind's table value, so there is nothing to lift by."""
+        return super().lift(states, run) if self.exact_levels else None
 
     def lift_level(self, floor: float) -> float | None:
+        """:meth:`PushModel.lift_level` of ``floor`` on the flat table alone, else None."""
         return super().lift_level(floor) if self.exact_levels else None
 
-    def written_free(self, states: list[tuple]) -> bool:
+    def written_free(self, states: list[tuple], run: RunContext) -> bool:
         """Whether the path ``states`` ((x, y, heading, placement) tuples) is collision-free at the
         poses a plan file gets (see :meth:`PushModel.written_free`), and
-        every written pose's live z at least the threshold: the plan holds where it is written,
+        every written pose's live z at least ``run``'s bound: the plan holds where it is written,
         not only where it was checked (a pose between two checks can be a tipping point)."""
-        if not super().written_free(states):
+        if not super().written_free(states, run):
             return False
-        bound = self._bound()
+        bound = run.bound(self.min_margin)
         for a, b in zip(states, states[1:]):
-            motion = self.motion(a, b)
+            motion = self.motion(a, b, bound)
             if motion.margin < bound or not self.written_poses_hold(motion, bound):
                 return False
         return True

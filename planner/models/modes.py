@@ -25,29 +25,35 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from dataclasses import dataclass, field
 
 import coal
 import numpy as np
 import pinocchio as pin
+from ompl import base as ob
 from tqdm import tqdm
 
 import robots
 import stability
 from robots.scene_file import nested
+from stability.cache import BoundedCache
 from stability.errors import GrasplessError
 
 from planner.geometry import faces as fc
 from planner.geometry.planar import compose, inverse, se3
 from planner.models.live import WRITTEN_RESERVE, LiveStabilityModel, open_boxes, open_mask
-from planner.models.pivot import PivotModel, PivotMotion, edge_frame, pivot_models, signature
+from planner.geometry.edges import edge_frame
+from planner.models.pivot import PivotModel, PivotMotion, pivot_models, signature
 from planner.models.push import Motion, PushModel, distinct_levels, z_text
 from planner.models.tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
 from planner.plugin.cost import MotionCost, path_cost
-from planner.plugin.model import MarginModel, margin_of
+from planner.plugin.model import Endpoints, MarginModel, RunContext, discrete_space, margin_of
 from planner.scenarios.modes import ModeScenario
 from planner.scenarios.push import check_prism, pusher_placements
+
+
+#: Motions and rests kept (exact caches: emptied when full).
+MOTION_CACHE = REST_CACHE = 200_000
 
 
 @dataclass(frozen=True)
@@ -140,15 +146,11 @@ class ModeModel(MarginModel):
         # [m] The object's reach from its COM in any orientation (a tumble turns it), and the tolerance.
         self._open_reach = float(np.linalg.norm(sc.object.shape.vertices, axis=1).max()) + 2 * sc.scene.contact_tolerance
         self._rest_scenes = [dataclasses.replace(sc.scene, object=fm.object) for fm in self.faces]
-        self._rests: dict[tuple, float] = {}  # (face, x, y, yaw) -> live z at rest
-        self._cache: dict[tuple, ModeMotion] = {}
+        self._rests: BoundedCache[float] = BoundedCache(REST_CACHE)  # (face, x, y, yaw) -> live z at rest
+        # (a, b, threshold) -> the motion: above 0, the cheapest option that keeps the threshold.
+        self._cache: BoundedCache[ModeMotion] = BoundedCache(MOTION_CACHE)
         self.checks = 0
         self.evaluations = 0
-        # The threshold (MarginModel): above 0, a motion between two states is the cheapest option that keeps it.
-        self.threshold = 0.0
-        self.deadline: float | None = None
-        #: [s, perf_counter] past it, motions not evaluated yet are refused (set by ``graspless plan``).
-        self.end: float | None = None
 
     def _face_modes(self, face: fc.Face, table_only: robots.Environment, tumble_cache: dict) -> FaceModes:
         """z at rest on ``face``, its push model, its pivot models and its tumbles (their finger points
@@ -168,7 +170,7 @@ class ModeModel(MarginModel):
                 fm.notes.append(f"push: {exc.message}")
         if "pivot" in ms.modes:
             models = pivot_models(scene, self.table_height, ms.pivot_fingers, ms.pivot_tilt, ms.pivot_max_turn,
-                                  ms.pivot_samples, sc.collision_step)
+                                  ms.pivot_samples, self.resolution)
             fm.pivots = [m for m in models if m.usable]
             if not fm.pivots:
                 why = "; ".join(sorted({r.split(";")[0][:90] for m in models for r in m.reasons.values() if r}))
@@ -222,9 +224,7 @@ class ModeModel(MarginModel):
                 z = fm.push.rest_z(x, y, yaw)
             else:
                 z = self._rest_scenes[face].rest(x, y, yaw).z
-            if len(self._rests) > 200_000:
-                self._rests.clear()
-            self._rests[key] = z
+            self._rests.put(key, z)
         return z
 
     def rest_problem(self, face: int, s):
@@ -295,26 +295,25 @@ class ModeModel(MarginModel):
 
     # --- motions --------------------------------------------------------------------------------
 
-    def continuous(self, hold: Hold, s1: np.ndarray, s2: np.ndarray) -> Part:
+    def continuous(self, hold: Hold, s1: np.ndarray, s2: np.ndarray, threshold: float) -> Part:
         """The continuous part of ``hold`` from the planar pose ``s1`` to ``s2`` (x [m], y [m], yaw
-        [rad] of the face frame): a push (its heading the yaw plus the placement's offset) or a pivot
-        motion (:meth:`planner.models.pivot.PivotModel.steer`, with the floor as soon as the threshold
-        is above 0; with live stability its z is -inf off open ground)."""
+        [rad] of the face frame): a push (its heading the yaw plus the placement's offset; its margin
+        evaluated down to ``min_margin``) or a pivot motion
+        (:meth:`planner.models.pivot.PivotModel.steer`, with the floor as soon as ``threshold`` is
+        above 0; with live stability its z is -inf off open ground)."""
         fm = self.faces[hold.face]
         if hold.mode == "push":
             pm = fm.push
             off = pm.scenario.placements[hold.index].heading_offset
-            m = pm.motion((s1[0], s1[1], s1[2] + off, hold.index), (s2[0], s2[1], s2[2] + off, hold.index))
+            m = pm.motion((s1[0], s1[1], s1[2] + off, hold.index), (s2[0], s2[1], s2[2] + off, hold.index),
+                          max(pm.min_margin, 0.0))
             return Part("push", hold.face, m.margin, s1, s2, hold, push=m)
         objective = self.ms.base.objective
-        floor = self._floor() if self.threshold > 0 else None
+        floor = max(self.min_margin, threshold) if threshold > 0 else None
         m = fm.pivots[hold.index].steer(s1, s2, floor, lambda walked, turning, phases: objective.total(
             MotionCost(walked, turning, pivot_phases=phases)))
         part = Part("pivot", hold.face, m.margin, s1, s2, hold, pivot=m)
         return part if not self.live else dataclasses.replace(part, z=self._table_z(m.margin, self._face_poses(part)))
-
-    def _floor(self) -> float:
-        return max(self.min_margin, self.threshold)
 
     @staticmethod
     def part_terms(part: Part) -> MotionCost:
@@ -325,34 +324,18 @@ class ModeModel(MarginModel):
             return MotionCost(part.pivot.length, part.pivot.turning, pivot_phases=len(part.pivot.phases))
         return MotionCost(tumbles=1) if part.kind == "tumble" else MotionCost()
 
-    def motion(self, a: tuple, b: tuple) -> ModeMotion:
-        """The motion from state ``a`` to ``b`` ((x, y, yaw, hold) each), cached.
+    def motion(self, a: tuple, b: tuple, run: RunContext) -> ModeMotion:
+        """The motion from state ``a`` to ``b`` ((x, y, yaw, hold) each) under ``run``, cached.
 
-        Of the options (a tumble first or last), the one chosen is: with the threshold at 0, the
-        valid one with the largest margin, then the fewest parts; above 0, the cheapest valid one.
+        Of the options (a tumble first or last), the one chosen is: with the run's threshold at 0,
+        the valid one with the largest margin, then the fewest parts; above 0, the cheapest valid one.
         """
-        key = (*a, *b, self.threshold)
+        key = (*a, *b, run.threshold)
         hit = self._cache.get(key)
         if hit is not None:
             return hit
         self.evaluations += 1
-        h1, h2 = self.hold(a[3]), self.hold(b[3])
-        s1, s2 = np.array(a[:3]), np.array(b[:3])
-        options: list[list[Part]] = []
-        replaced = MotionCost()
-        if h1.face == h2.face:
-            parts = [] if h1 == h2 else [Part("rest", h1.face, self.rest_z(h1.face, s1), s1, s1)]
-            replaced = MotionCost(replacements=int(h1 != h2))
-            options.append(parts + [self.continuous(h2, s1, s2)])
-        else:
-            f = self.faces[h1.face]
-            for t, choice in f.tumbles:
-                if self.face_of[t.target] != h2.face:
-                    continue
-                first = self._tumble_at(s1, h1.face, h2.face, t, choice)
-                options.append(first + [self.continuous(h2, first[-1].end, s2)])
-                pre = compose(s2, inverse(t.transform))
-                options.append([self.continuous(h1, s1, pre)] + self._tumble_at(pre, h1.face, h2.face, t, choice))
+        options, replaced = self._options(a, b, run.threshold)
         # The best valid option: judging only the best margin would refuse a motion whose other
         # option (tumble first instead of last) stays in the bounds.
         objective = self.ms.base.objective
@@ -360,17 +343,34 @@ class ModeModel(MarginModel):
         for parts in options:
             terms = path_cost(map(self.part_terms, parts)) + replaced
             margin = float(min(p.z for p in parts))
-            order = (-objective.total(terms), margin) if self.threshold > 0 else (margin, -len(parts))
+            order = (-objective.total(terms), margin) if run.threshold > 0 else (margin, -len(parts))
             scored.append((order, parts, margin, terms))
         motion = ModeMotion((), -math.inf, False)
         for _, parts, margin, terms in sorted(scored, key=lambda item: item[0], reverse=True):
-            if self.margin_ok(margin) and all(self.part_free(p) for p in parts):
+            if self.margin_ok(margin, run) and all(self.part_free(p) for p in parts):
                 motion = ModeMotion(tuple(parts), margin, True, terms)
                 break
-        if len(self._cache) > 200_000:
-            self._cache.clear()
-        self._cache[key] = motion
-        return motion
+        return self._cache.put(key, motion)
+
+    def _options(self, a: tuple, b: tuple, threshold: float) -> tuple[list[list[Part]], MotionCost]:
+        """The candidate part sequences from state ``a`` to ``b`` (a re-placement and the continuous
+        part on one face; a tumble first or last between two faces) and the re-placement's cost."""
+        h1, h2 = self.hold(a[3]), self.hold(b[3])
+        s1, s2 = np.array(a[:3]), np.array(b[:3])
+        options: list[list[Part]] = []
+        if h1.face == h2.face:
+            parts = [] if h1 == h2 else [Part("rest", h1.face, self.rest_z(h1.face, s1), s1, s1)]
+            options.append(parts + [self.continuous(h2, s1, s2, threshold)])
+            return options, MotionCost(replacements=int(h1 != h2))
+        for t, choice in self.faces[h1.face].tumbles:
+            if self.face_of[t.target] != h2.face:
+                continue
+            first = self._tumble_at(s1, h1.face, h2.face, t, choice)
+            options.append(first + [self.continuous(h2, first[-1].end, s2, threshold)])
+            pre = compose(s2, inverse(t.transform))
+            options.append([self.continuous(h1, s1, pre, threshold),
+                            *self._tumble_at(pre, h1.face, h2.face, t, choice)])
+        return options, MotionCost()
 
     def _tumble_at(self, at: np.ndarray, face: int, target: int, t: fc.Tumble, choice: TumbleChoice) -> list[Part]:
         """Rest, tumble from the planar pose ``at`` on ``face``, rest on ``target``."""
@@ -381,13 +381,66 @@ class ModeModel(MarginModel):
         return [Part("rest", face, self.rest_z(face, at), at, at), tumble,
                 Part("rest", target, self.rest_z(target, land), land, land)]
 
-    def motion_margin(self, s1, s2) -> float:
-        """The margin of the motion (:meth:`motion`) from OMPL state ``s1`` to ``s2``; -inf where
-        either hold does not exist."""
+    def motion_margin(self, s1, s2, run: RunContext) -> float:
+        """The margin of the motion (:meth:`motion`) from OMPL state ``s1`` to ``s2`` under ``run``;
+        -inf where either hold does not exist."""
         a, b = self.values(s1), self.values(s2)
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
             return -math.inf
-        return self.motion(a, b).margin
+        return self.motion(a, b, run).margin
+
+    # --- the OMPL protocol: space, endpoints, samples, plan parts ----------------------------------
+
+    @property
+    def resolution(self) -> float:
+        """[m] the most any point of the object, a pusher or a finger link moves between two checked
+        poses: the base scenario's ``collision_step``."""
+        return self.ms.base.collision_step
+
+    def space(self, bounds=None):
+        """``compound(SE2 of the face frame, Discrete(holds))`` within the base scenario's bounds
+        (or ``bounds``, [[x_min, x_max], [y_min, y_max]] [m])."""
+        sc = self.ms.base
+        return discrete_space(ob.SE2StateSpace(), sc.bounds if bounds is None else bounds, len(self.holds),
+                              sc.object.shape.size)
+
+    def endpoints(self) -> Endpoints:
+        """The start and goal on their faces, one candidate per hold of the face; OMPL's SE2
+        distance is ``|dxy| + 0.5 |dyaw|``, so the goal threshold bounds both tolerances."""
+        ms, sc = self.ms, self.ms.base
+
+        def entries(pose, face) -> list[tuple]:
+            k = self.face_of[face.index]
+            return [(float(pose[0]), float(pose[1]), float(pose[2]), h) for h, hold in enumerate(self.holds)
+                    if hold.face == k]
+
+        def notes(face) -> str:
+            return "; ".join(self.faces[self.face_of[face.index]].notes) or "no hold is collision-free there"
+
+        return Endpoints(
+            entries(sc.start, ms.start_face), entries(sc.goal, ms.goal_face),
+            min(sc.position_tolerance, 0.5 * sc.yaw_tolerance),
+            f"Expected a start pose on face {ms.start_face.label!r} where the object is free and some hold is "
+            f"usable, got none ({notes(ms.start_face)})",
+            f"Expected a goal pose on face {ms.goal_face.label!r} where the object is free and some hold is "
+            f"usable, got none ({notes(ms.goal_face)})")
+
+    def sample(self, a: tuple, b: tuple, run: RunContext | None = None) -> list[pin.SE3]:
+        """``world_T_object`` along the motion from state ``a`` to ``b`` (under ``run``, default a fresh
+        one) at the model's :attr:`resolution`: each push's poses, each tumble's and pivot's."""
+        out = []
+        for part in self.motion(a, b, RunContext() if run is None else run).parts:
+            if part.kind == "push":
+                pm = self.faces[part.face].push
+                out += [self.world_pose(part.face, p) for poses in pm.poses(part.push) for p in poses]
+            elif part.kind != "rest":
+                out += self.part_poses(part)
+        return out
+
+    def segments(self, states: list[tuple], run: RunContext) -> list[Part]:
+        """The plan's parts along the path ``states`` under ``run`` (its threshold, as the search left
+        it): rests, pushes, tumbles and pivot motions in order."""
+        return [part for a, b in zip(states, states[1:]) for part in self.motion(a, b, run).parts]
 
     # --- the bottleneck search and the motion cost ---------------------------------------------
 
@@ -408,16 +461,16 @@ class ModeModel(MarginModel):
         floor = max(self.min_margin, 1e-12)
         return [floor, *(z for z in levels if z > floor * (1 + 1e-9))]
 
-    def written_free(self, states: list[tuple]) -> bool:
+    def written_free(self, states: list[tuple], run: RunContext) -> bool:
         """Whether every push of the path ``states`` ((x, y, yaw, hold) tuples) is collision-free at
         the poses a plan file writes (:attr:`PushModel.written_step` apart, denser than
         the checks: a push grazing an obstacle can overlap it between two checks) and, with live
         stability, keeps z at least the threshold there
         (:meth:`planner.models.live.LiveStabilityModel.written_free`). Tumbles and pivots are
-        checked at their written poses already."""
-        bound = max(self.threshold, self.min_margin, 0.0)
+        checked at their written poses already. ``run`` gives the bound."""
+        bound = run.bound(self.min_margin)
         for a, b in zip(states, states[1:]):
-            for part in self.motion(a, b).parts:
+            for part in self.motion(a, b, run).parts:
                 if part.kind != "push":
                     continue
                 push = self.faces[part.face].push
@@ -427,14 +480,15 @@ class ModeModel(MarginModel):
                     return False
         return True
 
-    def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
-        """(valid, margin, cost terms) of the motion from ``a`` to ``b``, (x, y, yaw, hold) tuples each;
-        (False, -inf, infinite cost) where either hold does not exist."""
+    def check(self, a: tuple, b: tuple, run: RunContext) -> tuple[bool, float, MotionCost]:
+        """(valid, margin, cost terms) of the motion from ``a`` to ``b``, (x, y, yaw, hold) tuples each,
+        under ``run``; (False, -inf, infinite cost) where either hold does not exist, or past the
+        run's ``end`` for a motion not evaluated before."""
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
             return False, -math.inf, MotionCost(math.inf)
-        if self.end is not None and time.perf_counter() > self.end and (*a, *b, self.threshold) not in self._cache:
+        if run.end is not None and run.ended() and (*a, *b, run.threshold) not in self._cache:
             return False, -math.inf, MotionCost(math.inf)
-        motion = self.motion(a, b)
+        motion = self.motion(a, b, run)
         return motion.valid, motion.margin, motion.terms
 
     @property
@@ -442,13 +496,13 @@ class ModeModel(MarginModel):
         """The least z any motion must keep: the base scenario's ``min_margin``."""
         return self.ms.base.min_margin
 
-    def motion_terms(self, s1, s2) -> MotionCost:
-        """The motion-cost terms of the motion from OMPL state ``s1`` to ``s2`` (an infinite length
-        where either hold does not exist)."""
+    def motion_terms(self, s1, s2, run: RunContext) -> MotionCost:
+        """The motion-cost terms of the motion from OMPL state ``s1`` to ``s2`` under ``run`` (an
+        infinite length where either hold does not exist)."""
         a, b = self.values(s1), self.values(s2)
         if self.hold(a[3]) is None or self.hold(b[3]) is None:
             return MotionCost(math.inf)
-        return self.motion(a, b).terms
+        return self.motion(a, b, run).terms
 
     @staticmethod
     def cost_bound(s1, s2) -> float:
@@ -542,7 +596,7 @@ class ModeModel(MarginModel):
             (f.p_in_object - radius * fm.scene.contact_normal(f))[None, :] for f in choice.fingers]
         r = _axis_distance(np.vstack(points), t.edge.point_in_object, t.edge.axis_in_object) + radius
         profile = choice.profile.angles
-        n = max(1, math.ceil((profile[-1] - profile[0]) * r / self.ms.base.collision_step))
+        n = max(1, math.ceil((profile[-1] - profile[0]) * r / self.resolution))
         return np.unique(np.concatenate([profile, np.linspace(profile[0], profile[-1], n + 1)]))
 
     def phase_count(self, part: Part, phase) -> int:
@@ -563,7 +617,7 @@ class ModeModel(MarginModel):
         grid = model.link_grid(phase.key)[0]
         links = len(grid) if phase.kind.startswith("tilt") or len(grid) < 2 else \
             math.ceil(angle / abs(grid[1] - grid[0]) - 1e-9) + 1
-        return max(model.samples, links, math.ceil(angle * r / self.ms.base.collision_step) + 1)
+        return max(model.samples, links, math.ceil(angle * r / self.resolution) + 1)
 
 
 def _axis_distance(points: np.ndarray, point: np.ndarray, axis: np.ndarray) -> float:

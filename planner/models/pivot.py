@@ -35,32 +35,13 @@ from stability.errors import GrasplessError
 
 from planner.geometry.planar import compose, inverse, se3, wrap
 from planner.plugin.model import margin_of
-from planner.models.tumble import FACE_CLEARANCE, TumbleEdge, bottom_edges, tumble_pose, tumble_twist
+from planner.geometry.edges import TumbleEdge, bottom_edges, edge_ends, edge_frame, tumble_pose, tumble_twist
+from planner.models.tumble import FACE_CLEARANCE
+from planner.scenarios.modes import PivotFinger
 
 PHASE_KINDS = ("tilt_up", "tilt_down", "A+", "A-", "B+", "B-")
 #: Refinements of a phase's link grid at most (each sets the count from the largest link motion).
 LINK_REFINEMENTS = 4
-
-
-@dataclass(frozen=True)
-class PivotFinger:
-    """One holding finger, relative to the pivot edge.
-
-    ``face`` is ``"back"`` (the side face opposite the tilt: it stops the object falling back)
-    or ``"front"`` (the side face above the edge); ``height`` the contact's height as a fraction
-    of the object's height at rest (0 < h < 1), centred along the edge; ``base_in_hold`` [m] the
-    base position in the hold frame; ``force`` [N] the pressing force of a force-controlled
-    finger along the face's inward normal.
-    """
-
-    robot: str
-    face: str
-    height: float
-    base_in_hold: np.ndarray
-    control: str = "position"
-    force: float = 0.0
-    friction: float = 0.5
-    q0: np.ndarray | None = None  # IK start: picks the branch (e.g. the elbow away from the object)
 
 
 @dataclass(frozen=True)
@@ -118,6 +99,7 @@ class PivotModel:
 
     def __post_init__(self) -> None:
         shape = self.scene.object.shape
+        self._reach: float | None = None  # see reach
         self.height = float(np.ptp(shape.vertices[:, 2]))
         self.rest = pin.SE3(np.eye(3), np.array([0.0, 0.0, self.table_height - shape.vertices[:, 2].min()]))
         self.tilted = tumble_pose(self.rest, self.edge, self.tilt)
@@ -293,7 +275,7 @@ class PivotModel:
     def reach(self) -> float:
         """Radius [m] about the hold frame's origin of a sphere holding every finger link at every
         sample of every phase (a phase that starts at the canonical pose)."""
-        if "_reach" not in self.__dict__:
+        if self._reach is None:
             origin = np.asarray(self.hold.translation)
             radii = [0.0]
             for key in self.configurations:
@@ -537,14 +519,6 @@ def pivot_models(scene: Scene, table_height: float, fingers: tuple[PivotFinger, 
     return out
 
 
-def edge_frame(shape, edge: TumbleEdge) -> pin.SE3:
-    """``face_T_edge`` of ``edge``, a bottom edge of ``shape`` (the object's shape in the face frame):
-    origin at the edge's midpoint, x the horizontal tilt direction, z up."""
-    h = edge.side_normal_in_object[:2] / np.linalg.norm(edge.side_normal_in_object[:2])
-    rotation = np.array([[h[0], -h[1], 0.0], [h[1], h[0], 0.0], [0.0, 0.0, 1.0]])
-    return pin.SE3(rotation, edge_ends(shape, edge).mean(axis=0))
-
-
 def signature(scene: Scene, edge: TumbleEdge) -> tuple:
     """The corners and inertia of the object of ``scene`` and the axis of ``edge``, seen from the
     :func:`edge_frame` of ``edge`` (rounded): edges with the same signature are the same tilting
@@ -561,17 +535,6 @@ def signature(scene: Scene, edge: TumbleEdge) -> tuple:
 def _twin(models: list[PivotModel], scene: Scene, edge: TumbleEdge) -> PivotModel | None:
     key = signature(scene, edge)
     return next((m for m in models if signature(scene, m.edge) == key), None)
-
-
-def edge_ends(shape, edge: TumbleEdge) -> np.ndarray:
-    """The two ends [m] of ``edge``, a bottom edge of ``shape`` (face frame), in order along its axis."""
-    tol = 1e-9 * shape.size + 1e-12
-    d = shape.vertices - edge.point_in_object
-    on = np.linalg.norm(d - np.outer(d @ edge.axis_in_object, edge.axis_in_object), axis=1) <= tol
-    on &= np.abs((shape.vertices - edge.point_in_object) @ edge.bottom_normal_in_object) <= tol
-    points = shape.vertices[on]
-    t = (points - edge.point_in_object) @ edge.axis_in_object
-    return np.array([points[np.argmin(t)], points[np.argmax(t)]])
 
 
 def _rot(angle: float) -> np.ndarray:

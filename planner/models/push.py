@@ -14,22 +14,24 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from dataclasses import dataclass, field
 
-import coal
 import numpy as np
 import pinocchio as pin
+from ompl import base as ob
 
 import robots
-import stability
+from robots import ContactRequest, Leaving
 from stability import ContactKind, PointContact, Problem, Representation, SurfaceContact
+from stability.cache import BoundedCache
 from stability.errors import GrasplessError
 
 from planner.geometry import dubins
 from planner.geometry.planar import se3
 from planner.plugin.cost import MotionCost
-from planner.plugin.model import MarginModel, measure_margin
+from planner.models import weave
+from planner.models.collisions import CollisionChecker
+from planner.plugin.model import Endpoints, MarginModel, RunContext, discrete_space, measure_margin
 from planner.scenarios.push import Placement, Scenario
 
 KINDS = ("S", "L", "R")
@@ -37,6 +39,8 @@ KINDS = ("S", "L", "R")
 MAX_SAMPLES = 100_000
 #: Pose samples per collision_step in plan files, at least (dense enough to replay).
 POSES_PER_STEP = 2
+#: Motions (and motion margins) kept per model (an exact cache: emptied when full).
+MOTION_CACHE = 500_000
 #: Turning radii tried by the "auto" choice, times the object's size.
 AUTO_RADII = (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
 
@@ -54,6 +58,29 @@ class Motion:
     terms: MotionCost  # its motion-cost terms
 
 
+@dataclass
+class PlanSegment:
+    """One constant-twist push of a plan."""
+
+    kind: str  # "S", "L" or "R"
+    placement: int
+    z: float
+    length: float  # [m]
+    twist: np.ndarray  # object frame at the COM, unit push speed
+    poses: np.ndarray  # (k, 3) x, y, yaw
+    replaced: bool  # the pusher was moved to this placement at rest first
+    pose_z: np.ndarray | None = None  # (k,) z at each pose (live models; None: z is the segment's everywhere)
+
+
+@dataclass(frozen=True)
+class Rest:
+    """A re-placement of the pusher at rest at ``pose`` (x, y, yaw) [m, m, rad], of z ``z``."""
+
+    pose: np.ndarray
+    z: float
+    kind: str = "rest"
+
+
 @dataclass(eq=False)
 class PushModel(MarginModel):
     """z of every push segment kind per placement, collision checks, and the motion semantics.
@@ -69,11 +96,6 @@ class PushModel(MarginModel):
     z_push: np.ndarray = field(init=False)  # (P, 3) per placement and kind S, L, R
     evaluations: int = 0  # Dubins solves for motions not seen before (cache misses)
     checks: int = 0  # motion validity requests
-    threshold: float = 0.0  # see MarginModel
-    deadline: float | None = None
-    #: [s, perf_counter] past it, motions not evaluated yet are refused (the command's end, set by
-    #: ``graspless plan``: the checks before and between planner runs poll no clock).
-    end: float | None = None
 
     def __post_init__(self) -> None:
         sc = self.scenario
@@ -106,10 +128,12 @@ class PushModel(MarginModel):
         pusher = np.vstack([p.points_in_object for p in sc.placements])
         self._reach = float(max(np.linalg.norm(sc.object.shape.vertices[:, :2], axis=1).max(),
                                 np.linalg.norm(pusher[:, :2], axis=1).max() + 2 * sc.pusher_radius))
-        self._z_by_kind = [dict(zip(KINDS, map(float, row))) for row in self.z_push]
-        self._margins: dict[tuple, float] = {}
-        self._collision = _CollisionChecker(sc)
-        self._cache: dict[tuple, Motion] = {}
+        #: z per segment kind ("S", "L", "R") of each placement.
+        self.z_by_kind = [dict(zip(KINDS, map(float, row))) for row in self.z_push]
+        self._margins: BoundedCache[float] = BoundedCache(MOTION_CACHE)
+        self._collision = CollisionChecker(sc)
+        self._cache: BoundedCache[Motion] = BoundedCache(MOTION_CACHE)
+        self._problems: dict[tuple, Problem] = {}  # (placement, kind) -> the table's problem
 
     # --- stability ----------------------------------------------------------------------------------
 
@@ -139,9 +163,10 @@ class PushModel(MarginModel):
             contacts = tuple(PointContact(ContactKind.POSITION_FINGER, p, placement.normal_in_object,
                                           sc.pusher_friction, sc.pusher_edges) for p in placement.points_in_object)
         if pose is None:
-            return self._table_scene.contacts(self._pose0, twist=twist, extra=contacts + surfaces)
-        return sc.scene.contacts(pose, twist=twist, leaving="drop", extra=contacts + surfaces, follow=True,
-                                 supports=supports)
+            return self._table_scene.contacts(self._pose0, twist=twist,
+                                              request=ContactRequest(extra=contacts + surfaces))
+        request = ContactRequest(Leaving.DROP, contacts + surfaces, follow=True, supports=supports)
+        return sc.scene.contacts(pose, twist=twist, request=request)
 
     def pose_problem(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> Problem | None:
         """The stability problem at a written pose (``x`` [m], ``y`` [m], ``yaw`` [rad]) of a push with
@@ -149,7 +174,7 @@ class PushModel(MarginModel):
         problem everywhere (the object frame's), built once per (placement, kind). ``placement`` -1:
         the object alone at rest (a re-placement)."""
         key = (placement, kind)
-        memo = self.__dict__.setdefault("_problems", {})
+        memo = self._problems
         if key not in memo:
             if placement < 0:
                 memo[key] = self._support
@@ -202,23 +227,22 @@ class PushModel(MarginModel):
         yaw plus the placement's offset (the inverse of :meth:`yaw`)."""
         return yaw + self.scenario.placements[placement].heading_offset
 
-    def motion(self, a: tuple[float, float, float, int], b: tuple[float, float, float, int]) -> Motion:
-        """The motion from state ``a`` to state ``b`` ((x, y, heading, placement) each), cached."""
+    def motion(self, a: tuple[float, float, float, int], b: tuple[float, float, float, int],
+               bound: float = 0.0) -> Motion:
+        """The motion from state ``a`` to state ``b`` ((x, y, heading, placement) each), cached;
+        ``bound`` (the least margin a valid motion has) lets a model stop evaluating below it (the
+        table's margins are exact whatever it is)."""
         key = (*a, *b)
         hit = self._cache.get(key)
         if hit is not None:
             return hit
-        motion = self._motion(a, b)
-        if len(self._cache) > 500_000:
-            self._cache.clear()
-        self._cache[key] = motion
-        return motion
+        return self._cache.put(key, self._motion(a, b, bound))
 
-    def known(self, a: tuple, b: tuple) -> bool:
-        """Whether :meth:`motion` from state ``a`` to ``b`` is answered from its cache."""
+    def known(self, a: tuple, b: tuple, bound: float = 0.0) -> bool:
+        """Whether :meth:`motion` from state ``a`` to ``b`` under ``bound`` is answered from its cache."""
         return (*a, *b) in self._cache
 
-    def _motion(self, a: tuple, b: tuple) -> Motion:
+    def _motion(self, a: tuple, b: tuple, bound: float) -> Motion:
         """:meth:`motion`, not cached: the Dubins segments and their margin (:meth:`_margin`)."""
         self.evaluations += 1
         x, y, h, p = a
@@ -229,7 +253,7 @@ class PushModel(MarginModel):
         turning = sum(seg.length for seg in segments if seg.kind != "S") / self.radius
         terms = MotionCost(sum(seg.length for seg in segments), turning, int(replaced))
         motion = Motion(np.array(start), q, segments, replaced, 0.0, terms)
-        return dataclasses.replace(motion, margin=float(self._margin(motion)))
+        return dataclasses.replace(motion, margin=float(self._margin(motion, bound)))
 
     def pose_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[np.ndarray] | None:
         """z at each written pose of ``motion`` (``poses``: one (k, 3) array per segment): None, each
@@ -245,8 +269,9 @@ class PushModel(MarginModel):
         """z at rest where the pusher is re-placed before ``motion``."""
         return self.z_rest
 
-    def _margin(self, motion: Motion) -> float:
-        """min z along a motion: its segment kinds' z from the table (and z at rest if re-placed)."""
+    def _margin(self, motion: Motion, bound: float) -> float:
+        """min z along a motion: its segment kinds' z from the table (and z at rest if re-placed),
+        whatever ``bound``."""
         margin = min((self.z_push[motion.placement, KINDS.index(s.kind)] for s in motion.segments), default=math.inf)
         return min(margin, self.z_rest) if motion.replaced else margin
 
@@ -254,7 +279,7 @@ class PushModel(MarginModel):
         """(x, y, yaw) of the object along each segment of ``motion``, no point of the object or the pusher
         moving more than ``step`` [m] between two (on an arc a point at distance r from the COM
         moves (1 + r/ρ) times as far as the COM)."""
-        step = self.scenario.collision_step if step is None else step
+        step = self.resolution if step is None else step
         offset = self.scenario.placements[motion.placement].heading_offset
         arc_step = step / (1.0 + self._reach / self.radius)
         samples = dubins.sample(motion.start, list(motion.segments), self.radius, step, arc_step)
@@ -266,7 +291,7 @@ class PushModel(MarginModel):
 
         A motion that would need more than :data:`MAX_SAMPLES` collision checks is refused.
         """
-        step = self.scenario.collision_step if step is None else step
+        step = self.resolution if step is None else step
         length = sum(s.length for s in motion.segments)
         if length / (step / (1.0 + self._reach / self.radius)) > MAX_SAMPLES:
             return False
@@ -277,71 +302,34 @@ class PushModel(MarginModel):
         """:meth:`motion_is_free` of the sampled poses (one (k, 3) array per segment)."""
         return self._collision.free(np.vstack(poses), self.scenario.placements[motion.placement])
 
-    def lift(self, states: list[tuple]) -> list[tuple] | None:
-        """``states`` with every straight push below the threshold replaced by a *weave* of arcs.
-
-        Where straight pushes are less stable than arcs (the paper's push: 0.2642 against 0.4573),
-        the Dubins motions at the arcs' z contain no straight segment and a planner needs many
-        random states to chain arcs. A straight of length d [m] from heading h is replaced by
-        arcs of the radius ρ through states on it: φ to one side, then n (odd) times 2φ
-        alternating, then φ to the first side, with 2ρ·sin φ·(n + 1) = d, so the weave ends on the straight's end at heading
-        h. Its length is d·φ/sin φ (n is the fewest with φ at most :data:`WEAVE_ANGLE`), its
-        turning d·φ/(ρ·sin φ), its lateral swing ρ(1 − cos φ). Each piece, a single arc of at most
-        2φ < π between two states, is their shortest Dubins path, so the weave's states are a path
-        of the model's own motions. The side of each weave is the first (left, right) whose arcs
-        are collision-free. None where a motion is below the threshold for another reason (an
-        arc or a re-placement too weak) or no weave of a straight is free.
-        """
-        out = [states[0]]
-        for a, b in zip(states, states[1:]):
-            motion = self.motion(a, b)
-            if self.margin_ok(motion.margin):
-                out.append(b)
-                continue
-            q = motion.placement
-            z = self._z_by_kind[q]
-            if (motion.replaced and not self.margin_ok(self.z_rest)) or \
-                    not (self.margin_ok(z["L"]) and self.margin_ok(z["R"])):
-                return None
-            pose = motion.start
-            for seg in motion.segments:
-                if seg.kind != "S":
-                    pose = dubins.advance(pose, seg.kind, seg.length, self.radius)
-                    out.append((float(pose[0]), float(pose[1]), float(pose[2]), q))
-                    continue
-                for side in (1, -1):
-                    weave, end = [], pose
-                    for kind, length in _weave(seg.length, self.radius, side):
-                        end = dubins.advance(end, kind, length, self.radius)
-                        weave.append((float(end[0]), float(end[1]), float(end[2]), q))
-                    if all(self.motion_is_free(self.motion(u, v)) for u, v in zip([out[-1], *weave], weave)):
-                        break
-                else:
-                    return None
-                out += weave
-                pose = end
-            out[-1] = b  # the last segment's end, exactly
-        return out
+    def lift(self, states: list[tuple], run: RunContext) -> list[tuple] | None:
+        """``states`` with every straight push below ``run``'s threshold replaced by a weave of arcs
+        (:func:`planner.models.weave.lift`)."""
+        return weave.lift(self, states, run)
 
     def lift_level(self, floor: float) -> float | None:
-        """The least threshold whose paths :meth:`lift` may raise to ``floor``: the straight push z
-        of the placements whose arcs keep ``floor`` (None if no straight is below it)."""
-        if not self.z_rest >= floor:
-            return None
-        straights = [float(z[0]) for z in self.z_push[self.usable] if min(z[1:]) >= floor and z[0] < floor]
-        level = max(min(straights, default=math.inf), self.scenario.min_margin, 1e-12)
-        return level if level < floor else None
+        """The least threshold whose paths :meth:`lift` may raise to ``floor``
+        (:func:`planner.models.weave.lift_level`)."""
+        return weave.lift_level(self, floor)
+
+    @property
+    def resolution(self) -> float:
+        """[m] the most any point of the object or the pusher moves between two checked poses: the
+        scenario's ``collision_step``."""
+        return self.scenario.collision_step
 
     @property
     def written_step(self) -> float:
-        """[m] between the poses a plan file gets: :data:`POSES_PER_STEP` per ``collision_step``."""
-        return self.scenario.collision_step / POSES_PER_STEP
+        """[m] between the poses a plan file gets: :data:`POSES_PER_STEP` per :attr:`resolution`."""
+        return self.resolution / POSES_PER_STEP
 
-    def written_free(self, states: list[tuple]) -> bool:
+    def written_free(self, states: list[tuple], run: RunContext) -> bool:
         """Whether the path ``states`` ((x, y, heading, placement) tuples) is collision-free at the
         poses a plan file gets (:attr:`written_step` apart, denser than the planner's checks): a
-        motion grazing an obstacle can overlap it between two checks."""
-        return all(self.motion_is_free(self.motion(a, b), self.written_step) for a, b in zip(states, states[1:]))
+        motion grazing an obstacle can overlap it between two checks. ``run`` gives the bound of
+        the motions' margins."""
+        bound = run.bound(self.min_margin)
+        return all(self.motion_is_free(self.motion(a, b, bound), self.written_step) for a, b in zip(states, states[1:]))
 
     # --- the margin-model protocol (OMPL states) -------------------------------------------------------
 
@@ -364,9 +352,10 @@ class PushModel(MarginModel):
         p = int(state[1].value)
         return float(self.z_hold[p]) if p < len(self.z_hold) else -math.inf
 
-    def motion_margin(self, s1, s2) -> float:
+    def motion_margin(self, s1, s2, run: RunContext) -> float:
         """The margin of the motion from OMPL state ``s1`` to ``s2`` from its Dubins word alone (the
-        planner asks this most often); -inf for the padding placement index."""
+        planner asks this most often; the table's margins do not depend on ``run``); -inf for the
+        padding placement index."""
         a, b = self.values(s1), self.values(s2)
         x, y, h, p = a
         q = b[3]
@@ -377,29 +366,80 @@ class PushModel(MarginModel):
         if hit is None:
             self.evaluations += 1
             word, *lengths = dubins.shortest_word((x, y, h - self._offsets[p] + self._offsets[q]), b, self.radius)
-            z = self._z_by_kind[q]
+            z = self.z_by_kind[q]
             hit = min((z[k] for k, length in zip(word, lengths) if length > dubins.MIN_LENGTH), default=math.inf)
             if p != q:
                 hit = min(hit, self.z_rest)
-            if len(self._margins) > 500_000:
-                self._margins.clear()
-            self._margins[key] = hit
+            self._margins.put(key, hit)
         return hit
 
-    def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
+    def check(self, a: tuple, b: tuple, run: RunContext) -> tuple[bool, float, MotionCost]:
         """(valid, margin, cost terms) of the motion from ``a`` to ``b``, (x, y, heading, placement)
-        tuples each: valid with a margin that may be used (:meth:`margin_ok`) and collision-free."""
+        tuples each: valid with a margin that may be used under ``run`` (:meth:`margin_ok`) and
+        collision-free; past the run's ``end`` only motions evaluated before are answered."""
         if max(a[3], b[3]) >= len(self.scenario.placements):
             return False, -math.inf, MotionCost(math.inf)
-        if self.end is not None and time.perf_counter() > self.end and not self.known(a, b):
+        bound = run.bound(self.min_margin)
+        if run.end is not None and run.ended() and not self.known(a, b, bound):
             return False, -math.inf, MotionCost(math.inf)
-        motion = self.motion(a, b)  # collisions are checked only for a margin that may be used
-        return self.margin_ok(motion.margin) and self.motion_is_free(motion), motion.margin, motion.terms
+        motion = self.motion(a, b, bound)  # collisions are checked only for a margin that may be used
+        return self.margin_ok(motion.margin, run) and self.motion_is_free(motion), motion.margin, motion.terms
 
     @property
     def min_margin(self) -> float:
         """The least z any motion must keep: the scenario's ``min_margin``."""
         return self.scenario.min_margin
+
+    def space(self, bounds=None):
+        """``compound(Dubins(ρ), Discrete(placements))`` within the scenario's bounds (or ``bounds``,
+        [[x_min, x_max], [y_min, y_max]] [m]).
+
+        A placement change weighs like a long push, so that trees grow from each start placement and
+        re-place only where that pays (a robot re-places at rest, slowly).
+        """
+        sc = self.scenario
+        return discrete_space(ob.DubinsStateSpace(self.radius), sc.bounds if bounds is None else bounds,
+                              len(sc.placements), sc.object.shape.size)
+
+    def endpoints(self) -> Endpoints:
+        """The scenario's start and goal at the push heading of every placement; the goal threshold
+        enforces both tolerances: a Dubins distance d from a state to a goal state bounds the
+        position error by d and the heading error by d / ρ."""
+        sc = self.scenario
+        places = range(len(sc.placements))
+        return Endpoints(
+            [(*sc.start[:2], self.heading(sc.start[2], p), p) for p in places],
+            [(*sc.goal[:2], self.heading(sc.goal[2], p), p) for p in places],
+            min(sc.position_tolerance, self.radius * sc.yaw_tolerance),
+            "Expected a start pose where the object is collision-free and stable with some pusher placement, got none",
+            "Expected a goal pose where the object is collision-free with some pusher placement "
+            "(is it inside an obstacle or out of the bounds?)")
+
+    def sample(self, a: tuple, b: tuple) -> list[pin.SE3 | None]:
+        """``world_T_object`` along the motion from state ``a`` to ``b`` at the model's
+        :attr:`resolution` (:meth:`poses`; None where the object does not rest)."""
+        return [self.pose3(x, y, yaw) for poses in self.poses(self.motion(a, b)) for x, y, yaw in poses.tolist()]
+
+    def segments(self, states: list[tuple], run: RunContext) -> list[PlanSegment | Rest]:
+        """The plan's parts along the path ``states`` under ``run`` (its threshold, as the search left
+        it): a :class:`Rest` where the pusher is re-placed, then one :class:`PlanSegment` per Dubins
+        segment, with its poses :attr:`written_step` apart and (live models) z at each."""
+        out: list[PlanSegment | Rest] = []
+        bound = run.bound(self.min_margin)
+        for a, b in zip(states, states[1:]):
+            motion = self.motion(a, b, bound)
+            placement = self.scenario.placements[motion.placement]
+            if motion.replaced:
+                x, y, h, p = a
+                out.append(Rest(np.array([x, y, self.yaw(h, p)]), self.replacement_margin(motion)))
+            poses = self.poses(motion, self.written_step)
+            profiles = self.pose_margins(motion, poses) or [None] * len(poses)
+            margins = self.segment_margins(motion, poses)
+            for k, (segment, samples, z, profile) in enumerate(zip(motion.segments, poses, margins, profiles)):
+                out.append(PlanSegment(segment.kind, motion.placement, z, segment.length,
+                                       self.twist(placement, segment.kind), samples, motion.replaced and k == 0,
+                                       profile))
+        return out
 
     # --- the bottleneck search and the motion cost ---------------------------------------------------
 
@@ -412,12 +452,12 @@ class PushModel(MarginModel):
         """z of every push (placement and kind) of the usable placements."""
         return [float(z) for p in np.flatnonzero(self.usable) for z in self.z_push[p]]
 
-    def motion_terms(self, s1, s2) -> MotionCost:
-        """The motion-cost terms of the motion from ``s1`` to ``s2`` (OMPL states)."""
+    def motion_terms(self, s1, s2, run: RunContext) -> MotionCost:
+        """The motion-cost terms of the motion from ``s1`` to ``s2`` (OMPL states) under ``run``."""
         a, b = self.values(s1), self.values(s2)
         if max(a[3], b[3]) >= len(self._offsets):
             return MotionCost(math.inf)
-        return self.motion(a, b).terms
+        return self.motion(a, b, run.bound(self.min_margin)).terms
 
     def cost_bound(self, s1, s2) -> float:
         """A lower bound [m] of the length of a motion from OMPL state ``s1`` to ``s2``: the COM's
@@ -446,95 +486,6 @@ def distinct_levels(moving: list[float], resting: list[float], min_margin: float
     return out
 
 
-#: [rad] the largest half-turn φ of a weave (:meth:`PushModel.lift`): φ / sin φ = 1.0201, a weave is
-#: at most 2 % longer than the straight it replaces.
-WEAVE_ANGLE = 0.345
-
-
-def _weave(length: float, radius: float, side: int) -> list[tuple[str, float]]:
-    """The arcs (kind, length [m]) of a weave along a straight of ``length`` (see :meth:`PushModel.lift`).
-
-    φ to one side, an odd number of 2φ arcs alternating, φ to the first side again: the two half
-    arcs' lateral swings cancel only when the heading before the last is mirrored from the first,
-    so the count n + 1 of chords 2ρ·sin φ is even.
-    """
-    halves = max(1, math.ceil(length / (4 * radius * math.sin(WEAVE_ANGLE)))) * 2  # n + 1, even
-    phi = math.asin(min(1.0, length / (2 * radius * halves)))
-    first, other = ("L", "R") if side > 0 else ("R", "L")
-    arcs = [(first, radius * phi)]
-    arcs += [(other if k % 2 == 0 else first, 2 * radius * phi) for k in range(halves - 1)]
-    arcs.append((first, radius * phi))
-    return arcs
-
-
 def z_text(z: float) -> str:
     """``z`` as text for messages: ``"z = 0.2642"``, or ``"infeasible (no equilibrium)"`` for -inf."""
     return "infeasible (no equilibrium)" if z == -math.inf else f"z = {z:.4g}"
-
-
-def inside_bounds(bounds: np.ndarray, poses: np.ndarray) -> bool:
-    """Whether every pose of ``poses`` (k x 3: x, y, yaw) has its COM inside ``bounds``
-    [[x_min, x_max], [y_min, y_max]] [m]."""
-    xy = poses[:, :2]
-    return bool(np.all((xy >= bounds[:, 0]) & (xy <= bounds[:, 1])))
-
-
-class _CollisionChecker:
-    """The object and the pusher's spheres against the obstacles, and the bounds of the COM.
-
-    A bounding sphere around the object and its pusher is tested against every obstacle's face
-    planes in numpy for all poses at once (a pose whose sphere is beyond one face plane cannot
-    touch that convex obstacle); coal is called only for the poses left.
-    """
-
-    def __init__(self, sc: Scenario):
-        self.sc = sc
-        self.height = sc.rest_height
-        self.shape = sc.object.shape.geometry
-        self.radius = float(np.linalg.norm(sc.object.shape.vertices, axis=1).max())
-        self.obstacles = []
-        for o in sc.environment.obstacles:
-            self.obstacles.append((o.shape.geometry, coal.Transform3s(np.asarray(o.pose.rotation),
-                                                                      np.asarray(o.pose.translation)), *o.planes()))
-        self.sphere = coal.Sphere(max(sc.pusher_radius, 1e-9))
-        self.tolerance = sc.scene.contact_tolerance
-        self.request = coal.CollisionRequest()
-
-    def free(self, poses: np.ndarray, placement: Placement) -> bool:
-        """True if no pose (k x 3: x, y, yaw) collides or leaves the bounds."""
-        if not inside_bounds(self.sc.bounds, poses):
-            return False
-        if not self.obstacles:
-            return True
-        pusher = placement.points_in_object - self.sc.pusher_radius * placement.normal_in_object
-        reach = max(self.radius, float(np.linalg.norm(pusher, axis=1).max()) + self.sc.pusher_radius)
-        centres = np.column_stack([poses[:, :2], np.full(len(poses), self.height)])
-        for geometry, tf, normals, offsets in self.obstacles:
-            near = np.flatnonzero((centres @ normals.T + offsets).max(axis=1) <= reach)
-            for k in near:
-                x, y, yaw = poses[k]
-                c, s = math.cos(yaw), math.sin(yaw)
-                rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-                if self._hits(self.shape, coal.Transform3s(rotation, centres[k]), geometry, tf):
-                    return False
-                for p in pusher:  # the sphere just outside the face, its centre a radius out
-                    if self._hits(self.sphere, coal.Transform3s(np.eye(3), rotation @ p + centres[k]), geometry, tf):
-                        return False
-        return True
-
-    def _hits(self, s1, t1, s2, t2) -> bool:
-        result = coal.CollisionResult()
-        coal.collide(s1, t1, s2, t2, self.request, result)
-        if not result.isCollision():
-            return False
-        return -min(result.getContact(k).penetration_depth for k in range(result.numContacts())) > self.tolerance
-
-
-def push_model(scenario: Scenario) -> PushModel:
-    """The margin model of ``scenario``: the z table (``[planning] stability = "table"``) or live z
-    (``"live"``, :class:`planner.models.live.LiveStabilityModel`)."""
-    if scenario.stability == "live":
-        from planner.models.live import LiveStabilityModel
-
-        return LiveStabilityModel(scenario)
-    return PushModel(scenario)

@@ -40,8 +40,8 @@ from tqdm import tqdm
 from stability.errors import GrasplessError
 
 from planner.plugin.planners import OPTIMIZING, make_planner
-from planner.plugin.problem import path_min_z, path_terms, start_run
-from planner.plans.push import push_problem, push_space
+from planner.plugin.model import RunContext
+from planner.plugin.problem import fill_endpoints, path_min_z, path_terms, space_information, start_run
 
 #: [s] between OMPL's progress samples (the resolution of the time to the first solution).
 UPDATE_S = 0.02
@@ -109,26 +109,16 @@ def check_planners(names: list[str]) -> tuple[str, ...]:
 
 def _model(task: BenchTask):
     """The scenario's margin model with its OMPL space and the problem filled into a SimpleSetup."""
-    from planner.models.modes import ModeModel
-    from planner.scenarios.modes import is_mode_scenario, load_mode_scenario
-    from planner.plans.modes import mode_problem, mode_space
-    from planner.models.push import push_model
-    from planner.scenarios.push import load_scenario
+    from planner.models.build import build_model
+    from planner.scenarios.modes import ModeScenario, load_any_scenario
 
-    keep: list = []
-    if is_mode_scenario(task.document):
-        ms = load_mode_scenario(task.document, name=task.source)
-        model = ModeModel(ms)
-        space, si = mode_space(ms, model)
-        ss = og.SimpleSetup(si)
-        mode_problem(ss.getProblemDefinition(), space, si, ms, model, keep)
-        return ss, model, ms.base, keep
-    scenario = load_scenario(task.document, name=task.source)
-    model = push_model(scenario)
-    space, si = push_space(scenario, model)
+    scenario = load_any_scenario(task.document, name=task.source)
+    model = build_model(scenario)
+    space, run, keep = model.space(), RunContext(), []
+    si = space_information(model, space, run)
     ss = og.SimpleSetup(si)
-    push_problem(ss.getProblemDefinition(), space, si, scenario, model, keep)
-    return ss, model, scenario, keep
+    fill_endpoints(ss.getProblemDefinition(), model, space, si, run, keep)
+    return ss, model, scenario.base if isinstance(scenario, ModeScenario) else scenario, keep
 
 
 def bench_experiment(task: BenchTask) -> Experiment:

@@ -18,6 +18,7 @@ import importlib.resources
 import json
 import math
 import re
+from dataclasses import dataclass, field
 from typing import Any
 
 import coal
@@ -118,51 +119,70 @@ def _sphere_centres(segment: dict, shape, radius: float) -> list[list[float]]:
     return []
 
 
+@dataclass
+class _Timeline:
+    """The page's segments and frames in the plan's order, built segment by segment."""
+
+    rests: list[dict]  # not shown yet: each goes before the segment that starts where it is
+    shape: Any  # the object's shape (facets for the tumble fingers' spheres)
+    pusher_radius: float  # [m]
+    fingers: _Fingers = field(default_factory=_Fingers)
+    segments: list[dict[str, Any]] = field(default_factory=list)
+    frames: list[dict[str, Any]] = field(default_factory=list)
+    weakest: dict[str, Any] | None = None  # its frame, z and limiting disturbance
+
+    def add_rests(self, position: list[float]) -> None:
+        """Each rest not shown yet at ``position`` (its first three: the COM [m]), as a segment of one frame."""
+        for rest in [r for r in self.rests if np.allclose(r["pose"][:3], position[:3], atol=1e-6)]:
+            self.rests.remove(rest)
+            self.segments.append({"mode": "rest", "z": _json_z(z_from_json(rest.get("z"))), "label": "rest",
+                                  "spheres": []})
+            self.frames.append({"segment": len(self.segments) - 1, "pose": rest["pose"],
+                                "z": z_from_json(rest.get("z")), "links": [], "forces": _forces(rest.get("forces"))})
+
+    def add_segment(self, s: dict) -> None:
+        """The plan file's segment dict ``s`` as a segment and a frame per pose; keeps the weakest pose."""
+        poses = s["poses"]
+        index = len(self.segments)
+        self.segments.append({"mode": s["mode"], "z": _json_z(z_from_json(s.get("z"))), "label": _label(s),
+                              "spheres": _sphere_centres(s, self.shape, self.pusher_radius)})
+        pose_z = s.get("pose_z")
+        forces = s.get("forces") or [None] * len(poses)
+        phase_starts = [p["first_pose"] for p in s.get("phases", [])]
+        for k, pose in enumerate(poses):
+            links = self._links(s, k, phase_starts) if s["mode"] == "pivot" else []
+            z = z_from_json(pose_z[k]) if pose_z is not None else z_from_json(s.get("z"))
+            self.frames.append({"segment": index, "pose": pose, "z": z, "links": links, "forces": _forces(forces[k])})
+        w = s.get("weakest")
+        if w and w.get("limiting_disturbance_in_object") is not None and z_from_json(w.get("z")) is not None:
+            z = z_from_json(w["z"])
+            if self.weakest is None or z < self.weakest["z"]:
+                self.weakest = {"frame": len(self.frames) - len(poses) + int(w["pose"]), "z": z,
+                                "disturbance": w["limiting_disturbance_in_object"]}
+
+    def _links(self, s: dict, k: int, phase_starts: list[int]) -> list[list]:
+        """The finger links' placements at pose ``k`` of pivot segment ``s`` (its phases start at ``phase_starts``)."""
+        phase = max(i for i, first in enumerate(phase_starts) if first <= k)
+        links = []
+        for i, f in enumerate(s["fingers"]):
+            links += self.fingers.placements(f["robot"], pose_from_vector(s["phases"][phase]["finger_bases"][i]),
+                                             f["q"][k])
+        return links
+
+
 def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
     """The page's JSON document (see the module) from a plan file's dict ``plan`` and its push
     ``scenario`` (for a mode plan: its ``base``), titled ``title``."""
     sc = scenario
     env = sc.environment
     table = env.table
-    shape = sc.object.shape
-    fingers = _Fingers()
-    frames: list[dict[str, Any]] = []
-    segments: list[dict[str, Any]] = []
-    rests = list(plan.get("rests", []))  # each shown before the segment that starts where it is
-
-    def add_rests(position: list[float]) -> None:
-        for rest in [r for r in rests if np.allclose(r["pose"][:3], position[:3], atol=1e-6)]:
-            rests.remove(rest)
-            segments.append({"mode": "rest", "z": _json_z(z_from_json(rest.get("z"))), "label": "rest", "spheres": []})
-            frames.append({"segment": len(segments) - 1, "pose": rest["pose"], "z": z_from_json(rest.get("z")),
-                           "links": [], "forces": _forces(rest.get("forces"))})
-
-    weakest = None
+    timeline = _Timeline(list(plan.get("rests", [])), sc.object.shape, sc.pusher_radius)
     for s in plan.get("segments", []):
-        poses = s["poses"]
-        add_rests(poses[0])
-        index = len(segments)
-        segments.append({"mode": s["mode"], "z": _json_z(z_from_json(s.get("z"))), "label": _label(s),
-                         "spheres": _sphere_centres(s, shape, sc.pusher_radius)})
-        pose_z = s.get("pose_z")
-        forces = s.get("forces") or [None] * len(poses)
-        phase_starts = [p["first_pose"] for p in s.get("phases", [])]
-        for k, pose in enumerate(poses):
-            links = []
-            if s["mode"] == "pivot":
-                phase = max(i for i, first in enumerate(phase_starts) if first <= k)
-                for i, f in enumerate(s["fingers"]):
-                    links += fingers.placements(f["robot"], pose_from_vector(s["phases"][phase]["finger_bases"][i]), f["q"][k])
-            z = z_from_json(pose_z[k]) if pose_z is not None else z_from_json(s.get("z"))
-            frames.append({"segment": index, "pose": pose, "z": z, "links": links, "forces": _forces(forces[k])})
-        w = s.get("weakest")
-        if w and w.get("limiting_disturbance_in_object") is not None and z_from_json(w.get("z")) is not None:
-            z = z_from_json(w["z"])
-            if weakest is None or z < weakest["z"]:
-                weakest = {"frame": len(frames) - len(poses) + int(w["pose"]), "z": z,
-                           "disturbance": w["limiting_disturbance_in_object"]}
+        timeline.add_rests(s["poses"][0])
+        timeline.add_segment(s)
     if plan.get("segments"):
-        add_rests(plan["segments"][-1]["poses"][-1])  # a rest at the end
+        timeline.add_rests(plan["segments"][-1]["poses"][-1])  # a rest at the end
+    frames, weakest = timeline.frames, timeline.weakest
     finite = [f["z"] for f in frames if f["z"] is not None and math.isfinite(f["z"]) and f["z"] > 0]
     return {
         "title": title,
@@ -173,10 +193,10 @@ def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
                                "polygon": np.round(p.polygon_in_world, DIGITS).tolist()} for p in table.patches]},
         "obstacles": [{"name": o.name, **_hull(o.shape.vertices @ np.asarray(o.pose.rotation).T
                                                 + np.asarray(o.pose.translation))} for o in env.obstacles],
-        "object": _hull(shape.vertices),
+        "object": _hull(sc.object.shape.vertices),
         "pusher_radius": sc.pusher_radius,
-        "link_geometries": fingers.geometries,
-        "segments": segments,
+        "link_geometries": timeline.fingers.geometries,
+        "segments": timeline.segments,
         "frames": _packed_frames(frames),
         "weakest": None if weakest is None else {**weakest, "z": _json_z(weakest["z"])},
     }

@@ -11,7 +11,7 @@ import math
 from typing import Any
 
 from stability import GrasplessError
-from stability.problem_file import read_text
+from stability.documents import read_text
 from stability.validation import MAX_MAGNITUDE
 
 #: The modes of a plan file's segments.

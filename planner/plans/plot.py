@@ -263,6 +263,41 @@ def _plan_top_view(top, sc, segs: list[_PushSegment], norm, cmap, colour, placed
                    replaced: list[int]) -> list[int]:
     """The top view of a push plan: bounds, friction patches, obstacles, footprints coloured by z,
     the path, start and goal, the pusher where it is placed; the footprints' pose indices."""
+    _push_scene(top, sc)
+    # Every pose along the plan, the segment it belongs to, and where the pusher is re-placed.
+    poses = np.vstack([s.poses for s in segs]) if segs else np.zeros((0, 3))
+    owner = np.concatenate([np.full(len(s.poses), i) for i, s in enumerate(segs)]) if segs else np.zeros(0, int)
+    firsts = np.cumsum([0] + [len(s.poses) for s in segs])[:-1]
+    width = float(np.ptp(sc.object.shape.vertices[:, :2], axis=0).min())
+    picks = _spread(poses[:, :2], FOOTPRINT_BUDGET, FOOTPRINT_SPACING * width, [firsts[i] for i in replaced])
+    top.add_collection(PolyCollection([placed(poses[k]) for k in picks],
+                                      facecolors=[colour(segs[owner[k]].z) for k in picks],
+                                      edgecolors="k", linewidths=0.25, alpha=0.3, zorder=2))
+    lines = [s.poses[:, :2] for s in segs]
+    top.add_collection(LineCollection(lines, colors=[colour(s.z) for s in segs], linewidths=1.3, zorder=3))
+    for pose, style, label in ((sc.start, "-", "start"), (sc.goal, "--", "goal")):
+        outline = placed(pose)
+        top.plot(*np.vstack([outline, outline[:1]]).T, style, color="k", lw=1.0, label=label, zorder=4)
+    _push_contacts(top, segs, rotation, replaced)
+    _mark(top, [segs[i].poses[0][:2] for i in replaced], REPLACEMENT, "re-placements", "replacement")
+    top.set_aspect("equal")
+    # The COM's bounds widened by the object's reach: footprints at the bounds, and the obstacles
+    # it can touch there, stay in view.
+    b = sc.bounds
+    reach = float(np.linalg.norm(sc.object.shape.vertices[:, :2], axis=1).max())
+    top.set_xlim(b[0, 0] - reach - 0.05 * np.ptp(b[0]), b[0, 1] + reach + 0.05 * np.ptp(b[0]))
+    top.set_ylim(b[1, 0] - reach - 0.05 * np.ptp(b[1]), b[1, 1] + reach + 0.05 * np.ptp(b[1]))
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.set_title(f"top view: {_count(len(segs), 'segment')}, {_count(len(picks), 'footprint')}", fontsize=9)
+    top.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=7, frameon=False)
+    top.figure.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top,
+                        label=f"{MEASURE_LABELS[sc.measure]} of the segment", shrink=0.8)
+    return picks
+
+
+def _push_scene(top, sc) -> None:
+    """The push top view's scene of push scenario ``sc``: its bounds, friction patches and obstacles."""
     b = sc.bounds
     top.add_patch(plt.Rectangle((b[0, 0], b[1, 0]), b[0, 1] - b[0, 0], b[1, 1] - b[1, 0], fill=False, ls=":",
                                 color="0.5", label="bounds"))
@@ -278,41 +313,15 @@ def _plan_top_view(top, sc, segs: list[_PushSegment], norm, cmap, colour, placed
         top.annotate(f"{o.name}\n{height:.3g} m", world[:, :2].mean(axis=0), color="w", ha="center",
                      va="center", fontsize=6.5)
 
-    # Every pose along the plan, the segment it belongs to, and where the pusher is re-placed.
-    poses = np.vstack([s.poses for s in segs]) if segs else np.zeros((0, 3))
-    owner = np.concatenate([np.full(len(s.poses), i) for i, s in enumerate(segs)]) if segs else np.zeros(0, int)
-    firsts = np.cumsum([0] + [len(s.poses) for s in segs])[:-1]
-    width = float(np.ptp(sc.object.shape.vertices[:, :2], axis=0).min())
-    picks = _spread(poses[:, :2], FOOTPRINT_BUDGET, FOOTPRINT_SPACING * width, [firsts[i] for i in replaced])
-    top.add_collection(PolyCollection([placed(poses[k]) for k in picks],
-                                      facecolors=[colour(segs[owner[k]].z) for k in picks],
-                                      edgecolors="k", linewidths=0.25, alpha=0.3, zorder=2))
-    lines = [s.poses[:, :2] for s in segs]
-    top.add_collection(LineCollection(lines, colors=[colour(s.z) for s in segs], linewidths=1.3, zorder=3))
-    for pose, style, label in ((sc.start, "-", "start"), (sc.goal, "--", "goal")):
-        outline = placed(pose)
-        top.plot(*np.vstack([outline, outline[:1]]).T, style, color="k", lw=1.0, label=label, zorder=4)
-    # The pusher where it is placed: at the start and at every re-placement.
+
+def _push_contacts(top, segs: list[_PushSegment], rotation, replaced: list[int]) -> None:
+    """The pusher's points where it is placed: at the start and at every re-placement ``replaced``."""
     contacts = [segs[i].points[:, :2] @ rotation(segs[i].poses[0][2]) + segs[i].poses[0][:2]
                 for i in sorted({0, *replaced}) if segs]
     if contacts:
         contacts = np.vstack(contacts)
         top.plot(contacts[:, 0], contacts[:, 1], "o", color="tab:red", ms=2.5, zorder=5,
                  label="pusher contacts (start, re-placements)")
-    _mark(top, [segs[i].poses[0][:2] for i in replaced], REPLACEMENT, "re-placements", "replacement")
-    top.set_aspect("equal")
-    # The COM's bounds widened by the object's reach: footprints at the bounds, and the obstacles
-    # it can touch there, stay in view.
-    reach = float(np.linalg.norm(sc.object.shape.vertices[:, :2], axis=1).max())
-    top.set_xlim(b[0, 0] - reach - 0.05 * np.ptp(b[0]), b[0, 1] + reach + 0.05 * np.ptp(b[0]))
-    top.set_ylim(b[1, 0] - reach - 0.05 * np.ptp(b[1]), b[1, 1] + reach + 0.05 * np.ptp(b[1]))
-    top.set_xlabel("x [m]")
-    top.set_ylabel("y [m]")
-    top.set_title(f"top view: {_count(len(segs), 'segment')}, {_count(len(picks), 'footprint')}", fontsize=9)
-    top.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=7, frameon=False)
-    top.figure.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top,
-                        label=f"{MEASURE_LABELS[sc.measure]} of the segment", shrink=0.8)
-    return picks
 
 
 def _plan_z_curve(curve, sc, segs: list[_PushSegment], min_z: float, rest_z: list[float], norm, colour,
@@ -436,55 +445,88 @@ def _mode_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarray]) 
     vertices = np.asarray(vertices, dtype=float)
     segs = data["segments"]
     size = float(np.ptp(vertices, axis=0).max())
-    # The side view spans the width at equal scales: as tall as the plan's x-z extent needs.
     centres = np.array([p[:3] for s in segs for p in s["poses"]], dtype=float).reshape(-1, 3)
-    width, height = (np.ptp(centres[:, 0]) + 1.5 * size, centres[:, 2].max() + size) if len(centres) else (1, 1)
-    side_in = float(np.clip(13.5 * height / width, 1.0, 3.5)) + 1.0  # + title and labels [in]
-    fig = plt.figure(figsize=(15, 6.6 + side_in), dpi=DPI)
-    grid = fig.add_gridspec(2, 2, width_ratios=[1.35, 1], height_ratios=[6.6, side_in])
-    top, curve, side = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, :])
+    fig, top, curve, side = _mode_axes(centres, size)
     finite = [z for z in (_float_z(s.get("z")) for s in segs) if math.isfinite(z)]
     norm = matplotlib.colors.Normalize(vmin=0.0, vmax=max(finite, default=1.0))
     cmap = plt.get_cmap("viridis")
-    kinds = classify_rests(data, size)
-    rests = data.get("rests", [])
-    replacements = [(j, i) for j, (kind, i) in enumerate(kinds) if kind == "replacement"]
+    replacements = [(j, i) for j, (kind, i) in enumerate(classify_rests(data, size)) if kind == "replacement"]
     tumbles = [i for i, s in enumerate(segs) if s["mode"] == "tumble" and s.get("poses")]
 
     for world in obstacles:
         world = np.asarray(world, dtype=float)
         top.add_patch(plt.Polygon(_footprint(world), color="0.35", alpha=0.8))
         side.add_patch(plt.Polygon(_outline(world[:, [0, 2]]), color="0.35", alpha=0.8))
+    z_of = [_z_value(s.get("z"), norm.vmax) for s in segs]
+    picks = _mode_footprints(top, side, segs, vertices, centres, _mode_events(segs, replacements, tumbles),
+                             [cmap(norm(z)) for z in z_of])
+    _mode_paths(top, side, segs, vertices)
+    _mode_contacts(top, segs, {i for _, i in replacements})
+    _mode_marks(top, side, data, replacements, tumbles)
+    _mode_views_finish(fig, top, side, data, len(picks), norm, cmap)
+    _mode_z_bars(curve, data, z_of, norm, replacements, tumbles)
 
-    # Every pose along the plan and its segment; footprints by arc length of the COM path, and at
-    # every re-placement and at the start and end of every tumble.
-    poses = [p for s in segs for p in s["poses"]]
-    owner = [i for i, s in enumerate(segs) for _ in s["poses"]]
+    status = "solved" if data.get("solved") else "NOT solved"
+    min_z = data.get("min_z")
+    min_text = min_z if isinstance(min_z, str) else round(min_z or 0, 3)
+    name = Path(data.get("scenario") or "scenario").stem
+    _titles(fig, f"{name}: {data.get('planner')}, {status}, min z = {min_text}", data)
+    return fig, PlotMarks(len(replacements), len(tumbles), len(picks))
+
+
+def _mode_axes(centres: np.ndarray, size: float) -> tuple[Figure, object, object, object]:
+    """The mode picture's figure and its top view, z chart and side view, for COM ``centres`` (n x 3)
+    [m] of an object of ``size`` [m]."""
+    # The side view spans the width at equal scales: as tall as the plan's x-z extent needs.
+    width, height = (np.ptp(centres[:, 0]) + 1.5 * size, centres[:, 2].max() + size) if len(centres) else (1, 1)
+    side_in = float(np.clip(13.5 * height / width, 1.0, 3.5)) + 1.0  # + title and labels [in]
+    fig = plt.figure(figsize=(15, 6.6 + side_in), dpi=DPI)
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.35, 1], height_ratios=[6.6, side_in])
+    return fig, fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, :])
+
+
+def _mode_events(segs: list[dict], replacements: list[tuple[int, int]], tumbles: list[int]) -> list[int]:
+    """The pose indices (over all of ``segs``) of each re-placement and of each tumble's first and last pose."""
     firsts = np.cumsum([0] + [len(s["poses"]) for s in segs])
     events = [firsts[i] for _, i in replacements if i < len(segs) and segs[i]["poses"]]
-    events += [k for i in tumbles for k in (firsts[i], firsts[i + 1] - 1)]
+    return events + [k for i in tumbles for k in (firsts[i], firsts[i + 1] - 1)]
+
+
+def _mode_footprints(top, side, segs: list[dict], vertices: np.ndarray, centres: np.ndarray, events: list[int],
+                     colours: list) -> np.ndarray:
+    """The object's footprints in the top and side views, by arc length of the COM path ``centres``
+    and at each pose index of ``events``, in the ``colours`` of their segments; their pose indices."""
+    poses = [p for s in segs for p in s["poses"]]
+    owner = [i for i, s in enumerate(segs) for _ in s["poses"]]
     # (the object's middle extent: its footprint's smaller width on its two larger faces)
     picks = _spread(centres, FOOTPRINT_BUDGET, FOOTPRINT_SPACING * float(np.median(np.ptp(vertices, axis=0))), events)
-    z_of = [_z_value(s.get("z"), norm.vmax) for s in segs]
-    tops, sides, colours = [], [], []
+    tops, sides, faces = [], [], []
     for k in picks:
         world = _world(vertices, poses[k])
         tops.append(_footprint(world))
         sides.append(_outline(world[:, [0, 2]]))
-        colours.append(cmap(norm(z_of[owner[k]])))
+        faces.append(colours[owner[k]])
     for ax, polygons in ((top, tops), (side, sides)):
-        ax.add_collection(PolyCollection(polygons, facecolors=colours, edgecolors="k", linewidths=0.25, alpha=0.3,
+        ax.add_collection(PolyCollection(polygons, facecolors=faces, edgecolors="k", linewidths=0.25, alpha=0.3,
                                          zorder=2))
+    return picks
+
+
+def _mode_paths(top, side, segs: list[dict], vertices: np.ndarray) -> None:
+    """The COM path of each segment in the top and side views, and the object's outline at the start and end."""
     for seg in segs:
         c = np.array([p[:3] for p in seg["poses"]], dtype=float).reshape(-1, 3)
         top.plot(c[:, 0], c[:, 1], color=MODE_COLOURS.get(seg["mode"], "k"), lw=1.0, zorder=3)
         side.plot(c[:, 0], c[:, 2], color=MODE_COLOURS.get(seg["mode"], "k"), lw=1.0, zorder=3)
-
+    poses = [p for s in segs for p in s["poses"]]
     for pose, style, label in ((poses[0], "-", "start"), (poses[-1], "--", "end")) if poses else ():
         outline = _footprint(_world(vertices, pose))
         top.plot(*np.vstack([outline, outline[:1]]).T, style, color="k", lw=1.0, label=label, zorder=4)
-    # The pusher where a push starts with a new placement: the first push, after a re-placement or a tumble.
-    changes = {i for _, i in replacements}
+
+
+def _mode_contacts(top, segs: list[dict], changes: set[int]) -> None:
+    """The pusher where a push starts with a new placement: the first push, after a tumble or a
+    re-placement (before a segment of ``changes``), or at another placement than the push before."""
     contacts = []
     for i, seg in enumerate(segs):
         if seg["mode"] != "push" or not seg["poses"] or "pusher" not in seg:
@@ -499,6 +541,11 @@ def _mode_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarray]) 
         contacts = np.vstack(contacts)
         top.plot(contacts[:, 0], contacts[:, 1], "o", color="tab:red", ms=2.5, zorder=5,
                  label="pusher contacts (new placement)")
+
+
+def _mode_marks(top, side, data: dict, replacements: list[tuple[int, int]], tumbles: list[int]) -> None:
+    """The re-placements (at their rests) and tumbles of mode plan ``data`` in the top and side views."""
+    segs, rests = data["segments"], data.get("rests", [])
     # Tumbles: the edge tumbled about (red) and a star at the COM where the tumble starts.
     for i in tumbles:
         edge = segs[i].get("support", {}).get("edge_in_object")
@@ -511,6 +558,11 @@ def _mode_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarray]) 
           zorder=7)
     _mark(side, [np.asarray(segs[i]["poses"][0], dtype=float)[[0, 2]] for i in tumbles], TUMBLE, "tumbles",
           "tumble-side", zorder=7)
+
+
+def _mode_views_finish(fig: Figure, top, side, data: dict, footprints: int, norm, cmap) -> None:
+    """The top and side views' legend, scales, labels and titles (``footprints`` drawn), and the colour bar."""
+    segs = data["segments"]
     for mode, colour in MODE_COLOURS.items():
         count = sum(s["mode"] == mode for s in segs)
         if count:
@@ -522,18 +574,9 @@ def _mode_figure(data: dict, vertices: np.ndarray, obstacles: list[np.ndarray]) 
         ax.set_ylabel(ylabel)
     side.axhline(0.0, color="0.3", lw=1)
     top.legend(loc="best", fontsize=7, framealpha=0.85)
-    top.set_title(f"top view: {_count(len(segs), 'segment')}, {_count(len(picks), 'footprint')}", fontsize=9)
+    top.set_title(f"top view: {_count(len(segs), 'segment')}, {_count(footprints, 'footprint')}", fontsize=9)
     side.set_title(f"side view, face {data.get('start_face')} -> {data.get('goal_face')}", fontsize=9)
     fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=top, label="z of the segment", shrink=0.8)
-
-    _mode_z_bars(curve, data, z_of, norm, replacements, tumbles)
-
-    status = "solved" if data.get("solved") else "NOT solved"
-    min_z = data.get("min_z")
-    min_text = min_z if isinstance(min_z, str) else round(min_z or 0, 3)
-    name = Path(data.get("scenario") or "scenario").stem
-    _titles(fig, f"{name}: {data.get('planner')}, {status}, min z = {min_text}", data)
-    return fig, PlotMarks(len(replacements), len(tumbles), len(picks))
 
 
 def _mode_z_bars(curve, data: dict, z_of: list[float], norm, replacements: list[tuple[int, int]],

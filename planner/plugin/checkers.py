@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import time
-
 from ompl import base as ob
 
-from planner.plugin.model import MarginModel
+from planner.plugin.model import MarginModel, RunContext
 
 
 class StabilityValidityChecker(ob.StateValidityChecker):
@@ -30,23 +28,25 @@ class StabilityValidityChecker(ob.StateValidityChecker):
 
 
 class StabilityMotionValidator(ob.MotionValidator):
-    """A motion is valid when it is collision-free along it and z >= the minimum margin along it.
+    """A motion is valid when it is collision-free along it and its z may be used under the run.
 
-    ``si`` is the space information it checks motions of, and ``margin`` the margin model that
-    answers (its ``motion_valid``, and its ``deadline``).
+    ``si`` is the space information it checks motions of, ``margin`` the margin model that
+    answers (its ``motion_valid``) and ``run`` the :class:`planner.plugin.model.RunContext` whose
+    threshold, deadline and budget apply (default: a fresh one, no threshold and no limits).
     """
 
-    def __init__(self, si: ob.SpaceInformation, margin: MarginModel):
+    def __init__(self, si: ob.SpaceInformation, margin: MarginModel, run: RunContext | None = None):
         super().__init__(si)
         self.margin = margin
+        self.run = RunContext() if run is None else run
 
     def checkMotion(self, s1, s2):  # noqa: N802
         """Whether the motion from OMPL state ``s1`` to ``s2`` is valid (the margin model's
-        ``motion_valid``); False for every motion once the model's ``deadline`` has passed."""
+        ``motion_valid`` under the run); False for every motion once the run refuses them (its
+        deadline passed or its budget spent)."""
         # RRTConnect's connect loop on a Dubins space can advance without end and polls no
         # termination condition in it (measured: a 2 s plan ran 16 min): past the run's deadline
         # every motion is refused, which ends the loop.
-        deadline = getattr(self.margin, "deadline", None)
-        if deadline is not None and time.perf_counter() > deadline:
+        if self.run.refuses():
             return False
-        return self.margin.motion_valid(s1, s2)
+        return self.margin.motion_valid(s1, s2, self.run)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from stability.errors import GrasplessError
-from stability.problem_file import check_keys
+from stability.documents import check_keys
 from stability.validation import check_number, shown
 
 #: How a plan is searched: the bottleneck search then the motion cost (default), one

@@ -8,7 +8,7 @@ import math
 from ompl import base as ob
 
 from planner.plugin.cost import ObjectiveSettings
-from planner.plugin.model import MarginModel
+from planner.plugin.model import MarginModel, RunContext
 
 
 class StabilityObjective(ob.OptimizationObjective):
@@ -18,13 +18,15 @@ class StabilityObjective(ob.OptimizationObjective):
     threshold +inf so that optimizing planners keep improving instead of stopping at the first
     path. ``motionCost`` is the minimum z along the motion.
 
-    ``si`` is the space information of the problem, and ``margin`` the margin model that gives z
-    (its ``state_margin`` and ``motion_margin``).
+    ``si`` is the space information of the problem, ``margin`` the margin model that gives z
+    (its ``state_margin`` and ``motion_margin``) and ``run`` the run context it answers under
+    (default: a fresh one).
     """
 
-    def __init__(self, si: ob.SpaceInformation, margin: MarginModel):
+    def __init__(self, si: ob.SpaceInformation, margin: MarginModel, run: RunContext | None = None):
         super().__init__(si)
         self.margin = margin
+        self.run = RunContext() if run is None else run
         self.setCostThreshold(ob.Cost(math.inf))
 
     def stateCost(self, s):  # noqa: N802 (OMPL's names)
@@ -33,7 +35,7 @@ class StabilityObjective(ob.OptimizationObjective):
 
     def motionCost(self, s1, s2):  # noqa: N802
         """The minimum z along the motion from OMPL state ``s1`` to ``s2``."""
-        return ob.Cost(self.margin.motion_margin(s1, s2))
+        return ob.Cost(self.margin.motion_margin(s1, s2, self.run))
 
     def combineCosts(self, c1, c2):  # noqa: N802
         """The smaller of the costs ``c1`` and ``c2`` (the path's minimum z)."""
@@ -59,19 +61,22 @@ class StabilityObjective(ob.OptimizationObjective):
 class MotionCostObjective(ob.OptimizationObjective):
     """Minimize the motion cost [m] (:mod:`planner.plugin.cost`): additive along the path.
 
-    Used under a z floor (the model's ``threshold``, enforced by the motion validator): what the
+    Used under a z floor (the run context's ``threshold``, enforced by the motion validator): what the
     bottleneck search optimizes once the best bottleneck is known. ``motionCostHeuristic`` is the
     model's lower bound of a motion's cost (OMPL's default is 0); the informed samplers want a
     cost-to-go heuristic instead, which Python cannot set (``setCostToGoHeuristic``), so informed
     sampling does nothing here, as OMPL warns.
 
     ``si`` is the space information of the problem, ``model`` the margin model that gives a
-    motion's cost terms and cost bound, and ``settings`` the weights (:class:`ObjectiveSettings`).
+    motion's cost terms and cost bound, ``settings`` the weights (:class:`ObjectiveSettings`) and
+    ``run`` the run context the model answers under (default: a fresh one).
     """
 
-    def __init__(self, si: ob.SpaceInformation, model: MarginModel, settings: ObjectiveSettings):
+    def __init__(self, si: ob.SpaceInformation, model: MarginModel, settings: ObjectiveSettings,
+                 run: RunContext | None = None):
         super().__init__(si)
         self.model = model
+        self.run = RunContext() if run is None else run
         self.total = settings.total
         self.setCostThreshold(ob.Cost(0.0))  # never satisfied: keep improving until the time is up
 
@@ -81,7 +86,7 @@ class MotionCostObjective(ob.OptimizationObjective):
 
     def motionCost(self, s1, s2):  # noqa: N802
         """The motion cost [m] from OMPL state ``s1`` to ``s2`` (the model's ``motion_terms``, weighted)."""
-        return ob.Cost(self.total(self.model.motion_terms(s1, s2)))
+        return ob.Cost(self.total(self.model.motion_terms(s1, s2, self.run)))
 
     def motionCostHeuristic(self, s1, s2):  # noqa: N802
         """A lower bound [m] of the cost of any motion from OMPL state ``s1`` to ``s2`` (the model's
@@ -119,13 +124,15 @@ class LexicographicObjective(MotionCostObjective):
     identity, infinite cost, heuristic and asymmetry). Motion costs must stay below ``SCALE``.
 
     ``si`` is the space information of the problem, ``model`` the margin model (its ``levels``,
-    margins and cost terms), and ``settings`` the weights and the ``z_tolerance`` of the classes.
+    margins and cost terms), ``settings`` the weights and the ``z_tolerance`` of the classes, and
+    ``run`` the run context whose threshold a motion's z must keep (default: none).
     """
 
     SCALE = 1e9
 
-    def __init__(self, si: ob.SpaceInformation, model: MarginModel, settings: ObjectiveSettings):
-        super().__init__(si, model, settings)
+    def __init__(self, si: ob.SpaceInformation, model: MarginModel, settings: ObjectiveSettings,
+                 run: RunContext | None = None):
+        super().__init__(si, model, settings, run)
         levels = sorted(model.levels(), reverse=True)
         self.tops: list[float] = []  # each class's largest z, descending
         for z in levels:
@@ -136,7 +143,7 @@ class LexicographicObjective(MotionCostObjective):
     def rank(self, z: float) -> float:
         """The cost's high part of a min z ``z``: 1 + its class (0 is the empty path's), inf when no
         motion may have it."""
-        if not self.model.margin_ok(z):
+        if not self.model.margin_ok(z, self.run):
             return math.inf
         for k in range(len(self.tops) - 1, -1, -1):  # the class of the smallest top >= z
             if self.tops[k] >= z * (1.0 - 1e-12):
@@ -146,10 +153,10 @@ class LexicographicObjective(MotionCostObjective):
     def motionCost(self, s1, s2):  # noqa: N802
         """The cost of the motion from OMPL state ``s1`` to ``s2``: :meth:`rank` of its minimum z
         times ``SCALE``, plus its motion cost [m]; inf when the motion may not be used."""
-        high = self.rank(self.model.motion_margin(s1, s2))
+        high = self.rank(self.model.motion_margin(s1, s2, self.run))
         if math.isinf(high):
             return ob.Cost(math.inf)
-        return ob.Cost(high * self.SCALE + self.total(self.model.motion_terms(s1, s2)))
+        return ob.Cost(high * self.SCALE + self.total(self.model.motion_terms(s1, s2, self.run)))
 
     def combineCosts(self, c1, c2):  # noqa: N802
         """The costs ``c1`` and ``c2`` in sequence: the worse class of the two, and the sum of

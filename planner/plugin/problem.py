@@ -1,5 +1,5 @@
-"""OMPL spaces and problem definitions over a margin model: ``compound(SE2 or Dubins,
-Discrete)`` with the stability checkers, start and goal states, seeding, and path read-outs."""
+"""OMPL set-ups over a margin model: its space with the stability checkers, the problem
+definition of its endpoints, seeding, and path read-outs."""
 
 from __future__ import annotations
 
@@ -12,72 +12,120 @@ from ompl import base as ob
 from ompl import util as ou
 
 from stability.errors import GrasplessError
+from stability.validation import shown
 
 from planner.plugin.checkers import StabilityMotionValidator, StabilityValidityChecker
 from planner.plugin.cost import MotionCost, path_cost
+from planner.plugin.model import MarginModel, RunContext
 from planner.plugin.objective import StabilityObjective
 from planner.plugin.planners import check_planner
-from planner.scenarios.push import Scenario, check_seed
 
-
-#: Distance of one placement index in the planner's metric, times the object's size.
-PLACEMENT_WEIGHT = 10.0
+#: The largest seed: OMPL's seeds are 32-bit signed and given seed + 1.
+MAX_SEED = 2**31 - 2
 
 
 @dataclass(frozen=True)
-class Endpoints:
-    """The start and goal states put into a problem definition, as values (x, y, angle, discrete),
-    and the goal region. Read them here: wrappers that ``pdef.getGoal()`` or ``getStartState`` return
-    later own their C++ objects, and freeing one crashed the next solve() (measured)."""
+class Problem:
+    """An OMPL problem over a margin model: the ``space``, its space information ``si`` with the
+    stability checkers under ``run``, the problem definition ``pdef`` with the valid start and
+    goal states (their values in ``starts`` and ``goals``; read them here: wrappers that
+    ``pdef.getGoal()`` or ``getStartState`` return later own their C++ objects, and freeing one
+    crashed the next solve(), measured), the goal ``region``, ``keep``: the OMPL objects that
+    must outlive ``pdef``, and ``run``: the run context the checkers answer under."""
 
+    space: Any
+    si: Any
+    pdef: Any
     starts: list[tuple]
     goals: list[tuple]
     region: Any  # ob.GoalStates
+    keep: list
+    run: RunContext
 
 
-def fill_problem(pdef, space, si, model, keep: list, *, start: tuple, goal: tuple, threshold: float) -> Endpoints:
-    """Fill ``pdef`` with the valid states of ``start`` and ``goal`` (each ``(pose, [(discrete value,
-    angle [rad])], the error when none is valid)``), the goal threshold and the stability objective
-    of the margin model ``model``.
+def space_information(model: MarginModel, space, run: RunContext) -> ob.SpaceInformation:
+    """The space information of ``space`` (``model.space()``) with the stability checkers of
+    ``model`` under ``run``, set up."""
+    si = ob.SpaceInformation(space)
+    si.setStateValidityChecker(StabilityValidityChecker(si, model))
+    si.setMotionValidator(StabilityMotionValidator(si, model, run))
+    si.setup()
+    return si
 
-    ``space`` and ``si`` are the state space and its space information (:func:`planning_space`);
-    ``keep`` receives the states, the goal region and the objective (they must outlive ``pdef``);
-    ``threshold`` is the goal region's, a distance in the space's metric.
-    """
-    def states(which: tuple, name: str) -> list:
-        pose, entries, error = which
-        found = valid_states(space, si, pose, entries, keep)
-        if not found:
-            raise GrasplessError(error, name)
-        return found
 
-    starts = states(start, "start")
+def problem(model: MarginModel, run: RunContext, bounds=None) -> Problem:
+    """The OMPL problem of ``model``: its space (within ``bounds``, default the scenario's), the
+    checkers under ``run``, the valid states of its endpoints (:meth:`MarginModel.endpoints`; a
+    :class:`GrasplessError` naming ``start`` or ``goal`` when none is valid), the goal threshold
+    and the stability objective."""
+    space = model.space(bounds)
+    si = space_information(model, space, run)
+    pdef = ob.ProblemDefinition(si)
+    keep: list = []
+    starts, goals, region = fill_endpoints(pdef, model, space, si, run, keep)
+    return Problem(space, si, pdef, starts, goals, region, keep, run)
+
+
+def fill_endpoints(pdef, model: MarginModel, space, si, run: RunContext, keep: list) -> tuple[list, list, object]:
+    """Fill the problem definition ``pdef`` (of ``si``, the space information of ``space``) with the
+    valid states of ``model``'s endpoints, the goal region and threshold and the stability objective
+    under ``run``; ``keep`` receives the OMPL objects that must outlive ``pdef``. Returns the start
+    and goal state values and the goal region."""
+    ends = model.endpoints()
+    starts = _valid(model, space, si, ends.starts, keep, ends.start_error, "start")
     for s in starts:
         pdef.addStartState(s)
     region = ob.GoalStates(si)
-    goals = states(goal, "goal")
+    goals = _valid(model, space, si, ends.goals, keep, ends.goal_error, "goal")
     for g in goals:
         region.addState(g)
-    region.setThreshold(threshold)
+    region.setThreshold(ends.threshold)
     pdef.setGoal(region)
-    objective = StabilityObjective(si, model)
+    objective = StabilityObjective(si, model, run)
     pdef.setOptimizationObjective(objective)
     keep += [region, objective]
-    return Endpoints([model.values(s) for s in starts], [model.values(g) for g in goals], region)
+    return [model.values(s) for s in starts], [model.values(g) for g in goals], region
 
 
-def path_min_z(model, path) -> float:
+def _valid(model: MarginModel, space, si, candidates: list[tuple], keep: list, error: str, field: str) -> list:
+    """The valid OMPL states of ``candidates`` (state values), all appended to ``keep``; a
+    :class:`GrasplessError` ``error`` naming ``field`` when none is valid."""
+    states = [model.state(space, values, keep) for values in candidates]
+    found = [s for s in states if si.isValid(s)]
+    if not found:
+        raise GrasplessError(error, field)
+    return found
+
+
+def path_states(model: MarginModel, path) -> list[tuple]:
+    """The state values of the OMPL geometric path ``path`` (``model``'s :meth:`MarginModel.values`)."""
+    return [model.values(path.getState(i)) for i in range(path.getStateCount())]
+
+
+def path_min_z(model: MarginModel, path, run: RunContext | None = None) -> float:
     """The minimum z along the OMPL geometric path ``path``: the least motion margin of its
-    motions under the margin model ``model`` (nan without a motion)."""
+    motions under the margin model ``model`` and ``run`` (default: a fresh one; nan without a motion)."""
+    run = RunContext() if run is None else run
     states = [path.getState(i) for i in range(path.getStateCount())]
-    return min((model.motion_margin(a, b) for a, b in zip(states, states[1:])), default=math.nan)
+    return min((model.motion_margin(a, b, run) for a, b in zip(states, states[1:])), default=math.nan)
 
 
-def path_terms(model, path) -> MotionCost:
+def path_terms(model: MarginModel, path, run: RunContext | None = None) -> MotionCost:
     """The motion-cost terms of the OMPL geometric path ``path`` (the margin model ``model``'s
-    motions between its states)."""
+    motions between its states, under ``run``, default a fresh one)."""
+    run = RunContext() if run is None else run
     states = [path.getState(i) for i in range(path.getStateCount())]
-    return path_cost(model.motion_terms(a, b) for a, b in zip(states, states[1:]))
+    return path_cost(model.motion_terms(a, b, run) for a, b in zip(states, states[1:]))
+
+
+def check_seed(value: Any, field: str) -> int:
+    """``value`` as a random seed in 0 .. :data:`MAX_SEED` (an integral float too), errors naming
+    ``field``: the one rule of a scenario's ``seed``, of ``--seed`` and of the API's ``seed``."""
+    integral = (isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+                or isinstance(value, float) and value.is_integer())
+    if not (integral and 0 <= value <= MAX_SEED):
+        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {shown(value)}", field)
+    return int(value)
 
 
 def start_run(limit: float, seed: int, planner: str | None = None) -> None:
@@ -97,48 +145,3 @@ def start_run(limit: float, seed: int, planner: str | None = None) -> None:
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(seed + 1)
     ou.setLogLevel(ou.LOG_WARN)
-
-
-def planning_space(se2, scenario: Scenario, n_discrete: int, model) -> tuple:
-    """``compound(se2 within the scenario's bounds, Discrete(n_discrete))`` and its space
-    information with the stability checkers of ``model`` (a margin model), set up.
-
-    ``se2`` is the planar space (an ``SE2StateSpace`` or a ``DubinsStateSpace``), bounded here by
-    ``scenario``'s bounds [m]; ``n_discrete`` the number of discrete values (placements or holds).
-
-    One discrete step weighs :data:`PLACEMENT_WEIGHT` times the object's size. OMPL needs a
-    discrete range of positive extent: with one value, index 1 exists but is never valid.
-    """
-    bounds = ob.RealVectorBounds(2)
-    for axis in range(2):
-        bounds.setLow(axis, float(scenario.bounds[axis, 0]))
-        bounds.setHigh(axis, float(scenario.bounds[axis, 1]))
-    se2.setBounds(bounds)
-    space = ob.CompoundStateSpace()
-    space.addSubspace(se2, 1.0)
-    space.addSubspace(ob.DiscreteStateSpace(0, max(n_discrete - 1, 1)), PLACEMENT_WEIGHT * scenario.object.shape.size)
-    si = ob.SpaceInformation(space)
-    si.setStateValidityChecker(StabilityValidityChecker(si, model))
-    si.setMotionValidator(StabilityMotionValidator(si, model))
-    si.setup()
-    return space, si
-
-
-def valid_states(space, si, pose: np.ndarray, entries: list[tuple[int, float]], keep: list) -> list:
-    """The valid OMPL states at the position of ``pose`` (x, y [m], its yaw unused) for each
-    (discrete value, angle [rad]) of ``entries``: states of ``space``, checked by ``si``, appended
-    to ``keep`` (valid or not)."""
-    states = [ompl_state(space, (pose[0], pose[1], angle, value), keep) for value, angle in entries]
-    return [s for s in states if si.isValid(s)]
-
-
-def ompl_state(space, values: tuple, keep: list):
-    """A new state of ``space``, a ``compound(SE2 or Dubins, Discrete)``, at ``values``
-    ``(x, y, angle [rad], discrete)``, appended to ``keep`` (OMPL states must outlive what uses
-    them)."""
-    s = space.allocState()
-    s[0].setXY(float(values[0]), float(values[1]))
-    s[0].setYaw(math.remainder(float(values[2]), 2 * math.pi))  # OMPL refuses angles beyond ±π
-    s[1].value = int(values[3])
-    keep.append(s)
-    return s

@@ -14,6 +14,9 @@ it lowers the cost); the cheapest is the plan.
 The other strategies: ``"lexicographic"`` optimizes :class:`planner.plugin.objective.LexicographicObjective`
 directly with the scenario's planner; ``"length"`` minimizes the length alone, z only at least
 ``min_margin`` (the reference of the benchmarks' length ratio).
+
+The search never writes into the model: what it changes (the threshold, each planner run's
+deadline) lives in its :class:`planner.plugin.model.RunContext`, passed to every model query.
 """
 
 from __future__ import annotations
@@ -31,10 +34,13 @@ from ompl import geometric as og
 from ompl import util as ou
 from tqdm import tqdm
 
+from stability.result import z_to_json
+
 from planner.plugin.cost import MotionCost, ObjectiveSettings, path_cost
-from planner.plugin.problem import ompl_state
-from planner.plugin.planners import OPTIMIZING, make_planner
+from planner.plugin.model import MarginModel, RunContext
 from planner.plugin.objective import LexicographicObjective, MotionCostObjective, StabilityObjective
+from planner.plugin.planners import OPTIMIZING, make_planner
+from planner.plugin.problem import Problem, path_states
 
 #: Fractions of the time limit: a bisection run's first budget (doubled each round), the most
 #: the first path may take, and the least left for the cost once the bisection stops.
@@ -52,6 +58,27 @@ PLANNER_SHARE = 0.4
 #: limit (at least a few times the search's first path): its connect loop on a Dubins space can
 #: spin until the run's deadline without a path (see StabilityMotionValidator).
 RESTART_SHARE = 0.05
+
+
+@dataclass(frozen=True)
+class SearchRequest:
+    """What a search is asked (the request beside the model, as coal's request structs).
+
+    ``planner``: the planner that optimizes the cost (or the lexicographic objective);
+    ``settings``: the ``[objective]`` table (its ``strategy`` picks the search); ``time_limit``
+    [s]: the whole search's time; ``reach``: the longest motion a tree planner adds (its
+    ``setRange``, in the space's metric; None: OMPL's default); ``progress``: show a progress bar;
+    ``seeds``: paths (state tuples) tried like the direct motions before any planner runs (a warm
+    start. The run context (threshold, deadline, the command's end, the budget of motion checks)
+    is the problem's (:class:`planner.plugin.problem.Problem`).
+    """
+
+    planner: str
+    settings: ObjectiveSettings
+    time_limit: float
+    reach: float | None = None
+    progress: bool = False
+    seeds: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -86,23 +113,18 @@ class SearchResult:
     elapsed_s: float = 0.0
     candidates: dict[str, float] = field(default_factory=dict)  # source -> cost of its simplified path
     restarts: int = 0  # RRTConnect runs of the cost phase
+    run: RunContext = field(default_factory=RunContext)  # its threshold left at ``floor``: the path's motions
 
     def bottleneck_dict(self) -> dict[str, Any]:
         """The plan file's ``bottleneck``: the strategy, the bottleneck z and whether it is certified,
         the model's largest z and number of levels, the floor, the trials, the candidates' costs and
         the restarts (z as numbers, ``"inf"``, or None when not known)."""
         top = self.levels[-1] if self.levels else None
-        return {"strategy": self.strategy, "z": _plain(self.bottleneck), "certified": self.certified,
-                "largest_model_z": _plain(top), "levels": len(self.levels), "floor": _plain(self.floor),
+        return {"strategy": self.strategy, "z": z_to_json(self.bottleneck), "certified": self.certified,
+                "largest_model_z": z_to_json(top), "levels": len(self.levels), "floor": z_to_json(self.floor),
                 "thresholds_tried": [t.to_dict() for t in self.trials],
                 "candidate_costs": {k: round(v, 9) for k, v in self.candidates.items()},
                 "restarts": self.restarts}
-
-
-def _plain(z: float | None):
-    if z is None or (isinstance(z, float) and math.isnan(z)):
-        return None
-    return "inf" if z == math.inf else float(z)
 
 
 class Clock:
@@ -133,13 +155,14 @@ class Clock:
         """[s] since the start at which a run of ``budget`` [s] starting now ends."""
         return min(self.elapsed() + max(budget, 0.0), self.limit)
 
-    def condition(self, budget: float, poll=None) -> ob.PlannerTerminationCondition:
-        """Stop after ``budget`` [s] of this run, at the limit, or on Ctrl-C; ``poll(elapsed)`` is
-        called at each check (the main thread: OMPL polls between iterations) when ``poll`` is given."""
+    def condition(self, budget: float, poll=None, run: RunContext | None = None) -> ob.PlannerTerminationCondition:
+        """Stop after ``budget`` [s] of this run, at the limit, on Ctrl-C, or once ``run``'s budget of
+        motion checks is spent; ``poll(elapsed)`` is called at each check (the main thread: OMPL polls
+        between iterations) when ``poll`` is given."""
         end = self.deadline_of(budget)
 
         def done() -> bool:
-            if self.interrupted[0]:
+            if self.interrupted[0] or (run is not None and run.budget is not None and run.checks >= run.budget):
                 return True
             elapsed = self.elapsed()
             if poll is not None:
@@ -153,50 +176,55 @@ class Clock:
         return ob.PlannerTerminationCondition(done)
 
 
-def search(si, space, pdef, ends, model, settings: ObjectiveSettings, name: str, limit: float, reach: float | None,
-           progress: bool = False, seeds: list[list[tuple]] = ()) -> SearchResult:
-    """Search the plan of the problem in ``pdef`` (its start and goal states ``ends``, a
-    :class:`planner.plugin.problem.Endpoints`) with the margin model ``model``.
+def search(model: MarginModel, problem: Problem, request: SearchRequest) -> SearchResult:
+    """Search the plan of ``problem`` (:func:`planner.plugin.problem.problem` of the margin model
+    ``model``) as ``request`` asks, under the problem's run context.
 
-    ``name`` is the planner that optimizes the cost (or the lexicographic objective); ``limit``
-    [s] the whole search's time. The model's ``threshold`` is left at the result's ``floor``
-    (the caller reads the motions of the path under it, then resets it to 0). ``seeds``: paths
-    (state tuples) tried like the direct motions before any planner runs (a warm start).
-
-    ``si`` and ``space`` are the problem's space information and state space
-    (:func:`planner.plugin.problem.planning_space`); ``settings`` the ``[objective]`` table (its
-    ``strategy`` picks the search); ``reach`` the longest motion a tree planner adds (its
-    ``setRange``, in the space's metric; None: OMPL's default); ``progress`` shows a progress bar.
+    The result's ``run`` is that run context, its threshold left at the result's ``floor``: the
+    caller reads the motions of the path under it.
     """
-    clock = Clock(limit, name, progress)
+    clock = Clock(request.time_limit, request.planner, request.progress)
     try:
         with stop_on_sigint(clock.interrupted):
-            runner = _Runner(si, space, pdef, ends, model, reach, clock)
-            runner.seeds = [list(states) for states in seeds]
-            if settings.strategy == "bottleneck":
-                result = _bottleneck(runner, settings, name)
-            elif settings.strategy == "lexicographic":
-                result = _lexicographic(runner, settings, name)
-            else:
-                result = _length(runner, settings, name)
+            runner = _Runner(model, problem, clock, request)
+            strategy = {"bottleneck": _bottleneck, "lexicographic": _lexicographic}.get(request.settings.strategy,
+                                                                                          _length)
+            result = strategy(runner, request.settings, request.planner)
     finally:
         clock.bar.close()
     result.elapsed_s = clock.elapsed()
+    result.run = runner.run_context
     return result
 
 
 class _Runner:
     """Planner runs on one problem definition, and paths evaluated and simplified on the model."""
 
-    def __init__(self, si, space, pdef, ends, model, reach, clock: Clock):
-        self.si, self.space, self.pdef, self.model, self.reach, self.clock = si, space, pdef, model, reach, clock
+    def __init__(self, model: MarginModel, problem: Problem, clock: Clock, request: SearchRequest):
+        self.si, self.space, self.pdef = problem.si, problem.space, problem.pdef
+        self.model, self.reach, self.clock = model, request.reach, clock
+        self.run_context: RunContext = problem.run  # what the checkers answer under (the search's Data)
         self.keep: list = []  # OMPL states of the paths built here
         # Python objectives that OMPL objects point to: C++ holds no reference to a Python object,
         # and one freed under a simplifier or a problem definition crashed a later solve().
         self.alive: list = []
-        self.starts, self.goals, self.goal = ends.starts, ends.goals, ends.region
+        self.starts, self.goals, self.goal = problem.starts, problem.goals, problem.region
         self.pairs = [[a, b] for a in self.starts for b in self.goals]  # the one-motion paths
-        self.seeds: list[list[tuple]] = []  # warm-start paths, tried with the direct motions
+        self.seeds: list[list[tuple]] = [list(states) for states in request.seeds]  # warm starts
+
+    def stopped(self) -> bool:
+        """Whether the search must stop: Ctrl-C, or the run's budget of motion checks spent."""
+        run = self.run_context
+        return self.clock.interrupted[0] or (run.budget is not None and run.checks >= run.budget)
+
+    @property
+    def threshold(self) -> float:
+        """The run context's threshold: motions below it are refused."""
+        return self.run_context.threshold
+
+    @threshold.setter
+    def threshold(self, value: float) -> None:
+        self.run_context.threshold = value
 
     def run(self, name: str, objective, budget: float, poll=None) -> list[tuple] | None:
         """Run planner ``name`` for ``budget`` [s] with ``objective``: its exact path, or None."""
@@ -215,18 +243,17 @@ class _Runner:
             def check(elapsed: float) -> None:
                 if best().value() != infinite:
                     poll(elapsed)
-        condition = self.clock.condition(max(budget, 0.0), check)
-        self.model.deadline = self.clock.started + self.clock.deadline_of(budget) + DEADLINE_GRACE
+        condition = self.clock.condition(max(budget, 0.0), check, self.run_context)
+        self.run_context.deadline = self.clock.started + self.clock.deadline_of(budget) + DEADLINE_GRACE
         try:
             planner.solve(condition)
         finally:
-            self.model.deadline = None
+            self.run_context.deadline = None
         states = None
         if self.pdef.hasExactSolution():
             if poll is not None:
                 poll(self.clock.elapsed())  # feasibility planners: their path is their first
-            path = self.pdef.getSolutionPath()
-            states = [self.model.values(path.getState(i)) for i in range(path.getStateCount())]
+            states = path_states(self.model, self.pdef.getSolutionPath())
         planner.clear()
         self.pdef.clearSolutionPaths()
         return states
@@ -235,7 +262,7 @@ class _Runner:
         """The one-motion paths from a start state to a goal state, and the seed paths, that are
         valid (under the model's threshold), with their margins: checked before any planner runs,
         as they are often the best plan."""
-        checked = [([a, b], self.model.check(a, b)) for a in self.starts for b in self.goals]
+        checked = [([a, b], self.model.check(a, b, self.run_context)) for a in self.starts for b in self.goals]
         out = [(path, margin) for path, (valid, margin, _) in checked if valid]
         for states in self.seeds:
             valid, margin, _ = self.evaluate(states)
@@ -244,13 +271,11 @@ class _Runner:
         return out
 
     def lifted(self, paths: list[list[tuple] | None]) -> list[tuple[list[tuple], float]]:
-        """The paths lifted to the model's threshold by its ``lift`` (push models: straights below
-        it replaced by weaves of arcs), those valid, with their margins; nothing
-        for a model without ``lift``."""
-        lift = getattr(self.model, "lift", None)
+        """The paths lifted to the run's threshold by the model's ``lift`` (push models: straights
+        below it replaced by weaves of arcs), those valid, with their margins."""
         out = []
-        for states in paths if lift is not None else ():
-            lifted = lift(states) if states is not None else None
+        for states in paths:
+            lifted = self.model.lift(states, self.run_context) if states is not None else None
             if lifted is not None:
                 valid, z, _ = self.evaluate(lifted)
                 if valid:
@@ -258,10 +283,10 @@ class _Runner:
         return out
 
     def evaluate(self, states: list[tuple]) -> tuple[bool, float, MotionCost]:
-        """(every motion valid under the model's threshold, min z, cost terms) of a path."""
+        """(every motion valid under the run's threshold, min z, cost terms) of a path."""
         margins, terms, valid = [], [], True
         for a, b in zip(states, states[1:]):
-            ok, margin, t = self.model.check(a, b)
+            ok, margin, t = self.model.check(a, b, self.run_context)
             valid &= ok
             margins.append(margin)
             terms.append(t)
@@ -273,7 +298,7 @@ class _Runner:
         :meth:`evaluate` (collision checks are not cached: each path is checked once)."""
         best, evaluation = states, self.evaluate(states)
         best_cost = settings.total(evaluation[2])
-        objective = MotionCostObjective(self.si, self.model, settings)
+        objective = MotionCostObjective(self.si, self.model, settings, self.run_context)
         simplifier = og.PathSimplifier(self.si, self.goal, objective)
         self.alive += [objective, simplifier]
         for _ in range(SIMPLIFY_ROUNDS):
@@ -287,7 +312,7 @@ class _Runner:
                 simplifier.simplify(path, SIMPLIFY_TIME)
             finally:
                 ou.setLogLevel(ou.LOG_WARN)
-            shorter = [self.model.values(path.getState(i)) for i in range(path.getStateCount())]
+            shorter = path_states(self.model, path)
             found = self.evaluate(shorter)
             cost = settings.total(found[2])
             self.keep.clear()
@@ -297,27 +322,63 @@ class _Runner:
         return best, evaluation
 
     def _state(self, values: tuple):
-        return ompl_state(self.space, values, self.keep)
+        return self.model.state(self.space, values, self.keep)
 
 
 def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchResult:
+    """The best bottleneck by bisection over the model's levels (see the module), then the cost."""
     model, clock = runner.model, runner.clock
     levels = model.levels()
     out = SearchResult("bottleneck", levels=levels)
     if not levels:
         return out
     limit = clock.limit
-    best: list[tuple] | None = None
-    paths: list[tuple[float, list[tuple], MotionCost]] = []  # (min z, states, terms) of every trial's path
+    bisection = _Bisection(runner, out, levels)
+    # The first run goes on to its first path (within FIRST_SHARE of the time): the same seed
+    # replays it. Later runs are short and restarted with doubled budgets: RRTConnect's time to a
+    # path is heavy-tailed, and a failure proves nothing, so levels are retried.
+    lo = bisection.trial(0, FIRST_SHARE * limit)
+    while lo is None and clock.remaining() > RETRY_SHARE * limit and not runner.stopped():
+        lo = bisection.trial(0, clock.remaining())  # no path yet: the rest of the time goes to finding one
+    if lo is None:
+        runner.threshold = 0.0
+        return out
+    top = len(levels) - 1
+    # A trial gets at least a few times what the first path took (mode motions cost more to check).
+    budget, hi = max(TRIAL_BUDGET * limit, 4 * out.trials[-1].time_s), top
+    while lo < top and clock.remaining() > COST_RESERVE * limit and not runner.stopped():
+        if lo >= hi:  # every level above lo failed at this budget: a new round, from the top
+            budget, hi = 2 * budget, top
+        # The top first where it certifies the bottleneck; a live model's levels are only the flat
+        # table's (its z takes others), so plain bisection there: the top is rarely reached.
+        k = hi if hi == top and model.exact_levels else (lo + hi + 1) // 2
+        found = bisection.trial(k, min(budget, clock.remaining() - COST_RESERVE * limit))
+        if found is not None:
+            lo = max(found, k)
+        else:
+            hi = k - 1
+    out.certified = _certified(model, out.bottleneck, levels)
+    out.floor = settings.floor(out.bottleneck, model.min_margin)
+    return _optimize(runner, settings, name, out, {"bottleneck path": bisection.best}, bisection.paths)
 
-    def trial(k: int, budget: float) -> int | None:
-        """Try levels[k]; the index of the found path's own min z, or None."""
-        nonlocal best
-        model.threshold = levels[k]
+
+class _Bisection:
+    """The feasibility trials of the bottleneck search: ``best`` the path of the largest min z found,
+    ``paths`` (min z, states, terms) of every trial's path."""
+
+    def __init__(self, runner: _Runner, out: SearchResult, levels: list[float]):
+        self.runner, self.out, self.levels = runner, out, levels
+        self.best: list[tuple] | None = None
+        self.paths: list[tuple[float, list[tuple], MotionCost]] = []
+
+    def trial(self, k: int, budget: float) -> int | None:
+        """Try ``levels[k]`` for ``budget`` [s]: the index of the found path's own min z, or None."""
+        runner, out, levels, clock = self.runner, self.out, self.levels, self.runner.clock
+        runner.threshold = levels[k]
         started = clock.elapsed()
-        direct = runner.direct() or runner.lifted([best, *runner.pairs])
+        direct = runner.direct() or runner.lifted([self.best, *runner.pairs])
         states = max(direct, key=lambda item: item[1])[0] if direct else \
-            runner.run("RRTConnect", StabilityObjective(runner.si, model), budget)
+            runner.run("RRTConnect", StabilityObjective(runner.si, runner.model, runner.run_context), budget)
         found = None
         z = None
         if states is not None:
@@ -326,45 +387,18 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
                 found = max(j for j, level in enumerate(levels) if level <= z * (1 + 1e-12))
                 if math.isnan(out.first_solution_s):
                     out.first_solution_s = clock.elapsed()
-                paths.append((z, states, terms))
-                if best is None or z > out.bottleneck:
-                    best, out.bottleneck = states, z
+                self.paths.append((z, states, terms))
+                if self.best is None or z > out.bottleneck:
+                    self.best, out.bottleneck = states, z
         out.trials.append(Trial(levels[k], found is not None, z if found is not None else None,
                                 clock.elapsed() - started))
         return found
 
-    # The first run goes on to its first path (within FIRST_SHARE of the time): the same seed
-    # replays it. Later runs are short and restarted with doubled budgets: RRTConnect's time to a
-    # path is heavy-tailed, and a failure proves nothing, so levels are retried.
-    lo = trial(0, FIRST_SHARE * limit)
-    while lo is None and clock.remaining() > RETRY_SHARE * limit and not clock.interrupted[0]:
-        lo = trial(0, clock.remaining())  # no path yet: the rest of the time goes to finding one
-    if lo is None:
-        model.threshold = 0.0
-        return out
-    top = len(levels) - 1
-    # A trial gets at least a few times what the first path took (mode motions cost more to check).
-    budget, hi = max(TRIAL_BUDGET * limit, 4 * out.trials[-1].time_s), top
-    while lo < top and clock.remaining() > COST_RESERVE * limit and not clock.interrupted[0]:
-        if lo >= hi:  # every level above lo failed at this budget: a new round, from the top
-            budget, hi = 2 * budget, top
-        # The top first where it certifies the bottleneck; a live model's levels are only the flat
-        # table's (its z takes others), so plain bisection there: the top is rarely reached.
-        k = hi if hi == top and getattr(model, "exact_levels", True) else (lo + hi + 1) // 2
-        found = trial(k, min(budget, clock.remaining() - COST_RESERVE * limit))
-        if found is not None:
-            lo = max(found, k)
-        else:
-            hi = k - 1
-    out.certified = _certified(model, out.bottleneck, levels)
-    out.floor = settings.floor(out.bottleneck, model.min_margin)
-    return _optimize(runner, settings, name, out, {"bottleneck path": best}, paths)
 
-
-def _certified(model, z: float, levels: list[float]) -> bool:
+def _certified(model: MarginModel, z: float, levels: list[float]) -> bool:
     """A path at the model's largest level, where its levels are every z a motion can have (a live
     model's z can take others: it certifies nothing)."""
-    return bool(levels) and getattr(model, "exact_levels", True) and z >= levels[-1]
+    return bool(levels) and model.exact_levels and z >= levels[-1]
 
 
 def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: SearchResult,
@@ -380,10 +414,42 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
     then often find no path at all where RRTConnect's two trees meet within a few milliseconds.
     """
     model, clock = runner.model, runner.clock
-    model.threshold = out.floor
-    found: list[tuple[float, float, list[tuple], MotionCost]] = []  # (min z, cost, states, terms)
+    runner.threshold = out.floor
+    phase = _CostPhase(runner, settings, out)
+    phase.found += [(z, settings.total(terms), states, terms) for z, states, terms in earlier]
+    for source, states in candidates.items():
+        phase.consider(source, states)
+    for states, _ in runner.direct():
+        phase.consider("direct motion", states)
+    for states, _ in runner.lifted(runner.pairs):
+        phase.consider("lifted direct motion", states)
+    relax = model.lift_level(out.floor) is not None
+    # Time kept for checking the cheapest paths at the plan file's poses (live models evaluate z there).
+    reserve = model.written_reserve * clock.limit
+    if name in OPTIMIZING and not runner.stopped() and clock.remaining() > reserve:
+        phase.run(name, name, (clock.remaining() - reserve) * (PLANNER_SHARE if candidates else 1.0), relax)
+    restarts = 0
+    while not runner.stopped() and clock.remaining() > reserve:
+        restarts += 1
+        budget = max(RESTART_SHARE * clock.limit, 4 * out.first_solution_s if out.first_solution_s > 0 else 0.0)
+        phase.run("RRTConnect", "RRTConnect restarts", min(budget, clock.remaining() - reserve), relax)
+    out.restarts = restarts
+    _keep_cheapest(runner, out, phase.found, settings)
+    return out
 
-    def consider(source: str, states: list[tuple] | None) -> None:
+
+class _CostPhase:
+    """The cost phase of :func:`_optimize`: ``found`` (min z, cost, states, terms) of every path
+    simplified at the floor."""
+
+    def __init__(self, runner: _Runner, settings: ObjectiveSettings, out: SearchResult):
+        self.runner, self.settings, self.out = runner, settings, out
+        self.found: list[tuple[float, float, list[tuple], MotionCost]] = []
+
+    def consider(self, source: str, states: list[tuple] | None) -> None:
+        """Simplify the path ``states`` (from ``source``) and keep it if valid at the floor; a better
+        bottleneck than the bisection's raises the floor."""
+        runner, out, settings = self.runner, self.out, self.settings
         if states is None:
             return
         states, (valid, z, terms) = runner.simplify(states, settings)
@@ -391,90 +457,71 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
             return
         cost = settings.total(terms)
         if math.isnan(out.first_solution_s):
-            out.first_solution_s = clock.elapsed()
+            out.first_solution_s = runner.clock.elapsed()
         out.candidates[source] = min(cost, out.candidates.get(source, math.inf))
-        found.append((z, cost, states, terms))
+        self.found.append((z, cost, states, terms))
         if out.strategy == "bottleneck" and z > out.bottleneck:  # a better bottleneck than the bisection's
             out.bottleneck = z
-            out.certified = _certified(model, z, out.levels)
-            out.floor = model.threshold = settings.floor(z, model.min_margin)
+            out.certified = _certified(runner.model, z, out.levels)
+            out.floor = runner.threshold = settings.floor(z, runner.model.min_margin)
 
-    found += [(z, settings.total(terms), states, terms) for z, states, terms in earlier]
-    for source, states in candidates.items():
-        consider(source, states)
-    for states, _ in runner.direct():
-        consider("direct motion", states)
-    for states, _ in runner.lifted(runner.pairs):
-        consider("lifted direct motion", states)
+    def poll(self, elapsed: float) -> None:
+        """Note the first solution's time ``elapsed`` [s]."""
+        if math.isnan(self.out.first_solution_s):
+            self.out.first_solution_s = elapsed
 
-    def poll(elapsed: float) -> None:
-        if math.isnan(out.first_solution_s):
-            out.first_solution_s = elapsed
-
-    def run(planner: str, source: str, budget: float, relaxed: bool) -> None:
-        """One run under the floor, or (``relaxed``) under the model's lift level, its path
-        simplified there and then lifted to the floor."""
-        level = lift_level(out.floor) if relaxed else None
+    def run(self, planner: str, source: str, budget: float, relaxed: bool) -> None:
+        """One run of ``planner`` for ``budget`` [s] under the floor, or (``relaxed``) under the
+        model's lift level, its path simplified there and then lifted to the floor; its path is
+        considered as from ``source``."""
+        runner, out, model = self.runner, self.out, self.runner.model
+        level = model.lift_level(out.floor) if relaxed else None
         if level is not None:
-            model.threshold = level
-        objective = MotionCostObjective(runner.si, model, settings) if planner in OPTIMIZING else \
-            StabilityObjective(runner.si, model)
-        states = runner.run(planner, objective, budget, poll)
+            runner.threshold = level
+        objective = MotionCostObjective(runner.si, model, self.settings, runner.run_context) \
+            if planner in OPTIMIZING else StabilityObjective(runner.si, model, runner.run_context)
+        states = runner.run(planner, objective, budget, self.poll)
         if level is None:
-            consider(source, states)
+            self.consider(source, states)
             return
         if states is not None:
-            states = runner.simplify(states, settings)[0]
-        model.threshold = out.floor
+            states = runner.simplify(states, self.settings)[0]
+        runner.threshold = out.floor
         for lifted, _ in runner.lifted([states]):
-            consider(f"{source}, lifted", lifted)
-
-    lift_level = getattr(model, "lift_level", lambda floor: None)
-    relax = lift_level(out.floor) is not None
-    # Time kept for checking the cheapest paths at the plan file's poses (live models evaluate z there).
-    reserve = getattr(model, "written_reserve", 0.0) * clock.limit
-    if name in OPTIMIZING and not clock.interrupted[0] and clock.remaining() > reserve:
-        run(name, name, (clock.remaining() - reserve) * (PLANNER_SHARE if candidates else 1.0), relax)
-    restarts = 0
-    while not clock.interrupted[0] and clock.remaining() > reserve:
-        restarts += 1
-        budget = max(RESTART_SHARE * clock.limit, 4 * out.first_solution_s if out.first_solution_s > 0 else 0.0)
-        run("RRTConnect", "RRTConnect restarts", min(budget, clock.remaining() - reserve), relax)
-    out.restarts = restarts
-    _keep_cheapest(model, out, found, settings)
-    return out
+            self.consider(f"{source}, lifted", lifted)
 
 
-def _keep_cheapest(model, out: SearchResult, found: list[tuple[float, float, list[tuple], MotionCost]],
+def _keep_cheapest(runner: _Runner, out: SearchResult, found: list[tuple[float, float, list[tuple], MotionCost]],
                    settings: ObjectiveSettings) -> None:
     """``out``'s path: of the ``found`` (min z, cost, states, terms) at ``out.floor`` or above, the
-    cheapest also free at the plan file's denser poses (where the model can tell: ``written_free``).
+    cheapest also free at the plan file's denser poses (the model's ``written_free`` under the run).
 
     If none at the floor is (the floor rose to a path that grazes an obstacle between two checks),
     the bottleneck search keeps the path of the largest min z that is, and lowers its bottleneck
     and floor to that path's: a plan found is never thrown away (``settings`` gives the floor)."""
-    written_free = getattr(model, "written_free", lambda states: True)
+    model, run = runner.model, runner.run_context
     kept = sorted((item for item in found if item[0] >= out.floor), key=lambda item: item[1])
-    chosen = next((item for item in kept if written_free(item[2])), None)
+    chosen = next((item for item in kept if model.written_free(item[2], run)), None)
     if chosen is None and out.strategy == "bottleneck":  # those at the floor were all refused above
         below = sorted((item for item in found if item[0] < out.floor), key=lambda item: (-item[0], item[1]))
-        chosen = next((item for item in below if written_free(item[2])), None)
+        chosen = next((item for item in below if model.written_free(item[2], run)), None)
         if chosen is not None:
             out.bottleneck = chosen[0]
             out.certified = _certified(model, chosen[0], out.levels)
             out.floor = settings.floor(chosen[0], model.min_margin)
     if chosen is not None:
         out.min_z, _, out.states, out.terms = chosen
-        model.threshold = out.floor
+        runner.threshold = out.floor
     if math.isnan(out.bottleneck) and out.states is not None:
         out.bottleneck = out.min_z
 
 
 def _lexicographic(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchResult:
+    """The lexicographic objective optimized directly by planner ``name``, its path simplified."""
     model = runner.model
     out = SearchResult("lexicographic", levels=model.levels())
-    model.threshold = 0.0
-    objective = LexicographicObjective(runner.si, model, settings)
+    runner.threshold = 0.0
+    objective = LexicographicObjective(runner.si, model, settings, runner.run_context)
 
     def poll(elapsed: float) -> None:
         if math.isnan(out.first_solution_s):
@@ -487,7 +534,7 @@ def _lexicographic(runner: _Runner, settings: ObjectiveSettings, name: str) -> S
     out.bottleneck = z
     out.certified = _certified(model, z, out.levels)
     out.floor = settings.floor(z, model.min_margin)
-    model.threshold = out.floor  # simplified as the other strategies' paths
+    runner.threshold = out.floor  # simplified as the other strategies' paths
     states, (valid, z, terms) = runner.simplify(states, settings)
     if valid:
         out.states, out.min_z, out.terms = states, z, terms

@@ -10,15 +10,15 @@ from dataclasses import dataclass
 from os import PathLike
 from typing import Any
 
+import numpy as np
 
 import robots
 from robots.scene_file import expect_table, load_document, nested
 from stability.errors import GrasplessError
-from stability.problem_file import check_keys
+from stability.documents import check_keys
 from stability.validation import check_integer, check_number, check_vector, shown
 
 from planner.geometry import faces as fc
-from planner.models.pivot import PivotFinger
 from planner.scenarios.push import Scenario, check_rests, read_scenario
 
 
@@ -29,6 +29,27 @@ MODE_KEYS = frozenset({"modes", "tumble", "pivot"})
 TUMBLE_KEYS = {"friction", "samples"}
 PIVOT_KEYS = {"tilt", "max_turn", "samples", "fingers"}
 PIVOT_FINGER_KEYS = {"robot", "face", "height", "base", "control", "force", "friction", "q0"}
+
+
+@dataclass(frozen=True)
+class PivotFinger:
+    """One holding finger, relative to the pivot edge.
+
+    ``face`` is ``"back"`` (the side face opposite the tilt: it stops the object falling back)
+    or ``"front"`` (the side face above the edge); ``height`` the contact's height as a fraction
+    of the object's height at rest (0 < h < 1), centred along the edge; ``base_in_hold`` [m] the
+    base position in the hold frame; ``force`` [N] the pressing force of a force-controlled
+    finger along the face's inward normal.
+    """
+
+    robot: str
+    face: str
+    height: float
+    base_in_hold: np.ndarray
+    control: str = "position"
+    force: float = 0.0
+    friction: float = 0.5
+    q0: np.ndarray | None = None  # IK start: picks the branch (e.g. the elbow away from the object)
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +85,17 @@ def load_mode_scenario(source: str | PathLike | dict, *, name: str | None = None
     ``[pivot]`` tables, and ``face`` in ``[start]`` and ``[goal]``) from ``source``: a file's path
     (TOML or JSON) or its top-level mapping; ``name`` is the file that errors name for a mapping."""
     return load_document(source, _mode_scenario, name)
+
+
+def load_any_scenario(source: str | PathLike | dict, *, name: str | None = None) -> Scenario | ModeScenario:
+    """Read a push or a multi-mode scenario (:func:`is_mode_scenario` tells them apart) from
+    ``source``: a file's path (TOML or JSON) or its top-level mapping; ``name`` is the file that
+    errors name for a mapping."""
+    return load_document(source, _any_scenario, name)
+
+
+def _any_scenario(data: dict, source: str | None) -> Scenario | ModeScenario:
+    return _mode_scenario(data, source) if is_mode_scenario(data) else read_scenario(data, source)
 
 
 def _mode_scenario(data: dict, source: str | None) -> ModeScenario:
@@ -127,7 +159,7 @@ def _pivot_angles(pivot: dict) -> tuple[float, float]:
 
 
 def check_pivot_finger(data: dict[str, Any], field: str) -> PivotFinger:
-    """The :class:`~planner.models.pivot.PivotFinger` of the ``[[pivot.fingers]]`` table ``data``,
+    """The :class:`PivotFinger` of the ``[[pivot.fingers]]`` table ``data``,
     checked; errors name its keys under ``field`` (e.g. ``"pivot.fingers[0]"``)."""
     check_keys(data, PIVOT_FINGER_KEYS)
     for key in ("robot", "face", "base"):

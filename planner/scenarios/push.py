@@ -18,11 +18,12 @@ from robots.scene_file import (document_header, environment_from_dict, expect_ta
                                object_from_dict)
 from stability.contacts import MAX_EDGES
 from stability.errors import GrasplessError
-from stability.problem_file import check_keys
+from stability.documents import check_keys
 from stability.validation import check_integer, check_number, check_vector, shown
 
 from planner.plugin.cost import ObjectiveSettings, objective_settings
 from planner.plugin.model import MEASURE_OBJECTIVES
+from planner.plugin.problem import check_seed
 
 TOP_KEYS = {"description", "planner", "time", "seed", "min_margin", "object", "environment", "pusher", "start",
             "goal", "planning", "measure", "objective"}
@@ -38,8 +39,6 @@ STABILITY_MODELS = ("table", "live")
 MEASURE_KEYS = {"half_lines", "edges", "directions", "pieces", "objective"}
 #: Horizontal side faces: ``|n_z|`` below this.
 VERTICAL_TOL = 1e-9
-#: Largest seed: OMPL ignores seed 0, so planning seeds its generator with seed + 1 < 2^31.
-MAX_SEED = 2**31 - 2
 #: [s] Longest planning time a scenario or ``--time`` may ask for: a day (a plan that needs more is
 #: a scenario to change, and a typo of 1e300 must not run for ever).
 MAX_TIME_S = 86_400.0
@@ -54,16 +53,6 @@ def check_time(value: Any, field: str) -> float:
     if seconds > MAX_TIME_S:
         raise GrasplessError(f"Expected a planning time of at most {MAX_TIME_S:g} s (a day), got {seconds:g}", field)
     return seconds
-
-
-def check_seed(value: Any, field: str) -> int:
-    """``value`` as a random seed in 0 .. :data:`MAX_SEED` (an integral float too), errors naming
-    ``field``: the one rule of a scenario's ``seed`` and of ``--seed``."""
-    integral = (isinstance(value, (int, np.integer)) and not isinstance(value, bool)
-                or isinstance(value, float) and value.is_integer())
-    if not (integral and 0 <= value <= MAX_SEED):
-        raise GrasplessError(f"Expected a seed in 0 .. 2^31 - 2, got {shown(value)}", field)
-    return int(value)
 
 
 @dataclass(frozen=True)
