@@ -25,23 +25,18 @@ IK_STARTS = 12
 class Finger:
     """A finger (or a pusher arm): a serial Pinocchio model, its fingertip frame and its base.
 
-    Attributes
-    ----------
-    name:
-        The robot's name, e.g. ``"finger_edu"``.
-    model:
-        The Pinocchio model, expressed in the finger's base frame (every joint with nq = nv).
-    tip:
-        Name of the fingertip frame in ``model``: the centre of the tip sphere.
-    base:
-        Placement of the model's frame in the world, ``world_T_base``.
-    collision_model:
-        Pinocchio geometry model of the links (coal shapes), or ``None``.
-    tip_radius:
-        Radius [m] of the tip sphere: touching a surface puts the tip frame this far out along
-        the normal (0: the tip frame is the touching point).
-    tip_allowance:
-        Overlap [m] with the object allowed to the geometries of the tip's own link.
+    ``name`` is the robot's name, e.g. ``"finger_edu"``. ``model`` is the Pinocchio model,
+    expressed in the finger's base frame (every joint with nq = nv); ``tip`` is the name of the
+    fingertip frame in ``model``: the centre of the tip sphere.
+
+    ``base`` is the placement of the model's frame in the world, ``world_T_base`` (default: the
+    identity). ``collision_model`` is the Pinocchio geometry model of the links (coal shapes), or
+    ``None`` (the default).
+
+    ``tip_radius`` is the radius [m] of the tip sphere: touching a surface puts the tip frame this
+    far out along the normal (0, the default: the tip frame is the touching point).
+    ``tip_allowance`` is the overlap [m] with the object allowed to the geometries of the tip's
+    own link (default 0).
     """
 
     name: str
@@ -153,11 +148,8 @@ class Finger:
         rounding (tip error ~1e-17 m, where least squares stops at up to ~1e-12 m), in about 1 %
         of the time. ``seed`` seeds the random starts.
 
-        Raises
-        ------
-        GrasplessError
-            When no start reaches the point within ``tolerance``; the message gives the closest
-            distance found.
+        Raises :class:`GrasplessError` when no start reaches the point within ``tolerance``; the
+        message gives the closest distance found.
         """
         target = check_vector(point, "point", 3)
         return self._ik(target, None if q0 is None else self.check_configuration(q0, "q0"), seed, tolerance)

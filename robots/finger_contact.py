@@ -5,6 +5,7 @@ object, where its tip centre goes, its IK, and the point contact of the stabilit
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -21,30 +22,34 @@ from .live import LiveScene
 from .poses import check_pose
 
 
+class _FingerMemo:
+    """What one finger contact keeps between queries (its Data beside the frozen contact): the
+    tip centre for the last normal and radius, and the IK solution of the last target."""
+
+    __slots__ = ("centre", "ik")
+
+    def __init__(self) -> None:
+        self.centre: tuple | None = None
+        self.ik: BoundedCache[np.ndarray] = BoundedCache(1)
+
+
 @dataclass(frozen=True, eq=False)
 class FingerContact:
     """A finger (or a rigid pusher point) touching the object at ``p_in_object``.
 
-    Attributes
-    ----------
-    p_in_object:
-        Contact point [m] on the object's surface, object frame.
-    finger:
-        The finger whose tip is placed there by IK; ``None`` for an ideal pusher point
-        (position-controlled, no kinematics).
-    control:
-        ``"position"`` (a C_env contact: the finger holds its position) or ``"force"`` (C_rob:
-        constant joint torques τ, with J at the IK configuration).
-    friction, edges:
-        Coulomb coefficient at the fingertip and edges of its cone (``None``: the scene's).
-    normal:
-        Unit normal into the object; ``None``: the object's face normal at the point.
-    force:
-        Force control: the force [N] the tip applies to the object, object axes; τ = Jᵀ f.
-    torque:
-        Force control: the joint torques τ directly (instead of ``force``).
-    q0:
-        Start configuration for the IK (chooses the branch, e.g. elbow up or down).
+    ``p_in_object`` is the contact point [m] on the object's surface, object frame. ``finger`` is
+    the finger whose tip is placed there by IK; ``None`` for an ideal pusher point
+    (position-controlled, no kinematics). ``q0`` is the start configuration for the IK (it
+    chooses the branch, e.g. elbow up or down).
+
+    ``control`` is ``"position"`` (the default; a C_env contact: the finger holds its position)
+    or ``"force"`` (C_rob: constant joint torques τ, with J at the IK configuration). Under force
+    control, ``force`` is the force [N] the tip applies to the object, object axes, with
+    τ = Jᵀ f; or ``torque`` gives the joint torques τ directly (instead of ``force``).
+
+    ``friction`` and ``edges`` are the Coulomb coefficient at the fingertip and the edges of its
+    cone (``None``: the scene's). ``normal`` is the unit normal into the object; ``None``: the
+    object's face normal at the point.
     """
 
     p_in_object: Any
@@ -84,6 +89,11 @@ class FingerContact:
                 raise GrasplessError("Expected no q0 for a pusher point without a robot", "q0")
             object.__setattr__(self, "q0", self.finger.check_configuration(self.q0, "q0"))
 
+    @cached_property
+    def _memo(self) -> _FingerMemo:
+        """This contact's memos (made on first use; cached_property writes past the frozen fields)."""
+        return _FingerMemo()
+
     def tip_centre(self, object_pose: Any, normal: np.ndarray) -> np.ndarray:
         """Where the tip frame goes [m, world] with the object at ``object_pose`` (``world_T_object``):
         the tip sphere's centre, its radius out from the contact point against ``normal`` (the unit
@@ -93,10 +103,10 @@ class FingerContact:
     def _tip_centre(self, pose: pin.SE3, normal: np.ndarray) -> np.ndarray:
         radius = self.finger.tip_radius if self.finger is not None else 0.0
         key = (normal.tobytes(), radius)
-        memo = self.__dict__.get("_centre")  # the tip centre in the object frame, for the last normal and radius
-        if memo is None or memo[0] != key:
-            memo = self.__dict__["_centre"] = (key, self.p_in_object - radius * normal)
-        return np.asarray(pose.act(memo[1]))
+        memo = self._memo  # the tip centre in the object frame, for the last normal and radius
+        if memo.centre is None or memo.centre[0] != key:
+            memo.centre = (key, self.p_in_object - radius * normal)
+        return np.asarray(pose.act(memo.centre[1]))
 
     def configuration(self, object_pose: Any, normal: np.ndarray) -> np.ndarray | None:
         """The finger's joint configuration (IK) with the object at ``object_pose`` (``world_T_object``)
@@ -110,9 +120,7 @@ class FingerContact:
         """The IK solution for a checked pose (a finger is required); the memo's own array: do not modify it."""
         target = self._tip_centre(pose, normal)
         key = target.tobytes()
-        memo = self.__dict__.get("_ik")
-        if memo is None:
-            memo = self.__dict__["_ik"] = BoundedCache(1)  # one pose at a time is what callers ask
+        memo = self._memo.ik  # one pose at a time is what callers ask
         q = memo.get(key)
         if q is None:
             try:
@@ -130,11 +138,11 @@ def inward_normal(f: FingerContact, live: LiveScene) -> np.ndarray:
     """The unit normal into the object (object frame) at the contact of finger contact ``f``, on the
     object of the scene of ``live`` (checked against its faces): computed once per finger contact
     and scene (the memo's own array: do not modify it)."""
-    memo = f.__dict__.get("_normal")
-    if memo is not None and memo[0] is live.token:
-        return memo[1]
+    hit = live.finger_normals.get(id(f))
+    if hit is not None and hit[0] is f:
+        return hit[1]
     normal = live.object.shape.surface_normal(f.p_in_object, f.normal, live.contact_tolerance, "contact")
-    f.__dict__["_normal"] = (live.token, normal)
+    live.finger_normals.put(id(f), (f, normal))
     return normal
 
 
@@ -147,11 +155,12 @@ def finger_point(f: FingerContact, pose: pin.SE3, rotation: np.ndarray, live: Li
     if f.control == "position":
         if f.finger is not None:
             f._configuration(pose, normal)  # an unreachable contact is an error, not a silent pusher point
-        memo = f.__dict__.get("_point")  # the same contact at every pose: built once
-        if memo is not None and memo[0] is live.token and memo[1] == edges:
-            return memo[2]
+        key = (id(f), edges)  # the same contact at every pose: built once
+        hit = live.finger_points.get(key)
+        if hit is not None and hit[0] is f:
+            return hit[1]
         point = PointContact(ContactKind.POSITION_FINGER, f.p_in_object, normal, f.friction, edges)
-        f.__dict__["_point"] = (live.token, edges, point)
+        live.finger_points.put(key, (f, point))
         return point
     q = f._configuration(pose, normal)
     offset = rotation @ (f.finger.tip_radius * normal)  # tip centre -> touching point

@@ -20,10 +20,6 @@ from .terrain import Settler, face_rotation, support_planes
 NORMAL_SNAP = 1e-3
 
 
-class Token:
-    """Identifies one :class:`LiveScene` in the memos kept on finger contacts (picklable, unlike coal objects)."""
-
-
 #: Entries of each memo of :class:`LiveScene` (a :class:`stability.cache.BoundedCache`: emptied when full).
 MEMO_SIZE = 256
 
@@ -42,7 +38,6 @@ class LiveScene:
                  patch_tolerance: float) -> None:
         self.object, self.environment = obj, environment
         self.contact_tolerance, self.patch_tolerance = contact_tolerance, patch_tolerance
-        self.token = Token()
         shape = obj.shape
         self.geometry = shape.geometry
         self.facet_normals, self.facet_offsets = shape.facet_normals, shape.facet_offsets
@@ -73,6 +68,13 @@ class LiveScene:
         self.friction_patches = [] if table is None else [
             (p.polygon_in_world.min(axis=0), p.polygon_in_world.max(axis=0)) for p in table.patches]
         self._settlers: dict[int | None, Settler] = {}
+        # Per finger contact, by identity (the contact kept beside its value, so that an id is not
+        # reused): its inward normal on this object, and (a position finger) its point contact per
+        # cone size (robots.finger_contact).
+        self.finger_normals: BoundedCache[tuple] = BoundedCache(MEMO_SIZE)
+        self.finger_points: BoundedCache[tuple] = BoundedCache(MEMO_SIZE)
+        #: (key, wrench) of the last rotation's gravity wrench (a push along a line keeps it).
+        self.wrench: tuple | None = None
 
     def face_polygon(self, facet: int) -> tuple[np.ndarray, np.ndarray]:
         """Facet ``facet``'s support polygon when the whole face touches: (corners, inward normal), object

@@ -52,28 +52,21 @@ PATCH_RTOL = 1e-4
 class Scene:
     """The object and its environment, with the options that turn contacts into a stability problem.
 
-    Attributes
-    ----------
-    object:
-        The manipulated object (frame at its COM).
-    environment:
-        Table, obstacles and gravity.
-    edges:
-        Edges of every polyhedral friction cone (unless a finger says otherwise).
-    surface, half_lines:
-        How support polygons are represented: ``"vertices"`` (no rotation about the normal) or
-        ``"rotation"`` (Section 4.2, with ``half_lines`` half-lines from the COR).
-    directions:
-        Disturbance directions: ``"paper76"``, ``{"sphere": N}`` or an explicit (N, 6) list.
-    pieces:
-        How each ray is measured against the pieces of A: ``"union"`` (the default),
-        ``"admissible"`` or ``"rigid"`` (:class:`stability.Pieces`), given to every problem.
-    contact_tolerance:
-        Gap [m] still counted as touching; overlap beyond it is a collision (> 0, at most 1 % of
-        the object's size; default: 1e-6 of the object's size).
-    patch_tolerance:
-        coal's patch tolerance [m]: a face lifted by less than this still counts as a face
-        (default: 1e-4 of the object's size).
+    ``object`` is the manipulated object (frame at its COM); ``environment`` the table, the
+    obstacles and gravity.
+
+    ``edges`` is the number of edges of every polyhedral friction cone (unless a finger says
+    otherwise). ``surface`` and ``half_lines`` say how support polygons are represented:
+    ``"vertices"`` (no rotation about the normal) or ``"rotation"`` (Section 4.2, with
+    ``half_lines`` half-lines from the COR). ``directions`` are the disturbance directions:
+    ``"paper76"``, ``{"sphere": N}`` or an explicit (N, 6) list. ``pieces`` is how each ray is
+    measured against the pieces of A: ``"union"`` (the default), ``"admissible"`` or ``"rigid"``
+    (:class:`stability.Pieces`), given to every problem.
+
+    ``contact_tolerance`` is the gap [m] still counted as touching; overlap beyond it is a
+    collision (> 0, at most 1 % of the object's size; default: 1e-6 of the object's size).
+    ``patch_tolerance`` is coal's patch tolerance [m]: a face lifted by less than this still
+    counts as a face (default: 1e-4 of the object's size).
     """
 
     object: RigidObject
@@ -86,6 +79,8 @@ class Scene:
     contact_tolerance: float | None = None
     patch_tolerance: float | None = None
     _mass_matrix: np.ndarray = field(init=False, repr=False)
+    #: The scene's Data (Pinocchio's split: this is the Model): made on first use, not pickled.
+    _live_data: LiveScene | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         self.edges = check_integer(self.edges, "edges", minimum=3, maximum=MAX_EDGES)
@@ -110,17 +105,17 @@ class Scene:
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
-        state.pop("_live_data", None)  # coal objects: rebuilt on first use
+        state["_live_data"] = None  # coal objects: rebuilt on first use
         return state
 
     def _live(self) -> LiveScene:
         """The scene data of the live chain (coal requests and results, the object's facets, the
         bodies, the memos), rebuilt if the object, the environment or a tolerance was replaced."""
-        live = self.__dict__.get("_live_data")
+        live = self._live_data
         if (live is None or live.object is not self.object or live.environment is not self.environment
                 or live.contact_tolerance != self.contact_tolerance or live.patch_tolerance != self.patch_tolerance):
-            live = self.__dict__["_live_data"] = LiveScene(self.object, self.environment, self.contact_tolerance,
-                                                           self.patch_tolerance)
+            live = self._live_data = LiveScene(self.object, self.environment, self.contact_tolerance,
+                                               self.patch_tolerance)
         return live
 
     # --- geometry -------------------------------------------------------------------------------
@@ -251,11 +246,12 @@ class Scene:
     def _known_wrench(self, rotation: np.ndarray) -> np.ndarray:
         """:meth:`known_wrench` of a rotation matrix; the last one's kept (a push along a line keeps it)."""
         key = (rotation.tobytes(), self.object.mass, self.environment.gravity.tobytes())
-        memo = self.__dict__.get("_wrench")
+        live = self._live()
+        memo = live.wrench
         if memo is None or memo[0] != key:
             # + 0.0: no -0.0 (yaws in different quadrants give the same wrench, bit for bit)
             wrench = np.concatenate([self.object.mass * rotation.T @ self.environment.gravity + 0.0, np.zeros(3)])
-            memo = self.__dict__["_wrench"] = (key, wrench)
+            memo = live.wrench = (key, wrench)
         return memo[1].copy()
 
     def contacts(self, object_pose: Any, fingers: Any = (), twist: Any = None,

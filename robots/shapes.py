@@ -26,16 +26,11 @@ MIN_SIZE = 1e-12
 class Shape:
     """A convex solid in its own frame.
 
-    Attributes
-    ----------
-    kind:
-        ``"box"`` or ``"convex"``.
-    geometry:
-        The coal collision shape.
-    vertices:
-        Corner points [m] (k x 3).
-    facet_normals, facet_offsets:
-        The solid is ``{x : facet_normals @ x + facet_offsets <= 0}``; normals are outward unit vectors.
+    ``kind`` is ``"box"`` or ``"convex"``; ``geometry`` the coal collision shape; ``vertices``
+    the corner points [m] (k x 3).
+
+    ``facet_normals`` and ``facet_offsets`` bound the solid: it is
+    ``{x : facet_normals @ x + facet_offsets <= 0}``; the normals are outward unit vectors.
     """
 
     kind: str

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -249,13 +250,10 @@ class SupportPlane:
     box_xy: np.ndarray  # inf for the table
     hull_xy: np.ndarray | None = None  # the face's x, y as ConvexHull equations (k x 3); None: the table (unbounded)
 
-    @property
+    @cached_property
     def rotation(self) -> np.ndarray:
         """A(n): the least rotation taking ẑ to the plane's normal (computed once)."""
-        hit = self.__dict__.get("_rotation")
-        if hit is None:
-            hit = self.__dict__["_rotation"] = up_to(self.normal_in_world)
-        return hit
+        return up_to(self.normal_in_world)
 
 
 @dataclass(frozen=True)

@@ -66,25 +66,17 @@ def _check_common(obj: PointContact | SurfaceContact) -> None:
 class PointContact:
     """One contact point.
 
-    Attributes
-    ----------
-    kind:
-        ``environment``, ``position_finger`` or ``force_finger``.
-    p_in_object:
-        Contact position [m], object frame.
-    normal:
-        Unit normal into the object (normalized on construction).
-    friction:
-        Coulomb coefficient μ >= 0.
-    edges:
-        Number ``s`` of edges of the polyhedral friction cone (>= 3).
-    sliding_velocity:
-        Velocity [m/s] of the object's material point relative to the touching body. ``None``:
-        from the problem's twist for the environment, zero (sticking) for fingers.
-    jacobian:
-        Force fingers only: the 3 x n fingertip Jacobian expressed in the object frame.
-    torque:
-        Force fingers only: the constant joint torques τ [N·m] (n,), with τ = Jᵀ f.
+    ``kind`` is ``environment``, ``position_finger`` or ``force_finger``. ``p_in_object`` is the
+    contact position [m], object frame; ``normal`` the unit normal into the object (normalized on
+    construction).
+
+    ``friction`` is the Coulomb coefficient μ >= 0; ``edges`` the number ``s`` of edges of the
+    polyhedral friction cone (>= 3). ``sliding_velocity`` is the velocity [m/s] of the object's
+    material point relative to the touching body; ``None``: from the problem's twist for the
+    environment, zero (sticking) for fingers.
+
+    For force fingers only, ``jacobian`` is the 3 x n fingertip Jacobian expressed in the object
+    frame, and ``torque`` the constant joint torques τ [N·m] (n,), with τ = Jᵀ f.
     """
 
     kind: ContactKind
@@ -128,25 +120,20 @@ class PointContact:
 class SurfaceContact:
     """A convex polygon (or a line segment) in contact with the environment or a position finger.
 
-    Attributes
-    ----------
-    kind:
-        ``environment`` or ``position_finger`` (force fingers touch at one point).
-    polygon:
-        Vertices [m] (m x 3, m >= 2) in the object frame, coplanar, in convex position, in order
-        around the boundary. Two vertices make a line contact.
-    normal:
-        Unit normal into the object, perpendicular to the polygon.
-    friction, edges:
-        As for :class:`PointContact`.
-    representation:
-        ``vertices`` (Section 4.1: the vertices as point contacts) or ``rotation`` (Section 4.2:
-        vertices, boundary points along half-lines from the centre of rotation, and the COR).
-    half_lines:
-        Number H of half-lines of the rotation representation (>= 0).
-    relative_twist:
-        Twist [v (m/s), ω (rad/s)] of the object relative to the touching body, in the object
-        frame at the COM. ``None``: the problem's twist for the environment, zero for a finger.
+    ``kind`` is ``environment`` or ``position_finger`` (force fingers touch at one point).
+    ``polygon`` holds the vertices [m] (m x 3, m >= 2) in the object frame, coplanar, in convex
+    position, in order around the boundary; two vertices make a line contact. ``normal`` is the
+    unit normal into the object, perpendicular to the polygon. ``friction`` and ``edges`` are as
+    for :class:`PointContact`.
+
+    ``representation`` is ``vertices`` (Section 4.1: the vertices as point contacts) or
+    ``rotation`` (Section 4.2: vertices, boundary points along half-lines from the centre of
+    rotation, and the COR); ``half_lines`` is the number H of half-lines of the rotation
+    representation (>= 0).
+
+    ``relative_twist`` is the twist [v (m/s), ω (rad/s)] of the object relative to the touching
+    body, in the object frame at the COM; ``None``: the problem's twist for the environment, zero
+    for a finger.
     """
 
     kind: ContactKind

@@ -72,21 +72,15 @@ def mass_matrix(mass: float, inertia: Any) -> np.ndarray:
 class Problem:
     """A quasi-static stability problem (Eq. 9-12), everything in the object frame at the COM.
 
-    Attributes
-    ----------
-    mass_matrix:
-        M (6 x 6), symmetric positive definite; see :func:`mass_matrix`.
-    known_wrench:
-        Q_known [N, N·m] (6,), e.g. gravity ``(0, 0, -m g, 0, 0, 0)``.
-    contacts, surfaces:
-        Point and surface contacts.
-    twist:
-        Object velocity [v (m/s), ω (rad/s)] w.r.t. the fixed environment (6,).
-    directions:
-        ``"paper76"``, ``{"sphere": N}`` or an explicit (N, 6) list of ``u_i``.
-    pieces:
-        How each ray is measured against the pieces of A: ``"union"`` (the default),
-        ``"admissible"`` or ``"rigid"`` (:class:`stability.Pieces`; ``evaluate(pieces=)`` overrides it).
+    ``mass_matrix`` is M (6 x 6), symmetric positive definite; see :func:`mass_matrix`.
+    ``known_wrench`` is Q_known [N, N·m] (6,), e.g. gravity ``(0, 0, -m g, 0, 0, 0)``.
+    ``contacts`` and ``surfaces`` are the point and surface contacts; ``twist`` is the object
+    velocity [v (m/s), ω (rad/s)] w.r.t. the fixed environment (6,).
+
+    ``directions`` are ``"paper76"``, ``{"sphere": N}`` or an explicit (N, 6) list of ``u_i``.
+    ``pieces`` is how each ray is measured against the pieces of A: ``"union"`` (the default),
+    ``"admissible"`` or ``"rigid"`` (:class:`stability.Pieces`; ``evaluate(pieces=)`` overrides
+    it).
     """
 
     mass_matrix: np.ndarray
