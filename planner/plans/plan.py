@@ -128,7 +128,7 @@ def plan(scenario: Scenario | ModeScenario, *, planner: str | None = None, time_
     start_run(limit, seed, name)
     model = build_model(scenario, progress) if model is None else model
     started = time.perf_counter()
-    seeds = _warm_start(base, name, WARM_SHARE * limit, seed) if getattr(model, "terrain", False) else []
+    seeds = _warm_start(base, name, WARM_SHARE * limit, seed) if model.terrain else []
     warm_s = time.perf_counter() - started
     found_problem = problem(model, RunContext(end=end, budget=budget))
     checks0, evals0 = model.checks, model.evaluations

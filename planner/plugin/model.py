@@ -112,6 +112,8 @@ class MarginModel:
     exact_levels: bool = True
     #: The share of a search's time kept for :meth:`written_free` (live models evaluate z there).
     written_reserve: float = 0.0
+    #: Whether the object can be pushed onto terrain: planning then starts from the z table's path.
+    terrain: bool = False
     checks: int = 0  # motion validity requests
     evaluations: int = 0  # motions evaluated (cache misses)
 
