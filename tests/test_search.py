@@ -292,3 +292,16 @@ def test_a_found_plan_is_kept_when_the_raised_floor_has_none_free_at_the_written
     out = SearchResult("bottleneck", levels=[1.0332, 1.3222, 1.3959], bottleneck=1.3222, floor=1.3222)
     _keep_cheapest(runner, out, found, settings)
     assert out.states is high and out.bottleneck == 1.3222
+
+
+def test_a_budget_of_motion_checks_caps_the_search(paper):
+    """``budget``: the validator refuses every motion once the run has spent it and the search
+    stops (a 60 s limit is not waited for); the checks the run counts are the plan's, at most the
+    budget. With 40 checks the paper's push still reaches its best bottleneck, 0.4573: the direct
+    motion lifted to a weave of arcs needs no planner."""
+    sc, model = paper
+    result = plan(sc, model=model, time_limit=60.0, seed=1, budget=40)
+    run = result.search.run
+    assert run.budget == 40 and run.checks == result.motion_checks <= 40
+    assert result.solved and result.min_z == pytest.approx(0.4573, abs=5e-5)
+    assert RunContext(budget=3, checks=3).refuses() and not RunContext(budget=3, checks=2).refuses()
