@@ -305,3 +305,34 @@ def test_a_budget_of_motion_checks_caps_the_search(paper):
     assert run.budget == 40 and run.checks == result.motion_checks <= 40
     assert result.solved and result.min_z == pytest.approx(0.4573, abs=5e-5)
     assert RunContext(budget=3, checks=3).refuses() and not RunContext(budget=3, checks=2).refuses()
+
+
+def test_the_models_own_their_space_endpoints_and_samples(paper, flip):
+    """The protocol of docs/planning.md on the push and the mode model: the space's discrete range,
+    the endpoints' candidates (one per placement or hold of the face), and ``sample`` at the
+    model's resolution from the first state's pose to the last's."""
+    sc, model = paper
+    space = model.space()
+    ends = model.endpoints()
+    assert space.getSubspace(1).getStateCount() == max(len(sc.placements), 2)
+    assert len(ends.starts) == len(ends.goals) == len(sc.placements)
+    assert ends.threshold == min(sc.position_tolerance, model.radius * sc.yaw_tolerance)
+    a, b = (0.0, 0.0, math.pi, 0), (-1.0, 0.2, math.pi, 0)
+    poses = model.sample(a, b)
+    com = np.array([p.translation for p in poses])
+    assert com[0] == pytest.approx([0.0, 0.0, sc.rest_height])
+    assert com[-1] == pytest.approx([-1.0, 0.2, sc.rest_height])
+    assert np.linalg.norm(np.diff(com, axis=0), axis=1).max() <= model.resolution * (1 + 1e-9)
+    ms, modes = flip
+    ends = modes.endpoints()
+    holds = [h for h in modes.holds if modes.faces[h.face].face.index == ms.start_face.index]
+    assert len(ends.starts) == len(holds)
+    assert modes.space().getSubspace(1).getStateCount() == max(len(modes.holds), 2)
+    result = plan(ms, model=modes, time_limit=30.0, seed=1, budget=2000)
+    states = result.search.states
+    parts = modes.segments(states, result.search.run)
+    assert [p.kind for p in parts] == [p.kind for p in result.parts] and "tumble" in result.modes()
+    poses = [p for a, b in zip(states, states[1:]) for p in modes.sample(a, b, result.search.run)]
+    # the first pose is the tumble's first, tilted by FACE_CLEARANCE (1e-3 rad) about its edge
+    assert poses[0].translation[:2] == pytest.approx(np.array(states[0][:2]), abs=1e-3 * ms.base.object.shape.size)
+    assert poses[-1].translation[:2] == pytest.approx(np.array(states[-1][:2]), abs=1e-9)
