@@ -21,6 +21,7 @@ from planner.geometry.edges import edge_ends, tumble_pose, tumble_twist
 from planner.models.modes import Part
 from planner.plans.fields import plan_summary, run_fields
 from planner.plans.forces import forces_field, limiting_field, memoized, weakest_index
+from planner.plans.push import KIND_NAMES
 
 
 def plan_file(plan) -> dict[str, Any]:
@@ -95,7 +96,7 @@ class _Writer:
             out.append({
                 "mode": "push",
                 "support": {"face": fm.face.label},
-                "kind": {"S": "straight", "L": "left", "R": "right"}[segment.kind],
+                "kind": KIND_NAMES[segment.kind],
                 "z": z_to_json(z),
                 **({} if profile is None else {"pose_z": [z_to_json(float(v)) for v in profile]}),
                 "length_m": round(segment.length, 9),
