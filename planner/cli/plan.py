@@ -30,13 +30,13 @@ def run(args: argparse.Namespace) -> int:
     from planner.models.build import build_model
     from planner.plans.plan import plan
     from planner.plans.plot import plot_plan
-    from planner.scenarios.modes import ModeScenario, load_any_scenario
+    from planner.scenarios.modes import base_scenario, load_any_scenario
 
     started = time.perf_counter()  # the time limit covers reading the scenario and its z tables too
     scenario = load_any_scenario(read_document(args.scenario), name=args.scenario)
     check_run(args)
     output, picture, html = _plan_outputs(args)
-    base = scenario.base if isinstance(scenario, ModeScenario) else scenario
+    base = base_scenario(scenario)
     try:
         if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
             print(f"building {_tables(scenario)} ...", file=sys.stderr)

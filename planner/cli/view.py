@@ -40,10 +40,9 @@ def run(args: argparse.Namespace) -> int:
 def viewed_scenario(source: str):
     """The push scenario the page shows of the push or mode scenario file ``source`` (a mode
     scenario's ``base``)."""
-    from planner.scenarios.modes import ModeScenario, load_any_scenario
+    from planner.scenarios.modes import base_scenario, load_any_scenario
 
-    scenario = load_any_scenario(read_document(source), name=source)
-    return scenario.base if isinstance(scenario, ModeScenario) else scenario
+    return base_scenario(load_any_scenario(read_document(source), name=source))
 
 
 def page(plan: dict, scenario, title: str, source: str | None = None) -> str:

@@ -110,7 +110,7 @@ def check_planners(names: list[str]) -> tuple[str, ...]:
 def _model(task: BenchTask):
     """The scenario's margin model with its OMPL space and the problem filled into a SimpleSetup."""
     from planner.models.build import build_model
-    from planner.scenarios.modes import ModeScenario, load_any_scenario
+    from planner.scenarios.modes import base_scenario, load_any_scenario
 
     scenario = load_any_scenario(task.document, name=task.source)
     model = build_model(scenario)
@@ -118,7 +118,7 @@ def _model(task: BenchTask):
     si = space_information(model, space, run)
     ss = og.SimpleSetup(si)
     fill_endpoints(ss.getProblemDefinition(), model, space, si, run, keep)
-    return ss, model, scenario.base if isinstance(scenario, ModeScenario) else scenario, keep
+    return ss, model, base_scenario(scenario), keep
 
 
 def bench_experiment(task: BenchTask) -> Experiment:

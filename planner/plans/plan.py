@@ -27,7 +27,7 @@ from planner.plugin.model import MarginModel, RunContext
 from planner.plugin.planners import OPTIMIZING
 from planner.plugin.problem import problem, start_run
 from planner.plugin.search import SearchRequest, SearchResult, search
-from planner.scenarios.modes import ModeScenario
+from planner.scenarios.modes import ModeScenario, base_scenario
 from planner.scenarios.push import Scenario
 
 #: The share of a live plan's time that plans the same scenario on the z table first (:func:`_warm_start`).
@@ -63,7 +63,7 @@ class Plan:
     @property
     def base(self) -> Scenario:
         """The push scenario: the scenario itself, or a mode scenario's ``base``."""
-        return self.scenario.base if isinstance(self.scenario, ModeScenario) else self.scenario
+        return base_scenario(self.scenario)
 
     @property
     def multimode(self) -> bool:
@@ -120,7 +120,7 @@ def plan(scenario: Scenario | ModeScenario, *, planner: str | None = None, time_
     bars; ``end`` [s, perf_counter] is the command's end, past which motions not evaluated yet are
     refused; ``budget`` caps the motion checks the search may spend.
     """
-    base = scenario.base if isinstance(scenario, ModeScenario) else scenario
+    base = base_scenario(scenario)
     name = base.planner if planner is None else planner
     limit = base.time if time_limit is None else float(time_limit)
     seed = base.seed if seed is None else int(seed)

@@ -187,9 +187,9 @@ def plan_figure(data: dict, scenario) -> tuple[Figure, PlotMarks]:
     the footprints coloured by z, and z along the path. A multi-mode plan: the top view, a side view
     (x-z) of the poses, and z per segment. The summary line is from ``cost`` and ``bottleneck``.
     """
-    from planner.scenarios.modes import ModeScenario
+    from planner.scenarios.modes import base_scenario
 
-    base = scenario.base if isinstance(scenario, ModeScenario) else scenario
+    base = base_scenario(scenario)
     if _is_push_plan(data):
         return _push_figure(data, base)
     return _mode_figure(data, base.object.shape.vertices, obstacle_corners(base.environment))

@@ -29,8 +29,7 @@ def plan_file(plan) -> dict[str, Any]:
     """The plan file of the push ``plan`` (a :class:`planner.plans.plan.Plan`): the run, the objective
     and its cost, the rests and the segments with their poses, forces and weakest pose."""
     sc, model = plan.scenario, plan.model
-    segments = [p for p in plan.parts if isinstance(p, PlanSegment)]
-    rests = [p for p in plan.parts if isinstance(p, Rest)]
+    segments, rests = plan.segments, plan.rests
 
     def pose(p) -> list[float]:
         return pose7(model.pose3(*map(float, p)))

@@ -87,6 +87,12 @@ def load_mode_scenario(source: str | PathLike | dict, *, name: str | None = None
     return load_document(source, _mode_scenario, name)
 
 
+def base_scenario(scenario: Scenario | ModeScenario) -> Scenario:
+    """The push scenario of ``scenario``: itself, or a mode scenario's ``base`` (the object, the
+    environment, the bounds, start and goal)."""
+    return scenario.base if isinstance(scenario, ModeScenario) else scenario
+
+
 def load_any_scenario(source: str | PathLike | dict, *, name: str | None = None) -> Scenario | ModeScenario:
     """Read a push or a multi-mode scenario (:func:`is_mode_scenario` tells them apart) from
     ``source``: a file's path (TOML or JSON) or its top-level mapping; ``name`` is the file that
