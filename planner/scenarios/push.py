@@ -25,7 +25,7 @@ from planner.plugin.cost import ObjectiveSettings, objective_settings
 from planner.plugin.model import MEASURE_OBJECTIVES
 from planner.plugin.problem import check_seed
 
-TOP_KEYS = {"description", "planner", "time", "seed", "min_margin", "object", "environment", "pusher", "start",
+TOP_KEYS = {"description", "planner", "time", "budget", "seed", "min_margin", "object", "environment", "pusher", "start",
             "goal", "planning", "measure", "objective"}
 PUSHER_KEYS = {"type", "friction", "spacing", "height", "radius", "placements", "edges"}
 PUSHER_TYPES = ("one_point", "two_point", "line")
@@ -45,6 +45,14 @@ MAX_TIME_S = 86_400.0
 #: Pusher placements: the z table evaluates up to 14 problems per placement before planning, and the
 #: search checks every start placement against every goal placement before any planner runs.
 MAX_PLACEMENTS = 16
+#: The largest search budget (motion checks and planner iterations) a scenario or ``--budget`` may ask for.
+MAX_BUDGET = 10**9
+
+
+def check_budget(value: Any, field: str) -> int:
+    """``value`` as a search budget: an integer of work units (motion checks and planner iterations),
+    1 .. :data:`MAX_BUDGET`; errors name ``field``."""
+    return check_integer(value, field, minimum=1, maximum=MAX_BUDGET)
 
 
 def check_time(value: Any, field: str) -> float:
@@ -101,6 +109,7 @@ class Scenario:
     objective: ObjectiveSettings = ObjectiveSettings()  # the [objective] table
     stability: str = "table"  # "table" (PushModel) or "live" (LiveStabilityModel)
     measure: str = "z"  # what is planned on: "z" (the directions' z) or "radius" (r*, stability.radius)
+    budget: int | None = None  # the search's work units (motion checks and planner iterations); None: time only
 
     @property
     def object(self) -> RigidObject:
@@ -198,12 +207,15 @@ def _tolerances(goal_table: dict, size: float) -> tuple[float, float]:
 
 
 def _run_settings(data: dict) -> dict[str, Any]:
-    """The planner, minimum margin, time [s] and seed of the scenario document ``data``, checked in that order."""
+    """The planner, minimum margin, time [s], budget and seed of the scenario document ``data``, checked in
+    that order."""
     planner = data.get("planner", "RRTstar")
     if not isinstance(planner, str):
         raise GrasplessError(f"Expected a planner name, got {type(planner).__name__}", "planner")
     return {"planner": planner, "min_margin": check_number(data.get("min_margin", 0.0), "min_margin", minimum=0.0),
-            "time": check_time(data.get("time", 10.0), "time"), "seed": check_seed(data.get("seed", 0), "seed")}
+            "time": check_time(data.get("time", 10.0), "time"),
+            "budget": None if data.get("budget") is None else check_budget(data["budget"], "budget"),
+            "seed": check_seed(data.get("seed", 0), "seed")}
 
 
 def _measure_objective(measure: dict, stability: str, extra: frozenset[str]) -> str:
