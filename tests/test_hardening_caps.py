@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import robots.environment
 from planner.cli import main
-from planner.cli.plan import END_FACTOR, END_SLACK_S, MIN_SEARCH_SHARE, search_time
+from planner.cli.plan import MIN_SEARCH_SHARE, POST_S, POST_SHARE, process_started, search_time
 from planner.models.build import push_model
 from planner.plugin.model import RunContext
 from planner.scenarios.push import MAX_PLACEMENTS, load_scenario
@@ -244,10 +244,27 @@ def test_a_many_facet_object_builds_only_the_faces_it_touches():
 
 
 def test_the_search_gets_what_is_left_of_the_time():
+    """The search gets the limit less what was spent and less what writing the files keeps."""
     now = time.perf_counter()
-    assert search_time(2.0, 10.0, now - 0.5) <= 1.5
-    assert search_time(None, 3.0, now) <= 3.0
-    assert search_time(None, 1.0, now - 5.0) == pytest.approx(MIN_SEARCH_SHARE)
+    assert search_time(2.0, now - 0.5) == pytest.approx(2.0 - 0.5 - (POST_SHARE * 2.0 + POST_S), abs=0.01)
+    assert search_time(10.0, now) == pytest.approx(10.0 - (POST_SHARE * 10.0 + POST_S), abs=0.01)
+    assert search_time(1.0, now - 5.0) == pytest.approx(MIN_SEARCH_SHARE)
+
+
+def test_the_time_limit_counts_from_the_process_start_only_for_a_fresh_process(monkeypatch):
+    """A command run as a program counts its start-up; called from a process older than
+    STARTUP_MAX_S (a long-running program), the time counts from the call."""
+    import subprocess
+    import sys
+
+    from planner.cli import plan as cli_plan
+
+    monkeypatch.setattr(cli_plan, "STARTUP_MAX_S", 0.01)  # this test process is older than that
+    assert abs(process_started() - time.perf_counter()) < 0.05
+    code = "import time; from planner.cli.plan import process_started; print(time.perf_counter() - process_started())"
+    age = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                               cwd=ROOT).stdout)
+    assert 0.05 < age < 5.0  # the interpreter's start and the imports
 
 
 def test_plan_counts_the_z_table_in_its_time(monkeypatch):
@@ -269,8 +286,8 @@ def test_plan_counts_the_z_table_in_its_time(monkeypatch):
     monkeypatch.setattr(plans, "plan", recorded)
     assert main(["plan", str(ROOT / "examples" / "scenarios" / "paper_push.toml"), "--time", "1"]) in (0, 1)
     (limit, end), = limits
-    assert MIN_SEARCH_SHARE <= limit <= 0.7
-    assert limit < end <= END_FACTOR * 1 + END_SLACK_S - 0.3  # the command's end: after the search's
+    assert MIN_SEARCH_SHARE <= limit <= 0.7 - (POST_SHARE + POST_S) + 0.01
+    assert limit < end <= 1.0 - 0.3  # the command's end: after the search's, within --time
 
 
 def test_past_the_end_a_model_refuses_only_motions_it_has_not_evaluated():

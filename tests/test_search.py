@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
+import types
 
 import numpy as np
 import pinocchio as pin
 import pytest
 from ompl import base as ob
 
-from planner import load_scenario, plan
+from planner import build_model, load_any_scenario, load_scenario, plan
 from planner.plugin.cost import MotionCost, ObjectiveSettings, objective_settings
 from planner.models.modes import ModeModel
 from planner.scenarios.modes import load_mode_scenario
@@ -294,17 +296,58 @@ def test_a_found_plan_is_kept_when_the_raised_floor_has_none_free_at_the_written
     assert out.states is high and out.bottleneck == 1.3222
 
 
-def test_a_budget_of_motion_checks_caps_the_search(paper):
+def test_a_budget_of_work_units_caps_the_search(paper):
     """``budget``: the validator refuses every motion once the run has spent it and the search
-    stops (a 60 s limit is not waited for); the checks the run counts are the plan's, at most the
-    budget. With 40 checks the paper's push still reaches its best bottleneck, 0.4573: the direct
-    motion lifted to a weave of arcs needs no planner."""
+    stops (a 60 s limit is not waited for). What finishes the paths already found (their checks and
+    simplification) may pass it by a few dozen units. With 40 units the paper's push still reaches
+    its best bottleneck, 0.4573: the direct motion lifted to a weave of arcs needs no planner."""
     sc, model = paper
     result = plan(sc, model=model, time_limit=60.0, seed=1, budget=40)
     run = result.search.run
-    assert run.budget == 40 and run.checks == result.motion_checks <= 40
+    assert run.budget == 40 and run.work == result.work and 40 <= result.work <= 40 + 100
+    assert result.motion_checks <= run.checks and result.planning_time_s < 10.0
     assert result.solved and result.min_z == pytest.approx(0.4573, abs=5e-5)
+    assert result.to_dict()["budget"] == 40 and result.to_dict()["work"] == result.work
     assert RunContext(budget=3, checks=3).refuses() and not RunContext(budget=3, checks=2).refuses()
+    assert RunContext(budget=5, checks=2, costs=2, polls=1).refuses()  # every kind of work counts
+
+
+TIMING = {"planning_time_s", "first_solution_s", "time_s", "motion_evaluations"}
+
+
+def _untimed(data):
+    """A plan file without its timing fields (and the model's cache statistics)."""
+    if isinstance(data, dict):
+        return {k: _untimed(v) for k, v in data.items() if k not in TIMING}
+    if isinstance(data, list):
+        return [_untimed(v) for v in data]
+    return data
+
+
+@pytest.mark.parametrize("name, budget", [("push_around_wall", 6000), ("push_along_wall", 600)])
+def test_a_budget_gives_the_same_plan_under_any_load(name, budget, monkeypatch):
+    """With a budget and a seed the plan file is the same, timing fields aside, when the machine is
+    so loaded that every clock reading is 1,000 times later (a timed search would stop at once):
+    the search's allowances are counted in work units, not seconds. Table (push_around_wall) and
+    live (push_along_wall) models; the model is reused (its z caches only save time). A fresh
+    process gives the same file too (compared by hand: ``graspless plan --budget`` twice)."""
+    from planner.plans import plan as plans
+    from planner.plugin import model as run_module
+    from planner.plugin import search as search_module
+
+    sc = load_any_scenario(SCENARIOS / f"{name}.toml")
+    model = build_model(sc)
+    quiet = plan(sc, model=model, seed=4, budget=budget)
+    assert quiet.solved and quiet.budget == budget
+    real = time.perf_counter
+    loaded = types.SimpleNamespace(perf_counter=lambda: 1000.0 * real())
+    for module in (search_module, run_module, plans):
+        monkeypatch.setattr(module, "time", loaded)
+    busy = plan(sc, model=model, seed=4, budget=budget)
+    assert busy.planning_time_s > 5 * quiet.planning_time_s  # the clock ran 1,000 times faster (the caches are warm)
+    assert _untimed(busy.to_dict()) == _untimed(quiet.to_dict())
+    timed = plan(sc, model=model, seed=4, time_limit=quiet.planning_time_s)  # the same search, timed, stops at once
+    assert timed.work < quiet.work
 
 
 def test_the_models_own_their_space_endpoints_and_samples(paper, flip):

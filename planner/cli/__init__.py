@@ -35,7 +35,10 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plan", help="plan a push that maximizes the minimum z (scenario file, TOML)")
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml or .json)")
     p.add_argument("--planner", help="OMPL planner (default: the scenario's), e.g. RRTstar, BITstar, RRTConnect")
-    p.add_argument("--time", type=float, help="planning time [s] (default: the scenario's)")
+    p.add_argument("--time", type=float, help="time of the whole command [s] (default: the scenario's); with a "
+                   "budget, only a cap")
+    p.add_argument("--budget", type=int, help="search work units (motion checks, motion costs, planner iterations): "
+                   "the same plan on any machine (default: the scenario's, else timed)")
     p.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
     p.add_argument("--strategy", help="bottleneck (default), lexicographic or length (default: the scenario's)")
     p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan as JSON")

@@ -22,12 +22,12 @@ def batch_options(parser: argparse.ArgumentParser, workers: int) -> None:
 
 def check_run(args: argparse.Namespace) -> None:
     """Check the run options of the parsed ``args`` (``--seed``, ``--planner`` and ``--strategy``
-    if the command has them, ``--time`` [s]) that were given, before any table is built; raises
+    if the command has them, ``--time`` [s], ``--budget``) that were given, before any table is built; raises
     :class:`~stability.GrasplessError` naming the option."""
     from planner.plugin.cost import check_strategy
     from planner.plugin.planners import check_planner
     from planner.plugin.problem import check_seed
-    from planner.scenarios.push import check_time
+    from planner.scenarios.push import check_budget, check_time
 
     if isinstance(getattr(args, "planner", None), str):  # plan has --planner, bench --planners
         try:
@@ -42,6 +42,8 @@ def check_run(args: argparse.Namespace) -> None:
         raise GrasplessError(f"Expected a positive, finite time [s], got {args.time:g}", "--time")
     if args.time is not None:
         check_time(args.time, "--time")
+    if getattr(args, "budget", None) is not None:  # plan has --budget
+        check_budget(args.budget, "--budget")
 
 
 @contextlib.contextmanager

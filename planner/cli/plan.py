@@ -4,6 +4,7 @@ scenario and write the plan file and its picture."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -18,11 +19,11 @@ from planner.cli.z import format_z
 
 #: The search's least share of the time limit, when reading the scenario and building its z tables took it all.
 MIN_SEARCH_SHARE = 0.1
-#: Past this many times the time limit, plus END_SLACK_S [s], motions not evaluated yet are refused: the
-#: checks before and between the planner runs (every start placement against every goal one) poll no clock.
-END_FACTOR, END_SLACK_S = 2.0, 1.0
-
-
+#: What the command keeps of its time limit T for the plan file, its picture and its page after the
+#: search: POST_SHARE · T + POST_S [s] (measured: 0.3 to 1 s for the shipped scenarios).
+POST_SHARE, POST_S = 0.08, 0.4
+#: [s] The longest start-up (interpreter, imports) counted in the time limit.
+STARTUP_MAX_S = 5.0
 def run(args: argparse.Namespace) -> int:
     """Run ``graspless plan`` on the parsed ``args``: plan the push or multi-mode scenario, write
     the plan file, its picture and its 3D page, and print one result line; returns the exit status
@@ -32,18 +33,20 @@ def run(args: argparse.Namespace) -> int:
     from planner.plans.plot import plot_plan
     from planner.scenarios.modes import base_scenario, load_any_scenario
 
-    started = time.perf_counter()  # the time limit covers reading the scenario and its z tables too
+    started = process_started()  # the time limit covers the whole command: start-up, reading, tables, writing
     scenario = load_any_scenario(read_document(args.scenario), name=args.scenario)
     check_run(args)
     output, picture, html = _plan_outputs(args)
     base = base_scenario(scenario)
+    budget = base.budget if args.budget is None else args.budget
+    limit = args.time if budget is not None or args.time is not None else base.time  # None: a budget, no cap
     try:
         if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
             print(f"building {_tables(scenario)} ...", file=sys.stderr)
         model = build_model(scenario, progress=True)
-        result = plan(scenario, planner=args.planner, time_limit=search_time(args.time, base.time, started),
-                      seed=args.seed, model=model, progress=True, strategy=args.strategy,
-                      end=end_of(args.time, base.time, started))
+        result = plan(scenario, planner=args.planner, time_limit=None if limit is None else search_time(limit, started),
+                      seed=args.seed, model=model, progress=True, strategy=args.strategy, budget=budget,
+                      end=None if limit is None else started + limit)
     except GrasplessError as exc:
         raise exc.within(source=args.scenario) from None
     data = result.to_dict()
@@ -78,19 +81,25 @@ def _result_line(source: str, result, data: dict) -> str:
             f"{len(result.segments)} segments, {result.motion_checks} motion checks")
 
 
-def search_time(option: float | None, scenario_time: float, started: float) -> float:
-    """[s] left for the search of the time limit (``--time`` ``option``, else the scenario's
-    ``scenario_time``) after the work since ``started`` (``time.perf_counter()``), at least
-    :data:`MIN_SEARCH_SHARE` of it."""
-    limit = scenario_time if option is None else option
-    return max(limit - (time.perf_counter() - started), MIN_SEARCH_SHARE * limit)
+def search_time(limit: float, started: float) -> float:
+    """[s] left for the search of the command's time limit ``limit`` [s] after the work since
+    ``started`` [s, perf_counter], keeping :data:`POST_SHARE` · limit + :data:`POST_S` for writing;
+    at least :data:`MIN_SEARCH_SHARE` of it."""
+    left = limit - (time.perf_counter() - started) - (POST_SHARE * limit + POST_S)
+    return max(left, MIN_SEARCH_SHARE * limit)
 
 
-def end_of(option: float | None, scenario_time: float, started: float) -> float:
-    """[s, perf_counter] past which the model refuses motions it has not evaluated: :data:`END_FACTOR`
-    times the time limit (``option`` or ``scenario_time``, as in :func:`search_time`) and
-    :data:`END_SLACK_S` after ``started``."""
-    return started + END_FACTOR * (scenario_time if option is None else option) + END_SLACK_S
+def process_started() -> float:
+    """[s, perf_counter] when this process started (Linux: ``/proc/self/stat``), so that a time limit
+    covers the interpreter's start and the imports too; now, elsewhere or when the process is older
+    than :data:`STARTUP_MAX_S` (the command was called from a longer-running program)."""
+    try:
+        ticks = int(Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()[19])  # field 22: starttime
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        age = uptime - ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return time.perf_counter()
+    return time.perf_counter() - (age if 0.0 <= age <= STARTUP_MAX_S else 0.0)
 
 
 def _summary(data: dict) -> str:

@@ -16,7 +16,8 @@ from planner.plugin.search import SearchResult
 
 def run_fields(plan, end, goal: np.ndarray) -> dict[str, Any]:
     """The plan file's fields about the run of ``plan`` (a :class:`planner.plans.plan.Plan`): the
-    scenario file, whether it was solved, the planner, the seed, the times [s], min z, the scenario's
+    scenario file, whether it was solved, the planner, the seed, the budget (None: a timed run) and
+    the work units spent, the times [s], min z, the scenario's
     ``min_margin``, and the error of the final pose ``end`` (x [m], y [m], yaw [rad]; None without a
     path) against ``goal`` (x [m], y [m], yaw [rad])."""
     first = plan.first_solution_s
@@ -26,6 +27,8 @@ def run_fields(plan, end, goal: np.ndarray) -> dict[str, Any]:
         "planner": plan.planner,
         "optimizing": plan.optimizing,
         "seed": plan.seed,
+        "budget": plan.budget,
+        "work": plan.work,
         "planning_time_s": round(plan.planning_time_s, 6),
         "first_solution_s": None if math.isnan(first) else round(first, 6),
         "min_z": z_to_json(plan.min_z),

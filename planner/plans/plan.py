@@ -28,7 +28,7 @@ from planner.plugin.planners import OPTIMIZING
 from planner.plugin.problem import problem, start_run
 from planner.plugin.search import SearchRequest, SearchResult, search
 from planner.scenarios.modes import ModeScenario, base_scenario
-from planner.scenarios.push import Scenario
+from planner.scenarios.push import MAX_TIME_S, Scenario, check_budget
 
 #: The share of a live plan's time that plans the same scenario on the z table first (:func:`_warm_start`).
 WARM_SHARE = 0.25
@@ -56,6 +56,8 @@ class Plan:
     motion_checks: int = 0
     motion_evaluations: int = 0
     search: SearchResult | None = None
+    budget: int | None = None  # the work units the plan could spend (None: timed)
+    work: int = 0  # work units spent (motion checks and planner iterations), the warm start's included
     parts: list = field(default_factory=list)
     terms: MotionCost = MotionCost()
     _file: dict | None = field(default=None, init=False, repr=False)  # the plan file, built once
@@ -114,44 +116,60 @@ def plan(scenario: Scenario | ModeScenario, *, planner: str | None = None, time_
     """Plan ``scenario`` (push or multi-mode): the best bottleneck z, then the cheapest motion keeping
     it (:mod:`planner.plugin.search`).
 
-    ``planner``, ``time_limit`` [s], ``seed`` and ``strategy`` (``[objective] strategy``) override
-    the scenario's. OMPL's random generator is seeded before any planner exists. ``model`` reuses
-    the scenario's margin model (its z tables take seconds to build); ``progress`` shows progress
-    bars; ``end`` [s, perf_counter] is the command's end, past which motions not evaluated yet are
-    refused; ``budget`` caps the motion checks the search may spend.
+    ``planner``, ``time_limit`` [s], ``budget``, ``seed`` and ``strategy`` (``[objective] strategy``)
+    override the scenario's. OMPL's random generator is seeded before any planner exists.
+
+    With a ``budget`` (here or the scenario's ``budget``) the search is *counted*: it may spend that
+    many work units (motion checks and planner iterations) and the same seed gives the same plan on
+    any machine; ``time_limit``, when given, only caps the wall time (the scenario's ``time`` is not
+    used). Without one, the search runs for ``time_limit`` (else the scenario's ``time``) [s].
+
+    ``model`` reuses the scenario's margin model (its z tables take seconds to build); ``progress``
+    shows progress bars; ``end`` [s, perf_counter] is the command's end, past which motions not
+    evaluated yet are refused.
     """
     base = base_scenario(scenario)
     name = base.planner if planner is None else planner
-    limit = base.time if time_limit is None else float(time_limit)
+    budget = base.budget if budget is None else check_budget(budget, "budget")
+    if budget is None:
+        limit = base.time if time_limit is None else float(time_limit)
+    else:
+        limit = MAX_TIME_S if time_limit is None else float(time_limit)
     seed = base.seed if seed is None else int(seed)
     settings = objective_of(base.objective, strategy)
     start_run(limit, seed, name)
     model = build_model(scenario, progress) if model is None else model
     started = time.perf_counter()
-    seeds = _warm_start(base, name, WARM_SHARE * limit, seed) if model.terrain else []
+    warm_budget = None if budget is None else max(1, int(WARM_SHARE * budget))
+    seeds, warm_work = _warm_start(base, name, WARM_SHARE * limit, seed, warm_budget) if model.terrain else ([], 0)
     warm_s = time.perf_counter() - started
-    found_problem = problem(model, RunContext(end=end, budget=budget))
+    run = RunContext(end=end, budget=None if budget is None else max(1, budget - warm_work))
+    found_problem = problem(model, run)
     checks0, evals0 = model.checks, model.evaluations
     request = SearchRequest(name, settings, limit - (time.perf_counter() - started), base.range, progress,
                             tuple(seeds))
     found = search(model, found_problem, request)
     solved = found.states is not None
     result = Plan(scenario, model, solved, name, name in OPTIMIZING, seed, time.perf_counter() - started,
-                  warm_s + found.first_solution_s, model.checks - checks0, model.evaluations - evals0, found)
+                  warm_s + found.first_solution_s, model.checks - checks0, model.evaluations - evals0, found,
+                  budget=budget, work=warm_work + found.run.work)
     if solved:
         result.parts = model.segments(found.states, found.run)
         result.terms = found.terms if result.multimode else push_file.push_terms(result.parts)
     return result
 
 
-def _warm_start(scenario: Scenario, name: str, budget: float, seed: int) -> list[list[tuple]]:
+def _warm_start(scenario: Scenario, name: str, limit: float, seed: int,
+                budget: int | None) -> tuple[list[list[tuple]], int]:
     """The z table's plan of ``scenario`` (its obstacles, terrain included, only collisions; a
     fraction of a millisecond per motion check against tens live), as a first candidate path for
-    a live model on terrain: it keeps clear of every obstacle, so the live model checks it
-    quickly, on open ground. The live search evaluates it like its own paths; nothing of its z
-    is reused. ``name`` is the planner, ``budget`` [s] its time, ``seed`` OMPL's seed."""
-    warm = plan(dataclasses.replace(scenario, stability="table"), planner=name, time_limit=budget, seed=seed)
-    return [warm.search.states] if warm.solved else []
+    a live model on terrain, and the work units it spent: it keeps clear of every obstacle, so
+    the live model checks it quickly, on open ground. The live search evaluates it like its own
+    paths; nothing of its z is reused. ``name`` is the planner, ``limit`` [s] its time (its cap
+    with a ``budget`` of work units), ``seed`` OMPL's seed."""
+    warm = plan(dataclasses.replace(scenario, stability="table", budget=None), planner=name, time_limit=limit,
+                seed=seed, budget=budget)
+    return ([warm.search.states] if warm.solved else []), warm.work
 
 
 def objective_of(settings: ObjectiveSettings, strategy: str | None) -> ObjectiveSettings:

@@ -4,7 +4,7 @@ context that one planning run changes.
 A *margin model* is fixed once built (its z tables, its geometry); what a planning run changes
 lives in a :class:`RunContext` that the search (and a user's own set-up) passes to the model's
 queries: the z floor motions must keep, the current planner run's deadline, the command's end
-and a budget of motion checks. The protocol, in the order a planner meets it:
+and a budget of work units. The protocol, in the order a planner meets it:
 
 - ``space(bounds=None) -> ob.CompoundStateSpace``: ``compound(planar, Discrete)`` within the
   scenario's bounds [m] (or ``bounds``). The models check whole motions themselves (the motion
@@ -54,10 +54,15 @@ class RunContext:
     """What one planning run changes (the search's Data beside the model's Model).
 
     ``threshold``: motions whose margin is below it are not valid (the bottleneck search raises
-    it); ``deadline`` [s, perf_counter]: past it the motion validator refuses every motion (the
-    current planner run's end); ``end`` [s, perf_counter]: past it the models refuse motions they
-    have not evaluated yet (the command's end: the checks between planner runs poll no clock);
-    ``budget``: the most motion checks the run may spend (None: no cap), counted in ``checks``.
+    it); ``deadline``: past it the motion validator refuses every motion (the current planner
+    run's end), in the run's unit (:meth:`now`); ``end`` [s, perf_counter]: past it the models
+    refuse motions they have not evaluated yet (the command's end: the checks between planner
+    runs poll no clock); ``budget``: the most work units the run may spend (None: no cap), where
+    one unit is a motion check (counted in ``checks``), a motion cost an objective computes (in
+    ``costs``) or a planner iteration (a poll of OMPL's termination condition, in ``polls``).
+
+    With a budget the run is *counted*: its deadlines are in work units, not seconds, so a seeded
+    run makes the same choices on any machine and under any load.
     """
 
     threshold: float = 0.0
@@ -65,6 +70,26 @@ class RunContext:
     end: float | None = None
     budget: int | None = None
     checks: int = 0
+    costs: int = 0
+    polls: int = 0
+
+    @property
+    def counted(self) -> bool:
+        """Whether the run's deadlines are in work units (it has a budget) rather than seconds."""
+        return self.budget is not None
+
+    @property
+    def work(self) -> int:
+        """The work units spent: motion checks, motion costs and planner iterations."""
+        return self.checks + self.costs + self.polls
+
+    def now(self) -> float:
+        """The run's clock: :attr:`work` when :attr:`counted`, else ``time.perf_counter()`` [s]."""
+        return self.work if self.counted else time.perf_counter()
+
+    def spent(self) -> bool:
+        """Whether the budget is spent (False without one)."""
+        return self.budget is not None and self.work >= self.budget
 
     def admits(self, margin: float, min_margin: float) -> bool:
         """Whether a motion of z ``margin`` may be used: z >= ``min_margin``, > 0 and >= the threshold."""
@@ -81,9 +106,7 @@ class RunContext:
     def refuses(self) -> bool:
         """Whether the motion validator refuses every motion now: past the ``deadline``, or the
         ``budget`` spent."""
-        if self.deadline is not None and time.perf_counter() > self.deadline:
-            return True
-        return self.budget is not None and self.checks >= self.budget
+        return (self.deadline is not None and self.now() > self.deadline) or self.spent()
 
 
 @dataclass(frozen=True)

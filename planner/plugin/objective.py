@@ -35,6 +35,7 @@ class StabilityObjective(ob.OptimizationObjective):
 
     def motionCost(self, s1, s2):  # noqa: N802
         """The minimum z along the motion from OMPL state ``s1`` to ``s2``."""
+        self.run.costs += 1
         return ob.Cost(self.margin.motion_margin(s1, s2, self.run))
 
     def combineCosts(self, c1, c2):  # noqa: N802
@@ -86,6 +87,7 @@ class MotionCostObjective(ob.OptimizationObjective):
 
     def motionCost(self, s1, s2):  # noqa: N802
         """The motion cost [m] from OMPL state ``s1`` to ``s2`` (the model's ``motion_terms``, weighted)."""
+        self.run.costs += 1
         return ob.Cost(self.total(self.model.motion_terms(s1, s2, self.run)))
 
     def motionCostHeuristic(self, s1, s2):  # noqa: N802
@@ -153,6 +155,7 @@ class LexicographicObjective(MotionCostObjective):
     def motionCost(self, s1, s2):  # noqa: N802
         """The cost of the motion from OMPL state ``s1`` to ``s2``: :meth:`rank` of its minimum z
         times ``SCALE``, plus its motion cost [m]; inf when the motion may not be used."""
+        self.run.costs += 1
         high = self.rank(self.model.motion_margin(s1, s2, self.run))
         if math.isinf(high):
             return ob.Cost(math.inf)

@@ -17,6 +17,14 @@ directly with the scenario's planner; ``"length"`` minimizes the length alone, z
 
 The search never writes into the model: what it changes (the threshold, each planner run's
 deadline) lives in its :class:`planner.plugin.model.RunContext`, passed to every model query.
+
+**Timed or counted.** Every allowance of the search (a trial's, a restart's, the reserve kept for
+the cost phase) is a share of its :class:`Clock`'s limit. Without a budget the limit is the time
+[s]; with one (``RunContext.budget``) it is that many *work units*: motion checks and planner
+iterations (polls of OMPL's termination condition), and the deadlines of the planner runs and of
+the simplifier are counted in the same units. A seeded counted search then takes the same
+decisions, hence the same path, on any machine and under any load; a time limit given beside the
+budget only caps it (and a run that hits the cap is no longer reproducible).
 """
 
 from __future__ import annotations
@@ -47,10 +55,14 @@ from planner.plugin.problem import Problem, path_states
 TRIAL_BUDGET, FIRST_SHARE, COST_RESERVE = 0.01, 0.3, 0.35
 #: A first run that found no path is run again while more than this share of the time is left.
 RETRY_SHARE = 0.02
-#: PathSimplifier.simplify rounds on a path, and [s] each may take at most.
-SIMPLIFY_ROUNDS, SIMPLIFY_TIME = 3, 0.1
-#: [s] after a run's end at which its motion checks start refusing (see StabilityMotionValidator).
+#: PathSimplifier.simplify rounds on a path, and [s] each may take at most (timed searches) or the
+#: share of the budget (counted searches).
+SIMPLIFY_ROUNDS, SIMPLIFY_TIME, SIMPLIFY_SHARE = 3, 0.1, 0.01
+#: [s] after a run's end at which its motion checks start refusing (see StabilityMotionValidator);
+#: counted runs refuse exactly at their end.
 DEADLINE_GRACE = 0.05
+#: [s] a search runs before its progress bar appears (short runs print nothing).
+PROGRESS_DELAY_S = 2.0
 #: The share of the cost phase that the scenario's optimizing planner gets; RRTConnect restarts,
 #: each simplified, get the rest.
 PLANNER_SHARE = 0.4
@@ -66,7 +78,7 @@ class SearchRequest:
 
     ``planner``: the planner that optimizes the cost (or the lexicographic objective);
     ``settings``: the ``[objective]`` table (its ``strategy`` picks the search); ``time_limit``
-    [s]: the whole search's time; ``reach``: the longest motion a tree planner adds (its
+    [s]: the whole search's time (with a budget in the run context: only a cap on it, may be inf); ``reach``: the longest motion a tree planner adds (its
     ``setRange``, in the space's metric; None: OMPL's default); ``progress``: show a progress bar;
     ``seeds``: paths (state tuples) tried like the direct motions before any planner runs (a warm
     start. The run context (threshold, deadline, the command's end, the budget of motion checks)
@@ -89,11 +101,17 @@ class Trial:
     found: bool
     path_min_z: float | None  # the path's own minimum (>= threshold)
     time_s: float  # [s]
+    spent: float = 0.0  # in the clock's unit: [s] (timed) or work units (counted)
+    counted: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        """The trial as an entry of the plan file's ``bottleneck.thresholds_tried``."""
-        return {"threshold": self.threshold, "found": self.found, "path_min_z": self.path_min_z,
-                "time_s": round(self.time_s, 6)}
+        """The trial as an entry of the plan file's ``bottleneck.thresholds_tried`` (``work``: its
+        work units, in a counted search)."""
+        out = {"threshold": self.threshold, "found": self.found, "path_min_z": self.path_min_z,
+               "time_s": round(self.time_s, 6)}
+        if self.counted:
+            out["work"] = int(self.spent)
+        return out
 
 
 @dataclass
@@ -110,6 +128,7 @@ class SearchResult:
     bottleneck: float = math.nan  # the best min z the search found a path at
     certified: bool = False  # a path exists at the model's largest z
     first_solution_s: float = math.nan  # [s] from the start of the search
+    first_solution_at: float = math.nan  # the same in the clock's unit (work units when counted)
     elapsed_s: float = 0.0
     candidates: dict[str, float] = field(default_factory=dict)  # source -> cost of its simplified path
     restarts: int = 0  # RRTConnect runs of the cost phase
@@ -128,48 +147,80 @@ class SearchResult:
 
 
 class Clock:
-    """The search's time limit [s], progress bar and Ctrl-C flag, shared by its planner runs.
+    """The search's allowance, progress bar and Ctrl-C flag, shared by its planner runs.
 
-    ``limit`` [s] is the whole search's time, from the clock's creation; ``name`` labels the
-    progress bar (the planner's name); ``progress`` shows the bar.
+    Timed (``run`` has no budget): ``limit`` [s] of wall time from the clock's creation. Counted:
+    the limit is what is left of ``run``'s budget, in work units (``run.work``: motion checks and
+    planner iterations), and ``limit`` [s] only caps the wall time (inf: no cap). ``name`` labels
+    the progress bar (the planner's name); ``progress`` shows it, on a terminal, for runs longer
+    than :data:`PROGRESS_DELAY_S`.
     """
 
-    def __init__(self, limit: float, name: str, progress: bool):
-        self.limit = limit
+    def __init__(self, limit: float, name: str, progress: bool, run: RunContext | None = None):
+        self.run = RunContext() if run is None else run
+        self.counted = self.run.counted
+        self.cap = limit  # [s] of wall time
         self.started = time.perf_counter()
-        self.bar = tqdm(total=round(limit, 1), desc=f"plan {name}", unit="s", disable=None if progress else True,
-                        leave=False)
+        self.start_work = self.run.work
+        self.limit = float(self.run.budget - self.start_work) if self.counted else limit
+        self.bar = tqdm(total=int(self.limit) if self.counted else round(limit, 1), desc=f"plan {name}",
+                        unit=" checks" if self.counted else "s", disable=None if progress else True, leave=False,
+                        delay=PROGRESS_DELAY_S)
         self.progress = progress
         self.interrupted = [False]
         self._shown = -1
 
-    def elapsed(self) -> float:
+    def wall(self) -> float:
         """[s] since the clock's creation."""
         return time.perf_counter() - self.started
 
+    def elapsed(self) -> float:
+        """What the search spent since the clock's creation, in its unit: [s] or work units."""
+        return self.run.work - self.start_work if self.counted else self.wall()
+
     def remaining(self) -> float:
-        """[s] left until the limit (negative past it)."""
+        """What is left until the limit, in the clock's unit (negative past it)."""
         return self.limit - self.elapsed()
 
+    def capped(self) -> bool:
+        """Whether the wall time reached its cap (a timed search: its limit)."""
+        return self.wall() >= self.cap
+
     def deadline_of(self, budget: float) -> float:
-        """[s] since the start at which a run of ``budget`` [s] starting now ends."""
+        """When, since the start and in the clock's unit, a run of ``budget`` starting now ends."""
         return min(self.elapsed() + max(budget, 0.0), self.limit)
 
-    def condition(self, budget: float, poll=None, run: RunContext | None = None) -> ob.PlannerTerminationCondition:
-        """Stop after ``budget`` [s] of this run, at the limit, on Ctrl-C, or once ``run``'s budget of
-        motion checks is spent; ``poll(elapsed)`` is called at each check (the main thread: OMPL polls
-        between iterations) when ``poll`` is given."""
+    def deadline(self, budget: float) -> float:
+        """The run context's deadline (its :meth:`RunContext.now` unit) of a run of ``budget``
+        starting now: past it the motion validator refuses every motion."""
+        if self.counted:
+            return self.start_work + self.deadline_of(budget)
+        return self.started + self.deadline_of(budget) + DEADLINE_GRACE
+
+    def first(self, out: SearchResult) -> None:
+        """Note the search's first path in ``out`` (its time [s] and the clock's), once."""
+        if math.isnan(out.first_solution_s):
+            out.first_solution_s, out.first_solution_at = self.wall(), self.elapsed()
+
+    def condition(self, budget: float, poll=None) -> ob.PlannerTerminationCondition:
+        """Stop after ``budget`` (the clock's unit) of this run, at the limit, at the wall-time cap,
+        on Ctrl-C, or once the run's budget is spent; ``poll()`` is called at each check (the main
+        thread: OMPL polls between iterations) when given. A counted run counts each check as one
+        work unit."""
         end = self.deadline_of(budget)
+        run, counted = self.run, self.counted
 
         def done() -> bool:
-            if self.interrupted[0] or (run is not None and run.budget is not None and run.checks >= run.budget):
+            if counted:
+                run.polls += 1
+            if self.interrupted[0] or run.spent() or self.capped():
                 return True
             elapsed = self.elapsed()
             if poll is not None:
-                poll(elapsed)
+                poll()
             if self.progress and int(elapsed * 10) != self._shown:
                 self._shown = int(elapsed * 10)
-                self.bar.n = round(min(elapsed, self.limit), 1)
+                self.bar.n = int(min(elapsed, self.limit)) if counted else round(min(elapsed, self.limit), 1)
                 self.bar.refresh()
             return elapsed >= end
 
@@ -183,7 +234,7 @@ def search(model: MarginModel, problem: Problem, request: SearchRequest) -> Sear
     The result's ``run`` is that run context, its threshold left at the result's ``floor``: the
     caller reads the motions of the path under it.
     """
-    clock = Clock(request.time_limit, request.planner, request.progress)
+    clock = Clock(request.time_limit, request.planner, request.progress, problem.run)
     try:
         with stop_on_sigint(clock.interrupted):
             runner = _Runner(model, problem, clock, request)
@@ -192,7 +243,7 @@ def search(model: MarginModel, problem: Problem, request: SearchRequest) -> Sear
             result = strategy(runner, request.settings, request.planner)
     finally:
         clock.bar.close()
-    result.elapsed_s = clock.elapsed()
+    result.elapsed_s = clock.wall()
     result.run = runner.run_context
     return result
 
@@ -213,9 +264,8 @@ class _Runner:
         self.seeds: list[list[tuple]] = [list(states) for states in request.seeds]  # warm starts
 
     def stopped(self) -> bool:
-        """Whether the search must stop: Ctrl-C, or the run's budget of motion checks spent."""
-        run = self.run_context
-        return self.clock.interrupted[0] or (run.budget is not None and run.checks >= run.budget)
+        """Whether the search must stop: Ctrl-C, the run's budget spent, or the wall-time cap reached."""
+        return self.clock.interrupted[0] or self.run_context.spent() or self.clock.capped()
 
     @property
     def threshold(self) -> float:
@@ -227,7 +277,8 @@ class _Runner:
         self.run_context.threshold = value
 
     def run(self, name: str, objective, budget: float, poll=None) -> list[tuple] | None:
-        """Run planner ``name`` for ``budget`` [s] with ``objective``: its exact path, or None."""
+        """Run planner ``name`` for ``budget`` (the clock's unit) with ``objective``: its exact path, or
+        None; ``poll()`` is called at each of the planner's checks once it has a path."""
         self.pdef.clearSolutionPaths()
         self.alive.append(objective)
         self.pdef.setOptimizationObjective(objective)
@@ -240,11 +291,11 @@ class _Runner:
         infinite = objective.infiniteCost().value()
         check = None
         if poll is not None and best is not None:
-            def check(elapsed: float) -> None:
+            def check() -> None:
                 if best().value() != infinite:
-                    poll(elapsed)
-        condition = self.clock.condition(max(budget, 0.0), check, self.run_context)
-        self.run_context.deadline = self.clock.started + self.clock.deadline_of(budget) + DEADLINE_GRACE
+                    poll()
+        condition = self.clock.condition(max(budget, 0.0), check)
+        self.run_context.deadline = self.clock.deadline(budget)
         try:
             planner.solve(condition)
         finally:
@@ -252,7 +303,7 @@ class _Runner:
         states = None
         if self.pdef.hasExactSolution():
             if poll is not None:
-                poll(self.clock.elapsed())  # feasibility planners: their path is their first
+                poll()  # feasibility planners: their path is their first
             states = path_states(self.model, self.pdef.getSolutionPath())
         planner.clear()
         self.pdef.clearSolutionPaths()
@@ -262,7 +313,7 @@ class _Runner:
         """The one-motion paths from a start state to a goal state, and the seed paths, that are
         valid (under the model's threshold), with their margins: checked before any planner runs,
         as they are often the best plan."""
-        checked = [([a, b], self.model.check(a, b, self.run_context)) for a in self.starts for b in self.goals]
+        checked = [([a, b], self.check(a, b)) for a in self.starts for b in self.goals]
         out = [(path, margin) for path, (valid, margin, _) in checked if valid]
         for states in self.seeds:
             valid, margin, _ = self.evaluate(states)
@@ -282,11 +333,16 @@ class _Runner:
                     out.append((lifted, z))
         return out
 
+    def check(self, a: tuple, b: tuple) -> tuple[bool, float, MotionCost]:
+        """The model's check of the motion from ``a`` to ``b`` under the run, one work unit."""
+        self.run_context.checks += 1
+        return self.model.check(a, b, self.run_context)
+
     def evaluate(self, states: list[tuple]) -> tuple[bool, float, MotionCost]:
         """(every motion valid under the run's threshold, min z, cost terms) of a path."""
         margins, terms, valid = [], [], True
         for a, b in zip(states, states[1:]):
-            ok, margin, t = self.model.check(a, b, self.run_context)
+            ok, margin, t = self.check(a, b)
             valid &= ok
             margins.append(margin)
             terms.append(t)
@@ -295,7 +351,9 @@ class _Runner:
     def simplify(self, states: list[tuple], settings: ObjectiveSettings) -> tuple[list[tuple], tuple]:
         """``states`` simplified by OMPL's PathSimplifier with the cost objective (vertex removal,
         shortcuts), kept only if every motion stays valid and the cost drops; with its
-        :meth:`evaluate` (collision checks are not cached: each path is checked once)."""
+        :meth:`evaluate` (collision checks are not cached: each path is checked once). Each
+        simplification stops after :data:`SIMPLIFY_TIME` (timed) or :data:`SIMPLIFY_SHARE` of the
+        budget (counted)."""
         best, evaluation = states, self.evaluate(states)
         best_cost = settings.total(evaluation[2])
         objective = MotionCostObjective(self.si, self.model, settings, self.run_context)
@@ -309,7 +367,7 @@ class _Runner:
                 path.append(self._state(values))
             ou.setLogLevel(ou.LOG_ERROR)  # "may slightly touch an invalid region": every motion is re-checked below
             try:
-                simplifier.simplify(path, SIMPLIFY_TIME)
+                simplifier.simplify(path, self.clock.condition(self._simplify_allowance()))
             finally:
                 ou.setLogLevel(ou.LOG_WARN)
             shorter = path_states(self.model, path)
@@ -320,6 +378,10 @@ class _Runner:
                 break
             best, best_cost, evaluation = shorter, cost, found
         return best, evaluation
+
+    def _simplify_allowance(self) -> float:
+        """What one simplification may take, in the clock's unit."""
+        return SIMPLIFY_SHARE * self.clock.limit if self.clock.counted else SIMPLIFY_TIME
 
     def _state(self, values: tuple):
         return self.model.state(self.space, values, self.keep)
@@ -345,7 +407,7 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
         return out
     top = len(levels) - 1
     # A trial gets at least a few times what the first path took (mode motions cost more to check).
-    budget, hi = max(TRIAL_BUDGET * limit, 4 * out.trials[-1].time_s), top
+    budget, hi = max(TRIAL_BUDGET * limit, 4 * out.trials[-1].spent), top
     while lo < top and clock.remaining() > COST_RESERVE * limit and not runner.stopped():
         if lo >= hi:  # every level above lo failed at this budget: a new round, from the top
             budget, hi = 2 * budget, top
@@ -372,10 +434,11 @@ class _Bisection:
         self.paths: list[tuple[float, list[tuple], MotionCost]] = []
 
     def trial(self, k: int, budget: float) -> int | None:
-        """Try ``levels[k]`` for ``budget`` [s]: the index of the found path's own min z, or None."""
+        """Try ``levels[k]`` for ``budget`` (the clock's unit): the index of the found path's own min z,
+        or None."""
         runner, out, levels, clock = self.runner, self.out, self.levels, self.runner.clock
         runner.threshold = levels[k]
-        started = clock.elapsed()
+        started, wall = clock.elapsed(), clock.wall()
         direct = runner.direct() or runner.lifted([self.best, *runner.pairs])
         states = max(direct, key=lambda item: item[1])[0] if direct else \
             runner.run("RRTConnect", StabilityObjective(runner.si, runner.model, runner.run_context), budget)
@@ -385,13 +448,12 @@ class _Bisection:
             valid, z, terms = runner.evaluate(states)
             if valid:  # always, unless the planner returned a motion the validator never saw
                 found = max(j for j, level in enumerate(levels) if level <= z * (1 + 1e-12))
-                if math.isnan(out.first_solution_s):
-                    out.first_solution_s = clock.elapsed()
+                clock.first(out)
                 self.paths.append((z, states, terms))
                 if self.best is None or z > out.bottleneck:
                     self.best, out.bottleneck = states, z
         out.trials.append(Trial(levels[k], found is not None, z if found is not None else None,
-                                clock.elapsed() - started))
+                                clock.wall() - wall, clock.elapsed() - started, clock.counted))
         return found
 
 
@@ -431,7 +493,7 @@ def _optimize(runner: _Runner, settings: ObjectiveSettings, name: str, out: Sear
     restarts = 0
     while not runner.stopped() and clock.remaining() > reserve:
         restarts += 1
-        budget = max(RESTART_SHARE * clock.limit, 4 * out.first_solution_s if out.first_solution_s > 0 else 0.0)
+        budget = max(RESTART_SHARE * clock.limit, 4 * out.first_solution_at if out.first_solution_at > 0 else 0.0)
         phase.run("RRTConnect", "RRTConnect restarts", min(budget, clock.remaining() - reserve), relax)
     out.restarts = restarts
     _keep_cheapest(runner, out, phase.found, settings)
@@ -456,8 +518,7 @@ class _CostPhase:
         if not valid:
             return
         cost = settings.total(terms)
-        if math.isnan(out.first_solution_s):
-            out.first_solution_s = runner.clock.elapsed()
+        runner.clock.first(out)
         out.candidates[source] = min(cost, out.candidates.get(source, math.inf))
         self.found.append((z, cost, states, terms))
         if out.strategy == "bottleneck" and z > out.bottleneck:  # a better bottleneck than the bisection's
@@ -465,13 +526,12 @@ class _CostPhase:
             out.certified = _certified(runner.model, z, out.levels)
             out.floor = runner.threshold = settings.floor(z, runner.model.min_margin)
 
-    def poll(self, elapsed: float) -> None:
-        """Note the first solution's time ``elapsed`` [s]."""
-        if math.isnan(self.out.first_solution_s):
-            self.out.first_solution_s = elapsed
+    def poll(self) -> None:
+        """Note the first solution's time."""
+        self.runner.clock.first(self.out)
 
     def run(self, planner: str, source: str, budget: float, relaxed: bool) -> None:
-        """One run of ``planner`` for ``budget`` [s] under the floor, or (``relaxed``) under the
+        """One run of ``planner`` for ``budget`` (the clock's unit) under the floor, or (``relaxed``) under the
         model's lift level, its path simplified there and then lifted to the floor; its path is
         considered as from ``source``."""
         runner, out, model = self.runner, self.out, self.runner.model
@@ -523,11 +583,7 @@ def _lexicographic(runner: _Runner, settings: ObjectiveSettings, name: str) -> S
     runner.threshold = 0.0
     objective = LexicographicObjective(runner.si, model, settings, runner.run_context)
 
-    def poll(elapsed: float) -> None:
-        if math.isnan(out.first_solution_s):
-            out.first_solution_s = elapsed
-
-    states = runner.run(name, objective, runner.clock.remaining(), poll)
+    states = runner.run(name, objective, runner.clock.remaining(), lambda: runner.clock.first(out))
     if states is None:
         return out
     _, z, _ = runner.evaluate(states)
