@@ -211,3 +211,42 @@ def test_out_through_a_symlink(tmp_path, capsys):
                  "--out", str(tmp_path / "link")]) == 0
     assert sorted(p.name for p in (tmp_path / "real").iterdir()) == ["benchmark.db", "paper_push.log",
                                                                     "paper_push_min_z.png"]
+
+
+def _bench_plans():
+    """benchmarks/bench_plans.py as a module (its helpers, without running it)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_plans", ROOT / "benchmarks" / "bench_plans.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_bench_plans_finds_weaves_and_the_turning_ratio():
+    """bench_plans.py counts weaves (half, full .. full, half arcs alternating, possibly between two
+    ordinary arcs) in plan files, and leaves weaves and too-weak straights out of the turning ratio:
+    push_around_wall's bottleneck plan (arcs 1.3959 above straights 1.3222) is all arcs."""
+    from planner import build_model, load_any_scenario, plan
+    from planner.geometry.turning import obstacle_polygons
+
+    bench = _bench_plans()
+
+    def seg(kind, length, placement="p", replaced=False):
+        return {"kind": kind, "length_m": length, "pusher": {"placement": placement,
+                                                             "replaced_at_rest_before": replaced}}
+
+    weave = [seg("left", 0.05), seg("right", 0.1), seg("left", 0.1), seg("right", 0.1), seg("left", 0.05)]
+    assert bench.weaves(weave) == 1
+    assert bench.weaves([seg("right", 0.3), *weave, seg("right", 0.2)]) == 1
+    assert bench.weaves([seg("straight", 1.0), seg("left", 0.3), seg("right", 0.1), seg("left", 0.2)]) == 0
+    assert bench.weaves([seg("left", 0.05), seg("right", 0.1), seg("left", 0.05, replaced=True)]) == 0
+    assert bench.ratio(0.0, 0.0) == 1.0 and bench.ratio(1.0, 0.0) == math.inf and bench.ratio(3.0, 2.0) == 1.5
+    sc = load_any_scenario(SCENARIOS / "push_around_wall.toml")
+    model, polygons = build_model(sc), obstacle_polygons(sc)
+    row = bench.row(plan(sc, model=model, seed=1, budget=5000, time_limit=30.0), sc, polygons, 0.0)
+    assert row["solved"] and row["straights_too_weak"] and row["min_z"] == pytest.approx(1.3959, abs=1e-4)
+    assert 0 < row["turning_bound_rad"] <= row["turning_rad"]
+    entry = bench.summarize("push_around_wall", "bottleneck", [row], 5000, 0.0)
+    assert entry["plans_without_weaves"] == 0 and entry["worst_turning_ratio"] is None
+    assert entry["targets"] == {"all_solved": True, "same_min_z_where_certified": True, "turning_within_1_5": None}
