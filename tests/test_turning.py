@@ -159,7 +159,10 @@ def test_push_around_wall_plan_turns_at_least_the_bound():
         result = plan(sc, model=model, seed=1, budget=3000, time_limit=30.0, strategy=strategy)
         assert result.solved
         legs = plan_legs(sc, result.segments)
-        assert np.allclose(np.array(legs), np.array(plan_file_legs(result.to_dict())), atol=1e-6)
+        written = np.array(plan_file_legs(result.to_dict()))  # the plan file's poses, rounded to 1e-9
+        assert written.shape == np.array(legs).shape
+        assert np.allclose(np.array(legs)[..., :2], written[..., :2], atol=1e-6)
+        assert all(angle_between(a, b) < 1e-6 for a, b in zip(np.ravel(np.array(legs)[..., 2]), np.ravel(written[..., 2])))
         assert legs[0][0][:2] == pytest.approx(sc.start[:2])
         bound = plan_turning_bound(sc, legs)
         assert 0.0 <= bound <= result.terms.turning + 1e-9
