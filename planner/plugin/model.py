@@ -154,7 +154,7 @@ class MarginModel:
         what uses them)."""
         s = space.allocState()
         s[0].setXY(float(values[0]), float(values[1]))
-        s[0].setYaw(math.remainder(float(values[2]), 2 * math.pi))  # OMPL refuses angles beyond ±π
+        s[0].setYaw(wrap_yaw(float(values[2])))
         s[1].value = int(values[3])
         if keep is not None:
             keep.append(s)
@@ -188,6 +188,13 @@ class MarginModel:
     def written_free(self, states: list[tuple], run: RunContext) -> bool:
         """Whether the path ``states`` holds at the plan file's poses under ``run`` (default: True)."""
         return True
+
+
+def wrap_yaw(angle: float) -> float:
+    """``angle`` [rad] in [-π, π): OMPL's SO2 bounds refuse +π itself (``math.remainder`` gives
+    +π for odd multiples of π: a goal facing -x was then "invalid bounds" and skipped)."""
+    wrapped = math.remainder(angle, 2 * math.pi)
+    return -math.pi if wrapped >= math.pi else wrapped
 
 
 def discrete_space(planar, bounds, count: int, size: float) -> ob.CompoundStateSpace:

@@ -50,9 +50,12 @@ from planner.plugin.objective import LexicographicObjective, MotionCostObjective
 from planner.plugin.planners import OPTIMIZING, make_planner
 from planner.plugin.problem import Problem, path_states
 
-#: Fractions of the time limit: a bisection run's first budget (doubled each round), the most
-#: the first path may take, and the least left for the cost once the bisection stops.
-TRIAL_BUDGET, FIRST_SHARE, COST_RESERVE = 0.01, 0.3, 0.35
+#: Fractions of the limit: a bisection run's first budget (doubled each round), the most the first
+#: RRTConnect run may take, and the least left for the cost once the bisection stops.
+TRIAL_BUDGET, FIRST_SHARE, COST_RESERVE = 0.01, 0.1, 0.35
+#: The share of the limit that each run of the feasibility phase's other planner (the scenario's,
+#: with the length objective, to its first path) may take before RRTConnect is tried again.
+FEASIBLE_SHARE = 0.3
 #: A first run that found no path is run again while more than this share of the time is left.
 RETRY_SHARE = 0.02
 #: PathSimplifier.simplify rounds on a path, and [s] each may take at most (timed searches) or the
@@ -205,8 +208,8 @@ class Clock:
     def condition(self, budget: float, poll=None) -> ob.PlannerTerminationCondition:
         """Stop after ``budget`` (the clock's unit) of this run, at the limit, at the wall-time cap,
         on Ctrl-C, or once the run's budget is spent; ``poll()`` is called at each check (the main
-        thread: OMPL polls between iterations) when given. A counted run counts each check as one
-        work unit."""
+        thread: OMPL polls between iterations) when given, and a true answer stops the run too. A
+        counted run counts each check as one work unit."""
         end = self.deadline_of(budget)
         run, counted = self.run, self.counted
 
@@ -216,8 +219,8 @@ class Clock:
             if self.interrupted[0] or run.spent() or self.capped():
                 return True
             elapsed = self.elapsed()
-            if poll is not None:
-                poll()
+            if poll is not None and poll():
+                return True
             if self.progress and int(elapsed * 10) != self._shown:
                 self._shown = int(elapsed * 10)
                 self.bar.n = int(min(elapsed, self.limit)) if counted else round(min(elapsed, self.limit), 1)
@@ -278,7 +281,8 @@ class _Runner:
 
     def run(self, name: str, objective, budget: float, poll=None) -> list[tuple] | None:
         """Run planner ``name`` for ``budget`` (the clock's unit) with ``objective``: its exact path, or
-        None; ``poll()`` is called at each of the planner's checks once it has a path."""
+        None; ``poll()`` is called at each of the planner's checks once it has a path (a true answer
+        stops the run)."""
         self.pdef.clearSolutionPaths()
         self.alive.append(objective)
         self.pdef.setOptimizationObjective(objective)
@@ -291,9 +295,8 @@ class _Runner:
         infinite = objective.infiniteCost().value()
         check = None
         if poll is not None and best is not None:
-            def check() -> None:
-                if best().value() != infinite:
-                    poll()
+            def check() -> bool:
+                return best().value() != infinite and bool(poll())
         condition = self.clock.condition(max(budget, 0.0), check)
         self.run_context.deadline = self.clock.deadline(budget)
         try:
@@ -395,13 +398,16 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
     if not levels:
         return out
     limit = clock.limit
-    bisection = _Bisection(runner, out, levels)
-    # The first run goes on to its first path (within FIRST_SHARE of the time): the same seed
-    # replays it. Later runs are short and restarted with doubled budgets: RRTConnect's time to a
-    # path is heavy-tailed, and a failure proves nothing, so levels are retried.
+    bisection = _Bisection(runner, out, levels, settings)
+    # The feasibility phase: RRTConnect first (within FIRST_SHARE; the same seed replays it), then,
+    # while no path is found, the scenario's planner with the length objective to its first path
+    # (what the length strategy would run) and RRTConnect again, in turns.
     lo = bisection.trial(0, FIRST_SHARE * limit)
     while lo is None and clock.remaining() > RETRY_SHARE * limit and not runner.stopped():
-        lo = bisection.trial(0, clock.remaining())  # no path yet: the rest of the time goes to finding one
+        if name in OPTIMIZING:
+            lo = bisection.feasible(name, min(FEASIBLE_SHARE * limit, clock.remaining()))
+        if lo is None and not runner.stopped():
+            lo = bisection.trial(0, min(FEASIBLE_SHARE * limit, clock.remaining()))
     if lo is None:
         runner.threshold = 0.0
         return out
@@ -415,6 +421,8 @@ def _bottleneck(runner: _Runner, settings: ObjectiveSettings, name: str) -> Sear
         # table's (its z takes others), so plain bisection there: the top is rarely reached.
         k = hi if hi == top and model.exact_levels else (lo + hi + 1) // 2
         found = bisection.trial(k, min(budget, clock.remaining() - COST_RESERVE * limit))
+        if found is None and name in OPTIMIZING and clock.remaining() > COST_RESERVE * limit:
+            found = bisection.feasible(name, min(budget, clock.remaining() - COST_RESERVE * limit), k)
         if found is not None:
             lo = max(found, k)
         else:
@@ -428,20 +436,43 @@ class _Bisection:
     """The feasibility trials of the bottleneck search: ``best`` the path of the largest min z found,
     ``paths`` (min z, states, terms) of every trial's path."""
 
-    def __init__(self, runner: _Runner, out: SearchResult, levels: list[float]):
-        self.runner, self.out, self.levels = runner, out, levels
+    def __init__(self, runner: _Runner, out: SearchResult, levels: list[float], settings: ObjectiveSettings):
+        self.runner, self.out, self.levels, self.settings = runner, out, levels, settings
         self.best: list[tuple] | None = None
         self.paths: list[tuple[float, list[tuple], MotionCost]] = []
 
     def trial(self, k: int, budget: float) -> int | None:
         """Try ``levels[k]`` for ``budget`` (the clock's unit): the index of the found path's own min z,
         or None."""
-        runner, out, levels, clock = self.runner, self.out, self.levels, self.runner.clock
-        runner.threshold = levels[k]
+        runner, clock = self.runner, self.runner.clock
+        runner.threshold = self.levels[k]
         started, wall = clock.elapsed(), clock.wall()
         direct = runner.direct() or runner.lifted([self.best, *runner.pairs])
         states = max(direct, key=lambda item: item[1])[0] if direct else \
             runner.run("RRTConnect", StabilityObjective(runner.si, runner.model, runner.run_context), budget)
+        return self._record(k, states, started, wall)
+
+    def feasible(self, name: str, budget: float, k: int = 0) -> int | None:
+        """Run the optimizing planner ``name`` at ``levels[k]`` with the length objective (the length
+        strategy's, under the model's lift level where it has one, its path then lifted) until its
+        first path, for at most ``budget``: as :meth:`trial`. RRT*'s one tree reaches narrow
+        passages (a corridor's turn) where RRTConnect's two trees, joined by Dubins curves, fail."""
+        runner, clock, level = self.runner, self.runner.clock, self.levels[k]
+        started, wall = clock.elapsed(), clock.wall()
+        relax = runner.model.lift_level(level)
+        runner.threshold = level if relax is None else relax
+        objective = MotionCostObjective(runner.si, runner.model, length_only(self.settings), runner.run_context)
+        states = runner.run(name, objective, budget, lambda: True)  # stop at the first path
+        runner.threshold = level
+        if states is not None and relax is not None:
+            lifted = runner.lifted([runner.simplify(states, self.settings)[0]])
+            states = lifted[0][0] if lifted else None
+        return self._record(k, states, started, wall)
+
+    def _record(self, k: int, states: list[tuple] | None, started: float, wall: float) -> int | None:
+        """Note the trial of ``levels[k]`` begun at ``started`` (the clock's unit) and ``wall`` [s]
+        that gave the path ``states`` (or None): the index of its own min z, or None."""
+        runner, out, levels, clock = self.runner, self.out, self.levels, self.runner.clock
         found = None
         z = None
         if states is not None:
@@ -600,10 +631,14 @@ def _lexicographic(runner: _Runner, settings: ObjectiveSettings, name: str) -> S
 
 def _length(runner: _Runner, settings: ObjectiveSettings, name: str) -> SearchResult:
     """The shortest path with z >= min_margin: the cost is the length alone."""
-    length_only = replace(settings, rotation_weight=0.0, replacement_cost=0.0, tumble_cost=0.0, pivot_phase_cost=0.0)
     out = SearchResult("length", levels=runner.model.levels())
     out.floor = runner.model.min_margin
-    return _optimize(runner, length_only, name, out, {})
+    return _optimize(runner, length_only(settings), name, out, {})
+
+
+def length_only(settings: ObjectiveSettings) -> ObjectiveSettings:
+    """``settings`` with every cost term but the length weighed 0."""
+    return replace(settings, rotation_weight=0.0, replacement_cost=0.0, tumble_cost=0.0, pivot_phase_cost=0.0)
 
 
 @contextlib.contextmanager
