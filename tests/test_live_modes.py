@@ -1,4 +1,4 @@
-"""Mode planning with live stability: pushes on terrain, tumbles and pivots on open flat table only."""
+"""Mode planning with live stability: pushes and tumbles on terrain, pivots on open flat table only."""
 
 from __future__ import annotations
 
@@ -62,15 +62,20 @@ def test_the_box_is_tumbled_on_the_floor_and_pushed_live_up_the_ramp(ramp):
     assert again.min() >= segment["z"] * (1 - 1e-12)
 
 
-def test_a_tumble_on_the_ramp_is_refused_and_rests_there_are_live(ramp):
-    """The tumble's table is exact on open floor only: on the ramp its z is -inf. A rest on the ramp
-    is evaluated where the box settles (tilted), not taken from the face's table."""
+def test_a_tumble_on_the_ramp_is_live_and_rests_there_are_live(ramp):
+    """The tumble's table is used on open floor only: on the ramp the tumble is evaluated live (from
+    the box's settled, tilted pose; it lands lying on the ramp, tilted with it; z inf there too: two
+    position-controlled points and the ramp; tests/test_terrain_modes.py checks live values). A rest
+    on the ramp is evaluated where the box settles (tilted), not taken from the face's table."""
     ms, model = ramp
     stand, flat = (model.face_of[f.index] for f in (ms.start_face, ms.goal_face))
     t, choice = next((t, c) for t, c in model.faces[stand].tumbles if model.face_of[t.target] == flat)
     on_floor = model._tumble_at(np.zeros(3), stand, flat, t, choice)
     on_ramp = model._tumble_at(np.array([0.8, 0.0, 0.0]), stand, flat, t, choice)
-    assert on_floor[1].z == choice.profile.min_z and on_ramp[1].z == -math.inf
+    assert on_floor[1].z == choice.profile.min_z and on_floor[1].live is None
+    assert on_ramp[1].live is not None and on_ramp[1].z == on_ramp[1].live.profile.min_z == math.inf
+    landed = np.asarray(model.frame_pose(flat, on_ramp[1].end).rotation)
+    assert math.acos(landed[2, 2]) == pytest.approx(RAMP, abs=1e-9)
     fm = model.faces[flat]
     assert model.rest_z(flat, (0.0, 0.0, 0.0)) == fm.z_rest
     scene = model.faces[flat].push.scenario.scene

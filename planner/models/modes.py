@@ -15,10 +15,17 @@ hold. The sequence of modes is whatever the tree finds; nothing is fixed per sce
 
 With ``stability = "live"`` (terrain: ramps, platforms, walls, friction patches), pushes are
 :class:`planner.models.live.LiveStabilityModel` s (z at every sampled pose on whatever supports
-the object) and a rest's z is evaluated at its pose in the whole scene; tumbles and pivots keep
-their tables, which are exact on open flat table (the problem in the face frame is the same at
-every planar pose there: the same supports, gravity, twist and finger kinematics), and are
-refused where an obstacle or a friction patch is within the object's reach (z -inf there).
+the object) and a rest's z is evaluated at its pose in the whole scene. Tumbles and pivots keep
+their tables on open flat table, where they are exact (the problem in the face frame is the same
+at every planar pose there: the same supports, gravity, twist and finger kinematics): the same
+numbers as without live stability. Where an obstacle or a friction patch is within the object's
+reach, a tumble is evaluated live (:meth:`ModeModel.live_tumble`,
+:func:`planner.models.tumble.live_tumble`): from the object's settled pose there (tilted on a
+ramp), turning about its edge and then about each contact it tips onto (a platform's corner), z
+at the profile's angles from the scene's own contacts (supports with their μ, the tumble's
+fingers), landing where it must rest as the planner's own settled pose on the target face
+(else refused); cached exactly per (face, edge, planar pose). Pivots are still refused there
+(z -inf).
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ from tqdm import tqdm
 import robots
 import stability
 from robots.scene_file import nested
+from robots.terrain import up_to
 from stability.cache import BoundedCache
 from stability.errors import GrasplessError
 
@@ -45,7 +53,8 @@ from planner.models.live import WRITTEN_RESERVE, LiveStabilityModel, open_boxes,
 from planner.geometry.edges import edge_frame
 from planner.models.pivot import PivotModel, PivotMotion, pivot_models, signature
 from planner.models.push import Motion, PushModel, distinct_levels, z_text
-from planner.models.tumble import TumbleChoice, candidate_fingers, choose_fingers, tumble_pose
+from planner.models.tumble import (LiveTumble, TumbleChoice, candidate_fingers, choose_fingers, live_tumble,
+                                   tumble_pose)
 from planner.plugin.cost import MotionCost, path_cost
 from planner.plugin.model import Endpoints, MarginModel, RunContext, discrete_space, margin_of
 from planner.scenarios.modes import ModeScenario
@@ -54,6 +63,10 @@ from planner.scenarios.push import check_prism, pusher_placements
 
 #: Motions and rests kept (exact caches: emptied when full).
 MOTION_CACHE = REST_CACHE = 200_000
+#: Live tumbles kept (exact cache: the face, the edge and the planar pose's floats).
+TUMBLE_CACHE = 50_000
+#: A live tumble's landing and the target state are the same pose within this [m, rad].
+LANDING_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -92,6 +105,7 @@ class Part:
     push: Motion | None = None
     pivot: PivotMotion | None = None
     tumble: tuple[fc.Tumble, TumbleChoice] | None = None
+    live: LiveTumble | None = None  # a tumble evaluated in the whole scene (terrain; see ModeModel.live_tumble)
 
 
 @dataclass(frozen=True)
@@ -149,6 +163,9 @@ class ModeModel(MarginModel):
         self._rests: BoundedCache[float] = BoundedCache(REST_CACHE)  # (face, x, y, yaw) -> live z at rest
         # (a, b, threshold) -> the motion: above 0, the cheapest option that keeps the threshold.
         self._cache: BoundedCache[ModeMotion] = BoundedCache(MOTION_CACHE)
+        # (face, edge, x, y, yaw) -> (the live tumble, its landing's planar pose on the target or None)
+        self._live_tumbles: BoundedCache[tuple[LiveTumble, np.ndarray | None]] = BoundedCache(TUMBLE_CACHE)
+        self.live_tumble_evaluations = 0
         self.checks = 0
         self.evaluations = 0
 
@@ -369,17 +386,77 @@ class ModeModel(MarginModel):
             options.append(first + [self.continuous(h2, first[-1].end, s2, threshold)])
             pre = compose(s2, inverse(t.transform))
             options.append([self.continuous(h1, s1, pre, threshold),
-                            *self._tumble_at(pre, h1.face, h2.face, t, choice)])
+                            *self._tumble_at(pre, h1.face, h2.face, t, choice, land=s2 if self.live else None)])
         return options, MotionCost()
 
-    def _tumble_at(self, at: np.ndarray, face: int, target: int, t: fc.Tumble, choice: TumbleChoice) -> list[Part]:
-        """Rest, tumble from the planar pose ``at`` on ``face``, rest on ``target``."""
-        land = compose(at, t.transform)
-        tumble = Part("tumble", face, choice.profile.min_z, at, land, tumble=(t, choice))
-        if self.live:
-            tumble = dataclasses.replace(tumble, z=self._table_z(tumble.z, self._face_poses(tumble)))
+    def _tumble_at(self, at: np.ndarray, face: int, target: int, t: fc.Tumble, choice: TumbleChoice,
+                   land: np.ndarray | None = None) -> list[Part]:
+        """Rest, tumble from the planar pose ``at`` on ``face``, rest on ``target``.
+
+        On open flat ground (or without live stability) the tumble is the table's: z its profile's,
+        landing at ``at ∘ T``. Elsewhere it is evaluated live (:meth:`live_tumble`): z along the
+        tilt from the scene's contacts, landing where the object comes to rest on the terrain (a
+        platform it rolls onto); ``land``, if given, is the pose it must land at (within
+        :data:`LANDING_TOL`), else its z is -inf.
+        """
+        flat_land = compose(at, t.transform)
+        tumble = Part("tumble", face, choice.profile.min_z, at, flat_land, tumble=(t, choice))
+        if self.live and not self.on_open_ground(self._face_poses(tumble)):
+            lt, landed = self.live_tumble(face, t, choice, at)
+            ok = landed is not None and lt.feasible
+            if landed is not None and _same_planar(landed, flat_land):
+                landed = flat_land  # where the table's tumble lands (the same floats: yaw not wrapped)
+            if ok and land is not None:
+                ok = _same_planar(landed, land)
+                landed = land if ok else landed
+            live_choice = TumbleChoice(choice.fingers, lt.profile, choice.tried)
+            tumble = Part("tumble", face, lt.profile.min_z if ok else -math.inf, at,
+                          landed if landed is not None else flat_land, tumble=(t, live_choice), live=lt)
         return [Part("rest", face, self.rest_z(face, at), at, at), tumble,
-                Part("rest", target, self.rest_z(target, land), land, land)]
+                Part("rest", target, self.rest_z(target, tumble.end), tumble.end, tumble.end)]
+
+    def live_tumble(self, face: int, t: fc.Tumble, choice: TumbleChoice, at) -> tuple[LiveTumble, np.ndarray | None]:
+        """The tumble ``t`` with the fingers of ``choice`` from the planar pose ``at`` on ``face``,
+        evaluated in the whole scene (:func:`planner.models.tumble.live_tumble`: from the object's
+        settled pose there, z at the profile's angles from the scene's own contacts), and the planar
+        pose on the target face it lands at (None: it does not land at a rest of the planner: no
+        face down on a support plane, or not where the object settles there). Cached exactly
+        (the face, the edge, the pose's floats)."""
+        x, y, yaw = map(float, at)
+        key = (face, t.edge.name, x, y, yaw)
+        hit = self._live_tumbles.get(key)
+        if hit is not None:
+            return hit
+        self.live_tumble_evaluations += 1
+        start = self.frame_pose(face, (x, y, yaw))
+        lt = live_tumble(self._rest_scenes[face], start, t.edge, choice.fingers, choice.profile.angles,
+                         self.resolution)
+        landed = None if lt.landed is None else self._landing(face, t, lt.landed)
+        return self._live_tumbles.put(key, (lt, landed))
+
+    def _landing(self, face: int, t: fc.Tumble, landed: pin.SE3) -> np.ndarray | None:
+        """The planar pose (x, y, yaw) on ``t``'s target face of the source face frame's pose
+        ``landed``, if the object rests there (its target frame's pose equals :meth:`frame_pose` of
+        it: the face flat on a support plane, where the terrain settles it); else None.
+
+        The target frame is ``landed · R_source R_targetᵀ``; on a support plane of normal n its
+        rotation is ``A(n) Rz(yaw)`` (:func:`robots.terrain.up_to`), so ``yaw`` is read off
+        ``A(n)ᵀ R`` with n its z axis.
+        """
+        k = self.face_of[t.target]
+        source, target = self.faces[face].face, self.faces[k].face
+        frame = landed * pin.SE3(source.rotation @ target.rotation.T, np.zeros(3))
+        rotation = np.asarray(frame.rotation)
+        flat = up_to(rotation[:, 2]).T @ rotation
+        if abs(flat[2, 2] - 1.0) > 1e-9:
+            return None
+        s = np.array([float(frame.translation[0]), float(frame.translation[1]), math.atan2(flat[1, 0], flat[0, 0])])
+        rest = self.frame_pose(k, s)
+        tol = self.ms.base.scene.contact_tolerance
+        if (np.abs(np.asarray(rest.translation) - np.asarray(frame.translation)).max() > tol
+                or np.abs(np.asarray(rest.rotation) - rotation).max() > tol / self.ms.base.object.shape.size):
+            return None
+        return s
 
     def motion_margin(self, s1, s2, run: RunContext) -> float:
         """The margin of the motion (:meth:`motion`) from OMPL state ``s1`` to ``s2`` under ``run``;
@@ -579,6 +656,8 @@ class ModeModel(MarginModel):
         the object (or of a tumble's pusher spheres) moves more than ``collision_step`` between two."""
         fm = self.faces[part.face]
         if part.kind == "tumble":
+            if part.live is not None:
+                return [part.live.pose(float(angle)) for angle in self.tumble_angles(part)]
             t, choice = part.tumble
             frame = fc.pose3(fm.object, part.start, self.table_height)
             return [tumble_pose(frame, t.edge, float(angle)) for angle in self.tumble_angles(part)]
@@ -594,7 +673,9 @@ class ModeModel(MarginModel):
         radius = self.ms.base.pusher_radius
         points = [fm.object.shape.vertices] + [
             (f.p_in_object - radius * fm.scene.contact_normal(f))[None, :] for f in choice.fingers]
-        r = _axis_distance(np.vstack(points), t.edge.point_in_object, t.edge.axis_in_object) + radius
+        points = np.vstack(points)
+        r = (part.live.reach(points) if part.live is not None
+             else _axis_distance(points, t.edge.point_in_object, t.edge.axis_in_object)) + radius
         profile = choice.profile.angles
         n = max(1, math.ceil((profile[-1] - profile[0]) * r / self.resolution))
         return np.unique(np.concatenate([profile, np.linspace(profile[0], profile[-1], n + 1)]))
@@ -624,3 +705,11 @@ def _axis_distance(points: np.ndarray, point: np.ndarray, axis: np.ndarray) -> f
     """The largest distance [m] of ``points`` (k x 3) from the line through ``point`` along ``axis``."""
     d = points - point
     return float(np.linalg.norm(d - np.outer(d @ axis, axis) / (axis @ axis), axis=1).max())
+
+
+def _same_planar(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the planar poses ``a`` and ``b`` (x [m], y [m], yaw [rad]) are the same within
+    :data:`LANDING_TOL` (yaw modulo 2π)."""
+    dyaw = (float(a[2]) - float(b[2]) + math.pi) % (2 * math.pi) - math.pi
+    return bool(abs(float(a[0]) - float(b[0])) <= LANDING_TOL and abs(float(a[1]) - float(b[1])) <= LANDING_TOL
+                and abs(dyaw) <= LANDING_TOL)
