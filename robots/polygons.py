@@ -125,3 +125,39 @@ def _simplify(polygon: np.ndarray, tol: float) -> np.ndarray:
         dropped = True
     return np.array(poly) if dropped else polygon
 
+
+
+def hull_boundary_distance(points_xy: np.ndarray, p: np.ndarray) -> float:
+    """The distance [m] from the point ``p`` (x, y) to the boundary of the convex hull of
+    ``points_xy`` (k x 2), inside or outside it; a hull of one point or of collinear points is
+    that point or segment (its boundary is all of it). inf for no points."""
+    pts = np.unique(np.asarray(points_xy, dtype=float).reshape(-1, 2), axis=0)
+    if not len(pts):
+        return math.inf
+    p = np.asarray(p, dtype=float)
+    if len(pts) == 1:
+        return float(np.linalg.norm(p - pts[0]))
+    corners = _monotone_hull(pts)
+    edges = list(zip(corners, np.roll(corners, -1, axis=0))) if len(corners) > 2 else [(corners[0], corners[-1])]
+    best = math.inf
+    for a, b in edges:
+        ab = b - a
+        t = min(max(float((p - a) @ ab) / max(float(ab @ ab), 1e-300), 0.0), 1.0)
+        best = min(best, float(np.linalg.norm(p - (a + t * ab))))
+    return best
+
+
+def _monotone_hull(pts: np.ndarray) -> np.ndarray:
+    """The convex hull's corners of the distinct, sorted points ``pts`` (k x 2, k >= 2),
+    counter-clockwise (Andrew's monotone chain); the two extremes for collinear points."""
+    def half(seq):
+        out: list = []
+        for q in seq:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (q[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (q[0] - out[-2][0])) <= 0.0:
+                out.pop()
+            out.append(q)
+        return out
+    seq = [tuple(q) for q in pts.tolist()]
+    lower, upper = half(seq), half(seq[::-1])
+    return np.array(lower[:-1] + upper[:-1])

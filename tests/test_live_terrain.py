@@ -51,7 +51,9 @@ def test_z_up_the_ramp_over_the_platform_and_down(ramp):
     refined = model.poses(over)[0]
     zs = {round(x, 4): model.pose_z(x, y, yaw, 0, "S") for x, y, yaw in refined.tolist()}
     assert over.margin == -math.inf and zs[1.1996] == -math.inf and 0 < zs[1.7996] < 0.05
-    assert not model.motion_is_free(over)  # and the rest drops there: a step, not a push
+    # The rest turns there by the crease's 10° and 20°, the COM at its balance point on both sides:
+    # a tip over the crease, not a step (LiveStabilityModel.tips); it is z that refuses the motion.
+    assert model.motion_is_free(over)
     # Down the 20° ramp only a push straight down holds: turned by 0.2 rad the cube runs off.
     assert model.pose_z(1.95, 0.0, 0.2, 0, "S") == -math.inf
 

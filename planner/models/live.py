@@ -13,7 +13,11 @@ The object rests on whatever supports it at each pose (:meth:`robots.Scene.rest_
 ramps, platforms, tilted across the crease at a ramp's foot; the push twist follows the supports
 (``ContactRequest(follow=True)``). A pose with no rest is invalid, and so is a motion whose COM
 height jumps between two sampled poses by more than the steepest support allows (a step: the object
-cannot be pushed up or dropped down it).
+cannot be pushed up or dropped down it), unless it tips there over a crease of at most
+:data:`MAX_TIP_ANGLE` (a ramp's top, a ridge: :meth:`LiveStabilityModel.tips`), its COM at the
+balance point on both sides; z at those two poses says whether the pusher holds it there.
+Starts and goals are valid wherever the object rests, stable, with the pusher clear (on the table,
+a ramp, a platform): the terrain it rests on is its support, not a collision.
 
 Caching is exact only: a z is reused for the same pose (the same floats), placement and segment
 kind, or for a bit-identical problem (the same supports in the object frame, gravity in the object
@@ -26,6 +30,7 @@ question again; a lower threshold evaluates it again.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import coal
@@ -35,6 +40,7 @@ import pinocchio as pin
 import stability
 from stability import Problem
 from robots import ContactRequest
+from robots.polygons import hull_boundary_distance
 from robots.terrain import MAX_SUPPORT_TILT, RestPose, climbable
 from stability.cache import BoundedCache
 from stability.errors import GrasplessError
@@ -42,7 +48,7 @@ from stability.errors import GrasplessError
 from planner.geometry import dubins
 from planner.models.collisions import inside_bounds
 from planner.models.push import Motion, PushModel
-from planner.plugin.model import RunContext, margin_of
+from planner.plugin.model import Endpoints, RunContext, margin_of
 
 #: Pose z values kept (an exact cache: cleared when full).
 POSE_CACHE = 200_000
@@ -51,8 +57,19 @@ WRITTEN_RESERVE = 0.1
 #: [m] How close to a change of support (a ridge, a ramp's foot) a motion's samples are refined,
 #: and how far from it the two added poses lie.
 TRANSITION_TOL, TRANSITION_GAP = 1e-5, 4e-4
+#: [rad] The largest turn of the object's rest over a crease that a push may tip it through
+#: (:meth:`LiveStabilityModel.tips`): a 20° ramp's top; a steeper one is a fall, not a push.
+MAX_TIP_ANGLE = math.radians(20.0)
+#: [m] How near (horizontally) the edge of its support region the COM stands at a tip's two rests:
+#: the poses either side of a change of support lie :data:`TRANSITION_GAP` off it.
+TIP_TOL = 4 * TRANSITION_GAP
 #: What supports the object on open ground (:meth:`LiveStabilityModel.open_mask`): the table's plane.
 OPEN_BODIES = ("table",)
+#: Digits of a support plane's normal in :meth:`LiveStabilityModel.support_key` (planes closer
+#: than this are one support; a face's tilt is exact to far fewer bits).
+SUPPORT_DIGITS = 9
+#: :meth:`LiveStabilityModel.support_key` on open ground: the table's plane, normal up.
+OPEN_SUPPORT = (OPEN_BODIES, (0.0, 0.0, 1.0))
 
 
 class LiveStabilityModel(PushModel):
@@ -77,22 +94,27 @@ class LiveStabilityModel(PushModel):
         self.written_reserve = 0.0 if self.exact_levels else WRITTEN_RESERVE
         self._rests: BoundedCache[RestPose] = BoundedCache(POSE_CACHE)
         sc = self.scenario
-        #: Whether the object can be pushed onto an obstacle (an upward face reaching down to at most its
-        #: own height above the table): the z table's plan is then a warm start (planner.plans.push).
-        self.terrain = any(climbable(o, sc.environment.table.height, float(np.ptp(sc.object.shape.vertices[:, 2])))
-                           for o in sc.environment.obstacles)
         self._supports: BoundedCache[tuple | None] = BoundedCache(POSE_CACHE)  # (x, y, yaw) -> the supports (coal)
         self._sphere = coal.Sphere(max(sc.pusher_radius, 1e-9))
         self._bodies = sc.environment.bodies()
         self._boxes = [None] + [o.bounding_box() for o in sc.environment.obstacles]  # the table first, unbounded
         self._pusher = [p.points_in_object - sc.pusher_radius * p.normal_in_object for p in sc.placements]
         self._slope = math.tan(MAX_SUPPORT_TILT)
+        self._cos_tip = math.cos(MAX_TIP_ANGLE)
+        self._radius3 = float(np.linalg.norm(sc.object.shape.vertices, axis=1).max())  # [m] COM to farthest point
         self._open_boxes = open_boxes(sc.environment)
         # Whether each placement's pusher spheres clear the table with the object resting on it.
         floor = sc.environment.table.height - sc.scene.contact_tolerance
         self._pusher_clear = [bool((sc.rest_height + points[:, 2]).min() - sc.pusher_radius >= floor)
                               for points in self._pusher]
         self._open_z: dict[tuple, float] = {}  # (placement, kind) -> z on open ground (one problem each)
+        #: Whether the object can be pushed onto an obstacle (an upward face reaching down to at most its
+        #: own height above the table) with its start and goal both on the table, clear of the
+        #: obstacles: the z table's plan, which treats terrain as obstacles, is then a warm start
+        #: (planner.plans.push); with an end on terrain the z table has no plan to offer.
+        self.terrain = (any(climbable(o, sc.environment.table.height, float(np.ptp(sc.object.shape.vertices[:, 2])))
+                            for o in sc.environment.obstacles)
+                        and self.table_admits(sc.start) and self.table_admits(sc.goal))
 
     def levels(self) -> list[float]:
         """The table's levels and, below them, the least admissible z (min_margin, or just above 0):
@@ -100,6 +122,24 @@ class LiveStabilityModel(PushModel):
         search must be able to find such a path first."""
         floor = max(self.scenario.min_margin, 1e-12)
         return [floor, *(z for z in super().levels() if z > floor * (1 + 1e-9))]
+
+    def table_admits(self, pose: np.ndarray) -> bool:
+        """Whether the z table's model (:class:`PushModel`: the object on the table, every obstacle a
+        collision) admits the planar ``pose`` (x [m], y [m], yaw [rad]) with some usable placement."""
+        x, y, yaw = map(float, pose)
+        return any(self.usable[p] and self.z_hold[p] > 0 and PushModel.pose_free(self, x, y, yaw, p)
+                   for p in range(len(self.scenario.placements)))
+
+    def endpoints(self) -> Endpoints:
+        """:meth:`PushModel.endpoints`, valid wherever the object rests (on the table or on terrain:
+        a ramp, a platform, a step) with z > 0 held there and the pusher clear of every body."""
+        ends = super().endpoints()
+        where = ("the object rests (on the table or on terrain) stable, with some pusher placement clear of "
+                 "every body")
+        return dataclasses.replace(
+            ends, start_error=f"Expected a start pose where {where}, got none",
+            goal_error=f"Expected a goal pose where {where} (is it inside an obstacle, off every support or "
+                       f"out of the bounds?)")
 
     # --- rest poses -----------------------------------------------------------------------------
 
@@ -258,7 +298,7 @@ class LiveStabilityModel(PushModel):
         for segment, poses in zip(motion.segments, samples):
             lengths = np.linspace(0.0, segment.length, len(poses))
             start = poses[0] + [0.0, 0.0, offset]  # the segment's start as (x, y, heading)
-            bodies = [OPEN_BODIES if is_open else self.rest(x, y, yaw).bodies
+            bodies = [OPEN_SUPPORT if is_open else self.support_key(x, y, yaw)
                       for (x, y, yaw), is_open in zip(poses.tolist(), self.open_mask(poses).tolist())]
             extra = []
             for k in np.flatnonzero([a != b for a, b in zip(bodies, bodies[1:])]):
@@ -266,7 +306,7 @@ class LiveStabilityModel(PushModel):
                 while hi - lo > TRANSITION_TOL:
                     mid = 0.5 * (lo + hi)
                     x, y, h = dubins.advance(start, segment.kind, mid, self.radius).tolist()
-                    if self.rest(x, y, h - offset).bodies == bodies[k]:
+                    if self.support_key(x, y, h - offset) == bodies[k]:
                         lo = mid
                     else:
                         hi = mid
@@ -278,6 +318,18 @@ class LiveStabilityModel(PushModel):
                 poses = dubins.advance(start, segment.kind, at, self.radius) - [0.0, 0.0, offset]
             out.append(poses)
         return out
+
+    def support_key(self, x: float, y: float, yaw: float) -> tuple:
+        """What the object rests on at (``x`` [m], ``y`` [m], ``yaw`` [rad]), as :meth:`poses` compares
+        it to find a change of support: the support planes' bodies, and on one plane its normal
+        (the object's z axis, resting on its bottom face), so that the two faces of one body (a
+        ridge's top, a prism's sides) are two supports; () where there is no rest."""
+        rest = self.rest(x, y, yaw)
+        if rest.pose is None:
+            return ()
+        if len(rest.bodies) != 1:
+            return rest.bodies
+        return rest.bodies, tuple(np.round(np.asarray(rest.pose.rotation)[:, 2], SUPPORT_DIGITS).tolist())
 
     def open_mask(self, poses: np.ndarray) -> np.ndarray:
         """Which of ``poses`` (k x 3: x, y, yaw) are on open flat table: no obstacle and no friction patch
@@ -394,7 +446,10 @@ class LiveStabilityModel(PushModel):
 
     def _poses_free(self, motion: Motion, poses: list[np.ndarray]) -> bool:
         """Every sampled pose free (:meth:`pose_free`), and between two the COM's height changing by at
-        most tan(MAX_SUPPORT_TILT) times how far any object point moved (else the rest jumped: a step)."""
+        most tan(MAX_SUPPORT_TILT) times how far any object point moved (else the rest jumped: a step),
+        unless the object tips there over a crease it rests on (:meth:`tips`: over a ramp's top, a
+        ridge, a low step's edge), and its tilt changing by at most :data:`MAX_TIP_ANGLE` (over a
+        ridge's top the height need not jump: a steeper turn there is a fall too)."""
         every = np.vstack(poses)
         if not inside_bounds(self.scenario.bounds, every):
             return False
@@ -407,18 +462,46 @@ class LiveStabilityModel(PushModel):
         previous = None
         for (x, y, yaw), is_open in zip(every.tolist(), mask.tolist()):
             if is_open:
-                height = self.scenario.rest_height
+                height, up = self.scenario.rest_height, np.array([0.0, 0.0, 1.0])
             else:
                 pose = self.pose3(x, y, yaw)
                 if pose is None or not self._pusher_free(pose, motion.placement):
                     return False
-                height = float(pose.translation[2])
+                height, up = float(pose.translation[2]), np.asarray(pose.rotation)[:, 2]
             if previous is not None:
                 moved = math.hypot(x - previous[0], y - previous[1]) + self._reach * abs(yaw - previous[2])
-                if abs(height - previous[3]) > self._slope * moved + tolerance:
+                if (abs(height - previous[3]) > self._slope * moved + tolerance
+                        and (is_open or previous[4] or not self.tips(previous[:3], (x, y, yaw)))):
                     return False
-            previous = (x, y, yaw, height)
+                if float(up @ previous[5]) < self._cos_tip:  # tilted by more than a tip between two poses
+                    return False
+            previous = (x, y, yaw, height, is_open, up)
         return True
+
+    def tips(self, a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
+        """Whether the object tips over a crease between the nearby poses ``a`` and ``b`` ((x [m], y [m],
+        yaw [rad]) each, the COM's height jumping between their rests): at both rests its COM stands
+        within :data:`TIP_TOL` (horizontally) of the edge of its support region (the balance point
+        over the crease: a ramp's top, a ridge, a low step's edge), the rests' orientations differ by at
+        most :data:`MAX_TIP_ANGLE`, and the COM's height by at most what turning the object by that
+        angle about a point of it moves it. Gravity turns it about the crease, held by the pusher
+        (whose z at both rests the margin weighs); a rest that jumps with its COM well inside its
+        support (pushed into a step, or up onto it) is not a tip."""
+        rests = [self.pose3(*a), self.pose3(*b)]
+        if rests[0] is None or rests[1] is None:
+            return False
+        for (x, y, yaw), pose in zip((a, b), rests):
+            supports = self._supports_at(x, y, yaw)
+            if not supports:
+                return False
+            rotation, com = np.asarray(pose.rotation), np.asarray(pose.translation)
+            world = np.vstack([np.asarray(s.points_in_object).reshape(-1, 3) for s in supports]) @ rotation.T + com
+            if hull_boundary_distance(world[:, :2], com[:2]) > TIP_TOL:
+                return False
+        turn = np.asarray(rests[0].rotation).T @ np.asarray(rests[1].rotation)
+        angle = math.acos(min(1.0, max(-1.0, 0.5 * (float(np.trace(turn)) - 1.0))))
+        drop = abs(float(rests[1].translation[2] - rests[0].translation[2]))
+        return angle <= MAX_TIP_ANGLE and drop <= self._radius3 * angle + 10 * self.scenario.scene.contact_tolerance
 
     def lift(self, states: list[tuple], run: RunContext) -> list[tuple] | None:
         """:meth:`PushModel.lift` of ``states`` under ``run`` on the flat table alone, else None.
