@@ -4,6 +4,8 @@
 Run from the repo root::
 
     .venv/bin/python benchmarks/bench_plans.py            # every scenario x 5 seeds x 3 strategies, then --time 10
+    .venv/bin/python benchmarks/bench_plans.py --strategies bottleneck   # the targets only (~10 min; the
+                                                          # lexicographic RRT* takes ~35 s a run on live models)
     .venv/bin/python benchmarks/bench_plans.py --quick    # 2 scenarios, 1 seed, --time 3 (< 1 min)
 
 Every ``examples/scenarios/*.toml`` (push and multi-mode; the directory is read, not a list) is
@@ -54,7 +56,7 @@ SCENARIO_DIR = ROOT / "examples" / "scenarios"
 QUICK_SCENARIOS = ["paper_push", "push_around_wall"]
 STRATEGIES = ["bottleneck", "lexicographic", "length"]
 #: Search budgets (work units) per scenario; live models spend tens of ms per motion check.
-BUDGETS = {"paper_push": 5000, "push_around_wall": 5000, "narrow_gap": 5000, "flip_then_push": 3000,
+BUDGETS = {"paper_push": 5000, "push_around_wall": 5000, "narrow_gap": 5000, "corridor_turn": 20000, "flip_then_push": 3000,
            "pivot_walk": 3000, "icy_patch": 800, "icy_patch_wall_to_wall": 800, "push_along_wall": 2000,
            "push_up_ramp": 2000, "stand_up_the_ramp": 800}
 DEFAULT_BUDGET = 1500
