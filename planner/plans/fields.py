@@ -29,6 +29,7 @@ def run_fields(plan, end, goal: np.ndarray) -> dict[str, Any]:
         "seed": plan.seed,
         "budget": plan.budget,
         "work": plan.work,
+        "warm_start_work": plan.warm_work,
         "planning_time_s": round(plan.planning_time_s, 6),
         "first_solution_s": None if math.isnan(first) else round(first, 6),
         "min_z": z_to_json(plan.min_z),

@@ -19,6 +19,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from stability.errors import GrasplessError
+
 from planner.models.build import build_model
 from planner.plans import modes as mode_file
 from planner.plans import push as push_file
@@ -32,6 +34,10 @@ from planner.scenarios.push import MAX_TIME_S, Scenario, check_budget
 
 #: The share of a live plan's time that plans the same scenario on the z table first (:func:`_warm_start`).
 WARM_SHARE = 0.25
+#: A counted live plan's warm start on the z table gets this many times the live budget, apart from
+#: it: a table motion check costs about 30 µs against 1 to 50 ms live (measured), so a share of the
+#: live budget would leave it too few to find a path around the terrain.
+WARM_BUDGET_FACTOR = 4
 
 
 @dataclass
@@ -57,7 +63,8 @@ class Plan:
     motion_evaluations: int = 0
     search: SearchResult | None = None
     budget: int | None = None  # the work units the plan could spend (None: timed)
-    work: int = 0  # work units spent (motion checks and planner iterations), the warm start's included
+    work: int = 0  # work units the search spent (motion checks, motion costs, planner iterations)
+    warm_work: int = 0  # work units of the z table's warm start (live plans on terrain)
     parts: list = field(default_factory=list)
     terms: MotionCost = MotionCost()
     _file: dict | None = field(default=None, init=False, repr=False)  # the plan file, built once
@@ -140,10 +147,10 @@ def plan(scenario: Scenario | ModeScenario, *, planner: str | None = None, time_
     start_run(limit, seed, name)
     model = build_model(scenario, progress) if model is None else model
     started = time.perf_counter()
-    warm_budget = None if budget is None else max(1, int(WARM_SHARE * budget))
+    warm_budget = None if budget is None else WARM_BUDGET_FACTOR * budget
     seeds, warm_work = _warm_start(base, name, WARM_SHARE * limit, seed, warm_budget) if model.terrain else ([], 0)
     warm_s = time.perf_counter() - started
-    run = RunContext(end=end, budget=None if budget is None else max(1, budget - warm_work))
+    run = RunContext(end=end, budget=budget)
     found_problem = problem(model, run)
     checks0, evals0 = model.checks, model.evaluations
     request = SearchRequest(name, settings, limit - (time.perf_counter() - started), base.range, progress,
@@ -152,7 +159,7 @@ def plan(scenario: Scenario | ModeScenario, *, planner: str | None = None, time_
     solved = found.states is not None
     result = Plan(scenario, model, solved, name, name in OPTIMIZING, seed, time.perf_counter() - started,
                   warm_s + found.first_solution_s, model.checks - checks0, model.evaluations - evals0, found,
-                  budget=budget, work=warm_work + found.run.work)
+                  budget=budget, work=found.run.work, warm_work=warm_work)
     if solved:
         result.parts = model.segments(found.states, found.run)
         result.terms = found.terms if result.multimode else push_file.push_terms(result.parts)
@@ -167,8 +174,11 @@ def _warm_start(scenario: Scenario, name: str, limit: float, seed: int,
     the live model checks it quickly, on open ground. The live search evaluates it like its own
     paths; nothing of its z is reused. ``name`` is the planner, ``limit`` [s] its time (its cap
     with a ``budget`` of work units), ``seed`` OMPL's seed."""
-    warm = plan(dataclasses.replace(scenario, stability="table", budget=None), planner=name, time_limit=limit,
-                seed=seed, budget=budget)
+    try:
+        warm = plan(dataclasses.replace(scenario, stability="table", budget=None), planner=name, time_limit=limit,
+                    seed=seed, budget=budget)
+    except GrasplessError:  # the table refuses the start or the goal (on terrain): no warm start
+        return [], 0
     return ([warm.search.states] if warm.solved else []), warm.work
 
 

@@ -45,6 +45,7 @@ from tqdm import tqdm
 from stability.result import z_to_json
 
 from planner.plugin.cost import MotionCost, ObjectiveSettings, path_cost
+from planner.plugin.loops import unloop
 from planner.plugin.model import MarginModel, RunContext
 from planner.plugin.objective import LexicographicObjective, MotionCostObjective, StabilityObjective
 from planner.plugin.planners import OPTIMIZING, make_planner
@@ -353,7 +354,8 @@ class _Runner:
 
     def simplify(self, states: list[tuple], settings: ObjectiveSettings) -> tuple[list[tuple], tuple]:
         """``states`` simplified by OMPL's PathSimplifier with the cost objective (vertex removal,
-        shortcuts), kept only if every motion stays valid and the cost drops; with its
+        shortcuts), then its loops cut (:func:`planner.plugin.loops.unloop`), each step kept only if
+        every motion stays valid and the cost drops; with its
         :meth:`evaluate` (collision checks are not cached: each path is checked once). Each
         simplification stops after :data:`SIMPLIFY_TIME` (timed) or :data:`SIMPLIFY_SHARE` of the
         budget (counted)."""
@@ -380,7 +382,20 @@ class _Runner:
             if not (found[0] and cost < best_cost - 1e-12):
                 break
             best, best_cost, evaluation = shorter, cost, found
+        unlooped = unloop(best, self._interpolate, self.check)
+        if unlooped is not None:
+            found = self.evaluate(unlooped)
+            if found[0] and settings.total(found[2]) < best_cost - 1e-12:
+                best, evaluation = unlooped, found
         return best, evaluation
+
+    def _interpolate(self, a: tuple, b: tuple, t: float) -> tuple:
+        """The state values at fraction ``t`` of the space's interpolation from ``a`` to ``b``."""
+        out = self._state(a)
+        self.space.interpolate(self._state(a), self._state(b), t, out)
+        values = self.model.values(out)
+        self.keep.clear()
+        return values
 
     def _simplify_allowance(self) -> float:
         """What one simplification may take, in the clock's unit."""
