@@ -20,8 +20,9 @@ from planner.cli.z import format_z
 #: The search's least share of the time limit, when reading the scenario and building its z tables took it all.
 MIN_SEARCH_SHARE = 0.1
 #: What the command keeps of its time limit T for the plan file, its picture and its page after the
-#: search: POST_SHARE · T + POST_S [s] (measured: 0.3 to 1 s for the shipped scenarios).
-POST_SHARE, POST_S = 0.08, 0.4
+#: search: POST_SHARE · T + POST_S [s], or POST_MODES_S [s] for a multi-mode plan, whose file has
+#: the contact forces at every pose (measured: 0.3 to 0.7 s for push plans, 0.8 to 1.4 s for mode plans).
+POST_SHARE, POST_S, POST_MODES_S = 0.08, 0.4, 1.2
 #: [s] The longest start-up (interpreter, imports) counted in the time limit.
 STARTUP_MAX_S = 5.0
 def run(args: argparse.Namespace) -> int:
@@ -44,7 +45,9 @@ def run(args: argparse.Namespace) -> int:
         if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
             print(f"building {_tables(scenario)} ...", file=sys.stderr)
         model = build_model(scenario, progress=True)
-        result = plan(scenario, planner=args.planner, time_limit=None if limit is None else search_time(limit, started),
+        post = POST_MODES_S if base is not scenario else POST_S
+        result = plan(scenario, planner=args.planner,
+                      time_limit=None if limit is None else search_time(limit, started, post),
                       seed=args.seed, model=model, progress=True, strategy=args.strategy, budget=budget,
                       end=None if limit is None else started + limit)
     except GrasplessError as exc:
@@ -81,11 +84,11 @@ def _result_line(source: str, result, data: dict) -> str:
             f"{len(result.segments)} segments, {result.motion_checks} motion checks")
 
 
-def search_time(limit: float, started: float) -> float:
+def search_time(limit: float, started: float, post: float = POST_S) -> float:
     """[s] left for the search of the command's time limit ``limit`` [s] after the work since
-    ``started`` [s, perf_counter], keeping :data:`POST_SHARE` · limit + :data:`POST_S` for writing;
+    ``started`` [s, perf_counter], keeping :data:`POST_SHARE` · limit + ``post`` [s] for writing;
     at least :data:`MIN_SEARCH_SHARE` of it."""
-    left = limit - (time.perf_counter() - started) - (POST_SHARE * limit + POST_S)
+    left = limit - (time.perf_counter() - started) - (POST_SHARE * limit + post)
     return max(left, MIN_SEARCH_SHARE * limit)
 
 
