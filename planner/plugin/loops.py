@@ -4,8 +4,8 @@ A Dubins motion between two vertices can circle once to reach a state just besid
 OMPL's ``PathSimplifier.simplify`` runs its shortcuts only on metric spaces (a Dubins space is
 not one), so such loops survive simplification. Here the path is sampled densely along its
 motions; wherever the heading turns, from sample i to sample j, more than
-:data:`LOOP_EXCESS` beyond the net change of heading (∑|Δθ| > |wrap(θ_j − θ_i)| + LOOP_EXCESS),
-the direct motion from i to j is tried, and kept when valid and turning less.
+:data:`LOOP_EXCESS` beyond the net change of heading (``sum(abs(Δθ)) > abs(wrap(θ_j − θ_i)) +
+LOOP_EXCESS``), the direct motion from i to j is tried, and kept when valid and turning less.
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ def dense_path(states: list[tuple], interpolate: Callable[[tuple, tuple, float],
     """(state values, whether it is a vertex of the path) along ``states``: each vertex, then
     :data:`SAMPLES_PER_MOTION` states of the motion to the next where both ends share their
     discrete value (a placement or a hold; a motion that changes it is not sampled).
-    ``interpolate(a, b, t)`` is the state values at fraction ``t`` of the motion from ``a`` to ``b``."""
+    ``interpolate``, called as ``interpolate(a, b, t)``, gives the state values at fraction ``t`` of
+    the motion from ``a`` to ``b``."""
     out: list[tuple[tuple, bool]] = []
     for a, b in zip(states, states[1:]):
         out.append((a, True))
@@ -42,7 +43,7 @@ def dense_path(states: list[tuple], interpolate: Callable[[tuple, tuple, float],
 
 
 def turning_along(dense: list[tuple]) -> list[float]:
-    """[rad] The heading's turning ∑|Δθ| from the first state of ``dense`` to each (a change of
+    """[rad] The heading's turning (the sum of abs(Δθ)) from the first state of ``dense`` to each (a change of
     the discrete value, a re-placement, turns nothing)."""
     total, out = 0.0, [0.0]
     for a, b in zip(dense, dense[1:]):
@@ -54,9 +55,10 @@ def turning_along(dense: list[tuple]) -> list[float]:
 
 def unloop(states: list[tuple], interpolate: Callable[[tuple, tuple, float], tuple],
            check: Callable[[tuple, tuple], tuple[bool, float, MotionCost]]) -> list[tuple] | None:
-    """``states`` with its loops cut (see the module), or None when none was. ``check(a, b)`` is
-    (valid, margin, cost terms) of the motion from ``a`` to ``b`` (the search's, under its floor);
-    at most :data:`MAX_TRIES` are asked. The path keeps its vertices outside the loops; a cut adds
+    """``states`` with its loops cut (see the module), or None when none was. ``interpolate`` is as
+    in :func:`dense_path`; ``check``, called as ``check(a, b)``, gives (valid, margin, cost terms)
+    of the motion from ``a`` to ``b`` (the search's, under its floor); at most :data:`MAX_TRIES`
+    are asked. The path keeps its vertices outside the loops; a cut adds
     its two ends as vertices (a Dubins motion's pieces are Dubins motions: the rest is unchanged)."""
     if len(states) < 2:
         return None

@@ -208,8 +208,9 @@ class Clock:
 
     def condition(self, budget: float, poll=None) -> ob.PlannerTerminationCondition:
         """Stop after ``budget`` (the clock's unit) of this run, at the limit, at the wall-time cap,
-        on Ctrl-C, or once the run's budget is spent; ``poll()`` is called at each check (the main
-        thread: OMPL polls between iterations) when given, and a true answer stops the run too. A
+        on Ctrl-C, or once the run's budget is spent; ``poll``, when given, is called with no
+        argument at each check (the main thread: OMPL polls between iterations), and a true answer
+        stops the run too. A
         counted run counts each check as one work unit."""
         end = self.deadline_of(budget)
         run, counted = self.run, self.counted
