@@ -1,7 +1,8 @@
-"""Mode planning with live stability: pushes and tumbles on terrain, pivots on open flat table only."""
+"""Mode planning with live stability: pushes and tumbles on terrain, pivots on the flat table (patches, obstacles)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import tomllib
@@ -9,11 +10,13 @@ import tomllib
 import numpy as np
 import pytest
 
+import robots
 from conftest import ROOT
 from planner import load_mode_scenario
 from planner.cli import main
 from planner.models.live import LiveStabilityModel
 from planner.models.modes import ModeModel
+from planner.models.pivot import pivot_models
 from planner.plans.plan import plan
 
 SCENARIOS = ROOT / "examples" / "scenarios"
@@ -87,26 +90,42 @@ def test_a_tumble_on_the_ramp_is_live_and_rests_there_are_live(ramp):
     assert model.exact_levels is False and model.levels()[0] == pytest.approx(ms.base.min_margin)
 
 
-def test_a_pivot_keeps_its_table_on_open_ground_and_is_refused_near_a_patch():
+def test_a_pivot_keeps_its_table_on_open_ground_and_is_live_near_a_patch():
     """pivot_walk with live stability and a slippery mat (μ 0.3) under the start: the phase tables
     are still the table's own (built on the table alone), a pivot walk away from the mat has the
-    table's z, one that starts on it -inf, and the rest on the mat is the whole scene's (lower)."""
+    table's z (no phase live), one that starts on it is evaluated live where the mat is within
+    reach (its first tilt entirely on the mat: the z of the same edge's tables on a table of μ
+    0.3), the others keep the table's z; the rest on the mat is the whole scene's (lower)."""
     doc = _doc("pivot_walk.toml")
     table = ModeModel(load_mode_scenario(doc))
     doc["planning"]["stability"] = "live"
     doc["environment"]["table"]["patches"] = [
         {"name": "mat", "friction": 0.3, "polygon": [[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]]}]
-    model = ModeModel(load_mode_scenario(doc))
+    ms = load_mode_scenario(doc)
+    model = ModeModel(ms)
     hold = next(h for h in model.holds if h.mode == "pivot")
-    live_profiles = model.faces[hold.face].pivots[hold.index].profiles
+    pm = model.faces[hold.face].pivots[hold.index]
+    live_profiles = pm.profiles
     table_profiles = table.faces[hold.face].pivots[hold.index].profiles
     assert live_profiles.keys() == table_profiles.keys()
     for key, z in live_profiles.items():
         assert np.asarray(z) == pytest.approx(np.asarray(table_profiles[key]), rel=1e-12)
     away = model.continuous(hold, np.array([0.3, 0.0, 0.0]), np.array([0.5, 0.0, 0.0]), 0.0)
     on_mat = model.continuous(hold, np.zeros(3), np.array([0.3, 0.0, 0.0]), 0.0)
-    assert away.z == away.pivot.margin > 0
-    assert on_mat.pivot.margin > 0 and on_mat.z == -math.inf
+    assert away.z == away.pivot.margin > 0 and away.live_phases is None
+    assert on_mat.pivot.margin > 0 and on_mat.live_phases is not None and 0 < on_mat.z < math.inf
+    first = on_mat.live_phases[0]
+    assert first is not None and first.key == "tilt_up"
+    slippery = robots.Environment(robots.Table(0.3, 0.0), (), ms.base.environment.gravity)
+    scene = dataclasses.replace(model.faces[hold.face].scene, environment=slippery)
+    mu03 = next(m for m in pivot_models(scene, 0.0, ms.pivot_fingers, ms.pivot_tilt, ms.pivot_max_turn,
+                                        ms.pivot_samples) if m.edge.name == pm.edge.name)
+    assert first.margin() == pytest.approx(mu03.phase_margin("tilt_up"), rel=1e-9)
+    assert abs(first.margin() - pm.phase_margin("tilt_up")) > 1e-3
+    margins = [pm.phase_margin(p.kind, p.angle) if lp is None else lp.margin(p.angle)
+               for p, lp in zip(on_mat.pivot.phases, on_mat.live_phases)]
+    assert on_mat.z == min(margins)
+    assert any(lp is None for lp in on_mat.live_phases)  # the walk's end is off the mat's reach
     z_table = model.faces[hold.face].z_rest
     assert model.rest_z(hold.face, (0.5, 0.0, 0.0)) == z_table
     assert 0 < model.rest_z(hold.face, (0.0, 0.0, 0.0)) < z_table - 0.1  # on the mat: less friction to resist with

@@ -24,8 +24,12 @@ reach, a tumble is evaluated live (:meth:`ModeModel.live_tumble`,
 ramp), turning about its edge and then about each contact it tips onto (a platform's corner), z
 at the profile's angles from the scene's own contacts (supports with their μ, the tumble's
 fingers), landing where it must rest as the planner's own settled pose on the target face
-(else refused); cached exactly per (face, edge, planar pose). Pivots are still refused there
-(z -inf).
+(else refused); cached exactly per (face, edge, planar pose). A pivot's phases are evaluated
+live there too (:meth:`ModeModel.live_pivot`, :mod:`planner.models.pivot_live`): at each phase's
+own start, from the supports the whole scene finds (a patch's μ, a wall within the contact
+tolerance) with the fingers moved with the phase; a sample whose supports are the table's keeps
+the table's z. Pivots must start resting flat on the table: on a ramp or a platform they are
+refused (z -inf), and the turn-walk-turn is still the one the tables steer.
 """
 
 from __future__ import annotations
@@ -51,7 +55,8 @@ from planner.geometry import faces as fc
 from planner.geometry.planar import compose, inverse, se3
 from planner.models.live import WRITTEN_RESERVE, LiveStabilityModel, open_boxes, open_mask
 from planner.geometry.edges import edge_frame
-from planner.models.pivot import PivotModel, PivotMotion, pivot_models, signature
+from planner.models.pivot import Phase, PivotModel, PivotMotion, pivot_models, signature
+from planner.models.pivot_live import LivePhase, on_table
 from planner.models.push import Motion, PushModel, distinct_levels, z_text
 from planner.models.tumble import (LiveTumble, TumbleChoice, candidate_fingers, choose_fingers, live_tumble,
                                    tumble_pose)
@@ -65,6 +70,8 @@ from planner.scenarios.push import check_prism, pusher_placements
 MOTION_CACHE = REST_CACHE = 200_000
 #: Live tumbles kept (exact cache: the face, the edge and the planar pose's floats).
 TUMBLE_CACHE = 50_000
+#: Live pivot phases kept (exact cache: the face, the edge, the phase's kind and its start's floats).
+PIVOT_CACHE = 50_000
 #: A live tumble's landing and the target state are the same pose within this [m, rad].
 LANDING_TOL = 1e-9
 
@@ -106,6 +113,8 @@ class Part:
     pivot: PivotMotion | None = None
     tumble: tuple[fc.Tumble, TumbleChoice] | None = None
     live: LiveTumble | None = None  # a tumble evaluated in the whole scene (terrain; see ModeModel.live_tumble)
+    # a pivot's phases evaluated in the whole scene (None: the table's; see ModeModel.live_pivot), per phase
+    live_phases: tuple[LivePhase | None, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -166,6 +175,9 @@ class ModeModel(MarginModel):
         # (face, edge, x, y, yaw) -> (the live tumble, its landing's planar pose on the target or None)
         self._live_tumbles: BoundedCache[tuple[LiveTumble, np.ndarray | None]] = BoundedCache(TUMBLE_CACHE)
         self.live_tumble_evaluations = 0
+        # (face, edge, phase key, x, y, yaw) -> the phase's live z (planner.models.pivot_live.LivePhase)
+        self._live_phases: BoundedCache[LivePhase] = BoundedCache(PIVOT_CACHE)
+        self.live_pivot_phases = 0
         self.checks = 0
         self.evaluations = 0
 
@@ -226,6 +238,11 @@ class ModeModel(MarginModel):
         xy = np.array([np.asarray(p.translation)[:2] for p in poses]).reshape(-1, 2)
         return bool(open_mask(self._open_boxes, xy, self._open_reach).all())
 
+    def whole_scene(self, face: int) -> robots.Scene:
+        """The object in the frame of ``face`` in the whole environment (terrain, obstacles, patches):
+        the scene live tumbles and pivots are evaluated in."""
+        return self._rest_scenes[face]
+
     def rest_z(self, face: int, s) -> float:
         """z of the object alone at rest on ``face`` at the planar pose ``s``: the face's table value,
         or with live stability off open ground, evaluated where it settles in the whole scene (cached
@@ -257,10 +274,6 @@ class ModeModel(MarginModel):
         except GrasplessError:
             return None
 
-    def _table_z(self, z: float, poses) -> float:
-        """A tumble's or a pivot's table z, or -inf with live stability where the ground is not open."""
-        return z if not self.live or self.on_open_ground(poses) else -math.inf
-
     # --- states ---------------------------------------------------------------------------------
 
 
@@ -271,7 +284,8 @@ class ModeModel(MarginModel):
     def state_valid(self, state) -> bool:
         """Whether the OMPL state ``state`` (x, y, yaw, hold) may be on a path: its hold exists; a push
         hold's object and pusher are free (:meth:`PushModel.pose_free`), a pivot hold's object is
-        inside the bounds, clear of the obstacles and, with live stability, on open ground."""
+        inside the bounds, clear of the obstacles and, with live stability, resting flat on the table
+        (:meth:`pivot_on_table`: a pivot starts there)."""
         x, y, yaw, h = self.values(state)
         hold = self.hold(h)
         if hold is None:
@@ -280,7 +294,7 @@ class ModeModel(MarginModel):
         if hold.mode == "push":  # the object and the pusher's spheres
             return pm.pose_free(x, y, yaw, hold.index)
         pose = fc.pose3(self.faces[hold.face].object, (x, y, yaw), self.table_height)
-        return self._free(hold.face, [pose]) and (not self.live or self.on_open_ground([pose]))
+        return self._free(hold.face, [pose]) and self.pivot_on_table(hold.face, (x, y, yaw))
 
     def state_margin(self, state) -> float:
         """z of the OMPL state ``state`` (x, y, yaw, hold): the object alone at rest on its hold's face
@@ -330,7 +344,57 @@ class ModeModel(MarginModel):
         m = fm.pivots[hold.index].steer(s1, s2, floor, lambda walked, turning, phases: objective.total(
             MotionCost(walked, turning, pivot_phases=phases)))
         part = Part("pivot", hold.face, m.margin, s1, s2, hold, pivot=m)
-        return part if not self.live else dataclasses.replace(part, z=self._table_z(m.margin, self._face_poses(part)))
+        return part if not self.live else self.live_pivot(part)
+
+    def live_pivot(self, part: Part) -> Part:
+        """The pivot motion ``part`` with live stability: each phase whose poses are on open flat
+        ground keeps the table's z (exact there); every other phase is evaluated in the whole scene
+        at its own start (:class:`planner.models.pivot_live.LivePhase`: the supports there with
+        their μ, other bodies within the contact tolerance, the fingers moved with the phase), its
+        z -inf unless the object rests flat on the table at the phase's start. ``z`` is the least
+        over the phases; ``live_phases`` the live ones (None for a table phase).
+
+        The motion itself is the one the tables steer (:meth:`PivotModel.steer`): live z does not
+        change which turn-walk-turn is chosen, only whether it keeps the threshold.
+        """
+        model = self.faces[part.face].pivots[part.hold.index]
+        live: list[LivePhase | None] = []
+        z = math.inf
+        for phase in part.pivot.phases:
+            poses = [pose for pose, _ in model.phase_poses(phase, self.phase_count(part, phase))]
+            if self.on_open_ground(poses):
+                live.append(None)
+                z = min(z, model.phase_margin(phase.kind, phase.angle))
+                continue
+            lp = self.live_phase(part.face, model, phase)
+            live.append(lp)
+            z = min(z, lp.margin(phase.angle))
+        if all(p is None for p in live):
+            return part
+        return dataclasses.replace(part, z=z, live_phases=tuple(live))
+
+    def live_phase(self, face: int, model: PivotModel, phase: Phase) -> LivePhase:
+        """The pivot ``phase`` of the edge ``model`` on ``face`` evaluated in the whole scene at its
+        start (cached exactly; see :meth:`live_pivot`)."""
+        x, y, yaw = map(float, phase.start)
+        key = (face, model.edge.name, phase.key, x, y, yaw)
+        hit = self._live_phases.get(key)
+        if hit is None:
+            self.live_pivot_phases += 1
+            hit = self._live_phases.put(key, LivePhase(model, self._rest_scenes[face], phase.key, np.array([x, y, yaw]),
+                                                       on_table=self.pivot_on_table(face, (x, y, yaw))))
+        return hit
+
+    def pivot_on_table(self, face: int, s) -> bool:
+        """Whether the object with ``face`` down at the planar pose ``s`` rests flat on the table (where
+        the terrain settles it: not on a ramp, a platform or a crease), as a pivot's start must."""
+        flat = fc.pose3(self.faces[face].object, s, self.table_height)
+        if not self.live or self.on_open_ground([flat]):
+            return True
+        x, y, yaw = map(float, s)
+        fm = self.faces[face]
+        rest = fm.push.rest(x, y, yaw) if fm.push is not None else self._rest_scenes[face].rest_pose(x, y, yaw)
+        return on_table(rest.pose, flat, self.ms.base.object.shape.size)
 
     @staticmethod
     def part_terms(part: Part) -> MotionCost:
