@@ -307,10 +307,23 @@ def live_tumble(scene: Scene, start: pin.SE3, edge: TumbleEdge, fingers, angles:
         return tumble
     z = np.empty(len(angles))
     for i, angle in enumerate(angles):
+        problem = live_problem(scene, tumble, fingers, float(angle), request)
         try:
-            result = stability.evaluate(scene.contacts(tumble.pose(float(angle)), list(fingers),
-                                                       tumble.twist(float(angle)), request))
-            z[i] = result.z if result.feasible else math.nan
-        except GrasplessError:  # no contact, or a face the turn drives into
-            z[i] = math.nan
+            result = None if problem is None else stability.evaluate(problem)
+        except GrasplessError:
+            result = None
+        z[i] = result.z if result is not None and result.feasible else math.nan
     return LiveTumble(edge, tumble.pivots, landed, TumbleProfile(edge, tumble.profile.angles, z), reason)
+
+
+def live_problem(scene: Scene, tumble: LiveTumble, fingers, angle: float, request: ContactRequest | None = None):
+    """The stability problem of the live ``tumble`` at total tilt ``angle`` [rad] as
+    :func:`live_tumble` evaluates it (the scene's contacts at :meth:`LiveTumble.pose`, the
+    position-controlled ``fingers``, :meth:`LiveTumble.twist`; ``request`` default: contacts the
+    turn leaves or is making dropped); None where there is none (no contact, or a face the turn
+    drives into)."""
+    request = ContactRequest(leaving=Leaving.DROP) if request is None else request
+    try:
+        return scene.contacts(tumble.pose(angle), list(fingers), tumble.twist(angle), request)
+    except GrasplessError:
+        return None

@@ -19,6 +19,7 @@ from planner.geometry import faces as fc
 from planner.geometry.planar import se3
 from planner.geometry.edges import edge_ends, tumble_pose, tumble_twist
 from planner.models.modes import Part
+from planner.models.tumble import live_problem
 from planner.plans.fields import plan_summary, run_fields
 from planner.plans.forces import forces_field, limiting_field, memoized, weakest_index
 from planner.plans.push import KIND_NAMES
@@ -130,8 +131,12 @@ class _Writer:
         poses = m.part_poses(part)
         target = m.faces[m.face_of[t.target]].face
         angles = m.tumble_angles(part)
-        rest = fc.pose3(fm.object, (0, 0, 0), m.table_height)
-        problems = [self._tumble_problem(fm, rest, t, choice, float(a)) for a in angles]
+        if part.live is not None:  # its own poses and twists in the whole scene, as its z was evaluated
+            scene = m.whole_scene(part.face)
+            problems = [live_problem(scene, part.live, choice.fingers, float(a)) for a in angles]
+        else:
+            rest = fc.pose3(fm.object, (0, 0, 0), m.table_height)
+            problems = [self._tumble_problem(fm, rest, t, choice, float(a)) for a in angles]
         profile = choice.profile
         low = float(profile.angles[int(np.nanargmin(profile.z))]) if np.isfinite(profile.z).any() else float(angles[0])
         weakest = int(np.argmin(np.abs(angles - low)))
@@ -168,8 +173,9 @@ class _Writer:
                                     "p_in_object": (r @ p).round(9).tolist(), "joint_names": list(mf.model.names[1:]),
                                     "q": [], "torque_per_phase": []}
                                    for f, (p, _), mf in zip(model.fingers, model.contacts, model.fingers_models)])
-        for phase in part.pivot.phases:
-            self._pivot_phase(part, model, phase, r, walk)
+        live = part.live_phases or (None,) * len(part.pivot.phases)
+        for phase, lp in zip(part.pivot.phases, live):
+            self._pivot_phase(part, model, phase, r, walk, lp)
         return {
             "mode": "pivot",
             "support": {"face": fm.face.label,
@@ -186,23 +192,27 @@ class _Writer:
             "weakest": self._weakest(walk.least[1], walk.least[0], walk.least[2], r),
         }
 
-    def _pivot_phase(self, part: Part, model, phase, r: np.ndarray, walk: _PivotWalk) -> None:
+    def _pivot_phase(self, part: Part, model, phase, r: np.ndarray, walk: _PivotWalk, live=None) -> None:
         """Add the pivot ``phase`` of ``part`` (its pivot ``model``; ``r`` turns the face frame into the
         object's) to ``walk``: its poses, forces, torques, the fingers' joint angles, the phase entry
-        and, if it is the weakest so far, where it reaches its z."""
+        and, if it is the weakest so far, where it reaches its z. ``live``: the phase evaluated in
+        the whole scene (:class:`planner.models.pivot_live.LivePhase`), whose problems and z are
+        written; None: the table's."""
         samples = model.phase_poses(phase, self.model.phase_count(part, phase))
         values = np.array([v for _, v in samples])
         qs = model.phase_configurations(phase, values)
-        z_phase = model.phase_margin(phase.kind, phase.angle)
+        problem_at = model.problem_at if live is None else lambda key, value: live.problem(value)
+        z_phase = model.phase_margin(phase.kind, phase.angle) if live is None else live.margin(phase.angle)
         for k, value in enumerate(values.tolist()):
-            found = model.problem_at(phase.key, value)
+            found = problem_at(phase.key, value)
             field = self._forces(found[0], r) if found is not None else None
             walk.forces.append(field)
             walk.torques.append(None if field is None else model.finger_torques(
                 found[1], found[2], [q[k] for q in qs], _finger_forces(found[0], field, len(found[1]), r)))
         if z_phase < walk.least[0] and samples:
-            value = model.weakest_value(phase)  # a sample of the z profile: its problem has that z
-            found = model.problem_at(phase.key, value)
+            # a sample of the z profile: its problem has that z
+            value = model.weakest_value(phase) if live is None else live.weakest_value(phase.angle)
+            found = problem_at(phase.key, value)
             walk.least = (z_phase, len(walk.poses) + int(np.argmin(np.abs(values - value))),
                           None if found is None else found[0])
         tilt = phase.kind.startswith("tilt")
