@@ -21,6 +21,11 @@ from stability import GrasplessError
 
 SCENARIOS = ROOT / "examples" / "scenarios"
 SEEDS = [1, 2, 3, 4, 5]
+#: push_around_wall's search budget [work units] per plan: every seed with either planner reaches
+#: the certified 1.3959 by 10000 (6000 leaves RRTstar's seeds 3 and 5 at 1.3222); ~1 s a plan.
+WALL_BUDGET = 20000
+#: paper_push's budget: the lifted direct motion is found in ~200 units, before any planner runs.
+PAPER_BUDGET = 2000
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +37,7 @@ def wall():
 @pytest.fixture(scope="module")
 def wall_plans(wall):
     scenario, model = wall
-    return {name: [plan(scenario, planner=name, seed=s, model=model, time_limit=10.0) for s in SEEDS]
+    return {name: [plan(scenario, planner=name, seed=s, model=model, budget=WALL_BUDGET) for s in SEEDS]
             for name in ("RRTstar", "RRTConnect")}
 
 
@@ -192,7 +197,7 @@ def _recheck(scenario, result):
 
 def test_paper_push_is_solved_above_the_straight_push():
     scenario = load_scenario(SCENARIOS / "paper_push.toml")
-    result = plan(scenario, time_limit=3.0)
+    result = plan(scenario, budget=PAPER_BUDGET)
     assert result.solved and result.exact
     assert result.min_z >= 0.24
     assert _recheck(scenario, result) == pytest.approx(result.min_z, rel=1e-9)
@@ -200,10 +205,12 @@ def test_paper_push_is_solved_above_the_straight_push():
 
 @pytest.mark.parametrize("k", range(len(SEEDS)))
 def test_push_around_wall_rrtstar_solves_and_rechecks(wall, wall_plans, k):
+    """Planned on a budget (it was 10 s: the time honoured is tested on timed runs elsewhere): the
+    search spends it, give or take what finishes the paths found."""
     scenario, _ = wall
     result = wall_plans["RRTstar"][k]
     assert result.solved, f"seed {SEEDS[k]}"
-    assert result.optimizing and result.planning_time_s < 11
+    assert result.optimizing and result.budget == WALL_BUDGET and WALL_BUDGET <= result.work <= WALL_BUDGET + 500
     assert _recheck(scenario, result) == pytest.approx(result.min_z, rel=1e-9)
     assert result.min_z >= scenario.min_margin
 
@@ -219,7 +226,7 @@ def test_the_bottleneck_does_not_depend_on_the_cost_planner(wall, wall_plans, na
         assert r.solved and _recheck(scenario, r) == pytest.approx(r.min_z, rel=1e-9)
         assert r.search.certified and r.min_z == pytest.approx(1.3958934515, rel=1e-9)
         assert {s.kind for s in r.segments} <= {"L", "R"}
-        assert r.terms.length < 3.0  # the length-only plans: 2.0 to 2.2 m
+        assert r.terms.length < 3.0  # 1.85 to 2.80 m on this budget (2.0 to 2.2 m after 10 s)
 
 
 # --- the command line and bad scenarios ----------------------------------------------------------------
@@ -227,13 +234,13 @@ def test_the_bottleneck_does_not_depend_on_the_cost_planner(wall, wall_plans, na
 
 def test_cli_plan_writes_json_and_png(tmp_path, capsys):
     out, picture = tmp_path / "plan.json", tmp_path / "plan.png"
-    status = main(["plan", str(SCENARIOS / "paper_push.toml"), "--time", "1", "--seed", "3", "-o", str(out),
+    status = main(["plan", str(SCENARIOS / "paper_push.toml"), "--budget", str(PAPER_BUDGET), "--seed", "3", "-o", str(out),
                    "--plot", str(picture)])
     assert status == 0
     data = json.loads(out.read_text())
     for key in ("solved", "exact", "planner", "planning_time_s", "min_z", "segments"):
         assert key in data
-    assert data["solved"] and data["min_z"] >= 0.24 and data["seed"] == 3
+    assert data["solved"] and data["min_z"] >= 0.24 and data["seed"] == 3 and data["budget"] == PAPER_BUDGET
     segment = data["segments"][0]
     assert segment["mode"] == "push" and len(segment["poses"][0]) == 7 and segment["pusher"]["placement"]
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -296,9 +303,10 @@ def test_plan_arguments_are_checked_before_planning(tmp_path, capsys, args, word
 
 def test_same_seed_same_first_path(wall):
     """OMPL is re-seeded for every plan: the search's first run (RRTConnect, stopping at its first
-    path) replays; what follows stops on time."""
+    path) replays. On a budget (it was 2 s) so that the first run is never cut short by a loaded
+    machine; the whole plan replaying on a budget is test_search's."""
     scenario, model = wall
-    runs = [plan(scenario, seed=s, model=model, time_limit=2.0).search.trials[0] for s in (4, 4, 5)]
+    runs = [plan(scenario, seed=s, model=model, budget=3000).search.trials[0] for s in (4, 4, 5)]
     assert runs[0].found and runs[0].path_min_z == runs[1].path_min_z
     assert (runs[0].threshold, runs[0].found) == (runs[2].threshold, runs[2].found)
 
@@ -349,7 +357,7 @@ def _paper(**edits):
 def test_start_headings_are_wrapped():
     """yaw -0.1 with the +x pusher gave a heading below -π: OMPL dropped the only start state."""
     scenario = load_scenario(_paper(**{"start.yaw": -0.1, "goal.yaw": -0.1}), name="yaw")
-    result = plan(scenario, time_limit=1.0)
+    result = plan(scenario, budget=PAPER_BUDGET)
     assert result.solved and _recheck(scenario, result) == pytest.approx(result.min_z, rel=1e-9)
 
 
@@ -357,7 +365,7 @@ def test_yaw_tolerance_is_enforced():
     scenario = load_scenario(_paper(**{"goal.position_tolerance": 0.5, "goal.yaw_tolerance": 0.01,
                                        "planning.range": 1.0}), name="yaw-tolerance")
     for planner in ("RRT", "RRTConnect"):
-        result = plan(scenario, planner=planner, time_limit=2.0)
+        result = plan(scenario, planner=planner, budget=PAPER_BUDGET)
         assert result.solved
         assert abs(math.remainder(result.segments[-1].poses[-1][2] - scenario.goal[2], 2 * math.pi)) <= 0.01
 
