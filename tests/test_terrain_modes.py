@@ -1,6 +1,8 @@
-"""Tumbles evaluated live on terrain (planner.models.tumble.live_tumble through ModeModel): on a
-friction patch and on a ramp against independent flat-table computations, near an obstacle where
-the tables refused them, and the tip_onto_platform scenario planned on a budget."""
+"""Tumbles and pivots evaluated live on terrain (planner.models.tumble.live_tumble and
+planner.models.pivot_live through ModeModel): on a friction patch and on a ramp against
+independent flat-table computations, near an obstacle where the tables refused them, the
+tip_onto_platform scenario and a pivot walk over a patch planned on budgets, and their plan
+files' forces."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ import math
 import tomllib
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import robots
@@ -16,11 +19,13 @@ import stability
 from conftest import ROOT
 from planner import load_mode_scenario
 from planner.geometry import faces as fc
-from planner.geometry.planar import compose
+from planner.geometry.planar import compose, se3
 from planner.models.modes import ModeModel
+from planner.models.pivot import pivot_models
 from planner.models.tumble import live_tumble, tumble_profile
 from planner.plans.plan import plan
 from robots import FingerContact
+from robots.poses import pose_from_vector
 from robots.terrain import up_to
 
 SCENARIOS = ROOT / "examples" / "scenarios"
@@ -142,13 +147,12 @@ def test_a_tumble_next_to_the_platform_is_now_evaluated_where_it_was_refused():
     assert parts[1].end == pytest.approx(compose(at, away[0].transform), abs=1e-9)
 
 
-def test_the_box_is_tipped_onto_the_platform_and_pushed_there():
+def test_the_box_is_tipped_onto_the_platform_and_pushed_there(tipped):
     """tip_onto_platform planned on a budget: the plan tumbles the box onto the platform (the
     tumble's second pivot the platform's corner) and pushes it there to the goal; min z the push
     lying flat (0.7366, the tumble inf and the rests above it). The plan file is written, the
     tumble's poses ending on the platform."""
-    ms = load_mode_scenario(SCENARIOS / "tip_onto_platform.toml")
-    result = plan(ms, seed=1, budget=1000, time_limit=120)
+    ms, result = tipped
     assert result.solved and result.modes() == ["tumble", "push"]
     assert 0.70 < result.min_z < 0.75 and result.min_z == pytest.approx(Z_PUSH, rel=1e-6)
     tumble = next(p for p in result.parts if p.kind == "tumble")
@@ -159,3 +163,185 @@ def test_the_box_is_tipped_onto_the_platform_and_pushed_there():
     doc = result.to_dict()
     segment = next(s for s in doc["segments"] if s["mode"] == "tumble")
     assert segment["poses"][-1][2] > PLATFORM + 0.039  # the last written pose 1e-3 rad short of landing
+
+
+# --- the tumble's plan file, live --------------------------------------------------------------
+
+
+def _balance(segment: dict, weight: float) -> None:
+    """At every written pose of ``segment`` the plan file's forces and their moments about the COM
+    balance gravity (object frame, as the plan writes them) to 1e-5 of the weight."""
+    assert len(segment["forces"]) == len(segment["poses"])
+    for pose, field in zip(segment["poses"], segment["forces"]):
+        assert field is not None
+        total = np.zeros(6)
+        for c in field["contacts"]:
+            for p, f in zip(c["points_in_object"], c["forces_in_object"]):
+                total += np.concatenate([f, np.cross(p, f)])
+        rotation = pose_from_vector(pose).rotation
+        gravity = np.asarray(rotation).T @ np.array([0.0, 0.0, -weight])
+        assert total[:3] == pytest.approx(-gravity, abs=1e-5 * weight)
+        assert total[3:] == pytest.approx(np.zeros(3), abs=1e-5 * weight)
+
+
+@pytest.fixture(scope="module")
+def tipped():
+    """tip_onto_platform planned on a budget (seed 1, 1000 work units)."""
+    ms = load_mode_scenario(SCENARIOS / "tip_onto_platform.toml")
+    return ms, plan(ms, seed=1, budget=1000, time_limit=120)
+
+
+def test_the_live_tumbles_plan_file_has_its_own_forces(tipped):
+    """The plan file of tip_onto_platform's live tumble writes the problems of its own poses and
+    twists in the whole scene: at every pose the nominal forces balance gravity, and once it has
+    rolled onto the platform's corner the contact points include that corner's line (the table's
+    tumble about the floor edge at the origin has none there)."""
+    ms, result = tipped
+    tumble = next(p for p in result.parts if p.kind == "tumble")
+    segment = next(s for s in result.to_dict()["segments"] if s["mode"] == "tumble")
+    _balance(segment, ms.base.object.mass * float(np.linalg.norm(ms.base.environment.gravity)))
+    model = result.model
+    r = model.faces[tumble.face].face.rotation.T  # face frame -> object frame
+    corner = tumble.live.pivots[1]
+    rolled = [k for k, a in enumerate(segment["angles_rad"]) if a > corner.start + 1e-6]
+    assert rolled
+    axis = r @ tumble.live.edge.axis_in_object
+    for k in rolled:
+        d = np.array([p for c in segment["forces"][k]["contacts"] for p in c["points_in_object"]]) \
+            - r @ corner.point_in_object
+        assert np.linalg.norm(d - np.outer(d @ axis, axis), axis=1).min() < 1e-6
+    assert segment["weakest"]["z"] == segment["z"] == "inf"
+
+
+# --- live pivots ---------------------------------------------------------------------------------
+
+
+def _pivot_walk(patch_mu: float | None = None, wall: bool = False):
+    """pivot_walk with live stability, a patch of μ ``patch_mu`` over the whole bounds, or a wall
+    along +y (x 0.1 ± 0.2, y 0.135 .. 0.185: 8.5 cm from the box at the origin, within its reach)."""
+    doc = _doc("pivot_walk.toml")
+    doc["planning"]["stability"] = "live"
+    if patch_mu is not None:
+        doc["environment"]["table"]["patches"] = [
+            {"name": "mat", "friction": patch_mu, "polygon": [[-0.4, -0.5], [0.8, -0.5], [0.8, 0.5], [-0.4, 0.5]]}]
+    if wall:
+        doc["environment"]["obstacles"] = [{"name": "wall", "shape": "box", "size": [0.4, 0.05, 0.3],
+                                            "pose": {"position": [0.1, 0.16, 0.15]}, "friction": 0.5}]
+    ms = load_mode_scenario(doc)
+    return ms, ModeModel(ms)
+
+
+def _table_pivots(ms, model, face: int, mu: float):
+    """The pivot models (tables) of ``face`` built on a plain table of μ ``mu`` (no patch, no live
+    code), by edge name."""
+    table = robots.Environment(robots.Table(mu, 0.0), (), ms.base.environment.gravity)
+    scene = dataclasses.replace(model.faces[face].scene, environment=table)
+    return {m.edge.name: m for m in pivot_models(scene, 0.0, ms.pivot_fingers, ms.pivot_tilt, ms.pivot_max_turn,
+                                                 ms.pivot_samples)}
+
+
+def test_a_live_pivot_on_a_patch_equals_the_tables_of_its_friction():
+    """pivot_walk on a patch over the whole table: every phase of a walk (0.3 m, 0.1 m aside, a
+    1 rad turn) is live. A patch of the table's μ (0.9) gives the table's z at every phase to
+    1e-9; a patch of μ 0.5 gives, at every phase, the z of the same edge's tables built on a
+    plain table of μ 0.5 (pivot_models, no patch, no live code), to 1e-9, and not the table's."""
+    goal = np.array([0.3, 0.1, 1.0])
+    for mu in (0.9, 0.5):
+        ms, model = _pivot_walk(mu)
+        hold = next(h for h in model.holds if h.mode == "pivot")
+        pm = model.faces[hold.face].pivots[hold.index]
+        part = model.continuous(hold, np.zeros(3), goal, 0.0)
+        assert part.live_phases is not None and all(lp is not None for lp in part.live_phases)
+        plain = _table_pivots(ms, model, hold.face, mu)[pm.edge.name]
+        live = [lp.margin(p.angle) for p, lp in zip(part.pivot.phases, part.live_phases)]
+        expected = [plain.phase_margin(p.kind, p.angle) for p in part.pivot.phases]
+        np.testing.assert_allclose(live, expected, rtol=1e-9)
+        assert part.z == pytest.approx(min(expected), rel=1e-9)
+        if mu == 0.9:
+            assert part.z == pytest.approx(part.pivot.margin, rel=1e-9)
+        else:
+            assert abs(part.z - part.pivot.margin) > 1e-3
+        assert all(lp.evaluations > 0 for lp in part.live_phases)  # the edge on the patch: evaluated
+
+
+def test_a_pivot_next_to_a_wall_is_evaluated_where_it_was_refused():
+    """pivot_walk with a wall 8.5 cm beside the box: a walk 0.1 m along +x about the edge that
+    tilts the box along -x (parallel to the wall, its fingers clear of it) is within the box's
+    reach of the wall (the tables refused it: -inf), now live: finite, its
+    poses and finger links free. z at the weakest sample equals a problem built there by hand
+    (the fingers loaded at the phase's own bases, τ₀ = J(q₀)ᵀ f at the phase's start)."""
+    ms, model = _pivot_walk(wall=True)
+    k = model.face_of[ms.start_face.index]
+    hold = next(h for h in model.holds if h.mode == "pivot" and h.face == k
+                and model.faces[k].pivots[h.index].h @ np.array([-1.0, 0.0]) > 0.999)
+    pm = model.faces[k].pivots[hold.index]
+    part = model.continuous(hold, np.zeros(3), np.array([0.1, 0.0, 0.0]), 0.0)
+    assert not model.on_open_ground(model._face_poses(part))
+    assert part.live_phases is not None and 0 < part.z < math.inf and model.part_free(part)
+    i = int(np.argmin([lp.margin(p.angle) if lp is not None else math.inf
+                       for p, lp in zip(part.pivot.phases, part.live_phases)]))
+    phase, lp = part.pivot.phases[i], part.live_phases[i]
+    assert lp.margin(phase.angle) == part.z
+    value = lp.weakest_value(phase.angle)
+    sample = int(np.argmin(np.abs(pm.values(phase.key) - value)))
+    frame = se3(phase.start)
+    scene = model.whole_scene(k)
+    start, pose = frame * pm.pose(phase.key, float(pm.values(phase.key)[0])), frame * pm.pose(phase.key, value)
+    fingers = []
+    for f, (p, inward) in zip(pm.fingers, pm.contacts):
+        finger = robots.load_finger(f.robot, base=frame * pm.hold * pin.SE3(np.eye(3), np.asarray(f.base_in_hold)))
+        if f.control == "position":
+            fingers.append(FingerContact(p, finger=finger, friction=f.friction, q0=f.q0))
+            continue
+        pressing = FingerContact(p, finger=finger, control="force", force=f.force * inward, friction=f.friction,
+                                 q0=f.q0)
+        q = scene.finger_configuration(start, pressing)
+        offset = np.asarray(start.rotation) @ (finger.tip_radius * scene.contact_normal(pressing))
+        fingers.append(FingerContact(p, finger=finger, control="force", friction=f.friction, q0=f.q0,
+                                     torque=finger.torques(q, f.force * inward, start, offset)))
+    twist = pm.twist(phase.key, pose)
+    result = stability.evaluate(scene.contacts(pose, fingers, twist))
+    assert result.feasible and result.z == pytest.approx(lp.z[sample], rel=1e-9)
+    assert np.minimum.accumulate(lp.z)[sample] == part.z
+
+
+def test_a_pivot_walk_over_a_patch_of_lower_friction_is_planned_live():
+    """pivot_walk with a mat of μ 0.5 across its route (x 0.1 .. 0.3), planned on a budget: the
+    plan pivots over the mat with phases evaluated live, its z the least of its phases' (live or
+    the table's); the plan file's forces balance gravity at every pose and its weakest z is the
+    pivot's."""
+    doc = _doc("pivot_walk.toml")
+    doc["planning"]["stability"] = "live"
+    doc["environment"]["table"]["patches"] = [
+        {"name": "mat", "friction": 0.5, "polygon": [[0.1, -0.2], [0.3, -0.2], [0.3, 0.3], [0.1, 0.3]]}]
+    ms = load_mode_scenario(doc)
+    result = plan(ms, seed=1, budget=50, time_limit=120)
+    assert result.solved and result.modes() == ["pivot"]
+    model = result.model
+    pivots = [p for p in result.parts if p.kind == "pivot"]
+    assert any(p.live_phases is not None for p in pivots)
+    for p in pivots:
+        pm = model.faces[p.face].pivots[p.hold.index]
+        live = p.live_phases or (None,) * len(p.pivot.phases)
+        assert p.z == min(pm.phase_margin(ph.kind, ph.angle) if lp is None else lp.margin(ph.angle)
+                          for ph, lp in zip(p.pivot.phases, live))
+    assert result.min_z >= ms.base.min_margin
+    weight = ms.base.object.mass * float(np.linalg.norm(ms.base.environment.gravity))
+    for segment in result.to_dict()["segments"]:
+        _balance(segment, weight)
+        assert segment["weakest"]["z"] == segment["z"]
+
+
+def test_a_pivot_on_the_ramp_is_refused():
+    """A pivot must start resting flat on the table (its hold frame and turn axis are the table's):
+    on stand_up_the_ramp's ramp the box settles tilted and on the platform above the table, so a
+    pivot there is refused; on the floor at the ramp's foot (within reach) and on open floor it
+    is not."""
+    ms = load_mode_scenario(_doc("stand_up_the_ramp.toml"))
+    model = ModeModel(ms)
+    flat = model.face_of[ms.goal_face.index]
+    assert not model.pivot_on_table(flat, (0.8, 0.0, 0.0))  # on the ramp
+    assert not model.pivot_on_table(flat, (1.35, 0.0, 0.0))  # on the platform
+    near = (0.4, 0.0, 0.0)  # on the floor, the ramp's foot within reach
+    assert not model.on_open_ground([model.frame_pose(flat, near)]) and model.pivot_on_table(flat, near)
+    assert model.pivot_on_table(flat, (0.0, 0.0, 0.0))
