@@ -26,6 +26,10 @@ from stability.errors import GrasplessError
 from conftest import ROOT
 
 SCENARIOS = ROOT / "examples" / "scenarios"
+#: The plans' search budgets [work units], not seconds (a timed plan depends on the machine's
+#: load). paper_push and flip_then_push reach their certified plans in ~200 units (their direct
+#: motion, lifted, before any planner runs), narrow_gap's slit in ~500.
+BUDGET = 2000
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +128,7 @@ def test_lexicographic_cost_orders_by_z_class_then_cost():
 def test_paper_push_with_a_wide_tolerance_pushes_straight(paper):
     """z_tolerance = 0.45: the straight push (z 0.2642) is within 45 % of the arcs' 0.4573."""
     sc, model = paper
-    result = plan(with_objective(sc, z_tolerance=0.45), model=model, time_limit=2.0, seed=1)
+    result = plan(with_objective(sc, z_tolerance=0.45), model=model, budget=BUDGET, seed=1)
     assert result.solved
     assert [s.kind for s in result.segments] == ["S"]
     assert result.segments[0].length == pytest.approx(10.0, abs=1e-9)
@@ -137,7 +141,7 @@ def test_paper_push_with_a_wide_tolerance_pushes_straight(paper):
 
 def test_paper_push_bottleneck_is_certified_at_the_arcs(paper):
     sc, model = paper
-    result = plan(sc, model=model, time_limit=3.0, seed=1)
+    result = plan(sc, model=model, budget=BUDGET, seed=1)
     data = result.to_dict()
     b = data["bottleneck"]
     assert result.solved and b["certified"] and b["z"] == pytest.approx(0.457269, abs=1e-6)
@@ -191,7 +195,7 @@ def test_paper_push_bottleneck_plan_weaves_along_the_straight(paper):
     """At the certified bottleneck (arcs only) the plan is the weave of the direct push: 10.2 m,
     not the 19 to 52 m of planners chaining random arcs."""
     sc, model = paper
-    result = plan(sc, model=model, time_limit=2.0, seed=2)
+    result = plan(sc, model=model, budget=BUDGET, seed=2)
     assert result.solved and result.search.certified
     assert result.min_z == pytest.approx(0.457269, abs=1e-6)
     assert 10.0 < result.terms.length <= 10.0 * WEAVE_ANGLE / math.sin(WEAVE_ANGLE) + 1e-6
@@ -200,15 +204,15 @@ def test_paper_push_bottleneck_plan_weaves_along_the_straight(paper):
 
 def test_length_strategy_ignores_the_bottleneck(paper):
     sc, model = paper
-    result = plan(sc, model=model, time_limit=1.0, seed=1, strategy="length")
+    result = plan(sc, model=model, budget=BUDGET, seed=1, strategy="length")
     assert [s.kind for s in result.segments] == ["S"] and result.min_z == pytest.approx(0.26416, abs=1e-4)
     with pytest.raises(GrasplessError, match="'bottleneck'"):
-        plan(sc, model=model, time_limit=1.0, strategy="quick")
+        plan(sc, model=model, budget=BUDGET, strategy="quick")
 
 
 def test_flip_then_push_tumbles_once_then_pushes_straight(flip):
     ms, model = flip
-    result = plan(ms, model=model, time_limit=3.0, seed=1)
+    result = plan(ms, model=model, budget=BUDGET, seed=1)
     data = result.to_dict()
     assert result.solved and result.modes() == ["tumble", "push"]
     assert result.min_z == pytest.approx(0.98792, abs=1e-4) and data["bottleneck"]["certified"]
@@ -219,7 +223,7 @@ def test_flip_then_push_tumbles_once_then_pushes_straight(flip):
 
 def test_tumble_poses_move_no_point_more_than_the_collision_step(flip):
     ms, model = flip
-    result = plan(ms, model=model, time_limit=2.0, seed=1)
+    result = plan(ms, model=model, budget=BUDGET, seed=1)
     tumble = next(s for s in result.to_dict()["segments"] if s["mode"] == "tumble")
     assert len(tumble["poses"]) == len(tumble["angles_rad"]) > len(tumble["z_profile"]["angles_rad"])
     corners = ms.base.object.shape.vertices
@@ -255,9 +259,11 @@ def gap():
 
 def test_narrow_gap_takes_the_stable_detour_at_a_small_tolerance(gap):
     """z_tolerance = 0.05: the side-on placements (arcs 1.2833) cannot pass the slit, and the
-    end-on one (0.8814) is below the floor: the plan goes round the wall."""
+    end-on one (0.8814) is below the floor: the plan goes round the wall. 20000 units (it was
+    6 s): by 10000 the search has its 1.2833 (at 5000 it still has only the slit's 0.8814); the
+    route round is 6.2 m on this budget, 3.1 m on 40000."""
     sc, model = gap
-    result = plan(sc, model=model, time_limit=6.0, seed=1)
+    result = plan(sc, model=model, budget=20000, seed=1)
     assert result.min_z == pytest.approx(1.28333, abs=1e-4)
     assert {s.placement for s in result.segments} <= {1, 2}  # side-on only
     assert result.terms.length > 3.0  # round an end of the wall (the slit route is 1.2 m)
@@ -265,7 +271,7 @@ def test_narrow_gap_takes_the_stable_detour_at_a_small_tolerance(gap):
 
 def test_narrow_gap_pushes_through_the_slit_at_a_large_tolerance(gap):
     sc, model = gap
-    result = plan(with_objective(sc, z_tolerance=0.5), model=model, time_limit=2.0, seed=1)
+    result = plan(with_objective(sc, z_tolerance=0.5), model=model, budget=BUDGET, seed=1)
     assert [(s.kind, s.placement) for s in result.segments] == [("S", 0)]
     assert result.segments[0].length == pytest.approx(1.2, abs=1e-9)
     assert result.min_z == pytest.approx(0.88139, abs=1e-4)
