@@ -151,6 +151,7 @@ class Kernel {
                      py::array_t<double, py::array::c_style | py::array::forcecast> factors, double threshold,
                      bool per_direction, bool chain, py::object fallback, py::object progress) {
     load(at, rhs, rays, factors, fallback, progress);
+    const Release release{this};
     std::vector<int> admissible = admissibility();
     set_others(admissible, chain);
     py::array_t<double> values(n_dir_);
@@ -181,6 +182,7 @@ class Kernel {
                       py::array_t<int, py::array::c_style | py::array::forcecast> pieces,
                       py::array_t<bool, py::array::c_style | py::array::forcecast> held, py::object fallback) {
     load(at, rhs, rays, factors, fallback, py::none());
+    const Release release{this};
     const int count = static_cast<int>(pieces.size());
     if (held.size() != count) throw std::invalid_argument("kernel: pieces and held of different lengths");
     const int* idx = pieces.data();
@@ -278,6 +280,16 @@ class Kernel {
   int stamp_id_ = 0, marked_ = -1;
   Simplex lp_;
   py::object fallback_, progress_;
+  // Drops the call's Python callbacks when it returns or throws: a fallback closure refers to the
+  // Python object that owns this kernel, and a reference kept here made a cycle through C++ that
+  // Python's collector cannot see (every evicted kernel leaked, about 1.6 MB each on 26 contacts).
+  struct Release {
+    Kernel* kernel;
+    ~Release() {
+      kernel->fallback_ = py::none();
+      kernel->progress_ = py::none();
+    }
+  };
   long solves_ = 0, fallbacks_ = 0, iterations_ = 0, certified_ = 0, eq_lps_ = 0, shared_certificates_ = 0;
   long covered_ = 0, chain_lps_ = 0;
   // The union's chain along a ray: the pieces that do not hold the equilibrium (empty unless
