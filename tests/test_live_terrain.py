@@ -73,9 +73,10 @@ def _heights(data: dict) -> np.ndarray:
 def test_the_ramp_plan_goes_around_by_the_bottleneck(ramp):
     """Around the platform the bottleneck is the flat arcs' 0.929; over it, the way down's 0.090:
     the plan goes around, on the floor all the way, and every written pose re-evaluated by a fresh
-    model has at least its segment's z."""
+    model has at least its segment's z. On a budget (it was the scenario's 10 s): 300 units find
+    the way around, 200 none."""
     sc, model = ramp
-    result = plan(sc, model=model, seed=1)
+    result = plan(sc, model=model, seed=1, budget=1000)
     assert result.solved and result.min_z == pytest.approx(Z_FLAT_ARC, rel=1e-9)
     data = result.to_dict()
     assert _heights(data) == pytest.approx(0.1, abs=1e-9)  # never on the terrain
@@ -86,20 +87,22 @@ def test_the_ramp_plan_goes_around_by_the_bottleneck(ramp):
             assert fresh.pose_z(float(x), float(y), float(yaw), s.placement, s.kind) >= s.z * (1 - 1e-9)
 
 
-@pytest.mark.parametrize("name, expected, crosses", [
-    ("icy_patch.toml", None, False),
-    ("icy_patch_wall_to_wall.toml", Z_ICE, True),
+@pytest.mark.parametrize("name, expected, crosses, budget", [
+    ("icy_patch.toml", None, False, 800),
+    ("icy_patch_wall_to_wall.toml", Z_ICE, True, 100),
 ])
-def test_the_icy_patch_is_avoided_where_a_route_exists(name, expected, crosses):
+def test_the_icy_patch_is_avoided_where_a_route_exists(name, expected, crosses, budget):
     """Straight on the ice z is 0.165 (off it 1.167): the plan goes around the patch when the
     table leaves room (no pose with its whole face on the ice: min z far above the ice's; it may
     clip a corner, where the support is cut and z is not lower), and crosses it when it spans
-    the table."""
+    the table. On a budget (it was the scenario's 10 s; under load, a timed run planned straight
+    over the ice): icy_patch goes around from 200 units (on 100 it crosses, its first path);
+    wall to wall, the crossing is the first path, found in 30."""
     sc = load_scenario(SCENARIOS / name)
     model = LiveStabilityModel(sc)
     assert model.pose_z(0.8, 0.0, 0.0, 0, "S") == pytest.approx(Z_ICE, rel=1e-5)
     assert model.pose_z(0.2, 0.0, 0.0, 0, "S") == pytest.approx(Z_OPEN, rel=1e-9)
-    result = plan(sc, model=model, seed=1)
+    result = plan(sc, model=model, seed=1, budget=budget)
     assert result.solved
     on_ice = np.concatenate([s.pose_z for s in result.segments]) <= Z_ICE * (1 + 1e-6)  # the whole face on ice
     assert on_ice.any() == crosses
@@ -163,8 +166,8 @@ def test_live_and_table_agree_on_a_flat_table_for_the_same_seed():
     """paper_push on its flat table: live z equals the table's, and the search is the same, so the
     plans are the same path (the lifted direct motion, found before any planner runs)."""
     sc = load_scenario(SCENARIOS / "paper_push.toml")
-    table = plan(sc, seed=3, time_limit=2.0)
-    live = plan(dataclasses.replace(sc, stability="live"), seed=3, time_limit=2.0)
+    table = plan(sc, seed=3, budget=2000)
+    live = plan(dataclasses.replace(sc, stability="live"), seed=3, budget=2000)
     assert table.solved and live.solved
     assert live.min_z == pytest.approx(table.min_z, rel=1e-12)
     assert [s.kind for s in live.segments] == [s.kind for s in table.segments]
