@@ -81,13 +81,14 @@ def test_the_wall_is_a_contact_of_the_measure(wall):
 
 def test_the_live_plan_pushes_along_the_wall_and_rechecks_from_scratch(wall):
     """The plan is the straight push along the wall at 1.3222, which the z table (1.1672) cannot
-    see; every written pose evaluated again from the scene alone has at least its segment's z."""
+    see; every written pose evaluated again from the scene alone has at least its segment's z.
+    Both on budgets (they were 2 s and 1 s): the straight push is the first path, in ~30 units."""
     sc, model = wall
-    result = plan(sc, model=model, time_limit=2.0, seed=1)
+    result = plan(sc, model=model, budget=300, seed=1)
     assert result.solved and [s.kind for s in result.segments] == ["S"]
     assert result.min_z == pytest.approx(Z_WALL, rel=1e-9)
     assert not result.search.certified  # a live model's z can exceed the table's levels
-    table = plan(dataclasses.replace(sc, stability="table"), time_limit=1.0, seed=1)
+    table = plan(dataclasses.replace(sc, stability="table"), budget=2000, seed=1)
     assert table.min_z == pytest.approx(Z_OPEN, rel=1e-9)
     pusher = sc.placements[0]
     for seg in result.segments:
