@@ -106,12 +106,15 @@ def process_started() -> float:
 
 
 def _summary(data: dict) -> str:
-    """`` (bottleneck certified), 10.0 m pushed, 0.0 rad turned`` for the result line."""
+    """`` (bottleneck certified), 10.0 m pushed, 0.0 rad turned (lower bound 0)`` for the result line
+    (the least turning of any path between the plan's re-placements: push plans)."""
     b, c = data["bottleneck"], data["cost"]
     if not data["solved"] or b is None:
         return ""
+    bound = data.get("turning_lower_bound_rad")
     return (f" ({'certified best' if b['certified'] else 'best found'} bottleneck), {c['length_m']:.3g} m moved, "
-            f"{c['turning_rad']:.3g} rad turned, {c['replacements']} re-placements")
+            f"{c['turning_rad']:.3g} rad turned{'' if bound is None else f' (lower bound {bound:.3g})'}, "
+            f"{c['replacements']} re-placements")
 
 
 def _plan_outputs(args: argparse.Namespace) -> tuple[Output | None, Output | None, Output | None]:

@@ -8,6 +8,7 @@ from typing import Any
 from robots.poses import pose7
 from stability.result import z_to_json
 
+from planner.geometry.turning import plan_legs, plan_turning_bound
 from planner.models.push import PlanSegment, Rest
 from planner.plans.fields import plan_summary, run_fields
 from planner.plans.forces import forces_field, limiting_field, memoized, weakest_index
@@ -43,6 +44,8 @@ def plan_file(plan) -> dict[str, Any]:
         "pieces": sc.scene.pieces.value,  # how each ray was measured: "union", "admissible" or "rigid"
         "exact": plan.exact,
         "turning_radius_m": model.radius,
+        # no path can turn less between the plan's re-placements (planner.geometry.turning)
+        "turning_lower_bound_rad": round(plan_turning_bound(sc, plan_legs(sc, segments)), 9) if segments else None,
         "rest_z": z_to_json(model.z_rest),
         "rests": [{"pose": pose(r.pose), "z": z_to_json(r.z),
                    "forces": forces(model.pose_problem(*map(float, r.pose), -1, None))} for r in rests],
