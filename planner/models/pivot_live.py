@@ -84,8 +84,9 @@ def on_table(rest: pin.SE3 | None, flat: pin.SE3, size: float) -> bool:
 
 
 def reached(model: PivotModel, key: str) -> int:
-    """How many leading samples of phase ``key`` the fingers reach without hitting the object or the
-    table (as the table's profile found them; the same on flat table at every planar start)."""
+    """How many leading samples of phase ``key`` of ``model`` the fingers reach without hitting the
+    object or the table (as the table's profile found them; the same on flat table at every planar
+    start)."""
     return min((len(qs) for qs in model.configurations[key]), default=len(model.values(key)))
 
 
@@ -196,7 +197,7 @@ class LivePhase:
         return float(self.upto(m._last_sample(angle)).min())
 
     def weakest_value(self, angle: float = 0.0) -> float:
-        """The sample value [rad] where :meth:`margin` is reached (the first)."""
+        """The sample value [rad] where :meth:`margin` of ``angle`` is reached (the first)."""
         z = self.margin(angle)
         profile = np.minimum.accumulate(np.asarray(self.z, dtype=float))
         return float(self.model.values(self.key)[int(np.argmax(profile <= z))])

@@ -318,7 +318,7 @@ def live_tumble(scene: Scene, start: pin.SE3, edge: TumbleEdge, fingers, angles:
 
 def live_problem(scene: Scene, tumble: LiveTumble, fingers, angle: float, request: ContactRequest | None = None):
     """The stability problem of the live ``tumble`` at total tilt ``angle`` [rad] as
-    :func:`live_tumble` evaluates it (the scene's contacts at :meth:`LiveTumble.pose`, the
+    :func:`live_tumble` evaluates it (the contacts of ``scene`` at :meth:`LiveTumble.pose`, the
     position-controlled ``fingers``, :meth:`LiveTumble.twist`; ``request`` default: contacts the
     turn leaves or is making dropped); None where there is none (no contact, or a face the turn
     drives into)."""
