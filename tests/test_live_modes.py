@@ -39,9 +39,9 @@ def test_the_box_is_tumbled_on_the_floor_and_pushed_live_up_the_ramp(ramp):
     """Standing on its end at the start, lying flat on the platform at the goal: the plan tumbles it
     on the open floor (z inf: two position-controlled points and the floor) and pushes it straight up
     the ramp, z at every written pose from the live model (higher uphill), the bottleneck the floor's
-    straight push. A fresh model gives the same z at every written pose."""
+    straight push. A fresh model gives the same z at every written pose. On a budget (1,000 units)."""
     ms, _ = ramp
-    result = plan(ms, seed=1, time_limit=5.0)
+    result = plan(ms, seed=1, budget=1000)  # counted: the same plan under any load
     assert result.solved and result.modes() == ["tumble", "push"]
     assert result.min_z == pytest.approx(Z_FLOOR, rel=1e-6)
     assert result.terms.turning == pytest.approx(0.0, abs=1e-9) and result.terms.replacements == 0

@@ -181,8 +181,9 @@ def _check_pivot_segment(ms, seg):
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_pivot_walk_is_solved_by_pivoting(pivot_model, seed):
+    """On a budget (3,000 work units, about 2.5 s here): counted, so the same plan under any load."""
     ms, model = pivot_model
-    result = plan(ms, model=model, seed=seed, time_limit=10.0)
+    result = plan(ms, model=model, seed=seed, budget=3000)
     assert result.solved
     modes = result.modes()
     assert "pivot" in modes and "push" not in modes
@@ -238,8 +239,9 @@ def test_a_mode_plan_is_collision_free_at_its_written_poses(flip_model, monkeypa
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_flip_then_push_contains_a_tumble(flip_model, seed):
+    """On a budget (3,000 work units, about 0.2 s here; the timed test took 10 s a seed)."""
     ms, model = flip_model
-    result = plan(ms, model=model, seed=seed, time_limit=10.0)
+    result = plan(ms, model=model, seed=seed, budget=3000)
     assert result.solved
     assert "tumble" in result.modes()
     data = result.to_dict()
