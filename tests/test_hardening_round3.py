@@ -390,10 +390,10 @@ GRASPLESS = ROOT / ".venv" / "bin" / "graspless"
 
 @pytest.fixture(scope="module")
 def a_plan(tmp_path_factory):
-    from conftest import write_plan
+    from conftest import PLAN_BUDGETS, write_plan
 
     path = tmp_path_factory.mktemp("plan") / "plan.json"
-    write_plan("paper_push", path, 1.0)
+    write_plan("paper_push", path, budget=PLAN_BUDGETS["paper_push"])
     return path
 
 
@@ -538,8 +538,8 @@ def test_a_symlinked_output_is_written_through_the_link(tmp_path, capsys, a_plan
     t = {name: str(tmp_path / name) for name in names}
     assert main(["sweep", str(SWEEP), "-o", t["table.csv"], "--plot", t["sweep.png"]]) == 0
     assert main(["view", str(a_plan), "-o", t["view.html"]]) == 0
-    assert main(["plan", str(SCENARIO), "--time", "1", "-o", t["plan.json"], "--plot", t["plan.png"],
-                 "--html", t["plan.html"]]) in (0, 1)
+    assert main(["plan", str(SCENARIO), "--budget", "1000", "-o", t["plan.json"], "--plot", t["plan.png"],
+                 "--html", t["plan.html"]]) == 0  # a budget: solved on any machine (it was 1 s, solved or not)
     capsys.readouterr()
     for name in names:
         assert (tmp_path / name).is_symlink() and (tmp_path / name).readlink().as_posix() == f"real/{name}"

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import ROOT, offline_page, write_plan
+from conftest import PLAN_BUDGETS, ROOT, offline_page, write_plan
 from planner.cli import main
 from planner.cli.view import viewed_scenario
 from stability import GrasplessError
@@ -23,12 +23,13 @@ SCENARIOS = ROOT / "examples" / "scenarios"
 
 @pytest.fixture(scope="module")
 def plans(tmp_path_factory):
-    """push_around_wall and pivot_walk planned (short runs), each with its plan file and page."""
+    """push_around_wall and pivot_walk planned (short runs on budgets: the same plans on any
+    machine), each with its plan file and page."""
     out = tmp_path_factory.mktemp("viewer")
     made = {}
-    for name, seconds in (("push_around_wall", "2"), ("pivot_walk", "3")):
+    for name in ("push_around_wall", "pivot_walk"):
         plan, page = out / f"{name}.json", out / f"{name}.html"
-        assert main(["plan", str(SCENARIOS / f"{name}.toml"), "--time", seconds, "-o", str(plan),
+        assert main(["plan", str(SCENARIOS / f"{name}.toml"), "--budget", str(PLAN_BUDGETS[name]), "-o", str(plan),
                      "--html", str(page)]) == 0
         made[name] = (plan, page)
     return out, made
@@ -205,7 +206,8 @@ def flip(tmp_path_factory):
     """A flip_then_push plan (a tumble, then a push) and its scenario."""
     out = tmp_path_factory.mktemp("flip")
     plan = out / "flip.json"
-    assert main(["plan", str(SCENARIOS / "flip_then_push.toml"), "--time", "1", "-o", str(plan)]) == 0
+    assert main(["plan", str(SCENARIOS / "flip_then_push.toml"), "--budget", str(PLAN_BUDGETS["flip_then_push"]),
+                 "-o", str(plan)]) == 0
     return plan
 
 
@@ -248,17 +250,17 @@ _PLANS: dict = {}
 
 
 def _small_plans() -> dict:
-    """A push and a pivot plan as dicts (planned once: a second each), with their scenarios.
+    """A push and a pivot plan as dicts (planned once, on budgets), with their scenarios.
 
-    A loaded CI machine wrote no push_around_wall plan in 0.5 s (exit 1): :func:`write_plan`
-    doubles the time until one is written, so the fuzzed plan is the same throughout the test
-    (hypothesis replays need that)."""
+    A loaded CI machine wrote no push_around_wall plan in 0.5 s (exit 1): planned on a budget,
+    the fuzzed plan is the same throughout the test and on any machine (hypothesis replays need
+    that)."""
     if not _PLANS:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
-            for name, seconds in (("push_around_wall", 0.5), ("pivot_walk", 1.0)):
-                data = write_plan(name, Path(tmp) / f"{name}.json", seconds)
+            for name in ("push_around_wall", "pivot_walk"):
+                data = write_plan(name, Path(tmp) / f"{name}.json", budget=PLAN_BUDGETS[name])
                 _PLANS[name] = (data, viewed_scenario(data["scenario"]))
     return _PLANS
 
@@ -371,7 +373,7 @@ def test_a_pivots_weakest_pose_is_where_its_z_is_reached():
     import stability
     from planner import load_mode_scenario, plan
 
-    result = plan(load_mode_scenario(SCENARIOS / "pivot_walk.toml"), seed=1, time_limit=2.0)
+    result = plan(load_mode_scenario(SCENARIOS / "pivot_walk.toml"), seed=1, budget=PLAN_BUDGETS["pivot_walk"])
     data = result.to_dict()
     part = next(p for p in result.parts if p.kind == "pivot")
     model = result.model.faces[part.face].pivots[part.hold.index]

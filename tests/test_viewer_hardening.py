@@ -26,7 +26,7 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from conftest import ROOT, offline_page, write_plan
+from conftest import PLAN_BUDGETS, ROOT, offline_page, write_plan
 from planner.cli import main
 from planner.cli.view import viewed_scenario, page
 from planner.plans.plan_file import MAX_POSITION, MAX_REACH, check_plan, plan_text, read_plan
@@ -56,9 +56,9 @@ class Plans(dict):
 @pytest.fixture(scope="module")
 def plans(tmp_path_factory) -> Plans:
     """A push (push_around_wall), pivot (pivot_walk) and tumble plan (flip_then_push, a tumble then a
-    push, with rests), as dicts: short runs, the time doubled until a plan is written."""
+    push, with rests), as dicts: short runs on budgets, the same plans on any machine."""
     out = tmp_path_factory.mktemp("plans")
-    return Plans({mode: write_plan(name, out / f"{name}.json", 0.5 if mode == "push" else 1.0)
+    return Plans({mode: write_plan(name, out / f"{name}.json", budget=PLAN_BUDGETS[name])
                   for mode, name in NAMES.items()})
 
 
@@ -211,11 +211,9 @@ def test_plan_html_of_a_scenario_named_with_html_runs_in_chromium(tmp_path, brow
     doc["environment"]["obstacles"][0]["name"] = HOSTILE
     scenario_path = tmp_path / f"{HOSTILE_FILE}.json"
     scenario_path.write_text(json.dumps(doc))
-    html, seconds = tmp_path / "plan.html", 0.5
-    while main(["plan", str(scenario_path), "--time", str(seconds), "-o", str(tmp_path / "plan.json"),
-                "--html", str(html)]) != 0:
-        seconds *= 2
-        assert seconds <= 16, "no plan in 8 s"
+    html = tmp_path / "plan.html"
+    assert main(["plan", str(scenario_path), "--budget", str(PLAN_BUDGETS["push_around_wall"]),
+                 "-o", str(tmp_path / "plan.json"), "--html", str(html)]) == 0
     plan = json.loads((tmp_path / "plan.json").read_text())
     scenario = viewed_scenario(str(scenario_path))
     _check_rendered(_render(browser, html), HOSTILE_FILE, _labels(plan), scenario)
