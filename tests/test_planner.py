@@ -234,8 +234,8 @@ def test_the_bottleneck_does_not_depend_on_the_cost_planner(wall, wall_plans, na
 
 def test_cli_plan_writes_json_and_png(tmp_path, capsys):
     out, picture = tmp_path / "plan.json", tmp_path / "plan.png"
-    status = main(["plan", str(SCENARIOS / "paper_push.toml"), "--budget", str(PAPER_BUDGET), "--seed", "3", "-o", str(out),
-                   "--plot", str(picture)])
+    status = main(["plan", str(SCENARIOS / "paper_push.toml"), "--budget", str(PAPER_BUDGET), "--seed", "3",
+                   "-o", str(out), "--plot", str(picture)])
     assert status == 0
     data = json.loads(out.read_text())
     for key in ("solved", "exact", "planner", "planning_time_s", "min_z", "segments"):

@@ -303,7 +303,7 @@ def test_plan_on_the_radius_says_so(tmp_path, capsys):
     scenario = tmp_path / "on_radius.toml"
     scenario.write_text(text)
     out, picture = tmp_path / "plan.json", tmp_path / "plan.png"
-    assert main(["plan", str(scenario), "--time", "1", "-o", str(out), "--plot", str(picture)]) == 0
+    assert main(["plan", str(scenario), "--budget", "1000", "-o", str(out), "--plot", str(picture)]) == 0  # not timed
     assert "min r* = " in capsys.readouterr().out
     data = json.loads(out.read_text())
     assert data["measure"] == "radius"
