@@ -316,13 +316,18 @@ class ModeModel(MarginModel):
         (an index into :attr:`faces`) down: on the table, or with live
         stability off open ground where the object settles on the terrain (on the table where it
         does not rest: such a pose is refused, never written)."""
+        flat, rest = self._settled(face, s)
+        return flat if rest is None or rest.pose is None else rest.pose
+
+    def _settled(self, face: int, s):
+        """(the pose with ``face`` down flat on the table at the planar pose ``s``, the terrain's rest
+        there: None without live stability or on open ground)."""
         flat = fc.pose3(self.faces[face].object, s, self.table_height)
         if not self.live or self.on_open_ground([flat]):
-            return flat
+            return flat, None
         x, y, yaw = map(float, s)
         fm = self.faces[face]
-        rest = fm.push.rest(x, y, yaw) if fm.push is not None else self._rest_scenes[face].rest_pose(x, y, yaw)
-        return flat if rest.pose is None else rest.pose
+        return flat, fm.push.rest(x, y, yaw) if fm.push is not None else self._rest_scenes[face].rest_pose(x, y, yaw)
 
     # --- motions --------------------------------------------------------------------------------
 
@@ -388,13 +393,8 @@ class ModeModel(MarginModel):
     def pivot_on_table(self, face: int, s) -> bool:
         """Whether the object with ``face`` down at the planar pose ``s`` rests flat on the table (where
         the terrain settles it: not on a ramp, a platform or a crease), as a pivot's start must."""
-        flat = fc.pose3(self.faces[face].object, s, self.table_height)
-        if not self.live or self.on_open_ground([flat]):
-            return True
-        x, y, yaw = map(float, s)
-        fm = self.faces[face]
-        rest = fm.push.rest(x, y, yaw) if fm.push is not None else self._rest_scenes[face].rest_pose(x, y, yaw)
-        return on_table(rest.pose, flat, self.ms.base.object.shape.size)
+        flat, rest = self._settled(face, s)
+        return rest is None or on_table(rest.pose, flat, self.ms.base.object.shape.size)
 
     @staticmethod
     def part_terms(part: Part) -> MotionCost:
