@@ -10,7 +10,8 @@ Run from the repo root::
 
 Every ``examples/scenarios/*.toml`` (push and multi-mode; the directory is read, not a list) is
 planned with ``planner.plan(scenario, model=model, seed=s, budget=N, time_limit=T)``: ``N`` the
-scenario's search budget (:data:`BUDGETS`, work units: motion checks and planner iterations) and
+scenario's search budget (its file's ``budget``, else :data:`BUDGETS`; work units: motion checks,
+motion costs and planner iterations) and
 ``T`` [s] only a cap. Reported per scenario and strategy: plans found of the seeds, min z on each
 seed and whether it is the same on all of them where the bottleneck is certified, length, turning,
 the turning lower bound of push plans (:func:`planner.geometry.turning.plan_turning_bound`, from the
@@ -50,15 +51,17 @@ from bench_stability import cpu_name
 
 from planner import build_model, load_any_scenario, plan
 from planner.geometry.turning import obstacle_polygons, plan_file_legs, plan_turning_bound
-from planner.scenarios.modes import ModeScenario
+from planner.scenarios.modes import ModeScenario, base_scenario
 
 SCENARIO_DIR = ROOT / "examples" / "scenarios"
 QUICK_SCENARIOS = ["paper_push", "push_around_wall"]
 STRATEGIES = ["bottleneck", "lexicographic", "length"]
-#: Search budgets (work units) per scenario; live models spend tens of ms per motion check.
-BUDGETS = {"paper_push": 5000, "push_around_wall": 5000, "narrow_gap": 5000, "corridor_turn": 20000, "flip_then_push": 3000,
-           "pivot_walk": 3000, "icy_patch": 800, "icy_patch_wall_to_wall": 800, "push_along_wall": 2000,
-           "push_up_ramp": 2000, "stand_up_the_ramp": 800}
+#: Search budgets (work units) per scenario, where the scenario file sets none: those of ``make demo``
+#: (a z-table unit costs about 30 µs, a live one 1 to 50 ms: live budgets are smaller).
+BUDGETS = {"paper_push": 20000, "push_around_wall": 60000, "narrow_gap": 60000, "flip_then_push": 3000,
+           "pivot_walk": 3000, "push_along_wall": 2000, "push_up_ramp": 3000, "icy_patch": 3000,
+           "icy_patch_wall_to_wall": 800, "stand_up_the_ramp": 1000, "goal_on_platform": 1500, "ice_band": 300,
+           "ridge": 800, "tip_onto_platform": 1000}
 DEFAULT_BUDGET = 1500
 #: [s] The time cap of a budgeted plan (the budget should end it first).
 TIME_CAP = 60.0
@@ -221,7 +224,7 @@ def main() -> int:
         model = build_model(scenario)
         build = time.perf_counter() - started
         polygons = None if isinstance(scenario, ModeScenario) else obstacle_polygons(scenario)
-        budget = BUDGETS.get(name, DEFAULT_BUDGET)
+        budget = base_scenario(scenario).budget or BUDGETS.get(name, DEFAULT_BUDGET)
         per_strategy = {}
         for strategy in sorted(strategies, key=lambda s: s != "length"):  # "length" first: the ratio's reference
             rows = []

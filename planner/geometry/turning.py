@@ -48,7 +48,7 @@ ARC_STEP = math.pi / 8
 #: Relative tolerance (of the scene's size) by which obstacles are shrunk for the visibility tests
 #: (a segment may run along an obstacle's edge) and poses touching an obstacle are let through.
 REL_TOL = 1e-9
-#: Horizontal side faces of the object and inclined faces of obstacles: |n_z| within this of 0 or 1.
+#: Horizontal side faces of the object and inclined faces of obstacles: ``abs(n_z)`` within this of 0 or 1.
 FACE_TOL = 1e-6
 
 Pose = Sequence[float]  # (x [m], y [m], heading [rad])
@@ -179,9 +179,9 @@ def min_turning(start: Sequence[float], start_heading: float, goal: Sequence[flo
 
 
 def inscribed_radius(scenario: Any) -> float:
-    """[m] The least distance from the object's COM to its side faces (vertical faces in the object
-    frame): the disc of this radius about the COM is inside the object's footprint; half the
-    smallest horizontal side for a box."""
+    """[m] The least distance from the COM of the ``scenario``'s object to its side faces (vertical
+    faces in the object frame): the disc of this radius about the COM is inside the object's
+    footprint; half the smallest horizontal side for a box."""
     shape = scenario.object.shape
     side = np.abs(shape.facet_normals[:, 2]) < FACE_TOL
     return float(max(0.0, (-shape.facet_offsets[side]).min()))
@@ -260,7 +260,8 @@ def obstacle_polygons(scenario: Any, arc_step: float = ARC_STEP) -> list[np.ndar
     """The grown footprints (k x 2 [m] each, counter-clockwise) the COM of the ``scenario``'s object
     (a push :class:`planner.scenarios.push.Scenario`) can never enter: each obstacle it cannot be
     on (:func:`passable`), cut to the heights the upright object may occupy, projected to the plane
-    and grown by :func:`inscribed_radius` (:func:`grown_polygon`).
+    and grown by :func:`inscribed_radius` (:func:`grown_polygon`, its corner arcs sampled every
+    ``arc_step`` [rad]).
 
     The object on the table occupies the heights ``table .. table + h`` (h its height); raised onto
     passable terrain of top ``H`` above the table, up to ``table + H + h``: the cut is the heights
