@@ -223,13 +223,22 @@ class Clock:
             elapsed = self.elapsed()
             if poll is not None and poll():
                 return True
-            if self.progress and int(elapsed * 10) != self._shown:
-                self._shown = int(elapsed * 10)
-                self.bar.n = int(min(elapsed, self.limit)) if counted else round(min(elapsed, self.limit), 1)
-                self.bar.refresh()
+            if self.progress:
+                self._show(elapsed)
             return elapsed >= end
 
         return ob.PlannerTerminationCondition(done)
+
+    def _show(self, elapsed: float) -> None:
+        """Move the progress bar to ``elapsed`` (the clock's unit): ten times a second at most, and
+        only once the search has run :data:`PROGRESS_DELAY_S`."""
+        wall = self.wall()
+        tenth = int(wall * 10)
+        if wall < PROGRESS_DELAY_S or tenth == self._shown:
+            return
+        self._shown = tenth
+        self.bar.n = int(min(elapsed, self.limit)) if self.counted else round(min(elapsed, self.limit), 1)
+        self.bar.refresh()
 
 
 def search(model: MarginModel, problem: Problem, request: SearchRequest) -> SearchResult:
