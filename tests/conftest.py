@@ -27,31 +27,20 @@ def set_field(data, path, value):
         data[last] = value
 
 
-def write_plan(scenario: str, path: Path, seconds: float | None = None, *, budget: int | None = None) -> dict:
-    """``graspless plan examples/scenarios/<scenario>.toml -o path``; the plan file as a dict.
-
-    With a ``budget`` [work units]: one counted run, the same plan on any machine and under any
-    load (a test that fuzzes or reads the plan needs one, the same throughout). Else timed, the
-    time doubled from ``seconds`` [s] until a plan is written (a loaded machine can miss one in a
-    short time): for callers not moved to budgets yet."""
+def write_plan(scenario: str, path: Path, *, budget: int) -> dict:
+    """``graspless plan examples/scenarios/<scenario>.toml --budget budget -o path``; the plan file
+    as a dict: one counted run [work units], the same plan on any machine and under any load."""
     from planner.cli import main
 
     args = ["plan", str(ROOT / "examples" / "scenarios" / f"{scenario}.toml"), "-o", str(path)]
-    if budget is not None:
-        assert main([*args, "--budget", str(budget)]) == 0, f"{scenario}: no plan on a budget of {budget}"
-        return json.loads(Path(path).read_text())
-    while main([*args, "--time", str(seconds)]) != 0:
-        seconds *= 2
-        assert seconds <= 16, f"{scenario}: no plan in 8 s"
+    assert main([*args, "--budget", str(budget)]) == 0, f"{scenario}: no plan on a budget of {budget}"
     return json.loads(Path(path).read_text())
 
 
 #: Budgets [work units] that plan the shipped scenarios the tests read plans of, each with its
 #: seed (the scenario's), with margin and in well under a second of search. push_around_wall: its
-#: first plan (z 1.0332, 6 segments, a re-placement on the way) from ~500 units; on 2000 to 3000
-#: the plan begins with a re-placement at the start pose (test_viewer's page tests take frame 0
-#: for the first segment's first pose), and the certified plans from 2500 are weaves of 20 to 30
-#: segments, which make the fuzzing tests twice as slow. pivot_walk's and flip_then_push's
+#: first plan (z 1.0332, 6 segments, a re-placement on the way) from ~500 units; the certified
+#: plans from 2500 are weaves of 20 to 30 segments, which make the fuzzing tests twice as slow. pivot_walk's and flip_then_push's
 #: first paths take ~200 units, paper_push's lifted direct motion ~200, push_along_wall's ~30.
 PLAN_BUDGETS = {"push_around_wall": 1000, "pivot_walk": 400, "flip_then_push": 1000, "paper_push": 1000,
                 "push_along_wall": 300}

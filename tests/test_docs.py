@@ -36,7 +36,7 @@ from urllib.parse import unquote, urlsplit
 
 import pytest
 
-from conftest import offline_page, write_plan
+from conftest import PLAN_BUDGETS, offline_page, write_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -365,9 +365,8 @@ def plans(tmp_path_factory) -> dict[str, dict]:
     """A push plan, a live push plan (its segments add ``pose_z``), a tumble-and-push plan and a
     pivot plan, as written by `graspless plan -o`."""
     folder = tmp_path_factory.mktemp("plans")
-    return {name: write_plan(name, folder / f"{name}.json", seconds)
-            for name, seconds in (("paper_push", 1.0), ("push_along_wall", 1.0), ("flip_then_push", 1.0),
-                                  ("pivot_walk", 2.0))}
+    return {name: write_plan(name, folder / f"{name}.json", budget=PLAN_BUDGETS[name])
+            for name in ("paper_push", "push_along_wall", "flip_then_push", "pivot_walk")}
 
 
 def test_the_plan_tables_list_what_plans_hold(plans):

@@ -392,12 +392,32 @@ class _Runner:
             if not (found[0] and cost < best_cost - 1e-12):
                 break
             best, best_cost, evaluation = shorter, cost, found
-        unlooped = unloop(best, self._interpolate, self.check)
-        if unlooped is not None:
-            found = self.evaluate(unlooped)
-            if found[0] and settings.total(found[2]) < best_cost - 1e-12:
-                best, evaluation = unlooped, found
+        for refine in (self._unloop, self._ends):
+            better = None if self.stopped() else refine(best)
+            if better is not None:
+                found = self.evaluate(better)
+                if found[0] and settings.total(found[2]) < best_cost - 1e-12:
+                    best, best_cost, evaluation = better, settings.total(found[2]), found
         return best, evaluation
+
+    def _unloop(self, states: list[tuple]) -> list[tuple] | None:
+        """``states`` with its loops cut (:func:`planner.plugin.loops.unloop`), or None."""
+        return unloop(states, self._interpolate, self.check)
+
+    def _ends(self, states: list[tuple]) -> list[tuple] | None:
+        """``states`` beginning at the start state, and ending at the goal state, whose discrete value
+        (a placement, a hold) is that of the state next to it, where the path's own end differs: a
+        plan may start and end with any placement, so a re-placement at either end is needless when
+        the motion holds without it. None when neither end changes."""
+        out = list(states)
+        if len(out) >= 2:
+            first = next((s for s in self.starts if s[3] == out[1][3] and s[:2] == out[0][:2]), None)
+            if out[0][3] != out[1][3] and first is not None:
+                out[0] = first
+            last = next((s for s in self.goals if s[3] == out[-2][3] and s[:2] == out[-1][:2]), None)
+            if out[-1][3] != out[-2][3] and last is not None:
+                out[-1] = last
+        return None if out == list(states) else out
 
     def _interpolate(self, a: tuple, b: tuple, t: float) -> tuple:
         """The state values at fraction ``t`` of the space's interpolation from ``a`` to ``b``."""
