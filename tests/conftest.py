@@ -37,6 +37,27 @@ def write_plan(scenario: str, path: Path, *, budget: int) -> dict:
     return json.loads(Path(path).read_text())
 
 
+def assert_forces_balance(segment: dict, weight: float) -> None:
+    """At every written pose of the plan file's ``segment`` its forces and their moments about the
+    COM balance gravity of ``weight`` [N] (in the object's own frame, where the plan writes them)
+    to 1e-5 of the weight."""
+    import numpy as np
+    import pinocchio as pin
+
+    assert len(segment["forces"]) == len(segment["poses"])
+    for pose, field in zip(segment["poses"], segment["forces"]):
+        assert field is not None
+        total = np.zeros(6)
+        for c in field["contacts"]:
+            for p, f in zip(c["points_in_object"], c["forces_in_object"]):
+                total += np.concatenate([f, np.cross(p, f)])
+        qx, qy, qz, qw = pose[3:]
+        rotation = pin.Quaternion(qw, qx, qy, qz).normalized().toRotationMatrix()
+        gravity = rotation.T @ np.array([0.0, 0.0, -weight])  # the object frame's
+        assert total[:3] == pytest.approx(-gravity, abs=1e-5 * weight)
+        assert total[3:] == pytest.approx(np.zeros(3), abs=1e-5 * weight)
+
+
 #: Budgets [work units] that plan the shipped scenarios the tests read plans of, each with its
 #: seed (the scenario's), with margin and in well under a second of search. push_around_wall: its
 #: first plan (z 1.0332, 6 segments, a re-placement on the way) from ~500 units; the certified

@@ -16,7 +16,7 @@ import pytest
 
 import robots
 import stability
-from conftest import ROOT
+from conftest import ROOT, assert_forces_balance
 from planner import load_mode_scenario
 from planner.geometry import faces as fc
 from planner.geometry.planar import compose, se3
@@ -25,7 +25,6 @@ from planner.models.pivot import pivot_models
 from planner.models.tumble import live_tumble, tumble_profile
 from planner.plans.plan import plan
 from robots import FingerContact
-from robots.poses import pose_from_vector
 from robots.terrain import up_to
 
 SCENARIOS = ROOT / "examples" / "scenarios"
@@ -168,22 +167,6 @@ def test_the_box_is_tipped_onto_the_platform_and_pushed_there(tipped):
 # --- the tumble's plan file, live --------------------------------------------------------------
 
 
-def _balance(segment: dict, weight: float) -> None:
-    """At every written pose of ``segment`` the plan file's forces and their moments about the COM
-    balance gravity (object frame, as the plan writes them) to 1e-5 of the weight."""
-    assert len(segment["forces"]) == len(segment["poses"])
-    for pose, field in zip(segment["poses"], segment["forces"]):
-        assert field is not None
-        total = np.zeros(6)
-        for c in field["contacts"]:
-            for p, f in zip(c["points_in_object"], c["forces_in_object"]):
-                total += np.concatenate([f, np.cross(p, f)])
-        rotation = pose_from_vector(pose).rotation
-        gravity = np.asarray(rotation).T @ np.array([0.0, 0.0, -weight])
-        assert total[:3] == pytest.approx(-gravity, abs=1e-5 * weight)
-        assert total[3:] == pytest.approx(np.zeros(3), abs=1e-5 * weight)
-
-
 @pytest.fixture(scope="module")
 def tipped():
     """tip_onto_platform planned on a budget (seed 1, 1000 work units)."""
@@ -199,7 +182,7 @@ def test_the_live_tumbles_plan_file_has_its_own_forces(tipped):
     ms, result = tipped
     tumble = next(p for p in result.parts if p.kind == "tumble")
     segment = next(s for s in result.to_dict()["segments"] if s["mode"] == "tumble")
-    _balance(segment, ms.base.object.mass * float(np.linalg.norm(ms.base.environment.gravity)))
+    assert_forces_balance(segment, ms.base.object.mass * float(np.linalg.norm(ms.base.environment.gravity)))
     model = result.model
     r = model.faces[tumble.face].face.rotation.T  # face frame -> object frame
     corner = tumble.live.pivots[1]
@@ -328,7 +311,7 @@ def test_a_pivot_walk_over_a_patch_of_lower_friction_is_planned_live():
     assert result.min_z >= ms.base.min_margin
     weight = ms.base.object.mass * float(np.linalg.norm(ms.base.environment.gravity))
     for segment in result.to_dict()["segments"]:
-        _balance(segment, weight)
+        assert_forces_balance(segment, weight)
         assert segment["weakest"]["z"] == segment["z"]
 
 

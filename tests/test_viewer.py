@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import PLAN_BUDGETS, ROOT, offline_page, write_plan
+from conftest import PLAN_BUDGETS, ROOT, assert_forces_balance, offline_page, write_plan
 from planner.cli import main
 from planner.cli.view import viewed_scenario
 from stability import GrasplessError
@@ -42,16 +42,7 @@ def _check_balance(data: dict) -> None:
     sc = viewed_scenario(data["scenario"])
     weight = sc.object.mass * float(np.linalg.norm(sc.environment.gravity))
     for s in data["segments"]:
-        assert len(s["forces"]) == len(s["poses"])
-        for pose, field in zip(s["poses"], s["forces"]):
-            assert field is not None
-            total = np.zeros(6)
-            for c in field["contacts"]:
-                for p, f in zip(c["points_in_object"], c["forces_in_object"]):
-                    total += np.concatenate([f, np.cross(p, f)])
-            gravity = _rotation(*pose[3:]).T @ np.array([0.0, 0.0, -weight])  # the object frame's
-            assert total[:3] == pytest.approx(-gravity, abs=1e-5 * weight)
-            assert total[3:] == pytest.approx(np.zeros(3), abs=1e-5 * weight)
+        assert_forces_balance(s, weight)
         w = s["weakest"]
         assert w["z"] == s["z"] or (w["z"] == "inf" and s["z"] == "inf")
         if "pose_z" in s:
