@@ -97,10 +97,12 @@ def main() -> int:
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        for name, seconds in (("push_around_wall", "1" if args.quick else "5"), ("pivot_walk", "2" if args.quick else "10")):
+        # on budgets (search work units), the demo's or the tests' smaller ones: the same plans on any machine
+        for name, budget in (("push_around_wall", "1000" if args.quick else "60000"),
+                             ("pivot_walk", "400" if args.quick else "3000")):
             plan_file, html = tmp / f"{name}.json", tmp / f"{name}.html"
-            assert cli(["plan", str(SCENARIOS / f"{name}.toml"), "--time", seconds, "-o", str(plan_file),
-                        "--html", str(html)]) in (0, 1)
+            assert cli(["plan", str(SCENARIOS / f"{name}.toml"), "--budget", budget, "-o", str(plan_file),
+                        "--html", str(html)]) == 0
             plan = json.loads(plan_file.read_text())
             rows[name] = {"segments": len(plan["segments"]), "poses": sum(len(s["poses"]) for s in plan["segments"]),
                           "html_mb": html.stat().st_size / 1e6,
