@@ -20,8 +20,8 @@ deadline) lives in its :class:`planner.plugin.model.RunContext`, passed to every
 
 **Timed or counted.** Every allowance of the search (a trial's, a restart's, the reserve kept for
 the cost phase) is a share of its :class:`Clock`'s limit. Without a budget the limit is the time
-[s]; with one (``RunContext.budget``) it is that many *work units*: motion checks and planner
-iterations (polls of OMPL's termination condition), and the deadlines of the planner runs and of
+[s]; with one (``RunContext.budget``) it is that many *work units*: motion checks, motion costs
+and planner iterations (polls of OMPL's termination condition), and the deadlines of the planner runs and of
 the simplifier are counted in the same units. A seeded counted search then takes the same
 decisions, hence the same path, on any machine and under any load; a time limit given beside the
 budget only caps it (and a run that hits the cap is no longer reproducible).
@@ -82,7 +82,8 @@ class SearchRequest:
 
     ``planner``: the planner that optimizes the cost (or the lexicographic objective);
     ``settings``: the ``[objective]`` table (its ``strategy`` picks the search); ``time_limit``
-    [s]: the whole search's time (with a budget in the run context: only a cap on it, may be inf); ``reach``: the longest motion a tree planner adds (its
+    [s]: the whole search's time (with a budget in the run context: only a cap on it, may be inf);
+    ``reach``: the longest motion a tree planner adds (its
     ``setRange``, in the space's metric; None: OMPL's default); ``progress``: show a progress bar;
     ``seeds``: paths (state tuples) tried like the direct motions before any planner runs (a warm
     start. The run context (threshold, deadline, the command's end, the budget of motion checks)
@@ -154,8 +155,8 @@ class Clock:
     """The search's allowance, progress bar and Ctrl-C flag, shared by its planner runs.
 
     Timed (``run`` has no budget): ``limit`` [s] of wall time from the clock's creation. Counted:
-    the limit is what is left of ``run``'s budget, in work units (``run.work``: motion checks and
-    planner iterations), and ``limit`` [s] only caps the wall time (inf: no cap). ``name`` labels
+    the limit is what is left of ``run``'s budget, in work units (``run.work``: motion checks,
+    motion costs and planner iterations), and ``limit`` [s] only caps the wall time (inf: no cap). ``name`` labels
     the progress bar (the planner's name); ``progress`` shows it, on a terminal, for runs longer
     than :data:`PROGRESS_DELAY_S`.
     """
@@ -210,8 +211,7 @@ class Clock:
         """Stop after ``budget`` (the clock's unit) of this run, at the limit, at the wall-time cap,
         on Ctrl-C, or once the run's budget is spent; ``poll``, when given, is called with no
         argument at each check (the main thread: OMPL polls between iterations), and a true answer
-        stops the run too. A
-        counted run counts each check as one work unit."""
+        stops the run too. A counted run counts each check as one work unit."""
         end = self.deadline_of(budget)
         run, counted = self.run, self.counted
 
