@@ -13,7 +13,7 @@ from .contacts import ContactKind, ContactPoint, PointContact, Representation, S
 from .directions import disturbance_directions, paper76, sphere, unit_directions
 from .errors import GrasplessError, SolverError
 from .backends.fast import FastEngine
-from .measure import METHODS, evaluate, threshold_along
+from .measure import METHODS, equilibrium, evaluate, threshold_along
 from .pieces import MAX_PIECES, Pieces, TooManyPieces
 from .problem import Problem, mass_matrix
 from .problem_file import load_problem, problem_from_dict
@@ -37,6 +37,7 @@ __all__ = [
     "SurfaceContact",
     "TooManyPieces",
     "disturbance_directions",
+    "equilibrium",
     "evaluate",
     "evaluate_many",
     "load_problem",

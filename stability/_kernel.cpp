@@ -19,6 +19,8 @@ PYBIND11_MODULE(_kernel, mod) {
       .def_readwrite("max_iterations", &Kernel::max_iterations)
       .def("evaluate", &Kernel::evaluate, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
            py::arg("threshold"), py::arg("per_direction"), py::arg("chain"), py::arg("fallback"), py::arg("progress"))
+      .def("equilibrium", &Kernel::equilibrium, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
+           py::arg("fallback"))
       .def("intervals", &Kernel::intervals, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
            py::arg("pieces"), py::arg("held"), py::arg("fallback"));
   mod.def("independent_bases", &independent_bases, py::arg("vectors"), py::arg("rank"), py::arg("tol"),

@@ -23,6 +23,20 @@ THRESHOLD_RTOL = 1e-9
 METHODS = {"fast": fast.evaluate, "brute_force": brute_force.evaluate}
 
 
+def equilibrium(problem: Problem, *, pieces: Pieces | str | None = None, max_pieces: int = MAX_PIECES) -> bool:
+    """Whether the undisturbed motion of ``problem`` is possible: some piece of A holds
+    ``Q_known + W_j C_j k = 0``, ``τ_j = J_jᵀ C_j k``, ``k >= 0`` (Eq. 12 at t = 0), the same answer
+    as ``evaluate(problem, pieces=pieces).feasible`` without measuring any direction.
+
+    The fast path's caches serve it: the piece that held last time is tried first, then kept
+    bases and Farkas certificates, then one phase-1 LP per piece until one holds. ``pieces`` and
+    ``max_pieces`` are as for :func:`evaluate`.
+    """
+    check_problem(problem)
+    return fast.equilibrium(problem, pieces=problem.pieces if pieces is None else Pieces.parse(pieces),
+                            max_pieces=check_max_pieces(max_pieces))
+
+
 def evaluate(
     problem: Problem,
     *,

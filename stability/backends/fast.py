@@ -26,6 +26,8 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import OrderedDict
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from tqdm import tqdm
@@ -125,6 +127,20 @@ MAX_ITERATIONS = 2**31 - 1
 MAX_LPS = 256
 
 
+class _Call(NamedTuple):
+    """What one kernel call on a problem needs (:meth:`FastEngine._prepared`)."""
+
+    points: list  # the contact points
+    directions: np.ndarray  # (N, 6) the rays l_i [N, N·m]
+    rays: np.ndarray  # (N, 6) unit-free
+    factors: np.ndarray  # (N,) c_i
+    at: np.ndarray  # the LP's matrix
+    rhs: np.ndarray  # unit-free
+    scale: float  # of rhs
+    geo: _Geometry
+    fallback: Callable[[int, int, int], float]  # the kernel's HiGHS fallback
+
+
 class FastEngine:
     """The main evaluation path with its per-geometry caches (at most ``max_geometries``).
 
@@ -197,10 +213,27 @@ class FastEngine:
         return self._evaluate(problem, None if pieces is None else Pieces.parse(pieces), check_threshold(threshold),
                               check_flag(per_direction, "per_direction"), check_max_pieces(max_pieces), progress)
 
-    def _evaluate(self, problem: Problem, pieces: Pieces | None, threshold: float | None, per_direction: bool,
-                  max_pieces: int, progress: bool) -> Result:
-        """:meth:`evaluate` on checked arguments."""
-        rule = problem.pieces if pieces is None else pieces
+    def equilibrium(self, problem: Problem, *, pieces: Pieces | str | None = None,
+                    max_pieces: int = MAX_PIECES) -> bool:
+        """Whether the undisturbed motion of ``problem`` is possible: some piece holds its
+        equilibrium (``evaluate(problem).feasible``, without a ray LP), reusing this engine's caches
+        (the piece that held last time is tried first, then kept bases and Farkas rays, then one
+        phase-1 LP per piece until one holds). ``pieces`` and ``max_pieces`` are as for
+        :meth:`evaluate`."""
+        check_problem(problem)
+        return self._equilibrium(problem, problem.pieces if pieces is None else Pieces.parse(pieces),
+                                 check_max_pieces(max_pieces))
+
+    def _equilibrium(self, problem: Problem, rule: Pieces, max_pieces: int) -> bool:
+        """:meth:`equilibrium` on checked arguments."""
+        call = self._prepared(problem, rule, max_pieces)
+        return bool(call.geo.kernel.equilibrium(call.at, call.rhs, call.rays, call.factors, call.fallback))
+
+    def _prepared(self, problem: Problem, rule: Pieces, max_pieces: int) -> _Call:
+        """What an evaluation of ``problem`` under ``rule`` needs: its contact points, directions,
+        unit-free rays and factors, the LP's matrix ``at``, the scaled rhs and its scale, the
+        geometry (cached per contact structure, number of directions and rule) and the kernel's
+        HiGHS fallback."""
         points = problem.contact_points()
         directions, rays, factors = self._rays(problem)
         lp = self._lp(points, problem.lever_scale)
@@ -224,6 +257,14 @@ class FastEngine:
 
         def fallback(kind: int, j: int, i: int) -> float:
             return _highs_fallback(at[geo.piece_columns(j)].T, rhs, None if kind == EQUILIBRIUM else rays[i], kind)
+
+        return _Call(points, directions, rays, factors, at, rhs, s, geo, fallback)
+
+    def _evaluate(self, problem: Problem, pieces: Pieces | None, threshold: float | None, per_direction: bool,
+                  max_pieces: int, progress: bool) -> Result:
+        """:meth:`evaluate` on checked arguments."""
+        rule = problem.pieces if pieces is None else pieces
+        points, directions, rays, factors, at, rhs, s, geo, fallback = self._prepared(problem, rule, max_pieces)
 
         # A bar only for the rare evaluation that takes seconds (thousands of pieces).
         bar = (tqdm(total=len(geo.members) + len(directions), desc="z", unit="step", delay=PROGRESS_DELAY_S,
@@ -367,6 +408,12 @@ def _thresholded(result: Result, threshold: float, meets: bool, exact: bool, z: 
 
 
 _DEFAULT = FastEngine()
+
+
+def equilibrium(problem: Problem, *, pieces: Pieces | None = None, max_pieces: int = MAX_PIECES) -> bool:
+    """:meth:`FastEngine.equilibrium` of ``problem`` on the process's default engine; ``pieces`` and
+    ``max_pieces`` as there, already checked (:func:`stability.equilibrium` checks them)."""
+    return _DEFAULT._equilibrium(problem, problem.pieces if pieces is None else pieces, max_pieces)
 
 
 def clear_caches() -> None:

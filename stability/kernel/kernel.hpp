@@ -170,6 +170,24 @@ class Kernel {
     return py::make_tuple(adm, values, exact, meets, stats);
   }
 
+  // Whether some piece holds the undisturbed equilibrium (evaluate's admissible set is not
+  // empty): the pieces in turn, the one that held last time first, until one does; no ray LP.
+  bool equilibrium(py::array_t<double, py::array::c_style | py::array::forcecast> at,
+                   py::array_t<double, py::array::c_style | py::array::forcecast> rhs,
+                   py::array_t<double, py::array::c_style | py::array::forcecast> rays,
+                   py::array_t<double, py::array::c_style | py::array::forcecast> factors, py::object fallback) {
+    load(at, rhs, rays, factors, fallback, py::none());
+    const Release release{this};
+    std::vector<int> vars;
+    if (held_ >= 0 && held_ < n_pieces_ && holds(held_, vars)) return true;
+    for (int j = 0; j < n_pieces_; ++j)
+      if (j != held_ && holds(j, vars)) {
+        held_ = j;
+        return true;
+      }
+    return false;
+  }
+
   // The interval [a_ij, b_ij] (LP units times c_i; nan, nan where the ray misses the piece) of
   // each piece in ``pieces`` for every direction, as two (len(pieces), n_dir) arrays: what the
   // stability radius needs (each piece's values, not only the best). ``held`` flags the pieces
@@ -280,6 +298,7 @@ class Kernel {
   int stamp_id_ = 0, marked_ = -1;
   Simplex lp_;
   py::object fallback_, progress_;
+  int held_ = -1;  // the piece that held the equilibrium at the last equilibrium() call
   // Drops the call's Python callbacks when it returns or throws: a fallback closure refers to the
   // Python object that owns this kernel, and a reference kept here made a cycle through C++ that
   // Python's collector cannot see (every evicted kernel leaked, about 1.6 MB each on 26 contacts).
@@ -394,35 +413,37 @@ class Kernel {
     std::vector<int> out, vars;
     for (int j = 0; j < n_pieces_; ++j) {
       if (progress_ && !progress_.is_none() && (j & 255) == 255) progress_(256);
-      Piece& p = pieces_[j];
-      setup(j, -1);
-      mark(j);
-      if (try_eq_basis(j, p.eq, vars)) {
-        remember_feasible(p.eq);
-        out.push_back(j);
-        continue;
-      }
-      if (p.farkas >= 0 && p.farkas < static_cast<int>(shared_.size()) && refuted_by(shared_[p.farkas], j)) continue;
-      bool settled = false;
-      for (size_t b = feasible_.size(); b-- > 0 && !settled;) {
-        p.eq_version = -1;  // another basis: its inverse is not p.eq_inv
-        if (try_eq_basis(j, feasible_[b], vars)) settled = true;
-      }
-      if (settled) {
-        ++shared_certificates_;
-        out.push_back(j);
-        continue;
-      }
-      for (size_t f = shared_.size(); f-- > 0 && !settled;) {  // the latest first
-        if (refuted_by(shared_[f], j)) p.farkas = static_cast<int>(f), settled = true;
-      }
-      if (settled) {
-        ++shared_certificates_;
-        continue;
-      }
-      if (equilibrium_lp(j)) out.push_back(j);
+      if (holds(j, vars)) out.push_back(j);
     }
     return out;
+  }
+
+  // Whether piece j holds the undisturbed equilibrium for the loaded rhs: its kept basis, another
+  // piece's feasible basis, a kept Farkas ray, else its own phase-1 LP.
+  bool holds(int j, std::vector<int>& vars) {
+    Piece& p = pieces_[j];
+    setup(j, -1);
+    mark(j);
+    if (try_eq_basis(j, p.eq, vars)) {
+      remember_feasible(p.eq);
+      return true;
+    }
+    if (p.farkas >= 0 && p.farkas < static_cast<int>(shared_.size()) && refuted_by(shared_[p.farkas], j)) return false;
+    for (size_t b = feasible_.size(); b-- > 0;) {
+      p.eq_version = -1;  // another basis: its inverse is not p.eq_inv
+      if (try_eq_basis(j, feasible_[b], vars)) {
+        ++shared_certificates_;
+        return true;
+      }
+    }
+    for (size_t f = shared_.size(); f-- > 0;) {  // the latest first
+      if (refuted_by(shared_[f], j)) {
+        p.farkas = static_cast<int>(f);
+        ++shared_certificates_;
+        return false;
+      }
+    }
+    return equilibrium_lp(j);
   }
 
   void remember_feasible(const std::vector<int>& codes) {
