@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     output, picture, html = _plan_outputs(args)
     base = base_scenario(scenario)
     budget = base.budget if args.budget is None else args.budget
-    limit = args.time if budget is not None or args.time is not None else base.time  # None: a budget, no cap
+    limit = base.time if budget is None and args.time is None else args.time  # None: a budget, no cap
     try:
         if sys.stderr.isatty():  # progress for people; logs and pipes get the one result line only
             print(f"building {_tables(scenario)} ...", file=sys.stderr)

@@ -19,8 +19,6 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from stability.errors import GrasplessError
-
 from planner.models.build import build_model
 from planner.plans import modes as mode_file
 from planner.plans import push as push_file
@@ -127,9 +125,9 @@ def plan(scenario: Scenario | ModeScenario, *, planner: str | None = None, time_
     override the scenario's. OMPL's random generator is seeded before any planner exists.
 
     With a ``budget`` (here or the scenario's ``budget``) the search is *counted*: it may spend that
-    many work units (motion checks and planner iterations) and the same seed gives the same plan on
-    any machine; ``time_limit``, when given, only caps the wall time (the scenario's ``time`` is not
-    used). Without one, the search runs for ``time_limit`` (else the scenario's ``time``) [s].
+    many work units (motion checks, motion costs and planner iterations) and the same seed gives the
+    same plan on any machine; ``time_limit``, when given, only caps the wall time (the scenario's
+    ``time`` is not used). Without one, the search runs for ``time_limit`` (else the scenario's ``time``) [s].
 
     ``model`` reuses the scenario's margin model (its z tables take seconds to build); ``progress``
     shows progress bars; ``end`` [s, perf_counter] is the command's end, past which motions not
@@ -174,11 +172,8 @@ def _warm_start(scenario: Scenario, name: str, limit: float, seed: int,
     the live model checks it quickly, on open ground. The live search evaluates it like its own
     paths; nothing of its z is reused. ``name`` is the planner, ``limit`` [s] its time (its cap
     with a ``budget`` of work units), ``seed`` OMPL's seed."""
-    try:
-        warm = plan(dataclasses.replace(scenario, stability="table", budget=None), planner=name, time_limit=limit,
-                    seed=seed, budget=budget)
-    except GrasplessError:  # the table refuses the start or the goal (on terrain): no warm start
-        return [], 0
+    warm = plan(dataclasses.replace(scenario, stability="table", budget=None), planner=name, time_limit=limit,
+                seed=seed, budget=budget)
     return ([warm.search.states] if warm.solved else []), warm.work
 
 
