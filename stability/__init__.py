@@ -13,16 +13,17 @@ from .contacts import ContactKind, ContactPoint, PointContact, Representation, S
 from .directions import disturbance_directions, paper76, sphere, unit_directions
 from .errors import GrasplessError, SolverError
 from .backends.fast import FastEngine
-from .measure import METHODS, equilibrium, evaluate, threshold_along
+from .measure import METHODS, equilibrium, equilibrium_batch, evaluate, evaluate_batch, threshold_along
 from .pieces import MAX_PIECES, Pieces, TooManyPieces
 from .problem import Problem, mass_matrix
 from .problem_file import load_problem, problem_from_dict
 from .radius import RadiusResult, radius
-from .result import Result
+from .result import BatchResult, Result
 
 __all__ = [
     "MAX_PIECES",
     "METHODS",
+    "BatchResult",
     "ContactKind",
     "ContactPoint",
     "FastEngine",
@@ -38,7 +39,9 @@ __all__ = [
     "TooManyPieces",
     "disturbance_directions",
     "equilibrium",
+    "equilibrium_batch",
     "evaluate",
+    "evaluate_batch",
     "evaluate_many",
     "load_problem",
     "mass_matrix",

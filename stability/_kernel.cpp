@@ -21,6 +21,10 @@ PYBIND11_MODULE(_kernel, mod) {
            py::arg("threshold"), py::arg("per_direction"), py::arg("chain"), py::arg("fallback"), py::arg("progress"))
       .def("equilibrium", &Kernel::equilibrium, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
            py::arg("fallback"))
+      .def("batch", &Kernel::batch, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
+           py::arg("thresholds"), py::arg("chain"), py::arg("equilibrium_only"), py::arg("fallback"))
+      .def("current_rhs", &Kernel::current_rhs)
+      .def("held_points", &Kernel::held_points)
       .def("intervals", &Kernel::intervals, py::arg("at"), py::arg("rhs"), py::arg("rays"), py::arg("factors"),
            py::arg("pieces"), py::arg("held"), py::arg("fallback"));
   mod.def("independent_bases", &independent_bases, py::arg("vectors"), py::arg("rank"), py::arg("tol"),

@@ -13,8 +13,8 @@ from .directions import sqrt_psd
 from .errors import GrasplessError
 from .pieces import MAX_PIECES, Pieces, check_max_pieces
 from .problem import Problem, check_problem
-from .result import Result
-from .validation import check_array, check_choice, check_flag, check_threshold
+from .result import BatchResult, Result
+from .validation import check_array, check_choice, check_flag, check_threshold, check_wrenches
 
 #: Relative tolerance of threshold queries: z >= t (1 - 1e-9) counts as z >= t.
 THRESHOLD_RTOL = 1e-9
@@ -35,6 +35,37 @@ def equilibrium(problem: Problem, *, pieces: Pieces | str | None = None, max_pie
     check_problem(problem)
     return fast.equilibrium(problem, pieces=problem.pieces if pieces is None else Pieces.parse(pieces),
                             max_pieces=check_max_pieces(max_pieces))
+
+
+def evaluate_batch(problem: Problem, known_wrenches: Any, *, pieces: Pieces | str | None = None,
+                   threshold: float | None = None, max_pieces: int = MAX_PIECES) -> BatchResult:
+    """z of ``problem`` under each row of ``known_wrenches`` (B, 6) [N, N·m] (gravity at B
+    orientations, B pusher forces) in one call of the compiled kernel, as arrays
+    (:class:`stability.BatchResult`).
+
+    Row b is answered as ``evaluate(problem.with_known_wrench(known_wrenches[b]))`` would be,
+    on the fast path's engine after the rows before it: the same contacts, twist, inertia and
+    directions, one LP matrix, its bases and certificates carried from row to row. ``pieces``,
+    ``threshold`` (each row's "z >= threshold?", up to a relative 1e-9) and ``max_pieces`` are as
+    for :func:`evaluate`.
+    """
+    check_problem(problem)
+    rule = problem.pieces if pieces is None else Pieces.parse(pieces)
+    threshold = check_threshold(threshold)
+    query = None if threshold is None else threshold - THRESHOLD_RTOL * abs(threshold)
+    return fast.evaluate_batch(problem, check_wrenches(known_wrenches), pieces=rule, threshold=query,
+                               max_pieces=check_max_pieces(max_pieces))
+
+
+def equilibrium_batch(problem: Problem, known_wrenches: Any, *, pieces: Pieces | str | None = None,
+                      max_pieces: int = MAX_PIECES) -> np.ndarray:
+    """:func:`equilibrium` of ``problem`` under each row of ``known_wrenches`` (B, 6) [N, N·m] in one
+    kernel call: a (B,) bool array, row b the answer for ``problem.with_known_wrench(known_wrenches[b])``.
+    ``pieces`` and ``max_pieces`` are as for :func:`evaluate`."""
+    check_problem(problem)
+    return fast.equilibrium_batch(problem, check_wrenches(known_wrenches),
+                                  pieces=problem.pieces if pieces is None else Pieces.parse(pieces),
+                                  max_pieces=check_max_pieces(max_pieces))
 
 
 def evaluate(

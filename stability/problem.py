@@ -122,6 +122,26 @@ class Problem:
         #: How many C_env contact points were identical to an earlier one and merged into it.
         object.__setattr__(self, "merged_points", skipped + merged)
         object.__setattr__(self, "memo", {})  # derived data that backends compute once per problem
+        # Derived data of the layout (M, contacts, twist, directions: everything but the known
+        # wrench), which the problems of with_known_wrench share: the backends' content keys and
+        # LP matrices are computed once per layout.
+        object.__setattr__(self, "layout_memo", {})
+
+    def with_known_wrench(self, known_wrench: Any) -> Problem:
+        """This problem under another known wrench Q_known [N, N·m] (6,) (gravity at another
+        orientation, a pusher's force): the inertia, contacts, twist and directions are this
+        problem's, already checked and resolved, so only ``known_wrench`` is checked; the two
+        share what the backends derive from the layout (content keys, LP matrices)."""
+        return self._with_known(check_vector(known_wrench, "known_wrench", 6))
+
+    def _with_known(self, known_wrench: np.ndarray) -> Problem:
+        """:meth:`with_known_wrench` of a checked float64 (6,) array, taken as is (not copied)."""
+        out = object.__new__(Problem)
+        state = dict(self.__dict__)
+        state["known_wrench"] = known_wrench
+        state["memo"] = {}
+        out.__dict__.update(state)
+        return out
 
     @classmethod
     def from_inertia(cls, mass: float, inertia: Any, known_wrench: Any, **kwargs: Any) -> Problem:

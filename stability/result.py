@@ -34,6 +34,27 @@ def z_from_json(value: float | str | None) -> float | None:
 
 
 @dataclass(frozen=True, eq=False)
+class BatchResult:
+    """What :func:`stability.evaluate_batch` answers for B known wrenches of one layout, row by row.
+
+    ``z`` (B,) is each row's z (nan where infeasible; inf where unbounded); under a threshold it is
+    exact only where ``exact`` says so, else a bound that answered the query: at most z when
+    ``meets_threshold`` is False, at least the threshold when True. ``feasible`` (B,) is whether the
+    undisturbed motion is possible; ``meets_threshold`` (B,) is None without a threshold;
+    ``lp_solves`` counts the kernel's LPs over the whole batch.
+    """
+
+    z: np.ndarray
+    feasible: np.ndarray
+    exact: np.ndarray
+    meets_threshold: np.ndarray | None
+    lp_solves: int
+
+    def __len__(self) -> int:
+        return len(self.z)
+
+
+@dataclass(frozen=True, eq=False)
 class Result:
     """The stability measure z of a problem and how it was reached.
 

@@ -40,8 +40,8 @@ from ..internal_force import InternalForceCheck
 from ..pieces import (MAX_PIECES, Pieces, TooManyPieces, check_max_pieces, independent_bases, normal_wrenches,
                       rigid_basis, union_matrix)
 from ..problem import Problem, check_problem
-from ..result import Result, summarize
-from ..validation import check_flag, check_integer, check_threshold
+from ..result import BatchResult, Result, summarize
+from ..validation import check_flag, check_integer, check_threshold, check_wrenches
 from ..scaling import LpScaling, normalize_columns
 
 #: [s] An evaluation shows a progress bar (``progress=True``) once it has taken this long.
@@ -55,6 +55,7 @@ class _Geometry:
     members: np.ndarray  # (P, w): each piece's contact points
     n_env: int
     kernel: _kernel.Kernel
+    _admitted: dict = dataclasses.field(default_factory=dict)  # admissible indices' bytes -> piece tuples
 
     @classmethod
     def build(cls, points: list[ContactPoint], lever: float, m: int, slices: list[slice], n_dir: int,
@@ -73,6 +74,17 @@ class _Geometry:
     def piece_columns(self, j: int) -> np.ndarray:
         return self.kernel.piece_columns(j)
 
+    def admissible_pieces(self, admissible: np.ndarray) -> list[tuple[int, ...]]:
+        """The contact points of the pieces ``admissible`` (indices), as a Result lists them;
+        the last few sets asked for are kept (consecutive states admit the same pieces)."""
+        key = admissible.tobytes()
+        hit = self._admitted.get(key)
+        if hit is None:
+            if len(self._admitted) >= 16:
+                self._admitted.clear()
+            hit = self._admitted[key] = [tuple(row) for row in self.members[admissible].tolist()]
+        return hit
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class _Lp:
@@ -82,22 +94,27 @@ class _Lp:
     torque_rows: np.ndarray  # (r,): the scaling of the force fingers' torque rows
     slices: list[slice]
     structure: bytes  # what the pieces depend on (see _structure_key)
+    torque: np.ndarray  # (r,): the force fingers' torques τ, scaled by torque_rows
+    torque_list: list = dataclasses.field(default_factory=list)  # torque as floats
 
     @classmethod
     def build(cls, points: list[ContactPoint], lever: float) -> _Lp:
         a, _, slices = union_matrix(points)
         scaling = LpScaling.for_problem(points, lever, np.zeros(6))
         at = np.ascontiguousarray(normalize_columns(scaling.rows(a)).T)
-        return cls(at, scaling.torque_rows, slices, _structure_key(points))
+        tau = [p.torque for p in points if not p.in_env]
+        torque = np.concatenate(tau) * scaling.torque_rows if tau else np.zeros(0)
+        return cls(at, scaling.torque_rows, slices, _structure_key(points), torque, torque.tolist())
 
 
 def _content_key(points: list[ContactPoint], lever: float) -> bytes:
-    """Everything the LP matrix depends on: two problems with the same key share it."""
+    """Everything the LP data depend on (the matrix and the torques τ): two problems with the
+    same key share them."""
     parts = [np.float64(lever).tobytes()]
     for p in points:
         parts += (b"e" if p.in_env else b"f", p.p_in_object.tobytes(), p.normal.tobytes(), p.edges.tobytes())
         if p.jacobian is not None:
-            parts.append(p.jacobian.tobytes())
+            parts += (p.jacobian.tobytes(), p.torque.tobytes())
     return b"".join(parts)
 
 
@@ -179,6 +196,17 @@ class FastEngine:
                 self._lps.popitem(last=False)
         return lp
 
+    def _layout(self, problem: Problem) -> tuple[tuple[ContactPoint, ...], _Lp,
+                                                 tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The contact points, LP data and rays of ``problem``'s layout, looked up once per layout:
+        the problems of :meth:`Problem.with_known_wrench` share them (``layout_memo``)."""
+        memo = problem.layout_memo
+        hit = memo.get("fast")
+        if hit is None:
+            points = problem.contact_points()
+            hit = memo["fast"] = (tuple(points), self._lp(points, problem.lever_scale), self._rays(problem))
+        return hit
+
     def _rays(self, problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The directions l_i [N, N·m] and their unit-free rays and factors c_i."""
         key = _directions_key(problem.directions, problem.mass_matrix, problem.lever_scale)
@@ -229,22 +257,16 @@ class FastEngine:
         call = self._prepared(problem, rule, max_pieces)
         return bool(call.geo.kernel.equilibrium(call.at, call.rhs, call.rays, call.factors, call.fallback))
 
-    def _prepared(self, problem: Problem, rule: Pieces, max_pieces: int) -> _Call:
-        """What an evaluation of ``problem`` under ``rule`` needs: its contact points, directions,
-        unit-free rays and factors, the LP's matrix ``at``, the scaled rhs and its scale, the
-        geometry (cached per contact structure, number of directions and rule) and the kernel's
-        HiGHS fallback."""
-        points = problem.contact_points()
-        directions, rays, factors = self._rays(problem)
-        lp = self._lp(points, problem.lever_scale)
-        at = lp.at
-        rhs, s = _scaled_rhs(problem, points, lp)
+    def _geometry(self, points: list[ContactPoint], lp: _Lp, lever: float, n_dir: int, rule: Pieces,
+                  max_pieces: int) -> _Geometry:
+        """The pieces and kernel of a contact structure under ``rule`` with ``n_dir`` directions,
+        cached; refuses more than ``max_pieces`` pieces."""
         # One kernel per rule: its kept bases and inequalities are its own, so that a rule's
         # values do not depend on what another rule evaluated before.
-        structure = lp.structure + len(directions).to_bytes(8, "little") + rule.value.encode()
+        structure = lp.structure + n_dir.to_bytes(8, "little") + rule.value.encode()
         geo = self._cache.get(structure)
         if geo is None:
-            geo = _Geometry.build(points, problem.lever_scale, len(rhs), lp.slices, len(directions), max_pieces, rule)
+            geo = _Geometry.build(points, lever, 6 + len(lp.torque), lp.slices, n_dir, max_pieces, rule)
             if self.max_iterations is not None:
                 geo.kernel.max_iterations = self.max_iterations
             self._cache[structure] = geo
@@ -254,6 +276,63 @@ class FastEngine:
             if len(geo.members) > max_pieces:  # built under a larger cap
                 raise TooManyPieces.found(len(geo.members), max_pieces, geo.n_env, 0, exact=True)
             self._cache.move_to_end(structure)
+        return geo
+
+    def evaluate_batch(self, problem: Problem, known_wrenches: np.ndarray, *, pieces: Pieces | str | None = None,
+                       threshold: float | None = None, max_pieces: int = MAX_PIECES) -> BatchResult:
+        """z of ``problem`` under each known wrench of ``known_wrenches`` (B, 6) [N, N·m] in one
+        kernel call, reusing this engine's caches: what :meth:`evaluate` of
+        ``problem.with_known_wrench(q)`` answers for each row in turn (see
+        :func:`stability.evaluate_batch`; ``pieces``, ``threshold`` and ``max_pieces`` as for
+        :meth:`evaluate`, ``threshold`` taken as given)."""
+        check_problem(problem)
+        return self._batch(problem, check_wrenches(known_wrenches), problem.pieces if pieces is None
+                           else Pieces.parse(pieces), check_threshold(threshold), check_max_pieces(max_pieces), False)
+
+    def equilibrium_batch(self, problem: Problem, known_wrenches: np.ndarray, *, pieces: Pieces | str | None = None,
+                          max_pieces: int = MAX_PIECES) -> np.ndarray:
+        """:meth:`equilibrium` of ``problem`` under each known wrench of ``known_wrenches`` (B, 6)
+        [N, N·m] in one kernel call: a (B,) bool array."""
+        check_problem(problem)
+        return self._batch(problem, check_wrenches(known_wrenches), problem.pieces if pieces is None
+                           else Pieces.parse(pieces), None, check_max_pieces(max_pieces), True).feasible
+
+    def _batch(self, problem: Problem, known_wrenches: np.ndarray, rule: Pieces, threshold: float | None,
+               max_pieces: int, equilibrium_only: bool) -> BatchResult:
+        """:meth:`evaluate_batch` (or, ``equilibrium_only``, the feasibility alone) on checked arguments."""
+        points, lp, (directions, rays, factors) = self._layout(problem)
+        at, lever = lp.at, problem.lever_scale
+        geo = self._geometry(points, lp, lever, len(directions), rule, max_pieces)
+        rows = np.empty((len(known_wrenches), 6 + len(lp.torque)))
+        rows[:, :3] = known_wrenches[:, :3]
+        rows[:, 3:6] = known_wrenches[:, 3:] / lever
+        rows[:, :6] *= -1.0
+        rows[:, 6:] = lp.torque
+        scales = np.abs(rows).max(axis=1) if len(rows) else np.zeros(0)
+        scales[scales == 0.0] = 1.0
+        rows /= scales[:, None]
+        kernel = geo.kernel
+
+        def fallback(kind: int, j: int, i: int) -> float:
+            return _highs_fallback(at[geo.piece_columns(j)].T, kernel.current_rhs(),
+                                   None if kind == EQUILIBRIUM else rays[i], kind)
+
+        limits = np.full(len(rows), math.nan) if threshold is None else threshold / scales
+        feasible, z, exact, meets, stats = kernel.batch(at, rows, rays, factors, limits, rule is Pieces.UNION,
+                                                         equilibrium_only, fallback)
+        self.last_stats = stats
+        return BatchResult(z=z * scales, feasible=feasible, exact=exact,
+                           meets_threshold=None if threshold is None else meets == 1, lp_solves=stats["lp_solves"])
+
+    def _prepared(self, problem: Problem, rule: Pieces, max_pieces: int) -> _Call:
+        """What an evaluation of ``problem`` under ``rule`` needs: its contact points, directions,
+        unit-free rays and factors, the LP's matrix ``at``, the scaled rhs and its scale, the
+        geometry (cached per contact structure, number of directions and rule) and the kernel's
+        HiGHS fallback."""
+        points, lp, (directions, rays, factors) = self._layout(problem)
+        at = lp.at
+        rhs, s = _scaled_rhs(problem.known_wrench, problem.lever_scale, lp)
+        geo = self._geometry(points, lp, problem.lever_scale, len(directions), rule, max_pieces)
 
         def fallback(kind: int, j: int, i: int) -> float:
             return _highs_fallback(at[geo.piece_columns(j)].T, rhs, None if kind == EQUILIBRIUM else rays[i], kind)
@@ -287,9 +366,9 @@ class FastEngine:
             values,
             directions,
             points,
-            [tuple(row) for row in geo.members[admissible].tolist()],
+            geo.admissible_pieces(admissible),
             len(geo.members),
-            InternalForceCheck(tuple(points)),
+            InternalForceCheck(points),
             "fast",
             solves,
             exact=exact,
@@ -303,15 +382,14 @@ class FastEngine:
         return _thresholded(result, threshold, meets, False, float(np.nanmin(values)))
 
 
-def _scaled_rhs(problem: Problem, points: list[ContactPoint], lp: _Lp) -> tuple[np.ndarray, float]:
+def _scaled_rhs(known_wrench: np.ndarray, lever: float, lp: _Lp) -> tuple[np.ndarray, float]:
     """The right-hand side [−Q_known; τ], scaled as the matrix (stability.scaling), over its size s; and s."""
-    tau = [p.torque for p in points if not p.in_env]
-    rhs = np.concatenate([-problem.known_wrench, *tau]) if tau else -problem.known_wrench
-    rhs[3:6] /= problem.lever_scale
-    rhs[6:] *= lp.torque_rows
-    s = float(np.abs(rhs).max())
-    s = s if s > 0.0 else 1.0
-    return rhs / s, s
+    fx, fy, fz, mx, my, mz = known_wrench.tolist()  # plain floats: six numbers cost less than numpy calls
+    rhs = [-fx, -fy, -fz, -mx / lever, -my / lever, -mz / lever, *lp.torque_list]
+    s = max(map(abs, rhs))
+    if s > 0.0:
+        return np.array([v / s for v in rhs]), s
+    return np.array(rhs), 1.0
 
 
 class PieceRays:
@@ -330,7 +408,7 @@ class PieceRays:
         points = problem.contact_points()
         lp = _Lp.build(points, problem.lever_scale)
         self._at = lp.at
-        self._rhs, self._scale = _scaled_rhs(problem, points, lp)
+        self._rhs, self._scale = _scaled_rhs(problem.known_wrench, problem.lever_scale, lp)
         geo = _Geometry.build(points, problem.lever_scale, len(self._rhs), lp.slices, 1, max_pieces, self.rule)
         self._kernel = geo.kernel
         self._columns = geo.piece_columns
@@ -432,3 +510,16 @@ def evaluate(
     """
     return _DEFAULT._evaluate(problem, None if pieces is None else Pieces.parse(pieces), threshold, per_direction,
                               max_pieces, progress)
+
+
+def evaluate_batch(problem: Problem, known_wrenches: np.ndarray, *, pieces: Pieces, threshold: float | None,
+                   max_pieces: int) -> BatchResult:
+    """:meth:`FastEngine.evaluate_batch` on the process's default engine, its arguments (``problem``,
+    ``known_wrenches``, ``pieces``, ``threshold``, ``max_pieces``) already checked."""
+    return _DEFAULT._batch(problem, known_wrenches, pieces, threshold, max_pieces, False)
+
+
+def equilibrium_batch(problem: Problem, known_wrenches: np.ndarray, *, pieces: Pieces, max_pieces: int) -> np.ndarray:
+    """:meth:`FastEngine.equilibrium_batch` on the process's default engine, its arguments
+    (``problem``, ``known_wrenches``, ``pieces``, ``max_pieces``) already checked."""
+    return _DEFAULT._batch(problem, known_wrenches, pieces, None, max_pieces, True).feasible

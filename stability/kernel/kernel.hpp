@@ -26,6 +26,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -178,14 +179,110 @@ class Kernel {
                    py::array_t<double, py::array::c_style | py::array::forcecast> factors, py::object fallback) {
     load(at, rhs, rays, factors, fallback, py::none());
     const Release release{this};
-    std::vector<int> vars;
-    if (held_ >= 0 && held_ < n_pieces_ && holds(held_, vars)) return true;
-    for (int j = 0; j < n_pieces_; ++j)
-      if (j != held_ && holds(j, vars)) {
-        held_ = j;
-        return true;
+    return any_holds();
+  }
+
+  // Many right-hand sides of one layout (rows of ``rhs``, B x m, each unit-free as evaluate's) in
+  // one call, each answered as evaluate (or equilibrium, ``equilibrium_only``) would answer it
+  // alone after the rows before it: the kept bases, inequalities and Farkas rays carry from one
+  // row to the next; ``thresholds`` (B,) are the rows' (nan: none). Returns (feasible (B,), z (B,):
+  // the least value over the directions, nan where infeasible, a bound where a threshold query
+  // stopped short, exact (B,): whether
+  // z is the value itself, meets (B,): 1 / 0 under a threshold, -1 without, stats). The fallback
+  // reads the row being solved from current_rhs().
+  py::tuple batch(py::array_t<double, py::array::c_style | py::array::forcecast> at,
+                  py::array_t<double, py::array::c_style | py::array::forcecast> rhs,
+                  py::array_t<double, py::array::c_style | py::array::forcecast> rays,
+                  py::array_t<double, py::array::c_style | py::array::forcecast> factors,
+                  py::array_t<double, py::array::c_style | py::array::forcecast> thresholds, bool chain,
+                  bool equilibrium_only, py::object fallback) {
+    if (rhs.ndim() != 2 || rhs.shape(1) != m_) throw std::invalid_argument("kernel: rhs rows of the wrong shape");
+    const py::ssize_t count = rhs.shape(0);
+    if (thresholds.size() != count) throw std::invalid_argument("kernel: one threshold per rhs row");
+    for (py::ssize_t k = 0; k < rhs.size(); ++k)
+      if (!std::isfinite(rhs.data()[k])) throw std::invalid_argument("kernel: rhs must be finite");
+    py::array_t<bool> feasible(count), exact(count);
+    py::array_t<double> z(count);
+    py::array_t<signed char> meets(count);
+    bool* f = feasible.mutable_data();
+    bool* e = exact.mutable_data();
+    double* v = z.mutable_data();
+    signed char* t = meets.mutable_data();
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::vector<double> values(n_dir_);
+    std::unique_ptr<bool[]> ex(new bool[n_dir_]);
+    for (py::ssize_t b = 0; b < count; ++b) {
+      const double* row = rhs.data() + b * m_;
+      if (b == 0) {
+        py::array_t<double> first(m_);
+        std::copy(row, row + m_, first.mutable_data());
+        load(at, first, rays, factors, fallback, py::none());
+      } else {
+        load_rhs(row);
       }
-    return false;
+      const Release release{this, b + 1 == count};
+      v[b] = nan, e[b] = false, t[b] = -1;
+      if (equilibrium_only) {
+        f[b] = any_holds();
+        continue;
+      }
+      std::vector<int> admissible = admissibility();
+      set_others(admissible, chain);
+      f[b] = !admissible.empty();
+      if (!f[b]) continue;
+      const double limit = thresholds.data()[b];
+      t[b] = static_cast<signed char>(search(admissible, limit, false, values.data(), ex.get()));
+      // As evaluate's Result: without a threshold z is the least exact value (the search proved
+      // the others at least that); under one, the least value, exact only if all are.
+      double least = INF, least_exact = INF;
+      bool all = true, any = false, any_exact = false;
+      for (int i = 0; i < n_dir_; ++i) {
+        if (std::isnan(values[i])) {
+          all = all && ex[i];
+          continue;
+        }
+        least = std::min(least, values[i]), any = true;
+        if (ex[i]) least_exact = std::min(least_exact, values[i]), any_exact = true;
+        all = all && ex[i];
+      }
+      if (std::isnan(limit)) {
+        v[b] = any_exact ? least_exact : nan, e[b] = any_exact;
+      } else {
+        v[b] = all ? least_exact : (any ? least : nan), e[b] = all;
+      }
+    }
+    py::dict stats;
+    stats["lp_solves"] = solves_, stats["equilibrium_lps"] = eq_lps_, stats["ray_lps"] = solves_ - eq_lps_;
+    stats["certified_rays"] = certified_, stats["shared_certificates"] = shared_certificates_;
+    stats["iterations"] = iterations_, stats["fallbacks"] = fallbacks_;
+    return py::make_tuple(feasible, z, exact, meets, stats);
+  }
+
+  // The right-hand side being solved (what a fallback of batch() needs).
+  py::array_t<double> current_rhs() const {
+    py::array_t<double> out(m_);
+    std::copy(rhs_.begin(), rhs_.end(), out.mutable_data());
+    return out;
+  }
+
+  // The contact points of the basis that held the equilibrium at the last equilibrium() call
+  // (its columns' points, in order, each once; artificial and z columns left out): a superset
+  // of the points the equilibrium's weights use. Empty when no piece held or when the fallback
+  // (not a kept basis) answered.
+  py::array_t<int> held_points() const {
+    std::vector<int> out;
+    if (held_ >= 0 && held_ < n_pieces_) {
+      for (int c : pieces_[held_].eq) {
+        if (c < 0) continue;
+        int q = static_cast<int>(std::upper_bound(point_starts_.begin(), point_starts_.end(), c) -
+                                 point_starts_.begin()) - 1;
+        if (std::find(out.begin(), out.end(), q) == out.end()) out.push_back(q);
+      }
+      std::sort(out.begin(), out.end());
+    }
+    py::array_t<int> arr(static_cast<py::ssize_t>(out.size()));
+    std::copy(out.begin(), out.end(), arr.mutable_data());
+    return arr;
   }
 
   // The interval [a_ij, b_ij] (LP units times c_i; nan, nan where the ray misses the piece) of
@@ -228,6 +325,30 @@ class Kernel {
   }
 
  private:
+  bool any_holds() {
+    std::vector<int> vars;
+    if (held_ >= 0 && held_ < n_pieces_ && holds(held_, vars)) return true;
+    for (int j = 0; j < n_pieces_; ++j)
+      if (j != held_ && holds(j, vars)) {
+        held_ = j;
+        return true;
+      }
+    held_ = -1;
+    return false;
+  }
+
+  // A new right-hand side (m values, unit-free) under the loaded A and rays.
+  void load_rhs(const double* rhs) {
+    for (auto& w : winners_) w.z = -INF;
+    rhs_.assign(rhs, rhs + m_);
+    rhs_scale_ = 1.0;
+    for (double v : rhs_) rhs_scale_ = std::max(rhs_scale_, std::fabs(v));
+    for (auto& f : shared_) {
+      f.yr = 0.0;
+      for (int r = 0; r < m_; ++r) f.yr += f.y[r] * rhs_[r];
+    }
+  }
+
   // The inputs of one call; a new A or new rays invalidate the kept inverses (version_).
   void load(const py::array_t<double, py::array::c_style | py::array::forcecast>& at,
             const py::array_t<double, py::array::c_style | py::array::forcecast>& rhs,
@@ -258,20 +379,13 @@ class Kernel {
     if (rays_.size() != static_cast<size_t>(6 * n_dir_) ||
         std::memcmp(rays_.data(), rays.data(), sizeof(double) * 6 * n_dir_) != 0)
       ++version_;
-    for (auto& w : winners_) w.z = -INF;
-    rhs_.assign(rhs.data(), rhs.data() + m_);
-    rhs_scale_ = 1.0;
-    for (double v : rhs_) rhs_scale_ = std::max(rhs_scale_, std::fabs(v));
     rays_.assign(rays.data(), rays.data() + 6 * n_dir_);
     factors_.assign(factors.data(), factors.data() + n_dir_);
     fallback_ = fallback;
     progress_ = progress;
     solves_ = fallbacks_ = certified_ = eq_lps_ = shared_certificates_ = covered_ = chain_lps_ = 0;
     iterations_ = 0;
-    for (auto& f : shared_) {
-      f.yr = 0.0;
-      for (int r = 0; r < m_; ++r) f.yr += f.y[r] * rhs_[r];
-    }
+    load_rhs(rhs.data());
   }
 
   int m_, n_, n_dir_, n_pieces_, width_ = 0;
@@ -304,7 +418,9 @@ class Kernel {
   // Python's collector cannot see (every evicted kernel leaked, about 1.6 MB each on 26 contacts).
   struct Release {
     Kernel* kernel;
+    bool last = true;  // false inside a batch: the rows after this one still need them
     ~Release() {
+      if (!last && !std::uncaught_exceptions()) return;
       kernel->fallback_ = py::none();
       kernel->progress_ = py::none();
     }
