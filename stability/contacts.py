@@ -114,6 +114,7 @@ class PointContact:
         elif self.jacobian is not None or self.torque is not None:
             name = "jacobian" if self.jacobian is not None else "torque"
             raise GrasplessError(f"Expected no {name} on a {self.kind.value} contact (force_finger only)", name)
+        _freeze(self, ("p_in_object", "normal", "sliding_velocity", "jacobian", "torque"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,6 +169,16 @@ class SurfaceContact:
         from .surfaces import polygon_frame
 
         object.__setattr__(self, "frame", polygon_frame(poly, self.normal))
+        _freeze(self, ("polygon", "normal", "relative_twist"))
+
+
+def _freeze(contact: object, names: tuple[str, ...]) -> None:
+    """Make the contact's checked arrays read-only: a contact is immutable, and problems built
+    from the same contact objects share what they resolve from them (stability.problem)."""
+    for name in names:
+        value = getattr(contact, name)
+        if value is not None:
+            value.setflags(write=False)
 
 
 @dataclass(frozen=True, eq=False)

@@ -190,6 +190,33 @@ def independent_bases(vectors: np.ndarray, limit: int | None = None) -> np.ndarr
     return found.astype(np.intp)
 
 
+def extends_to_basis(vectors: np.ndarray, chosen: list[int]) -> bool:
+    """Whether the rows ``chosen`` of ``vectors`` extend to one of the bases that
+    :func:`independent_bases` lists: a maximal independent set of the rows whose smallest singular
+    value exceeds the same strict tolerance. The rows of a pivoted QR of what the chosen rows leave
+    unexplained complete them; the set found is then checked by its singular values, so that a
+    True is exact and a False only means "not shown" (the caller enumerates the bases)."""
+    import scipy.linalg  # here: only an equilibrium query needs it
+
+    if not len(vectors):
+        return not chosen
+    strict = rank_tolerance(vectors)
+    sigma = np.linalg.svd(vectors, compute_uv=False)
+    rank = int((sigma > strict).sum())
+    if len(chosen) > rank:
+        return False
+    basis = list(chosen)
+    if len(basis) < rank:
+        rest = [k for k in range(len(vectors)) if k not in set(chosen)]
+        residual = vectors[rest]
+        if chosen:
+            q, _ = np.linalg.qr(vectors[chosen].T)
+            residual = residual - (residual @ q) @ q.T
+        _, _, pivots = scipy.linalg.qr(residual.T, mode="economic", pivoting=True)
+        basis += [rest[k] for k in pivots[:rank - len(chosen)]]
+    return len(basis) == rank and bool(np.linalg.svd(vectors[basis], compute_uv=False).min() > strict)
+
+
 def rigid_basis(points: list[ContactPoint]) -> tuple[int, ...]:
     """The one "basis" of ``pieces = "rigid"``: every C_env point (indices in the order they
     appear among the C_env points of ``points``), so that the single piece is the Minkowski sum

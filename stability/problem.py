@@ -47,6 +47,46 @@ def _check_conditioning(lever: float, mass_matrix: np.ndarray) -> None:
         _CONDITIONED.put(key, None)
 
 
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    """What a problem resolves from everything but its known wrench, kept for the next problem
+    built from the same contact objects (which it holds, so that their ids stay theirs)."""
+
+    contacts: tuple
+    surfaces: tuple
+    points: tuple[ContactPoint, ...]
+    lever: float  # [m]
+    merged: int
+    memo: dict
+
+
+#: Layouts resolved before (:func:`_layout_key`): a planner or a user's loop builds one problem per
+#: state from the same contacts (gravity, or a pusher's force, turning), and resolving them (cone
+#: edges, representative points, the checks) costs far more than the problem's other fields.
+_LAYOUTS: BoundedCache[_Layout] = BoundedCache(1024)
+
+
+def clear_layouts() -> None:
+    """Forget the layouts resolved before: the next problem resolves its contacts anew (a cold
+    start, as in a fresh process)."""
+    _LAYOUTS.clear()
+
+
+def _layout_key(problem: Problem) -> tuple:
+    """What a problem's contact points depend on: its contact objects (immutable, their arrays
+    read-only: the same objects are the same contacts), the bits of its twist and inertia, and
+    its directions."""
+    spec = problem.directions
+    if isinstance(spec, np.ndarray):
+        spec = (spec.shape, spec.tobytes())
+    elif isinstance(spec, dict):
+        spec = tuple(sorted((k, v if isinstance(v, int) else repr(v)) for k, v in spec.items()))
+    elif not isinstance(spec, str):
+        spec = repr(spec)
+    return (tuple(map(id, problem.contacts)), tuple(map(id, problem.surfaces)), problem.twist.tobytes(),
+            problem.mass_matrix.tobytes(), spec)
+
+
 def check_problem(value: Any, field: str = "problem") -> Problem:
     """``value`` as a :class:`Problem` (it checked itself when built); anything else raises
     :class:`GrasplessError` naming the field ``field``."""
@@ -99,12 +139,31 @@ class Problem:
         object.__setattr__(self, "surfaces", tuple(check_list(self.surfaces, "surfaces", "SurfaceContact")))
         for name, items, cls in (("contacts", self.contacts, PointContact), ("surfaces", self.surfaces, SurfaceContact)):
             for i, item in enumerate(items):
-                if not isinstance(item, cls):
+                if type(item) is not cls and not isinstance(item, cls):
                     raise GrasplessError(f"Expected a {cls.__name__}, got {type(item).__name__}", f"{name}[{i}]")
-        if isinstance(self.directions, np.ndarray):
-            object.__setattr__(self, "directions", self.directions.copy())
-        unit_directions(self.directions)  # validate now, not at the first evaluation
+        spec = self.directions
+        if isinstance(spec, np.ndarray):
+            object.__setattr__(self, "directions", spec.copy())
+        if not (type(spec) is str and spec == "paper76"):
+            unit_directions(self.directions)  # validate now, not at the first evaluation
         object.__setattr__(self, "pieces", Pieces.parse(self.pieces))
+        key = _layout_key(self)
+        layout = _LAYOUTS.get(key)
+        if layout is None:
+            layout = _LAYOUTS.put(key, self._layout())
+        object.__setattr__(self, "_points", layout.points)
+        #: [m] The farthest contact point from the COM: the length the LPs are made unit-free with.
+        object.__setattr__(self, "lever_scale", layout.lever)
+        #: How many C_env contact points were identical to an earlier one and merged into it.
+        object.__setattr__(self, "merged_points", layout.merged)
+        object.__setattr__(self, "memo", {})  # derived data that backends compute once per problem
+        # Derived data of the layout (M, contacts, twist, directions: everything but the known
+        # wrench), shared by every problem of the same layout (the same contact objects: see
+        # _layout_key): the backends' content keys and LP matrices are computed once per layout.
+        object.__setattr__(self, "layout_memo", layout.memo)
+
+    def _layout(self) -> _Layout:
+        """The contact points of this problem's contacts, surfaces and twist, resolved and checked."""
         # The farthest contact from the COM: representative points lie in their polygons, so the
         # contacts and the polygons' vertices bound every contact point.
         reach = max(
@@ -116,16 +175,7 @@ class Problem:
         points, merged = _merge_duplicates(points)
         lever = lever_scale(reach, self.mass_matrix)
         _check_conditioning(lever, self.mass_matrix)
-        object.__setattr__(self, "_points", tuple(points))
-        #: [m] The farthest contact point from the COM: the length the LPs are made unit-free with.
-        object.__setattr__(self, "lever_scale", lever)
-        #: How many C_env contact points were identical to an earlier one and merged into it.
-        object.__setattr__(self, "merged_points", skipped + merged)
-        object.__setattr__(self, "memo", {})  # derived data that backends compute once per problem
-        # Derived data of the layout (M, contacts, twist, directions: everything but the known
-        # wrench), which the problems of with_known_wrench share: the backends' content keys and
-        # LP matrices are computed once per layout.
-        object.__setattr__(self, "layout_memo", {})
+        return _Layout(self.contacts, self.surfaces, tuple(points), lever, skipped + merged, {})
 
     def with_known_wrench(self, known_wrench: Any) -> Problem:
         """This problem under another known wrench Q_known [N, N·m] (6,) (gravity at another

@@ -51,6 +51,12 @@ def check_array(value: Any, field: str, shape: tuple[int | None, ...], what: str
     dotted path of the field, named by the :class:`GrasplessError`; ``what`` is how the messages
     call the expected value (``"an array"``, the default, ``"a matrix"``, ...).
     """
+    if (type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == len(shape)
+            and all(want is None or got == want for got, want in zip(value.shape, shape))):
+        # The common case, a float64 array of the right shape: the same checks, no conversion.
+        if value.size and not (np.isfinite(value).all() and np.abs(value).max() <= MAX_MAGNITUDE):
+            return check_array(value.tolist(), field, shape, what)  # the general path's message
+        return value.copy()
     if isinstance(value, (str, bytes, dict)) or value is None:
         raise GrasplessError(f"Expected {what} with shape {_shape_str(shape)}, got {type(value).__name__}", field)
     if isinstance(value, (list, tuple)) and _has_bool(value):

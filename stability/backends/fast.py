@@ -37,9 +37,9 @@ from ..contacts import ContactPoint
 from ..directions import disturbance_directions, sqrt_psd
 from ..errors import SolverError
 from ..internal_force import InternalForceCheck
-from ..pieces import (MAX_PIECES, Pieces, TooManyPieces, check_max_pieces, independent_bases, normal_wrenches,
-                      rigid_basis, union_matrix)
-from ..problem import Problem, check_problem
+from ..pieces import (MAX_PIECES, Pieces, TooManyPieces, check_max_pieces, extends_to_basis, independent_bases,
+                      normal_wrenches, rigid_basis, union_matrix)
+from ..problem import Problem, check_problem, clear_layouts
 from ..result import BatchResult, Result, summarize
 from ..validation import check_flag, check_integer, check_threshold, check_wrenches
 from ..scaling import LpScaling, normalize_columns
@@ -96,6 +96,8 @@ class _Lp:
     structure: bytes  # what the pieces depend on (see _structure_key)
     torque: np.ndarray  # (r,): the force fingers' torques τ, scaled by torque_rows
     torque_list: list = dataclasses.field(default_factory=list)  # torque as floats
+    env_index: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.intp))  # per point: C_env index, -1
+    n_env: int = 0  # C_env points
 
     @classmethod
     def build(cls, points: list[ContactPoint], lever: float) -> _Lp:
@@ -104,7 +106,10 @@ class _Lp:
         at = np.ascontiguousarray(normalize_columns(scaling.rows(a)).T)
         tau = [p.torque for p in points if not p.in_env]
         torque = np.concatenate(tau) * scaling.torque_rows if tau else np.zeros(0)
-        return cls(at, scaling.torque_rows, slices, _structure_key(points), torque, torque.tolist())
+        in_env = np.array([p.in_env for p in points], dtype=bool)
+        env_index = np.where(in_env, np.cumsum(in_env) - 1, -1)
+        return cls(at, scaling.torque_rows, slices, _structure_key(points), torque, torque.tolist(), env_index,
+                   int(in_env.sum()))
 
 
 def _content_key(points: list[ContactPoint], lever: float) -> bytes:
@@ -136,6 +141,13 @@ def _structure_key(points: list[ContactPoint]) -> bytes:
         parts.append(p.normal_wrench)
     return np.concatenate(parts).tobytes() if parts else b""
 
+
+#: At most this many C_env points, an equilibrium query tries the pieces (at most C(6, 3) = 20 of
+#: them) rather than the rigid LP first: its basis often uses dependent points (4 corners of a face).
+FEW_POINTS = 6
+
+#: The direction of the kernels that answer equilibria alone (never used: no ray LP is solved).
+_ONE_RAY, _ONE_FACTOR = np.eye(6)[:1].copy(), np.ones(1)
 
 #: Largest ``max_iterations`` of a :class:`FastEngine` (2^31 - 1: the kernel's C int).
 MAX_ITERATIONS = 2**31 - 1
@@ -203,8 +215,17 @@ class FastEngine:
         memo = problem.layout_memo
         hit = memo.get("fast")
         if hit is None:
+            points, lp = self._points_lp(problem)
+            hit = memo["fast"] = (points, lp, self._rays(problem))
+        return hit
+
+    def _points_lp(self, problem: Problem) -> tuple[tuple[ContactPoint, ...], _Lp]:
+        """:meth:`_layout` without the rays (what an equilibrium needs)."""
+        memo = problem.layout_memo
+        hit = memo.get("fast_lp")
+        if hit is None:
             points = problem.contact_points()
-            hit = memo["fast"] = (tuple(points), self._lp(points, problem.lever_scale), self._rays(problem))
+            hit = memo["fast_lp"] = (tuple(points), self._lp(points, problem.lever_scale))
         return hit
 
     def _rays(self, problem: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -253,9 +274,49 @@ class FastEngine:
                                  check_max_pieces(max_pieces))
 
     def _equilibrium(self, problem: Problem, rule: Pieces, max_pieces: int) -> bool:
-        """:meth:`equilibrium` on checked arguments."""
-        call = self._prepared(problem, rule, max_pieces)
-        return bool(call.geo.kernel.equilibrium(call.at, call.rhs, call.rays, call.factors, call.fallback))
+        """:meth:`equilibrium` on checked arguments.
+
+        Where this engine has evaluated the layout under ``rule`` its kernel answers, from its kept
+        bases. Otherwise no direction is computed: one LP over every contact (the rigid piece)
+        answers first. Infeasible there, no piece holds (each piece's cone lies in it). Feasible,
+        the points of its basis, if their normal wrenches are independent, extend to a basis of
+        the matroid: a piece, which holds with the same weights. Only when neither settles it are
+        the pieces enumerated (and refused past ``max_pieces``)."""
+        if "fast" in problem.layout_memo:  # evaluated before: the rule's own kernel, if kept
+            points, lp, (directions, rays, factors) = self._layout(problem)
+            structure = lp.structure + len(directions).to_bytes(8, "little") + rule.value.encode()
+            if structure in self._cache:
+                call = self._prepared(problem, rule, max_pieces)
+                return bool(call.geo.kernel.equilibrium(call.at, call.rhs, call.rays, call.factors, call.fallback))
+        points, lp = self._points_lp(problem)
+        lever = problem.lever_scale
+        rhs, _ = _scaled_rhs(problem.known_wrench, lever, lp)
+        if rule is not Pieces.RIGID and lp.n_env <= FEW_POINTS:  # few pieces: try them
+            return self._held(points, lp, lever, rule, max_pieces, rhs) is not None
+        held = self._held(points, lp, lever, Pieces.RIGID, 1, rhs)
+        if rule is Pieces.RIGID or held is None:
+            return held is not None
+        chosen = tuple(k for k in lp.env_index[held].tolist() if k >= 0)
+        extends = problem.layout_memo.setdefault("extends_to_basis", {})  # a function of the layout's normals
+        hit = extends.get(chosen)
+        if hit is None:
+            hit = extends[chosen] = held.size > 0 and extends_to_basis(normal_wrenches(points, lever), list(chosen))
+        return hit or self._held(points, lp, lever, rule, max_pieces, rhs) is not None
+
+    def _held(self, points: tuple[ContactPoint, ...], lp: _Lp, lever: float, rule: Pieces, max_pieces: int,
+              rhs: np.ndarray) -> np.ndarray | None:
+        """Whether some piece of ``rule`` holds the equilibrium of ``rhs`` (unit-free), on a kernel
+        of one dummy direction: None if none does, else the contact points (indices into
+        points) of the basis that held under ``"rigid"`` (empty: the fallback answered, or another rule)."""
+        geo = self._geometry(points, lp, lever, 1, rule, max_pieces)
+        at = lp.at
+
+        def fallback(kind: int, j: int, i: int) -> float:
+            return _highs_fallback(at[geo.piece_columns(j)].T, rhs, None, EQUILIBRIUM)
+
+        if not geo.kernel.equilibrium(at, rhs, _ONE_RAY, _ONE_FACTOR, fallback):
+            return None
+        return geo.kernel.held_points() if rule is Pieces.RIGID else np.zeros(0, np.intp)
 
     def _geometry(self, points: list[ContactPoint], lp: _Lp, lever: float, n_dir: int, rule: Pieces,
                   max_pieces: int) -> _Geometry:
@@ -292,7 +353,8 @@ class FastEngine:
     def equilibrium_batch(self, problem: Problem, known_wrenches: np.ndarray, *, pieces: Pieces | str | None = None,
                           max_pieces: int = MAX_PIECES) -> np.ndarray:
         """:meth:`equilibrium` of ``problem`` under each known wrench of ``known_wrenches`` (B, 6)
-        [N, N·m] in one kernel call: a (B,) bool array."""
+        [N, N·m] in one kernel call: a (B,) bool array (``pieces`` and ``max_pieces`` as for
+        :meth:`evaluate`)."""
         check_problem(problem)
         return self._batch(problem, check_wrenches(known_wrenches), problem.pieces if pieces is None
                            else Pieces.parse(pieces), None, check_max_pieces(max_pieces), True).feasible
@@ -495,8 +557,10 @@ def equilibrium(problem: Problem, *, pieces: Pieces | None = None, max_pieces: i
 
 
 def clear_caches() -> None:
-    """Make the process's default engine cold (a batch task that must not depend on earlier ones)."""
+    """Make the process's default engine cold, and forget the layouts problems resolved (a batch
+    task that must not depend on earlier ones)."""
     _DEFAULT.clear()
+    clear_layouts()
 
 
 def evaluate(
