@@ -102,9 +102,8 @@ def followed_twist(supports: list[Support], twist: np.ndarray, rotation: np.ndar
     normal (rows [n, p × n] · twist = 0), where it moves some point into one (across a ramp's foot);
     unchanged otherwise (sliding, or leaving a support: it is dropped), so a flat table gives the
     same problem bit for bit."""
-    up = math.cos(MAX_SUPPORT_TILT)
     rows = [np.concatenate([s.normal_in_object, np.cross(p, s.normal_in_object)])
-            for s in supports if (rotation @ s.normal_in_object)[2] >= up for p in s.points_in_object]
+            for s, below in zip(supports, from_below(supports, rotation)) if below for p in s.points_in_object]
     if not rows:
         return twist
     a = np.array(rows)
@@ -122,6 +121,14 @@ def followed_twist(supports: list[Support], twist: np.ndarray, rotation: np.ndar
         if float(np.linalg.norm(followed[:3]) + np.linalg.norm(followed[3:]) * reach) >= 1e-6 * scale:
             return followed
     raise GrasplessError("Expected a motion the supports allow, got one they block (the object is jammed)", "twist")
+
+
+def from_below(supports: list[Support], rotation: np.ndarray) -> tuple[bool, ...]:
+    """Which of ``supports`` hold the object from below at ``rotation`` (``world_R_object``): their
+    normal within MAX_SUPPORT_TILT of up, the supports :func:`followed_twist` follows. With the
+    supports and the twist, this is all the twist of a problem depends on."""
+    up = math.cos(MAX_SUPPORT_TILT)
+    return tuple(bool((rotation @ s.normal_in_object)[2] >= up) for s in supports)
 
 
 def is_made(s: Support, twist: np.ndarray, reach: float) -> bool:

@@ -40,6 +40,7 @@ import pinocchio as pin
 import stability
 from stability import Problem
 from robots import ContactRequest
+from robots.contacts import from_below
 from robots.polygons import hull_boundary_distance
 from robots.terrain import MAX_SUPPORT_TILT, RestPose, climbable
 from stability.cache import BoundedCache
@@ -87,6 +88,8 @@ class LiveStabilityModel(PushModel):
         self._by_content: BoundedCache[float] = BoundedCache(POSE_CACHE)
         self._partial: set[tuple] = set()  # motion keys whose margin stopped below a bound
         self.live_evaluations = 0  # z evaluated (misses of both caches)
+        self.batched_poses = 0  # of those, evaluated in a kernel call of their layout (_evaluate_layout)
+        self.batch_calls = 0  # those kernel calls
         self.pose_evaluations = 0  # poses whose problem was looked at (misses of the pose cache)
         # The table's levels are every z only where no obstacle can touch the object.
         self.exact_levels = not self.scenario.environment.obstacles and not self.scenario.environment.table.patches
@@ -199,31 +202,90 @@ class LiveStabilityModel(PushModel):
             hit = self._open_z.get((placement, kind))
             if hit is not None:
                 return hit
-        pose = self.pose3(x, y, yaw)
-        content = supports = None
-        if pose is None:
+        pose, supports, content = self._content(x, y, yaw, placement, kind)
+        if content is None:
             z = -math.inf
         else:
-            supports = self._supports_at(x, y, yaw)
-            if supports is None:
-                z = -math.inf
-            else:
-                # The problem is a function of these: the same bits give the same problem, so the same z.
-                gravity = np.asarray(pose.rotation).T @ self.scenario.environment.gravity + 0.0  # no -0.0
-                content = (placement, kind, gravity.tobytes(),
-                           tuple((s.points_in_object.tobytes(), s.normal_in_object.tobytes(), s.friction)
-                                 for s in supports))
-                z = self._by_content.get(content)
-                if z is None:
-                    if known_only:
-                        return None
-                    self.live_evaluations += 1
-                    z = self._by_content.put(content, self._evaluate(lambda: self._problem(pose, supports,
-                                                                                           placement, kind)))
+            z = self._by_content.get(content)
+            if z is None:
+                if known_only:
+                    return None
+                self.live_evaluations += 1
+                z = self._by_content.put(content, self._evaluate(lambda: self._problem(pose, supports,
+                                                                                       placement, kind)))
+        return self._keep(key, is_open, z)
+
+    def _keep(self, key: tuple, is_open: bool, z: float) -> float:
+        """Remember ``z`` at the pose ``key`` (x, y, yaw, placement, kind), on open ground for every pose."""
         if is_open:
-            self._open_z[placement, kind] = z
+            self._open_z[key[3], key[4]] = z
         self.pose_evaluations += 1
         return self._z.put(key, z)
+
+    def _content(self, x: float, y: float, yaw: float, placement: int,
+                 kind: str | None) -> tuple[pin.SE3 | None, tuple | None, tuple | None]:
+        """The settled pose, its supports and what the problem there is a function of (placement,
+        kind, gravity in the object frame, the supports, bit for bit: the same content gives the
+        same z); None for each where there is no rest or the object overlaps a body."""
+        pose = self.pose3(x, y, yaw)
+        if pose is None:
+            return None, None, None
+        supports = self._supports_at(x, y, yaw)
+        if supports is None:
+            return pose, None, None
+        gravity = np.asarray(pose.rotation).T @ self.scenario.environment.gravity + 0.0  # no -0.0
+        return pose, supports, (placement, kind, gravity.tobytes(),
+                                tuple((s.points_in_object.tobytes(), s.normal_in_object.tobytes(), s.friction)
+                                      for s in supports))
+
+    def _batch_z(self, placement: int, poses: list[tuple]):
+        """z at each of ``poses`` ((x, y, yaw, kind), none with a known z) pushed with ``placement``,
+        in order (a generator: the caller stops where it likes), cached as :meth:`pose_z` caches
+        them. The first pose of a layout not evaluated yet (the same supports in the object frame
+        held from below alike, the same segment kind: problems that differ only in the gravity
+        wrench) evaluates every pose of that layout in one kernel call
+        (:func:`stability.evaluate_batch`)."""
+        layouts: list[tuple | None] = []
+        members: dict[tuple, list[int]] = {}
+        for k, (x, y, yaw, kind) in enumerate(poses):
+            pose, supports, content = self._content(x, y, yaw, placement, kind)
+            layout = None if content is None else (kind, content[3], from_below(supports, np.asarray(pose.rotation)))
+            layouts.append(layout)
+            if layout is not None:
+                members.setdefault(layout, []).append(k)
+        for k, (x, y, yaw, kind) in enumerate(poses):
+            z = self._z_at(x, y, yaw, placement, kind, known_only=True)  # evaluated with its layout, or -inf
+            if z is None:
+                self._evaluate_layout(placement, [poses[i] for i in members[layouts[k]]])
+                z = self._z_at(x, y, yaw, placement, kind, known_only=True)
+            yield z
+
+    def _evaluate_layout(self, placement: int, poses: list[tuple]) -> None:
+        """z of every pose of ``poses`` ((x, y, yaw, kind), one layout: see :meth:`_batch_z`) into the
+        content cache, in one kernel call."""
+        x, y, yaw, kind = poses[0]
+        pose, supports, _ = self._content(x, y, yaw, placement, kind)
+        rests = {}
+        for x, y, yaw, _ in poses:  # each gravity once, in order
+            at, _, content = self._content(x, y, yaw, placement, kind)
+            if self._by_content.get(content) is None:
+                rests.setdefault(content, at)
+        if not rests:
+            return
+        try:
+            problem = self._problem(pose, supports, placement, kind)
+        except GrasplessError as exc:  # the supports and the twist refuse it: every pose of the layout
+            self._refused(exc)
+            values = [-math.inf] * len(rests)
+        else:
+            scene = self.scenario.scene
+            result = stability.evaluate_batch(problem, np.array([scene.known_wrench(at) for at in rests.values()]))
+            values = np.where(result.feasible, result.z, -math.inf).tolist()
+            self.batched_poses += len(rests)
+            self.batch_calls += 1
+        self.live_evaluations += len(rests)
+        for content, z in zip(rests, values):
+            self._by_content.put(content, z)
 
     def pose_problem(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> Problem | None:
         """The problem :meth:`pose_z` evaluates at the pose (``x`` [m], ``y`` [m], ``yaw`` [rad]) in the
@@ -255,9 +317,15 @@ class LiveStabilityModel(PushModel):
         try:
             return margin_of(stability.evaluate(problem()))
         except GrasplessError as exc:
-            if exc.field == "pose" or exc.field.startswith(("surfaces", "contacts", "twist")):
-                return -math.inf
-            raise
+            LiveStabilityModel._refused(exc)
+            return -math.inf
+
+    @staticmethod
+    def _refused(exc: GrasplessError) -> None:
+        """Re-raise ``exc`` unless it is the scene refusing the pose or the motion there (see
+        :meth:`_evaluate`)."""
+        if not (exc.field == "pose" or exc.field.startswith(("surfaces", "contacts", "twist"))):
+            raise exc
 
     # --- motions -------------------------------------------------------------------------------
 
@@ -385,10 +453,15 @@ class LiveStabilityModel(PushModel):
                     unknown.append((x, y, yaw, segment.kind))
                 else:
                     margin = min(margin, z)
-        for x, y, yaw, kind in unknown:
+        if margin < bound or not unknown:
+            return margin
+        # Every unknown pose at once: their rests and supports are known by now, and the poses of
+        # one layout share a kernel call. The margin is the one of evaluating them in turn and
+        # stopping at the first below the bound; the values past it are kept (exact, cached).
+        for z in self._batch_z(motion.placement, unknown):
             if margin < bound:
                 return margin
-            margin = min(margin, self.pose_z(x, y, yaw, motion.placement, kind))
+            margin = min(margin, z)
         return margin
 
     def pose_margins(self, motion: Motion, poses: list[np.ndarray]) -> list[np.ndarray]:

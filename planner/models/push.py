@@ -153,20 +153,29 @@ class PushModel(MarginModel):
         scene there, every body the object touches a sliding contact (``supports``: the scene's
         supports at that pose, if known)."""
         sc = self.scenario
-        contacts: tuple = ()
-        surfaces: tuple = ()
-        if placement.kind == "line":
-            surfaces = (SurfaceContact(ContactKind.POSITION_FINGER, placement.points_in_object,
-                                       placement.normal_in_object, sc.pusher_friction, sc.pusher_edges,
-                                       Representation.VERTICES),)
-        else:
-            contacts = tuple(PointContact(ContactKind.POSITION_FINGER, p, placement.normal_in_object,
-                                          sc.pusher_friction, sc.pusher_edges) for p in placement.points_in_object)
+        pusher = self._pusher_contacts(placement)
         if pose is None:
-            return self._table_scene.contacts(self._pose0, twist=twist,
-                                              request=ContactRequest(extra=contacts + surfaces))
-        request = ContactRequest(Leaving.DROP, contacts + surfaces, follow=True, supports=supports)
+            return self._table_scene.contacts(self._pose0, twist=twist, request=ContactRequest(extra=pusher))
+        request = ContactRequest(Leaving.DROP, pusher, follow=True, supports=supports)
         return sc.scene.contacts(pose, twist=twist, request=request)
+
+    def _pusher_contacts(self, placement: Placement) -> tuple:
+        """The pusher's contacts of ``placement`` (sticking: points, or a line), built once per
+        placement: problems built from the same contact objects share their resolved layout."""
+        memo = self.__dict__.setdefault("_pushers", {})
+        hit = memo.get(id(placement))
+        if hit is None or hit[0] is not placement:
+            sc = self.scenario
+            if placement.kind == "line":
+                contacts = (SurfaceContact(ContactKind.POSITION_FINGER, placement.points_in_object,
+                                           placement.normal_in_object, sc.pusher_friction, sc.pusher_edges,
+                                           Representation.VERTICES),)
+            else:
+                contacts = tuple(PointContact(ContactKind.POSITION_FINGER, p, placement.normal_in_object,
+                                              sc.pusher_friction, sc.pusher_edges)
+                                 for p in placement.points_in_object)
+            hit = memo[id(placement)] = (placement, contacts)  # the placement held: its id stays its own
+        return hit[1]
 
     def pose_problem(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> Problem | None:
         """The stability problem at a written pose (``x`` [m], ``y`` [m], ``yaw`` [rad]) of a push with
