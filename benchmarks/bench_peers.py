@@ -431,6 +431,16 @@ def time_calls(setup, call, repeat: int, budget_s: float) -> tuple[float, int, o
     return median_us(times), len(times), out
 
 
+def _fresh(problem: stability.Problem) -> stability.Problem:
+    """An equal problem whose layout was never seen: the contacts' resolution, LP matrix and
+    rays are computed again, as for a new contact set (stability.problem keeps resolved layouts
+    by their contact objects)."""
+    clear = getattr(stability.problem, "clear_layouts", None)
+    if clear is not None:
+        clear()
+    return dataclasses.replace(problem)
+
+
 def graspless_times(problem: stability.Problem, steps: list[stability.Problem], repeat: int,
                     budget_s: float) -> dict:
     """Cold and warm medians [us] of engine.equilibrium and engine.evaluate(...).feasible."""
@@ -438,7 +448,7 @@ def graspless_times(problem: stability.Problem, steps: list[stability.Problem], 
     for name, fn in (("equilibrium", lambda e, p: e.equilibrium(p)),
                      ("evaluate", lambda e, p: e.evaluate(p).feasible)):
         try:
-            cold, runs, answer = time_calls(lambda: (FastEngine(), dataclasses.replace(problem)),
+            cold, runs, answer = time_calls(lambda: (FastEngine(), _fresh(problem)),
                                             lambda a, fn=fn: fn(a[0], a[1]), repeat, budget_s)
             engine = FastEngine()
             fn(engine, problem)
