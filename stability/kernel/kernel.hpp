@@ -59,6 +59,15 @@ constexpr int LOWER = 8;         // inequalities kept per piece from its entry L
 // of the reach of the other: the LPs settle each end to about 1e-9.
 constexpr double CHAIN_TOL = 1e-8;
 
+// The inverse of each direction's basis in one slot array of a piece (D x m x m, sized on first
+// use), valid while version_ is ver[i]: an optimal basis stays optimal under a new rhs (its duals
+// do not depend on it), so x_B = B^-1 rhs >= 0 certifies it again without an LP.
+struct Kept {
+  std::vector<double> inv;
+  std::vector<long> ver;
+  std::vector<char> optimal;
+};
+
 struct Piece {
   std::vector<int> eq;           // equilibrium basis (union codes), empty: none
   std::vector<double> eq_inv;    // its inverse, valid while version == eq_version
@@ -74,6 +83,7 @@ struct Piece {
   std::vector<int> entries;      // D x m bases of the entry LPs (min z), lazily sized
   std::vector<double> lower;     // LOWER x m valid inequalities from entry LPs and their Farkas rays
   int n_lower = 0;
+  Kept rays_kept, entries_kept;  // the inverses of the slots' bases in rays and entries
 };
 
 // The basis of one direction's best piece with its inverse, while A and the rays stay: if it
@@ -86,6 +96,8 @@ struct Winner {
   std::vector<int> codes;
   std::vector<double> binv;
   double z = -INF;  // this evaluation's value (-inf: not yet)
+  int zrow = -1;    // the row of z's column in the basis (-1: none)
+  std::vector<char> art;  // per row: an artificial column
 };
 
 struct Farkas {
@@ -133,6 +145,7 @@ class Kernel {
     rank_.resize(n_dir_);
     std::iota(rank_.begin(), rank_.end(), 0);
     keep_inverses_ = static_cast<double>(n_pieces_) * m_ * m_ <= 4e6;
+    slot_inverses_ = 2.0 * n_pieces_ * n_dir_ * m_ * m_ <= 4e6;  // 32 MB at most
     local_.assign(n_, -1);
     stamp_.assign(n_, -1);
   }
@@ -401,10 +414,11 @@ class Kernel {
   double rhs_scale_ = 1.0;
   std::vector<Farkas> shared_;
   std::vector<std::vector<int>> feasible_;  // recent equilibrium bases feasible for this rhs
-  std::vector<int> winner_, rank_;
+  std::vector<int> winner_, rank_, order_;
   std::vector<Winner> winners_;
   long version_ = 0;
   bool keep_inverses_ = true;  // per-piece inverses, unless they would take too much memory
+  bool slot_inverses_ = true;  // per-piece, per-direction inverses of ray, entry and exit bases (Kept)
   std::vector<int> vars_, first_;
   std::vector<std::pair<double, int>> rest_;
   int latest_ = -1;
@@ -612,6 +626,53 @@ class Kernel {
 
   // -- rays --------------------------------------------------------------------------------
 
+  // The winner's z row and artificial rows, from its codes.
+  void set_rows(Winner& w) const {
+    w.zrow = -1;
+    w.art.assign(m_, 0);
+    for (int r = 0; r < m_; ++r) {
+      if (w.codes[r] == Z_CODE) w.zrow = r;
+      w.art[r] = is_art_code(w.codes[r]);
+    }
+  }
+
+  // Keep lp_'s inverse for direction i's slot of ``kept`` (its basis just written by to_codes).
+  void keep_slot(Kept& kept, int i, bool optimal) {
+    if (!slot_inverses_) return;
+    const size_t mm = static_cast<size_t>(m_) * m_;
+    if (kept.ver.empty()) kept.inv.resize(mm * n_dir_), kept.ver.assign(n_dir_, -1), kept.optimal.assign(n_dir_, 0);
+    std::copy(lp_.binv.begin(), lp_.binv.end(), kept.inv.begin() + mm * i);
+    kept.ver[i] = version_, kept.optimal[i] = optimal;
+  }
+  // z (LP units) of direction i's kept basis ``codes`` of ``kept`` under this rhs, when it is
+  // primal feasible (as primal_feasible(true)) with weights within MAX_WEIGHT; nan otherwise.
+  // ``optimal``: whether it was optimal when kept.
+  double kept_z(const Kept& kept, const int* codes, int i, bool& optimal) const {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    if (kept.ver.empty() || kept.ver[i] != version_ || codes[0] == EMPTY) return nan;
+    optimal = kept.optimal[i];
+    const double* binv = kept.inv.data() + static_cast<size_t>(m_) * m_ * i;
+    double z = nan, weight = 0.0;
+    for (int r = 0; r < m_; ++r) {
+      double x = 0.0;
+      for (int c = 0; c < m_; ++c) x += binv[r * m_ + c] * rhs_[c];
+      if (x < -PRIMAL_TOL || (is_art_code(codes[r]) && x > PRIMAL_TOL)) return nan;
+      if (codes[r] == Z_CODE) z = std::max(x, 0.0);
+      else weight = std::max(weight, std::fabs(x));
+    }
+    return weight <= MAX_WEIGHT ? z : nan;
+  }
+  // Phase 2's duals (cost zsign on z) of direction i's kept basis: zsign times B^-1's row of z.
+  void kept_duals(const Kept& kept, const int* codes, int i, double zsign) {
+    const double* binv = kept.inv.data() + static_cast<size_t>(m_) * m_ * i;
+    for (int r = 0; r < m_; ++r)
+      if (codes[r] == Z_CODE) {
+        last_y_.resize(m_);
+        for (int k = 0; k < m_; ++k) last_y_[k] = zsign * binv[r * m_ + k];
+        last_has_y_ = true;
+      }
+  }
+
   // The basis slot of direction i in ``slots`` (D x m, sized on first use).
   int* slot_of(std::vector<int>& slots, int i) {
     if (slots.empty()) slots.assign(static_cast<size_t>(n_dir_) * m_, EMPTY);
@@ -628,14 +689,57 @@ class Kernel {
     Piece& p = pieces_[j];
     reached = false;
     last_has_y_ = false;
+    const double c = factors_[i];
+    Winner& w = winners_[i];
+    if (w.piece == j && w.version == version_ && w.zrow >= 0) {
+      // The kept winner's basis under the new rhs, without loading it into the simplex: x_B =
+      // B^-1 rhs and the checks of primal_feasible(true) and max_weight, as the path below.
+      const double* binv = w.binv.data();
+      double z = 0.0, weight = 0.0;
+      bool feasible = true;
+      for (int r = 0; r < m_ && feasible; ++r) {
+        double x = 0.0;
+        for (int c = 0; c < m_; ++c) x += binv[r * m_ + c] * rhs_[c];
+        if (x < -PRIMAL_TOL || (w.art[r] && x > PRIMAL_TOL)) feasible = false;
+        if (r == w.zrow) z = std::max(x, 0.0);
+        else weight = std::max(weight, std::fabs(x));
+      }
+      if (feasible && weight <= MAX_WEIGHT) {
+        z *= c;
+        if (w.optimal || z >= stop) {
+          ++certified_;
+          w.z = std::max(w.z, z);
+          reached = !w.optimal;
+          if (w.optimal) {  // the duals of phase 2 (cost 1 on z): the row of B^-1 at z's row
+            last_y_.assign(binv + static_cast<size_t>(w.zrow) * m_, binv + static_cast<size_t>(w.zrow + 1) * m_);
+            last_has_y_ = true;
+          }
+          return z;
+        }
+      }
+    }
+    int* slot = slot_of(p.rays, i);
+    bool kept_optimal = false;
+    const double kept = kept_z(p.rays_kept, slot, i, kept_optimal);
+    if (!std::isnan(kept) && (kept_optimal || kept * c >= stop)) {  // this pair's basis last time, still feasible
+      const double z = kept * c;
+      ++certified_;
+      reached = !kept_optimal;
+      if (kept_optimal) kept_duals(p.rays_kept, slot, i, 1.0);
+      if (z >= w.z) {
+        const double* inv = p.rays_kept.inv.data() + static_cast<size_t>(m_) * m_ * i;
+        w.piece = j, w.version = version_, w.z = z, w.optimal = kept_optimal;
+        w.codes.assign(slot, slot + m_);
+        w.binv.assign(inv, inv + static_cast<size_t>(m_) * m_);
+        set_rows(w);
+      }
+      return z;
+    }
     setup(j, i);
     mark(j);
-    const double c = factors_[i];
     const double lp_stop = stop < INF ? stop / c : INF;
-    int* slot = slot_of(p.rays, i);
     std::vector<int>& vars = vars_;
-    Winner& w = winners_[i];
-    if (w.piece == j && w.version == version_ && to_local(j, w.codes, vars) && lp_.load(vars, false)) {
+    if (w.piece == j && w.version == version_ && w.zrow < 0 && to_local(j, w.codes, vars) && lp_.load(vars, false)) {
       lp_.set_inverse(w.binv.data());
       if (lp_.primal_feasible(true) && lp_.max_weight() <= MAX_WEIGHT) {
         double z = lp_.zvalue() * c;
@@ -687,6 +791,7 @@ class Kernel {
     s = weighed(s);
     if (s == OPTIMAL || s == REACHED) {
       to_codes(j, slot);
+      keep_slot(p.rays_kept, i, s == OPTIMAL);
       double z = lp_.zvalue() * c;
       if (s == OPTIMAL) {
         p.last.assign(slot, slot + m_);
@@ -700,6 +805,7 @@ class Kernel {
       if (z >= w.z) {  // this direction's best piece so far: keep its inverse
         w.piece = j, w.version = version_, w.z = z, w.optimal = s == OPTIMAL;
         w.codes.assign(slot, slot + m_);
+        set_rows(w);
         w.binv.assign(lp_.binv.begin(), lp_.binv.end());
       }
       reached = s == REACHED;
@@ -883,11 +989,18 @@ class Kernel {
   // a_ij (times c_i), the smallest t >= 0 with t l_i in piece j; false when the ray misses it.
   bool entry(int i, int j, double& a) {
     Piece& p = pieces_[j];
+    const double c = factors_[i];
+    int* slot = slot_of(p.entries, i);
+    bool kept_optimal = false;
+    const double kept = kept_z(p.entries_kept, slot, i, kept_optimal);
+    if (!std::isnan(kept) && kept_optimal) {  // last time's entry basis, still feasible: still optimal
+      ++certified_;
+      a = kept * c;
+      return true;
+    }
     setup(j, i);
     mark(j);
     lp_.zsign = -1.0;
-    const double c = factors_[i];
-    int* slot = slot_of(p.entries, i);
     bool started = start_at(j, slot) || start_at(j, slot_of(p.rays, i));
     ++solves_, ++chain_lps_;
     lp_.iterations = 0;
@@ -907,6 +1020,7 @@ class Kernel {
     s = weighed(s);
     if (s == OPTIMAL) {
       to_codes(j, slot);
+      keep_slot(p.entries_kept, i, true);
       a = lp_.zvalue() * c;
       add_lower(p, 2);
       return true;
@@ -923,11 +1037,19 @@ class Kernel {
     Piece& p = pieces_[j];
     reached = false;
     last_has_y_ = false;
+    const double c = factors_[i];
+    int* slot = slot_of(p.rays, i);
+    bool kept_optimal = false;
+    const double kept = kept_z(p.rays_kept, slot, i, kept_optimal);
+    if (!std::isnan(kept) && (kept_optimal || kept * c >= stop)) {  // the same LP as ray()'s: its kept basis
+      ++certified_;
+      reached = !kept_optimal;
+      if (kept_optimal) kept_duals(p.rays_kept, slot, i, 1.0);
+      return kept * c;
+    }
     setup(j, i);
     mark(j);
-    const double c = factors_[i];
     const double lp_stop = stop < INF ? stop / c : INF;
-    int* slot = slot_of(p.rays, i);
     bool started = start_at(j, slot) || start_at(j, slot_of(p.entries, i));
     ++solves_, ++chain_lps_;
     lp_.iterations = 0;
@@ -941,6 +1063,7 @@ class Kernel {
     s = weighed(s);
     if (s == OPTIMAL || s == REACHED) {
       to_codes(j, slot);
+      keep_slot(p.rays_kept, i, s == OPTIMAL);
       if (s == OPTIMAL) {
         add_facet(p);  // leaves the duals in lp_.y
         last_y_ = lp_.y, last_has_y_ = true;
@@ -1008,9 +1131,9 @@ class Kernel {
     std::fill(exact, exact + n_dir_, false);
     const bool thr = !std::isnan(threshold);
     double U = thr && !per_direction ? threshold : INF;
-    std::vector<int> order(n_dir_);
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](int x, int y) { return rank_[x] < rank_[y]; });
+    std::vector<int>& order = order_;  // the directions by last rank (rank_ is a permutation)
+    order.resize(n_dir_);
+    for (int i = 0; i < n_dir_; ++i) order[rank_[i]] = i;
     if (thr && !per_direction) {
       // The inequalities bound the directions that were lowest last time: one below t answers no.
       for (int k = 0; k < std::min(n_dir_, 4); ++k) {
