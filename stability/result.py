@@ -156,6 +156,7 @@ def summarize(
     lp_solves: int,
     exact: np.ndarray | None = None,
     rule: Pieces = Pieces.UNION,
+    limit: int | None = None,
 ) -> Result:
     """Build a :class:`Result` from the per-direction values ``z_i`` (empty ``pieces``: infeasible).
 
@@ -169,7 +170,8 @@ def summarize(
     ``internal_force_check`` is the deferred check behind :attr:`Result.internal_force_unbounded`;
     ``method`` the backend's name (``"fast"`` or ``"brute_force"``); ``lp_solves`` the number of
     LP solves; ``rule`` how the rays were measured (:class:`stability.Pieces`, default
-    ``UNION``).
+    ``UNION``); ``limit``, when the caller knows it, the index of the least exact value (the first
+    of equals), else it is found here.
     """
     feasible = bool(pieces)
     exact = np.ones(len(directions), bool) if exact is None else exact
@@ -179,7 +181,8 @@ def summarize(
     elif not exact.any():  # a threshold query answered by bounds alone
         z, limit, disturbance = math.nan, None, None
     else:
-        limit = int(np.argmin(np.where(exact, values, math.inf)))
+        if limit is None:
+            limit = int(np.argmin(np.where(exact, values, math.inf)))
         z = float(values[limit])
         if math.isinf(z):
             limit, disturbance = None, None

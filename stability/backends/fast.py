@@ -74,7 +74,7 @@ class _Geometry:
     def piece_columns(self, j: int) -> np.ndarray:
         return self.kernel.piece_columns(j)
 
-    def admissible_pieces(self, admissible: np.ndarray) -> list[tuple[int, ...]]:
+    def admissible_pieces(self, admissible: np.ndarray) -> tuple[tuple[int, ...], ...]:
         """The contact points of the pieces ``admissible`` (indices), as a Result lists them;
         the last few sets asked for are kept (consecutive states admit the same pieces)."""
         key = admissible.tobytes()
@@ -82,7 +82,7 @@ class _Geometry:
         if hit is None:
             if len(self._admitted) >= 16:
                 self._admitted.clear()
-            hit = self._admitted[key] = [tuple(row) for row in self.members[admissible].tolist()]
+            hit = self._admitted[key] = tuple(tuple(row) for row in self.members[admissible].tolist())
         return hit
 
 
@@ -98,6 +98,7 @@ class _Lp:
     torque_list: list = dataclasses.field(default_factory=list)  # torque as floats
     env_index: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.intp))  # per point: C_env index, -1
     n_env: int = 0  # C_env points
+    keys: dict = dataclasses.field(default_factory=dict)  # (directions, rule) -> the geometry's cache key
 
     @classmethod
     def build(cls, points: list[ContactPoint], lever: float) -> _Lp:
@@ -324,7 +325,10 @@ class FastEngine:
         cached; refuses more than ``max_pieces`` pieces."""
         # One kernel per rule: its kept bases and inequalities are its own, so that a rule's
         # values do not depend on what another rule evaluated before.
-        structure = lp.structure + n_dir.to_bytes(8, "little") + rule.value.encode()
+        keys = lp.keys  # the same bytes object each time: its hash is computed once
+        structure = keys.get((n_dir, rule))
+        if structure is None:
+            structure = keys[n_dir, rule] = lp.structure + n_dir.to_bytes(8, "little") + rule.value.encode()
         geo = self._cache.get(structure)
         if geo is None:
             geo = _Geometry.build(points, lever, 6 + len(lp.torque), lp.slices, n_dir, max_pieces, rule)
@@ -411,7 +415,7 @@ class FastEngine:
         bar = (tqdm(total=len(geo.members) + len(directions), desc="z", unit="step", delay=PROGRESS_DELAY_S,
                     leave=False, disable=None) if progress else None)
         try:
-            admissible, values, exact, meets, stats = geo.kernel.evaluate(
+            admissible, values, exact, meets, stats, limit = geo.kernel.evaluate(
                 at, rhs, rays, factors, math.nan if threshold is None else threshold / s, per_direction,
                 rule is Pieces.UNION, fallback, None if bar is None else bar.update)
         finally:
@@ -435,6 +439,7 @@ class FastEngine:
             solves,
             exact=exact,
             rule=rule,
+            limit=limit if threshold is None and limit >= 0 else None,
         )
         if threshold is None:
             return result

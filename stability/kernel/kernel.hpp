@@ -171,6 +171,7 @@ class Kernel {
     py::array_t<double> values(n_dir_);
     py::array_t<bool> exact(n_dir_);
     int meets = -1;
+    limit_ = -1;
     std::fill(values.mutable_data(), values.mutable_data() + n_dir_, std::numeric_limits<double>::quiet_NaN());
     std::fill(exact.mutable_data(), exact.mutable_data() + n_dir_, false);
     if (!admissible.empty()) meets = search(admissible, threshold, per_direction, values.mutable_data(), exact.mutable_data());
@@ -181,7 +182,7 @@ class Kernel {
     stats["certified_rays"] = certified_, stats["shared_certificates"] = shared_certificates_;
     stats["iterations"] = iterations_, stats["fallbacks"] = fallbacks_, stats["bounded_by_duals"] = covered_;
     stats["chain_lps"] = chain_lps_;
-    return py::make_tuple(adm, values, exact, meets, stats);
+    return py::make_tuple(adm, values, exact, meets, stats, limit_);
   }
 
   // Whether some piece holds the undisturbed equilibrium (evaluate's admissible set is not
@@ -415,6 +416,7 @@ class Kernel {
   std::vector<Farkas> shared_;
   std::vector<std::vector<int>> feasible_;  // recent equilibrium bases feasible for this rhs
   std::vector<int> winner_, rank_, order_;
+  int limit_ = -1;  // evaluate's limiting direction, from finish() (-1: none ranked)
   std::vector<Winner> winners_;
   long version_ = 0;
   bool keep_inverses_ = true;  // per-piece inverses, unless they would take too much memory
@@ -1176,6 +1178,7 @@ class Kernel {
     auto key = [&](int i) { return exact[i] && !std::isnan(values[i]) ? values[i] : INF; };
     std::stable_sort(idx.begin(), idx.end(), [&](int x, int y) { return key(x) < key(y); });
     for (int r = 0; r < n_dir_; ++r) rank_[idx[r]] = r;
+    limit_ = idx[0];  // the least exact value's direction (the first of equals, as numpy's argmin)
     return meets;
   }
 };
