@@ -2,15 +2,16 @@
 
 Run from the repo root::
 
-    .venv/bin/python benchmarks/bench_query.py             # 3 rounds against de1e96e (about 4 minutes)
+    .venv/bin/python benchmarks/bench_query.py             # 5 rounds against de1e96e (about 6 minutes)
     .venv/bin/python benchmarks/bench_query.py --quick     # 1 round, fewer samples (about a minute)
     .venv/bin/python benchmarks/bench_query.py --baseline none   # this tree only
 
 The baseline is another commit of this repository (default ``de1e96e``, the last one before the
 batch, the layouts and the live batches), checked out once into a git worktree under the system's
-temporary folder, its kernel built there. Each round measures this tree, then the baseline, each
-in a process of its own, so that the machine's drift affects both alike; every figure is the best
-of the rounds (the least time, the highest rate). The figures (both trees, the same code):
+temporary folder, its kernel built there. Each round measures both trees, each in a process of
+its own, in turn (the first one alternating), so that the machine's drift affects both alike (its
+speed here varies by up to 2x from one minute to the next); every figure is the best of the rounds
+(the least time, the highest rate). The figures (both trees, the same code):
 
 - ``table``: a 1 kg box on its 4 bottom corners (μ 0.5, cones of 4 and of 12 edges, ``paper76``):
   ``evaluate`` warm along a random walk of gravity (0.01 rad steps, ``generators.tilted``: each
@@ -184,8 +185,9 @@ def figures(quick: bool) -> dict:
 def equilibrium_figures(quick: bool, stability, FastEngine, rng) -> dict:
     """equilibrium warm and cold on 4 to 16 contacts (the table's corners, then bowls), against
     evaluate(p).feasible in the same process."""
-    from stability.problem import clear_layouts
+    import stability.problem
 
+    clear_layouts = getattr(stability.problem, "clear_layouts", lambda: None)  # a baseline without layouts
     out: dict = {}
     steps = 100 if quick else 400
     for count in (4, 8, 16):
@@ -266,7 +268,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one round, fewer samples")
     parser.add_argument("--baseline", default=BASELINE, help="the commit to compare with ('none': this tree only)")
-    parser.add_argument("--rounds", type=int, default=None, help="rounds of both trees (3; --quick: 1)")
+    parser.add_argument("--rounds", type=int, default=None, help="rounds of both trees (5; --quick: 1)")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     parser.add_argument("--child", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -276,15 +278,14 @@ def main() -> int:
         sys.path.insert(0, str(ROOT_UNDER_TEST))
         print(json.dumps(figures(args.quick)))
         return 0
-    rounds = args.rounds or (1 if args.quick else 3)
+    rounds = args.rounds or (1 if args.quick else 5)
     base = None if args.baseline == "none" else baseline_tree(args.baseline)
     now_rounds, base_rounds = [], []
-    for k in range(rounds):
-        print(f"round {k + 1}/{rounds}: this tree", flush=True)
-        now_rounds.append(child(ROOT, args.quick))
-        if base is not None:
-            print(f"round {k + 1}/{rounds}: {args.baseline}", flush=True)
-            base_rounds.append(child(base, args.quick))
+    for k in range(rounds):  # this tree first in even rounds, the baseline first in odd ones
+        order = [("this tree", ROOT, now_rounds)] + ([] if base is None else [(args.baseline, base, base_rounds)])
+        for name, tree, into in (order if k % 2 == 0 else order[::-1]):
+            print(f"round {k + 1}/{rounds}: {name}", flush=True)
+            into.append(child(tree, args.quick))
     now = best(now_rounds)
     then = best(base_rounds) if base_rounds else {}
     rows = []

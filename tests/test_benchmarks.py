@@ -135,3 +135,33 @@ def test_bench_rules_plans_quick(tmp_path):
         ("flip_then_push", "admissible"), ("flip_then_push", "union"),
         ("icy_patch", "admissible"), ("icy_patch", "union")]
     assert all(len(r["runs"]) == 1 and r["tables_s"] >= 0 for r in data["rows"])  # solved or not: timed planning
+
+
+def test_bench_query_quick(tmp_path):
+    """This tree only (no baseline worktree in a test): every figure is there and positive."""
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_query.py"), "--quick", "--baseline", "none",
+                           "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    data = json.loads((tmp_path / "query.json").read_text())
+    figures = {row["figure"]: row["now"] for row in data["figures"]}
+    for key in ("table4_warm_evaluate_us", "table4_batch_evaluate_us", "scene_contacts_us", "live_states_per_s",
+                "motion_checks_per_s", "rigid64_cold_ms", "eq16_union_equilibrium_cold_us",
+                "eq16_union_evaluate_feasible_warm_us"):
+        assert figures[key] > 0, key
+    assert all(row["baseline"] is None for row in data["figures"])
+
+
+def test_bench_peers_quick_or_skipped(tmp_path):
+    """The peer is optional: without it one line says why; with it, the rigid answers agree with
+    hpp's on every query off the boundary when both use hpp's cones."""
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_peers.py"), "--quick", "--out",
+                           str(tmp_path)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    if "bench_peers: skipped:" in done.stdout:
+        assert not (tmp_path / "peers.json").exists()
+        return
+    data = json.loads((tmp_path / "peers.json").read_text())
+    for row in data["agreement"]:
+        assert row["evaluate_equals_equilibrium"] == row["evaluate_checked"], row["case"]
+        if row["case"] != "a_edge":  # the COM exactly on the footprint's edge: a tie either may call
+            assert row["rigid_matched_agree"] == row["queries"], row["case"]

@@ -349,9 +349,9 @@ def test_the_kernel_returns_nan_not_garbage_when_nothing_is_admissible():
     kernel = _kernel()
     at = np.zeros((4, 6))
     at[:, 2] = 1.0  # every column pushes up; the known wrench needs a pull
-    admissible, values, exact, meets, _ = kernel.evaluate(at, np.array([0, 0, -1.0, 0, 0, 0]), np.eye(6)[:3],
-                                                          np.ones(3), np.nan, True, False, None, None)
-    assert admissible.size == 0 and np.isnan(values).all() and not exact.any() and meets == -1
+    admissible, values, exact, meets, _, limit = kernel.evaluate(at, np.array([0, 0, -1.0, 0, 0, 0]), np.eye(6)[:3],
+                                                                 np.ones(3), np.nan, True, False, None, None)
+    assert admissible.size == 0 and np.isnan(values).all() and not exact.any() and meets == -1 and limit == -1
     with pytest.raises(ValueError, match="finite"):
         kernel.evaluate(at * np.nan, np.zeros(6), np.eye(6)[:3], np.ones(3), np.nan, True, False, None, None)
 

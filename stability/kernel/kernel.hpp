@@ -175,6 +175,7 @@ class Kernel {
     std::fill(values.mutable_data(), values.mutable_data() + n_dir_, std::numeric_limits<double>::quiet_NaN());
     std::fill(exact.mutable_data(), exact.mutable_data() + n_dir_, false);
     if (!admissible.empty()) meets = search(admissible, threshold, per_direction, values.mutable_data(), exact.mutable_data());
+    warm_ = true;
     py::array_t<int> adm(static_cast<py::ssize_t>(admissible.size()));
     std::copy(admissible.begin(), admissible.end(), adm.mutable_data());
     py::dict stats;
@@ -236,6 +237,7 @@ class Kernel {
       }
       const Release release{this, b + 1 == count};
       v[b] = nan, e[b] = false, t[b] = -1;
+      warm_ = warm_ || b > 0;
       if (equilibrium_only) {
         f[b] = any_holds();
         continue;
@@ -421,6 +423,7 @@ class Kernel {
   long version_ = 0;
   bool keep_inverses_ = true;  // per-piece inverses, unless they would take too much memory
   bool slot_inverses_ = true;  // per-piece, per-direction inverses of ray, entry and exit bases (Kept)
+  bool warm_ = false;          // an evaluation ran before: slot inverses are kept from now on
   std::vector<int> vars_, first_;
   std::vector<std::pair<double, int>> rest_;
   int latest_ = -1;
@@ -640,7 +643,7 @@ class Kernel {
 
   // Keep lp_'s inverse for direction i's slot of ``kept`` (its basis just written by to_codes).
   void keep_slot(Kept& kept, int i, bool optimal) {
-    if (!slot_inverses_) return;
+    if (!slot_inverses_ || !warm_) return;  // a first evaluation may be the only one: no memory for it
     const size_t mm = static_cast<size_t>(m_) * m_;
     if (kept.ver.empty()) kept.inv.resize(mm * n_dir_), kept.ver.assign(n_dir_, -1), kept.optimal.assign(n_dir_, 0);
     std::copy(lp_.binv.begin(), lp_.binv.end(), kept.inv.begin() + mm * i);
