@@ -17,8 +17,8 @@ speed here varies by up to 2x from one minute to the next); every figure is the 
   ``evaluate`` warm along a random walk of gravity (0.01 rad steps, ``generators.tilted``: each
   step a new problem from the same contacts), and cold (a fresh engine, new contact objects);
 - ``scene``: ``scene.contacts(pose, twist=...)`` of the paper's two-point push, a new pose along the
-  slide and a new twist every call (bench_live's ``push``), and ``Problem(...)`` rebuilt from its
-  contacts;
+  slide and a new twist every call (bench_live's ``push``); the same calls again (each twist seen
+  before, as along a planner's segment); and ``Problem(...)`` rebuilt from its contacts;
 - ``live``: on push_up_ramp, live states per second (a fresh model, seeded random (x, y, yaw,
   kind) in the bounds: rest pose, supports, problem, z) and uncached random motion checks per second
   (0 to 0.3 m, a fresh model);
@@ -142,6 +142,9 @@ def figures(quick: bool) -> dict:
     for pose, twist in calls[:5]:
         scene.contacts(pose, fingers, twist)
     out["scene_contacts_us"] = 1e6 * _timed([lambda c=c: scene.contacts(c[0], fingers, c[1]) for c in calls[5:]])
+    # the same calls again: a planner's states along one segment kind have the twist of a state before
+    out["scene_contacts_known_twist_us"] = 1e6 * _timed([lambda c=c: scene.contacts(c[0], fingers, c[1])
+                                                         for c in calls[5:]])
     p = scene.contacts(*calls[0][:1], fingers, calls[0][1])
     out["problem_rebuilt_us"] = 1e6 * _timed(
         [lambda: stability.Problem(p.mass_matrix, p.known_wrench, p.contacts, p.surfaces, p.twist, p.directions)],
@@ -253,7 +256,8 @@ TARGETS = {
     "table4_batch_evaluate_us": ("<= 5", False), "table12_batch_evaluate_us": ("", False),
     "table4_batch_equilibrium_us": ("", False), "table12_batch_equilibrium_us": ("", False),
     "table4_loop_evaluate_us": ("", False), "table12_loop_evaluate_us": ("", False),
-    "scene_contacts_us": ("<= 50", False), "problem_rebuilt_us": ("", False),
+    "scene_contacts_us": ("<= 50", False), "scene_contacts_known_twist_us": ("<= 50", False),
+    "problem_rebuilt_us": ("", False),
     "live_states_per_s": (">= 10,000", True), "motion_checks_per_s": (">= 1,000", True),
     "rigid32_cold_ms": ("<= 3", False), "rigid64_cold_ms": ("<= 10", False),
 }

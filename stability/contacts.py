@@ -15,7 +15,7 @@ import numpy as np
 from .errors import GrasplessError
 from .validation import (check_array, check_enum, check_friction, check_integer, check_unit_direction,
                          check_vector)
-from .vec import cross
+from .vec import cross, norm
 
 if TYPE_CHECKING:
     from .surfaces import PolygonFrame
@@ -93,7 +93,7 @@ class PointContact:
         object.__setattr__(self, "p_in_object", check_vector(self.p_in_object, "position", 3))
         if self.sliding_velocity is not None:
             v = check_vector(self.sliding_velocity, "sliding_velocity", 3)
-            if abs(v @ self.normal) > 1e-6 * np.linalg.norm(v):
+            if abs(v @ self.normal) > 1e-6 * norm(v):
                 raise GrasplessError(
                     f"Expected a velocity in the contact's tangent plane, got {v.tolist()} with "
                     f"{v @ self.normal:.3g} m/s along the normal (the contact would break)",
@@ -203,7 +203,7 @@ class ContactPoint:
 
     def __post_init__(self) -> None:
         # Computed once: the LP backends read them on every evaluation.
-        object.__setattr__(self, "wrench_edges", np.vstack([self.edges, cross(self.p_in_object, self.edges.T).T]))
+        object.__setattr__(self, "wrench_edges", np.concatenate((self.edges, cross(self.p_in_object, self.edges.T).T)))
         object.__setattr__(self, "normal_wrench", np.concatenate([self.normal, cross(self.p_in_object, self.normal)]))
 
     #: W_j C_j: the 6 x s_j wrenches [force; p × force] of the unit edges, about the COM.

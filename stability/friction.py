@@ -6,7 +6,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .vec import cross
+from .vec import cross, norm
 
 #: A contact sticks when its tangential speed is at most this fraction of the motion's speed
 #: scale (``|v| + |ω| L``, L the farthest contact point from the COM): unit-free, so a push at
@@ -53,9 +53,9 @@ def sliding_edge(normal: np.ndarray, friction: float, v_tangential: np.ndarray) 
     unit direction of ``v_tangential`` [m/s], the nonzero tangential velocity of the object point
     relative to the touching body.
     """
-    v_hat = v_tangential / np.linalg.norm(v_tangential)
+    v_hat = v_tangential / norm(v_tangential)
     c = normal - friction * v_hat
-    return (c / np.linalg.norm(c))[:, None]
+    return (c / norm(c))[:, None]
 
 
 def contact_edges(
@@ -72,7 +72,7 @@ def contact_edges(
     """
     if velocity is not None:
         vt = tangential(velocity, normal)
-        if np.linalg.norm(vt) > STICKING_RTOL * speed_scale:
+        if norm(vt) > STICKING_RTOL * speed_scale:
             return sliding_edge(normal, friction, vt)
     return _full_cone(normal.tobytes(), float(friction), int(edges))
 

@@ -16,7 +16,7 @@ from .pieces import Pieces
 from .scaling import check_conditioning, lever_scale
 from .surfaces import representative_points
 from .validation import check_list, check_number, check_positive_definite, check_vector
-from .vec import cross
+from .vec import cross, norm
 
 #: Relative tolerance (of the motion's speed scale) on the normal velocity of a maintained contact.
 NORMAL_SPEED_RTOL = 1e-6
@@ -167,7 +167,7 @@ class Problem:
         # The farthest contact from the COM: representative points lie in their polygons, so the
         # contacts and the polygons' vertices bound every contact point.
         reach = max(
-            [float(np.linalg.norm(c.p_in_object)) for c in self.contacts]
+            [norm(c.p_in_object) for c in self.contacts]
             + [float(np.linalg.norm(s.polygon, axis=1).max()) for s in self.surfaces],
             default=0.0,
         )
@@ -213,7 +213,7 @@ class Problem:
 
         def speed_scale(twist: np.ndarray) -> float:
             """[m/s] the fastest a contact point could move under ``twist``: sticking is relative to it."""
-            return float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
+            return float(norm(twist[:3]) + norm(twist[3:]) * reach)
 
         points: list[ContactPoint] = []
         problem_scale = speed_scale(self.twist)
@@ -230,7 +230,7 @@ class Problem:
                 seen.add(key)
             scale = problem_scale
             if c.sliding_velocity is not None:
-                velocity, scale = c.sliding_velocity, float(np.linalg.norm(c.sliding_velocity))
+                velocity, scale = c.sliding_velocity, norm(c.sliding_velocity)
             elif c.kind is ContactKind.ENVIRONMENT:
                 velocity = self._point_velocity(self.twist, c.p_in_object, c.normal, source, scale)
             else:

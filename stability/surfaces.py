@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import GrasplessError
 from .friction import STICKING_RTOL, tangent_basis
-from .vec import cross
+from .vec import cross, norm
 
 #: Relative tolerance (of the polygon's diameter) for planarity, convexity and coincidence.
 GEOMETRY_TOL = 1e-7
@@ -167,8 +167,8 @@ def representative_points(
     :func:`center_of_rotation` (default: the fastest a point of the surface could move).
     """
     if speed_scale is None:
-        reach = float(np.linalg.norm(frame.origin)) + frame.diameter
-        speed_scale = float(np.linalg.norm(twist[:3]) + np.linalg.norm(twist[3:]) * reach)
+        reach = norm(frame.origin) + frame.diameter
+        speed_scale = float(norm(twist[:3]) + norm(twist[3:]) * reach)
     cor = center_of_rotation(frame, twist, speed_scale) if rotation else None
     tol = GEOMETRY_TOL * frame.diameter
     points = []  # (uv, label, sticking); the COR goes first so that it wins over a coinciding vertex
@@ -185,7 +185,7 @@ def representative_points(
     out: list[RepresentativePoint] = []
     for uv, label, sticking in points:
         p = frame.to_object(uv)
-        if all(np.linalg.norm(p - r.p_in_object) > tol for r in out):
+        if all(norm(p - r.p_in_object) > tol for r in out):
             out.append(RepresentativePoint(p, None if sticking else v + cross(omega, p), label))
     return out
 
@@ -194,7 +194,7 @@ def _contains(frame: PolygonFrame, uv: np.ndarray, tol: float) -> bool:
     if frame.is_segment:
         a, b = frame.uv
         s = float(np.clip((uv - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0))
-        return bool(np.linalg.norm(a + s * (b - a) - uv) <= tol)
+        return bool(norm(a + s * (b - a) - uv) <= tol)
     a, b = frame.halfplanes
     return bool(np.all(a @ uv - b <= tol))
 

@@ -107,10 +107,12 @@ class _Lp:
         at = np.ascontiguousarray(normalize_columns(scaling.rows(a)).T)
         tau = [p.torque for p in points if not p.in_env]
         torque = np.concatenate(tau) * scaling.torque_rows if tau else np.zeros(0)
-        in_env = np.array([p.in_env for p in points], dtype=bool)
-        env_index = np.where(in_env, np.cumsum(in_env) - 1, -1)
-        return cls(at, scaling.torque_rows, slices, _structure_key(points), torque, torque.tolist(), env_index,
-                   int(in_env.sum()))
+        env_index, n_env = [], 0
+        for p in points:
+            env_index.append(n_env if p.in_env else -1)
+            n_env += p.in_env
+        return cls(at, scaling.torque_rows, slices, _structure_key(points), torque, torque.tolist(),
+                   np.array(env_index, dtype=np.intp), n_env)
 
 
 def _content_key(points: list[ContactPoint], lever: float) -> bytes:
