@@ -142,9 +142,13 @@ def figures(quick: bool) -> dict:
     for pose, twist in calls[:5]:
         scene.contacts(pose, fingers, twist)
     out["scene_contacts_us"] = 1e6 * _timed([lambda c=c: scene.contacts(c[0], fingers, c[1]) for c in calls[5:]])
-    # the same calls again: a planner's states along one segment kind have the twist of a state before
+    # calls whose twists were seen before (a planner's states along one segment kind): 200 of them,
+    # asked twice, the second time timed (fewer than the layouts a problem keeps)
+    again = calls[5:205]
+    for pose, twist in again:
+        scene.contacts(pose, fingers, twist)
     out["scene_contacts_known_twist_us"] = 1e6 * _timed([lambda c=c: scene.contacts(c[0], fingers, c[1])
-                                                         for c in calls[5:]])
+                                                         for c in again])
     p = scene.contacts(*calls[0][:1], fingers, calls[0][1])
     out["problem_rebuilt_us"] = 1e6 * _timed(
         [lambda: stability.Problem(p.mass_matrix, p.known_wrench, p.contacts, p.surfaces, p.twist, p.directions)],
