@@ -77,6 +77,8 @@ class _Geometry:
     def admissible_pieces(self, admissible: np.ndarray) -> tuple[tuple[int, ...], ...]:
         """The contact points of the pieces ``admissible`` (indices), as a Result lists them;
         the last few sets asked for are kept (consecutive states admit the same pieces)."""
+        if len(admissible) > 64:  # thousands of pieces: a new set at every state, not worth keeping
+            return tuple(tuple(row) for row in self.members[admissible].tolist())
         key = admissible.tobytes()
         hit = self._admitted.get(key)
         if hit is None:

@@ -83,7 +83,6 @@ struct Piece {
   std::vector<int> entries;      // D x m bases of the entry LPs (min z), lazily sized
   std::vector<double> lower;     // LOWER x m valid inequalities from entry LPs and their Farkas rays
   int n_lower = 0;
-  Kept rays_kept, entries_kept;  // the inverses of the slots' bases in rays and entries
 };
 
 // The basis of one direction's best piece with its inverse, while A and the rays stay: if it
@@ -146,6 +145,7 @@ class Kernel {
     std::iota(rank_.begin(), rank_.end(), 0);
     keep_inverses_ = static_cast<double>(n_pieces_) * m_ * m_ <= 4e6;
     slot_inverses_ = 2.0 * n_pieces_ * n_dir_ * m_ * m_ <= 4e6;  // 32 MB at most
+    rays_kept_.resize(n_pieces_), entries_kept_.resize(n_pieces_);  // empty until used
     local_.assign(n_, -1);
     stamp_.assign(n_, -1);
   }
@@ -424,6 +424,7 @@ class Kernel {
   bool keep_inverses_ = true;  // per-piece inverses, unless they would take too much memory
   bool slot_inverses_ = true;  // per-piece, per-direction inverses of ray, entry and exit bases (Kept)
   bool warm_ = false;          // an evaluation ran before: slot inverses are kept from now on
+  std::vector<Kept> rays_kept_, entries_kept_;  // per piece (apart from Piece: its loops stay compact)
   std::vector<int> vars_, first_;
   std::vector<std::pair<double, int>> rest_;
   int latest_ = -1;
@@ -725,14 +726,14 @@ class Kernel {
     }
     int* slot = slot_of(p.rays, i);
     bool kept_optimal = false;
-    const double kept = kept_z(p.rays_kept, slot, i, kept_optimal);
+    const double kept = kept_z(rays_kept_[j], slot, i, kept_optimal);
     if (!std::isnan(kept) && (kept_optimal || kept * c >= stop)) {  // this pair's basis last time, still feasible
       const double z = kept * c;
       ++certified_;
       reached = !kept_optimal;
-      if (kept_optimal) kept_duals(p.rays_kept, slot, i, 1.0);
+      if (kept_optimal) kept_duals(rays_kept_[j], slot, i, 1.0);
       if (z >= w.z) {
-        const double* inv = p.rays_kept.inv.data() + static_cast<size_t>(m_) * m_ * i;
+        const double* inv = rays_kept_[j].inv.data() + static_cast<size_t>(m_) * m_ * i;
         w.piece = j, w.version = version_, w.z = z, w.optimal = kept_optimal;
         w.codes.assign(slot, slot + m_);
         w.binv.assign(inv, inv + static_cast<size_t>(m_) * m_);
@@ -796,7 +797,7 @@ class Kernel {
     s = weighed(s);
     if (s == OPTIMAL || s == REACHED) {
       to_codes(j, slot);
-      keep_slot(p.rays_kept, i, s == OPTIMAL);
+      keep_slot(rays_kept_[j], i, s == OPTIMAL);
       double z = lp_.zvalue() * c;
       if (s == OPTIMAL) {
         p.last.assign(slot, slot + m_);
@@ -997,7 +998,7 @@ class Kernel {
     const double c = factors_[i];
     int* slot = slot_of(p.entries, i);
     bool kept_optimal = false;
-    const double kept = kept_z(p.entries_kept, slot, i, kept_optimal);
+    const double kept = kept_z(entries_kept_[j], slot, i, kept_optimal);
     if (!std::isnan(kept) && kept_optimal) {  // last time's entry basis, still feasible: still optimal
       ++certified_;
       a = kept * c;
@@ -1025,7 +1026,7 @@ class Kernel {
     s = weighed(s);
     if (s == OPTIMAL) {
       to_codes(j, slot);
-      keep_slot(p.entries_kept, i, true);
+      keep_slot(entries_kept_[j], i, true);
       a = lp_.zvalue() * c;
       add_lower(p, 2);
       return true;
@@ -1045,11 +1046,11 @@ class Kernel {
     const double c = factors_[i];
     int* slot = slot_of(p.rays, i);
     bool kept_optimal = false;
-    const double kept = kept_z(p.rays_kept, slot, i, kept_optimal);
+    const double kept = kept_z(rays_kept_[j], slot, i, kept_optimal);
     if (!std::isnan(kept) && (kept_optimal || kept * c >= stop)) {  // the same LP as ray()'s: its kept basis
       ++certified_;
       reached = !kept_optimal;
-      if (kept_optimal) kept_duals(p.rays_kept, slot, i, 1.0);
+      if (kept_optimal) kept_duals(rays_kept_[j], slot, i, 1.0);
       return kept * c;
     }
     setup(j, i);
@@ -1068,7 +1069,7 @@ class Kernel {
     s = weighed(s);
     if (s == OPTIMAL || s == REACHED) {
       to_codes(j, slot);
-      keep_slot(p.rays_kept, i, s == OPTIMAL);
+      keep_slot(rays_kept_[j], i, s == OPTIMAL);
       if (s == OPTIMAL) {
         add_facet(p);  // leaves the duals in lp_.y
         last_y_ = lp_.y, last_has_y_ = true;
