@@ -8,7 +8,7 @@ import numpy as np
 
 
 def norm(v: np.ndarray) -> float:
-    """``np.linalg.norm(v)`` of a float64 vector, bit for bit (numpy computes it as
+    """``np.linalg.norm(v)`` of ``v``, a float64 vector, bit for bit (numpy computes it as
     ``sqrt(v.dot(v))``), without its general path's overhead (about 2 µs a call)."""
     return math.sqrt(v.dot(v))
 
