@@ -2,7 +2,7 @@
 
 Run from the repo root::
 
-    .venv/bin/pip install hpp-centroidal-dynamics==9.0.2   # optional benchmark dependency
+    .venv/bin/pip install -e '.[peers]'                      # optional benchmark dependency (hpp 9.0.2)
     .venv/bin/python benchmarks/bench_peers.py              # full run (under a minute here)
     .venv/bin/python benchmarks/bench_peers.py --quick      # smoke run (about 5 s)
 
