@@ -60,17 +60,15 @@ def _box_corners(edges: int, stability):
                                           contacts=contacts)
 
 
-def _bowl(count: int, stability, edges: int = 12, seed: int = 5, **kwargs):
-    """A 1 kg body on ``count`` non-coplanar contacts below its COM (bench_stability's bowl)."""
-    import numpy as np
+def _bowl(count: int, stability, edges: int = 12, pieces: str = "union"):
+    """bench_stability's bowl: a 1 kg body on ``count`` non-coplanar contacts below its COM, under
+    the rule ``pieces`` (bench_stability imported here, after the tree under test is on the path)."""
+    import dataclasses
 
-    rng = np.random.default_rng(seed)
-    p = rng.normal(size=(count, 3))
-    p[:, 2] = -np.abs(p[:, 2]) - 0.3
-    p /= np.linalg.norm(p, axis=1, keepdims=True)
-    normals = -p + 0.05 * rng.normal(size=(count, 3)) * [1, 1, 0]
-    contacts = [stability.PointContact("environment", pi, ni, 0.3, edges) for pi, ni in zip(p, normals)]
-    return stability.Problem.from_inertia(1.0, np.eye(3) * 0.4, [0, 0, -9.81, 0, 0, 0], contacts=contacts, **kwargs)
+    sys.path.insert(1, str(Path(__file__).resolve().parent))
+    from bench_stability import _bowl as bowl
+
+    return dataclasses.replace(bowl(count, edges=edges), pieces=pieces)
 
 
 def _timed(calls, repeat: int = 1) -> float:
