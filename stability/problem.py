@@ -77,12 +77,11 @@ def _layout_key(problem: Problem) -> tuple:
     read-only: the same objects are the same contacts), the bits of its twist and inertia, and
     its directions."""
     spec = problem.directions
-    if isinstance(spec, np.ndarray):
-        spec = (spec.shape, spec.tobytes())
-    elif isinstance(spec, dict):
+    if isinstance(spec, dict):
         spec = tuple(sorted((k, v if isinstance(v, int) else repr(v)) for k, v in spec.items()))
-    elif not isinstance(spec, str):
-        spec = repr(spec)
+    elif not isinstance(spec, str):  # explicit directions (checked): their values, bit for bit
+        values = np.asarray(spec, dtype=float)
+        spec = (values.shape, values.tobytes())
     return (tuple(map(id, problem.contacts)), tuple(map(id, problem.surfaces)), problem.twist.tobytes(),
             problem.mass_matrix.tobytes(), spec)
 

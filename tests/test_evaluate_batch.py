@@ -160,3 +160,23 @@ def test_with_known_wrench_shares_the_layout_only():
     assert q.contacts is p.contacts and q.layout_memo is p.layout_memo and q.memo is not p.memo
     assert np.array_equal(q.known_wrench, -p.known_wrench)
     assert np.array_equal(p.known_wrench, random_problem(3).known_wrench)
+
+
+def test_explicit_directions_apart_by_less_than_print_precision_are_two_layouts():
+    """The layout key holds explicit directions' values bit for bit (a repr of numpy rows rounds
+    them: two problems 4e-9 apart shared the first one's rays; found in review)."""
+    from stability.problem import clear_layouts
+
+    base = random_problem(1)
+    rng = np.random.default_rng(0)
+    u = rng.normal(size=(40, 6))
+    u = np.round(np.sign(u) * (0.2 + np.abs(u)), 7)
+    clear_layouts()
+    p1 = dataclasses.replace(base, directions=[r + 2e-9 for r in u])
+    p2 = dataclasses.replace(base, directions=[r - 2e-9 for r in u])
+    assert p1.layout_memo is not p2.layout_memo
+    assert dataclasses.replace(p2).layout_memo is p2.layout_memo  # the same values: one layout
+    z2 = FastEngine().evaluate(p2)
+    clear_layouts()
+    fresh = FastEngine().evaluate(dataclasses.replace(base, directions=[r - 2e-9 for r in u]))
+    assert z2.z == fresh.z and np.array_equal(z2.directions, fresh.directions)
