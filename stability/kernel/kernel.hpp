@@ -144,7 +144,8 @@ class Kernel {
     rank_.resize(n_dir_);
     std::iota(rank_.begin(), rank_.end(), 0);
     keep_inverses_ = static_cast<double>(n_pieces_) * m_ * m_ <= 4e6;
-    slot_inverses_ = 2.0 * n_pieces_ * n_dir_ * m_ * m_ <= 4e6;  // 32 MB at most
+    // 4 MB at most per kernel (an engine keeps up to 64): small piece sets, where LPs are few and cheap
+    slot_inverses_ = 2.0 * n_pieces_ * n_dir_ * m_ * m_ <= 5e5;
     rays_kept_.resize(n_pieces_), entries_kept_.resize(n_pieces_);  // empty until used
     local_.assign(n_, -1);
     stamp_.assign(n_, -1);
