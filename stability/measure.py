@@ -29,8 +29,12 @@ def equilibrium(problem: Problem, *, pieces: Pieces | str | None = None, max_pie
     as ``evaluate(problem, pieces=pieces).feasible`` without measuring any direction.
 
     The fast path's caches serve it: the piece that held last time is tried first, then kept
-    bases and Farkas certificates, then one phase-1 LP per piece until one holds. ``pieces`` and
-    ``max_pieces`` are as for :func:`evaluate`.
+    bases and Farkas certificates, then one phase-1 LP per piece until one holds. On a layout the
+    engine has not evaluated, one LP over every contact answers first (infeasible: no piece holds;
+    its basis's points independent: they extend to a piece that holds), and the pieces are
+    enumerated only when it does not settle the question, so it may answer where :func:`evaluate`
+    refuses more than ``max_pieces`` pieces. Within about 1e-10 of a tipping point the two LPs'
+    tolerances may decide it differently. ``pieces`` and ``max_pieces`` are as for :func:`evaluate`.
     """
     check_problem(problem)
     return fast.equilibrium(problem, pieces=problem.pieces if pieces is None else Pieces.parse(pieces),

@@ -141,10 +141,11 @@ class Problem:
                 if type(item) is not cls and not isinstance(item, cls):
                     raise GrasplessError(f"Expected a {cls.__name__}, got {type(item).__name__}", f"{name}[{i}]")
         spec = self.directions
-        if isinstance(spec, np.ndarray):
-            object.__setattr__(self, "directions", spec.copy())
         if not (type(spec) is str and spec == "paper76"):
-            unit_directions(self.directions)  # validate now, not at the first evaluation
+            checked = unit_directions(spec)  # validate now, not at the first evaluation
+            if not isinstance(spec, (str, dict)):  # explicit: a copy of the checked values (a list
+                checked.setflags(write=False)  # mutated later must not change this problem's rays)
+                object.__setattr__(self, "directions", checked if checked is not spec else spec.copy())
         object.__setattr__(self, "pieces", Pieces.parse(self.pieces))
         key = _layout_key(self)
         layout = _LAYOUTS.get(key)

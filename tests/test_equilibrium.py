@@ -84,3 +84,32 @@ def test_bad_arguments_are_refused():
         stability.equilibrium(p, max_pieces=0)
     with pytest.raises(GrasplessError):
         stability.equilibrium("not a problem")
+
+
+def test_the_cap_does_not_depend_on_what_the_engine_did_before():
+    """12 non-coplanar contacts (924 pieces) with max_pieces=100: the rigid LP answers, cold or after
+    an evaluate that built the pieces under the default cap (review: the second raised)."""
+    rng = np.random.default_rng(5)
+    p = rng.normal(size=(12, 3))
+    p[:, 2] = -np.abs(p[:, 2]) - 0.3
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    normals = -p + 0.05 * rng.normal(size=(12, 3)) * [1, 1, 0]
+    problem = stability.Problem.from_inertia(1.0, np.eye(3) * 0.4, [0, 0, -9.8, 0, 0, 0], contacts=[
+        stability.PointContact("environment", pi, ni, 0.3, 8) for pi, ni in zip(p, normals)])
+    engine = FastEngine()
+    assert engine.equilibrium(problem, max_pieces=100) is True
+    with pytest.raises(TooManyPieces):
+        FastEngine().evaluate(problem, max_pieces=100)
+    assert engine.evaluate(problem).feasible
+    assert engine.equilibrium(problem, max_pieces=100) is True
+
+
+def test_explicit_directions_are_copied():
+    """A list of directions changed after the problem was built changes nothing in it."""
+    base = next(p for p in map(random_problem, range(60)) if stability.evaluate(p).feasible)
+    rows = [list(r) for r in stability.paper76()[:30]]
+    problem = dataclasses.replace(base, directions=rows)
+    before = stability.evaluate(problem).z
+    rows[0][0] += 5.0
+    assert stability.evaluate(dataclasses.replace(problem)).z == pytest.approx(before, rel=1e-12)
+    assert not problem.directions.flags.writeable

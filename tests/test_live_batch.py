@@ -15,7 +15,6 @@ import pytest
 
 from planner import load_scenario
 from planner.models.live import LiveStabilityModel
-from planner.plugin.model import RunContext
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,7 +44,8 @@ def test_batched_margins_are_the_margins_pose_by_pose(name):
     scenario = load_scenario(ROOT / "examples" / "scenarios" / f"{name}.toml")
     batched, reference = LiveStabilityModel(scenario), OnePoseAtATime(scenario)
     cases = motions(scenario, 11, 30)
-    finite = sorted(m for m in (reference.motion(a, b, -math.inf).margin for a, b in cases) if math.isfinite(m) and m > 0)
+    margins = [reference.motion(a, b, -math.inf).margin for a, b in cases]
+    finite = sorted(m for m in margins if math.isfinite(m) and m > 0)
     # halfway between two margins apart by more than rounding, near the median: the two paths may
     # settle a z 1e-16 apart (other warm starts), which decides nothing away from a tie
     gaps = [(abs(k - len(finite) / 2), 0.5 * (lo + hi)) for k, (lo, hi) in enumerate(zip(finite, finite[1:]))
@@ -91,3 +91,17 @@ def test_a_turn_on_the_ramp_is_one_kernel_call_per_segment():
         assert motion.margin == pytest.approx(reference, rel=1e-9)
         return
     pytest.fail("no placement turns on the ramp's face")
+
+
+def test_a_content_cache_emptied_mid_batch_loses_no_value():
+    """The content cache empties itself when full; a batch that fills it must still answer every
+    pose (review: a pose's value was looked up after the cache had dropped it, and min() met None)."""
+    from stability.cache import BoundedCache
+
+    scenario = load_scenario(ROOT / "examples" / "scenarios" / "push_up_ramp.toml")
+    small, reference = LiveStabilityModel(scenario), OnePoseAtATime(scenario)
+    small._by_content = BoundedCache(7)
+    for a, b in motions(scenario, 11, 12):
+        got, want = small.motion(a, b, -math.inf).margin, reference.motion(a, b, -math.inf).margin
+        assert got == pytest.approx(want, rel=1e-9, abs=1e-12)
+    assert small.batch_calls > 0

@@ -253,16 +253,20 @@ class LiveStabilityModel(PushModel):
             layouts.append(layout)
             if layout is not None:
                 members.setdefault(layout, []).append(k)
+        evaluated: dict[tuple, float] = {}  # this call's values by content (the cache may empty meanwhile)
         for k, (x, y, yaw, kind) in enumerate(poses):
             z = self._z_at(x, y, yaw, placement, kind, known_only=True)  # evaluated with its layout, or -inf
             if z is None:
-                self._evaluate_layout(placement, [poses[i] for i in members[layouts[k]]])
-                z = self._z_at(x, y, yaw, placement, kind, known_only=True)
+                content = self._content(x, y, yaw, placement, kind)[2]
+                if content not in evaluated:
+                    evaluated.update(self._evaluate_layout(placement, [poses[i] for i in members[layouts[k]]]))
+                key = (x, y, yaw, placement, kind)
+                z = self._keep(key, self.is_open(x, y), self._by_content.put(content, evaluated[content]))
             yield z
 
-    def _evaluate_layout(self, placement: int, poses: list[tuple]) -> None:
-        """z of every pose of ``poses`` ((x, y, yaw, kind), one layout: see :meth:`_batch_z`) into the
-        content cache, in one kernel call."""
+    def _evaluate_layout(self, placement: int, poses: list[tuple]) -> dict[tuple, float]:
+        """z of every pose of ``poses`` ((x, y, yaw, kind), one layout: see :meth:`_batch_z`) whose
+        content is not cached, in one kernel call: {content: z}, also put in the content cache."""
         x, y, yaw, kind = poses[0]
         pose, supports, _ = self._content(x, y, yaw, placement, kind)
         rests = {}
@@ -271,21 +275,23 @@ class LiveStabilityModel(PushModel):
             if self._by_content.get(content) is None:
                 rests.setdefault(content, at)
         if not rests:
-            return
+            return {}
         try:
             problem = self._problem(pose, supports, placement, kind)
-        except GrasplessError as exc:  # the supports and the twist refuse it: every pose of the layout
+            scene = self.scenario.scene
+            result = stability.evaluate_batch(problem, np.array([scene.known_wrench(at) for at in rests.values()]))
+        except GrasplessError as exc:  # the supports and the twist refuse it (or the measure, past its cap)
             self._refused(exc)
             values = [-math.inf] * len(rests)
         else:
-            scene = self.scenario.scene
-            result = stability.evaluate_batch(problem, np.array([scene.known_wrench(at) for at in rests.values()]))
             values = np.where(result.feasible, result.z, -math.inf).tolist()
             self.batched_poses += len(rests)
             self.batch_calls += 1
         self.live_evaluations += len(rests)
-        for content, z in zip(rests, values):
+        out = dict(zip(rests, values))
+        for content, z in out.items():
             self._by_content.put(content, z)
+        return out
 
     def pose_problem(self, x: float, y: float, yaw: float, placement: int, kind: str | None) -> Problem | None:
         """The problem :meth:`pose_z` evaluates at the pose (``x`` [m], ``y`` [m], ``yaw`` [rad]) in the

@@ -98,7 +98,8 @@ class _Lp:
     structure: bytes  # what the pieces depend on (see _structure_key)
     torque: np.ndarray  # (r,): the force fingers' torques τ, scaled by torque_rows
     torque_list: list = dataclasses.field(default_factory=list)  # torque as floats
-    env_index: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.intp))  # per point: C_env index, -1
+    # per point: its index among the C_env points, -1 for a force finger
+    env_index: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.intp))
     n_env: int = 0  # C_env points
     keys: dict = dataclasses.field(default_factory=dict)  # (directions, rule) -> the geometry's cache key
 
@@ -287,10 +288,11 @@ class FastEngine:
         the points of its basis, if their normal wrenches are independent, extend to a basis of
         the matroid: a piece, which holds with the same weights. Only when neither settles it are
         the pieces enumerated (and refused past ``max_pieces``)."""
-        if "fast" in problem.layout_memo:  # evaluated before: the rule's own kernel, if kept
+        if "fast" in problem.layout_memo:  # evaluated before: the rule's own kernel, if kept (and within the cap)
             points, lp, (directions, rays, factors) = self._layout(problem)
             structure = lp.structure + len(directions).to_bytes(8, "little") + rule.value.encode()
-            if structure in self._cache:
+            geo = self._cache.get(structure)
+            if geo is not None and len(geo.members) <= max_pieces:
                 call = self._prepared(problem, rule, max_pieces)
                 return bool(call.geo.kernel.equilibrium(call.at, call.rhs, call.rays, call.factors, call.fallback))
         points, lp = self._points_lp(problem)
@@ -362,7 +364,8 @@ class FastEngine:
                           max_pieces: int = MAX_PIECES) -> np.ndarray:
         """:meth:`equilibrium` of ``problem`` under each known wrench of ``known_wrenches`` (B, 6)
         [N, N·m] in one kernel call: a (B,) bool array (``pieces`` and ``max_pieces`` as for
-        :meth:`evaluate`)."""
+        :meth:`evaluate`: the batch runs on :meth:`evaluate`'s pieces, so past ``max_pieces`` it is
+        refused where :meth:`equilibrium` may answer by the rigid LP)."""
         check_problem(problem)
         return self._batch(problem, check_wrenches(known_wrenches), problem.pieces if pieces is None
                            else Pieces.parse(pieces), None, check_max_pieces(max_pieces), True).feasible
