@@ -148,6 +148,17 @@ def _structure_key(points: list[ContactPoint]) -> bytes:
     return np.concatenate(parts).tobytes() if parts else b""
 
 
+def _geometry_key(lp: _Lp, n_dir: int, rule: Pieces) -> bytes:
+    """The engine's cache key of a geometry: the structure, the number of directions and the rule
+    (one kernel per rule: its kept bases and inequalities are its own, so that a rule's values do
+    not depend on what another rule evaluated before); kept on ``lp``, so that the same bytes
+    object, its hash computed once, serves every lookup."""
+    key = lp.keys.get((n_dir, rule))
+    if key is None:
+        key = lp.keys[n_dir, rule] = lp.structure + n_dir.to_bytes(8, "little") + rule.value.encode()
+    return key
+
+
 #: At most this many C_env points, an equilibrium query tries the pieces (at most C(6, 3) = 20 of
 #: them) rather than the rigid LP first: its basis often uses dependent points (4 corners of a face).
 FEW_POINTS = 6
@@ -290,8 +301,7 @@ class FastEngine:
         the pieces enumerated (and refused past ``max_pieces``)."""
         if "fast" in problem.layout_memo:  # evaluated before: the rule's own kernel, if kept (and within the cap)
             points, lp, (directions, rays, factors) = self._layout(problem)
-            structure = lp.structure + len(directions).to_bytes(8, "little") + rule.value.encode()
-            geo = self._cache.get(structure)
+            geo = self._cache.get(_geometry_key(lp, len(directions), rule))
             if geo is not None and len(geo.members) <= max_pieces:
                 call = self._prepared(problem, rule, max_pieces)
                 return bool(call.geo.kernel.equilibrium(call.at, call.rhs, call.rays, call.factors, call.fallback))
@@ -329,12 +339,7 @@ class FastEngine:
                   max_pieces: int) -> _Geometry:
         """The pieces and kernel of a contact structure under ``rule`` with ``n_dir`` directions,
         cached; refuses more than ``max_pieces`` pieces."""
-        # One kernel per rule: its kept bases and inequalities are its own, so that a rule's
-        # values do not depend on what another rule evaluated before.
-        keys = lp.keys  # the same bytes object each time: its hash is computed once
-        structure = keys.get((n_dir, rule))
-        if structure is None:
-            structure = keys[n_dir, rule] = lp.structure + n_dir.to_bytes(8, "little") + rule.value.encode()
+        structure = _geometry_key(lp, n_dir, rule)
         geo = self._cache.get(structure)
         if geo is None:
             geo = _Geometry.build(points, lever, 6 + len(lp.torque), lp.slices, n_dir, max_pieces, rule)
