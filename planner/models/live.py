@@ -246,18 +246,20 @@ class LiveStabilityModel(PushModel):
         wrench) evaluates every pose of that layout in one kernel call
         (:func:`stability.evaluate_batch`)."""
         layouts: list[tuple | None] = []
+        contents: list[tuple | None] = []
         members: dict[tuple, list[int]] = {}
         for k, (x, y, yaw, kind) in enumerate(poses):
             pose, supports, content = self._content(x, y, yaw, placement, kind)
             layout = None if content is None else (kind, content[3], from_below(supports, np.asarray(pose.rotation)))
             layouts.append(layout)
+            contents.append(content)
             if layout is not None:
                 members.setdefault(layout, []).append(k)
         evaluated: dict[tuple, float] = {}  # this call's values by content (the cache may empty meanwhile)
         for k, (x, y, yaw, kind) in enumerate(poses):
             z = self._z_at(x, y, yaw, placement, kind, known_only=True)  # evaluated with its layout, or -inf
             if z is None:
-                content = self._content(x, y, yaw, placement, kind)[2]
+                content = contents[k]
                 if content not in evaluated:
                     evaluated.update(self._evaluate_layout(placement, [poses[i] for i in members[layouts[k]]]))
                 key = (x, y, yaw, placement, kind)
