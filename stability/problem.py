@@ -138,14 +138,14 @@ class Problem:
         object.__setattr__(self, "surfaces", tuple(check_list(self.surfaces, "surfaces", "SurfaceContact")))
         for name, items, cls in (("contacts", self.contacts, PointContact), ("surfaces", self.surfaces, SurfaceContact)):
             for i, item in enumerate(items):
-                if type(item) is not cls and not isinstance(item, cls):
+                if not isinstance(item, cls):
                     raise GrasplessError(f"Expected a {cls.__name__}, got {type(item).__name__}", f"{name}[{i}]")
         spec = self.directions
         if not (type(spec) is str and spec == "paper76"):
             checked = unit_directions(spec)  # validate now, not at the first evaluation
             if not isinstance(spec, (str, dict)):  # explicit: a copy of the checked values (a list
                 checked.setflags(write=False)  # mutated later must not change this problem's rays)
-                object.__setattr__(self, "directions", checked if checked is not spec else spec.copy())
+                object.__setattr__(self, "directions", checked)  # check_array copied it
         object.__setattr__(self, "pieces", Pieces.parse(self.pieces))
         key = _layout_key(self)
         layout = _LAYOUTS.get(key)

@@ -111,18 +111,9 @@ def check_vector(value: Any, field: str, size: int | None = None) -> np.ndarray:
 
 
 def check_wrenches(value: Any, field: str = "known_wrenches") -> np.ndarray:
-    """``value`` as a finite (B, 6) float64 array of wrenches [N, N·m] (one row per query); errors
-    name the field ``field``. A C-contiguous float64 array of that shape is checked without a copy."""
-    if not (type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 2 and value.shape[1:] == (6,)
-            and value.flags.c_contiguous):
-        return np.ascontiguousarray(check_array(value, field, (None, 6), "an array of wrenches"))
-    if not np.isfinite(value).all():
-        values = np.array2string(value, threshold=12, max_line_width=10**6).replace("\n", "")
-        raise GrasplessError(f"Expected finite numbers, got {values}", field)
-    if value.size and np.abs(value).max() > MAX_MAGNITUDE:
-        raise GrasplessError(f"Expected numbers of magnitude at most {MAX_MAGNITUDE:g}, got {np.abs(value).max():g}",
-                             field)
-    return value
+    """``value`` as a finite (B, 6) float64 array of wrenches [N, N·m] (one row per query), a
+    C-contiguous copy (:func:`check_array`); errors name the field ``field``."""
+    return np.ascontiguousarray(check_array(value, field, (None, 6), "an array of wrenches"))
 
 
 def check_unit_direction(value: Any, field: str) -> np.ndarray:

@@ -95,8 +95,6 @@ struct Winner {
   std::vector<int> codes;
   std::vector<double> binv;
   double z = -INF;  // this evaluation's value (-inf: not yet)
-  int zrow = -1;    // the row of z's column in the basis (-1: none)
-  std::vector<char> art;  // per row: an artificial column
 };
 
 struct Farkas {
@@ -633,14 +631,34 @@ class Kernel {
 
   // -- rays --------------------------------------------------------------------------------
 
-  // The winner's z row and artificial rows, from its codes.
-  void set_rows(Winner& w) const {
-    w.zrow = -1;
-    w.art.assign(m_, 0);
+  // Whether the basis ``codes`` (union codes, m of them) has z's column.
+  bool has_z(const std::vector<int>& codes) const {
+    return static_cast<int>(codes.size()) == m_ && std::find(codes.begin(), codes.end(), Z_CODE) != codes.end();
+  }
+  // z (LP units) of the basis ``codes`` with the inverse ``binv`` under this rhs, x_B = B^-1 rhs,
+  // when it is primal feasible (as primal_feasible(true)) with weights within MAX_WEIGHT (as
+  // max_weight): the checks of loading it into the simplex, without loading it; nan otherwise
+  // (also when z's column is not in it).
+  double basis_z(const double* binv, const int* codes) const {
+    double z = std::numeric_limits<double>::quiet_NaN(), weight = 0.0;
     for (int r = 0; r < m_; ++r) {
-      if (w.codes[r] == Z_CODE) w.zrow = r;
-      w.art[r] = is_art_code(w.codes[r]);
+      double x = 0.0;
+      for (int c = 0; c < m_; ++c) x += binv[r * m_ + c] * rhs_[c];
+      if (x < -PRIMAL_TOL || (is_art_code(codes[r]) && x > PRIMAL_TOL)) return std::numeric_limits<double>::quiet_NaN();
+      if (codes[r] == Z_CODE) z = std::max(x, 0.0);
+      else weight = std::max(weight, std::fabs(x));
     }
+    return weight <= MAX_WEIGHT ? z : std::numeric_limits<double>::quiet_NaN();
+  }
+  // Phase 2's duals (cost zsign on z) of the basis ``codes`` with the inverse ``binv``: zsign times
+  // the row of B^-1 at z's row, into last_y_.
+  void basis_duals(const double* binv, const int* codes, double zsign) {
+    for (int r = 0; r < m_; ++r)
+      if (codes[r] == Z_CODE) {
+        last_y_.resize(m_);
+        for (int k = 0; k < m_; ++k) last_y_[k] = zsign * binv[r * m_ + k];
+        last_has_y_ = true;
+      }
   }
 
   // Keep lp_'s inverse for direction i's slot of ``kept`` (its basis just written by to_codes).
@@ -651,33 +669,16 @@ class Kernel {
     std::copy(lp_.binv.begin(), lp_.binv.end(), kept.inv.begin() + mm * i);
     kept.ver[i] = version_, kept.optimal[i] = optimal;
   }
-  // z (LP units) of direction i's kept basis ``codes`` of ``kept`` under this rhs, when it is
-  // primal feasible (as primal_feasible(true)) with weights within MAX_WEIGHT; nan otherwise.
-  // ``optimal``: whether it was optimal when kept.
+  // basis_z of direction i's kept basis ``codes`` of ``kept``, nan unless its inverse is kept
+  // under this matrix and these rays; ``optimal``: whether it was optimal when kept.
   double kept_z(const Kept& kept, const int* codes, int i, bool& optimal) const {
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    if (kept.ver.empty() || kept.ver[i] != version_ || codes[0] == EMPTY) return nan;
+    if (kept.ver.empty() || kept.ver[i] != version_ || codes[0] == EMPTY) return std::numeric_limits<double>::quiet_NaN();
     optimal = kept.optimal[i];
-    const double* binv = kept.inv.data() + static_cast<size_t>(m_) * m_ * i;
-    double z = nan, weight = 0.0;
-    for (int r = 0; r < m_; ++r) {
-      double x = 0.0;
-      for (int c = 0; c < m_; ++c) x += binv[r * m_ + c] * rhs_[c];
-      if (x < -PRIMAL_TOL || (is_art_code(codes[r]) && x > PRIMAL_TOL)) return nan;
-      if (codes[r] == Z_CODE) z = std::max(x, 0.0);
-      else weight = std::max(weight, std::fabs(x));
-    }
-    return weight <= MAX_WEIGHT ? z : nan;
+    return basis_z(kept.inv.data() + static_cast<size_t>(m_) * m_ * i, codes);
   }
-  // Phase 2's duals (cost zsign on z) of direction i's kept basis: zsign times B^-1's row of z.
+  // basis_duals of direction i's kept basis ``codes`` of ``kept``.
   void kept_duals(const Kept& kept, const int* codes, int i, double zsign) {
-    const double* binv = kept.inv.data() + static_cast<size_t>(m_) * m_ * i;
-    for (int r = 0; r < m_; ++r)
-      if (codes[r] == Z_CODE) {
-        last_y_.resize(m_);
-        for (int k = 0; k < m_; ++k) last_y_[k] = zsign * binv[r * m_ + k];
-        last_has_y_ = true;
-      }
+    basis_duals(kept.inv.data() + static_cast<size_t>(m_) * m_ * i, codes, zsign);
   }
 
   // The basis slot of direction i in ``slots`` (D x m, sized on first use).
@@ -698,31 +699,15 @@ class Kernel {
     last_has_y_ = false;
     const double c = factors_[i];
     Winner& w = winners_[i];
-    if (w.piece == j && w.version == version_ && w.zrow >= 0) {
-      // The kept winner's basis under the new rhs, without loading it into the simplex: x_B =
-      // B^-1 rhs and the checks of primal_feasible(true) and max_weight, as the path below.
-      const double* binv = w.binv.data();
-      double z = 0.0, weight = 0.0;
-      bool feasible = true;
-      for (int r = 0; r < m_ && feasible; ++r) {
-        double x = 0.0;
-        for (int c = 0; c < m_; ++c) x += binv[r * m_ + c] * rhs_[c];
-        if (x < -PRIMAL_TOL || (w.art[r] && x > PRIMAL_TOL)) feasible = false;
-        if (r == w.zrow) z = std::max(x, 0.0);
-        else weight = std::max(weight, std::fabs(x));
-      }
-      if (feasible && weight <= MAX_WEIGHT) {
-        z *= c;
-        if (w.optimal || z >= stop) {
-          ++certified_;
-          w.z = std::max(w.z, z);
-          reached = !w.optimal;
-          if (w.optimal) {  // the duals of phase 2 (cost 1 on z): the row of B^-1 at z's row
-            last_y_.assign(binv + static_cast<size_t>(w.zrow) * m_, binv + static_cast<size_t>(w.zrow + 1) * m_);
-            last_has_y_ = true;
-          }
-          return z;
-        }
+    const bool winner_z = w.piece == j && w.version == version_ && has_z(w.codes);
+    if (winner_z) {  // the kept winner's basis under the new rhs, without loading it into the simplex
+      const double z = basis_z(w.binv.data(), w.codes.data()) * c;
+      if (!std::isnan(z) && (w.optimal || z >= stop)) {
+        ++certified_;
+        w.z = std::max(w.z, z);
+        reached = !w.optimal;
+        if (w.optimal) basis_duals(w.binv.data(), w.codes.data(), 1.0);
+        return z;
       }
     }
     int* slot = slot_of(p.rays, i);
@@ -738,7 +723,6 @@ class Kernel {
         w.piece = j, w.version = version_, w.z = z, w.optimal = kept_optimal;
         w.codes.assign(slot, slot + m_);
         w.binv.assign(inv, inv + static_cast<size_t>(m_) * m_);
-        set_rows(w);
       }
       return z;
     }
@@ -746,7 +730,7 @@ class Kernel {
     mark(j);
     const double lp_stop = stop < INF ? stop / c : INF;
     std::vector<int>& vars = vars_;
-    if (w.piece == j && w.version == version_ && w.zrow < 0 && to_local(j, w.codes, vars) && lp_.load(vars, false)) {
+    if (w.piece == j && w.version == version_ && !winner_z && to_local(j, w.codes, vars) && lp_.load(vars, false)) {
       lp_.set_inverse(w.binv.data());
       if (lp_.primal_feasible(true) && lp_.max_weight() <= MAX_WEIGHT) {
         double z = lp_.zvalue() * c;
@@ -812,7 +796,6 @@ class Kernel {
       if (z >= w.z) {  // this direction's best piece so far: keep its inverse
         w.piece = j, w.version = version_, w.z = z, w.optimal = s == OPTIMAL;
         w.codes.assign(slot, slot + m_);
-        set_rows(w);
         w.binv.assign(lp_.binv.begin(), lp_.binv.end());
       }
       reached = s == REACHED;
