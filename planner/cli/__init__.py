@@ -1,5 +1,5 @@
 """The ``graspless`` command line, one module per command: :mod:`.z`, :mod:`.plan`, :mod:`.sweep`,
-:mod:`.bench`, :mod:`.view` (imported when their command runs: ``graspless z`` on problem files loads neither
+:mod:`.bench`, :mod:`.view`, :mod:`.simulate` (imported when their command runs: ``graspless z`` on problem files loads neither
 OMPL, coal nor Pinocchio); output files in :mod:`.files`, shared options in :mod:`.options`.
 
 Invalid input exits with status 2 and one line on stderr naming the file and the field; nothing
@@ -61,6 +61,9 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("-o", "--output", metavar="TABLE.csv", help="write the table (.csv or .parquet)")
     w.add_argument("--plot", metavar="SWEEP.png", help="write a heatmap of z")
     batch_options(w, workers=0)
+    from planner.cli.simulate import add_parser
+
+    add_parser(sub)
     return parser
 
 

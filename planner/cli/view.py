@@ -45,12 +45,13 @@ def viewed_scenario(source: str):
     return base_scenario(load_any_scenario(read_document(source), name=source))
 
 
-def page(plan: dict, scenario, title: str, source: str | None = None) -> str:
+def page(plan: dict, scenario, title: str, source: str | None = None, simulated: list | None = None) -> str:
     """The viewer page of the checked plan dict ``plan`` on the push ``scenario``, titled
-    ``title``; errors name ``source`` (the plan file)."""
+    ``title``, with the ``simulated`` object as a second track (None: none); errors name
+    ``source`` (the plan file)."""
     from planner.outputs.viewer import viewer_html
 
     try:
-        return viewer_html(plan, scenario, title)
+        return viewer_html(plan, scenario, title, simulated)
     except GrasplessError as exc:
         raise exc.within(source=source) from None

@@ -152,7 +152,8 @@ class _Timeline:
         for k, pose in enumerate(poses):
             links = self._links(s, k, phase_starts) if s["mode"] == "pivot" else []
             z = z_from_json(pose_z[k]) if pose_z is not None else z_from_json(s.get("z"))
-            self.frames.append({"segment": index, "pose": pose, "z": z, "links": links, "forces": _forces(forces[k])})
+            self.frames.append({"segment": index, "pose": pose, "z": z, "links": links, "forces": _forces(forces[k]),
+                                "written": True})
         w = s.get("weakest")
         if w and w.get("limiting_disturbance_in_object") is not None and z_from_json(w.get("z")) is not None:
             z = z_from_json(w["z"])
@@ -170,9 +171,11 @@ class _Timeline:
         return links
 
 
-def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
+def viewer_data(plan: dict, scenario, title: str, simulated: list | None = None) -> dict[str, Any]:
     """The page's JSON document (see the module) from a plan file's dict ``plan`` and its push
-    ``scenario`` (for a mode plan: its ``base``), titled ``title``."""
+    ``scenario`` (for a mode plan: its ``base``), titled ``title``; ``simulated``: a second track,
+    the simulated object's pose (x y z qx qy qz qw, or None where the trial had stopped) at each
+    written pose of the plan, in order (``graspless simulate``)."""
     sc = scenario
     env = sc.environment
     table = env.table
@@ -199,7 +202,23 @@ def viewer_data(plan: dict, scenario, title: str) -> dict[str, Any]:
         "segments": timeline.segments,
         "frames": _packed_frames(frames),
         "weakest": None if weakest is None else {**weakest, "z": _json_z(weakest["z"])},
+        "simulated": None if simulated is None else _second_track(frames, simulated),
     }
+
+
+def _second_track(frames: list[dict[str, Any]], simulated: list) -> list:
+    """The ``simulated`` poses (one per written pose) per frame: a rest's frame shows the pose before it."""
+    written = sum(1 for f in frames if f.get("written"))
+    if len(simulated) != written:
+        raise GrasplessError(f"Expected {written} simulated poses (one per written pose), got {len(simulated)}",
+                             "simulated")
+    out, k, last = [], 0, None
+    for f in frames:
+        if f.get("written"):
+            last = simulated[k]
+            k += 1
+        out.append(None if last is None else [round(float(v), DIGITS) for v in last])
+    return out
 
 
 def _packed_frames(frames: list[dict[str, Any]]) -> dict[str, Any]:
@@ -268,9 +287,10 @@ def _script_json(value: Any) -> str:
     return json.dumps(value, separators=(",", ":"), allow_nan=False).translate(_SCRIPT_ESCAPES)
 
 
-def viewer_html(plan: dict, scenario, title: str) -> str:
+def viewer_html(plan: dict, scenario, title: str, simulated: list | None = None) -> str:
     """The self-contained page (see the module) of the plan file's dict ``plan`` on its push
-    ``scenario`` (for a mode plan: its ``base``), titled ``title`` (escaped in the page's title)."""
+    ``scenario`` (for a mode plan: its ``base``), titled ``title`` (escaped in the page's title);
+    ``simulated`` a second track (:func:`viewer_data`)."""
     parts = {"title": html.escape(title), "three": _asset("three.bundle.min.js"),
-             "data": _script_json(viewer_data(plan, scenario, title)), "viewer": _asset("viewer.js")}
+             "data": _script_json(viewer_data(plan, scenario, title, simulated)), "viewer": _asset("viewer.js")}
     return re.sub(r"\{\{(\w+)\}\}", lambda m: parts[m.group(1)], _asset("page.html"))  # one pass: inserts are not rescanned

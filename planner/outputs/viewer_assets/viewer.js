@@ -139,6 +139,22 @@
   scene.add(object);
   const ghost = meshOf(data.object, new T.MeshBasicMaterial({ color: 0xd62728, wireframe: true }));
   scene.add(ghost);
+  // The second track (graspless simulate): the simulated object at each frame, and its COM's path.
+  const simulated = data.simulated || null;
+  const simObject = meshOf(data.object, new T.MeshStandardMaterial({ color: 0x2ca02c, roughness: 0.6, transparent: true,
+                                                                    opacity: 0.45, depthWrite: false }));
+  simObject.add(edgesOf(simObject, 0x1b7a1b));
+  simObject.visible = false;
+  scene.add(simObject);
+  if (simulated) {
+    const xyz = [];
+    for (let k = 0; k + 1 < simulated.length; k++) {
+      if (simulated[k] && simulated[k + 1]) xyz.push(...simulated[k].slice(0, 3), ...simulated[k + 1].slice(0, 3));
+    }
+    const g = new T.BufferGeometry();
+    g.setAttribute("position", new T.BufferAttribute(new Float32Array(xyz), 3));
+    scene.add(new T.LineSegments(g, new T.LineBasicMaterial({ color: 0x2ca02c })));
+  }
   const sphereGeometry = new T.SphereGeometry(Math.max(data.pusher_radius, 0.003), 20, 12);
   const sphereMaterial = new T.MeshStandardMaterial({ color: 0xe45756 });
   const spheres = [];
@@ -253,6 +269,10 @@
     const P = pose(f);
     object.position.copy(P.p); object.quaternion.copy(P.q);
     objectMaterial.color.copy(colour(f.z));
+    if (simulated && simulated[current]) {
+      const S = pose({ pose: simulated[current] });
+      simObject.position.copy(S.p); simObject.quaternion.copy(S.q); simObject.visible = true;
+    } else simObject.visible = false;
     const centres = data.segments[f.segment].spheres;
     centres.forEach((c, i) => {
       if (!spheres[i]) { spheres[i] = new T.Mesh(sphereGeometry, sphereMaterial); scene.add(spheres[i]); }
@@ -324,7 +344,8 @@
   window.graspless = {
     frames: frames.length, show: (k) => { position = k; show(k); }, current: () => current,
     visible: () => ({ links: links.flat().filter((m) => m.visible).length,
-                      forces: arrows.filter((a) => a.visible).length, spheres: spheres.filter((m) => m.visible).length }),
+                      forces: arrows.filter((a) => a.visible).length, spheres: spheres.filter((m) => m.visible).length,
+                      simulated: simObject.visible }),
     ready: true,
   };
 })();
