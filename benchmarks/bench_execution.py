@@ -109,8 +109,8 @@ def plot(rows: list[dict], path: Path) -> None:
             pts = r["points"]
             d = [p["D"] for p in pts]
             rate = [p["success_rate"] for p in pts]
-            err = [[p["success_rate"] - p["interval_95"][0] for p in pts],
-                   [p["interval_95"][1] - p["success_rate"] for p in pts]]
+            err = [[max(0.0, p["success_rate"] - p["interval_95"][0]) for p in pts],  # >= 0 despite rounding
+                   [max(0.0, p["interval_95"][1] - p["success_rate"]) for p in pts]]
             ax.errorbar(d, rate, yerr=err, marker="o", capsize=3, color=colour,
                         label=f"{r['strategy']} (min z {r['min_z']:.2f}, {r['length_m']:.2f} m, "
                               f"{r['turning_rad']:.1f} rad)")

@@ -165,3 +165,18 @@ def test_bench_peers_quick_or_skipped(tmp_path):
         assert row["evaluate_equals_equilibrium"] == row["evaluate_checked"], row["case"]
         if row["case"] != "a_edge":  # the COM exactly on the footprint's edge: a tie either may call
             assert row["rigid_matched_agree"] == row["queries"], row["case"]
+
+
+def test_bench_execution_quick(tmp_path):
+    """The experiment's quick mode: paper_push's two plans at D = 0 and two sizes, 4 trials each, and
+    its figure. The straight length-only plan executes; the max-min-z plan's turns do not (see
+    docs/benchmarks.md, "Plans executed in a simulator")."""
+    pytest.importorskip("mujoco")
+    _run_quick("bench_execution.py", tmp_path)
+    data = json.loads((tmp_path / "execution_quick.json").read_text())
+    rows = {r["strategy"]: r for r in data["rows"]}
+    assert rows["length"]["turning_rad"] == 0.0 and rows["bottleneck"]["min_z"] > rows["length"]["min_z"]
+    assert all(p["success_rate"] == 1.0 for p in rows["length"]["points"])
+    assert rows["bottleneck"]["points"][0]["success_rate"] == 0.0
+    png = (tmp_path / "execution_quick.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000

@@ -1,6 +1,6 @@
 """The ``graspless`` command line, one module per command: :mod:`.z`, :mod:`.plan`, :mod:`.sweep`,
-:mod:`.bench`, :mod:`.view`, :mod:`.simulate` (imported when their command runs: ``graspless z`` on problem files loads neither
-OMPL, coal nor Pinocchio); output files in :mod:`.files`, shared options in :mod:`.options`.
+:mod:`.bench`, :mod:`.view`, :mod:`.simulate` (imported when their command runs: ``graspless z`` on
+problem files loads neither OMPL, coal nor Pinocchio); output files in :mod:`.files`, shared options in :mod:`.options`.
 
 Invalid input exits with status 2 and one line on stderr naming the file and the field; nothing
 is written, since every input and output is checked before any work.

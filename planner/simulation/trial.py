@@ -37,7 +37,7 @@ FAILURES = {
     "slid_on_slope": "the object left the plan on a slope (position or yaw)",
     "left_the_ice": "the object left the plan on a friction patch (position or yaw)",
     "slipped_off_pusher": "the object left the plan on level ground (position or yaw): it slid or turned on the "
-                          "pusher",
+                          "pusher or the fingers",
     "missed_goal": "the object did not end within the goal's tolerances",
     "simulation_error": "the simulation diverged (MuJoCo's warning or a non-finite state)",
 }
@@ -315,7 +315,7 @@ class Execution:
         if e[0] > t.position_m or e[1] > t.yaw_rad:
             plan = self.judge_pose[j]
             up = _quat_to_matrix(plan[3:])[2]
-            if not self._on_a_face(up):
+            if self.stages[self.judge_stage[j]].mode == "push" and not self._on_a_face(up):
                 return "slid_on_slope"
             if any(_inside(p.polygon_in_world, plan[:2]) for p in self.patches):
                 return "left_the_ice"
