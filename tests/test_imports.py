@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PLANNER_ROOMS = {"plugin": 0, "geometry": 0, "scenarios": 1, "models": 2, "plans": 3, "outputs": 4, "cli": 5}
+PLANNER_ROOMS = {"plugin": 0, "geometry": 0, "scenarios": 1, "models": 2, "plans": 3, "outputs": 4, "simulation": 4,
+                 "cli": 5}
 PACKAGES = ("stability", "robots", "planner")
 
 
