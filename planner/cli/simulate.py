@@ -44,6 +44,8 @@ def add_parser(sub) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
+    from planner.plugin.problem import check_seed
+
     for name, value, least, strict in (("--disturbance", args.disturbance, 0.0, False),
                                        ("--duration", args.duration, 0.0, True),
                                        ("--speed", args.speed, 0.0, True),
@@ -58,8 +60,7 @@ def _check(args: argparse.Namespace) -> None:
         raise GrasplessError(f"Expected 1 to 100000 trials, got {args.trials}", "--trials")
     if not 0 <= args.pulses <= 1000:
         raise GrasplessError(f"Expected 0 to 1000 pulses per trial, got {args.pulses}", "--pulses")
-    if args.seed < 0:
-        raise GrasplessError(f"Expected a non-negative seed, got {args.seed}", "--seed")
+    check_seed(args.seed, "--seed")
     check_workers(args)
 
 

@@ -64,7 +64,6 @@ class Stage:
     actors: list[Actor]
     key: tuple
     times: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    patch_names: tuple = ()
 
 
 def _inward_normal(shape, p: np.ndarray) -> np.ndarray:

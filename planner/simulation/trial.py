@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robots.poses import pose_from_vector
+
 from planner.simulation.mjcf import PARK_HEIGHT, Physics, mujoco_module, scene_xml
 from planner.simulation.script import Pace, Stage, planned_poses, rotate, stages, timeline
 
@@ -83,13 +85,6 @@ def _yaw_of(R: np.ndarray) -> float:
     return math.atan2(R[1, 0], R[0, 0])
 
 
-def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
 class Execution:
     """A plan ready to run: the MuJoCo model of its scenario, its stages and the actors' targets at
     every step (Model: what every trial shares; each :meth:`run` makes its own Data)."""
@@ -116,7 +111,24 @@ class Execution:
         w, v = np.linalg.eigh(mass_matrix(obj.mass, obj.inertia))
         self.sqrt_m = (v * np.sqrt(w)) @ v.T  # M^{1/2}
         self.patches = scenario.scene.environment.table.patches if scenario.scene.environment.table else ()
+        self._addresses()
         self._targets()
+
+    def _addresses(self) -> None:
+        """The model's indices a trial uses: the actors' and tips' joint positions and velocities, the
+        actors' geoms and bodies (spheres first, then tips), the object's body."""
+        m, n_s, n_f = self.model, self.n_spheres, self.n_forces
+
+        def joints(name: str, count: int, attribute: str) -> np.ndarray:
+            return np.array([getattr(m.joint(f"{name}{i}_{a}"), attribute)[0] for i in range(count) for a in "xyz"],
+                            dtype=int)
+
+        self._actor_q, self._actor_v = joints("actor", n_s, "qposadr"), joints("actor", n_s, "dofadr")
+        self._tip_q, self._tip_v = joints("tip", n_f, "qposadr"), joints("tip", n_f, "dofadr")
+        names = [f"actor{i}" for i in range(n_s)] + [f"tip{i}" for i in range(n_f)]
+        self._actor_geoms = [m.geom(n).id for n in names]
+        self._actor_bodies = [m.body(n).id for n in names]
+        self._object_body = m.body("object").id
 
     # --- the script, step by step -----------------------------------------------------------------------
     def _targets(self) -> None:
@@ -160,6 +172,7 @@ class Execution:
         self.judge_steps = np.minimum(np.round(written / self.dt).astype(int), n_steps - 1)
         self.judge_stage = np.concatenate([np.full(len(s.times), k) for k, s in enumerate(self.stages)])
         self.judge_pose = np.concatenate([s.poses for s in self.stages])
+        self.judge_rotation = np.array([pose_from_vector(p).rotation for p in self.judge_pose])
 
     @property
     def steps(self) -> int:
@@ -193,17 +206,10 @@ class Execution:
         d.qpos[:3] = start[:3]
         d.qpos[3:7] = [start[6], start[3], start[4], start[5]]
         n_s = self.n_spheres
-        actor_q = np.array([m.joint(f"actor{i}_{a}").qposadr[0] for i in range(n_s) for a in "xyz"], dtype=int)
-        actor_v = np.array([m.joint(f"actor{i}_{a}").dofadr[0] for i in range(n_s) for a in "xyz"], dtype=int)
-        tip_q = np.array([m.joint(f"tip{i}_{a}").qposadr[0] for i in range(self.n_forces) for a in "xyz"], dtype=int)
-        tip_v = np.array([m.joint(f"tip{i}_{a}").dofadr[0] for i in range(self.n_forces) for a in "xyz"], dtype=int)
+        actor_q, actor_v, tip_q, tip_v = self._actor_q, self._actor_v, self._tip_q, self._tip_v
+        obj_body = self._object_body
         d.qpos[actor_q] = self.target[0, :n_s].ravel()
         d.qpos[tip_q] = self.target[0, n_s:].ravel()
-        actor_geoms = [m.geom(f"actor{i}").id for i in range(self.n_spheres)] + \
-                      [m.geom(f"tip{i}").id for i in range(self.n_forces)]
-        actor_bodies = ([m.body(f"actor{i}").id for i in range(n_s)]
-                        + [m.body(f"tip{i}").id for i in range(self.n_forces)])
-        obj_body = m.body("object").id
         mujoco.mj_forward(m, d)
         apply = np.zeros(len(self.times), dtype=bool)
         for k0, k1, _ in pulses:
@@ -219,7 +225,7 @@ class Execution:
         for k in range(len(self.times)):
             if owner[k] != stage:
                 stage = int(owner[k])
-                self._configure(m, stage, actor_geoms)
+                self._configure(m, stage)
                 if tips:  # placed on their new contacts
                     d.qpos[tip_q] = target[k, n_s:].ravel()
                     d.qvel[tip_v] = 0.0
@@ -241,7 +247,7 @@ class Execution:
                     if not np.all(np.isfinite(poses[j])):
                         failure, failed_at = "simulation_error", j
                         break
-                    errors[j] = self._errors(d, j, actor_bodies)
+                    errors[j] = self._errors(d, j, poses[j])
                     kind = self._judge(errors[j], j)
                     if kind is not None and failure is None:
                         failure, failed_at = kind, j
@@ -253,25 +259,24 @@ class Execution:
             end = self.judge_pose[-1]
             q = d.qpos[3:7]
             final_p = float(np.linalg.norm(d.qpos[:2] - end[:2]))
-            R_sim = _quat_to_matrix(np.array([q[1], q[2], q[3], q[0]]))
-            R_plan = _quat_to_matrix(end[3:])
-            final_yaw = abs(_yaw_of(R_sim @ R_plan.T))
+            R_sim = pose_from_vector([*d.qpos[:3], q[1], q[2], q[3], q[0]]).rotation
+            final_yaw = abs(_yaw_of(R_sim @ self.judge_rotation[-1].T))
             if not (final_p <= self.goal_tolerances[0] and final_yaw <= self.goal_tolerances[1]):
                 failure, failed_at = "missed_goal", n_judge - 1
         return TrialResult(failure is None, failure, failed_at, errors, poses, final_p, final_yaw)
 
-    def _configure(self, m, stage: int, actor_geoms: list[int]) -> None:
+    def _configure(self, m, stage: int) -> None:
         """The actor geoms' radius and friction for ``stage`` (unused ones keep theirs, parked)."""
         spheres = [a for a in self.stages[stage].actors if not a.force]
         forces = [a for a in self.stages[stage].actors if a.force]
         for slot, actor in list(enumerate(spheres)) + [(self.n_spheres + i, a) for i, a in enumerate(forces)]:
-            g = actor_geoms[slot]
+            g = self._actor_geoms[slot]
             m.geom_size[g, 0] = actor.radius
             m.geom_rbound[g] = actor.radius
             m.geom_friction[g, 0] = actor.friction
 
     def _pulse_wrench(self, d, k: int, pulses) -> np.ndarray:
-        R = d.xmat[self.model.body("object").id].reshape(3, 3)
+        R = d.xmat[self._object_body].reshape(3, 3)
         total = np.zeros(6)
         for k0, k1, q in pulses:
             if k0 <= k < k1:
@@ -280,14 +285,13 @@ class Execution:
                 total[3:] += s * (R @ q[3:])
         return total
 
-    def _errors(self, d, j: int, actor_bodies: list[int]) -> np.ndarray:
+    def _errors(self, d, j: int, pose: np.ndarray) -> np.ndarray:
         """(position [m], yaw [rad], tilt [rad], largest actor gap [m]) of the simulated object at
-        written pose ``j``."""
+        written pose ``j``, where it is at ``pose`` (x y z qx qy qz qw)."""
         plan = self.judge_pose[j]
-        q = d.qpos[3:7]
-        p_sim = d.qpos[:3].copy()
-        R_sim = _quat_to_matrix(np.array([q[1], q[2], q[3], q[0]]))
-        R_plan = _quat_to_matrix(plan[3:])
+        p_sim = pose[:3]
+        R_sim = pose_from_vector(pose).rotation
+        R_plan = self.judge_rotation[j]
         position = float(np.linalg.norm(p_sim - plan[:3]))
         up_plan, up_sim = R_plan[2], R_sim[2]  # the world's vertical in the object frame
         tilt = math.acos(max(-1.0, min(1.0, float(up_plan @ up_sim))))
@@ -296,6 +300,7 @@ class Execution:
         shape = self.scenario.scene.object.shape
         gap = 0.0
         spheres = [a for a in stage.actors if not a.force]
+        actor_bodies = self._actor_bodies
         centres = [d.xpos[actor_bodies[i]] for i in range(len(spheres))]
         radii = [a.radius for a in spheres]
         forces = [a for a in stage.actors if a.force]
@@ -314,7 +319,7 @@ class Execution:
             return "lost_contact"
         if e[0] > t.position_m or e[1] > t.yaw_rad:
             plan = self.judge_pose[j]
-            up = _quat_to_matrix(plan[3:])[2]
+            up = self.judge_rotation[j][2]
             if self.stages[self.judge_stage[j]].mode == "push" and not self._on_a_face(up):
                 return "slid_on_slope"
             if any(_inside(p.polygon_in_world, plan[:2]) for p in self.patches):
