@@ -67,8 +67,9 @@ def _check(args: argparse.Namespace) -> None:
 def settings_for(scenario, disturbance: float = 0.0, pulses: int = 3, duration: float = 0.5, speed=None,
                  position_tolerance=None, yaw_tolerance: float = 0.1):
     """The :class:`planner.simulation.experiment.Settings` of the command's options for ``scenario``
-    (push or mode): the default speed a quarter of the object's size per second, the default position
-    tolerance a tenth of its size."""
+    (push or mode): ``disturbance`` D, ``pulses`` per trial of ``duration`` [s] each, the COM's
+    ``speed`` [m/s] (None: a quarter of the object's size per second), ``position_tolerance`` [m]
+    (None: a tenth of its size) and ``yaw_tolerance`` [rad]."""
     from planner.simulation.experiment import Settings
     from planner.simulation.script import Pace
     from planner.simulation.trial import Disturbances, Tolerances

@@ -50,10 +50,12 @@ class Summary:
 
     @property
     def success_rate(self) -> float:
+        """Successes over trials."""
         return self.successes / self.trials
 
     @property
     def interval(self) -> tuple[float, float]:
+        """The success rate's 95 % Wilson interval."""
         return wilson(self.successes, self.trials)
 
 
@@ -98,7 +100,7 @@ def simulate(plan: dict, scenario, settings: Settings = Settings(), trials: int 
 
 
 def summarize(results: list[TrialResult], wall_time_s: float, settings: Settings = Settings()) -> Summary:
-    """The :class:`Summary` of trial ``results``."""
+    """The :class:`Summary` of trial ``results``, which took ``wall_time_s`` [s] under ``settings``."""
     failures = {kind: 0 for kind in FAILURES}
     for r in results:
         if r.failure is not None:

@@ -77,7 +77,7 @@ def _quat_wxyz(rotation: np.ndarray) -> np.ndarray:
 
 def foot_centres(shape, per_edge: int = FEET_PER_EDGE) -> np.ndarray:
     """Centres [m, object frame] of the spheres of radius :data:`FOOT_RADIUS` through which the
-    object touches the terrain: one inside each corner, :data:`FOOT_RADIUS` inside every face that
+    object of ``shape`` touches the terrain: one inside each corner, :data:`FOOT_RADIUS` inside every face that
     meets there (least squares where more than three meet), and on each face a grid of up to
     ``per_edge`` x ``per_edge`` over the face's bounding rectangle shrunk by :data:`FOOT_RADIUS`
     (those at least :data:`FOOT_RADIUS` inside the face's edges; on a box's face the grid's corners
@@ -121,7 +121,7 @@ def _table_tiles(scene: Scene, bounds: np.ndarray) -> list[tuple[np.ndarray, flo
 def scene_xml(scene: Scene, bounds: np.ndarray, spheres: int, forces: int, physics: Physics = Physics()) -> str:
     """The MJCF text of ``scene`` (its table over the planning ``bounds``, [[x0, x1], [y0, y1]]
     [m]) with ``spheres`` kinematic actors and ``forces`` force-controlled fingertips (see the module's
-    text). Bodies are named ``object``, ``actor{i}`` and ``tip{i}``, with joints ``actor{i}_x``,
+    text), under the settings ``physics``. Bodies are named ``object``, ``actor{i}`` and ``tip{i}``, with joints ``actor{i}_x``,
     ``_y``, ``_z`` (the same for tips, whose motors have their joints' names)."""
     env, obj = scene.environment, scene.object
     g = np.asarray(env.gravity, dtype=float)

@@ -8,6 +8,7 @@ from the previous one's (a re-placement, another mode), the actors move to the n
 rest and the object waits ``dwell_s`` there.
 
 Actors follow the *planned* object pose, open loop, as a position-controlled robot would:
+
 - a push segment's pusher points (two ends for a line pusher, whose statics are the same),
   spheres of the scenario's pusher radius outside the face;
 - a tumble's fingers (points of the tumble's friction, the pusher's radius);
@@ -50,6 +51,7 @@ class Actor:
 
     @property
     def force(self) -> bool:
+        """Whether the actor is force-controlled."""
         return self.force_in_object is not None
 
 
@@ -122,7 +124,8 @@ def _step_time(a: np.ndarray, b: np.ndarray, pace: Pace) -> float:
 
 
 def timeline(plan_stages: list[Stage], pace: Pace) -> float:
-    """Set each stage's ``times`` [s]; returns the time the last pose is reached."""
+    """Set the ``times`` [s] of each stage of ``plan_stages`` at the ``pace``; returns the time the
+    last pose is reached."""
     t = pace.settle_s
     previous = None
     for stage in plan_stages:

@@ -87,7 +87,13 @@ def _yaw_of(R: np.ndarray) -> float:
 
 class Execution:
     """A plan ready to run: the MuJoCo model of its scenario, its stages and the actors' targets at
-    every step (Model: what every trial shares; each :meth:`run` makes its own Data)."""
+    every step (Model: what every trial shares; each :meth:`run` makes its own Data).
+
+    ``plan`` is the checked plan file's dict, ``scenario`` its push or mode scenario; ``physics``
+    MuJoCo's settings, ``pace`` how fast the plan runs, ``tolerances`` the judge's;
+    ``goal_tolerances`` (position [m], yaw [rad]) at the end (None: the scenario's goal tolerances,
+    or the tracking ones where larger).
+    """
 
     def __init__(self, plan: dict, scenario, physics: Physics = Physics(), pace: Pace = Pace(),
                  tolerances: Tolerances = Tolerances(), goal_tolerances: tuple[float, float] | None = None) -> None:
@@ -176,11 +182,13 @@ class Execution:
 
     @property
     def steps(self) -> int:
+        """Simulation steps of one trial."""
         return len(self.times)
 
     # --- one trial ----------------------------------------------------------------------------------------
     def pulses(self, disturbances: Disturbances, rng: np.random.Generator) -> list[tuple[int, int, np.ndarray]]:
-        """(first step, last step, wrench Q [object frame]) of each pulse of ``disturbances``."""
+        """(first step, last step, wrench Q [object frame]) of each pulse of ``disturbances``, drawn
+        from the generator ``rng``."""
         out = []
         if disturbances.magnitude <= 0 or disturbances.pulses <= 0:
             return out
