@@ -54,6 +54,19 @@ def test_nominal_execution_of_a_straight_push_tracks_the_plan(straight):
     assert execution.steps == pytest.approx(21_000, abs=10)
 
 
+def test_an_observer_sees_every_step_without_changing_the_trial(straight):
+    """``run(observer=...)`` is called after each step, in order, and the trial it watches is the
+    one run without it (the same poses, bit for bit)."""
+    _, plan, scenario = straight
+    execution = Execution(plan, scenario, pace=settings_for(scenario).pace)
+    seen = []
+    watched = execution.run(keep_going=True, observer=lambda k, d: seen.append((k, d.time)))
+    plain = execution.run(keep_going=True)
+    assert [k for k, _ in seen] == list(range(execution.steps))
+    assert seen[-1][1] == pytest.approx(execution.steps * execution.dt)
+    assert np.array_equal(watched.poses, plain.poses)
+
+
 def test_large_disturbances_fail_by_kind_and_the_seed_repeats_them(straight):
     """At 6 times the plan's min z most trials fail, each with a kind; the same seed gives the same
     trials in one process or two."""

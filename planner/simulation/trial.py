@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 
@@ -203,9 +204,11 @@ class Execution:
         return out
 
     def run(self, disturbances: Disturbances = Disturbances(), seed: int | None = 0,
-            keep_going: bool = False) -> TrialResult:
+            keep_going: bool = False, observer: Callable[[int, Any], None] | None = None) -> TrialResult:
         """One trial with ``disturbances`` at times and directions drawn from ``seed``; it stops at
-        the first failure unless ``keep_going``."""
+        the first failure unless ``keep_going``. ``observer(k, data)``, if given, is called after
+        every step ``k`` with MuJoCo's ``MjData`` (to record contact forces, say; it must not change
+        the state)."""
         mujoco, m = self.mujoco, self.model
         d = mujoco.MjData(m)
         rng = np.random.default_rng(seed)
@@ -247,6 +250,8 @@ class Execution:
             elif k and apply[k - 1]:
                 d.xfrc_applied[obj_body] = 0.0
             mujoco.mj_step(m, d)
+            if observer is not None:
+                observer(k, d)
             j = judge.get(k)
             if j is not None:
                 while j is not None:
