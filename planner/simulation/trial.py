@@ -206,9 +206,9 @@ class Execution:
     def run(self, disturbances: Disturbances = Disturbances(), seed: int | None = 0,
             keep_going: bool = False, observer: Callable[[int, Any], None] | None = None) -> TrialResult:
         """One trial with ``disturbances`` at times and directions drawn from ``seed``; it stops at
-        the first failure unless ``keep_going``. ``observer(k, data)``, if given, is called after
-        every step ``k`` with MuJoCo's ``MjData`` (to record contact forces, say; it must not change
-        the state)."""
+        the first failure unless ``keep_going``. ``observer``, if given, is called as
+        ``observer(k, data)`` after every step ``k`` with MuJoCo's ``MjData`` (to record contact
+        forces, say; it must not change the state)."""
         mujoco, m = self.mujoco, self.model
         d = mujoco.MjData(m)
         rng = np.random.default_rng(seed)
