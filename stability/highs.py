@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import os
-import sys
 from functools import lru_cache
 
 import highspy
 import numpy as np
 
 from .errors import SolverError
+from .quiet import c_stdout_closed
 
 INF = highspy.kHighsInf
 Status = highspy.HighsModelStatus
@@ -23,23 +22,8 @@ LOWER = highspy.HighsBasisStatus.kLower
 def _silence_banner() -> None:
     """HiGHS prints its banner to the C-level stdout at the first ``Highs()`` of a process, whatever
     ``output_flag`` says; construct that first one with stdout closed so JSON output stays clean."""
-    if sys.stdout is not None:  # None: Python started with stdout closed
-        sys.stdout.flush()
-    try:
-        saved = os.dup(1)
-    except OSError:  # fd 1 closed: the banner has nowhere to go but /dev/null, which stays there
-        saved = None
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        if devnull != 1:
-            os.dup2(devnull, 1)
+    with c_stdout_closed():
         highspy.Highs()
-    finally:
-        if saved is not None:
-            os.dup2(saved, 1)
-            os.close(saved)
-        if devnull != 1:
-            os.close(devnull)
 
 
 def new_solver(presolve: bool = True) -> highspy.Highs:
