@@ -1,7 +1,8 @@
-"""Plans executed in MuJoCo (planner.simulation, ``graspless simulate``): the nominal execution of a
-straight push tracks the plan, disturbances beyond what the contacts resist fail it by kind, the
-statistics, the kinematic actors' velocities (a turn is not resisted by a pusher MuJoCo sees at
-rest), the command's bad input and its page's second track in headless Chromium. The full
+"""Plans executed in MuJoCo and PyBullet (planner.simulation, ``graspless simulate``): the nominal
+execution of a straight push tracks the plan, disturbances beyond what the contacts resist fail it
+by kind, the statistics, the kinematic actors' velocities (a turn is not resisted by a pusher
+MuJoCo sees at rest), PyBullet's quasi-static pushes (a tight arc MuJoCo fails), its object frame
+and feet, the command's bad input and its page's second track in headless Chromium. The full
 experiment is benchmarks/bench_execution.py."""
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def test_an_observer_sees_every_step_without_changing_the_trial(straight):
     _, plan, scenario = straight
     execution = Execution(plan, scenario, pace=settings_for(scenario).pace)
     seen = []
-    watched = execution.run(keep_going=True, observer=lambda k, d: seen.append((k, d.time)))
+    watched = execution.run(keep_going=True, observer=lambda k, world: seen.append((k, world.data.time)))
     plain = execution.run(keep_going=True)
     assert [k for k, _ in seen] == list(range(execution.steps))
     assert seen[-1][1] == pytest.approx(execution.steps * execution.dt)
@@ -167,6 +168,7 @@ def test_simulate_writes_the_result_and_a_page_with_a_second_track(straight, tmp
     (["--speed", "inf"], "--speed"),
     (["--workers", "-1"], "--workers"),
     (["--seed", "-2"], "--seed"),
+    (["--engine", "ode"], "--engine"),
 ])
 def test_simulate_refuses_bad_options_in_one_line(straight, tmp_path, capsys, args, field):
     path, _, _ = straight
@@ -187,3 +189,112 @@ def test_simulate_refuses_bad_plan_files(tmp_path, capsys):
     assert main(["simulate", str(empty), "-o", str(tmp_path / "r.json")]) == 2
     assert "segments" in capsys.readouterr().err
     assert not (tmp_path / "r.json").exists()
+
+
+# --- PyBullet -------------------------------------------------------------------------------------------
+
+def _bullet():
+    """BulletPhysics, or a skip without PyBullet (imported silently, as the package does)."""
+    from planner.simulation.bullet import BulletPhysics, bullet_module
+    from stability import GrasplessError
+
+    try:
+        bullet_module()
+    except GrasplessError:
+        pytest.skip("PyBullet (pip install pybullet) is missing: make test installs it")
+    return BulletPhysics
+
+
+def _arc_plan(scenario, placement, radius: float, turn: int, angle: float = np.pi / 2) -> dict:
+    """A plan of one push along an arc of ``radius`` [m] turning ``turn`` (+1 left, -1 right) by
+    ``angle`` [rad] with ``placement``, from the origin at yaw 0."""
+    v = np.asarray(placement.normal_in_object, dtype=float)[:2]
+    w = turn / radius
+    yaw = np.linspace(0.0, angle, 60) * turn
+    xy = np.column_stack([np.sin(yaw) * v[0] - (1 - np.cos(yaw)) * v[1],
+                          (1 - np.cos(yaw)) * v[0] + np.sin(yaw) * v[1]]) / w
+    poses = np.column_stack([xy, np.full(60, scenario.rest_height), np.zeros((60, 2)), np.sin(yaw / 2),
+                             np.cos(yaw / 2)])
+    return {"segments": [{"mode": "push", "poses": poses.tolist(),
+                          "pusher": {"placement": placement.name,
+                                     "points_in_object": placement.points_in_object.tolist(),
+                                     "normal_in_object": list(placement.normal_in_object)}}]}
+
+
+def test_bullet_pushes_straight_quasi_statically(straight):
+    """PyBullet, D = 0: the box follows the pusher along 1 m of wall within 2 mm and 0.002 rad, flat,
+    touching both pusher points (measured 0.4 mm: its rigid contacts leave no lag, and the feet's
+    compliance sinks it 0.05 mm)."""
+    _, plan, scenario = straight
+    settings = settings_for(scenario, engine="bullet")
+    assert isinstance(settings.physics, _bullet())
+    execution = Execution(plan, scenario, settings.physics, settings.pace, settings.tolerances)
+    r = execution.run(keep_going=True)
+    assert r.success and np.all(np.isfinite(r.errors))
+    position, yaw, tilt, gap = r.errors.max(axis=0)
+    assert position < 0.002 and yaw < 0.002 and tilt < 0.002 and gap <= 0.0005
+    assert r.final_position_error_m < 0.002
+
+
+def test_bullet_turns_the_tightest_arc_that_mujoco_does_not():
+    """push_around_wall's box, its narrower pusher (points 0.1 m apart), a quarter turn left of
+    0.15 m radius (the planner's "auto" radius): the measure accepts it (z > 0) and a pressure linear
+    over the bottom face needs 0.145 of the pusher's 0.5 friction (bench_push_arcs.py). PyBullet
+    tracks it within 0.005 rad; MuJoCo's pushed box rattles and loses the pusher (docs/benchmarks.md:
+    if this starts to succeed, the docs' account of MuJoCo is out of date)."""
+    BulletPhysics = _bullet()
+    scenario = load_any_scenario(str(SCENARIOS / "push_around_wall.toml"))
+    placement = next(p for p in scenario.placements if p.name == "+x+0.000/0.100")
+    plan = _arc_plan(scenario, placement, 0.15, +1)
+    settings = settings_for(scenario)
+    bullet = Execution(plan, scenario, BulletPhysics(), settings.pace, settings.tolerances).run(keep_going=True)
+    assert bullet.success, bullet.failure
+    assert bullet.errors[:, 1].max() < 0.005 and bullet.errors[:, 0].max() < 0.002
+    mujoco = Execution(plan, scenario, settings.physics, settings.pace, settings.tolerances).run()
+    assert mujoco.failure in ("lost_contact", "slipped_off_pusher")
+
+
+def test_bullet_reads_the_object_frame_not_its_principal_axes():
+    """PyBullet reports a body's principal (inertial) frame: with a full inertia turned off the
+    object's axes, the world still reads back the object frame's pose it was made at, and every foot
+    sphere exists (PyBullet keeps at most 16 shapes per compound: they are split into links)."""
+    import dataclasses
+    import types
+
+    from planner.simulation.bullet import BulletWorld
+    from planner.simulation.mjcf import foot_centres
+
+    BulletPhysics = _bullet()
+    scenario = load_any_scenario(str(SCENARIOS / "push_around_wall.toml"))
+    obj = scenario.scene.object
+    c, s_ = np.cos(0.4), np.sin(0.4)
+    turn = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]) @ np.array([[1.0, 0, 0], [0, c, -s_], [0, s_, c]])
+    inertia = turn @ np.diag([0.002, 0.004, 0.005]) @ turn.T
+    scene = dataclasses.replace(scenario.scene, object=dataclasses.replace(obj, inertia=inertia))
+    pose = np.array([0.1, -0.2, scenario.rest_height, 0.0, 0.0, np.sin(0.3), np.cos(0.3)])
+    ex = types.SimpleNamespace(physics=BulletPhysics(), scenario=types.SimpleNamespace(scene=scene,
+                               bounds=scenario.bounds), pose=pose[None, :])
+    world = BulletWorld(ex)
+    try:
+        assert np.allclose(world.object_pose()[:3], pose[:3], atol=1e-9)
+        q = world.object_pose()[3:]
+        assert min(np.abs(q - pose[3:]).max(), np.abs(q + pose[3:]).max()) < 1e-9
+        shapes = sum(len(world.client.getCollisionShapeData(world.body, link)) for link in world.feet_links)
+        assert shapes == len(foot_centres(obj.shape, BulletPhysics().feet_per_edge)) > 16
+    finally:
+        world.close()
+
+
+def test_simulate_in_bullet_prints_one_line_and_says_which_simulator(straight, tmp_path, capfd):
+    """``--engine bullet``: RESULT.json names PyBullet and its settings; PyBullet's banner at each
+    connection (argv[0], written by C; its build time at import is silenced the same way) reaches
+    neither stdout nor stderr."""
+    _bullet()
+    path, _, _ = straight
+    result = tmp_path / "result.json"
+    assert main(["simulate", str(path), "--engine", "bullet", "--trials", "1", "--workers", "1",
+                 "-o", str(result)]) == 0
+    out, err = capfd.readouterr()
+    assert out.count("\n") == 1 and "1/1 trials succeeded" in out and err == ""
+    physics = json.loads(result.read_text())["physics"]
+    assert physics["simulator"] == "PyBullet" and physics["feet_per_edge"] == 5

@@ -1,5 +1,5 @@
-"""``graspless simulate PLAN.json -o RESULT.json``: execute a plan in MuJoCo under random
-disturbances (:mod:`planner.simulation`) and write the success rate, the failures by kind and
+"""``graspless simulate PLAN.json -o RESULT.json``: execute a plan in MuJoCo (or PyBullet, ``--engine
+bullet``) under random disturbances (:mod:`planner.simulation`) and write the success rate, the failures by kind and
 the tracking error; ``--html`` the viewer's page with the first trial's object beside the plan's."""
 
 from __future__ import annotations
@@ -18,12 +18,23 @@ from planner.cli.files import check_distinct, check_output, write_files
 from planner.cli.options import check_workers, dask_field
 from planner.plans.plan_file import read_plan
 
+#: The simulators ``--engine`` names.
+ENGINES = ("mujoco", "bullet")
+#: [m/s] The fastest default pace: quasi-static pushing. paper_push's 2 m cube at a quarter of its
+#: size per second (0.5 m/s) lags its turns in PyBullet from inertia alone, and tracks them within
+#: 3 mm at 0.1 m/s and 0.7 mm at 0.05 m/s.
+QUASI_STATIC_SPEED = 0.05
+
 
 def add_parser(sub) -> None:
     """The ``simulate`` command's parser, added to the subcommands ``sub``."""
-    s = sub.add_parser("simulate", help="execute a plan in MuJoCo under random disturbances: success rate, failures")
+    s = sub.add_parser("simulate", help="execute a plan in MuJoCo or PyBullet under random disturbances: success "
+                       "rate, failures")
     s.add_argument("plan", metavar="PLAN.json", help="plan file written by graspless plan -o")
     s.add_argument("--scenario", metavar="FILE", help="the plan's scenario file (default: the one the plan names)")
+    s.add_argument("--engine", choices=ENGINES, default="mujoco",
+                   help="the simulator: mujoco (soft contacts; a pushed box rattles) or bullet (rigid contacts, "
+                   "compliant feet: quasi-static pushes) (default: mujoco)")
     s.add_argument("--disturbance", type=float, default=0.0, metavar="D",
                    help="size of each disturbance wrench Q in z's norm sqrt(Q^T M^-1 Q) (default: 0)")
     s.add_argument("--pulses", type=int, default=3, help="disturbances per trial, at random times (default: 3)")
@@ -32,7 +43,8 @@ def add_parser(sub) -> None:
     s.add_argument("--trials", type=int, default=20, metavar="N", help="trials (default: 20)")
     s.add_argument("--seed", type=int, default=0, metavar="K", help="seed of the disturbances (default: 0)")
     s.add_argument("--speed", type=float, metavar="M_PER_S",
-                   help="speed of the COM [m/s] (default: a quarter of the object's size per second)")
+                   help="speed of the COM [m/s] (default: a quarter of the object's size per second, at most "
+                   "0.05 m/s)")
     s.add_argument("--position-tolerance", type=float, default=None, metavar="M",
                    help="tracking tolerance of the COM [m] (default: a tenth of the object's size)")
     s.add_argument("--yaw-tolerance", type=float, default=0.1, metavar="RAD", help="tracking tolerance of the yaw "
@@ -65,21 +77,26 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def settings_for(scenario, disturbance: float = 0.0, pulses: int = 3, duration: float = 0.5, speed=None,
-                 position_tolerance=None, yaw_tolerance: float = 0.1):
+                 position_tolerance=None, yaw_tolerance: float = 0.1, engine: str = "mujoco"):
     """The :class:`planner.simulation.experiment.Settings` of the command's options for ``scenario``
     (push or mode): ``disturbance`` D, ``pulses`` per trial of ``duration`` [s] each, the COM's
-    ``speed`` [m/s] (None: a quarter of the object's size per second), ``position_tolerance`` [m]
-    (None: a tenth of its size) and ``yaw_tolerance`` [rad]."""
+    ``speed`` [m/s] (None: a quarter of the object's size per second, at most
+    :data:`QUASI_STATIC_SPEED`), ``position_tolerance`` [m]
+    (None: a tenth of its size), ``yaw_tolerance`` [rad] and the simulator ``engine`` ("mujoco" or
+    "bullet", with its default settings)."""
+    from planner.simulation.bullet import BulletPhysics
     from planner.simulation.experiment import Settings
+    from planner.simulation.mjcf import Physics
     from planner.simulation.script import Pace
     from planner.simulation.trial import Disturbances, Tolerances
 
     base = getattr(scenario, "base", scenario)
     extent = float(np.ptp(base.scene.object.shape.vertices, axis=0).max())
-    pace = Pace(speed=0.25 * extent if speed is None else speed)
+    pace = Pace(speed=min(0.25 * extent, QUASI_STATIC_SPEED) if speed is None else speed)
     tolerances = Tolerances(position_m=0.1 * extent if position_tolerance is None else position_tolerance,
                             yaw_rad=yaw_tolerance, gap_m=0.01 * extent)
-    return Settings(Disturbances(disturbance, pulses, duration), pace, tolerances=tolerances)
+    physics = BulletPhysics() if engine == "bullet" else Physics()
+    return Settings(Disturbances(disturbance, pulses, duration), pace, physics, tolerances)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -87,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     from planner.cli.view import page, viewed_scenario
     from planner.scenarios.modes import load_any_scenario
     from planner.simulation.experiment import result_document, simulate
+    from planner.simulation.bullet import bullet_module
     from planner.simulation.mjcf import mujoco_module
 
     _check(args)
@@ -100,10 +118,10 @@ def run(args: argparse.Namespace) -> int:
         raise GrasplessError(f"Expected the plan's scenario file, got {source!r} (give --scenario FILE)",
                              "scenario", args.plan)
     check_distinct([output, html], [("plan file", args.plan), ("scenario file", source)])
-    mujoco_module()
+    bullet_module() if args.engine == "bullet" else mujoco_module()
     scenario = load_any_scenario(read_document(source), name=source)
     settings = settings_for(scenario, args.disturbance, args.pulses, args.duration, args.speed,
-                            args.position_tolerance, args.yaw_tolerance)
+                            args.position_tolerance, args.yaw_tolerance, args.engine)
     try:
         with dask_field():
             summary = simulate(plan, scenario, settings, args.trials, args.seed, workers=args.workers,

@@ -14,6 +14,7 @@ import numpy as np
 from stability import GrasplessError
 from stability.batch import TaskFailure, run_tasks
 
+from planner.simulation.bullet import BulletPhysics
 from planner.simulation.mjcf import Physics
 from planner.simulation.script import Pace
 from planner.simulation.trial import FAILURES, Disturbances, Execution, Tolerances, TrialResult
@@ -30,7 +31,7 @@ class Settings:
 
     disturbances: Disturbances = Disturbances()
     pace: Pace = Pace()
-    physics: Physics = Physics()
+    physics: Physics | BulletPhysics = Physics()
     tolerances: Tolerances = Tolerances()
 
 
@@ -68,6 +69,13 @@ def wilson(successes: int, trials: int, z: float = Z95) -> tuple[float, float]:
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _physics_document(physics: Physics | BulletPhysics) -> dict:
+    """RESULT.json's account of the simulator and its settings ``physics``."""
+    if isinstance(physics, BulletPhysics):
+        return {"simulator": "PyBullet", **asdict(physics), "cone_friction": True}
+    return {"simulator": "MuJoCo", **asdict(physics), "cone": "elliptic", "condim": 3}
 
 
 def _chunk(task: tuple) -> list[TrialResult]:
@@ -141,7 +149,7 @@ def result_document(summary: Summary, plan: dict, plan_source: str, scenario_sou
                         "directions": "uniform on the unit sphere of M^-1/2 Q", "profile": "D sin^2(pi t / duration)"},
         "tolerances": asdict(s.tolerances),
         "pace": asdict(s.pace),
-        "physics": {"simulator": "MuJoCo", **asdict(s.physics), "cone": "elliptic", "condim": 3},
+        "physics": _physics_document(s.physics),
         "tracking": summary.tracking,
         "first_trial_poses": summary.first_trial_poses,
         "wall_time_s": round(summary.wall_time_s, 3),

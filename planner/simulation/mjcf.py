@@ -121,8 +121,9 @@ def _table_tiles(scene: Scene, bounds: np.ndarray) -> list[tuple[np.ndarray, flo
 def scene_xml(scene: Scene, bounds: np.ndarray, spheres: int, forces: int, physics: Physics = Physics()) -> str:
     """The MJCF text of ``scene`` (its table over the planning ``bounds``, [[x0, x1], [y0, y1]]
     [m]) with ``spheres`` kinematic actors and ``forces`` force-controlled fingertips (see the module's
-    text), under the settings ``physics``. Bodies are named ``object``, ``actor{i}`` and ``tip{i}``, with joints ``actor{i}_x``,
-    ``_y``, ``_z`` (the same for tips, whose motors have their joints' names)."""
+    text), under the settings ``physics``. Bodies are named ``object``, ``actor{i}`` and ``tip{i}``,
+    with joints ``actor{i}_x``, ``_y``, ``_z`` (the same for tips, whose motors have their joints'
+    names)."""
     env, obj = scene.environment, scene.object
     g = np.asarray(env.gravity, dtype=float)
     assets, world = [], []

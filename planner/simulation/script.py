@@ -25,6 +25,10 @@ import numpy as np
 from robots.loaders import ROBOTS
 from stability import GrasplessError
 
+#: [N/m] and [N s/m]: the weak spring and damper that keep a force-controlled tip near its planned
+#: place (at 1 mm from it, 0.02 N beside the planned force).
+TIP_STIFFNESS, TIP_DAMPING = 20.0, 2.0
+
 
 @dataclass(frozen=True)
 class Pace:

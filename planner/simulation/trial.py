@@ -1,4 +1,5 @@
-"""One execution of a plan in MuJoCo with its disturbances, judged at every written pose.
+"""One execution of a plan in a simulator (MuJoCo, or PyBullet) with its disturbances, judged at
+every written pose.
 
 A **disturbance** is a wrench Q [N; N·m about the COM] in the object frame of size
 ``‖Q‖_M = sqrt(Qᵀ M⁻¹ Q) = D`` (z's norm), direction uniform: Q = D M^{1/2} u with u uniform on
@@ -12,6 +13,11 @@ every actor's gap to the object, then the position and the yaw (the rotation abo
 The first that fails names the failure (:data:`FAILURES`); after the last pose and a settle, the
 object must be within the scenario's goal tolerances of the plan's end, or the tracking ones where
 larger (MuJoCo's soft contacts leave the object a few millimetres behind the pusher).
+
+**The simulators** are chosen by the settings' type: :class:`.mjcf.Physics` runs MuJoCo,
+:class:`.bullet.BulletPhysics` PyBullet. Each trial drives a *world* (:class:`MujocoWorld`,
+:class:`.bullet.BulletWorld`) through the same steps: enter a stage, drive the actors to their
+targets, apply the disturbance, step; the judge reads the object's pose and the actors' centres.
 """
 
 from __future__ import annotations
@@ -24,14 +30,13 @@ import numpy as np
 
 from robots.poses import pose_from_vector
 
+from planner.simulation.bullet import BulletPhysics, bullet_module
 from planner.simulation.mjcf import PARK_HEIGHT, Physics, mujoco_module, scene_xml
-from planner.simulation.script import Pace, Stage, planned_poses, rotate, stages, timeline
+from planner.simulation.script import (TIP_DAMPING, TIP_STIFFNESS, Pace, Stage, planned_poses, rotate, stages,
+                                       timeline)
 
 #: [m] A target that moves farther in one step is re-placed (a teleport at rest), not moving.
 JUMP_M = 0.01
-#: [N/m] and [N s/m]: the weak spring and damper that keep a force-controlled tip near its planned
-#: place (at 1 mm from it, 0.02 N beside the planned force).
-TIP_STIFFNESS, TIP_DAMPING = 20.0, 2.0
 
 #: The kinds of failure, in the order they are judged at a pose.
 FAILURES = {
@@ -42,7 +47,7 @@ FAILURES = {
     "slipped_off_pusher": "the object left the plan on level ground (position or yaw): it slid or turned on the "
                           "pusher or the fingers",
     "missed_goal": "the object did not end within the goal's tolerances",
-    "simulation_error": "the simulation diverged (MuJoCo's warning or a non-finite state)",
+    "simulation_error": "the simulation diverged (a non-finite state)",
 }
 
 
@@ -87,18 +92,22 @@ def _yaw_of(R: np.ndarray) -> float:
 
 
 class Execution:
-    """A plan ready to run: the MuJoCo model of its scenario, its stages and the actors' targets at
-    every step (Model: what every trial shares; each :meth:`run` makes its own Data).
+    """A plan ready to run: its stages and the actors' targets at every step, and for MuJoCo the
+    model of its scenario (Model: what every trial shares; each :meth:`run` makes its own world).
 
     ``plan`` is the checked plan file's dict, ``scenario`` its push or mode scenario; ``physics``
-    MuJoCo's settings, ``pace`` how fast the plan runs, ``tolerances`` the judge's;
+    the simulator's settings (:class:`.mjcf.Physics`: MuJoCo, :class:`.bullet.BulletPhysics`:
+    PyBullet), ``pace`` how fast the plan runs, ``tolerances`` the judge's;
     ``goal_tolerances`` (position [m], yaw [rad]) at the end (None: the scenario's goal tolerances,
     or the tracking ones where larger).
     """
 
-    def __init__(self, plan: dict, scenario, physics: Physics = Physics(), pace: Pace = Pace(),
+    def __init__(self, plan: dict, scenario, physics: Physics | BulletPhysics = Physics(), pace: Pace = Pace(),
                  tolerances: Tolerances = Tolerances(), goal_tolerances: tuple[float, float] | None = None) -> None:
-        mujoco = mujoco_module()
+        self.engine = "bullet" if isinstance(physics, BulletPhysics) else "mujoco"
+        mujoco = mujoco_module() if self.engine == "mujoco" else None
+        if mujoco is None:
+            bullet_module()
         self.mujoco, self.physics, self.pace, self.tolerances = mujoco, physics, pace, tolerances
         pivot_fingers = getattr(scenario, "pivot_fingers", ())
         scenario = getattr(scenario, "base", scenario)  # a mode scenario's push scenario
@@ -109,16 +118,21 @@ class Execution:
                                                    max(scenario.yaw_tolerance, tolerances.yaw_rad))
         self.n_spheres = max(sum(not a.force for a in s.actors) for s in self.stages)
         self.n_forces = max(sum(a.force for a in s.actors) for s in self.stages)
-        self.xml = scene_xml(scenario.scene, scenario.bounds, self.n_spheres, self.n_forces, physics)
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
-        self.dt = self.model.opt.timestep
+        if mujoco is not None:
+            self.xml = scene_xml(scenario.scene, scenario.bounds, self.n_spheres, self.n_forces, physics)
+            self.model = mujoco.MjModel.from_xml_string(self.xml)
+            self.dt = self.model.opt.timestep
+        else:
+            self.xml = self.model = None
+            self.dt = physics.timestep
         obj = scenario.scene.object
         from stability import mass_matrix
 
         w, v = np.linalg.eigh(mass_matrix(obj.mass, obj.inertia))
         self.sqrt_m = (v * np.sqrt(w)) @ v.T  # M^{1/2}
         self.patches = scenario.scene.environment.table.patches if scenario.scene.environment.table else ()
-        self._addresses()
+        if mujoco is not None:
+            self._addresses()
         self._targets()
 
     def _addresses(self) -> None:
@@ -207,21 +221,20 @@ class Execution:
             keep_going: bool = False, observer: Callable[[int, Any], None] | None = None) -> TrialResult:
         """One trial with ``disturbances`` at times and directions drawn from ``seed``; it stops at
         the first failure unless ``keep_going``. ``observer``, if given, is called as
-        ``observer(k, data)`` after every step ``k`` with MuJoCo's ``MjData`` (to record contact
-        forces, say; it must not change the state)."""
-        mujoco, m = self.mujoco, self.model
-        d = mujoco.MjData(m)
+        ``observer(k, world)`` after every step ``k`` with the trial's world
+        (:class:`MujocoWorld`: its ``model`` and ``data``; :class:`.bullet.BulletWorld`: its
+        ``client``, the object's ``body`` and the actors' bodies), to record contact forces, say;
+        it must not change the state."""
+        world = MujocoWorld(self) if self.engine == "mujoco" else _bullet_world(self)
+        try:
+            return self._run(world, disturbances, seed, keep_going, observer)
+        finally:
+            world.close()
+
+    def _run(self, world, disturbances: Disturbances, seed, keep_going: bool, observer) -> TrialResult:
         rng = np.random.default_rng(seed)
         pulses = self.pulses(disturbances, rng)
-        start = self.pose[0]
-        d.qpos[:3] = start[:3]
-        d.qpos[3:7] = [start[6], start[3], start[4], start[5]]
-        n_s = self.n_spheres
-        actor_q, actor_v, tip_q, tip_v = self._actor_q, self._actor_v, self._tip_q, self._tip_v
-        obj_body = self._object_body
-        d.qpos[actor_q] = self.target[0, :n_s].ravel()
-        d.qpos[tip_q] = self.target[0, n_s:].ravel()
-        mujoco.mj_forward(m, d)
+        world.start()
         apply = np.zeros(len(self.times), dtype=bool)
         for k0, k1, _ in pulses:
             apply[k0:k1] = True
@@ -231,36 +244,24 @@ class Execution:
         poses = np.full((n_judge, 7), np.nan)
         failure = failed_at = None
         stage = -1
-        target, velocity, force, owner = self.target, self.velocity, self.force, self.owner
-        tips = self.n_forces > 0
+        owner = self.owner
         for k in range(len(self.times)):
             if owner[k] != stage:
                 stage = int(owner[k])
-                self._configure(m, stage)
-                if tips:  # placed on their new contacts
-                    d.qpos[tip_q] = target[k, n_s:].ravel()
-                    d.qvel[tip_v] = 0.0
-            d.qpos[actor_q] = target[k, :n_s].ravel()
-            d.qvel[actor_v] = velocity[k, :n_s].ravel()
-            if tips:  # the planned force, and a weak spring to the planned place should the tip lose the object
-                d.ctrl[:] = (force[k].ravel() + TIP_STIFFNESS * (target[k, n_s:].ravel() - d.qpos[tip_q])
-                             + TIP_DAMPING * (velocity[k, n_s:].ravel() - d.qvel[tip_v]))
-            if apply[k]:
-                d.xfrc_applied[obj_body] = self._pulse_wrench(d, k, pulses)
-            elif k and apply[k - 1]:
-                d.xfrc_applied[obj_body] = 0.0
-            mujoco.mj_step(m, d)
+                world.enter(stage, k)
+            world.drive(k)
+            world.apply(self._pulse_wrench(world.object_rotation(), k, pulses) if apply[k] else None)
+            world.step()
             if observer is not None:
-                observer(k, d)
+                observer(k, world)
             j = judge.get(k)
             if j is not None:
                 while j is not None:
-                    q = d.qpos[3:7]
-                    poses[j] = [*d.qpos[:3], q[1], q[2], q[3], q[0]]
+                    poses[j] = world.object_pose()
                     if not np.all(np.isfinite(poses[j])):
                         failure, failed_at = "simulation_error", j
                         break
-                    errors[j] = self._errors(d, j, poses[j])
+                    errors[j] = self._errors(world.centres(), j, poses[j])
                     kind = self._judge(errors[j], j)
                     if kind is not None and failure is None:
                         failure, failed_at = kind, j
@@ -270,37 +271,28 @@ class Execution:
         final_p = final_yaw = None
         if failure is None:
             end = self.judge_pose[-1]
-            q = d.qpos[3:7]
-            final_p = float(np.linalg.norm(d.qpos[:2] - end[:2]))
-            R_sim = pose_from_vector([*d.qpos[:3], q[1], q[2], q[3], q[0]]).rotation
-            final_yaw = abs(_yaw_of(R_sim @ self.judge_rotation[-1].T))
+            last = world.object_pose()
+            final_p = float(np.linalg.norm(last[:2] - end[:2]))
+            final_yaw = abs(_yaw_of(pose_from_vector(last).rotation @ self.judge_rotation[-1].T))
             if not (final_p <= self.goal_tolerances[0] and final_yaw <= self.goal_tolerances[1]):
                 failure, failed_at = "missed_goal", n_judge - 1
         return TrialResult(failure is None, failure, failed_at, errors, poses, final_p, final_yaw)
 
-    def _configure(self, m, stage: int) -> None:
-        """The actor geoms' radius and friction for ``stage`` (unused ones keep theirs, parked)."""
-        spheres = [a for a in self.stages[stage].actors if not a.force]
-        forces = [a for a in self.stages[stage].actors if a.force]
-        for slot, actor in list(enumerate(spheres)) + [(self.n_spheres + i, a) for i, a in enumerate(forces)]:
-            g = self._actor_geoms[slot]
-            m.geom_size[g, 0] = actor.radius
-            m.geom_rbound[g] = actor.radius
-            m.geom_friction[g, 0] = actor.friction
-
-    def _pulse_wrench(self, d, k: int, pulses) -> np.ndarray:
-        R = d.xmat[self._object_body].reshape(3, 3)
+    def _pulse_wrench(self, rotation: np.ndarray, k: int, pulses) -> np.ndarray:
+        """The world-frame wrench at step ``k`` of the ``pulses`` (object frame) on an object turned by
+        ``rotation``."""
         total = np.zeros(6)
         for k0, k1, q in pulses:
             if k0 <= k < k1:
                 s = math.sin(math.pi * (k - k0) / (k1 - k0)) ** 2
-                total[:3] += s * (R @ q[:3])
-                total[3:] += s * (R @ q[3:])
+                total[:3] += s * (rotation @ q[:3])
+                total[3:] += s * (rotation @ q[3:])
         return total
 
-    def _errors(self, d, j: int, pose: np.ndarray) -> np.ndarray:
+    def _errors(self, centres: list[np.ndarray], j: int, pose: np.ndarray) -> np.ndarray:
         """(position [m], yaw [rad], tilt [rad], largest actor gap [m]) of the simulated object at
-        written pose ``j``, where it is at ``pose`` (x y z qx qy qz qw)."""
+        written pose ``j``, where it is at ``pose`` (x y z qx qy qz qw), its stage's actors at
+        ``centres`` [m, world] (kinematic ones, then tips)."""
         plan = self.judge_pose[j]
         p_sim = pose[:3]
         R_sim = pose_from_vector(pose).rotation
@@ -312,13 +304,7 @@ class Execution:
         stage = self.stages[self.judge_stage[j]]
         shape = self.scenario.scene.object.shape
         gap = 0.0
-        spheres = [a for a in stage.actors if not a.force]
-        actor_bodies = self._actor_bodies
-        centres = [d.xpos[actor_bodies[i]] for i in range(len(spheres))]
-        radii = [a.radius for a in spheres]
-        forces = [a for a in stage.actors if a.force]
-        centres += [d.xpos[actor_bodies[self.n_spheres + i]] for i in range(len(forces))]
-        radii += [a.radius for a in forces]
+        radii = [a.radius for a in stage.actors if not a.force] + [a.radius for a in stage.actors if a.force]
         for c, r in zip(centres, radii):
             local = R_sim.T @ (c - p_sim)
             gap = max(gap, float((shape.facet_normals @ local + shape.facet_offsets).max()) - r)
@@ -353,3 +339,91 @@ def _inside(polygon: np.ndarray, p: np.ndarray) -> bool:
     return bool(np.all(cross >= 0))
 
 
+
+
+class MujocoWorld:
+    """One trial's MuJoCo state (Data) for the execution ``ex``, whose model it shares: the actors'
+    joints set to their targets, the tips' motors, the disturbance on the object's body."""
+
+    def __init__(self, ex: Execution) -> None:
+        self.ex, self.mujoco, self.model = ex, ex.mujoco, ex.model
+        self.data = ex.mujoco.MjData(ex.model)
+        self.stage = -1
+        self._disturbed = False
+
+    def start(self) -> None:
+        """The object at the first planned pose, the actors and tips at their first targets."""
+        ex, d = self.ex, self.data
+        start, n_s = ex.pose[0], ex.n_spheres
+        d.qpos[:3] = start[:3]
+        d.qpos[3:7] = [start[6], start[3], start[4], start[5]]
+        d.qpos[ex._actor_q] = ex.target[0, :n_s].ravel()
+        d.qpos[ex._tip_q] = ex.target[0, n_s:].ravel()
+        self.mujoco.mj_forward(self.model, d)
+
+    def enter(self, stage: int, k: int) -> None:
+        """Stage ``stage`` begins at step ``k``: the actor geoms' radius and friction become its
+        actors' (unused ones keep theirs, parked), and the tips are placed on their new contacts."""
+        ex, m, d = self.ex, self.model, self.data
+        self.stage = stage
+        spheres = [a for a in ex.stages[stage].actors if not a.force]
+        forces = [a for a in ex.stages[stage].actors if a.force]
+        for slot, actor in list(enumerate(spheres)) + [(ex.n_spheres + i, a) for i, a in enumerate(forces)]:
+            g = ex._actor_geoms[slot]
+            m.geom_size[g, 0] = actor.radius
+            m.geom_rbound[g] = actor.radius
+            m.geom_friction[g, 0] = actor.friction
+        if ex.n_forces:
+            d.qpos[ex._tip_q] = ex.target[k, ex.n_spheres:].ravel()
+            d.qvel[ex._tip_v] = 0.0
+
+    def drive(self, k: int) -> None:
+        """The kinematic actors' joint positions and velocities of step ``k``; the tips' planned force,
+        and a weak spring to the planned place should a tip lose the object."""
+        ex, d, n_s = self.ex, self.data, self.ex.n_spheres
+        d.qpos[ex._actor_q] = ex.target[k, :n_s].ravel()
+        d.qvel[ex._actor_v] = ex.velocity[k, :n_s].ravel()
+        if ex.n_forces:
+            d.ctrl[:] = (ex.force[k].ravel() + TIP_STIFFNESS * (ex.target[k, n_s:].ravel() - d.qpos[ex._tip_q])
+                         + TIP_DAMPING * (ex.velocity[k, n_s:].ravel() - d.qvel[ex._tip_v]))
+
+    def apply(self, wrench: np.ndarray | None) -> None:
+        """The disturbance ``wrench`` [F (N); τ (N·m)] in the world frame at the COM from this step on
+        (None: none)."""
+        if wrench is not None:
+            self.data.xfrc_applied[self.ex._object_body] = wrench
+            self._disturbed = True
+        elif self._disturbed:
+            self.data.xfrc_applied[self.ex._object_body] = 0.0
+            self._disturbed = False
+
+    def step(self) -> None:
+        """One time step."""
+        self.mujoco.mj_step(self.model, self.data)
+
+    def object_pose(self) -> np.ndarray:
+        """The object frame's pose x y z qx qy qz qw [m] in the world."""
+        q = self.data.qpos[3:7]
+        return np.array([*self.data.qpos[:3], q[1], q[2], q[3], q[0]])
+
+    def object_rotation(self) -> np.ndarray:
+        """The object frame's rotation in the world."""
+        return self.data.xmat[self.ex._object_body].reshape(3, 3)
+
+    def centres(self) -> list[np.ndarray]:
+        """The centres [m, world] of the stage's kinematic actors, then of its tips."""
+        ex, d = self.ex, self.data
+        actors = ex.stages[self.stage].actors
+        n_spheres = sum(not a.force for a in actors)
+        bodies = ex._actor_bodies
+        return ([d.xpos[bodies[i]] for i in range(n_spheres)]
+                + [d.xpos[bodies[ex.n_spheres + i]] for i in range(len(actors) - n_spheres)])
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def _bullet_world(ex: Execution):
+    from planner.simulation.bullet import BulletWorld
+
+    return BulletWorld(ex)
