@@ -1,12 +1,14 @@
 """Does a higher z make a plan survive? Plans executed in MuJoCo under random disturbances.
 
-    .venv/bin/python benchmarks/bench_execution.py [--quick] [--trials N] [--out DIR] [--workers W]
+    .venv/bin/python benchmarks/bench_execution.py [--quick] [--engine mujoco|bullet] [--trials N] [--out DIR]
+                                                   [--workers W]
 
 For each scenario, the max-min-z plan (strategy "bottleneck") and the length-only plan (strategy
 "length"), both planned here on the same budget and seed, are executed ``--trials`` times (default
 200) at five disturbance sizes D (multiples of the max-min-z plan's min z), ``--pulses`` 3 per
-trial (planner.simulation). First every plan is run at D = 0 (nominal). Writes execution.json and
-execution.png (execution_quick.* with --quick: one scenario, 4 trials, two sizes) to DIR (default
+trial (planner.simulation), in MuJoCo or (``--engine bullet``) PyBullet. First every plan is run at
+D = 0 (nominal). Writes execution.json and execution.png (execution_bullet.* for PyBullet;
+execution_quick.* with --quick: one scenario, 4 trials, two sizes) to DIR (default
 benchmarks/results/) and prints the table of docs/benchmarks.md ("Plans executed in a simulator").
 """
 
@@ -50,6 +52,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--trials", type=int, default=200)
+    parser.add_argument("--engine", choices=("mujoco", "bullet"), default="mujoco")
     parser.add_argument("--pulses", type=int, default=3)
     parser.add_argument("--workers", type=int, default=0)
     parser.add_argument("--scenarios", help="comma-separated subset of the scenarios")
@@ -74,7 +77,7 @@ def main() -> None:
                    "segments": len(plan["segments"]), "points": []}
             for level in (0.0, *levels):
                 d = level * reference
-                settings = settings_for(scenario, d, args.pulses)
+                settings = settings_for(scenario, d, args.pulses, engine=args.engine)
                 started = time.perf_counter()
                 summary = simulate(plan, scenario, settings, trials if level else max(2, trials // 10), seed=7,
                                    workers=args.workers, progress=True)
@@ -88,9 +91,10 @@ def main() -> None:
             rows.append(row)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    stem = "execution_quick" if args.quick else "execution"
+    stem = "execution_quick" if args.quick else "execution" if args.engine == "mujoco" else "execution_bullet"
     (out / f"{stem}.json").write_text(json.dumps({"cpu": cpu_name(), "python": platform.python_version(),
-                                                  "pulses": args.pulses, "rows": rows}, indent=1) + "\n")
+                                                  "engine": args.engine, "pulses": args.pulses, "trials": trials,
+                                                  "rows": rows}, indent=1) + "\n")
     plot(rows, out / f"{stem}.png")
 
 

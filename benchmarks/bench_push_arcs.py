@@ -1,4 +1,4 @@
-"""Why turning pushes fail in MuJoCo: single constant-twist arcs, the model's verdict and the simulator's.
+"""Why turning pushes fail in MuJoCo: single constant-twist arcs, the model's verdict and two simulators'.
 
     .venv/bin/python benchmarks/bench_push_arcs.py [--quick] [--out DIR]
 
@@ -13,8 +13,9 @@ spacing, open loop, at the simulation's default pace (planner.simulation). For e
   pressure that MuJoCo's grid of soft contact spheres approximates): one HiGHS LP per bisection
   step, the pressure p(x, y) = a + b x + c y ≥ 0 at the corners, the friction -μ p v̂ integrated
   over a 61 x 61 grid, the pusher forces in their cones;
-- **MuJoCo**: the outcome (the failure kind of planner.simulation.trial), the largest position and
-  yaw errors, and two measures of how far the simulated push is from quasi-static: the RMS vertical
+- **MuJoCo** and **PyBullet** (planner.simulation.bullet: rigid contacts, the box on compliant
+  feet): the outcome (the failure kind of planner.simulation.trial), the largest position and yaw
+  errors, and two measures of how far the simulated push is from quasi-static: the RMS vertical
   speed of the box, and the share of sampled steps in which no pusher touches it.
 
 Writes push_arcs.json (push_arcs_quick.json with --quick: two arcs) to DIR (default
@@ -52,8 +53,8 @@ ARC_RAD, STRAIGHT_M = math.pi / 2, 0.5
 POSES = 60
 #: Grid points per side of the bottom face in the elastic-foundation integral.
 GRID = 61
-#: The simulated rattle is sampled every SAMPLE steps, from the first push on.
-SAMPLE = 5
+#: [s] The simulated rattle is sampled this often, from the first push on.
+SAMPLE_S = 0.005
 
 
 def arc_poses(twist: np.ndarray, length_m: float, z_m: float) -> np.ndarray:
@@ -125,29 +126,33 @@ def elastic_least_friction(scenario, placement, twist: np.ndarray) -> float:
 
 
 def simulate_arc(scenario, settings, placement, twist: np.ndarray, length_m: float) -> dict:
-    """The arc executed in MuJoCo: its outcome, errors and rattle."""
+    """The arc executed in the simulator of ``settings``: its outcome, errors and rattle."""
     segment = {"mode": "push", "poses": arc_poses(twist, length_m, scenario.rest_height).tolist(),
                "pusher": {"placement": placement.name, "points_in_object": placement.points_in_object.tolist(),
                           "normal_in_object": list(placement.normal_in_object)}}
     ex = Execution({"segments": [segment]}, scenario, settings.physics, settings.pace, settings.tolerances)
-    m = ex.model
-    body = m.body("object").id
-    dof = int(m.jnt_dofadr[m.body_jntadr[body]])
-    pushers = {m.geom(f"actor{i}").id for i in range(len(placement.points_in_object))}
     first = int(ex.stages[0].times[0] / ex.dt)
+    sample = max(1, round(SAMPLE_S / ex.dt))
     vertical, loaded = [], []
     force = np.zeros(6)
 
-    def observe(k: int, d) -> None:
-        if k < first or k % SAMPLE:
+    def observe(k: int, world) -> None:
+        if k < first or k % sample:
             return
-        vertical.append(float(d.qvel[dof + 2]))
-        load = 0.0
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if c.geom1 in pushers or c.geom2 in pushers:
-                ex.mujoco.mj_contactForce(m, d, i, force)
-                load += force[0]
+        if ex.engine == "mujoco":
+            m, d = world.model, world.data
+            body = m.body("object").id
+            vertical.append(float(d.qvel[int(m.jnt_dofadr[m.body_jntadr[body]]) + 2]))
+            pushers = {m.geom(f"actor{i}").id for i in range(len(placement.points_in_object))}
+            load = 0.0
+            for i in range(d.ncon):
+                if d.contact[i].geom1 in pushers or d.contact[i].geom2 in pushers:
+                    ex.mujoco.mj_contactForce(m, d, i, force)
+                    load += force[0]
+        else:
+            c = world.client
+            vertical.append(float(c.getBaseVelocity(world.body)[0][2]))
+            load = sum(p[9] for a in world.actor_bodies for p in c.getContactPoints(bodyA=a, bodyB=world.body))
         loaded.append(load > 0.0)
 
     t0 = time.perf_counter()
@@ -169,7 +174,7 @@ def main() -> None:
     args = parser.parse_args()
     path = ROOT / "examples" / "scenarios" / f"{SCENARIO}.toml"
     scenario = load_any_scenario(str(path), name=str(path.relative_to(ROOT)))
-    settings = settings_for(scenario)
+    engines = {engine: settings_for(scenario, engine=engine) for engine in ("mujoco", "bullet")}
     model = PushModel(scenario)
     size = scenario.object.shape.size
     placements = [p for p in scenario.placements if p.name.startswith("+x")]
@@ -185,14 +190,17 @@ def main() -> None:
                    "planner_z": round(measure_margin(model.problem(placement, twist), scenario.measure), 4),
                    "elastic_least_pusher_friction": round(elastic_least_friction(scenario, placement, twist), 4),
                    "pusher_friction": scenario.pusher_friction}
-            row.update(simulate_arc(scenario, settings, placement, twist, length))
+            for engine, settings in engines.items():
+                row[engine] = simulate_arc(scenario, settings, placement, twist, length)
             rows.append(row)
             print(f"{row['pusher']:>16} R {'straight' if factor is None else f'{radius:.2f} m':>8}: "
                   f"z {row['planner_z']:.3f}, elastic μ {row['elastic_least_pusher_friction']:.3f} "
-                  f"(has {row['pusher_friction']}), MuJoCo {row['outcome']:<18} "
-                  f"pos {row['largest_position_error_m']:.4f} "
-                  f"yaw {row['largest_yaw_error_rad']:.4f} vz rms {row['rms_vertical_speed_m_s']:.4f} "
-                  f"unloaded {row['no_pusher_load_share']:.2f}", flush=True)
+                  f"(has {row['pusher_friction']})", flush=True)
+            for engine in engines:
+                e = row[engine]
+                print(f"{'':>20}{engine:>7} {e['outcome']:<18} pos {e['largest_position_error_m']:.4f} "
+                      f"yaw {e['largest_yaw_error_rad']:.4f} vz rms {e['rms_vertical_speed_m_s']:.4f} "
+                      f"unloaded {e['no_pusher_load_share']:.2f}  {e['wall_s']:.2f} s", flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     name = "push_arcs_quick.json" if args.quick else "push_arcs.json"

@@ -186,18 +186,24 @@ def test_bench_push_arcs_quick(tmp_path):
     """The arc study's quick mode: a 0.23 m arc and a straight push of push_around_wall's box with its
     wider pusher. Under a pressure linear over the bottom face the straight push needs no pusher
     friction (the table's friction is along the push, its tipping moment taken by the pressure's
-    tilt) and the arc about a tenth (docs/benchmarks.md, "Why, as far as measured"); both have z > 0;
-    MuJoCo executes the straight push."""
+    tilt) and the arc about a tenth; both have z > 0. PyBullet executes both quasi-statically
+    (within 2 mm and 0.005 rad, no vertical motion, the pushers always loaded); MuJoCo's box rattles
+    (docs/benchmarks.md, "Plans executed in a simulator")."""
     pytest.importorskip("mujoco")
+    pytest.importorskip("pybullet")
     from planner.simulation.trial import FAILURES
 
     _run_quick("bench_push_arcs.py", tmp_path)
     rows = json.loads((tmp_path / "push_arcs_quick.json").read_text())["rows"]
     arc, straight = rows
-    assert straight["radius_m"] is None and straight["outcome"] == "success"
-    assert straight["elastic_least_pusher_friction"] <= 1e-6
+    assert straight["radius_m"] is None and straight["elastic_least_pusher_friction"] <= 1e-6
     assert arc["radius_m"] == pytest.approx(0.225, abs=1e-9)
     assert 0.09 <= arc["elastic_least_pusher_friction"] <= 0.12 < arc["pusher_friction"]
     assert arc["planner_z"] > 0 and straight["planner_z"] > 0
-    assert arc["outcome"] == "success" or arc["outcome"] in FAILURES
-    assert all(0.0 <= r["no_pusher_load_share"] <= 1.0 and r["rms_vertical_speed_m_s"] >= 0.0 for r in rows)
+    for row in rows:
+        bullet = row["bullet"]
+        assert bullet["outcome"] == "success"
+        assert bullet["largest_position_error_m"] < 0.002 and bullet["largest_yaw_error_rad"] < 0.005
+        assert bullet["rms_vertical_speed_m_s"] < 1e-3 and bullet["no_pusher_load_share"] < 0.01
+        assert row["mujoco"]["outcome"] == "success" or row["mujoco"]["outcome"] in FAILURES
+    assert straight["mujoco"]["outcome"] == "success"
