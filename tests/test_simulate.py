@@ -298,3 +298,28 @@ def test_simulate_in_bullet_prints_one_line_and_says_which_simulator(straight, t
     assert out.count("\n") == 1 and "1/1 trials succeeded" in out and err == ""
     physics = json.loads(result.read_text())["physics"]
     assert physics["simulator"] == "PyBullet" and physics["feet_per_edge"] == 5
+
+
+@pytest.fixture(scope="module")
+def turning(tmp_path_factory):
+    """corridor_turn planned on a budget: a plan of arcs, its file."""
+    out = tmp_path_factory.mktemp("simulate_turning")
+    path = out / "corridor_turn.json"
+    assert main(["plan", str(SCENARIOS / "corridor_turn.toml"), "--budget", "5000", "-o", str(path)]) == 0
+    plan = json.loads(path.read_text())
+    assert plan["solved"] and plan["cost"]["turning_rad"] > 1.0
+    return path, plan, load_any_scenario(str(SCENARIOS / "corridor_turn.toml"))
+
+
+def test_bullet_executes_a_planned_turning_push(turning):
+    """A turning push plan as the planner makes it (corridor_turn on a budget: arcs of the "auto"
+    radius one after the other) executes undisturbed in PyBullet within 2 mm and 0.005 rad and ends
+    at the goal. Every written pose is judged, those that share a step too (the last of a segment
+    and the first of the next: PyBullet's 2 ms steps hold several)."""
+    BulletPhysics = _bullet()
+    _, plan, scenario = turning
+    settings = settings_for(scenario, engine="bullet")
+    r = Execution(plan, scenario, BulletPhysics(), settings.pace, settings.tolerances).run(keep_going=True)
+    assert r.success, (r.failure, r.failed_at)
+    assert np.all(np.isfinite(r.errors))
+    assert r.errors[:, 0].max() < 0.002 and r.errors[:, 1].max() < 0.005

@@ -238,7 +238,9 @@ class Execution:
         apply = np.zeros(len(self.times), dtype=bool)
         for k0, k1, _ in pulses:
             apply[k0:k1] = True
-        judge = dict(zip(self.judge_steps.tolist(), range(len(self.judge_steps))))
+        judge: dict[int, int] = {}  # step -> the first written pose judged there (the others follow it)
+        for j, step in enumerate(self.judge_steps.tolist()):
+            judge.setdefault(step, j)
         n_judge = len(self.judge_steps)
         errors = np.full((n_judge, 4), np.nan)
         poses = np.full((n_judge, 7), np.nan)
