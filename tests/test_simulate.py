@@ -26,15 +26,19 @@ from planner.simulation.trial import Disturbances, Execution  # noqa: E402
 SCENARIOS = ROOT / "examples" / "scenarios"
 
 
+def _planned(tmp_path_factory, name: str, budget: int) -> tuple:
+    """The shipped scenario ``name`` planned by the CLI on ``budget``: (plan file, its dict, the scenario)."""
+    path = tmp_path_factory.mktemp(f"simulate_{name}") / f"{name}.json"
+    assert main(["plan", str(SCENARIOS / f"{name}.toml"), "--budget", str(budget), "-o", str(path)]) == 0
+    return path, json.loads(path.read_text()), load_any_scenario(str(SCENARIOS / f"{name}.toml"))
+
+
 @pytest.fixture(scope="module")
 def straight(tmp_path_factory):
     """push_along_wall planned on a budget (one straight segment, 1 m along the wall), its file."""
-    out = tmp_path_factory.mktemp("simulate")
-    path = out / "push_along_wall.json"
-    assert main(["plan", str(SCENARIOS / "push_along_wall.toml"), "--budget", "300", "-o", str(path)]) == 0
-    plan = json.loads(path.read_text())
+    path, plan, scenario = _planned(tmp_path_factory, "push_along_wall", 300)
     assert len(plan["segments"]) == 1 and plan["cost"]["turning_rad"] == 0.0
-    return path, plan, load_any_scenario(str(SCENARIOS / "push_along_wall.toml"))
+    return path, plan, scenario
 
 
 def test_nominal_execution_of_a_straight_push_tracks_the_plan(straight):
@@ -303,12 +307,9 @@ def test_simulate_in_bullet_prints_one_line_and_says_which_simulator(straight, t
 @pytest.fixture(scope="module")
 def turning(tmp_path_factory):
     """corridor_turn planned on a budget: a plan of arcs, its file."""
-    out = tmp_path_factory.mktemp("simulate_turning")
-    path = out / "corridor_turn.json"
-    assert main(["plan", str(SCENARIOS / "corridor_turn.toml"), "--budget", "5000", "-o", str(path)]) == 0
-    plan = json.loads(path.read_text())
+    path, plan, scenario = _planned(tmp_path_factory, "corridor_turn", 5000)
     assert plan["solved"] and plan["cost"]["turning_rad"] > 1.0
-    return path, plan, load_any_scenario(str(SCENARIOS / "corridor_turn.toml"))
+    return path, plan, scenario
 
 
 def test_bullet_executes_a_planned_turning_push(turning):
