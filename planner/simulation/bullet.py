@@ -108,7 +108,6 @@ class BulletWorld:
         self.stage = -1
         self.spheres: list[tuple[int, int]] = []  # (body, constraint) of the stage's kinematic actors
         self.tips: list[int] = []
-        self.wrench: np.ndarray | None = None
 
     # --- the world -------------------------------------------------------------------------------------
     def _terrain(self, ex) -> list[int]:
