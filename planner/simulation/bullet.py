@@ -29,9 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robots.poses import pose_vector
 from stability.quiet import c_streams_closed
 
-from planner.simulation.mjcf import FOOT_RADIUS, TIP_MASS, _table_tiles, foot_centres
+from planner.simulation.mjcf import FOOT_RADIUS, TIP_MASS, foot_centres, table_tiles
 from planner.simulation.script import TIP_DAMPING, TIP_STIFFNESS
 
 #: Spheres per compound shape at most (PyBullet drops the others silently).
@@ -40,8 +41,6 @@ MAX_COMPOUND = 16
 ACTOR_MASS = 1.0
 #: [kg] Mass of each link of the object's feet (fixed to its main shape).
 FOOT_LINK_MASS = 1e-6
-#: [m] Depth of the table's tiles.
-TILE_DEPTH = 0.05
 
 
 @dataclass(frozen=True)
@@ -78,10 +77,11 @@ def bullet_module():
 
 
 def _quaternion(rotation: np.ndarray) -> list[float]:
-    """PyBullet's (x, y, z, w) of the rotation matrix ``rotation``."""
+    """PyBullet's (x, y, z, w) of the rotation matrix ``rotation``: the plan files' quaternion
+    (:func:`robots.poses.pose_vector`)."""
     import pinocchio as pin
 
-    return pin.Quaternion(np.asarray(rotation, dtype=float)).coeffs().tolist()
+    return pose_vector(pin.SE3(np.asarray(rotation, dtype=float), np.zeros(3)))[3:]
 
 
 class BulletWorld:
@@ -119,17 +119,16 @@ class BulletWorld:
                 bodies.append((c.createMultiBody(0, c.createCollisionShape(pb.GEOM_PLANE),
                                                  basePosition=[0.0, 0.0, table.height]), table.friction))
             else:
-                for piece, mu in _table_tiles(scene, ex.scenario.bounds):
-                    top = np.column_stack([piece, np.full(len(piece), table.height)])
-                    shape = c.createCollisionShape(pb.GEOM_MESH, vertices=np.vstack([top, top - [0, 0, TILE_DEPTH]]))
-                    bodies.append((c.createMultiBody(0, shape), mu))
+                for vertices, mu in table_tiles(scene, ex.scenario.bounds):
+                    bodies.append((c.createMultiBody(0, c.createCollisionShape(pb.GEOM_MESH, vertices=vertices)), mu))
         for o in scene.environment.obstacles:
             if o.shape.kind == "box":
                 shape = c.createCollisionShape(pb.GEOM_BOX, halfExtents=o.shape.vertices.max(axis=0).tolist())
             else:
                 shape = c.createCollisionShape(pb.GEOM_MESH, vertices=o.shape.vertices.tolist())
-            bodies.append((c.createMultiBody(0, shape, basePosition=np.asarray(o.pose.translation).tolist(),
-                                             baseOrientation=_quaternion(o.pose.rotation)), o.friction))
+            placed = pose_vector(o.pose)
+            bodies.append((c.createMultiBody(0, shape, basePosition=placed[:3], baseOrientation=placed[3:]),
+                           o.friction))
         for body, mu in bodies:
             c.changeDynamics(body, -1, lateralFriction=float(mu))
         return [body for body, _ in bodies]
@@ -248,14 +247,17 @@ class BulletWorld:
         self.client.stepSimulation()
 
     def object_pose(self) -> np.ndarray:
-        """The object frame's pose x y z qx qy qz qw [m] in the world."""
+        """The object frame's pose x y z qx qy qz qw [m] in the world (PyBullet reports the principal
+        frame's; the COM is the object frame's origin)."""
         com, q = self.client.getBasePositionAndOrientation(self.body)
-        rotation = np.array(self.client.getMatrixFromQuaternion(q)).reshape(3, 3) @ self.inertial.T
-        return np.array([*com, *_quaternion(rotation)])
+        return np.array([*com, *_quaternion(self._object_frame(q))])
 
     def object_rotation(self) -> np.ndarray:
         """The object frame's rotation in the world."""
-        _, q = self.client.getBasePositionAndOrientation(self.body)
+        return self._object_frame(self.client.getBasePositionAndOrientation(self.body)[1])
+
+    def _object_frame(self, q) -> np.ndarray:
+        """The object frame's rotation of the principal frame's quaternion ``q`` (x, y, z, w)."""
         return np.array(self.client.getMatrixFromQuaternion(q)).reshape(3, 3) @ self.inertial.T
 
     def centres(self) -> list[np.ndarray]:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robots.poses import pose_vector
 from robots.scene import Scene
 from robots.terrain import split_by_patches
 
@@ -67,14 +68,6 @@ def _f(values) -> str:
     return " ".join(f"{float(v):.9g}" for v in np.ravel(values))
 
 
-def _quat_wxyz(rotation: np.ndarray) -> np.ndarray:
-    """MuJoCo's (w, x, y, z) of the rotation matrix ``rotation``."""
-    import pinocchio as pin
-
-    q = pin.Quaternion(np.asarray(rotation, dtype=float))
-    return np.array([q.w, q.x, q.y, q.z])
-
-
 def foot_centres(shape, per_edge: int = FEET_PER_EDGE) -> np.ndarray:
     """Centres [m, object frame] of the spheres of radius :data:`FOOT_RADIUS` through which the
     object of ``shape`` touches the terrain: one inside each corner, :data:`FOOT_RADIUS` inside every face that
@@ -107,15 +100,21 @@ def foot_centres(shape, per_edge: int = FEET_PER_EDGE) -> np.ndarray:
     return np.unique(np.round(np.array(centres), 12), axis=0)
 
 
-def _table_tiles(scene: Scene, bounds: np.ndarray) -> list[tuple[np.ndarray, float]]:
-    """The table's convex pieces (x, y corners counter-clockwise, μ) over ``bounds`` ([[x0, x1],
-    [y0, y1]] of the COM) widened by the object's size and :data:`TABLE_MARGIN`."""
+def table_tiles(scene: Scene, bounds: np.ndarray) -> list[tuple[np.ndarray, float]]:
+    """The convex pieces of ``scene``'s table over ``bounds`` ([[x0, x1], [y0, y1]] of the COM)
+    widened by the object's size and :data:`TABLE_MARGIN`, as prisms :data:`TILE_DEPTH` deep under the table's top:
+    (their vertices [m], the top's corners counter-clockwise then the bottom's, (2k, 3); μ)."""
     table = scene.environment.table
     grow = scene.object.shape.size + TABLE_MARGIN
     (x0, x1), (y0, y1) = bounds[0] + [-grow, grow], bounds[1] + [-grow, grow]
     square = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
     pieces = split_by_patches(square, table.patches, table.friction, 1e-9)
-    return [(piece, mu) for piece, mu, _ in pieces if len(piece) >= 3]
+    out = []
+    for piece, mu, _ in pieces:
+        if len(piece) >= 3:
+            top = np.column_stack([piece, np.full(len(piece), table.height)])
+            out.append((np.vstack([top, top - [0.0, 0.0, TILE_DEPTH]]), mu))
+    return out
 
 
 def scene_xml(scene: Scene, bounds: np.ndarray, spheres: int, forces: int, physics: Physics = Physics()) -> str:
@@ -136,13 +135,12 @@ def scene_xml(scene: Scene, bounds: np.ndarray, spheres: int, forces: int, physi
             world.append(f'<geom name="table" type="plane" size="0 0 1" pos="0 0 {table.height:.9g}" '
                          f'friction="{table.friction:.9g} 0 0" {world_geom}/>')
         else:
-            for k, (piece, mu) in enumerate(_table_tiles(scene, bounds)):
-                top = np.column_stack([piece, np.full(len(piece), table.height)])
-                bottom = top - [0.0, 0.0, TILE_DEPTH]
-                assets.append(f'<mesh name="tile{k}" vertex="{_f(np.vstack([top, bottom]))}"/>')
+            for k, (vertices, mu) in enumerate(table_tiles(scene, bounds)):
+                assets.append(f'<mesh name="tile{k}" vertex="{_f(vertices)}"/>')
                 world.append(f'<geom name="tile{k}" type="mesh" mesh="tile{k}" friction="{mu:.9g} 0 0" {world_geom}/>')
     for k, o in enumerate(env.obstacles):
-        pos, quat = np.asarray(o.pose.translation), _quat_wxyz(o.pose.rotation)
+        x, y, z, qx, qy, qz, qw = pose_vector(o.pose)
+        pos, quat = (x, y, z), (qw, qx, qy, qz)  # MuJoCo's quaternions are (w, x, y, z)
         where = f'pos="{_f(pos)}" quat="{_f(quat)}" friction="{o.friction:.9g} 0 0" {world_geom}'
         if o.shape.kind == "box":
             half = o.shape.vertices.max(axis=0)

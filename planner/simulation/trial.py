@@ -30,7 +30,7 @@ import numpy as np
 
 from robots.poses import pose_from_vector
 
-from planner.simulation.bullet import BulletPhysics, bullet_module
+from planner.simulation.bullet import BulletPhysics, BulletWorld, bullet_module
 from planner.simulation.mjcf import PARK_HEIGHT, Physics, mujoco_module, scene_xml
 from planner.simulation.script import (TIP_DAMPING, TIP_STIFFNESS, Pace, Stage, planned_poses, rotate, stages,
                                        timeline)
@@ -225,7 +225,7 @@ class Execution:
         (:class:`MujocoWorld`: its ``model`` and ``data``; :class:`.bullet.BulletWorld`: its
         ``client``, the object's ``body`` and the actors' bodies), to record contact forces, say;
         it must not change the state."""
-        world = MujocoWorld(self) if self.engine == "mujoco" else _bullet_world(self)
+        world = MujocoWorld(self) if self.engine == "mujoco" else BulletWorld(self)
         try:
             return self._run(world, disturbances, seed, keep_going, observer)
         finally:
@@ -423,9 +423,3 @@ class MujocoWorld:
 
     def close(self) -> None:
         """Nothing to release."""
-
-
-def _bullet_world(ex: Execution):
-    from planner.simulation.bullet import BulletWorld
-
-    return BulletWorld(ex)
