@@ -135,15 +135,17 @@ def simulate_arc(scenario, settings, placement, twist: np.ndarray, length_m: flo
     sample = max(1, round(SAMPLE_S / ex.dt))
     vertical, loaded = [], []
     force = np.zeros(6)
+    if ex.engine == "mujoco":  # the model's indices, looked up once
+        m = ex.model
+        vz = int(m.jnt_dofadr[m.body_jntadr[m.body("object").id]]) + 2
+        pushers = {m.geom(f"actor{i}").id for i in range(len(placement.points_in_object))}
 
     def observe(k: int, world) -> None:
         if k < first or k % sample:
             return
         if ex.engine == "mujoco":
             m, d = world.model, world.data
-            body = m.body("object").id
-            vertical.append(float(d.qvel[int(m.jnt_dofadr[m.body_jntadr[body]]) + 2]))
-            pushers = {m.geom(f"actor{i}").id for i in range(len(placement.points_in_object))}
+            vertical.append(float(d.qvel[vz]))
             load = 0.0
             for i in range(d.ncon):
                 if d.contact[i].geom1 in pushers or d.contact[i].geom2 in pushers:
